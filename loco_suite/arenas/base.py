@@ -1,0 +1,62 @@
+"""Base class of every loco_suite arena: global physics options and the terrain query."""
+
+from __future__ import annotations
+
+import abc
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from dm_control import composer
+
+_BASE_XML = os.path.join(os.path.dirname(__file__), "base.xml")
+
+TERRAIN_GEOM_GROUP = 0
+"""Geom group of everything a ray scan may see (terrain and thrown objects)."""
+
+
+@dataclass(frozen=True)
+class GroundConfig:
+    """Ground plane shared by all arenas.
+
+    friction: sliding friction of the terrain; MuJoCo uses the larger of two geoms'
+    coefficients, so contacts with the A1's 0.8 feet run at 0.8 unless this is higher.
+    """
+
+    size_m: tuple[float, float] = (30.0, 30.0)
+    friction: float = 0.8
+    x_offset_m: float = 10.0
+
+
+class LocoArena(composer.Arena, abc.ABC):
+    """A composer arena with loco_suite's physics options and a vectorised height query."""
+
+    def _build(self, name: str = "arena", ground: GroundConfig = GroundConfig()) -> None:
+        super()._build(name=name, xml_path=_BASE_XML)
+        self._ground_config = ground
+        half_x, half_y = ground.size_m
+        self._ground = self._mjcf_root.worldbody.add(
+            "geom",
+            name="ground",
+            type="plane",
+            size=(half_x, half_y, 0.25),
+            pos=(ground.x_offset_m, 0.0, 0.0),
+            material="grid",
+            friction=(ground.friction, 0.02, 0.01),
+            group=TERRAIN_GEOM_GROUP,
+            contype=0,
+            conaffinity=1,
+        )
+
+    @property
+    def ground_geom(self):
+        """The MJCF element of the ground plane."""
+        return self._ground
+
+    @abc.abstractmethod
+    def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        """Ground height (m) at world points (x, y), vectorised; broadcasts its inputs."""
+
+    def obstacle_intervals_x(self) -> list[tuple[float, float]]:
+        """World x intervals (m) occupied by obstacles, ordered along the course."""
+        return []

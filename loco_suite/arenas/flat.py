@@ -1,0 +1,14 @@
+"""Flat ground."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from loco_suite.arenas.base import LocoArena
+
+
+class Flat(LocoArena):
+    """An infinite-looking flat plane with a skybox and lighting."""
+
+    def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        return np.zeros(np.broadcast(np.asarray(x_m), np.asarray(y_m)).shape)

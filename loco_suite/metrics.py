@@ -1,0 +1,150 @@
+"""Evaluation metrics: contact similarity, velocity error, gait statistics, hardware limits.
+
+Contacts use the CPG convention +1 = stance (foot on the ground), -1 = swing. Time is axis 0
+of every trajectory array; the remaining axes (typically 4 feet, FR, FL, RR, RL) are kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Value = float | NDArray[np.float64]
+
+
+def _as_value(x: NDArray[np.float64]) -> Value:
+    """Return a Python float for 0-d results and the array otherwise."""
+    return float(x) if np.ndim(x) == 0 else x
+
+
+def hamming_similarity(ref: ArrayLike, act: ArrayLike, axis: int | None = 0) -> Value:
+    """Contact similarity 1 - mean(|ref - act| / 2) (paper Sec. "Controllable Trotting Gait").
+
+    ``ref`` holds reference contacts in {-1, 1}; ``act`` measured contacts, binary {-1, 1} or
+    fractional in [-1, 1] (see :func:`fractional_contact`). The mean runs over ``axis``: the
+    default 0 (time) gives one value per foot, ``axis=None`` the overall value across all
+    feet and steps. 1 = identical, 0 = inverted.
+    """
+    r = np.asarray(ref, dtype=np.float64)
+    a = np.asarray(act, dtype=np.float64)
+    if r.shape != a.shape:
+        raise ValueError(f"ref and act shapes differ: {r.shape} vs {a.shape}")
+    return _as_value(1.0 - np.mean(np.abs(r - a) / 2.0, axis=axis))
+
+
+def fractional_contact(ground_fraction: ArrayLike) -> Value:
+    """Measured contact in [-1, 1] from the fraction of a step a foot was on the ground.
+
+    act = 2 g - 1, identical to the authors' evaluation code's (dt - 2 air_time) / dt with
+    g = (dt - air_time) / dt: +1 for a whole step in stance, -1 for a whole step in the air.
+    """
+    return _as_value(2.0 * np.asarray(ground_fraction, dtype=np.float64) - 1.0)
+
+
+@dataclass(frozen=True)
+class VelocityStats:
+    """Velocity-tracking statistics (m/s) of :func:`velocity_stats`."""
+
+    rmse_mps: float
+    mean_mps: float
+    std_mps: float
+    bias_mps: float
+
+
+def velocity_rmse(v: ArrayLike, v_target: ArrayLike) -> float:
+    """RMSE (m/s) of the base forward velocity ``v`` against ``v_target``.
+
+    Our definition (the paper publishes none): ``v`` is the base linear velocity's component
+    along the yaw-aligned forward axis, one sample per control step, over whatever window the
+    caller passes (e.g. after a settling time); ``v_target`` is a scalar or per-sample array,
+    usually the commanded speed.
+    """
+    err = np.asarray(v, dtype=np.float64) - np.asarray(v_target, dtype=np.float64)
+    if err.size == 0:
+        raise ValueError("velocity_rmse needs at least one sample")
+    return float(np.sqrt(np.mean(np.square(err))))
+
+
+def velocity_stats(v: ArrayLike, v_target: ArrayLike) -> VelocityStats:
+    """RMSE plus mean and (population) std of ``v`` and the mean error v - v_target (m/s).
+
+    Same frame and window conventions as :func:`velocity_rmse`.
+    """
+    vel = np.asarray(v, dtype=np.float64)
+    rmse = velocity_rmse(vel, v_target)
+    bias = float(np.mean(vel - np.asarray(v_target, dtype=np.float64)))
+    return VelocityStats(
+        rmse_mps=rmse, mean_mps=float(np.mean(vel)), std_mps=float(np.std(vel)), bias_mps=bias
+    )
+
+
+def _stance(contacts: ArrayLike) -> NDArray[np.bool_]:
+    c = np.asarray(contacts, dtype=np.float64)
+    if c.ndim == 0 or c.shape[0] == 0:
+        raise ValueError("contacts must have a non-empty time axis 0")
+    return c > 0.0
+
+
+def gait_frequency_hz(contacts: ArrayLike, dt: float) -> Value:
+    """Stance onsets per second per foot (Hz) from a contact trajectory (T, ...) sampled at dt.
+
+    An onset is a swing -> stance transition (value <= 0 then > 0). With at least two onsets the
+    frequency is (onsets - 1) / (time from the first onset to the last), the inverse of the
+    mean stance-to-stance period, which does not depend on where the window cuts the cycle;
+    with fewer it falls back to onsets / (T * dt) (0 for a foot that never lifts or lands).
+    """
+    if dt <= 0.0:
+        raise ValueError(f"dt must be > 0, got {dt}")
+    stance = _stance(contacts)
+    onset = stance[1:] & ~stance[:-1]  # (T-1, ...); onset[k] is at step k + 1
+    count = np.sum(onset, axis=0)
+    steps = np.arange(1, stance.shape[0]).reshape((-1,) + (1,) * (stance.ndim - 1))
+    first = np.min(np.where(onset, steps, stance.shape[0]), axis=0, initial=stance.shape[0])
+    last = np.max(np.where(onset, steps, 0), axis=0, initial=0)
+    span_s = (last - first) * dt
+    periodic = count >= 2
+    freq = np.where(
+        periodic,
+        (count - 1) / np.where(periodic, span_s, 1.0),
+        count / (stance.shape[0] * dt),
+    )
+    return _as_value(freq)
+
+
+def duty_factor(contacts: ArrayLike) -> Value:
+    """Fraction of samples in stance (value > 0) per foot, over time axis 0."""
+    return _as_value(np.mean(_stance(contacts), axis=0))
+
+
+def within_limits(
+    q: ArrayLike,
+    qdot: ArrayLike,
+    tau: ArrayLike,
+    q_range: tuple[ArrayLike, ArrayLike],
+    qdot_max: ArrayLike,
+    tau_max: ArrayLike,
+) -> dict[str, bool | float]:
+    """Check joint angles (rad), velocities (rad/s) and torques (N m) against hardware limits.
+
+    ``q_range`` is (q_min, q_max); it, ``qdot_max`` and ``tau_max`` (symmetric bounds on
+    |qdot| and |tau|) broadcast against the (..., 12) trajectories. Returns the booleans
+    ``q_ok``, ``qdot_ok``, ``tau_ok``, ``all_ok`` and the largest violations, >= 0:
+    ``q_violation_rad``, ``qdot_violation_radps``, ``tau_violation_nm`` (0 when within).
+    """
+    q_arr = np.asarray(q, dtype=np.float64)
+    q_min = np.asarray(q_range[0], dtype=np.float64)
+    q_max = np.asarray(q_range[1], dtype=np.float64)
+    violations = {
+        "q": np.maximum(q_min - q_arr, q_arr - q_max),
+        "qdot": np.abs(np.asarray(qdot, dtype=np.float64)) - np.asarray(qdot_max, np.float64),
+        "tau": np.abs(np.asarray(tau, dtype=np.float64)) - np.asarray(tau_max, np.float64),
+    }
+    worst = {name: max(float(np.max(v, initial=0.0)), 0.0) for name, v in violations.items()}
+    result: dict[str, bool | float] = {f"{name}_ok": worst[name] == 0.0 for name in worst}
+    result["all_ok"] = all(worst[name] == 0.0 for name in worst)
+    result["q_violation_rad"] = worst["q"]
+    result["qdot_violation_radps"] = worst["qdot"]
+    result["tau_violation_nm"] = worst["tau"]
+    return result

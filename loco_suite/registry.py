@@ -1,0 +1,58 @@
+"""Task registry and `load()`, in the style of `dm_control.suite`."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+from dm_control import composer
+
+EnvFactory = Callable[..., composer.Environment]
+_FACTORIES: dict[tuple[str, str], EnvFactory] = {}
+_TAGS: dict[tuple[str, str], frozenset[str]] = {}
+
+
+def register(robot: str, task: str, *tags: str) -> Callable[[EnvFactory], EnvFactory]:
+    """Decorator registering `factory(seed=None, **task_kwargs)` as (robot, task)."""
+
+    def decorator(factory: EnvFactory) -> EnvFactory:
+        key = (robot, task)
+        if key in _FACTORIES:
+            raise ValueError(f"task {key} is already registered")
+        _FACTORIES[key] = factory
+        _TAGS[key] = frozenset(tags)
+        return factory
+
+    return decorator
+
+
+def all_tasks() -> tuple[tuple[str, str], ...]:
+    return tuple(sorted(_FACTORIES))
+
+
+def tasks_with_tag(tag: str) -> tuple[tuple[str, str], ...]:
+    return tuple(key for key in sorted(_FACTORIES) if tag in _TAGS[key])
+
+
+def load(robot: str, task: str, *, seed: int | None = None, **task_kwargs: Any
+         ) -> composer.Environment:
+    """Builds the environment of (robot, task); task_kwargs override its default config."""
+    robots = sorted({r for r, _ in _FACTORIES})
+    if robot not in robots:
+        raise ValueError(f"unknown robot {robot!r}; valid robots: {robots}")
+    if (robot, task) not in _FACTORIES:
+        valid = sorted(t for r, t in _FACTORIES if r == robot)
+        raise ValueError(f"unknown task {task!r} for robot {robot!r}; valid tasks: {valid}")
+    return _FACTORIES[(robot, task)](seed=seed, **task_kwargs)
+
+
+def override_config(config: Any, overrides: dict[str, Any]) -> Any:
+    """`dataclasses.replace` that names the valid keywords when given an unknown one."""
+    valid = {f.name for f in dataclasses.fields(config)}
+    unknown = sorted(set(overrides) - valid)
+    if unknown:
+        raise TypeError(
+            f"unknown keyword(s) {unknown} for {type(config).__name__}; valid: {sorted(valid)}"
+        )
+    return dataclasses.replace(config, **overrides)

@@ -1,0 +1,156 @@
+"""Policy-action post-processing into PD joint targets (paper Sec. "Setup of Simulation").
+
+Order, as in the authors' code: (1) clip the policy output to +-clip_rad and add the offset
+pose; (2) Butterworth low-pass filter; (3) rate limit to within rate_limit_rad of the measured
+joint angle. The paper's text lists the rate limit before the filter; the code's order is used
+because it makes the rate limit the last, hard, safety bound.
+
+The rate limit is applied once per control step here; the authors' code re-applies it at
+every 1 ms physics substep against the then-current angle. :func:`rate_limit` is public so an
+environment can do the same per substep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+from numpy.typing import ArrayLike, NDArray
+
+NUM_JOINTS = 12
+LEG_OFFSET_POSE_RAD = (0.0, 0.67, -1.25)  # hip, thigh, calf; authors' code
+NUM_LEGS = 4
+
+
+@dataclass(frozen=True)
+class ActionConfig:
+    """Action-processing parameters; defaults are the paper's and its code's.
+
+    Attributes:
+        offset_pose_rad: pose the clipped actions are added to, 12 joints, FR, FL, RR, RL.
+        clip_rad: bound on |action| before the offset is added.
+        filter_cutoff_hz: Butterworth low-pass cutoff.
+        control_rate_hz: sampling rate of the filter (the policy rate).
+        filter_order: Butterworth order (the paper: first order).
+        rate_limit_rad: bound on |q_target - q_measured|.
+        enable_filter: apply the low-pass filter.
+        enable_rate_limit: apply the rate limit.
+    """
+
+    offset_pose_rad: tuple[float, ...] = LEG_OFFSET_POSE_RAD * NUM_LEGS
+    clip_rad: float = 0.5
+    filter_cutoff_hz: float = 4.0
+    control_rate_hz: float = 40.0
+    filter_order: int = 1
+    rate_limit_rad: float = 0.15
+    enable_filter: bool = True
+    enable_rate_limit: bool = True
+
+    def __post_init__(self) -> None:
+        if self.clip_rad <= 0.0 or self.rate_limit_rad <= 0.0:
+            raise ValueError("clip_rad and rate_limit_rad must be > 0")
+        nyquist_hz = self.control_rate_hz / 2.0
+        if not 0.0 < self.filter_cutoff_hz < nyquist_hz:
+            raise ValueError(
+                f"filter_cutoff_hz must be in (0, control_rate_hz / 2) = (0, {nyquist_hz}), "
+                f"got {self.filter_cutoff_hz}"
+            )
+        if self.filter_order < 1:
+            raise ValueError(f"filter_order must be >= 1, got {self.filter_order}")
+
+
+def butterworth_coefficients(config: ActionConfig) -> tuple[NDArray, NDArray]:
+    """Digital Butterworth low-pass (b, a), a[0] = 1, designed by scipy.signal.butter.
+
+    For the defaults (1st order, 4 Hz at 40 Hz): b = [0.2452, 0.2452], a = [1, -0.5095].
+    """
+    b, a = scipy.signal.butter(
+        config.filter_order, config.filter_cutoff_hz, btype="low", fs=config.control_rate_hz
+    )
+    return np.asarray(b, dtype=np.float64), np.asarray(a, dtype=np.float64)
+
+
+def rate_limit(q_target: ArrayLike, current_q: ArrayLike, limit_rad: float) -> NDArray:
+    """Clip ``q_target`` to ``current_q +- limit_rad`` (rad), elementwise."""
+    q = np.asarray(current_q, dtype=np.float64)
+    return np.clip(q_target, q - limit_rad, q + limit_rad)
+
+
+class ActionPipeline:
+    """Stateful clip -> offset -> low-pass -> rate-limit chain for one or a batch of robots.
+
+    The filter runs per joint as a transposed direct-form II recursion in numpy (the form
+    scipy.signal.lfilter uses), with coefficients designed once by scipy.signal.butter, so
+    a call costs a few small numpy operations. State shape follows ``current_q`` given to
+    :meth:`reset`: (12,) for one robot, (n, 12) for a batch.
+
+    Non-finite actions are sanitised before clipping: +-inf becomes +-clip_rad, and a NaN
+    entry holds that joint's previous output target (its filter state is left untouched, as if
+    the step were skipped for that joint); the held target is still rate limited. Finite but
+    huge values are ordinary out-of-range actions and are clipped. ``last_num_sanitised``
+    counts the non-finite entries of the last call.
+    """
+
+    def __init__(self, config: ActionConfig = ActionConfig(), num_joints: int = NUM_JOINTS):
+        if len(config.offset_pose_rad) != num_joints:
+            raise ValueError(
+                f"offset_pose_rad has {len(config.offset_pose_rad)} entries, "
+                f"num_joints is {num_joints}"
+            )
+        self.config = config
+        self.num_joints = num_joints
+        self.offset_pose_rad = np.asarray(config.offset_pose_rad, dtype=np.float64)
+        self.b, self.a = butterworth_coefficients(config)
+        self._zi_unit = scipy.signal.lfilter_zi(self.b, self.a)  # steady state for input 1
+        self._state: NDArray | None = None  # (order, *batch, num_joints)
+        self._prev_target: NDArray | None = None
+        self.last_num_sanitised = 0
+
+    def reset(self, current_q: ArrayLike) -> None:
+        """Start the filter in steady state at the measured joint angles ``current_q`` (rad).
+
+        The initial filter state is lfilter_zi(b, a) scaled by current_q, so a constant input
+        equal to current_q passes through unchanged; the previous target becomes current_q.
+        """
+        q = np.array(current_q, dtype=np.float64)
+        if q.shape[-1] != self.num_joints:
+            raise ValueError(f"current_q must end in {self.num_joints} joints, got {q.shape}")
+        self._state = self._zi_unit.reshape((-1,) + (1,) * q.ndim) * q
+        self._prev_target = q
+        self.last_num_sanitised = 0
+
+    def _filter(self, x: NDArray, hold: NDArray) -> NDArray:
+        """One transposed direct-form II step per joint; ``hold`` joints keep their state."""
+        state = self._state
+        y = self.b[0] * x + state[0]
+        new_state = np.empty_like(state)
+        order = len(self.a) - 1
+        for i in range(order):
+            carry = state[i + 1] if i + 1 < order else 0.0
+            new_state[i] = self.b[i + 1] * x - self.a[i + 1] * y + carry
+        self._state = np.where(hold, state, new_state)
+        return y
+
+    def __call__(self, action: ArrayLike, current_q: ArrayLike) -> NDArray:
+        """Map a policy action (rad, shape of the reset state) to PD joint targets (rad).
+
+        ``current_q`` is the measured joint angle (rad) used by the rate limit.
+        """
+        if self._state is None:
+            raise RuntimeError("ActionPipeline.reset(current_q) must be called first")
+        cfg = self.config
+        act = np.asarray(action, dtype=np.float64)
+        if act.shape != self._prev_target.shape:
+            raise ValueError(f"action shape {act.shape} != state shape {self._prev_target.shape}")
+        is_nan = np.isnan(act)
+        self.last_num_sanitised = int(np.count_nonzero(~np.isfinite(act)))
+        clipped = np.clip(np.where(is_nan, 0.0, act), -cfg.clip_rad, cfg.clip_rad)
+        command = clipped + self.offset_pose_rad
+        if cfg.enable_filter:
+            command = self._filter(command, is_nan)
+        target = np.where(is_nan, self._prev_target, command)
+        if cfg.enable_rate_limit:
+            target = rate_limit(target, current_q, cfg.rate_limit_rad)
+        self._prev_target = target
+        return target

@@ -1,0 +1,232 @@
+"""Task-level commands (gait frequency, speed, gait) and the per-step target displacement.
+
+The paper (Sec. "Training Curriculum") samples the gait frequency from U(1.5, 2.5) Hz and the
+reference speed from U(0.4, 0.8) m/s once per episode; its gait-transition experiments
+schedule 3.0 Hz / 0.8 m/s on flat ground, linearly reduced to 2.0 Hz / 0.4 m/s at obstacles.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+VALID_GAITS: tuple[str, ...] = ("trot", "walk", "pace", "bound", "pronk")
+# Above 5 Hz a cycle spans fewer than 8 control steps at 40 Hz (4 per stance at duty 0.5),
+# too coarse for the contact reference; it is also beyond the paper's tested 1.5-3.0 Hz.
+MAX_FREQUENCY_HZ = 5.0
+# Well above the paper's tested 0.4-1.0 m/s, about the A1's maximum trotting speed.
+MAX_SPEED_MPS = 1.5
+# Lateral target component bound, as a fraction of the forward component (authors' code).
+LATERAL_FRACTION = 0.5
+
+
+@dataclass(frozen=True)
+class Command:
+    """One task-level command.
+
+    Attributes:
+        frequency_hz: gait frequency 1/T of the CPG, finite, in (0, MAX_FREQUENCY_HZ].
+        speed_mps: reference forward speed along world +x, finite, in [0, MAX_SPEED_MPS].
+        lateral_target_m: world y of the line the robot is steered back to.
+        gait: CPG phase-offset pattern, one of VALID_GAITS.
+        duty_factor: stance fraction of the cycle, in (0, 1).
+    """
+
+    frequency_hz: float = 2.0
+    speed_mps: float = 0.6
+    lateral_target_m: float = 0.0
+    gait: str = "trot"
+    duty_factor: float = 0.5
+
+    def __post_init__(self) -> None:
+        f = self.frequency_hz
+        if not (math.isfinite(f) and 0.0 < f <= MAX_FREQUENCY_HZ):
+            raise ValueError(f"frequency_hz must be finite in (0, {MAX_FREQUENCY_HZ}], got {f}")
+        v = self.speed_mps
+        if not (math.isfinite(v) and 0.0 <= v <= MAX_SPEED_MPS):
+            raise ValueError(f"speed_mps must be finite in [0, {MAX_SPEED_MPS}], got {v}")
+        if not math.isfinite(self.lateral_target_m):
+            raise ValueError(f"lateral_target_m must be finite, got {self.lateral_target_m}")
+        if self.gait not in VALID_GAITS:
+            raise ValueError(f"gait must be one of {VALID_GAITS}, got {self.gait!r}")
+        d = self.duty_factor
+        if not (math.isfinite(d) and 0.0 < d < 1.0):
+            raise ValueError(f"duty_factor must be finite in (0, 1), got {d}")
+
+
+class CommandSource(Protocol):
+    """Common interface: ``reset(rng)`` once per episode, then ``source(time_s, base_xy)``."""
+
+    def reset(self, rng: np.random.Generator) -> None: ...
+
+    def __call__(self, time_s: float, base_xy: ArrayLike) -> Command: ...
+
+
+class ConstantCommand:
+    """The same command at every step and in every episode."""
+
+    def __init__(self, command: Command = Command()):
+        self.command = command
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Nothing to sample."""
+
+    def __call__(self, time_s: float, base_xy: ArrayLike) -> Command:
+        return self.command
+
+
+def _check_range(name: str, value_range: tuple[float, float]) -> None:
+    low, high = value_range
+    if not low <= high:
+        raise ValueError(f"{name} must be (low, high) with low <= high, got {value_range}")
+
+
+class SampledCommand:
+    """Command sampled uniformly per episode at :meth:`reset`, then held (paper's training).
+
+    Each range is (low, high) and inclusive; a degenerate range fixes the value. The range
+    bounds are validated through :class:`Command`.
+    """
+
+    def __init__(
+        self,
+        frequency_range_hz: tuple[float, float] = (1.5, 2.5),
+        speed_range_mps: tuple[float, float] = (0.4, 0.8),
+        duty_factor_range: tuple[float, float] = (0.5, 0.5),
+        lateral_target_m: float = 0.0,
+        gait: str = "trot",
+    ):
+        ranges = {
+            "frequency_range_hz": frequency_range_hz,
+            "speed_range_mps": speed_range_mps,
+            "duty_factor_range": duty_factor_range,
+        }
+        for name, value_range in ranges.items():
+            _check_range(name, value_range)
+        for i in range(2):  # both range ends must be valid commands
+            Command(
+                frequency_hz=frequency_range_hz[i],
+                speed_mps=speed_range_mps[i],
+                lateral_target_m=lateral_target_m,
+                gait=gait,
+                duty_factor=duty_factor_range[i],
+            )
+        self.frequency_range_hz = frequency_range_hz
+        self.speed_range_mps = speed_range_mps
+        self.duty_factor_range = duty_factor_range
+        self.lateral_target_m = lateral_target_m
+        self.gait = gait
+        self.command: Command | None = None
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Draw this episode's frequency, speed and duty factor."""
+        self.command = Command(
+            frequency_hz=float(rng.uniform(*self.frequency_range_hz)),
+            speed_mps=float(rng.uniform(*self.speed_range_mps)),
+            lateral_target_m=self.lateral_target_m,
+            gait=self.gait,
+            duty_factor=float(rng.uniform(*self.duty_factor_range)),
+        )
+
+    def __call__(self, time_s: float, base_xy: ArrayLike) -> Command:
+        if self.command is None:
+            raise RuntimeError("SampledCommand.reset(rng) must be called first")
+        return self.command
+
+
+class ScheduledCommand:
+    """Deterministic command from ``fn(time_s, base_xy)`` (e.g. an obstacle schedule)."""
+
+    def __init__(self, fn: Callable[[float, ArrayLike], Command]):
+        self.fn = fn
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Nothing to sample: the schedule is deterministic."""
+
+    def __call__(self, time_s: float, base_xy: ArrayLike) -> Command:
+        return self.fn(time_s, base_xy)
+
+
+def _blend(fast: Command, slow: Command, s: float) -> Command:
+    """Linear interpolation from ``fast`` (s = 0) to ``slow`` (s = 1); gait switches at 0.5."""
+
+    def lerp(name: str) -> float:
+        return getattr(fast, name) + s * (getattr(slow, name) - getattr(fast, name))
+
+    return Command(
+        frequency_hz=lerp("frequency_hz"),
+        speed_mps=lerp("speed_mps"),
+        lateral_target_m=lerp("lateral_target_m"),
+        gait=slow.gait if s >= 0.5 else fast.gait,
+        duty_factor=lerp("duty_factor"),
+    )
+
+
+def obstacle_slowdown_schedule(
+    obstacle_x_intervals: Sequence[tuple[float, float]],
+    fast: Command = Command(3.0, 0.8),
+    slow: Command = Command(2.0, 0.4),
+    ramp_m: float = 0.5,
+) -> Callable[[float, ArrayLike], Command]:
+    """Paper's gait-transition schedule as a function of base x (m), for ScheduledCommand.
+
+    ``fast`` on flat ground; over the ``ramp_m`` before an obstacle interval [x_start, x_end]
+    every numeric field is reduced linearly to ``slow``; ``slow`` over the interval; then
+    ramped back to ``fast`` over ``ramp_m`` after it. Overlapping ramps take the slower
+    (larger) blend. ``ramp_m = 0`` gives step changes. Time is ignored.
+    """
+    intervals = np.asarray(obstacle_x_intervals, dtype=np.float64).reshape(-1, 2)
+    if not np.all(np.isfinite(intervals)) or np.any(intervals[:, 0] > intervals[:, 1]):
+        raise ValueError(f"intervals must be finite (x_start <= x_end), got {intervals.tolist()}")
+    if not ramp_m >= 0.0:
+        raise ValueError(f"ramp_m must be >= 0, got {ramp_m}")
+
+    def schedule(time_s: float, base_xy: ArrayLike) -> Command:
+        x = float(np.asarray(base_xy, dtype=np.float64)[0])
+        gap_m = np.maximum(np.maximum(intervals[:, 0] - x, x - intervals[:, 1]), 0.0)
+        if ramp_m > 0.0:
+            blend = np.clip(1.0 - gap_m / ramp_m, 0.0, 1.0)
+        else:
+            blend = (gap_m == 0.0).astype(np.float64)
+        return _blend(fast, slow, float(np.max(blend, initial=0.0)))
+
+    return schedule
+
+
+def target_displacement_world(
+    base_xy: ArrayLike, command: Command, control_dt_s: float
+) -> NDArray[np.float64]:
+    """Target base displacement over one control step (m), world frame, shape (..., 2).
+
+    Per-step units throughout (authors' code): dx = speed * dt along world +x and
+    dy = clip(lateral_target - y_base, -LATERAL_FRACTION * dx, +LATERAL_FRACTION * dx), i.e.
+    the whole lateral offset is asked for in one step, bounded by half the forward step
+    (the reference's "dy = -y_base, clipped to +-speed/2" with speed in m per step). The
+    target direction thus turns by at most atan(0.5) = 26.6 deg towards the line
+    y = lateral_target. ``base_xy`` is (..., 2) in m.
+    """
+    xy = np.asarray(base_xy, dtype=np.float64)
+    dx = command.speed_mps * control_dt_s
+    bound = LATERAL_FRACTION * dx
+    dy = np.clip(command.lateral_target_m - xy[..., 1], -bound, bound)
+    return np.stack([np.broadcast_to(dx, dy.shape), dy], axis=-1)
+
+
+def target_displacement(
+    base_xy: ArrayLike, yaw_rad: ArrayLike, command: Command, control_dt_s: float
+) -> NDArray[np.float64]:
+    """Target displacement per control step (m) in the local yaw frame, shape (..., 2).
+
+    The world-frame vector of :func:`target_displacement_world` rotated by -yaw_rad (the
+    policy's observation slice 74:76).
+    """
+    world = target_displacement_world(base_xy, command, control_dt_s)
+    yaw = np.asarray(yaw_rad, dtype=np.float64)
+    c, s = np.cos(yaw), np.sin(yaw)
+    dx, dy = world[..., 0], world[..., 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)

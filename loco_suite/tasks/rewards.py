@@ -1,0 +1,201 @@
+"""Reward terms of the perceptive-locomotion task (paper Sec. "Reward Design", Eq. reward).
+
+The total reward is ``r_t = (w_v r_v + w_s r_s + w_f r_f + w_e r_e) * dt_control``: the paper's
+weighted sum (Eq. reward), multiplied by the control period as the authors' code does.
+
+Every function is pure and accepts leading batch dimensions; the last axis holds the
+per-sample vector (xy components, four feet or twelve joints).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+StabilityMode = Literal["norm", "signed_sum"]
+STABILITY_MODES: tuple[str, ...] = ("norm", "signed_sum")
+NUM_LEGS = 4
+# Below this target-displacement norm (m, or m/s if velocities are passed) the target direction
+# is undefined and the velocity reward is 0.
+MIN_TARGET_NORM = 1e-9
+
+Value = float | NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward weights and shape parameters; defaults are the paper's training values.
+
+    Attributes:
+        w_velocity: weight w_v of the velocity-tracking term.
+        w_stability: weight w_s of the orientation ("shake") penalty.
+        w_contact: weight w_f of the contact-imitation term.
+        w_energy: weight w_e of the mechanical-power penalty.
+        c_alpha: width of the under-speed Gaussian, exp(-c_alpha d^2) (paper: 16 = 4^2).
+        c_beta: width of the over-speed bump, exp(1 - 1/(1 - c_beta d^2)) (paper: 25 = 5^2).
+        overshoot_band: relative overshoot beyond which r_v = 0. The paper writes the bound
+            as 1/c_beta (0.04), but the bump only reaches zero at 1/sqrt(c_beta) = 0.2, which is
+            the authors' code value; using 0.2 keeps r_v continuous. Must be <= 1/sqrt(c_beta).
+        stability_mode: "norm" (default) is the paper's r_s = -||(R20, R21)||, i.e. minus the
+            sine of the body's tilt. "signed_sum" is the authors' code, -|R20 + R21|, in which a
+            tilt with R20 = -R21 (a combined roll and pitch) goes unpunished. The paper's form is
+            the default because it penalises every tilt direction equally.
+        control_dt_s: control period (s) multiplying every weighted term (40 Hz policy).
+    """
+
+    w_velocity: float = 1.0
+    w_stability: float = 1.5
+    w_contact: float = 2.0
+    w_energy: float = 1e-4
+    c_alpha: float = 16.0
+    c_beta: float = 25.0
+    overshoot_band: float = 0.2
+    stability_mode: StabilityMode = "norm"
+    control_dt_s: float = 0.025
+
+    def __post_init__(self) -> None:
+        if self.stability_mode not in STABILITY_MODES:
+            raise ValueError(
+                f"stability_mode must be one of {STABILITY_MODES}, got {self.stability_mode!r}"
+            )
+        if self.c_alpha <= 0.0 or self.c_beta <= 0.0:
+            raise ValueError("c_alpha and c_beta must be > 0")
+        bump_zero = 1.0 / np.sqrt(self.c_beta)
+        if not 0.0 <= self.overshoot_band <= bump_zero:
+            raise ValueError(
+                f"overshoot_band must be in [0, 1/sqrt(c_beta)] = [0, {bump_zero:g}], "
+                f"got {self.overshoot_band}"
+            )
+        if self.control_dt_s <= 0.0:
+            raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
+
+
+DEFAULT_REWARD_CONFIG = RewardConfig()
+
+
+def _as_value(x: NDArray[np.float64]) -> Value:
+    """Return a Python float for 0-d results and the array otherwise."""
+    return float(x) if x.ndim == 0 else x
+
+
+def velocity_reward(
+    displacement_xy: ArrayLike,
+    target_xy: ArrayLike,
+    config: RewardConfig = DEFAULT_REWARD_CONFIG,
+) -> Value:
+    """Velocity-tracking reward r_v (paper Eq. for r^t_v; code variant of d_tgt).
+
+    With t the target and d the measured base displacement over the control step (both (..., 2)
+    in the same frame; velocities work equally since only ratios enter):
+    proj = d.t/|t| and diff = (proj - |t|)/|t|, the relative speed error along the target.
+    The paper's d_tgt = t.d/|t|^2 is proj/|t|; the "- 1" offset (the authors' code) centres the
+    reward at exact tracking.
+
+    r_v = exp(-c_alpha diff^2) if diff < 0; exp(1 - 1/(1 - c_beta diff^2)) if
+    0 <= diff < overshoot_band; 0 otherwise. r_v = 1 at diff = 0. Where |t| < MIN_TARGET_NORM
+    (a zero command) the direction is undefined and r_v = 0; NaN is never produced for finite
+    inputs.
+    """
+    d = np.asarray(displacement_xy, dtype=np.float64)
+    t = np.asarray(target_xy, dtype=np.float64)
+    t_norm = np.linalg.norm(t, axis=-1)
+    valid = t_norm >= MIN_TARGET_NORM
+    safe_norm = np.where(valid, t_norm, 1.0)
+    proj = np.sum(d * t, axis=-1) / safe_norm
+    diff = (proj - t_norm) / safe_norm
+
+    under = diff < 0.0
+    over = (diff >= 0.0) & (diff < config.overshoot_band)
+    gauss = np.exp(-config.c_alpha * np.square(np.where(under, diff, 0.0)))
+    # 1 - c_beta diff^2 > 0 inside the band because overshoot_band <= 1/sqrt(c_beta).
+    denom = 1.0 - config.c_beta * np.square(np.where(over, diff, 0.0))
+    bump = np.exp(1.0 - 1.0 / denom)
+    reward = np.where(under, gauss, np.where(over, bump, 0.0))
+    return _as_value(np.where(valid, reward, 0.0))
+
+
+def tilt_components(rotation: ArrayLike) -> NDArray[np.float64]:
+    """Return (R20, R21) of a body-to-world rotation matrix (..., 3, 3).
+
+    Row 2 of R is the world up axis expressed in the body frame, so (R20, R21) are its body-x
+    and body-y components (equivalently, the world-z components of the body's x and y axes);
+    both vanish when the trunk is level. MuJoCo's ``data.xmat[body].reshape(3, 3)`` is R.
+    """
+    return np.asarray(rotation, dtype=np.float64)[..., 2, :2]
+
+
+def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm") -> Value:
+    """Orientation penalty r_s (paper Eq. for r^t_s), <= 0.
+
+    ``up_xy`` (..., 2) holds (R20, R21), see :func:`tilt_components`. The paper's selection
+    matrix is read as picking row 2, columns 0 and 1 of R (as the authors' code does);
+    ||(R20, R21)|| = sin(tilt) is also the norm of the body z axis's world x, y components.
+
+    mode "norm": -||(R20, R21)|| (paper). mode "signed_sum": -|R20 + R21| (authors' code).
+    """
+    u = np.asarray(up_xy, dtype=np.float64)
+    if mode == "norm":
+        return _as_value(-np.linalg.norm(u, axis=-1))
+    if mode == "signed_sum":
+        return _as_value(-np.abs(u[..., 0] + u[..., 1]))
+    raise ValueError(f"mode must be one of {STABILITY_MODES}, got {mode!r}")
+
+
+def contact_reward(ground_fraction: ArrayLike, ref_contacts: ArrayLike) -> Value:
+    """Contact-imitation reward r_f = sum_i g_i f_ref_i / 4 (paper Eq. for r^t_f, code variant).
+
+    ``ground_fraction`` (..., 4) is the fraction of the control step's physics substeps each
+    foot touched the ground, in [0, 1] (the code's (dt - air_time)/dt); ``ref_contacts`` (..., 4)
+    is the CPG reference, +1 stance / -1 swing. The paper writes f_ref . f / 4 with f in
+    {-1, 1}; with the code's fraction a foot in the air scores 0, a foot on the ground scores
+    +1/4 in reference stance and -1/4 in reference swing. Range [-1, 1].
+    """
+    g = np.asarray(ground_fraction, dtype=np.float64)
+    f = np.asarray(ref_contacts, dtype=np.float64)
+    if g.shape[-1] != NUM_LEGS or f.shape[-1] != NUM_LEGS:
+        raise ValueError(f"last axis must hold {NUM_LEGS} feet, got {g.shape} and {f.shape}")
+    return _as_value(np.sum(g * f, axis=-1) / NUM_LEGS)
+
+
+def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
+    """Energy penalty r_e = -|tau . qdot| (paper Eq. for r^t_e), in W, <= 0.
+
+    ``torque`` (..., 12) in N m and ``joint_vel`` (..., 12) in rad/s: minus the absolute
+    net mechanical power of the joints.
+    """
+    tau = np.asarray(torque, dtype=np.float64)
+    qdot = np.asarray(joint_vel, dtype=np.float64)
+    return _as_value(-np.abs(np.sum(tau * qdot, axis=-1)))
+
+
+def reward_terms(
+    displacement_xy: ArrayLike,
+    target_xy: ArrayLike,
+    up_xy: ArrayLike,
+    ground_fraction: ArrayLike,
+    ref_contacts: ArrayLike,
+    torque: ArrayLike,
+    joint_vel: ArrayLike,
+    config: RewardConfig = DEFAULT_REWARD_CONFIG,
+) -> dict[str, Value]:
+    """Weighted reward terms of paper Eq. reward, each already multiplied by weight * dt.
+
+    Returns {"velocity", "stability", "contact", "energy"}; values are floats for unbatched
+    inputs and arrays of the batch shape otherwise. See the per-term functions for inputs.
+    """
+    scale = config.control_dt_s
+    raw = {
+        "velocity": (config.w_velocity, velocity_reward(displacement_xy, target_xy, config)),
+        "stability": (config.w_stability, stability_reward(up_xy, config.stability_mode)),
+        "contact": (config.w_contact, contact_reward(ground_fraction, ref_contacts)),
+        "energy": (config.w_energy, energy_reward(torque, joint_vel)),
+    }
+    return {name: weight * value * scale for name, (weight, value) in raw.items()}
+
+
+def total(terms: dict[str, Value]) -> Value:
+    """Sum of the weighted terms returned by :func:`reward_terms` (the scalar reward r_t)."""
+    return sum(terms.values(), 0.0)

@@ -1,0 +1,203 @@
+"""The Unitree A1 as a dm_control composer walker.
+
+The MJCF (``assets/a1.xml``) is written from the maker's published masses, inertias, link
+offsets and joint ranges. PD control is the paper's: position actuators with Kp = 100 and
+Kd = (1, 2, 2) for (hip, thigh, calf) through the actuator's ``kv``, evaluated by MuJoCo
+inside every physics step, torques clipped at 33.5 N m.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+from dm_control import composer, mjcf
+from dm_control.composer.observation import observable
+from dm_control.locomotion.walkers import base
+
+from loco_suite.walkers.heightmap import HeightmapScanner, RayGridConfig
+
+_XML_PATH = os.path.join(os.path.dirname(os.path.dirname(__file__)), "assets", "a1.xml")
+
+LEG_NAMES = ("FR", "FL", "RR", "RL")
+JOINT_KINDS = ("hip", "thigh", "calf")
+STAND_POSE_RAD = np.tile([0.0, 0.9, -1.8], 4)
+"""Nominal stand (paper code's reset pose): trunk at about 0.27 m, feet on the ground."""
+ACTION_OFFSET_POSE_RAD = np.tile([0.0, 0.67, -1.25], 4)
+"""Pose that policy actions are added to (paper code)."""
+RESET_HEIGHT_M = 0.32
+TORQUE_LIMIT_NM = 33.5
+FOOT_CONTACT_FORCE_N = 1e-6
+"""A foot counts as in stance when its touch sensor reads more than this normal force."""
+
+
+class A1(base.Walker):
+    """Unitree A1 with the paper's 12 x 16 ray heightmap."""
+
+    def _build(self, name: str = "a1", ray_grid: RayGridConfig = RayGridConfig()) -> None:
+        self._mjcf_root = mjcf.from_path(_XML_PATH)
+        if name:
+            self._mjcf_root.model = name
+        self._trunk = self._mjcf_root.find("body", "trunk")
+        self._joints = tuple(
+            self._mjcf_root.find("joint", f"{leg}_{kind}_joint")
+            for leg in LEG_NAMES
+            for kind in JOINT_KINDS
+        )
+        self._actuators = tuple(self._mjcf_root.find_all("actuator"))
+        self._foot_geoms = tuple(self._mjcf_root.find("geom", f"{leg}_foot") for leg in LEG_NAMES)
+        self._foot_touch = tuple(
+            self._mjcf_root.find("sensor", f"{leg}_foot_touch") for leg in LEG_NAMES
+        )
+        self._imu_site = self._mjcf_root.find("site", "imu")
+        self._head_site = self._mjcf_root.find("site", "head")
+        self.scanner = HeightmapScanner(ray_grid)
+        self._scan_time = None
+        self._scan = None
+
+    def _build_observables(self) -> A1Observables:
+        return A1Observables(self)
+
+    @property
+    def mjcf_model(self) -> mjcf.RootElement:
+        return self._mjcf_root
+
+    @property
+    def root_body(self) -> mjcf.Element:
+        return self._trunk
+
+    @property
+    def observable_joints(self) -> tuple[mjcf.Element, ...]:
+        return self._joints
+
+    @property
+    def joints(self) -> tuple[mjcf.Element, ...]:
+        """The 12 leg joints, order FR, FL, RR, RL x (hip, thigh, calf)."""
+        return self._joints
+
+    @property
+    def actuators(self) -> tuple[mjcf.Element, ...]:
+        return self._actuators
+
+    @property
+    def foot_geoms(self) -> tuple[mjcf.Element, ...]:
+        return self._foot_geoms
+
+    @property
+    def foot_touch_sensors(self) -> tuple[mjcf.Element, ...]:
+        return self._foot_touch
+
+    @property
+    def head_site(self) -> mjcf.Element:
+        return self._head_site
+
+    def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
+        self._scan_time = None
+
+    def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
+        self._scan_time = None
+
+    # --- state read-outs used by observables, rewards and metrics -------------------------
+
+    def base_position(self, physics: mjcf.Physics) -> np.ndarray:
+        return physics.bind(self._trunk).xpos.copy()
+
+    def base_rotation(self, physics: mjcf.Physics) -> np.ndarray:
+        """Body-to-world rotation matrix (3, 3) of the trunk."""
+        return physics.bind(self._trunk).xmat.reshape(3, 3).copy()
+
+    def base_roll_pitch_yaw(self, physics: mjcf.Physics) -> np.ndarray:
+        """Intrinsic z-y-x Euler angles (roll, pitch, yaw) of the trunk, rad."""
+        return roll_pitch_yaw(physics.bind(self._trunk).xmat.reshape(3, 3))
+
+    def base_angular_velocity(self, physics: mjcf.Physics) -> np.ndarray:
+        """Angular velocity of the trunk in its own frame (an IMU gyro), rad/s."""
+        return self._body_velocity(physics, local=True)[:3]
+
+    def _body_velocity(self, physics: mjcf.Physics, local: bool) -> np.ndarray:
+        """6D velocity (angular, linear) of the trunk, in its frame or the world frame."""
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(
+            physics.model.ptr, physics.data.ptr, mujoco.mjtObj.mjOBJ_BODY,
+            physics.bind(self._trunk).element_id, vel, int(local),
+        )
+        return vel
+
+    def base_linear_velocity_yaw_frame(self, physics: mjcf.Physics) -> np.ndarray:
+        """(vx, vy) in the yaw-aligned frame and vz in the world frame, m/s (paper code)."""
+        vel = self._body_velocity(physics, local=False)
+        yaw = self.base_roll_pitch_yaw(physics)[2]
+        cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
+        vx, vy, vz = vel[3:]
+        return np.array([cos_yaw * vx + sin_yaw * vy, -sin_yaw * vx + cos_yaw * vy, vz])
+
+    def foot_contacts(self, physics: mjcf.Physics) -> np.ndarray:
+        """Measured contacts (4,), +1 stance, -1 swing, from the foot touch sensors."""
+        force = physics.bind(self._foot_touch).sensordata
+        return np.where(force > FOOT_CONTACT_FORCE_N, 1.0, -1.0)
+
+    def heightmap_scan(self, physics: mjcf.Physics) -> tuple[np.ndarray, np.ndarray]:
+        """(heights_m (192,), hit_points (192, 3)), cast at most once per control step."""
+        if self._scan_time != physics.data.time or self._scan is None:
+            rpy = self.base_roll_pitch_yaw(physics)
+            self._scan = self.scanner.scan(
+                physics.model.ptr, physics.data.ptr, physics.bind(self._trunk).xpos, rpy[2]
+            )
+            self._scan_time = physics.data.time
+        return self._scan
+
+
+def roll_pitch_yaw(rotation: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of a body-to-world rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    roll = np.arctan2(rotation[2, 1], rotation[2, 2])
+    pitch = np.arcsin(np.clip(-rotation[2, 0], -1.0, 1.0))
+    yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+class A1Observables(base.WalkerObservables):
+    """Proprioception, IMU, foot contacts and the heightmap of the A1."""
+
+    _entity: A1
+
+    @composer.observable
+    def joints_pos(self):
+        return observable.MJCFFeature("qpos", self._entity.joints)
+
+    @composer.observable
+    def joints_vel(self):
+        return observable.MJCFFeature("qvel", self._entity.joints)
+
+    @composer.observable
+    def base_roll_pitch(self):
+        return observable.Generic(lambda physics: self._entity.base_roll_pitch_yaw(physics)[:2])
+
+    @composer.observable
+    def base_angular_velocity(self):
+        return observable.Generic(self._entity.base_angular_velocity)
+
+    @composer.observable
+    def base_linear_velocity(self):
+        return observable.Generic(self._entity.base_linear_velocity_yaw_frame)
+
+    @composer.observable
+    def foot_contacts(self):
+        return observable.Generic(self._entity.foot_contacts)
+
+    @composer.observable
+    def heightmap(self):
+        return observable.Generic(lambda physics: self._entity.heightmap_scan(physics)[0])
+
+    @property
+    def proprioception(self):
+        return [self.joints_pos, self.joints_vel, self.base_roll_pitch,
+                self.base_angular_velocity, self.base_linear_velocity]
+
+    @property
+    def kinematic_sensors(self):
+        return []
+
+    @property
+    def dynamic_sensors(self):
+        return []

@@ -1,0 +1,100 @@
+"""The A1 model: mass, joints, PD control, standing."""
+
+import mujoco
+import numpy as np
+import pytest
+from dm_control import mjcf
+
+from loco_suite.arenas import Flat
+from loco_suite.walkers import A1, LEG_NAMES, STAND_POSE_RAD
+from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
+
+JOINT_TABLE = {
+    "hip": ((1, 0, 0), (-0.80285, 0.80285)),
+    "thigh": ((0, 1, 0), (-1.0472, 4.18879)),
+    "calf": ((0, 1, 0), (-2.69653, -0.9163)),
+}
+
+
+def make_physics(fixed_base: bool = False, base_height_m: float = 0.32):
+    arena, walker = Flat(), A1()
+    if fixed_base:
+        arena.attach(walker).pos = (0, 0, 1.0)
+    else:
+        arena.add_free_entity(walker)
+    physics = mjcf.Physics.from_mjcf_model(arena.mjcf_model)
+    if not fixed_base:
+        walker.set_pose(physics, position=(0, 0, base_height_m), quaternion=(1, 0, 0, 0))
+    physics.bind(walker.joints).qpos = STAND_POSE_RAD
+    physics.bind(walker.actuators).ctrl = STAND_POSE_RAD
+    return physics, walker
+
+
+def test_total_mass():
+    physics, _ = make_physics()
+    assert physics.model.body_mass.sum() == pytest.approx(12.45, abs=0.05)
+
+
+def test_joint_axes_and_ranges():
+    physics, walker = make_physics()
+    assert len(walker.joints) == 12
+    for joint in walker.joints:
+        kind = joint.name.split("_")[1]
+        axis, limits = JOINT_TABLE[kind]
+        bound = physics.bind(joint)
+        np.testing.assert_allclose(bound.axis, axis)
+        np.testing.assert_allclose(bound.range, limits)
+    names = [j.name for j in walker.joints]
+    assert names[::3] == [f"{leg}_hip_joint" for leg in LEG_NAMES]
+
+
+def test_feet_and_trunk_names():
+    physics, walker = make_physics()
+    assert [g.name for g in walker.foot_geoms] == [f"{leg}_foot" for leg in LEG_NAMES]
+    assert walker.root_body.name == "trunk"
+    np.testing.assert_allclose(physics.bind(walker.foot_geoms).size[:, 0], 0.02)
+
+
+def test_torque_never_exceeds_limit():
+    physics, walker = make_physics()
+    rng = np.random.default_rng(0)
+    model, data = physics.model.ptr, physics.data.ptr
+    peak = 0.0
+    for _ in range(100):
+        physics.bind(walker.actuators).ctrl = rng.uniform(-3, 3, 12)
+        for _ in range(10):
+            mujoco.mj_step(model, data)
+            peak = max(peak, np.abs(data.actuator_force).max())
+    assert peak <= TORQUE_LIMIT_NM + 1e-9
+    assert peak == pytest.approx(TORQUE_LIMIT_NM)  # the limit is actually reached
+
+
+def test_pd_gains_are_the_papers():
+    physics, walker = make_physics()
+    gains = physics.bind(walker.actuators)
+    np.testing.assert_allclose(gains.gainprm[:, 0], 100.0)
+    np.testing.assert_allclose(gains.biasprm[:, 1], -100.0)
+    np.testing.assert_allclose(-gains.biasprm[:, 2], np.tile([1.0, 2.0, 2.0], 4))
+
+
+def test_standing_from_drop():
+    physics, walker = make_physics(base_height_m=0.32)
+    mujoco.mj_step(physics.model.ptr, physics.data.ptr, 2000)
+    trunk = physics.bind(walker.root_body)
+    assert trunk.xpos[2] == pytest.approx(0.27, abs=0.02)
+    tilt_deg = np.degrees(np.arccos(trunk.xmat[8]))
+    assert tilt_deg < 2.0
+    assert np.abs(physics.bind(walker.joints).qvel).max() < 0.01
+
+
+def test_joint_step_reaches_90_percent_within_100ms():
+    physics, walker = make_physics(fixed_base=True)
+    model, data = physics.model.ptr, physics.data.ptr
+    mujoco.mj_step(model, data, 500)  # settle
+    thigh = walker.joints[1]
+    start = float(physics.bind(thigh).qpos[0])
+    ctrl = STAND_POSE_RAD.copy()
+    ctrl[1] = start + 0.3
+    physics.bind(walker.actuators).ctrl = ctrl
+    mujoco.mj_step(model, data, 100)
+    assert physics.bind(thigh).qpos[0] - start >= 0.9 * 0.3

@@ -1,0 +1,61 @@
+"""`load()`, the registry, and the flat_stand environment."""
+
+import sys
+
+import numpy as np
+import pytest
+
+import loco_suite
+
+
+def test_import_does_not_pull_torch():
+    assert "torch" not in sys.modules or "agents" in " ".join(sys.modules)
+
+
+def test_all_tasks_lists_flat_stand():
+    assert ("a1", "flat_stand") in loco_suite.ALL_TASKS
+
+
+def test_unknown_names_raise_naming_the_choices():
+    with pytest.raises(ValueError, match="flat_stand"):
+        loco_suite.load("a1", "nope")
+    with pytest.raises(ValueError, match="a1"):
+        loco_suite.load("spot", "flat_stand")
+    with pytest.raises(TypeError, match="target_height_m"):
+        loco_suite.load("a1", "flat_stand", not_a_keyword=1)
+
+
+def rollout(env, steps, seed):
+    rng = np.random.default_rng(seed)
+    spec = env.action_spec()
+    timestep = env.reset()
+    observations, rewards = [timestep.observation], []
+    for _ in range(steps):
+        timestep = env.step(rng.uniform(spec.minimum, spec.maximum))
+        observations.append(timestep.observation)
+        rewards.append(timestep.reward)
+        if timestep.last():
+            break
+    return observations, rewards
+
+
+def test_flat_stand_full_episode():
+    env = loco_suite.load("a1", "flat_stand", seed=0)
+    spec = env.action_spec()
+    timestep = env.reset()
+    steps = 0
+    while not timestep.last():
+        timestep = env.step(np.zeros(spec.shape))
+        assert 0.0 <= timestep.reward <= 1.0
+        steps += 1
+    assert steps == 1000
+    assert timestep.reward > 0.9  # standing still at the nominal height
+
+
+def test_same_seed_same_rollout():
+    obs_a, rew_a = rollout(loco_suite.load("a1", "flat_stand", seed=3), 100, seed=1)
+    obs_b, rew_b = rollout(loco_suite.load("a1", "flat_stand", seed=3), 100, seed=1)
+    assert rew_a == rew_b
+    for a, b in zip(obs_a, obs_b, strict=True):
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])

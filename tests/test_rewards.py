@@ -1,0 +1,153 @@
+"""Tests of loco_suite.tasks.rewards against hand-computed values."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from loco_suite.tasks.rewards import (
+    RewardConfig,
+    contact_reward,
+    energy_reward,
+    reward_terms,
+    stability_reward,
+    tilt_components,
+    total,
+    velocity_reward,
+)
+
+TARGET = np.array([0.015, 0.0])
+
+
+def _displacement_for_diff(diff):
+    return TARGET * (1.0 + diff)
+
+
+def test_velocity_reward_exact_tracking_is_one():
+    assert velocity_reward(TARGET, TARGET) == pytest.approx(1.0)
+
+
+def test_velocity_reward_under_speed_gaussian():
+    assert velocity_reward(_displacement_for_diff(-0.25), TARGET) == pytest.approx(math.exp(-1.0))
+
+
+def test_velocity_reward_over_speed_bump():
+    expected = math.exp(1.0 - 1.0 / (1.0 - 0.25))
+    assert velocity_reward(_displacement_for_diff(0.1), TARGET) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("diff", [0.2, 0.25, 1.0])
+def test_velocity_reward_beyond_band_is_zero(diff):
+    assert velocity_reward(_displacement_for_diff(diff), TARGET) == 0.0
+
+
+def test_velocity_reward_ignores_perpendicular_motion_and_rotates():
+    sideways = np.array([0.015, 0.01])
+    assert velocity_reward(sideways, TARGET) == pytest.approx(1.0)
+    yaw = 0.7
+    rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    d = _displacement_for_diff(-0.25)
+    assert velocity_reward(rot @ d, rot @ TARGET) == pytest.approx(math.exp(-1.0))
+
+
+def test_velocity_reward_zero_target_is_zero_not_nan():
+    assert velocity_reward([0.01, 0.0], [0.0, 0.0]) == 0.0
+    batch = velocity_reward(np.ones((3, 2)), np.zeros((3, 2)))
+    np.testing.assert_array_equal(batch, np.zeros(3))
+
+
+def test_velocity_reward_batched():
+    diffs = np.array([-0.25, 0.0, 0.1, 0.25])
+    d = TARGET[None, :] * (1.0 + diffs[:, None])
+    expected = [math.exp(-1.0), 1.0, math.exp(1.0 - 1.0 / 0.75), 0.0]
+    np.testing.assert_allclose(velocity_reward(d, np.broadcast_to(TARGET, d.shape)), expected)
+
+
+@given(
+    st.lists(st.floats(-1e3, 1e3), min_size=2, max_size=2),
+    st.lists(st.floats(-1e3, 1e3), min_size=2, max_size=2),
+)
+def test_velocity_reward_in_unit_interval(d, t):
+    r = velocity_reward(d, t)
+    assert 0.0 <= r <= 1.0
+
+
+def test_config_rejects_band_beyond_bump_zero():
+    with pytest.raises(ValueError, match="overshoot_band"):
+        RewardConfig(overshoot_band=0.3)
+    with pytest.raises(ValueError, match="stability_mode"):
+        RewardConfig(stability_mode="max")
+
+
+def test_stability_modes():
+    up = np.array([0.3, -0.4])
+    assert stability_reward(up, "norm") == pytest.approx(-0.5)
+    assert stability_reward(up, "signed_sum") == pytest.approx(-0.1)
+    np.testing.assert_allclose(stability_reward(np.zeros((5, 2))), np.zeros(5))
+    with pytest.raises(ValueError):
+        stability_reward(up, "max")
+
+
+def test_tilt_components_of_pitched_body():
+    pitch = 0.3
+    c, s = np.cos(pitch), np.sin(pitch)
+    rot_y = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    np.testing.assert_allclose(tilt_components(rot_y), [-s, 0.0])
+    assert stability_reward(tilt_components(rot_y)) == pytest.approx(-s)
+    np.testing.assert_allclose(tilt_components(np.stack([np.eye(3), rot_y])), [[0, 0], [-s, 0]])
+
+
+def test_contact_reward():
+    g = np.array([1.0, 0.0, 0.5, 1.0])
+    ref = np.array([1.0, -1.0, 1.0, -1.0])
+    assert contact_reward(g, ref) == pytest.approx((1.0 + 0.0 + 0.5 - 1.0) / 4.0)
+    assert contact_reward(np.ones(4), np.ones(4)) == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        contact_reward(np.ones(3), np.ones(3))
+
+
+def test_energy_reward():
+    tau = np.array([1.0, -2.0] + [0.0] * 10)
+    qdot = np.array([3.0, 4.0] + [0.0] * 10)
+    assert energy_reward(tau, qdot) == pytest.approx(-5.0)
+    np.testing.assert_allclose(energy_reward(np.ones((2, 12)), -np.ones((2, 12))), [-12, -12])
+
+
+def test_reward_terms_weighted_by_dt():
+    cfg = RewardConfig()
+    tau = np.array([1.0, -2.0] + [0.0] * 10)
+    qdot = np.array([3.0, 4.0] + [0.0] * 10)
+    terms = reward_terms(TARGET, TARGET, [0.3, -0.4], np.ones(4), np.ones(4), tau, qdot, config=cfg)
+    dt = 0.025
+    assert terms["velocity"] == pytest.approx(1.0 * 1.0 * dt)
+    assert terms["stability"] == pytest.approx(1.5 * -0.5 * dt)
+    assert terms["contact"] == pytest.approx(2.0 * 1.0 * dt)
+    assert terms["energy"] == pytest.approx(1e-4 * -5.0 * dt)
+    assert total(terms) == pytest.approx(dt * (1.0 - 0.75 + 2.0 - 5e-4))
+    signed = reward_terms(
+        TARGET,
+        TARGET,
+        [0.3, -0.4],
+        np.ones(4),
+        np.ones(4),
+        tau,
+        qdot,
+        config=RewardConfig(stability_mode="signed_sum"),
+    )
+    assert signed["stability"] == pytest.approx(1.5 * -0.1 * dt)
+
+
+def test_reward_terms_batched():
+    n = 3
+    terms = reward_terms(
+        np.tile(TARGET, (n, 1)),
+        np.tile(TARGET, (n, 1)),
+        np.zeros((n, 2)),
+        np.ones((n, 4)),
+        np.ones((n, 4)),
+        np.zeros((n, 12)),
+        np.zeros((n, 12)),
+    )
+    np.testing.assert_allclose(total(terms), np.full(n, 0.025 * 3.0))
