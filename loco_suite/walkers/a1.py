@@ -55,6 +55,8 @@ class A1(base.Walker):
         self.scanner = HeightmapScanner(ray_grid)
         self._scan_time = None
         self._scan = None
+        self.blind_heightmap_m: float | None = None
+        """When set, the heightmap observable reads this everywhere (perception ablation)."""
 
     def _build_observables(self) -> A1Observables:
         return A1Observables(self)
@@ -147,6 +149,12 @@ class A1(base.Walker):
             self._scan_time = physics.data.time
         return self._scan
 
+    def heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:
+        """The 192 readings (m), or the constant `blind_heightmap_m` when blinded."""
+        if self.blind_heightmap_m is not None:
+            return np.full(self.scanner.config.num_rays, self.blind_heightmap_m)
+        return self.heightmap_scan(physics)[0]
+
 
 def roll_pitch_yaw(rotation: np.ndarray) -> np.ndarray:
     """Roll, pitch, yaw (rad) of a body-to-world rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll)."""
@@ -187,7 +195,7 @@ class A1Observables(base.WalkerObservables):
 
     @composer.observable
     def heightmap(self):
-        return observable.Generic(lambda physics: self._entity.heightmap_scan(physics)[0])
+        return observable.Generic(self._entity.heightmap_observation)
 
     @property
     def proprioception(self):

@@ -1,0 +1,254 @@
+"""The paper's CPG-guided perceptive locomotion task (Sec. III), on any loco_suite arena."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from dm_control import mjcf
+from dm_control.composer.observation import observable
+from dm_control.rl import control
+
+from loco_suite.arenas.base import LocoArena
+from loco_suite.tasks import observations as obs_keys
+from loco_suite.tasks.actions import ActionConfig, ActionPipeline
+from loco_suite.tasks.base import LocoTask, TimingConfig
+from loco_suite.tasks.commands import (
+    VALID_GAITS,
+    Command,
+    CommandSource,
+    ConstantCommand,
+    SampledCommand,
+    target_displacement,
+    target_displacement_world,
+)
+from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig
+from loco_suite.tasks.observations import NoiseConfig, gaussian_corruptor
+from loco_suite.tasks.perturbations import ThrownCube, ThrownObjectConfig, ThrowSchedule
+from loco_suite.tasks.reference import ReferenceBuffer
+from loco_suite.tasks.rewards import RewardConfig, reward_terms, tilt_components
+from loco_suite.walkers.a1 import A1
+
+
+@dataclass(frozen=True)
+class LocomotionConfig:
+    """Everything the task does, with the paper's values as defaults.
+
+    command: a `Command` (held constant), a `CommandSource` (e.g. `ScheduledCommand`), or
+    None for the paper's training distribution, sampled per episode from
+    `frequency_range_hz` x `speed_range_mps` with `gait` and `duty_factor`.
+    perception=False blinds the heightmap (paper ablation): every cell then reads
+    `blind_heightmap_m`, what flat ground reads at the nominal height, so shapes are kept.
+    """
+
+    command: Command | CommandSource | None = None
+    frequency_range_hz: tuple[float, float] = (1.5, 2.5)
+    speed_range_mps: tuple[float, float] = (0.4, 0.8)
+    gait: str = "trot"
+    duty_factor: float = 0.5
+    lookaheads: tuple[int, ...] = DEFAULT_LOOKAHEADS
+    perception: bool = True
+    blind_heightmap_m: float = 0.27
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    noise_scale: float | None = None
+    """Shortcut overriding `noise.noise_scale` (e.g. `load(..., noise_scale=10)`)."""
+    thrown_objects: ThrownObjectConfig | None = None
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    actions: ActionConfig = field(default_factory=ActionConfig)
+    cpg: CPGConfig = field(default_factory=CPGConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
+
+    def __post_init__(self) -> None:
+        if self.gait not in VALID_GAITS:
+            raise ValueError(f"unknown gait {self.gait!r}; valid gaits: {VALID_GAITS}")
+        if self.noise_scale is not None and not (np.isfinite(self.noise_scale)
+                                                 and self.noise_scale >= 0):
+            raise ValueError(f"noise_scale must be finite and >= 0, got {self.noise_scale}")
+        if abs(self.cpg.control_dt_s - self.timing.control_timestep_s) > 1e-12:
+            raise ValueError("cpg.control_dt_s must equal timing.control_timestep_s")
+        if abs(self.reward.control_dt_s - self.timing.control_timestep_s) > 1e-12:
+            raise ValueError("reward.control_dt_s must equal timing.control_timestep_s")
+
+    @property
+    def effective_noise(self) -> NoiseConfig:
+        if self.noise_scale is None:
+            return self.noise
+        return NoiseConfig(**{**vars(self.noise), "noise_scale": self.noise_scale})
+
+    def command_source(self) -> CommandSource:
+        if self.command is None:
+            return SampledCommand(
+                frequency_range_hz=self.frequency_range_hz, speed_range_mps=self.speed_range_mps,
+                duty_factor_range=(self.duty_factor, self.duty_factor), gait=self.gait,
+            )
+        if isinstance(self.command, Command):
+            return ConstantCommand(self.command)
+        return self.command
+
+
+class Locomotion(LocoTask):
+    """Follow a commanded gait frequency and speed by imitating CPG reference contacts."""
+
+    def __init__(self, walker: A1, arena: LocoArena,
+                 config: LocomotionConfig = LocomotionConfig()) -> None:
+        super().__init__(walker, arena, timing=config.timing)
+        self._config = config
+        self._commands = config.command_source()
+        self._reference = ReferenceBuffer(config.lookaheads, config.cpg)
+        self._pipeline = ActionPipeline(config.actions)
+        self._cube = self._throws = None
+        if config.thrown_objects is not None:
+            self._cube = ThrownCube(config.thrown_objects)
+            arena.add_free_entity(self._cube)
+            self._throws = ThrowSchedule(config.thrown_objects)
+        self._rng = np.random.default_rng()
+        self._command = Command()
+        self._target_world = np.zeros(2)
+        self._xy_before = np.zeros(2)
+        self.reward_terms: dict[str, float] = {}
+        self.num_sanitised_actions = 0
+        self.diverged = False
+        self._configure_observables(walker, config)
+
+    # --- configuration --------------------------------------------------------------------
+
+    def _configure_observables(self, walker: A1, config: LocomotionConfig) -> None:
+        noise = config.effective_noise
+        scale = noise.noise_scale
+        walker_obs = walker.observables
+        walker_obs.base_linear_velocity.enabled = True
+        walker_obs.foot_contacts.enabled = True
+        walker_obs.joints_pos.enabled = True
+        walker_obs.joints_pos.buffer_size = obs_keys.HISTORY_STEPS
+        walker_obs.joints_pos.corruptor = gaussian_corruptor(scale * noise.joint_angle_rad)
+        walker_obs.joints_vel.corruptor = gaussian_corruptor(scale * noise.joint_velocity_radps)
+        walker_obs.heightmap.enabled = True
+        walker.blind_heightmap_m = None if config.perception else config.blind_heightmap_m
+        walker_obs.heightmap.corruptor = gaussian_corruptor(scale * noise.heightmap_m)
+        imu_std = scale * np.array([noise.roll_pitch_rad] * 2 + [noise.angular_velocity_radps] * 3)
+        self._task_observables = {
+            obs_keys.IMU: observable.Generic(
+                self._imu, buffer_size=obs_keys.HISTORY_STEPS,
+                corruptor=gaussian_corruptor(imu_std)),
+            obs_keys.REFERENCE_CONTACTS: observable.Generic(
+                lambda physics: self._reference.reference_contacts()),
+            obs_keys.TARGET_DISPLACEMENT: observable.Generic(self._target_local),
+            obs_keys.COMMAND: observable.Generic(lambda physics: self._command_vector()),
+        }
+        for item in self._task_observables.values():
+            item.enabled = True
+
+    @property
+    def task_observables(self) -> dict[str, observable.Observable]:
+        return self._task_observables
+
+    @property
+    def config(self) -> LocomotionConfig:
+        return self._config
+
+    @property
+    def command(self) -> Command:
+        """The command in force at the current control step."""
+        return self._command
+
+    def action_spec(self, physics: mjcf.Physics):
+        return self.joint_target_spec(self._config.actions.clip_rad)
+
+    # --- observation pieces ---------------------------------------------------------------
+
+    def _imu(self, physics: mjcf.Physics) -> np.ndarray:
+        """Roll, pitch (rad), roll rate, pitch rate, yaw rate (rad/s, body frame)."""
+        rpy = self._walker.base_roll_pitch_yaw(physics)
+        return np.concatenate([rpy[:2], self._walker.base_angular_velocity(physics)])
+
+    def _target_local(self, physics: mjcf.Physics) -> np.ndarray:
+        base = self._walker.base_position(physics)
+        yaw = self._walker.base_roll_pitch_yaw(physics)[2]
+        return target_displacement(base[:2], yaw, self._command,
+                                   self._config.timing.control_timestep_s)
+
+    def _command_vector(self) -> np.ndarray:
+        """(frequency_hz, speed_mps, lateral_target_m, duty_factor, gait index)."""
+        c = self._command
+        return np.array([c.frequency_hz, c.speed_mps, c.lateral_target_m, c.duty_factor,
+                         VALID_GAITS.index(c.gait)], dtype=np.float64)
+
+    # --- commands and reference -----------------------------------------------------------
+
+    def _time_s(self, physics: mjcf.Physics) -> float:
+        return float(physics.data.time)
+
+    def _command_at(self, physics: mjcf.Physics, steps_ahead: int) -> tuple[float, float, str]:
+        """Command expected `steps_ahead` control steps from now, the base moving as told."""
+        dt = self._config.timing.control_timestep_s
+        xy = self._walker.base_position(physics)[:2] + steps_ahead * self._target_world
+        c = self._commands(self._time_s(physics) + steps_ahead * dt, xy)
+        return c.frequency_hz, c.duty_factor, c.gait
+
+    def _update_command(self, physics: mjcf.Physics) -> None:
+        xy = self._walker.base_position(physics)[:2]
+        self._command = self._commands(self._time_s(physics), xy)
+        self._target_world = target_displacement_world(
+            xy, self._command, self._config.timing.control_timestep_s)
+
+    # --- episode --------------------------------------------------------------------------
+
+    def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
+        super().initialize_episode(physics, random_state)
+        self._rng = np.random.default_rng(random_state.randint(2**31))
+        self._commands.reset(self._rng)
+        self._update_command(physics)
+        phase0 = float(self._rng.uniform(-np.pi, np.pi))
+        self._reference.reset(phase0, lambda k: self._command_at(physics, k))
+        self._pipeline.reset(physics.bind(self._walker.joints).qpos)
+        if self._cube is not None:
+            self._cube.park(physics)
+            self._throws.reset()
+        self.reward_terms = {}
+        self.num_sanitised_actions = 0
+        self.diverged = False
+
+    def before_step(self, physics: mjcf.Physics, action, random_state) -> None:
+        q = physics.bind(self._walker.joints).qpos
+        physics.bind(self._walker.actuators).ctrl = self._pipeline(action, q)
+        self.num_sanitised_actions += self._pipeline.last_num_sanitised
+        base = self._walker.base_position(physics)
+        self._xy_before = base[:2]
+        if self._throws is not None and self._throws.due(base[0], self._time_s(physics)):
+            self._cube.launch(physics, base, side=1.0 if self._rng.random() < 0.5 else -1.0)
+
+    def step_physics(self, physics: mjcf.Physics) -> None:
+        try:
+            super().step_physics(physics)
+        except control.PhysicsError:
+            self.diverged = True
+            raise
+
+    def after_step(self, physics: mjcf.Physics, random_state) -> None:
+        if self.diverged:  # the environment ends the episode; the state may be non-finite
+            return
+        xy = self._walker.base_position(physics)[:2]
+        joints = physics.bind(self._walker.joints)
+        reference_now = self._reference.reference_contacts()[0]
+        self.reward_terms = reward_terms(
+            displacement_xy=xy - self._xy_before,
+            target_xy=self._target_world,
+            up_xy=tilt_components(self._walker.base_rotation(physics)),
+            ground_fraction=self.ground_fraction,
+            ref_contacts=reference_now,
+            torque=physics.bind(self._walker.actuators).force,
+            joint_vel=joints.qvel,
+            config=self._config.reward,
+        )
+        self._update_command(physics)
+        self._reference.step(lambda k: self._command_at(physics, k))
+
+    def get_reward(self, physics: mjcf.Physics) -> float:
+        return float(sum(self.reward_terms.values()))
+
+    def should_terminate_episode(self, physics: mjcf.Physics) -> bool:
+        return self.fell(physics) or self.diverged
+
+    def get_discount(self, physics: mjcf.Physics) -> float:
+        return 0.0 if self.should_terminate_episode(physics) else 1.0
+

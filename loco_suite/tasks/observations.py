@@ -1,0 +1,79 @@
+"""Observation noise and the paper's flat observation layout (108 or 268 floats)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+WALKER_PREFIX = "a1/"
+HISTORY_STEPS = 3
+
+# Keys of the dm_env observation dict (composer prefixes walker observables with "a1/").
+BASE_LINEAR_VELOCITY = WALKER_PREFIX + "base_linear_velocity"
+JOINT_ANGLES = WALKER_PREFIX + "joints_pos"
+HEIGHTMAP = WALKER_PREFIX + "heightmap"
+FOOT_CONTACTS = WALKER_PREFIX + "foot_contacts"
+IMU = "imu"
+REFERENCE_CONTACTS = "reference_contacts"
+TARGET_DISPLACEMENT = "target_displacement"
+COMMAND = "command"
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Zero-mean Gaussian sensor noise, std at 1x (paper code), times `noise_scale`.
+
+    The paper's robustness table uses scales 1, 5, 10 and 25. Linear velocity, reference
+    contacts and the target carry no noise (they are not sensor readings in the paper).
+    """
+
+    noise_scale: float = 1.0
+    joint_angle_rad: float = 0.01
+    joint_velocity_radps: float = 0.1
+    roll_pitch_rad: float = 0.01
+    angular_velocity_radps: float = 0.1
+    heightmap_m: float = 0.005
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+
+
+def gaussian_corruptor(std: np.ndarray | float) -> Callable | None:
+    """A composer corruptor adding N(0, std) drawn from the environment's random state."""
+    std = np.asarray(std, dtype=float)
+    if not np.any(std > 0):
+        return None
+
+    def corrupt(value, random_state):
+        return value + std * random_state.standard_normal(np.shape(value))
+
+    return corrupt
+
+
+def paper_observation(
+    observation: Mapping[str, np.ndarray],
+    heightmap_encoder: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
+    """The paper's flat policy input from a dm_env observation dict.
+
+    Order (paper code): base linear velocity (3), IMU history newest first (15), joint-angle
+    history newest first (36), reference contacts (20), target displacement (2), then the
+    heightmap latent (32) if an encoder is given (108 floats) or the raw heightmap (192;
+    268 floats). Composer buffers keep the newest entry last, hence the reversal.
+    """
+    heightmap = np.asarray(observation[HEIGHTMAP], dtype=np.float64).ravel()
+    if heightmap_encoder is not None:
+        heightmap = np.asarray(heightmap_encoder(heightmap), dtype=np.float64).ravel()
+    parts = [
+        np.asarray(observation[BASE_LINEAR_VELOCITY]).ravel(),
+        np.asarray(observation[IMU])[::-1].ravel(),
+        np.asarray(observation[JOINT_ANGLES])[::-1].ravel(),
+        np.asarray(observation[REFERENCE_CONTACTS]).ravel(),
+        np.asarray(observation[TARGET_DISPLACEMENT]).ravel(),
+        heightmap,
+    ]
+    return np.concatenate(parts).astype(np.float64)

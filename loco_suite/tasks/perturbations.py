@@ -1,0 +1,96 @@
+"""Thrown objects (paper Sec. IV robustness): a real cube body launched at the robot."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from dm_control import composer, mjcf
+
+from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
+
+
+@dataclass(frozen=True)
+class ThrownObjectConfig:
+    """A cube launched laterally at the trunk (paper code's robustness protocol).
+
+    Each launch fires once when the base passes a trigger x position (m) or a trigger time
+    (s); the cube appears `lateral_distance_m` to a random side of the base and flies toward
+    it at `speed_mps`. Between launches it rests on the ground far away (`park_y_m`).
+    """
+
+    size_m: float = 0.1
+    mass_kg: float = 3.0
+    speed_mps: float = 10.0
+    lateral_distance_m: float = 1.0
+    height_above_base_m: float = 0.0
+    trigger_x_m: tuple[float, ...] = ()
+    trigger_time_s: tuple[float, ...] = ()
+    park_y_m: float = 50.0
+
+    def __post_init__(self) -> None:
+        for name in ("size_m", "mass_kg", "speed_mps", "lateral_distance_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+
+
+class ThrownCube(composer.Entity):
+    """A free cube that collides with the robot and the terrain and is seen by the rays."""
+
+    def _build(self, config: ThrownObjectConfig = ThrownObjectConfig()) -> None:
+        self._config = config
+        self._mjcf_root = mjcf.RootElement(model="thrown_cube")
+        half = 0.5 * config.size_m
+        self._body = self._mjcf_root.worldbody.add("body", name="cube")
+        self._geom = self._body.add(
+            "geom", name="cube", type="box", size=(half, half, half), mass=config.mass_kg,
+            rgba=(0.85, 0.15, 0.15, 1.0), contype=1, conaffinity=1, group=TERRAIN_GEOM_GROUP,
+        )
+
+    @property
+    def mjcf_model(self) -> mjcf.RootElement:
+        return self._mjcf_root
+
+    def park(self, physics: mjcf.Physics) -> None:
+        """Rest the cube on flat ground far to the side of the course."""
+        half = 0.5 * self._config.size_m
+        self.set_pose(physics, position=(0.0, self._config.park_y_m, half),
+                      quaternion=(1.0, 0.0, 0.0, 0.0))
+        self.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
+
+    def launch(self, physics: mjcf.Physics, base_pos: np.ndarray, side: float) -> None:
+        """Place the cube beside `base_pos` (side +1: left, -1: right) and throw it at it."""
+        cfg = self._config
+        start = np.array(base_pos, float) + (0.0, side * cfg.lateral_distance_m,
+                                             cfg.height_above_base_m)
+        self.set_pose(physics, position=start, quaternion=(1.0, 0.0, 0.0, 0.0))
+        self.set_velocity(physics, velocity=(0.0, -side * cfg.speed_mps, 0.0),
+                          angular_velocity=np.zeros(3))
+
+
+class ThrowSchedule:
+    """Fires each trigger once per episode; returns which launches happen now."""
+
+    def __init__(self, config: ThrownObjectConfig) -> None:
+        self._config = config
+        self._fired_x: set[int] = set()
+        self._fired_t: set[int] = set()
+        self.launches = 0
+
+    def reset(self) -> None:
+        self._fired_x.clear()
+        self._fired_t.clear()
+        self.launches = 0
+
+    def due(self, base_x_m: float, time_s: float) -> bool:
+        due = False
+        for i, x in enumerate(self._config.trigger_x_m):
+            if i not in self._fired_x and base_x_m >= x:
+                self._fired_x.add(i)
+                due = True
+        for i, t in enumerate(self._config.trigger_time_s):
+            if i not in self._fired_t and time_s >= t:
+                self._fired_t.add(i)
+                due = True
+        self.launches += int(due)
+        return due

@@ -1,0 +1,99 @@
+"""A rolling buffer of future CPG states: reference contacts at look-aheads, O(1) per step.
+
+The paper's code rolls its reference buffer 51 steps ahead; each control step drops the
+oldest state and appends one new one, integrated with the command expected at that future
+time, so a known command schedule is reflected in the look-aheads. The single-env step is
+scalar complex arithmetic (tested equal to `cpg.cpg_step`) because numpy's per-call overhead
+on four oscillators costs ~190 us per control step against ~25 us here.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, contacts_from_state, get_gait
+
+CommandAt = Callable[[int], tuple[float, float, str]]
+"""k -> (frequency_hz, duty_factor, gait name) for the step from t + k to t + k + 1."""
+
+
+def advance_single(
+    z: list[complex], frequency_hz: float, duty_factor: float,
+    offsets_rad: Sequence[float], config: CPGConfig,
+) -> list[complex]:
+    """One control step of the four coupled oscillators of one env (paper Eqs. (3)-(4))."""
+    h = config.control_dt_s / config.integration_substeps
+    stance_speed = math.pi * frequency_hz / duty_factor
+    swing_speed = math.pi * frequency_hz / (1.0 - duty_factor)
+    rotors = [cmath.exp(1j * phi) for phi in offsets_rad]
+    inverse = [r.conjugate() for r in rotors]
+    alpha, mu2, b, k = config.alpha, config.mu**2, config.b, config.coupling
+    limit = 60.0
+    for _ in range(config.integration_substeps):
+        pooled = z[0] * inverse[0] + z[1] * inverse[1] + z[2] * inverse[2] + z[3] * inverse[3]
+        new = []
+        for zi, rotor in zip(z, rotors, strict=True):
+            by = min(max(b * zi.imag, -limit), limit)
+            e = math.exp(-by)
+            w = (stance_speed + swing_speed * e) / (1.0 + e)
+            growth = alpha * (mu2 - (zi.real * zi.real + zi.imag * zi.imag))
+            new.append(zi + h * (complex(growth, -w) * zi + k * (rotor * pooled - zi)))
+        z = new
+    return z
+
+
+class ReferenceBuffer:
+    """Future CPG states from t to t + max(lookaheads) for one env."""
+
+    def __init__(
+        self, lookaheads: Sequence[int] = DEFAULT_LOOKAHEADS, config: CPGConfig = CPGConfig()
+    ) -> None:
+        self.lookaheads = tuple(int(k) for k in lookaheads)
+        if not self.lookaheads or min(self.lookaheads) < 0:
+            raise ValueError(f"lookaheads must be integers >= 0, got {lookaheads}")
+        self.config = config
+        self._horizon = max(self.lookaheads)
+        self._states: list[list[complex]] = []
+        self._contacts = np.empty((self._horizon + 1, 4))
+
+    def reset(self, initial_phase_rad: float, command_at: CommandAt) -> None:
+        """Leg 0 at `initial_phase_rad`, the others by the gait offsets, radius mu."""
+        _, _, gait = command_at(0)
+        offsets = get_gait(gait).phase_offsets_rad
+        z0 = [self.config.mu * cmath.exp(1j * (initial_phase_rad + phi - offsets[0]))
+              for phi in offsets]
+        self._states = [z0]
+        for k in range(self._horizon):
+            self._states.append(self._advance(self._states[-1], command_at(k)))
+        self._contacts = self._contacts_of(self._states)
+
+    def step(self, command_at: CommandAt) -> None:
+        """Moves time one control step on; `command_at(k)` is relative to the new time."""
+        self._states.pop(0)
+        self._states.append(self._advance(self._states[-1], command_at(self._horizon - 1)))
+        self._contacts[:-1] = self._contacts[1:]
+        self._contacts[-1] = [1.0 if z.imag > 0.0 or (z.imag == 0.0 and z.real < 0.0) else -1.0
+                              for z in self._states[-1]]  # = contacts_from_state, scalar
+
+    def _advance(self, z: list[complex], command: tuple[float, float, str]) -> list[complex]:
+        frequency_hz, duty_factor, gait = command
+        return advance_single(z, frequency_hz, duty_factor,
+                              get_gait(gait).phase_offsets_rad, self.config)
+
+    @staticmethod
+    def _contacts_of(states: list[list[complex]]) -> np.ndarray:
+        array = np.array([[[z.real, z.imag] for z in s] for s in states])
+        return contacts_from_state(array)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The current oscillator state (4, 2)."""
+        return np.array([[z.real, z.imag] for z in self._states[0]])
+
+    def reference_contacts(self) -> np.ndarray:
+        """(len(lookaheads), 4) contacts, +1 stance / -1 swing; rows t + lookaheads."""
+        return self._contacts[list(self.lookaheads)]
