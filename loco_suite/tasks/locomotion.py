@@ -102,6 +102,7 @@ class Locomotion(LocoTask):
             arena.add_free_entity(self._cube)
             self._throws = ThrowSchedule(config.thrown_objects)
         self._rng = np.random.default_rng()
+        self._noise_rng = np.random.default_rng()
         self._command = Command()
         self._target_world = np.zeros(2)
         self._xy_before = np.zeros(2)
@@ -115,21 +116,26 @@ class Locomotion(LocoTask):
     def _configure_observables(self, walker: A1, config: LocomotionConfig) -> None:
         noise = config.effective_noise
         scale = noise.noise_scale
+
+        def rng() -> np.random.Generator:
+            return self._noise_rng
+
         walker_obs = walker.observables
         walker_obs.base_linear_velocity.enabled = True
         walker_obs.foot_contacts.enabled = True
         walker_obs.joints_pos.enabled = True
         walker_obs.joints_pos.buffer_size = obs_keys.HISTORY_STEPS
-        walker_obs.joints_pos.corruptor = gaussian_corruptor(scale * noise.joint_angle_rad)
-        walker_obs.joints_vel.corruptor = gaussian_corruptor(scale * noise.joint_velocity_radps)
+        walker_obs.joints_pos.corruptor = gaussian_corruptor(scale * noise.joint_angle_rad, rng)
+        walker_obs.joints_vel.corruptor = gaussian_corruptor(
+            scale * noise.joint_velocity_radps, rng)
         walker_obs.heightmap.enabled = True
         walker.blind_heightmap_m = None if config.perception else config.blind_heightmap_m
-        walker_obs.heightmap.corruptor = gaussian_corruptor(scale * noise.heightmap_m)
+        walker_obs.heightmap.corruptor = gaussian_corruptor(scale * noise.heightmap_m, rng)
         imu_std = scale * np.array([noise.roll_pitch_rad] * 2 + [noise.angular_velocity_radps] * 3)
         self._task_observables = {
             obs_keys.IMU: observable.Generic(
                 self._imu, buffer_size=obs_keys.HISTORY_STEPS,
-                corruptor=gaussian_corruptor(imu_std)),
+                corruptor=gaussian_corruptor(imu_std, rng)),
             obs_keys.REFERENCE_CONTACTS: observable.Generic(
                 lambda physics: self._reference.reference_contacts()),
             obs_keys.TARGET_DISPLACEMENT: observable.Generic(self._target_local),
@@ -195,7 +201,9 @@ class Locomotion(LocoTask):
 
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
         super().initialize_episode(physics, random_state)
-        self._rng = np.random.default_rng(random_state.randint(2**31))
+        task_seed, noise_seed = np.random.SeedSequence(random_state.randint(2**31)).spawn(2)
+        self._rng = np.random.default_rng(task_seed)
+        self._noise_rng = np.random.default_rng(noise_seed)
         self._commands.reset(self._rng)
         self._update_command(physics)
         phase0 = float(self._rng.uniform(-np.pi, np.pi))

@@ -1,0 +1,187 @@
+"""The CPG-guided locomotion task on flat ground: observations, rollouts, commands, faults."""
+
+import numpy as np
+import pytest
+
+import loco_suite
+from loco_suite.tasks import observations as keys
+from loco_suite.tasks.commands import Command, ScheduledCommand
+from loco_suite.tasks.cpg import CPGConfig, contacts_from_state, cpg_step, get_gait
+from loco_suite.tasks.observations import paper_observation
+from loco_suite.tasks.perturbations import ThrownObjectConfig
+from loco_suite.tasks.reference import ReferenceBuffer
+
+EXPECTED_SHAPES = {
+    keys.BASE_LINEAR_VELOCITY: (3,),
+    keys.IMU: (3, 5),
+    keys.JOINT_ANGLES: (3, 12),
+    keys.REFERENCE_CONTACTS: (5, 4),
+    keys.TARGET_DISPLACEMENT: (2,),
+    keys.HEIGHTMAP: (192,),
+    keys.FOOT_CONTACTS: (4,),
+    keys.COMMAND: (5,),
+}
+
+
+def scripted_trot_action(reference_row: np.ndarray) -> np.ndarray:
+    """Open-loop trot: flex thigh and knee of each leg whose reference says swing."""
+    action = np.zeros((4, 3))
+    swing = reference_row < 0
+    action[swing, 1] = 0.3
+    action[swing, 2] = -0.4
+    return action.ravel()
+
+
+def run(env, steps, action_fn):
+    timestep = env.reset()
+    observations, rewards = [timestep.observation], []
+    for _ in range(steps):
+        timestep = env.step(action_fn(timestep.observation))
+        observations.append(timestep.observation)
+        rewards.append(timestep.reward)
+        if timestep.last():
+            break
+    return observations, rewards, timestep
+
+
+def trot_policy(observation):
+    return scripted_trot_action(observation[keys.REFERENCE_CONTACTS][0])
+
+
+def test_gait_tasks_registered():
+    for gait in ("trot", "walk", "pace", "bound"):
+        assert ("a1", f"flat_{gait}") in loco_suite.ALL_TASKS
+
+
+def test_observation_layout_and_paper_vector():
+    env = loco_suite.load("a1", "flat_trot", seed=0)
+    observation = env.reset().observation
+    assert {k: v.shape for k, v in observation.items()} == EXPECTED_SHAPES
+    assert paper_observation(observation).shape == (268,)
+    latent = paper_observation(observation, heightmap_encoder=lambda h: h[:32])
+    assert latent.shape == (108,)
+    np.testing.assert_array_equal(latent[18:30], observation[keys.JOINT_ANGLES][-1])  # newest
+
+
+def test_scripted_open_loop_trot_rollout():
+    command = Command(frequency_hz=2.0, speed_mps=0.6)
+    env = loco_suite.load("a1", "flat_trot", seed=1, command=command, noise_scale=0.0)
+    observations, rewards, _ = run(env, 200, trot_policy)
+    assert len(rewards) == 200  # did not fall
+    refs = np.array([o[keys.REFERENCE_CONTACTS] for o in observations])
+    feet = np.array([o[keys.FOOT_CONTACTS] for o in observations])
+    assert set(np.unique(refs)) == {-1.0, 1.0}
+    assert set(np.unique(feet)) <= {-1.0, 1.0}
+    assert (feet[50:] < 0).mean() > 0.1  # feet really leave the ground
+    # 2 Hz reference: 2 stance onsets per second per leg over the 5 s
+    onsets = ((refs[1:, 0] > 0) & (refs[:-1, 0] < 0)).sum(axis=0)
+    np.testing.assert_allclose(onsets, 10, atol=1)
+    terms = env.task.reward_terms
+    assert set(terms) == {"velocity", "stability", "contact", "energy"}
+    assert rewards[-1] == pytest.approx(sum(terms.values()))
+
+
+def test_command_and_config_validation():
+    with pytest.raises(ValueError, match="frequency"):
+        Command(frequency_hz=0.0)
+    with pytest.raises(ValueError, match="frequency"):
+        Command(frequency_hz=float("nan"))
+    with pytest.raises(ValueError, match="speed"):
+        Command(speed_mps=9.0)
+    with pytest.raises(ValueError, match="trot"):
+        loco_suite.load("a1", "flat_trot", gait="gallop")
+    with pytest.raises(ValueError, match="noise_scale"):
+        loco_suite.load("a1", "flat_trot", noise_scale=-1.0)
+    with pytest.raises(TypeError, match="perception"):
+        loco_suite.load("a1", "flat_trot", perceptoin=False)
+
+
+def test_same_seed_same_rollout_and_different_seeds_differ():
+    def rollout(seed):
+        env = loco_suite.load("a1", "flat_trot", seed=seed)
+        observations, rewards, _ = run(env, 60, trot_policy)
+        return np.concatenate([np.concatenate([v.ravel() for v in o.values()])
+                               for o in observations]), rewards
+
+    a, rewards_a = rollout(5)
+    b, rewards_b = rollout(5)
+    c, _ = rollout(6)
+    np.testing.assert_array_equal(a, b)
+    assert rewards_a == rewards_b
+    assert not np.array_equal(a[: c.size], c[: a.size])
+
+
+def test_blind_heightmap_keeps_shape_and_reads_flat():
+    env = loco_suite.load("a1", "flat_trot", seed=0, perception=False, noise_scale=0.0)
+    heightmap = env.reset().observation[keys.HEIGHTMAP]
+    assert heightmap.shape == (192,)
+    np.testing.assert_array_equal(heightmap, 0.27)
+
+
+def test_noise_scale_changes_only_noisy_sensors():
+    clean = loco_suite.load("a1", "flat_trot", seed=0, noise_scale=0.0).reset().observation
+    noisy = loco_suite.load("a1", "flat_trot", seed=0, noise_scale=25.0).reset().observation
+    assert np.std(noisy[keys.HEIGHTMAP] - clean[keys.HEIGHTMAP]) == pytest.approx(0.125, rel=0.2)
+    np.testing.assert_array_equal(noisy[keys.REFERENCE_CONTACTS], clean[keys.REFERENCE_CONTACTS])
+
+
+def test_thrown_cube_changes_lateral_velocity():
+    def lateral_speed(thrown):
+        config = ThrownObjectConfig(trigger_time_s=(0.5,)) if thrown else None
+        env = loco_suite.load("a1", "flat_trot", seed=2, noise_scale=0.0,
+                              command=Command(2.0, 0.6), thrown_objects=config)
+        observations, _, _ = run(env, 30, lambda o: np.zeros(12))
+        return np.array([abs(o[keys.BASE_LINEAR_VELOCITY][1]) for o in observations])
+
+    assert lateral_speed(True)[21:].max() > lateral_speed(False)[21:].max() + 0.1
+
+
+def test_physics_divergence_ends_episode_with_flag_and_recovers():
+    env = loco_suite.load("a1", "flat_trot", seed=0)
+    env.reset()
+    env.step(np.zeros(12))
+    env.physics.data.qpos[0] = np.nan
+    timestep = env.step(np.zeros(12))
+    assert timestep.last() and timestep.discount == 0.0
+    assert env.task.diverged
+    timestep = env.step(np.zeros(12))  # auto-reset
+    assert timestep.first() and not env.task.diverged
+    assert all(np.isfinite(v).all() for v in timestep.observation.values())
+
+
+def test_nan_and_huge_actions_are_sanitised():
+    env = loco_suite.load("a1", "flat_trot", seed=0)
+    env.reset()
+    for action in (np.full(12, np.nan), np.full(12, np.inf), np.full(12, 1e6)):
+        timestep = env.step(action)
+        assert np.isfinite(timestep.reward)
+        assert all(np.isfinite(v).all() for v in timestep.observation.values())
+    assert env.task.num_sanitised_actions == 24
+
+
+def test_reference_buffer_follows_a_known_schedule():
+    config = CPGConfig()
+    trot = get_gait("trot").phase_offsets_rad
+
+    def schedule(k):
+        return (2.0 if k < 20 else 3.0), 0.5, "trot"
+
+    buffer = ReferenceBuffer((0, 1, 2, 10, 50), config)
+    buffer.reset(0.3, schedule)
+    state = buffer.state[None]
+    rows = [contacts_from_state(state)[0]]
+    for k in range(50):
+        state = cpg_step(state, schedule(k)[0], 0.5, trot, config)
+        rows.append(contacts_from_state(state)[0])
+    np.testing.assert_array_equal(buffer.reference_contacts(), np.array(rows)[[0, 1, 2, 10, 50]])
+
+
+def test_scheduled_command_is_applied():
+    schedule = ScheduledCommand(
+        lambda t, xy: Command(3.0, 0.8) if t < 0.5 else Command(2.0, 0.4))
+    env = loco_suite.load("a1", "flat_trot", seed=0, command=schedule)
+    env.reset()
+    assert env.task.command.frequency_hz == 3.0
+    for _ in range(25):
+        env.step(np.zeros(12))
+    assert env.task.command == Command(2.0, 0.4)
