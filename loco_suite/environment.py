@@ -11,7 +11,8 @@ size 3 is the paper's 3-step history.
 from __future__ import annotations
 
 from dm_control import composer
-from dm_control.composer import observation
+
+from loco_suite.observation_updater import ControlStepUpdater
 
 
 class LocoEnvironment(composer.Environment):
@@ -32,11 +33,11 @@ class LocoEnvironment(composer.Environment):
         super()._recompile_physics_and_update_observables()
         self._n_sub_steps = 1  # one "substep" = the task's whole control step in C
 
-    def _make_observation_updater(self) -> observation.Updater:
+    def _make_observation_updater(self) -> ControlStepUpdater:
         pad_with_initial_value = (
             self._delayed_observation_padding == composer.ObservationPadding.INITIAL_VALUE
         )
-        return observation.Updater(
+        return ControlStepUpdater(
             self._task.observables, 1, self._strip_singleton_obs_buffer_dim,
             pad_with_initial_value,
         )

@@ -112,7 +112,8 @@ class LocoTask(composer.Task):
 
     def upright_z(self, physics: mjcf.Physics) -> float:
         """z component of the trunk's up-vector in the world frame (1 when level)."""
-        return float(physics.bind(self._walker.root_body).xmat[8])
+        _, x, y, _ = self._walker.base_quaternion(physics)
+        return float(1.0 - 2.0 * (x * x + y * y))
 
     def fell(self, physics: mjcf.Physics) -> bool:
         return self.upright_z(physics) < MIN_UPRIGHT_Z

@@ -182,7 +182,7 @@ class Locomotion(LocoTask):
     # --- commands and reference -----------------------------------------------------------
 
     def _time_s(self, physics: mjcf.Physics) -> float:
-        return float(physics.data.time)
+        return float(physics.data.ptr.time)
 
     def _command_at(self, physics: mjcf.Physics, steps_ahead: int) -> tuple[float, float, str]:
         """Command expected `steps_ahead` control steps from now, the base moving as told."""
@@ -208,7 +208,7 @@ class Locomotion(LocoTask):
         self._update_command(physics)
         phase0 = float(self._rng.uniform(-np.pi, np.pi))
         self._reference.reset(phase0, lambda k: self._command_at(physics, k))
-        self._pipeline.reset(physics.bind(self._walker.joints).qpos)
+        self._pipeline.reset(self._walker.joint_angles(physics))
         if self._cube is not None:
             self._cube.park(physics)
             self._throws.reset()
@@ -217,8 +217,8 @@ class Locomotion(LocoTask):
         self.diverged = False
 
     def before_step(self, physics: mjcf.Physics, action, random_state) -> None:
-        q = physics.bind(self._walker.joints).qpos
-        physics.bind(self._walker.actuators).ctrl = self._pipeline(action, q)
+        q = self._walker.joint_angles(physics)
+        self._walker.set_joint_targets(physics, self._pipeline(action, q))
         self.num_sanitised_actions += self._pipeline.last_num_sanitised
         base = self._walker.base_position(physics)
         self._xy_before = base[:2]
@@ -236,7 +236,6 @@ class Locomotion(LocoTask):
         if self.diverged:  # the environment ends the episode; the state may be non-finite
             return
         xy = self._walker.base_position(physics)[:2]
-        joints = physics.bind(self._walker.joints)
         reference_now = self._reference.reference_contacts()[0]
         self.reward_terms = reward_terms(
             displacement_xy=xy - self._xy_before,
@@ -244,8 +243,8 @@ class Locomotion(LocoTask):
             up_xy=tilt_components(self._walker.base_rotation(physics)),
             ground_fraction=self.ground_fraction,
             ref_contacts=reference_now,
-            torque=physics.bind(self._walker.actuators).force,
-            joint_vel=joints.qvel,
+            torque=self._walker.joint_torques(physics),
+            joint_vel=self._walker.joint_velocities(physics),
             config=self._config.reward,
         )
         self._update_command(physics)

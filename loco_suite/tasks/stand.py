@@ -45,10 +45,10 @@ class Stand(LocoTask):
     def before_step(self, physics: mjcf.Physics, action, random_state) -> None:
         bound = self._config.action_bound_rad
         offsets = np.clip(np.nan_to_num(np.asarray(action, float), nan=0.0), -bound, bound)
-        physics.bind(self._walker.actuators).ctrl = STAND_POSE_RAD + offsets
+        self._walker.set_joint_targets(physics, STAND_POSE_RAD + offsets)
 
     def get_reward(self, physics: mjcf.Physics) -> float:
-        height = physics.bind(self._walker.root_body).xpos[2]
+        height = self._walker.base_position(physics)[2]
         error = (height - self._config.target_height_m) / self._config.height_tolerance_m
         upright = max(self.upright_z(physics), 0.0)
         return float(upright * np.exp(-(error**2)))

@@ -8,6 +8,7 @@ inside every physics step, torques clipped at 33.5 N m.
 
 from __future__ import annotations
 
+import math
 import os
 
 import mujoco
@@ -55,6 +56,7 @@ class A1(base.Walker):
         self.scanner = HeightmapScanner(ray_grid)
         self._scan_time = None
         self._scan = None
+        self._addr: _Addresses | None = None
         self.blind_heightmap_m: float | None = None
         """When set, the heightmap observable reads this everywhere (perception ablation)."""
 
@@ -100,22 +102,65 @@ class A1(base.Walker):
     def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         self._scan_time = None
 
+    def _addresses(self, physics: mjcf.Physics) -> _Addresses:
+        """Index arrays into the raw MjData of this physics (recomputed per compiled model)."""
+        if self._addr is None or self._addr.model is not physics.model.ptr:
+            self._addr = _Addresses(self, physics)
+        return self._addr
+
     # --- state read-outs used by observables, rewards and metrics -------------------------
+    # They read the raw MjData: the free joint's qpos/qvel are the trunk's pose and velocity
+    # at the current state, with no `mj_forward` and no binding overhead.
+
+    def joint_angles(self, physics: mjcf.Physics) -> np.ndarray:
+        """The 12 joint angles (rad), order FR, FL, RR, RL x (hip, thigh, calf)."""
+        return physics.data.ptr.qpos[self._addresses(physics).qpos]
+
+    def joint_velocities(self, physics: mjcf.Physics) -> np.ndarray:
+        return physics.data.ptr.qvel[self._addresses(physics).dof]
+
+    def joint_torques(self, physics: mjcf.Physics) -> np.ndarray:
+        """Motor torques (N m) applied in the last physics step."""
+        return physics.data.ptr.actuator_force[self._addresses(physics).actuators]
+
+    def set_joint_targets(self, physics: mjcf.Physics, q_target_rad: np.ndarray) -> None:
+        """PD targets (rad) for the 12 position actuators."""
+        physics.data.ptr.ctrl[self._addresses(physics).actuators] = q_target_rad
+
+    def base_quaternion(self, physics: mjcf.Physics) -> np.ndarray:
+        addr = self._addresses(physics)
+        if addr.free_qpos is None:
+            return physics.bind(self._trunk).xquat.copy()
+        return physics.data.ptr.qpos[addr.free_qpos + 3: addr.free_qpos + 7].copy()
 
     def base_position(self, physics: mjcf.Physics) -> np.ndarray:
-        return physics.bind(self._trunk).xpos.copy()
+        addr = self._addresses(physics)
+        if addr.free_qpos is None:
+            return physics.bind(self._trunk).xpos.copy()
+        return physics.data.ptr.qpos[addr.free_qpos: addr.free_qpos + 3].copy()
 
     def base_rotation(self, physics: mjcf.Physics) -> np.ndarray:
         """Body-to-world rotation matrix (3, 3) of the trunk."""
-        return physics.bind(self._trunk).xmat.reshape(3, 3).copy()
+        rotation = np.empty(9)
+        mujoco.mju_quat2Mat(rotation, self.base_quaternion(physics))
+        return rotation.reshape(3, 3)
 
     def base_roll_pitch_yaw(self, physics: mjcf.Physics) -> np.ndarray:
         """Intrinsic z-y-x Euler angles (roll, pitch, yaw) of the trunk, rad."""
-        return roll_pitch_yaw(physics.bind(self._trunk).xmat.reshape(3, 3))
+        return quaternion_to_roll_pitch_yaw(self.base_quaternion(physics))
 
     def base_angular_velocity(self, physics: mjcf.Physics) -> np.ndarray:
         """Angular velocity of the trunk in its own frame (an IMU gyro), rad/s."""
-        return self._body_velocity(physics, local=True)[:3]
+        addr = self._addresses(physics)
+        if addr.free_dof is None:
+            return self._body_velocity(physics, local=True)[:3]
+        return physics.data.ptr.qvel[addr.free_dof + 3: addr.free_dof + 6].copy()
+
+    def base_linear_velocity_world(self, physics: mjcf.Physics) -> np.ndarray:
+        addr = self._addresses(physics)
+        if addr.free_dof is None:
+            return self._body_velocity(physics, local=False)[3:]
+        return physics.data.ptr.qvel[addr.free_dof: addr.free_dof + 3].copy()
 
     def _body_velocity(self, physics: mjcf.Physics, local: bool) -> np.ndarray:
         """6D velocity (angular, linear) of the trunk, in its frame or the world frame."""
@@ -128,23 +173,22 @@ class A1(base.Walker):
 
     def base_linear_velocity_yaw_frame(self, physics: mjcf.Physics) -> np.ndarray:
         """(vx, vy) in the yaw-aligned frame and vz in the world frame, m/s (paper code)."""
-        vel = self._body_velocity(physics, local=False)
+        vx, vy, vz = self.base_linear_velocity_world(physics)
         yaw = self.base_roll_pitch_yaw(physics)[2]
-        cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
-        vx, vy, vz = vel[3:]
+        cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
         return np.array([cos_yaw * vx + sin_yaw * vy, -sin_yaw * vx + cos_yaw * vy, vz])
 
     def foot_contacts(self, physics: mjcf.Physics) -> np.ndarray:
         """Measured contacts (4,), +1 stance, -1 swing, from the foot touch sensors."""
-        force = physics.bind(self._foot_touch).sensordata
+        force = physics.data.ptr.sensordata[self._addresses(physics).touch]
         return np.where(force > FOOT_CONTACT_FORCE_N, 1.0, -1.0)
 
     def heightmap_scan(self, physics: mjcf.Physics) -> tuple[np.ndarray, np.ndarray]:
         """(heights_m (192,), hit_points (192, 3)), cast at most once per control step."""
         if self._scan_time != physics.data.time or self._scan is None:
-            rpy = self.base_roll_pitch_yaw(physics)
+            yaw = self.base_roll_pitch_yaw(physics)[2]
             self._scan = self.scanner.scan(
-                physics.model.ptr, physics.data.ptr, physics.bind(self._trunk).xpos, rpy[2]
+                physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw
             )
             self._scan_time = physics.data.time
         return self._scan
@@ -156,12 +200,27 @@ class A1(base.Walker):
         return self.heightmap_scan(physics)[0]
 
 
-def roll_pitch_yaw(rotation: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw (rad) of a body-to-world rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    roll = np.arctan2(rotation[2, 1], rotation[2, 2])
-    pitch = np.arcsin(np.clip(-rotation[2, 0], -1.0, 1.0))
-    yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
+def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of a unit quaternion (w, x, y, z), R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    w, x, y, z = (float(v) for v in quat)
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(min(1.0, max(-1.0, 2.0 * (w * y - x * z))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return np.array([roll, pitch, yaw])
+
+
+class _Addresses:
+    """Where the walker's joints, actuators and sensors live in one compiled model."""
+
+    def __init__(self, walker: A1, physics: mjcf.Physics) -> None:
+        self.model = physics.model.ptr
+        self.qpos = np.asarray(physics.bind(walker.joints).qposadr, dtype=int)
+        self.dof = np.asarray(physics.bind(walker.joints).dofadr, dtype=int)
+        self.actuators = np.asarray(physics.bind(walker.actuators).element_id, dtype=int)
+        self.touch = np.asarray(physics.bind(walker.foot_touch_sensors).adr, dtype=int)
+        freejoint = mjcf.get_frame_freejoint(walker.mjcf_model)
+        self.free_qpos = None if freejoint is None else int(physics.bind(freejoint).qposadr)
+        self.free_dof = None if freejoint is None else int(physics.bind(freejoint).dofadr)
 
 
 class A1Observables(base.WalkerObservables):
@@ -171,11 +230,11 @@ class A1Observables(base.WalkerObservables):
 
     @composer.observable
     def joints_pos(self):
-        return observable.MJCFFeature("qpos", self._entity.joints)
+        return observable.Generic(self._entity.joint_angles)
 
     @composer.observable
     def joints_vel(self):
-        return observable.MJCFFeature("qvel", self._entity.joints)
+        return observable.Generic(self._entity.joint_velocities)
 
     @composer.observable
     def base_roll_pitch(self):
