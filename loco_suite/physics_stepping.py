@@ -1,53 +1,58 @@
-"""Advance one control step of physics in a single call into C, keeping per-substep sensors."""
+"""Advance one control step of physics in a single call into C, keeping per-substep sensors.
+
+Sensors declared with ``nsample = n_substeps`` keep the last ``n_substeps`` readings in
+MuJoCo's history buffer (MuJoCo >= 3.4), written in C at every physics step. So one
+``mj_step(model, data, n_substeps)`` call runs the whole control step and still yields the
+per-substep foot contacts the paper's contact reward needs, at no cost over raw physics.
+"""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 from dm_control.rl import control
-from mujoco import rollout
 
-_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
                         mujoco.mjtWarning.mjWARN_BADQPOS)
+_HISTORY_HEADER = 2
+"""Each sensor's history block: 2 header slots, then n sample times, then n x dim values."""
+
+
+def history_value_indices(model: mujoco.MjModel, sensor_ids: np.ndarray, n: int) -> np.ndarray:
+    """Indices into `data.history` of the last `n` readings of scalar sensors, (n, len(ids)).
+
+    Raises ValueError if a sensor is not scalar or does not keep exactly `n` samples.
+    """
+    sensor_ids = np.asarray(sensor_ids, dtype=int)
+    samples = model.sensor_history[sensor_ids, 0]
+    if np.any(model.sensor_dim[sensor_ids] != 1) or np.any(samples != n):
+        raise ValueError(f"sensors {sensor_ids.tolist()} must be scalar with nsample = {n}")
+    start = model.sensor_historyadr[sensor_ids] + _HISTORY_HEADER + n
+    return start[None, :] + np.arange(n)[:, None]
 
 
 class SubstepRunner:
-    """Steps `n_substeps` physics steps with the current controls via `mujoco.rollout`.
+    """Steps `n_substeps` physics steps with the current controls in one `mj_step` call.
 
     The controls in `data.ctrl` are held over the substeps (the PD law itself runs inside
-    MuJoCo at every substep). After the call, `data` holds the final state and
-    `sensordata` holds each substep's sensor readings, shape (n_substeps, nsensordata).
+    MuJoCo at every substep). `step()` returns each substep's readings of `sensor_ids`,
+    shape (n_substeps, len(sensor_ids)) (ring order: a set of samples, not a time series).
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, n_substeps: int) -> None:
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, n_substeps: int,
+                 sensor_ids: np.ndarray) -> None:
         if n_substeps < 1:
             raise ValueError(f"n_substeps must be >= 1, got {n_substeps}")
         self._model = model
         self._data = data
         self.n_substeps = n_substeps
-        self._state0 = np.empty((1, mujoco.mj_stateSize(model, _STATE_SPEC)))
-        self._warmstart = np.empty((1, model.nv))
-        self._controls = np.empty((1, n_substeps, model.nu))
-        self._states = np.empty((1, n_substeps, self._state0.shape[1]))
-        self.sensordata = np.empty((n_substeps, model.nsensordata))
-        self._sensordata = self.sensordata.reshape(1, n_substeps, model.nsensordata)
+        self._history_indices = history_value_indices(model, sensor_ids, n_substeps)
 
     def step(self) -> np.ndarray:
         """Runs the substeps; raises `control.PhysicsError` if the physics diverged."""
-        model, data = self._model, self._data
-        mujoco.mj_getState(model, data, self._state0[0], _STATE_SPEC)
-        self._warmstart[0] = data.qacc_warmstart
-        self._controls[0] = data.ctrl
-        rollout.rollout(
-            [model], [data], self._state0, self._controls,
-            control_spec=mujoco.mjtState.mjSTATE_CTRL, skip_checks=True,
-            nstep=self.n_substeps, initial_warmstart=self._warmstart,
-            state=self._states, sensordata=self._sensordata,
-        )
-        mujoco.mj_setState(model, data, self._states[0, -1], _STATE_SPEC)
-        check_divergence(data)
-        return self.sensordata
+        mujoco.mj_step(self._model, self._data, self.n_substeps)
+        check_divergence(self._data)
+        return self._data.history[self._history_indices]
 
 
 def check_divergence(data: mujoco.MjData) -> None:

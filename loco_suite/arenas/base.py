@@ -60,3 +60,15 @@ class LocoArena(composer.Arena, abc.ABC):
     def obstacle_intervals_x(self) -> list[tuple[float, float]]:
         """World x intervals (m) occupied by obstacles, ordered along the course."""
         return []
+
+    @property
+    def course_end_x_m(self) -> float:
+        """World x (m) after which the ground stays flat: the end of the last obstacle."""
+        return max((end for _, end in self.obstacle_intervals_x()), default=0.0)
+
+    def prepare_episode(self, random_state: np.random.RandomState) -> None:
+        """Draw the next episode's terrain before the task places the walker.
+
+        composer runs the task's `initialize_episode` before the arena's, so tasks call this
+        first; `terrain_height` then reflects the new terrain. Flat ground has nothing to draw.
+        """

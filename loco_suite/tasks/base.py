@@ -59,10 +59,11 @@ class LocoTask(composer.Task):
         self._timing = timing
         self._reset_height_m = reset_height_m
         arena.add_free_entity(walker)
+        for sensor in walker.foot_touch_sensors:  # keep every substep's reading (history)
+            sensor.nsample = timing.n_substeps
         self.set_timesteps(control_timestep=timing.control_timestep_s,
                            physics_timestep=timing.physics_timestep_s)
         self._runner: SubstepRunner | None = None
-        self._touch_columns: np.ndarray | None = None
         self.ground_fraction = np.zeros(4)
         """Fraction of the last control step's substeps each foot touched the ground."""
 
@@ -83,15 +84,16 @@ class LocoTask(composer.Task):
         return self._timing
 
     def after_compile(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
-        self._runner = SubstepRunner(physics.model.ptr, physics.data.ptr, self._timing.n_substeps)
-        adr = physics.bind(self._walker.foot_touch_sensors).adr
-        self._touch_columns = np.asarray(adr, dtype=int)
+        touch_ids = physics.bind(self._walker.foot_touch_sensors).element_id
+        self._runner = SubstepRunner(physics.model.ptr, physics.data.ptr,
+                                     self._timing.n_substeps, touch_ids)
 
     def initial_base_xy(self, random_state: np.random.RandomState) -> np.ndarray:
         """Where an episode starts (world x, y); terrain tasks override this."""
         return np.zeros(2)
 
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
+        self._arena.prepare_episode(random_state)
         xy = self.initial_base_xy(random_state)
         ground_z = float(self._arena.terrain_height(xy[0], xy[1]))
         self._walker.set_pose(
@@ -106,9 +108,8 @@ class LocoTask(composer.Task):
 
     def step_physics(self, physics: mjcf.Physics) -> None:
         """One control step of physics in C; records per-foot ground contact fractions."""
-        sensordata = self._runner.step()
-        touching = sensordata[:, self._touch_columns] > 0.0
-        self.ground_fraction = touching.mean(axis=0)
+        touch_force = self._runner.step()
+        self.ground_fraction = (touch_force > 0.0).mean(axis=0)
 
     def upright_z(self, physics: mjcf.Physics) -> float:
         """z component of the trunk's up-vector in the world frame (1 when level)."""
