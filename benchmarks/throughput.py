@@ -2,9 +2,9 @@
 
     python -m benchmarks.throughput [--tasks flat_trot stairs_trot] [--steps 2000]
 
-For every control step the environment takes, its MjData is first copied into a twin
-(`mj_copyData`) and advanced by raw `mujoco.mj_step(model, data, n_substeps)` with the same
-controls: the physics limit for exactly the states the environment visits. The ratio
+The environment's control steps are replayed with raw `mujoco.mj_step(model, data,
+n_substeps)` on the same compiled model with the same controls and initial states: the
+physics limit for exactly the states the environment visits. The ratio
 ours/raw is the share of time spent in physics (1.0 = no overhead). Prints a table and
 writes JSON to benchmarks/results/throughput.json.
 """
@@ -22,42 +22,63 @@ import numpy as np
 
 import loco_suite
 
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 def measure(task: str, steps: int, seed: int = 0) -> dict[str, float]:
-    """Times `steps` random-action control steps of ('a1', task) and the raw physics."""
+    """Times `steps` random-action control steps of ('a1', task), then the raw physics.
+
+    Pass 1 steps the environment and records each step's controls and each episode's
+    initial state. Pass 2 replays them with raw `mj_step` on a twin MjData: the same
+    trajectory (checked), so the same contacts and solver work, with nothing else around it.
+    """
     env = loco_suite.load("a1", task, seed=seed)
     spec = env.action_spec()
     rng = np.random.default_rng(seed)
     actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))
+    env.reset()  # composer compiles the physics again at the first reset
     model, data = env.physics.model.ptr, env.physics.data.ptr
-    twin = mujoco.MjData(model)
     n_substeps = env.task.timing.n_substeps
-    env_s = raw_s = 0.0
-    start = time.perf_counter()
+    state = np.empty(mujoco.mj_stateSize(model, _STATE))
+
+    def snapshot() -> np.ndarray:
+        mujoco.mj_getState(model, data, state, _STATE)
+        return state.copy()
+
+    segments: list[tuple[np.ndarray, list[np.ndarray]]] = []
+    env_s = reset_s = 0.0
+    t0 = time.perf_counter()
     env.reset()
-    reset_s = time.perf_counter() - start
-    resets = 1
+    reset_s += time.perf_counter() - t0
+    segments.append((snapshot(), []))
     for action in actions:
-        mujoco.mj_copyData(twin, model, data)  # the full state, solver warm start included
         t0 = time.perf_counter()
         timestep = env.step(action)
         env_s += time.perf_counter() - t0
-        if timestep.first():  # the step was a reset: nothing to compare
-            continue
-        twin.ctrl[:] = data.ctrl
-        t0 = time.perf_counter()
-        mujoco.mj_step(model, twin, n_substeps)
-        raw_s += time.perf_counter() - t0
+        segments[-1][1].append(data.ctrl.copy())
         if timestep.last():
             t0 = time.perf_counter()
             env.reset()
             reset_s += time.perf_counter() - t0
-            resets += 1
+            segments.append((snapshot(), []))
+    final_qpos = data.qpos.copy()
+
+    twin = mujoco.MjData(model)
+    raw_s = 0.0
+    for initial_state, controls in segments:
+        mujoco.mj_setState(model, twin, initial_state, _STATE)
+        for ctrl in controls:
+            twin.ctrl[:] = ctrl
+            t0 = time.perf_counter()
+            mujoco.mj_step(model, twin, n_substeps)
+            raw_s += time.perf_counter() - t0
+    same = bool(np.allclose(twin.qpos, final_qpos)) if segments[-1][1] else True
     return {
         "env_steps_per_s": steps / env_s,
         "raw_steps_per_s": steps / raw_s,
         "ratio": raw_s / env_s,
-        "reset_ms": 1e3 * reset_s / resets,
+        "reset_ms": 1e3 * reset_s / len(segments),
+        "episodes": len(segments),
+        "same_trajectory": same,
     }
 
 
@@ -70,13 +91,15 @@ def main() -> None:
     args = parser.parse_args()
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
     print(f"machine: {machine}; one process, random actions, {args.steps} control steps")
-    print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}")
+    print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}"
+          f"{'episodes':>9}{'same':>6}")
     results = {}
     for task in args.tasks:
         row = measure(task, args.steps)
         results[task] = row
         print(f"{task:<18}{row['env_steps_per_s']:>12.0f}{row['raw_steps_per_s']:>12.0f}"
-              f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}")
+              f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}{row['episodes']:>9}"
+              f"{'yes' if row['same_trajectory'] else 'NO':>6}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"machine": machine, "steps": args.steps, "results": results}, f, indent=2)

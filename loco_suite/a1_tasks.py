@@ -4,7 +4,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from loco_suite.arenas import Flat
+from loco_suite.arenas import (
+    Flat,
+    Heightfield,
+    HeightfieldConfig,
+    Hurdles,
+    HurdlesConfig,
+    Platforms,
+    PlatformsConfig,
+    Stairs,
+    StairsConfig,
+)
 from loco_suite.environment import LocoEnvironment
 from loco_suite.registry import override_config, register
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
@@ -46,3 +56,54 @@ def _register_flat_gait(gait: str) -> None:
 
 for _gait in ("trot", "walk", "pace", "bound"):
     _register_flat_gait(_gait)
+
+
+def _platforms(config: PlatformsConfig, height: float | None) -> Platforms:
+    return Platforms(config, rises_m=config.rises_m if height is None
+                     else (height,) * len(config.rises_m))
+
+
+def _hurdles(config: HurdlesConfig, height: float | None) -> Hurdles:
+    return Hurdles(config, height_m=height if height is not None else config.height_m)
+
+
+def _heightfield(config: HeightfieldConfig, height: float | None) -> Heightfield:
+    if height is None:
+        return Heightfield(config)
+    return Heightfield(config, max_height_m=height,
+                       elevation_m=max(config.elevation_m, height))
+
+
+def _stairs(config: StairsConfig, height: float | None) -> Stairs:
+    return Stairs(config, rise_m=height if height is not None else config.rise_m)
+
+
+TERRAINS = {
+    "platforms": (PlatformsConfig, _platforms),
+    "hurdles": (HurdlesConfig, _hurdles),
+    "heightfield": (HeightfieldConfig, _heightfield),
+    "stairs": (StairsConfig, _stairs),
+}
+"""Terrain name -> (its config class, arena builder(config, height_m or None))."""
+
+
+def _register_terrain(name: str) -> None:
+    config_cls, build_arena = TERRAINS[name]
+
+    @register("a1", f"{name}_trot", "terrain", "locomotion", "trot", name)
+    def factory(seed: int | None = None, *, height: float | None = None,
+                terrain_config=None, **overrides: Any) -> LocoEnvironment:
+        terrain = terrain_config if terrain_config is not None else config_cls()
+        if not isinstance(terrain, config_cls):
+            raise TypeError(f"terrain_config must be a {config_cls.__name__}, got {terrain!r}")
+        if height is not None and not (isinstance(height, (int, float)) and height > 0):
+            raise ValueError(f"height must be a positive number of metres, got {height!r}")
+        config = override_config(default_locomotion_config("trot"), overrides)
+        return _locomotion_env(build_arena(terrain, height), config, seed)
+
+    factory.__doc__ = (f"The paper's trot task over {name}; `height` (m) fixes the obstacle "
+                       f"height (evaluation), `terrain_config` replaces the {config_cls.__name__}.")
+
+
+for _terrain in TERRAINS:
+    _register_terrain(_terrain)

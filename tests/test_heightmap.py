@@ -14,8 +14,8 @@ BASE_HEIGHT_M = 0.27  # = the rays' aim depth: each ray lands on its grid point
 def scan_arena(arena, base_pos=(0.0, 0.0, BASE_HEIGHT_M), yaw=0.0):
     physics = mjcf.Physics.from_mjcf_model(arena.mjcf_model)
     scanner = HeightmapScanner()
-    heights, hits = scanner.scan(physics.model.ptr, physics.data.ptr, np.array(base_pos), yaw)
-    return heights, hits, scanner
+    heights = scanner.scan(physics.model.ptr, physics.data.ptr, np.array(base_pos), yaw)
+    return heights, scanner.hit_points(), scanner
 
 
 def test_grid_geometry_is_the_papers():
@@ -57,7 +57,7 @@ def test_rays_ignore_the_robot():
     # Swing the front legs forward, right under the ray fan.
     physics.bind(walker.joints).qpos = np.tile([0.0, -0.6, -0.95], 4)
     physics.forward()
-    heights, _ = walker.heightmap_scan(physics)
+    heights = walker.heightmap(physics)
     robot_geoms = set(physics.bind(walker.mjcf_model.find_all("geom")).element_id)
     assert not robot_geoms & set(walker.scanner.last_geom_ids.tolist())
     np.testing.assert_allclose(heights, BASE_HEIGHT_M, atol=1e-3)

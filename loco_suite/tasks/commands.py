@@ -213,8 +213,10 @@ def target_displacement_world(
     xy = np.asarray(base_xy, dtype=np.float64)
     dx = command.speed_mps * control_dt_s
     bound = LATERAL_FRACTION * dx
-    dy = np.clip(command.lateral_target_m - xy[..., 1], -bound, bound)
-    return np.stack([np.broadcast_to(dx, dy.shape), dy], axis=-1)
+    out = np.empty(xy.shape)
+    out[..., 0] = dx
+    out[..., 1] = np.clip(command.lateral_target_m - xy[..., 1], -bound, bound)
+    return out
 
 
 def target_displacement(
@@ -229,4 +231,7 @@ def target_displacement(
     yaw = np.asarray(yaw_rad, dtype=np.float64)
     c, s = np.cos(yaw), np.sin(yaw)
     dx, dy = world[..., 0], world[..., 1]
-    return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)
+    out = np.empty(world.shape)
+    out[..., 0] = c * dx + s * dy
+    out[..., 1] = c * dy - s * dx
+    return out

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 LEG_NAMES = ("FR", "FL", "RR", "RL")
 DEFAULT_LOOKAHEADS = (0, 1, 2, 10, 50)
+INTEGRATORS = ("exponential", "euler")
 _MAX_EXPONENT = 60.0  # |b y| clipped: exp(60) ~ 1e26 saturates the switch without overflow
 
 Command = tuple[ArrayLike, ArrayLike, ArrayLike]
@@ -43,11 +44,14 @@ class CPGConfig:
     fraction is beta. Locked, the coupling adds ``3 * coupling`` to the radial growth, so the
     limit-cycle radius is sqrt(mu^2 + 3 coupling / alpha) (~1.14), not mu.
 
-    Integration: ``integration_substeps`` explicit Euler substeps per control step; 1 is the
-    paper's scheme. Euler inflates the radius by sqrt(1 + (w dt)^2) per step and the
-    amplitude term pulls it back radially, so each step turns by asin(w dt) instead of w dt:
-    the paper's CPG runs fast by ~(w dt)^2 / 6, +1.7 % at 2 Hz and +4.1 % at 3 Hz. Eight
-    substeps bring that under 0.06 % up to 3 Hz. Stable for radii below ~sqrt(2 / (alpha h)).
+    Integration: ``integration_substeps`` substeps per control step. ``integrator="euler"``
+    with one substep is the paper's scheme. Euler inflates the radius by sqrt(1 + (w dt)^2)
+    per step and the amplitude term pulls it back radially, so each step turns by asin(w dt)
+    instead of w dt: the paper's CPG runs fast by ~(w dt)^2 / 6, +1.7 % at 2 Hz and +4.1 %
+    at 3 Hz (eight Euler substeps bring that under 0.06 %). The default "exponential"
+    integrator turns each oscillator exactly by exp(-i w h) and takes the amplitude and
+    coupling terms by Euler (a split step): at duty 0.5, where w is constant, the frequency
+    is exact whatever the step, so two substeps do what eight Euler substeps do, 4x cheaper.
     """
 
     alpha: float = 10.0
@@ -55,13 +59,16 @@ class CPGConfig:
     b: float = 50.0
     coupling: float = 1.0
     control_dt_s: float = 0.025
-    integration_substeps: int = 8
+    integration_substeps: int = 4
+    integrator: str = "exponential"
     gait_transition_s: float = 1.0
     """Time ``CentralPatternGenerator`` takes to move an offset by pi on a gait change."""
 
     def __post_init__(self) -> None:
         if self.integration_substeps < 1:
             raise ValueError("integration_substeps must be >= 1")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {self.integrator!r}; valid: {INTEGRATORS}")
         if not (self.control_dt_s > 0.0 and self.gait_transition_s > 0.0):
             raise ValueError("control_dt_s and gait_transition_s must be > 0")
 

@@ -32,6 +32,7 @@ def advance_single(
     rotors = [cmath.exp(1j * phi) for phi in offsets_rad]
     inverse = [r.conjugate() for r in rotors]
     alpha, mu2, b, k = config.alpha, config.mu**2, config.b, config.coupling
+    exponential = config.integrator == "exponential"
     limit = 60.0
     for _ in range(config.integration_substeps):
         pooled = z[0] * inverse[0] + z[1] * inverse[1] + z[2] * inverse[2] + z[3] * inverse[3]
@@ -41,7 +42,11 @@ def advance_single(
             e = math.exp(-by)
             w = (stance_speed + swing_speed * e) / (1.0 + e)
             growth = alpha * (mu2 - (zi.real * zi.real + zi.imag * zi.imag))
-            new.append(zi + h * (complex(growth, -w) * zi + k * (rotor * pooled - zi)))
+            coupling = k * (rotor * pooled - zi)
+            if exponential:
+                new.append((zi + h * (growth * zi + coupling)) * cmath.exp(complex(0.0, -w * h)))
+            else:
+                new.append(zi + h * (complex(growth, -w) * zi + coupling))
         z = new
     return z
 

@@ -57,6 +57,8 @@ class A1(base.Walker):
         self._scan_time = None
         self._scan = None
         self._addr: _Addresses | None = None
+        self._rpy_quat: np.ndarray | None = None  # roll-pitch-yaw memo, keyed by quaternion
+        self._rpy = np.zeros(3)
         self.blind_heightmap_m: float | None = None
         """When set, the heightmap observable reads this everywhere (perception ablation)."""
 
@@ -104,9 +106,13 @@ class A1(base.Walker):
 
     def _addresses(self, physics: mjcf.Physics) -> _Addresses:
         """Index arrays into the raw MjData of this physics (recomputed per compiled model)."""
-        if self._addr is None or self._addr.model is not physics.model.ptr:
-            self._addr = _Addresses(self, physics)
-        return self._addr
+        addr = self._addr
+        if addr is not None and addr.physics is physics:  # the per-step fast path
+            return addr
+        if addr is None or addr.model is not physics.model.ptr:
+            addr = self._addr = _Addresses(self, physics)
+        addr.physics = physics
+        return addr
 
     # --- state read-outs used by observables, rewards and metrics -------------------------
     # They read the raw MjData: the free joint's qpos/qvel are the trunk's pose and velocity
@@ -147,7 +153,10 @@ class A1(base.Walker):
 
     def base_roll_pitch_yaw(self, physics: mjcf.Physics) -> np.ndarray:
         """Intrinsic z-y-x Euler angles (roll, pitch, yaw) of the trunk, rad."""
-        return quaternion_to_roll_pitch_yaw(self.base_quaternion(physics))
+        quat = self.base_quaternion(physics)
+        if self._rpy_quat is None or not np.array_equal(quat, self._rpy_quat):
+            self._rpy_quat, self._rpy = quat, quaternion_to_roll_pitch_yaw(quat)
+        return self._rpy.copy()
 
     def base_angular_velocity(self, physics: mjcf.Physics) -> np.ndarray:
         """Angular velocity of the trunk in its own frame (an IMU gyro), rad/s."""
@@ -183,21 +192,26 @@ class A1(base.Walker):
         force = physics.data.ptr.sensordata[self._addresses(physics).touch]
         return np.where(force > FOOT_CONTACT_FORCE_N, 1.0, -1.0)
 
-    def heightmap_scan(self, physics: mjcf.Physics) -> tuple[np.ndarray, np.ndarray]:
-        """(heights_m (192,), hit_points (192, 3)), cast at most once per control step."""
-        if self._scan_time != physics.data.time or self._scan is None:
+    def heightmap(self, physics: mjcf.Physics) -> np.ndarray:
+        """The 192 ray readings (m), cast at most once per control step (cached by time)."""
+        time = physics.data.ptr.time
+        if self._scan_time != time or self._scan is None:
             yaw = self.base_roll_pitch_yaw(physics)[2]
             self._scan = self.scanner.scan(
-                physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw
-            )
-            self._scan_time = physics.data.time
+                physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw)
+            self._scan_time = time
         return self._scan
+
+    def heightmap_hit_points(self, physics: mjcf.Physics) -> np.ndarray:
+        """World points (192, 3) the current heightmap's rays hit, for plots and debugging."""
+        self.heightmap(physics)
+        return self.scanner.hit_points()
 
     def heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:
         """The 192 readings (m), or the constant `blind_heightmap_m` when blinded."""
         if self.blind_heightmap_m is not None:
             return np.full(self.scanner.config.num_rays, self.blind_heightmap_m)
-        return self.heightmap_scan(physics)[0]
+        return self.heightmap(physics)
 
 
 def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
@@ -214,6 +228,7 @@ class _Addresses:
 
     def __init__(self, walker: A1, physics: mjcf.Physics) -> None:
         self.model = physics.model.ptr
+        self.physics = physics
         self.qpos = np.asarray(physics.bind(walker.joints).qposadr, dtype=int)
         self.dof = np.asarray(physics.bind(walker.joints).dofadr, dtype=int)
         self.actuators = np.asarray(physics.bind(walker.actuators).element_id, dtype=int)

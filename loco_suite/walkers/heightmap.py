@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -50,54 +51,70 @@ def grid_points_local(config: RayGridConfig) -> np.ndarray:
 
 
 class HeightmapScanner:
-    """Casts the ray grid for one MuJoCo model; sees only terrain geoms (group 0)."""
+    """Casts the ray grid for one MuJoCo model; sees only terrain geoms (group 0).
+
+    Per scan: a 2x2 rotation of the ray directions into the yaw frame, one `mj_multiRay`
+    call, and the vertical distances; hit points are computed only when asked for.
+    """
 
     def __init__(self, config: RayGridConfig = RayGridConfig()) -> None:
         self.config = config
         points = grid_points_local(config)
-        self._dirs_local = np.column_stack(
-            [
-                points[:, 0] - config.head_offset_m,
-                points[:, 1],
-                np.full(config.num_rays, -config.aim_depth_m),
-            ]
-        )
-        self._dirs_local /= np.linalg.norm(self._dirs_local, axis=1, keepdims=True)
+        dirs = np.column_stack([
+            points[:, 0] - config.head_offset_m,
+            points[:, 1],
+            np.full(config.num_rays, -config.aim_depth_m),
+        ])
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        self._dirs_local_xy = np.ascontiguousarray(dirs[:, :2])
+        self._down = -dirs[:, 2]  # vertical distance per unit ray length (> 0)
+        self._dirs_world = dirs.copy()  # z never changes with yaw
+        self._rotated_xy = np.empty((config.num_rays, 2))
+        self._rotation_t = np.empty((2, 2))
         self._geomgroup = np.zeros(mujoco.mjNGROUP, np.uint8)
         self._geomgroup[TERRAIN_GEOM_GROUP] = 1
-        self._dirs_world = np.empty((config.num_rays, 3))
         self._geom_id = np.empty(config.num_rays, np.int32)
         self._dist = np.empty(config.num_rays)
+        self._heights = np.empty(config.num_rays)
         self._origin = np.empty(3)
         # Longest ray that can still read max_range_m vertically; farther geoms are skipped.
-        self._cutoff_m = config.max_range_m / float(np.min(-self._dirs_local[:, 2]))
+        self._cutoff_m = config.max_range_m / float(np.min(self._down))
 
     def scan(
         self, model: mujoco.MjModel, data: mujoco.MjData, base_pos: np.ndarray, yaw_rad: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Returns (heights_m (num_rays,), hit_points_world (num_rays, 3)).
+    ) -> np.ndarray:
+        """Heights (num_rays,) in m: head height minus hit height, clipped to the range.
 
-        Rays that miss report ``max_range_m`` and a hit point at that depth below the head;
-        ``last_geom_ids`` keeps the geom each ray hit (-1: none), for plots and debugging.
+        Rays that miss read ``max_range_m``. `last_geom_ids` and `hit_points()` describe
+        this scan, for plots and debugging.
         """
         cfg = self.config
-        cos_yaw, sin_yaw = np.cos(yaw_rad), np.sin(yaw_rad)
-        dl = self._dirs_local
-        dw = self._dirs_world
-        dw[:, 0] = cos_yaw * dl[:, 0] - sin_yaw * dl[:, 1]
-        dw[:, 1] = sin_yaw * dl[:, 0] + cos_yaw * dl[:, 1]
-        dw[:, 2] = dl[:, 2]
+        cos_yaw, sin_yaw = math.cos(yaw_rad), math.sin(yaw_rad)
+        rot_t = self._rotation_t
+        rot_t[0, 0], rot_t[0, 1], rot_t[1, 0], rot_t[1, 1] = cos_yaw, sin_yaw, -sin_yaw, cos_yaw
+        np.dot(self._dirs_local_xy, rot_t, out=self._rotated_xy)
+        self._dirs_world[:, :2] = self._rotated_xy
         origin = self._origin
         origin[0] = base_pos[0] + cos_yaw * cfg.head_offset_m
         origin[1] = base_pos[1] + sin_yaw * cfg.head_offset_m
         origin[2] = base_pos[2]
         mujoco.mj_multiRay(
-            model, data, origin, dw.ravel(), self._geomgroup, 1, -1,
+            model, data, origin, self._dirs_world.reshape(-1), self._geomgroup, 1, -1,
             self._geom_id, self._dist, None, cfg.num_rays, self._cutoff_m,
         )
-        self.last_geom_ids = self._geom_id.copy()
+        heights = self._heights
+        np.multiply(self._dist, self._down, out=heights)
+        heights[self._geom_id < 0] = cfg.max_range_m
+        np.clip(heights, cfg.min_range_m, cfg.max_range_m, out=heights)
+        return heights.copy()
+
+    @property
+    def last_geom_ids(self) -> np.ndarray:
+        """Geom hit by each ray of the last scan (-1: none)."""
+        return self._geom_id.copy()
+
+    def hit_points(self) -> np.ndarray:
+        """World points (num_rays, 3) the last scan hit; misses at max_range_m below the head."""
         missed = self._geom_id < 0
-        dist = np.where(missed, cfg.max_range_m / -dw[:, 2], self._dist)
-        hits = origin + dist[:, None] * dw
-        heights = np.clip(origin[2] - hits[:, 2], cfg.min_range_m, cfg.max_range_m)
-        return heights, hits
+        dist = np.where(missed, self.config.max_range_m / self._down, self._dist)
+        return self._origin + dist[:, None] * self._dirs_world
