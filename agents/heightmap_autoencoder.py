@@ -35,11 +35,12 @@ class HeightmapEncoder(nn.Module):
 
     def __init__(self) -> None:
         super().__init__()
+        self.input_scale_m = INPUT_SCALE_M  # an attribute, so TorchScript can see it
         self.net = nn.Sequential(nn.Linear(NUM_RAYS, HIDDEN_DIM), nn.ReLU(),
                                  nn.Linear(HIDDEN_DIM, LATENT_DIM))
 
     def forward(self, heights_m: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.clamp(heights_m / INPUT_SCALE_M, 0.0, 1.0))
+        return self.net(torch.clamp(heights_m / self.input_scale_m, 0.0, 1.0))
 
 
 class HeightmapAutoencoder(nn.Module):

@@ -5,6 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from loco_suite.arenas import (
+    Curriculum,
+    CurriculumConfig,
     Flat,
     Heightfield,
     HeightfieldConfig,
@@ -15,10 +17,12 @@ from loco_suite.arenas import (
     Stairs,
     StairsConfig,
 )
+from loco_suite.arenas.mixed import MixedTerrain
 from loco_suite.environment import LocoEnvironment
 from loco_suite.registry import override_config, register
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
 from loco_suite.tasks.stand import Stand, StandConfig
+from loco_suite.tasks.terrain_curriculum import CurriculumLocomotion
 from loco_suite.walkers import A1
 
 
@@ -107,3 +111,23 @@ def _register_terrain(name: str) -> None:
 
 for _terrain in TERRAINS:
     _register_terrain(_terrain)
+
+
+@register("a1", "curriculum_trot", "terrain", "locomotion", "trot", "training")
+def curriculum_trot(seed: int | None = None, *, curriculum: CurriculumConfig | None = None,
+                    **overrides: Any) -> LocoEnvironment:
+    """The paper's training task: platforms and stairs of 2/5/7 cm by the curriculum."""
+    curriculum_config = curriculum if curriculum is not None else CurriculumConfig()
+    if not isinstance(curriculum_config, CurriculumConfig):
+        raise TypeError(f"curriculum must be a CurriculumConfig, got {curriculum_config!r}")
+    config = override_config(default_locomotion_config("trot"), overrides)
+    arena = MixedTerrain(curriculum_config.terrains, selection_fn=None)
+    task = CurriculumLocomotion(A1(), arena, config, Curriculum(curriculum_config))
+    return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)
+
+
+@register("a1", "mixed_trot", "terrain", "locomotion", "trot")
+def mixed_trot(seed: int | None = None, **overrides: Any) -> LocoEnvironment:
+    """One of platforms, hurdles, heightfield or stairs per episode, at their default heights."""
+    config = override_config(default_locomotion_config("trot"), overrides)
+    return _locomotion_env(MixedTerrain(), config, seed)

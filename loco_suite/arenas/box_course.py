@@ -21,6 +21,7 @@ import numpy as np
 from dm_control import mjcf
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP, LocoArena
+from loco_suite.arenas.layouts import BoxLayout, box_course_height
 
 OBSTACLE_MATERIAL = "obstacle"
 """Material of every obstacle (defined in base.xml: orange-brown, rgba 0.75 0.45 0.25 1)."""
@@ -45,38 +46,53 @@ def refresh_box_bounds(physics: mjcf.Physics, geom_ids: np.ndarray) -> None:
         refresh_body_bvh(physics, int(body_id))
 
 
-def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
-    mat = np.empty(9)
-    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
-    return mat.reshape(3, 3)
+def _quats_to_mats(quats: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of quaternions (n, 4): mju_quat2Mat's formula, vectorised."""
+    q0, q1, q2, q3 = np.asarray(quats, dtype=float).T
+    q00, q01, q02, q03 = q0 * q0, q0 * q1, q0 * q2, q0 * q3
+    q11, q12, q13 = q1 * q1, q1 * q2, q1 * q3
+    q22, q23, q33 = q2 * q2, q2 * q3, q3 * q3
+    return np.stack([
+        q00 + q11 - q22 - q33, 2 * (q12 - q03), 2 * (q13 + q02),
+        2 * (q12 + q03), q00 - q11 + q22 - q33, 2 * (q23 - q01),
+        2 * (q13 - q02), 2 * (q23 + q01), q00 - q11 - q22 + q33,
+    ], axis=-1).reshape(-1, 3, 3)
 
 
 def refresh_body_bvh(physics: mjcf.Physics, body_id: int) -> None:
-    """Recompute a body's ``bvh_aabb`` nodes (body inertial frame) from its geoms' bounds."""
+    """Recompute a body's ``bvh_aabb`` nodes (body inertial frame) from its geoms' bounds.
+
+    Leaves (one geom each) all at once, then the inner nodes level by level, deepest first.
+    """
     model = physics.model
     adr, num = int(model.body_bvhadr[body_id]), int(model.body_bvhnum[body_id])
     if adr < 0:
         return
-    inertial_rot = _quat_to_mat(model.body_iquat[body_id])
-    inertial_pos = model.body_ipos[body_id]
-    children = model.bvh_child[adr:adr + num]
+    nodes = slice(adr, adr + num)
+    children = model.bvh_child[nodes]
+    depth = model.bvh_depth[nodes]
+    is_leaf = np.all(children < 0, axis=1)
+    # Leaves: the geom's local box, rotated into the body's inertial frame.
+    geoms = model.bvh_nodeid[nodes][is_leaf]
+    inertial_rot = _quats_to_mats(model.body_iquat[body_id][None])[0]
+    rot = inertial_rot.T @ _quats_to_mats(model.geom_quat[geoms])
+    aabb = model.geom_aabb[geoms]
+    centre = ((model.geom_pos[geoms] - model.body_ipos[body_id]) @ inertial_rot
+              + (rot @ aabb[:, :3, None])[..., 0])
+    half = (np.abs(rot) @ aabb[:, 3:, None])[..., 0]
     lower = np.empty((num, 3))
     upper = np.empty((num, 3))
-    # Deepest nodes first, so that both children of a node are done before the node itself.
-    for node in np.argsort(-model.bvh_depth[adr:adr + num], kind="stable"):
-        kids = children[node][children[node] >= 0]
-        if kids.size:
-            lower[node] = lower[kids].min(axis=0)
-            upper[node] = upper[kids].max(axis=0)
-            continue
-        geom = model.bvh_nodeid[adr + node]
-        rot = inertial_rot.T @ _quat_to_mat(model.geom_quat[geom])
-        centre = (inertial_rot.T @ (model.geom_pos[geom] - inertial_pos)
-                  + rot @ model.geom_aabb[geom, :3])
-        half = np.abs(rot) @ model.geom_aabb[geom, 3:]
-        lower[node], upper[node] = centre - half, centre + half
-    model.bvh_aabb[adr:adr + num, :3] = 0.5 * (lower + upper)
-    model.bvh_aabb[adr:adr + num, 3:] = 0.5 * (upper - lower)
+    lower[is_leaf], upper[is_leaf] = centre - half, centre + half
+    # Inner nodes: the union of their children's boxes (a missing child repeats the other).
+    inner = np.flatnonzero(~is_leaf)
+    kids = np.where(children[inner] >= 0, children[inner], children[inner][:, ::-1])
+    for level in np.unique(depth[inner])[::-1]:
+        at = depth[inner] == level
+        node, (a, b) = inner[at], kids[at].T
+        lower[node] = np.minimum(lower[a], lower[b])
+        upper[node] = np.maximum(upper[a], upper[b])
+    model.bvh_aabb[nodes, :3] = 0.5 * (lower + upper)
+    model.bvh_aabb[nodes, 3:] = 0.5 * (upper - lower)
 
 
 def as_random_state(seed: int | np.random.RandomState) -> np.random.RandomState:
@@ -101,29 +117,25 @@ def check_height_range(name: str, low_high: tuple[float, float]) -> None:
 class BoxCourseArena(LocoArena, abc.ABC):
     """Flat ground plus boxes on fixed x intervals whose heights are redrawn every episode.
 
-    Subclasses call :meth:`_build_boxes` once in their ``_build`` and implement
-    :meth:`_draw_tops_m`. Box i spans x in [x_start_i, x_end_i), |y| <= width/2, z in
-    [0, top_i]. Material "obstacle"; sliding friction from the config (MuJoCo uses the larger
-    of two geoms' coefficients, so against the A1's 0.8 feet a lower value has no effect).
+    Subclasses call :meth:`_build_boxes` once in their ``_build`` with their
+    :class:`~loco_suite.arenas.layouts.BoxLayout` and implement :meth:`_draw_tops_m`. Box i
+    spans x in [x_start_i, x_end_i), |y| <= width/2, z in [0, top_i]. Material "obstacle";
+    sliding friction from the layout (MuJoCo uses the larger of two geoms' coefficients, so
+    against the A1's 0.8 feet a lower value has no effect).
     """
 
-    def _build_boxes(self, x_start_m: np.ndarray, x_end_m: np.ndarray, width_m: float,
-                     friction: float, random_state: int | np.random.RandomState) -> None:
-        self._x_start_m = np.asarray(x_start_m, dtype=float)
-        self._x_end_m = np.asarray(x_end_m, dtype=float)
-        self._half_width_m = 0.5 * width_m
+    def _build_boxes(self, layout: BoxLayout,
+                     random_state: int | np.random.RandomState) -> None:
+        self._layout = layout
         self._tops_m = self._draw_tops_m(as_random_state(random_state))
         self._pending = False
-        self._boxes = []
-        layout = zip(self._x_start_m, self._x_end_m, self._tops_m, strict=True)
-        for i, (x0, x1, top) in enumerate(layout):
-            self._boxes.append(self._mjcf_root.worldbody.add(
-                "geom", name=f"box_{i}", type="box",
-                size=(0.5 * (x1 - x0), self._half_width_m, 0.5 * top),
-                pos=(0.5 * (x0 + x1), 0.0, 0.5 * top),
-                material=OBSTACLE_MATERIAL, friction=(friction,),
-                group=TERRAIN_GEOM_GROUP, contype=0, conaffinity=1,
-            ))
+        size, pos = layout.box_size_pos(self._tops_m)
+        self._boxes = [
+            self._mjcf_root.worldbody.add(
+                "geom", name=f"box_{i}", type="box", size=size[i], pos=pos[i],
+                material=OBSTACLE_MATERIAL, friction=(layout.friction,),
+                group=TERRAIN_GEOM_GROUP, contype=0, conaffinity=1)
+            for i in range(layout.n_boxes)]
         ground_x = self._ground_config.x_offset_m + self._ground_config.size_m[0]
         if self.course_end_x_m > ground_x:
             raise ValueError(f"course ends at x = {self.course_end_x_m:.2f} m, beyond the "
@@ -167,13 +179,8 @@ class BoxCourseArena(LocoArena, abc.ABC):
         refresh_box_bounds(physics, boxes.element_id)
 
     def obstacle_intervals_x(self) -> list[tuple[float, float]]:
-        """World x intervals (m) of the obstacles: by default one per box."""
-        return [(float(a), float(b)) for a, b in zip(self._x_start_m, self._x_end_m, strict=True)]
+        """World x intervals (m) of the obstacles: one per box, or one per stairs flight."""
+        return list(self._layout.intervals_x_m)
 
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-        x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-        index = np.searchsorted(self._x_start_m, x_m, side="right") - 1
-        clipped = np.clip(index, 0, None)
-        on_box = ((index >= 0) & (x_m < self._x_end_m[clipped])
-                  & (np.abs(y_m) <= self._half_width_m))
-        return np.where(on_box, self._tops_m[clipped], 0.0)
+        return box_course_height(self._layout, self._tops_m, x_m, y_m)

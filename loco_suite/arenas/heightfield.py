@@ -21,15 +21,18 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 from dm_control import mjcf
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP, GroundConfig, LocoArena
 from loco_suite.arenas.box_course import OBSTACLE_MATERIAL, check_positive
-
-_BASE_DEPTH_M = 0.05
-"""Depth of the heightfield's solid base below the ground plane (never reached by feet)."""
+from loco_suite.arenas.layouts import (
+    HFIELD_BASE_DEPTH_M,
+    heightfield_grid,
+    heightfield_height,
+    heightfield_samples_m,
+    upload_hfield_if_rendering,
+)
 
 _CELL_COUNT_TOLERANCE = 1e-6
 """How far (in cells) length_m / cell_m and width_m / cell_m may be from whole numbers."""
@@ -96,18 +99,14 @@ class Heightfield(LocoArena):
                ground: GroundConfig = GroundConfig(), **overrides) -> None:
         super()._build(name=name, ground=ground)
         self._config = cfg = dataclasses.replace(config or HeightfieldConfig(), **overrides)
-        cells_x, cells_y = cfg.cells_xy
-        self._ncol, self._nrow = cells_x * cfg.samples_per_cell, cells_y * cfg.samples_per_cell
-        self._spacing_m = cfg.sample_spacing_m
-        half_x = 0.5 * (self._ncol - 1) * self._spacing_m
-        half_y = 0.5 * (self._nrow - 1) * self._spacing_m
-        self._origin_xy_m = np.array([cfg.first_x_m, -half_y])
+        self._grid = grid = heightfield_grid(cfg)
+        half_x, half_y = grid.half_size_xy_m
         self._hfield = self._mjcf_root.asset.add(
-            "hfield", name="cells", nrow=self._nrow, ncol=self._ncol,
-            size=(half_x, half_y, cfg.elevation_m, _BASE_DEPTH_M))
+            "hfield", name="cells", nrow=grid.nrow, ncol=grid.ncol,
+            size=(half_x, half_y, cfg.elevation_m, HFIELD_BASE_DEPTH_M))
         self._geom = self._mjcf_root.worldbody.add(
             "geom", name="heightfield", type="hfield", hfield=self._hfield,
-            pos=(cfg.first_x_m + half_x, 0.0, 0.0), material=OBSTACLE_MATERIAL,
+            pos=(grid.centre_x_m, 0.0, 0.0), material=OBSTACLE_MATERIAL,
             friction=(cfg.friction,), group=TERRAIN_GEOM_GROUP, contype=0, conaffinity=1)
         ground_x = self._ground_config.x_offset_m + self._ground_config.size_m[0]
         if self.course_end_x_m > ground_x:
@@ -115,7 +114,7 @@ class Heightfield(LocoArena):
                              f"ground plane's edge at {ground_x:.2f} m")
         # The compiled hfield is flat (MuJoCo zero-fills data that no file gives); the first
         # initialize_episode draws the first cells.
-        self._samples_m = np.zeros((self._nrow, self._ncol))
+        self._samples_m = np.zeros((grid.nrow, grid.ncol))
         self._pending_samples_m: np.ndarray | None = None
 
     @property
@@ -140,10 +139,10 @@ class Heightfield(LocoArena):
     @property
     def course_end_x_m(self) -> float:
         """World x (m) of the patch's far edge; flat ground beyond it."""
-        return float(self._origin_xy_m[0] + (self._ncol - 1) * self._spacing_m)
+        return self._grid.end_x_m
 
     def obstacle_intervals_x(self) -> list[tuple[float, float]]:
-        return [(float(self._origin_xy_m[0]), self.course_end_x_m)]
+        return [(float(self._grid.origin_xy_m[0]), self.course_end_x_m)]
 
     def set_difficulty(self, level_height_m: float) -> None:
         """Cells are U(0, level_height_m) from the next drawn episode on."""
@@ -151,49 +150,22 @@ class Heightfield(LocoArena):
 
     def prepare_episode(self, random_state: np.random.RandomState) -> None:
         """Draw the next episode's cells now (see ``BoxCourseArena.prepare_episode``)."""
-        self._samples_m = self._draw_samples_m(random_state)
+        self._samples_m = heightfield_samples_m(self._config, random_state)
         self._pending_samples_m = self._samples_m
 
     def initialize_episode(self, physics: mjcf.Physics,
                            random_state: np.random.RandomState) -> None:
         """Composer hook: draw (unless prepared) and write this episode's cells."""
         if self._pending_samples_m is None:
-            self._pending_samples_m = self._draw_samples_m(random_state)
+            self._pending_samples_m = heightfield_samples_m(self._config, random_state)
         self._samples_m, self._pending_samples_m = self._pending_samples_m, None
         hfield = physics.bind(self._hfield)
         start = int(hfield.adr)
         physics.model.hfield_data[start:start + self._samples_m.size] = (
             self._samples_m.ravel() / self._config.elevation_m)
-        # Rendering keeps its own copy of the hfield; refresh it only if one exists already
-        # (asking `physics.contexts` would create a GL context on headless training runs).
-        contexts = getattr(physics, "_contexts", None)
-        if contexts:
-            with contexts.gl.make_current() as ctx:
-                ctx.call(mujoco.mjr_uploadHField, physics.model.ptr, contexts.mujoco.ptr,
-                         int(hfield.element_id))
-
-    def _draw_samples_m(self, random_state: np.random.RandomState) -> np.ndarray:
-        cells = random_state.uniform(0.0, self._config.max_height_m,
-                                     size=self._config.cells_xy[::-1])
-        per_cell = self._config.samples_per_cell
-        return np.repeat(np.repeat(cells, per_cell, axis=0), per_cell, axis=1)
+        # Rendering keeps its own copy of the hfield.
+        upload_hfield_if_rendering(physics, int(hfield.element_id))
 
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-        """Ground height (m): MuJoCo's triangulation of the samples on the patch, else 0.
-
-        Each grid square is split along the diagonal from (column c, row r) to (c+1, r+1),
-        as in MuJoCo's heightfield collider and ray caster.
-        """
-        x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-        u = (x_m - self._origin_xy_m[0]) / self._spacing_m
-        v = (y_m - self._origin_xy_m[1]) / self._spacing_m
-        inside = (u >= 0) & (u <= self._ncol - 1) & (v >= 0) & (v <= self._nrow - 1)
-        col = np.clip(np.floor(u).astype(int), 0, self._ncol - 2)
-        row = np.clip(np.floor(v).astype(int), 0, self._nrow - 2)
-        fu, fv = np.clip(u - col, 0.0, 1.0), np.clip(v - row, 0.0, 1.0)
-        z = self._samples_m
-        z00, z10 = z[row, col], z[row, col + 1]
-        z01, z11 = z[row + 1, col], z[row + 1, col + 1]
-        lower_right = z00 + fu * (z10 - z00) + fv * (z11 - z10)
-        upper_left = z00 + fv * (z01 - z00) + fu * (z11 - z01)
-        return np.where(inside, np.where(fu >= fv, lower_right, upper_left), 0.0)
+        """Ground height (m): MuJoCo's triangulation of the samples on the patch, else 0."""
+        return heightfield_height(self._grid, self._samples_m, x_m, y_m)

@@ -9,6 +9,7 @@ import numpy as np
 
 from loco_suite.arenas.base import GroundConfig
 from loco_suite.arenas.box_course import BoxCourseArena, check_height_range, check_positive
+from loco_suite.arenas.layouts import hurdles_layout, hurdles_tops_m
 
 
 @dataclass(frozen=True)
@@ -56,10 +57,7 @@ class Hurdles(BoxCourseArena):
                random_state: int | np.random.RandomState = 0, **overrides) -> None:
         super()._build(name=name, ground=ground)
         self._config = dataclasses.replace(config or HurdlesConfig(), **overrides)
-        starts = self._config.first_x_m + self._config.spacing_m * np.arange(
-            self._config.n_hurdles)
-        self._build_boxes(starts, starts + self._config.run_m, self._config.width_m,
-                          self._config.friction, random_state)
+        self._build_boxes(hurdles_layout(self._config), random_state)
 
     @property
     def config(self) -> HurdlesConfig:
@@ -70,7 +68,4 @@ class Hurdles(BoxCourseArena):
         self._config = dataclasses.replace(self._config, height_m=level_height_m)
 
     def _draw_tops_m(self, random_state: np.random.RandomState) -> np.ndarray:
-        if self._config.height_m is not None:
-            return np.full(self._config.n_hurdles, self._config.height_m)
-        low, high = self._config.height_range_m
-        return random_state.uniform(low, high, size=self._config.n_hurdles)
+        return hurdles_tops_m(self._config, random_state)

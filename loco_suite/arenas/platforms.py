@@ -9,6 +9,7 @@ import numpy as np
 
 from loco_suite.arenas.base import GroundConfig
 from loco_suite.arenas.box_course import BoxCourseArena, check_positive
+from loco_suite.arenas.layouts import platforms_layout, platforms_tops_m
 
 
 @dataclass(frozen=True)
@@ -53,10 +54,7 @@ class Platforms(BoxCourseArena):
                random_state: int | np.random.RandomState = 0, **overrides) -> None:
         super()._build(name=name, ground=ground)
         self._config = dataclasses.replace(config or PlatformsConfig(), **overrides)
-        starts = self._config.first_x_m + self._config.spacing_m * np.arange(
-            len(self._config.rises_m))
-        self._build_boxes(starts, starts + self._config.length_m, self._config.width_m,
-                          self._config.friction, random_state)
+        self._build_boxes(platforms_layout(self._config), random_state)
 
     @property
     def config(self) -> PlatformsConfig:
@@ -68,4 +66,4 @@ class Platforms(BoxCourseArena):
             self._config, rises_m=(level_height_m,) * len(self._config.rises_m))
 
     def _draw_tops_m(self, random_state: np.random.RandomState) -> np.ndarray:
-        return np.array(self._config.rises_m, dtype=float)
+        return platforms_tops_m(self._config, random_state)

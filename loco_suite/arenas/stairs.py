@@ -9,6 +9,7 @@ import numpy as np
 
 from loco_suite.arenas.base import GroundConfig
 from loco_suite.arenas.box_course import BoxCourseArena, check_height_range, check_positive
+from loco_suite.arenas.layouts import stairs_flight_rises_m, stairs_layout, stairs_tops_m
 
 
 @dataclass(frozen=True)
@@ -72,15 +73,8 @@ class Stairs(BoxCourseArena):
                ground: GroundConfig = GroundConfig(),
                random_state: int | np.random.RandomState = 0, **overrides) -> None:
         super()._build(name=name, ground=ground)
-        self._config = cfg = dataclasses.replace(config or StairsConfig(), **overrides)
-        box_lengths = np.full(2 * cfg.n_steps - 1, cfg.run_m)
-        box_lengths[cfg.n_steps - 1] = cfg.landing_m
-        offsets = np.concatenate([[0.0], np.cumsum(box_lengths)])
-        self._flight_starts_m = cfg.first_x_m + (cfg.flight_length_m + cfg.gap_m) * np.arange(
-            cfg.n_flights)
-        starts = (self._flight_starts_m[:, None] + offsets[None, :-1]).ravel()
-        ends = (self._flight_starts_m[:, None] + offsets[None, 1:]).ravel()
-        self._build_boxes(starts, ends, cfg.width_m, cfg.friction, random_state)
+        self._config = dataclasses.replace(config or StairsConfig(), **overrides)
+        self._build_boxes(stairs_layout(self._config), random_state)
 
     @property
     def config(self) -> StairsConfig:
@@ -92,18 +86,7 @@ class Stairs(BoxCourseArena):
 
     def flight_rises_m(self) -> np.ndarray:
         """Rise (m) of each flight in the current (or prepared) episode."""
-        n_boxes = 2 * self._config.n_steps - 1
-        return self._tops_m[self._config.n_steps - 1::n_boxes] / self._config.n_steps
+        return stairs_flight_rises_m(self._config, self._tops_m)
 
     def _draw_tops_m(self, random_state: np.random.RandomState) -> np.ndarray:
-        cfg = self._config
-        if cfg.rise_m is not None:
-            rises = np.full(cfg.n_flights, cfg.rise_m)
-        else:
-            rises = random_state.uniform(*cfg.rise_range_m, size=cfg.n_flights)
-        return (rises[:, None] * cfg.rises_per_box[None, :]).ravel()
-
-    def obstacle_intervals_x(self) -> list[tuple[float, float]]:
-        """One interval per flight, from its first riser to its last."""
-        length = self._config.flight_length_m
-        return [(float(x), float(x + length)) for x in self._flight_starts_m]
+        return stairs_tops_m(self._config, random_state)

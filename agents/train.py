@@ -1,0 +1,317 @@
+"""Train the paper's policy with rsl-rl PPO on all cores: `python -m agents.train`.
+
+    python -m agents.train --task curriculum_trot --iterations 1500 --log-dir runs/trot
+    python -m agents.train --log-dir runs/trot --resume          # continue a killed run
+    tensorboard --logdir runs
+
+Checkpoints are written atomically (temporary file, fsync, rename) every `save_interval`
+iterations with the optimiser, normalisers, iteration count and curriculum state; `--resume`
+continues from the newest complete one. The final policy is exported to ONNX (encoder
+included: it takes the raw 268-float observation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import copy
+import dataclasses
+import glob
+import io
+import json
+import os
+import re
+import time
+from dataclasses import dataclass, field
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+import torch  # noqa: E402
+from rsl_rl.runners import OnPolicyRunner  # noqa: E402
+
+from agents import observation_groups  # noqa: E402
+from agents.heightmap_autoencoder import ENCODER_PATH  # noqa: E402
+from agents.vec_env import RslRlVecEnv  # noqa: E402
+from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
+
+CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """rsl-rl PPO settings; defaults are the `fast` preset (legged_gym's adaptive-KL PPO)."""
+
+    learning_rate: float = 1e-3
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.005
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+
+
+@dataclass(frozen=True)
+class Preset:
+    """PPO settings plus the rollout length they were tuned with."""
+
+    ppo: PPOConfig
+    num_envs: int
+    num_steps_per_env: int
+
+
+PRESETS = {
+    # The paper's SB3 run mapped onto rsl-rl: 64 envs x 512 steps, batches of 1024 (32
+    # mini-batches), 20 epochs, lr 3e-5 constant, clip 0.4, gamma 0.95 (paper table; its
+    # code used 0.99), lambda 0.9, no entropy bonus, value coefficient 0.5, grad clip 0.5.
+    "paper": Preset(PPOConfig(learning_rate=3e-5, num_learning_epochs=20, num_mini_batches=32,
+                              clip_param=0.4, gamma=0.95, lam=0.9, value_loss_coef=0.5,
+                              entropy_coef=0.0, max_grad_norm=0.5, schedule="fixed"),
+                    num_envs=64, num_steps_per_env=512),
+    # Short rollouts, few epochs, adaptive learning rate: many more updates per sample.
+    "fast": Preset(PPOConfig(), num_envs=64, num_steps_per_env=24),
+}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run. Paper network: 2 x 256 (ReLU there; ELU here, as rsl-rl's default)."""
+
+    task: str = "curriculum_trot"
+    task_kwargs: dict = field(default_factory=dict)
+    preset: str = "fast"
+    num_envs: int = 64
+    num_workers: int | None = None
+    seed: int = 0
+    iterations: int = 1500
+    num_steps_per_env: int = 24
+    save_interval: int = 25
+    hidden_dims: tuple[int, ...] = (256, 256)
+    activation: str = "elu"
+    init_std: float = 0.3
+    encoder_path: str = ENCODER_PATH
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+
+    @classmethod
+    def from_preset(cls, preset: str, **overrides) -> TrainConfig:
+        """A config with a preset's PPO settings, env count and rollout length."""
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; valid presets: {sorted(PRESETS)}")
+        chosen = PRESETS[preset]
+        values = {"preset": preset, "ppo": chosen.ppo, "num_envs": chosen.num_envs,
+                  "num_steps_per_env": chosen.num_steps_per_env}
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**values)
+
+    def rsl_rl_cfg(self, run_name: str) -> dict:
+        """The rsl-rl 5.x train_cfg dict."""
+        model = {"hidden_dims": list(self.hidden_dims), "activation": self.activation,
+                 "obs_normalization": True,
+                 "class_name": "agents.models:EncodedMLPModel",
+                 "heightmap_start": observation_groups.POLICY_HEIGHTMAP_START,
+                 "encoder_path": self.encoder_path}
+        actor = dict(model, distribution_cfg={"class_name": "GaussianDistribution",
+                                              "init_std": self.init_std, "std_type": "scalar"})
+        return {
+            "num_steps_per_env": self.num_steps_per_env, "save_interval": self.save_interval,
+            "obs_groups": {"actor": ["policy"], "critic": ["policy", "privileged"]},
+            "logger": "tensorboard", "run_name": run_name, "check_for_nan": True,
+            "actor": actor, "critic": dict(model),
+            "algorithm": {"class_name": "PPO", **dataclasses.asdict(self.ppo)},
+        }
+
+
+def _atomic_torch_save(obj, path: str) -> None:
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    directory = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
+    try:
+        os.fsync(directory)
+    finally:
+        os.close(directory)
+
+
+class CheckpointingRunner(OnPolicyRunner):
+    """OnPolicyRunner that saves atomically, with the curriculum and the run config."""
+
+    def __init__(self, env: RslRlVecEnv, train_cfg: dict, log_dir: str | None,
+                 run_config: TrainConfig, device: str = "cpu") -> None:
+        super().__init__(env, train_cfg, log_dir, device=device)
+        self.run_config = run_config
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        saved = self.alg.save()
+        saved["iter"] = self.current_learning_iteration
+        curriculum = self.env.curriculum_state()
+        saved["infos"] = {**(infos or {}), "run_config": dataclasses.asdict(self.run_config),
+                          "curriculum": curriculum}
+        _atomic_torch_save(saved, path)
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
+             map_location: str | None = None) -> dict:
+        try:
+            infos = super().load(path, load_cfg, strict, map_location)
+        except (RuntimeError, KeyError, EOFError, ValueError) as error:
+            raise ValueError(f"checkpoint {path} cannot be loaded into this model: "
+                             f"{type(error).__name__}: {error}") from error
+        if infos and infos.get("curriculum"):
+            self.env.set_curriculum_state(infos["curriculum"])
+        return infos or {}
+
+
+def latest_checkpoint(log_dir: str) -> str | None:
+    """The newest complete checkpoint model_<iteration>.pt in log_dir (None if none)."""
+    found = [(int(m.group(1)), p) for p in glob.glob(os.path.join(log_dir, "model_*.pt"))
+             if (m := CHECKPOINT_PATTERN.search(p))]
+    return max(found)[1] if found else None
+
+
+def export_and_verify(runner: CheckpointingRunner, env: RslRlVecEnv, log_dir: str,
+                      steps: int = 8) -> float:
+    """Exports policy.pt (TorchScript) and policy.onnx and checks both reproduce the policy's
+    deterministic actions on recorded observations; returns the largest difference."""
+    from agents.policy import Policy
+
+    runner.export_policy_to_jit(log_dir, "policy.pt")
+    runner.export_policy_to_onnx(log_dir, "policy.onnx")
+    policy = runner.get_inference_policy()
+    recorded, expected = [], []
+    with torch.inference_mode():
+        obs = env.get_observations()
+        for _ in range(steps):
+            actions = policy(obs)
+            recorded.append(obs["policy"].numpy().copy())
+            expected.append(actions.numpy().copy())
+            obs, *_ = env.step(actions)
+    error = 0.0
+    for name in ("policy.pt", "policy.onnx"):
+        exported = Policy(os.path.join(log_dir, name))
+        for batch, actions in zip(recorded, expected, strict=True):
+            for row, action in zip(batch, actions, strict=True):
+                error = max(error, float(abs(exported.vector(row) - action).max()))
+    if error > 1e-4:
+        raise RuntimeError(f"exported policies differ from the trained one by {error:g}")
+    return error
+
+
+def make_env(config: TrainConfig) -> RslRlVecEnv:
+    batched = BatchedEnv(
+        TaskFactory("a1", config.task, dict(config.task_kwargs)), config.num_envs,
+        seed=config.seed, num_workers=config.num_workers,
+        observation_fn=observation_groups.policy_and_privileged,
+        info_fn=observation_groups.step_log,
+    )
+    return RslRlVecEnv(batched)
+
+
+class _ProgressBar:
+    """Replaces rsl-rl's per-iteration console block with one tqdm line (unless verbose):
+    iteration, ETA, samples/s, mean episode reward, Hamming similarity, curriculum level."""
+
+    def __init__(self, runner: CheckpointingRunner, total: int, verbose: bool) -> None:
+        from tqdm import tqdm
+        self._bar = tqdm(total=total, desc="PPO", unit="it")
+        self._runner = runner
+        self._log = runner.logger.log
+        self._verbose = verbose
+        runner.logger.log = self
+
+    def __call__(self, *args, **kwargs) -> None:
+        logger = self._runner.logger
+        hamming = [float(e["Metrics/hamming_similarity"]) for e in logger.ep_extras
+                   if "Metrics/hamming_similarity" in e]
+        with contextlib.redirect_stdout(io.StringIO()) if not self._verbose else \
+                contextlib.nullcontext():
+            self._log(*args, **kwargs)
+        iteration_s = kwargs.get("collect_time", 0.0) + kwargs.get("learn_time", 0.0)
+        samples = self._runner.cfg["num_steps_per_env"] * self._runner.env.num_envs
+        postfix = {"samples": logger.tot_timesteps,
+                   "samples/s": f"{samples / iteration_s:.0f}" if iteration_s else "-"}
+        if hamming:
+            postfix["hamming"] = f"{sum(hamming) / len(hamming):.3f}"
+        if len(logger.rewbuffer):
+            postfix["reward"] = f"{sum(logger.rewbuffer) / len(logger.rewbuffer):.2f}"
+        level = self._runner.env.curriculum_state()
+        if level:
+            postfix["level"] = level["level"]
+        self._bar.set_postfix(postfix)
+        self._bar.update(1)
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool = False
+          ) -> dict:
+    """Runs (or resumes) training; returns a summary with samples and wall-clock."""
+    torch.manual_seed(config.seed)
+    os.makedirs(log_dir, exist_ok=True)
+    checkpoint = latest_checkpoint(log_dir) if resume else None
+    if resume and checkpoint is None:
+        raise FileNotFoundError(f"--resume: no checkpoint model_<it>.pt in {log_dir}")
+    env = make_env(config)
+    start = time.perf_counter()
+    try:
+        cfg = config.rsl_rl_cfg(run_name=os.path.basename(os.path.normpath(log_dir)))
+        runner = CheckpointingRunner(env, copy.deepcopy(cfg), log_dir, config)
+        if checkpoint is not None:
+            runner.load(checkpoint)
+            runner.current_learning_iteration += 1  # its iteration is complete
+        remaining = config.iterations - runner.current_learning_iteration
+        progress = _ProgressBar(runner, max(remaining, 0), verbose)
+        try:
+            if remaining > 0:
+                runner.learn(remaining, init_at_random_ep_len=checkpoint is None)
+        finally:
+            progress.close()
+        final = os.path.join(log_dir, f"model_{runner.current_learning_iteration}.pt")
+        runner.save(final)
+        export_error = export_and_verify(runner, env, log_dir)
+    finally:
+        env.close()
+    summary = {
+        "checkpoint": final,
+        "iterations": runner.current_learning_iteration + 1,
+        "samples": (runner.current_learning_iteration + 1) * config.num_envs
+        * config.num_steps_per_env,
+        "wall_clock_s_this_session": time.perf_counter() - start,
+        "resumed_from": checkpoint,
+        "export_max_abs_error": export_error,
+    }
+    with open(os.path.join(log_dir, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=2)
+    return summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    defaults = TrainConfig()
+    parser.add_argument("--task", default=defaults.task)
+    parser.add_argument("--preset", default=defaults.preset, choices=sorted(PRESETS))
+    parser.add_argument("--iterations", type=int, default=defaults.iterations)
+    parser.add_argument("--num-envs", type=int, default=None,
+                        help="sub-envs (default: the preset's)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes (default: one per core)")
+    parser.add_argument("--seed", type=int, default=defaults.seed)
+    parser.add_argument("--save-interval", type=int, default=defaults.save_interval)
+    parser.add_argument("--log-dir", default=os.path.join("runs", defaults.task))
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
+    args = parser.parse_args()
+    config = TrainConfig.from_preset(args.preset, task=args.task, iterations=args.iterations,
+                                     num_envs=args.num_envs, num_workers=args.workers,
+                                     seed=args.seed, save_interval=args.save_interval)
+    print(json.dumps(train(config, args.log_dir, args.resume, args.verbose), indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,211 @@
+"""Pure layouts of the terrain arenas: no MJCF, no physics.
+
+Functions of a terrain config and a random state: where the boxes of platforms, hurdles and
+stairs stand and how high (``BoxLayout``), the heightfield's sample grid and samples
+(``HeightfieldGrid``), and the ground height of each. ``Platforms``, ``Hurdles``, ``Stairs``,
+``Heightfield`` and ``MixedTerrain`` all call them, so they draw the same terrain from the same
+random stream. The config classes appear only in annotations (no import cycle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+if TYPE_CHECKING:
+    from dm_control import mjcf
+
+    from loco_suite.arenas.heightfield import HeightfieldConfig
+    from loco_suite.arenas.hurdles import HurdlesConfig
+    from loco_suite.arenas.platforms import PlatformsConfig
+    from loco_suite.arenas.stairs import StairsConfig
+
+HFIELD_BASE_DEPTH_M = 0.05
+"""Depth of a heightfield's solid base below the ground plane (never reached by feet)."""
+
+
+@dataclass(frozen=True, eq=False)
+class BoxLayout:
+    """Where the boxes of a box course stand; fixed by the config (heights are drawn apart).
+
+    Box i spans x in [x_start_m[i], x_end_m[i]), |y| <= width_m / 2, z in [0, top_i].
+    intervals_x_m: the course's obstacle intervals (one per box, or one per stairs flight).
+    """
+
+    x_start_m: np.ndarray
+    x_end_m: np.ndarray
+    width_m: float
+    friction: float
+    intervals_x_m: tuple[tuple[float, float], ...]
+
+    @property
+    def n_boxes(self) -> int:
+        return len(self.x_start_m)
+
+    @property
+    def course_end_x_m(self) -> float:
+        return max(end for _, end in self.intervals_x_m)
+
+    def box_size_pos(self, tops_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo half sizes and centres, shape (n_boxes, 3), of boxes with these tops."""
+        tops_m = np.asarray(tops_m, dtype=float)
+        size = np.stack([0.5 * (self.x_end_m - self.x_start_m),
+                         np.full(self.n_boxes, 0.5 * self.width_m), 0.5 * tops_m], axis=1)
+        pos = np.stack([0.5 * (self.x_start_m + self.x_end_m), np.zeros(self.n_boxes),
+                        0.5 * tops_m], axis=1)
+        return size, pos
+
+
+def _per_box_intervals(starts: np.ndarray, ends: np.ndarray) -> tuple[tuple[float, float], ...]:
+    return tuple((float(a), float(b)) for a, b in zip(starts, ends, strict=True))
+
+
+def platforms_layout(config: PlatformsConfig) -> BoxLayout:
+    """One box per rise, ``spacing_m`` apart from ``first_x_m`` (as ``Platforms``)."""
+    starts = config.first_x_m + config.spacing_m * np.arange(len(config.rises_m))
+    ends = starts + config.length_m
+    return BoxLayout(starts, ends, config.width_m, config.friction,
+                     _per_box_intervals(starts, ends))
+
+
+def platforms_tops_m(config: PlatformsConfig, random_state: np.random.RandomState) -> np.ndarray:
+    """Platform tops: the config's rises (draws nothing)."""
+    return np.array(config.rises_m, dtype=float)
+
+
+def hurdles_layout(config: HurdlesConfig) -> BoxLayout:
+    """n_hurdles bars ``run_m`` deep, ``spacing_m`` apart from ``first_x_m`` (as ``Hurdles``)."""
+    starts = config.first_x_m + config.spacing_m * np.arange(config.n_hurdles)
+    ends = starts + config.run_m
+    return BoxLayout(starts, ends, config.width_m, config.friction,
+                     _per_box_intervals(starts, ends))
+
+
+def hurdles_tops_m(config: HurdlesConfig, random_state: np.random.RandomState) -> np.ndarray:
+    """Hurdle heights: height_m for all, else one U(height_range_m) draw per hurdle."""
+    if config.height_m is not None:
+        return np.full(config.n_hurdles, config.height_m)
+    low, high = config.height_range_m
+    return random_state.uniform(low, high, size=config.n_hurdles)
+
+
+def stairs_flight_starts_m(config: StairsConfig) -> np.ndarray:
+    """World x (m) of each flight's first riser."""
+    return config.first_x_m + (config.flight_length_m + config.gap_m) * np.arange(
+        config.n_flights)
+
+
+def stairs_layout(config: StairsConfig) -> BoxLayout:
+    """One box per tread and landing, flight after flight; one interval per flight."""
+    box_lengths = np.full(2 * config.n_steps - 1, config.run_m)
+    box_lengths[config.n_steps - 1] = config.landing_m
+    offsets = np.concatenate([[0.0], np.cumsum(box_lengths)])
+    flight_starts = stairs_flight_starts_m(config)
+    starts = (flight_starts[:, None] + offsets[None, :-1]).ravel()
+    ends = (flight_starts[:, None] + offsets[None, 1:]).ravel()
+    length = config.flight_length_m
+    intervals = tuple((float(x), float(x + length)) for x in flight_starts)
+    return BoxLayout(starts, ends, config.width_m, config.friction, intervals)
+
+
+def stairs_tops_m(config: StairsConfig, random_state: np.random.RandomState) -> np.ndarray:
+    """Box tops of all flights: each flight's rise (rise_m, else U(rise_range_m)) times
+    1, ..., n_steps, ..., 1."""
+    if config.rise_m is not None:
+        rises = np.full(config.n_flights, config.rise_m)
+    else:
+        rises = random_state.uniform(*config.rise_range_m, size=config.n_flights)
+    return (rises[:, None] * config.rises_per_box[None, :]).ravel()
+
+
+def stairs_flight_rises_m(config: StairsConfig, tops_m: np.ndarray) -> np.ndarray:
+    """Rise (m) of each flight, from the box tops of :func:`stairs_tops_m`."""
+    n_boxes = 2 * config.n_steps - 1
+    return np.asarray(tops_m)[config.n_steps - 1::n_boxes] / config.n_steps
+
+
+def box_course_height(layout: BoxLayout, tops_m: np.ndarray, x_m, y_m) -> np.ndarray:
+    """Ground height (m) of a box course at world points (x, y); broadcasts its inputs."""
+    x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+    tops_m = np.asarray(tops_m, dtype=float)
+    index = np.searchsorted(layout.x_start_m, x_m, side="right") - 1
+    clipped = np.clip(index, 0, None)
+    on_box = ((index >= 0) & (x_m < layout.x_end_m[clipped])
+              & (np.abs(y_m) <= 0.5 * layout.width_m))
+    return np.where(on_box, tops_m[clipped], 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class HeightfieldGrid:
+    """Sample grid of a heightfield patch: nrow rows along y, ncol columns along x, spacing_m
+    apart, sample (0, 0) at origin_xy_m; fixed by the config."""
+
+    nrow: int
+    ncol: int
+    spacing_m: float
+    origin_xy_m: np.ndarray
+
+    @property
+    def half_size_xy_m(self) -> tuple[float, float]:
+        """Half extents (m) of the patch: the MuJoCo hfield's size[0], size[1]."""
+        return 0.5 * (self.ncol - 1) * self.spacing_m, 0.5 * (self.nrow - 1) * self.spacing_m
+
+    @property
+    def centre_x_m(self) -> float:
+        return float(self.origin_xy_m[0] + self.half_size_xy_m[0])
+
+    @property
+    def end_x_m(self) -> float:
+        """World x (m) of the patch's far edge."""
+        return float(self.origin_xy_m[0] + (self.ncol - 1) * self.spacing_m)
+
+
+def heightfield_grid(config: HeightfieldConfig) -> HeightfieldGrid:
+    """The sample grid of ``Heightfield``: samples_per_cell^2 samples per cell."""
+    cells_x, cells_y = config.cells_xy
+    ncol, nrow = cells_x * config.samples_per_cell, cells_y * config.samples_per_cell
+    spacing = config.sample_spacing_m
+    half_y = 0.5 * (nrow - 1) * spacing
+    return HeightfieldGrid(nrow, ncol, spacing, np.array([config.first_x_m, -half_y]))
+
+
+def heightfield_samples_m(config: HeightfieldConfig,
+                          random_state: np.random.RandomState) -> np.ndarray:
+    """Sample heights (nrow, ncol): one U(0, max_height_m) draw per cell, repeated per sample."""
+    cells = random_state.uniform(0.0, config.max_height_m, size=config.cells_xy[::-1])
+    per_cell = config.samples_per_cell
+    return np.repeat(np.repeat(cells, per_cell, axis=0), per_cell, axis=1)
+
+
+def heightfield_height(grid: HeightfieldGrid, samples_m: np.ndarray, x_m, y_m) -> np.ndarray:
+    """Ground height (m): MuJoCo's triangulation of the samples on the patch, else 0.
+
+    Each grid square is split along the diagonal from (column c, row r) to (c+1, r+1), as in
+    MuJoCo's heightfield collider and ray caster.
+    """
+    x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+    u = (x_m - grid.origin_xy_m[0]) / grid.spacing_m
+    v = (y_m - grid.origin_xy_m[1]) / grid.spacing_m
+    inside = (u >= 0) & (u <= grid.ncol - 1) & (v >= 0) & (v <= grid.nrow - 1)
+    col = np.clip(np.floor(u).astype(int), 0, grid.ncol - 2)
+    row = np.clip(np.floor(v).astype(int), 0, grid.nrow - 2)
+    fu, fv = np.clip(u - col, 0.0, 1.0), np.clip(v - row, 0.0, 1.0)
+    z = samples_m
+    z00, z10 = z[row, col], z[row, col + 1]
+    z01, z11 = z[row + 1, col], z[row + 1, col + 1]
+    lower_right = z00 + fu * (z10 - z00) + fv * (z11 - z10)
+    upper_left = z00 + fv * (z01 - z00) + fu * (z11 - z01)
+    return np.where(inside, np.where(fu >= fv, lower_right, upper_left), 0.0)
+
+
+def upload_hfield_if_rendering(physics: mjcf.Physics, hfield_id: int) -> None:
+    """Refresh the renderer's copy of an hfield, only if a rendering context exists already
+    (asking ``physics.contexts`` would create a GL context on headless training runs)."""
+    contexts = getattr(physics, "_contexts", None)
+    if contexts:
+        with contexts.gl.make_current() as ctx:
+            ctx.call(mujoco.mjr_uploadHField, physics.model.ptr, contexts.mujoco.ptr,
+                     int(hfield_id))

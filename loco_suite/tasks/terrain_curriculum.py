@@ -1,0 +1,91 @@
+"""The paper's training task: the locomotion task on terrains chosen by the curriculum.
+
+Paper Sec. IV-A "Training Curriculum": platforms and stairs of 2, 5, 7 cm (levels 1-3),
+start at level 1, level up after an episode that crossed the obstacle up and down, and at
+each reset pick a terrain at the current level or lower, sampled in proportion to
+difficulty. 40 % of platform episodes start on top of the first platform (paper code);
+those never level up. The terrain switches without recompiling (`MixedTerrain`).
+
+The `Curriculum` object is the state. In one process the task owns it; a batched trainer
+keeps one in the training process, drains `pop_episode_reports()` from every sub-env and
+pushes the level back with `set_curriculum_state()`, so all sub-envs share it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from dm_control import mjcf
+
+from loco_suite.arenas.curriculum import Curriculum, crossed_obstacle
+from loco_suite.arenas.mixed import MixedTerrain
+from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
+from loco_suite.walkers.a1 import A1
+
+EpisodeReport = tuple[bool, int]
+"""(crossed the obstacle up and down, level the episode ran at)."""
+
+
+class CurriculumLocomotion(Locomotion):
+    """`Locomotion` whose terrain and height come from a `Curriculum` at every reset."""
+
+    def __init__(self, walker: A1, arena: MixedTerrain, config: LocomotionConfig,
+                 curriculum: Curriculum) -> None:
+        unknown = set(curriculum.config.terrains) - set(arena.terrains)
+        if unknown:
+            raise ValueError(f"curriculum terrains {sorted(unknown)} are not in the arena's "
+                             f"{arena.terrains}")
+        super().__init__(walker, arena, config)
+        self.curriculum = curriculum
+        self._level: int | None = None
+        self._start_on_top = False
+        self._x_start = self._x_now = 0.0
+        self._reports: list[EpisodeReport] = []
+
+    def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
+        if self._level is not None:
+            self._report(self._finished_episode_crossed())
+        terrain, height = self.curriculum.sample(random_state)
+        self._level = self.curriculum.level_of(height)
+        self._arena.select(terrain, height)
+        self._start_on_top = (terrain == "platforms"
+                              and self.curriculum.sample_start_on_obstacle(random_state))
+        super().initialize_episode(physics, random_state)
+        self._x_start = self._x_now = float(self._walker.base_position(physics)[0])
+
+    def initial_base_xy(self, random_state: np.random.RandomState) -> np.ndarray:
+        if self._start_on_top:
+            start, end = self._arena.obstacle_intervals_x()[0]
+            return np.array([0.5 * (start + end), 0.0])
+        return super().initial_base_xy(random_state)
+
+    def after_step(self, physics: mjcf.Physics, random_state) -> None:
+        super().after_step(physics, random_state)
+        self._x_now = float(self._walker.base_position(physics)[0])
+
+    def _finished_episode_crossed(self) -> bool:
+        if self._start_on_top:
+            return False
+        first_obstacle = self._arena.obstacle_intervals_x()[0]
+        return crossed_obstacle(np.array([self._x_start, self._x_now]), first_obstacle)
+
+    def _report(self, crossed: bool) -> None:
+        self.curriculum.report_episode(crossed, self._level)
+        self._reports.append((crossed, self._level))
+
+    @property
+    def episode_level(self) -> int | None:
+        """Curriculum level of the current episode."""
+        return self._level
+
+    def pop_episode_reports(self) -> list[EpisodeReport]:
+        """Outcomes of the episodes finished since the last call (for a shared curriculum)."""
+        reports, self._reports = self._reports, []
+        return reports
+
+    def curriculum_config(self):
+        """The curriculum's config, so a trainer can build the shared curriculum."""
+        return self.curriculum.config
+
+    def set_curriculum_state(self, state: dict[str, int]) -> None:
+        """Adopt a shared curriculum's state (its level applies from the next reset)."""
+        self.curriculum.load_state_dict(state)

@@ -1,0 +1,426 @@
+"""`BatchedEnv`: N dm_env environments stepped in lock-step by W worker processes (numpy only).
+
+    with BatchedEnv(TaskFactory("a1", "flat_stand"), num_envs=64, seed=0) as env:
+        obs = env.observations                        # {"policy": (64, D) float32}
+        obs, rewards, dones, infos = env.step(actions)  # actions (64, A); auto-reset
+
+Worker w steps a contiguous share of the sub-envs. Actions, observations, rewards and done flags
+live in one shared-memory block; pipes carry only commands and small replies. Sub-env i is
+`env_fn(i, seed + i)` with its own random stream: results depend on the seed, not on W.
+
+Start method "forkserver", with loco_suite preloaded into the server: a fresh interpreter, so
+workers inherit neither the trainer's torch threads nor an EGL context (unsafe across `fork`),
+yet each forks with MuJoCo/dm_control already imported (~1.5 s that "spawn" pays per worker).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import multiprocessing as mp
+import os
+import secrets
+import signal
+import time
+import traceback
+import weakref
+from collections.abc import Callable, Mapping
+from multiprocessing import connection, resource_tracker, shared_memory
+from typing import Any
+
+import dm_env
+import numpy as np
+
+from loco_suite.registry import load
+
+EnvFn = Callable[[int, int], dm_env.Environment]
+ObservationFn = Callable[[Mapping[str, Any], dm_env.Environment], Mapping[str, np.ndarray]]
+InfoFn = Callable[[dm_env.Environment, dm_env.TimeStep], Mapping[str, float]]
+
+START_METHOD = "forkserver"
+_EpisodeMeans = dict[str, list[float]]  # per info key: per-step means of the episodes just ended
+
+
+class WorkerError(RuntimeError):
+    """A worker raised, died or hung; `traceback` is the worker's traceback text, if it sent one."""
+
+    def __init__(self, worker: int, message: str, traceback_text: str = "") -> None:
+        detail = f"\n--- worker {worker} traceback ---\n{traceback_text}" if traceback_text else ""
+        super().__init__(f"worker {worker} {message}{detail}")
+        self.worker = worker
+        self.traceback = traceback_text
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskFactory:
+    """Picklable `env_fn`: `loco_suite.load(robot, task, seed=seed, **kwargs)`."""
+
+    robot: str
+    task: str
+    kwargs: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __call__(self, index: int, seed: int) -> dm_env.Environment:
+        return load(self.robot, self.task, seed=seed, **self.kwargs)
+
+
+def flatten_observation(observation: Mapping[str, Any]) -> np.ndarray:
+    """All entries flattened to float32 and concatenated in sorted key order."""
+    return np.concatenate(
+        [np.asarray(observation[key], np.float32).ravel() for key in sorted(observation)]
+    )
+
+
+def default_observation_fn(observation: Mapping[str, Any], env: dm_env.Environment
+                           ) -> dict[str, np.ndarray]:
+    """One group, "policy": `flatten_observation` of the whole observation."""
+    return {"policy": flatten_observation(observation)}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Spec:
+    """What a worker reports about its sub-envs (flattened action bounds, group sizes)."""
+
+    groups: tuple[tuple[str, int], ...]
+    action_low: tuple[float, ...]
+    action_high: tuple[float, ...]
+    max_episode_steps: int | None
+
+
+_Layout = tuple[tuple[str, int, tuple[int, ...], str], ...]
+"""Each shared array's (name, byte offset, shape, dtype)."""
+
+
+def _layout(num_envs: int, num_actions: int, groups: tuple[tuple[str, int], ...]
+            ) -> tuple[_Layout, int]:
+    """The shared block's layout (arrays 64-byte aligned) and its size in bytes."""
+    arrays = [("actions", (num_envs, num_actions), "float64"), ("truncate", (num_envs,), "bool"),
+              ("rewards", (num_envs,), "float32"), ("dones", (num_envs,), "bool"),
+              ("time_outs", (num_envs,), "bool")]
+    arrays += [(f"obs/{group}", (num_envs, size), "float32") for group, size in groups]
+    fields, offset = [], 0
+    for name, shape, dtype in arrays:
+        fields.append((name, offset, shape, dtype))
+        offset += -(-int(np.prod(shape)) * np.dtype(dtype).itemsize // 64) * 64
+    return tuple(fields), max(offset, 1)
+
+
+def _views(buffer: Any, layout: _Layout) -> dict[str, np.ndarray]:
+    return {name: np.ndarray(shape, dtype, buffer=buffer, offset=offset)
+            for name, offset, shape, dtype in layout}
+
+
+class _EnvGroup:
+    """Sub-envs [start, stop): steps them on the shared arrays (in a worker or in-process)."""
+
+    def __init__(self, env_fn: EnvFn, start: int, stop: int, seed: int,
+                 observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
+        self._start = start
+        self._envs = [env_fn(index, seed + index) for index in range(start, stop)]
+        self._observation_fn = observation_fn
+        self._info_fn = info_fn
+        self._episode_infos: list[dict[str, list[float]]] = [{} for _ in self._envs]
+        self._initial = [observation_fn(env.reset().observation, env) for env in self._envs]
+        self._group_names = set(self._initial[0])
+        spec = self._envs[0].action_spec()
+        self._action_shape = tuple(spec.shape)
+        low, high = (np.broadcast_to(getattr(spec, name, fill), spec.shape).ravel().astype(float)
+                     for name, fill in (("minimum", -np.inf), ("maximum", np.inf)))
+        timing = getattr(getattr(self._envs[0], "task", None), "timing", None)
+        self.spec = _Spec(
+            groups=tuple((group, int(np.size(vec))) for group, vec in self._initial[0].items()),
+            action_low=tuple(low), action_high=tuple(high),
+            max_episode_steps=getattr(timing, "episode_steps", None),
+        )
+
+    def _write(self, views: dict[str, np.ndarray], index: int,
+               groups: Mapping[str, np.ndarray]) -> None:
+        if groups.keys() != self._group_names:
+            raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
+                             f"{sorted(self._group_names)}")
+        for group, vec in groups.items():
+            views[f"obs/{group}"][index] = np.ravel(vec)
+
+    def write_initial(self, views: dict[str, np.ndarray]) -> None:
+        for local, groups in enumerate(self._initial):
+            self._write(views, self._start + local, groups)
+        self._initial = []
+
+    def step(self, views: dict[str, np.ndarray]) -> _EpisodeMeans:
+        """Steps every sub-env with its action row; resets the finished ones."""
+        actions, truncate = views["actions"], views["truncate"]
+        finished: _EpisodeMeans = {}
+        for local, env in enumerate(self._envs):
+            index = self._start + local
+            timestep = env.step(actions[index].reshape(self._action_shape))
+            infos = self._episode_infos[local]
+            if self._info_fn is not None:
+                for key, value in self._info_fn(env, timestep).items():
+                    infos.setdefault(key, []).append(float(value))
+            last = timestep.last()
+            done = last or bool(truncate[index])
+            views["rewards"][index] = timestep.reward
+            views["dones"][index] = done
+            views["time_outs"][index] = timestep.discount > 0.0 if last else done
+            if done:
+                for key, values in infos.items():
+                    finished.setdefault(key, []).append(float(np.mean(values)))
+                self._episode_infos[local] = {}
+                timestep = env.reset()
+            self._write(views, index, self._observation_fn(timestep.observation, env))
+        return finished
+
+    def call_task(self, method: str, args: tuple) -> list[Any]:
+        """`env.task.<method>(*args)` for every sub-env (an attribute's value if not callable;
+        None where the task has no such attribute)."""
+        results = []
+        for env in self._envs:
+            value = getattr(getattr(env, "task", None), method, None)
+            results.append(value(*args) if callable(value) else value)
+        return results
+
+    def close(self) -> None:
+        for env in self._envs:
+            env.close()
+
+
+def _worker_main(conn: connection.Connection, env_fn: EnvFn, start: int, stop: int, seed: int,
+                 observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
+    """Worker loop: build the share, report its spec, attach the shared block, serve commands."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and shuts us down
+    block, views = None, {}
+    try:
+        group = _EnvGroup(env_fn, start, stop, seed, observation_fn, info_fn)
+        conn.send(("ok", group.spec))
+        while True:
+            command, argument = conn.recv()
+            if command == "step":
+                conn.send(("ok", group.step(views)))
+            elif command == "call_task":
+                conn.send(("ok", group.call_task(*argument)))
+            elif command == "attach":
+                name, layout = argument
+                block = shared_memory.SharedMemory(name=name)
+                views = _views(block.buf, layout)
+                group.write_initial(views)
+                conn.send(("ok", None))
+            else:  # "close"
+                group.close()
+                return
+    except EOFError:  # the parent is gone
+        return
+    except BaseException:  # anything else, SystemExit included, goes back to the parent
+        with contextlib.suppress(OSError):
+            conn.send(("error", traceback.format_exc()))
+    finally:
+        views.clear()
+        if block is not None:
+            block.close()
+
+
+@dataclasses.dataclass
+class _Resources:
+    """What `close()` releases; kept apart from BatchedEnv so a finalizer can hold it."""
+
+    processes: list[mp.process.BaseProcess] = dataclasses.field(default_factory=list)
+    conns: list[connection.Connection] = dataclasses.field(default_factory=list)
+    block: shared_memory.SharedMemory | None = None
+    views: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    group: _EnvGroup | None = None
+
+    def release(self) -> None:
+        """Stops the workers (asking first, killing after 2 s) and frees the shared block."""
+        for conn in self.conns:
+            with contextlib.suppress(OSError):
+                conn.send(("close", None))
+        deadline = time.monotonic() + 2.0
+        for process in self.processes:
+            process.join(max(deadline - time.monotonic(), 0.0))
+            if process.is_alive():  # hung: it holds nothing that the kernel does not reclaim
+                process.kill()
+                process.join()
+        for conn in self.conns:
+            conn.close()
+        self.views.clear()
+        if self.block is not None:
+            self.block.unlink()
+            with contextlib.suppress(BufferError):  # a view still referenced (a traceback frame)
+                self.block.close()
+        if self.group is not None:
+            self.group.close()
+
+
+def _context(start_method: str) -> mp.context.BaseContext:
+    context = mp.get_context(start_method)
+    resource_tracker.ensure_running()  # before any fork, so that workers share this one
+    if start_method == "forkserver":
+        context.set_forkserver_preload(["__main__", "loco_suite"])  # no-op once it runs
+    return context
+
+
+class BatchedEnv:
+    """`num_envs` sub-envs stepped together by `num_workers` processes.
+
+    Args:
+        env_fn: picklable `env_fn(index, seed) -> dm_env.Environment`, e.g. `TaskFactory`;
+            sub-env i is `env_fn(i, seed + i)`.
+        num_workers: processes W (default `os.cpu_count()`, at most N); 0 steps the sub-envs
+            in this process, for debugging (their exceptions then propagate unchanged).
+        observation_fn: picklable `(observation dict, env) -> {group: vector}`, default
+            `default_observation_fn`; each group becomes a float32 (N, size) array.
+        info_fn: picklable `(env, timestep) -> {key: float}`, called after every step (before
+            an auto-reset); `step` logs per key the mean, over the episodes that just ended, of
+            each episode's per-step mean.
+        step_timeout_s, start_timeout_s: a worker silent this long (stepping, building) is hung.
+
+    A worker that raises, dies or hangs makes the call raise `WorkerError` after shutting down
+    every worker and freeing the shared memory. `close()` is idempotent; also a context manager.
+    """
+
+    def __init__(self, env_fn: EnvFn, num_envs: int, *, seed: int = 0,
+                 num_workers: int | None = None, observation_fn: ObservationFn | None = None,
+                 info_fn: InfoFn | None = None, start_method: str = START_METHOD,
+                 step_timeout_s: float = 30.0, start_timeout_s: float = 300.0) -> None:
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        workers = (os.cpu_count() or 1) if num_workers is None else num_workers
+        if workers < 0:
+            raise ValueError(f"num_workers must be >= 0, got {num_workers}")
+        self.num_envs = num_envs
+        self.num_workers = min(workers, num_envs)
+        self._step_timeout_s = step_timeout_s
+        self._res = _Resources()
+        self._finalizer = weakref.finalize(self, self._res.release)
+        observation_fn = observation_fn or default_observation_fn
+        if self.num_workers == 0:
+            self._res.group = _EnvGroup(env_fn, 0, num_envs, seed, observation_fn, info_fn)
+            specs = [self._res.group.spec]
+        else:
+            context = _context(start_method)
+            bounds = [w * num_envs // self.num_workers for w in range(self.num_workers + 1)]
+            try:  # e.g. an env_fn that does not pickle
+                for w in range(self.num_workers):
+                    parent_end, child_end = context.Pipe()
+                    args = (child_end, env_fn, bounds[w], bounds[w + 1], seed, observation_fn,
+                            info_fn)
+                    process = context.Process(target=_worker_main, args=args, daemon=True,
+                                              name=f"BatchedEnv-worker-{w}")
+                    process.start()
+                    child_end.close()
+                    self._res.processes.append(process)
+                    self._res.conns.append(parent_end)
+            except BaseException:
+                self.close()
+                raise
+            specs = self._gather(start_timeout_s)
+        spec: _Spec = specs[0]
+        self.observation_sizes: dict[str, int] = dict(spec.groups)
+        """Size of each observation group's vector."""
+        self.action_low = np.array(spec.action_low)
+        self.action_high = np.array(spec.action_high)
+        self.num_actions = self.action_low.size
+        self.max_episode_steps = spec.max_episode_steps
+        """`env.task.timing.episode_steps` of the sub-envs (None if they have none)."""
+        layout, size = _layout(num_envs, self.num_actions, spec.groups)
+        if self.num_workers == 0:
+            self._res.views.update(_views(bytearray(size), layout))
+            self._res.group.write_initial(self._res.views)
+        else:
+            name = f"loco_{os.getpid()}_{secrets.token_hex(6)}"
+            self._res.block = shared_memory.SharedMemory(name=name, create=True, size=size)
+            self._res.views.update(_views(self._res.block.buf, layout))
+            self._broadcast(("attach", (name, layout)))
+            self._gather(start_timeout_s)
+
+    @property
+    def observations(self) -> dict[str, np.ndarray]:
+        """Current observation of every sub-env, per group (copies)."""
+        self._check_open()
+        return {group: self._res.views[f"obs/{group}"].copy() for group in self.observation_sizes}
+
+    def step(self, actions: np.ndarray, truncate: np.ndarray | None = None
+             ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, dict[str, Any]]:
+        """Steps all sub-envs; finished ones are reset and report their new first observation.
+
+        `truncate` (N,) bool ends those sub-envs' episodes after this step, as time-outs.
+        Returns (observations, rewards (N,) float32, dones (N,) bool, infos): infos["time_outs"]
+        (N,) bool, ended by the time limit, not a terminal state; infos["log"], see `info_fn`.
+        """
+        self._check_open()
+        views = self._res.views
+        views["actions"][:] = np.asarray(actions, np.float64).reshape(self.num_envs, -1)
+        views["truncate"][:] = False if truncate is None else truncate
+        if self._res.group is not None:
+            replies = [self._res.group.step(views)]
+        else:
+            self._broadcast(("step", None))
+            replies = self._gather(self._step_timeout_s)
+        keys = dict.fromkeys(key for reply in replies for key in reply)
+        log = {key: float(np.mean([m for reply in replies for m in reply.get(key, [])]))
+               for key in keys}
+        infos = {"time_outs": views["time_outs"].copy(), "log": log}
+        return self.observations, views["rewards"].copy(), views["dones"].copy(), infos
+
+    def call_task(self, method: str, *args: Any) -> list[Any]:
+        """Calls `env.task.<method>(*args)` in every sub-env; results in sub-env order.
+
+        Sub-envs whose task has no such method give None. Arguments and results travel by
+        pipe: keep them small (e.g. curriculum state and episode reports).
+        """
+        self._check_open()
+        if self._res.group is not None:
+            return self._res.group.call_task(method, args)
+        self._broadcast(("call_task", (method, args)))
+        return [result for reply in self._gather(self._step_timeout_s) for result in reply]
+
+    def close(self) -> None:
+        """Stops the workers and frees the shared memory; calling it again does nothing."""
+        self._finalizer()
+
+    def __enter__(self) -> BatchedEnv:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    def _check_open(self) -> None:
+        if not self._finalizer.alive:
+            raise RuntimeError("BatchedEnv is closed")
+
+    def _broadcast(self, message: tuple[str, Any]) -> None:
+        for conn in self._res.conns:
+            with contextlib.suppress(OSError):  # a dead worker: `_gather` reports it
+                conn.send(message)
+
+    def _fail(self, worker: int, message: str, traceback_text: str = "") -> None:
+        self.close()
+        raise WorkerError(worker, message, traceback_text)
+
+    def _gather(self, timeout_s: float) -> list[Any]:
+        """One reply per worker; raises `WorkerError` on an error, a death or a timeout."""
+        conns, processes = self._res.conns, self._res.processes
+        replies: list[Any] = [None] * len(conns)
+        pending = set(range(len(conns)))
+        deadline = time.monotonic() + timeout_s
+        while pending:
+            waitables = [conns[w] for w in pending] + [processes[w].sentinel for w in pending]
+            ready = connection.wait(waitables, timeout=max(deadline - time.monotonic(), 0.0))
+            if not ready:
+                self._fail(min(pending), f"did not answer within {timeout_s:g} s (hung?)")
+            for w in sorted(pending):
+                if conns[w] in ready or processes[w].sentinel in ready:
+                    replies[w] = self._receive(w)
+                    pending.discard(w)
+        return replies
+
+    def _receive(self, worker: int) -> Any:
+        conn, process = self._res.conns[worker], self._res.processes[worker]
+        try:
+            status, payload = conn.recv() if conn.poll() else ("died", None)
+        except (EOFError, OSError):
+            status, payload = "died", None
+        if status == "died":
+            process.join(1.0)
+            self._fail(worker, f"died (exit code {process.exitcode})")
+        if status == "error":
+            self._fail(worker, "raised", payload)
+        return payload

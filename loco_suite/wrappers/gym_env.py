@@ -1,0 +1,154 @@
+"""`GymEnv`: any loco_suite (dm_env / composer) environment behind the Gymnasium API.
+
+    env = GymEnv(loco_suite.load("a1", "flat_stand"), render_mode="rgb_array")
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+dm_env ends an episode with a LAST step; its discount says why: 0 is a true terminal state
+(`terminated`), > 0 is the time limit (`truncated`, to be bootstrapped).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import dm_env
+import gymnasium
+import numpy as np
+from dm_control import composer
+from dm_env import specs
+from gymnasium import spaces
+
+from loco_suite.registry import load
+from loco_suite.wrappers.batched import flatten_observation
+
+ObsType = dict[str, np.ndarray] | np.ndarray
+
+
+def _box_from_spec(spec: specs.Array) -> spaces.Box:
+    """float32 Box with the spec's bounds (unbounded for a plain `specs.Array`)."""
+    low = getattr(spec, "minimum", -np.inf)
+    high = getattr(spec, "maximum", np.inf)
+    return spaces.Box(
+        low=np.broadcast_to(np.asarray(low, np.float32), spec.shape).copy(),
+        high=np.broadcast_to(np.asarray(high, np.float32), spec.shape).copy(),
+        shape=spec.shape, dtype=np.float32,
+    )
+
+
+class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
+    """Gymnasium view of a composer environment.
+
+    Observations are float32: a `Dict` of the environment's entries, or with `flatten=True` one
+    `Box` of all entries flattened and concatenated in sorted key order (the order of
+    `BatchedEnv`'s default "policy" group). Actions are float32 in the action spec's bounds.
+    `reset(seed=s)` re-seeds the environment's random state so that the episode is the one
+    `loco_suite.load(..., seed=s)` would give; `reset()` continues the current random stream.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 40}
+
+    def __init__(
+        self,
+        env: composer.Environment,
+        *,
+        flatten: bool = False,
+        render_mode: str | None = None,
+        render_height: int = 240,
+        render_width: int = 320,
+        camera_id: int | str = -1,
+    ) -> None:
+        """`camera_id` is a MuJoCo camera index or name; -1 is the free camera."""
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        self._env = env
+        self._flatten = flatten
+        self.render_mode = render_mode
+        self._render_size = (render_height, render_width)
+        self._camera_id = camera_id
+        self._needs_reset = True
+        self._closed = False
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / env.control_timestep())}
+        obs_spec: Mapping[str, specs.Array] = env.observation_spec()
+        if flatten:
+            size = sum(int(np.prod(spec.shape)) for spec in obs_spec.values())
+            self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        else:
+            self.observation_space = spaces.Dict(
+                {key: spaces.Box(-np.inf, np.inf, spec.shape, np.float32)
+                 for key, spec in obs_spec.items()}
+            )
+        self.action_space = _box_from_spec(env.action_spec())
+
+    @property
+    def dm_env(self) -> composer.Environment:
+        """The wrapped environment (its `task` and `physics` are there)."""
+        return self._env
+
+    def _observation(self, observation: Mapping[str, Any]) -> ObsType:
+        if self._flatten:
+            return flatten_observation(observation)
+        return {key: np.asarray(value, np.float32).copy() for key, value in observation.items()}
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[ObsType, dict[str, Any]]:
+        """Starts an episode; `seed` (0 <= seed < 2**32) re-seeds it, `options` is unused."""
+        super().reset(seed=seed)
+        if seed is not None:
+            self._env.random_state.seed(seed)
+        timestep = self._env.reset()
+        self._needs_reset = False
+        return self._observation(timestep.observation), {}
+
+    def step(self, action: np.ndarray) -> tuple[ObsType, float, bool, bool, dict[str, Any]]:
+        """One control step; `info["discount"]` is the dm_env discount."""
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() and after an episode ends")
+        timestep: dm_env.TimeStep = self._env.step(np.asarray(action, np.float64))
+        last = timestep.last()
+        self._needs_reset = last
+        discount = float(timestep.discount)
+        return (
+            self._observation(timestep.observation),
+            float(timestep.reward),
+            last and discount == 0.0,
+            last and discount > 0.0,
+            {"discount": discount},
+        )
+
+    def render(self) -> np.ndarray | None:
+        """An (H, W, 3) uint8 frame when `render_mode="rgb_array"`, else None."""
+        if self.render_mode is None:
+            return None
+        height, width = self._render_size
+        return self._env.physics.render(height, width, camera_id=self._camera_id)
+
+    def close(self) -> None:
+        """Frees the physics; calling it again does nothing."""
+        if not self._closed:
+            self._closed = True
+            self._env.close()
+
+
+def make_gym_env(
+    robot: str,
+    task: str,
+    *,
+    flatten: bool = False,
+    render_mode: str | None = None,
+    render_height: int = 240,
+    render_width: int = 320,
+    camera_id: int | str = -1,
+    seed: int | None = None,
+    **task_kwargs: Any,
+) -> GymEnv:
+    """`GymEnv(loco_suite.load(robot, task, seed=seed, **task_kwargs), ...)`."""
+    return GymEnv(
+        load(robot, task, seed=seed, **task_kwargs), flatten=flatten, render_mode=render_mode,
+        render_height=render_height, render_width=render_width, camera_id=camera_id,
+    )

@@ -1,0 +1,93 @@
+"""The training CLI: a 2-iteration run checkpoints, resumes, exports; the policy loader."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+import loco_suite  # noqa: E402
+from agents import policy as policy_module  # noqa: E402
+from agents.train import PRESETS, CheckpointingRunner, TrainConfig, latest_checkpoint  # noqa: E402
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run_cli(*args):
+    command = [sys.executable, "-m", "agents.train", "--task", "flat_trot", "--num-envs", "4",
+               "--workers", "2", "--save-interval", "1", *args]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads(result.stdout[result.stdout.index("{"):])
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    log_dir = str(tmp_path_factory.mktemp("run"))
+    first = run_cli("--iterations", "2", "--log-dir", log_dir)
+    return log_dir, first
+
+
+def test_cli_trains_checkpoints_and_exports(trained_run):
+    log_dir, summary = trained_run
+    assert summary["iterations"] == 2 and summary["samples"] == 2 * 4 * 24
+    assert latest_checkpoint(log_dir).endswith("model_1.pt")
+    assert summary["export_max_abs_error"] < 1e-4
+    checkpoint = torch.load(latest_checkpoint(log_dir), weights_only=False)
+    assert checkpoint["iter"] == 1
+    assert checkpoint["infos"]["run_config"]["task"] == "flat_trot"
+
+
+def test_resume_continues_the_iteration_count(trained_run):
+    log_dir, _ = trained_run
+    summary = run_cli("--iterations", "3", "--log-dir", log_dir, "--resume")
+    assert summary["resumed_from"].endswith("model_1.pt")
+    assert summary["iterations"] == 3
+    assert latest_checkpoint(log_dir).endswith("model_2.pt")
+
+
+def test_exported_policy_drives_an_environment(trained_run):
+    log_dir, _ = trained_run
+    for name in ("policy.pt", "policy.onnx"):
+        policy = policy_module.load(os.path.join(log_dir, name))
+        env = loco_suite.load("a1", "stairs_trot", seed=0)
+        timestep = env.reset()
+        for _ in range(5):
+            action = policy(timestep.observation)
+            assert action.shape == (12,) and np.isfinite(action).all()
+            timestep = env.step(action)
+    assert isinstance(policy_module.load(log_dir), policy_module.Policy)
+
+
+def test_bad_inputs_give_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="valid presets"):
+        TrainConfig.from_preset("turbo")
+    with pytest.raises(FileNotFoundError, match="policy"):
+        policy_module.load(str(tmp_path))
+    broken = tmp_path / "policy.pt"
+    broken.write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="policy.pt"):
+        policy_module.load(str(broken))
+    assert set(PRESETS) == {"paper", "fast"}
+    assert PRESETS["paper"].ppo.learning_rate == 3e-5 and PRESETS["paper"].ppo.clip_param == 0.4
+
+
+def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
+    log_dir, _ = trained_run
+    bad = tmp_path / "model_0.pt"
+    state = torch.load(latest_checkpoint(log_dir), weights_only=False)
+    state["actor_state_dict"] = {"mlp.0.weight": torch.zeros(3, 3)}
+    torch.save(state, bad)
+    from agents.train import make_env
+    config = TrainConfig(task="flat_trot", num_envs=2, num_workers=0)
+    env = make_env(config)
+    try:
+        runner = CheckpointingRunner(env, config.rsl_rl_cfg("t"), None, config)
+        with pytest.raises(ValueError, match="model_0.pt"):
+            runner.load(str(bad))
+    finally:
+        env.close()
