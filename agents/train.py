@@ -290,6 +290,13 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     return summary
 
 
+def _tuples(kwargs: dict | None) -> dict | None:
+    """JSON lists become tuples (config dataclasses hold tuples)."""
+    if kwargs is None:
+        return None
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -304,12 +311,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=defaults.seed)
     parser.add_argument("--save-interval", type=int, default=defaults.save_interval)
     parser.add_argument("--log-dir", default=os.path.join("runs", defaults.task))
+    parser.add_argument("--task-kwargs", type=json.loads, default=None,
+                        help='task config overrides as JSON, e.g. {"speed_range_mps": [0.4, 1]}')
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args()
     config = TrainConfig.from_preset(args.preset, task=args.task, iterations=args.iterations,
                                      num_envs=args.num_envs, num_workers=args.workers,
-                                     seed=args.seed, save_interval=args.save_interval)
+                                     seed=args.seed, save_interval=args.save_interval,
+                                     task_kwargs=_tuples(args.task_kwargs))
     print(json.dumps(train(config, args.log_dir, args.resume, args.verbose), indent=2))
 
 

@@ -42,6 +42,8 @@
       <geom name="trunk" class="collision" type="box" size="0.1335 0.097 0.057" rgba="0.75 0.6 0.15 1"/>
       <site name="imu" pos="0 0 0" size="0.01" group="4"/>
       <site name="head" pos="0.27 0 0" size="0.01" group="4"/>
+      <!-- Follows the trunk from the side for renders and videos. -->
+      <camera name="tracking" mode="trackcom" pos="0.4 -1.8 0.5" xyaxes="1 0 0 0 0.28 1"/>
       <body name="FR_hip" pos="0.183 -0.047 0">
         <inertial pos="-0.00331 -0.00064 3e-05" mass="0.696" diaginertia="0.000808 0.000553 0.000469"/>
         <joint name="FR_hip_joint" class="hip"/>

@@ -24,6 +24,8 @@ from loco_suite.registry import load
 from loco_suite.wrappers.batched import flatten_observation
 
 ObsType = dict[str, np.ndarray] | np.ndarray
+TRACKING_CAMERA = "a1/tracking"
+"""The A1's side camera that follows its trunk."""
 
 
 def _box_from_spec(spec: specs.Array) -> spaces.Box:
@@ -57,9 +59,10 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
         render_mode: str | None = None,
         render_height: int = 240,
         render_width: int = 320,
-        camera_id: int | str = -1,
+        camera_id: int | str = TRACKING_CAMERA,
     ) -> None:
-        """`camera_id` is a MuJoCo camera index or name; -1 is the free camera."""
+        """`camera_id` is a MuJoCo camera index or name; -1 is the free camera, the default
+        follows the robot."""
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -143,7 +146,7 @@ def make_gym_env(
     render_mode: str | None = None,
     render_height: int = 240,
     render_width: int = 320,
-    camera_id: int | str = -1,
+    camera_id: int | str = TRACKING_CAMERA,
     seed: int | None = None,
     **task_kwargs: Any,
 ) -> GymEnv:
