@@ -91,3 +91,31 @@ def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
             runner.load(str(bad))
     finally:
         env.close()
+
+
+def test_sigkill_mid_run_resumes_from_newest_complete_checkpoint(tmp_path):
+    import signal
+    import time
+
+    log_dir = str(tmp_path / "killed")
+    command = [sys.executable, "-m", "agents.train", "--task", "flat_trot", "--num-envs", "4",
+               "--workers", "1", "--save-interval", "1", "--iterations", "200",
+               "--log-dir", log_dir]
+    process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline:
+            newest = latest_checkpoint(log_dir) if os.path.isdir(log_dir) else None
+            if newest and int(newest.rsplit("_", 1)[1].split(".")[0]) >= 2:
+                break
+            time.sleep(0.2)
+        os.killpg(process.pid, signal.SIGKILL)  # the trainer and its workers
+    finally:
+        process.wait(timeout=30)
+    killed_at = latest_checkpoint(log_dir)
+    torch.load(killed_at, weights_only=False)  # complete: atomic writes leave no torn file
+    iteration = int(killed_at.rsplit("_", 1)[1].split(".")[0])
+    summary = run_cli("--iterations", str(iteration + 2), "--log-dir", log_dir, "--resume")
+    assert summary["resumed_from"] == killed_at
+    assert summary["iterations"] == iteration + 2
