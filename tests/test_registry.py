@@ -59,3 +59,18 @@ def test_same_seed_same_rollout():
     for a, b in zip(obs_a, obs_b, strict=True):
         for key in a:
             np.testing.assert_array_equal(a[key], b[key])
+
+
+@pytest.mark.parametrize("robot_task", loco_suite.ALL_TASKS)
+def test_every_task_is_deterministic_per_seed(robot_task):
+    robot, task = robot_task
+    obs_a, rew_a = rollout(loco_suite.load(robot, task, seed=11), 30, seed=2)
+    obs_b, rew_b = rollout(loco_suite.load(robot, task, seed=11), 30, seed=2)
+    obs_c, _ = rollout(loco_suite.load(robot, task, seed=12), 30, seed=2)
+    assert rew_a == rew_b
+    for a, b in zip(obs_a, obs_b, strict=True):
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+    if robot_task in loco_suite.tasks_with_tag("locomotion"):  # flat_stand has no randomness
+        pairs = zip(obs_a, obs_c, strict=False)  # episodes may end at different steps
+        assert any(not np.array_equal(a[k], c[k]) for a, c in pairs for k in a)

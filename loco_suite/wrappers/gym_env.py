@@ -109,19 +109,26 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
         return self._observation(timestep.observation), {}
 
     def step(self, action: np.ndarray) -> tuple[ObsType, float, bool, bool, dict[str, Any]]:
-        """One control step; `info["discount"]` is the dm_env discount."""
+        """One control step. info: "discount" (dm_env), and for locomotion tasks the episode's
+        "sanitised_actions" count, "diverged" flag and each weighted "reward/<term>"."""
         if self._needs_reset:
             raise RuntimeError("call reset() before step() and after an episode ends")
         timestep: dm_env.TimeStep = self._env.step(np.asarray(action, np.float64))
         last = timestep.last()
         self._needs_reset = last
         discount = float(timestep.discount)
+        info: dict[str, Any] = {"discount": discount}
+        task = self._env.task
+        if hasattr(task, "reward_terms"):
+            info["sanitised_actions"] = task.num_sanitised_actions
+            info["diverged"] = task.diverged
+            info.update({f"reward/{k}": float(v) for k, v in task.reward_terms.items()})
         return (
             self._observation(timestep.observation),
             float(timestep.reward),
             last and discount == 0.0,
             last and discount > 0.0,
-            {"discount": discount},
+            info,
         )
 
     def render(self) -> np.ndarray | None:
