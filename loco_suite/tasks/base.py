@@ -128,6 +128,6 @@ class LocoTask(composer.Task):
     def joint_target_spec(self, bound_rad: float) -> specs.BoundedArray:
         """Action spec of 12 joint-target offsets (rad) within +-bound_rad."""
         return specs.BoundedArray(
-            shape=(12,), dtype=np.float64, minimum=-bound_rad, maximum=bound_rad,
-            name="joint_target_offsets_rad",
+            shape=(12,), dtype=np.float64, minimum=np.full(12, -bound_rad),
+            maximum=np.full(12, bound_rad), name="joint_target_offsets_rad",
         )
