@@ -276,16 +276,23 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         export_error = export_and_verify(runner, env, log_dir)
     finally:
         env.close()
+    summary_path = os.path.join(log_dir, "summary.json")
+    earlier_s = 0.0
+    if checkpoint is not None and os.path.exists(summary_path):
+        with open(summary_path) as f:
+            earlier_s = json.load(f).get("wall_clock_s_total", 0.0)
+    session_s = time.perf_counter() - start
     summary = {
         "checkpoint": final,
         "iterations": runner.current_learning_iteration + 1,
         "samples": (runner.current_learning_iteration + 1) * config.num_envs
         * config.num_steps_per_env,
-        "wall_clock_s_this_session": time.perf_counter() - start,
+        "wall_clock_s_this_session": session_s,
+        "wall_clock_s_total": earlier_s + session_s,
         "resumed_from": checkpoint,
         "export_max_abs_error": export_error,
     }
-    with open(os.path.join(log_dir, "summary.json"), "w") as f:
+    with open(summary_path, "w") as f:
         json.dump(summary, f, indent=2)
     return summary
 

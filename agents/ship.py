@@ -1,0 +1,90 @@
+"""Copy a finished training run into agents/pretrained/ with a manifest.
+
+    python -m agents.ship runs/trot --out agents/pretrained/trot [--metrics eval/metrics.json]
+
+Ships the TorchScript and ONNX policies (encoder included), the final checkpoint without the
+optimiser state (models, normalisers, iteration, run config, curriculum), and manifest.json:
+config, seed, code revision, samples, wall-clock, machine and evaluation metrics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+
+import torch
+
+from agents.train import latest_checkpoint
+
+POLICY_FILES = ("policy.pt", "policy.onnx", "policy.onnx.data")
+_OPTIMISER_KEYS = ("optimizer_state_dict",)
+
+
+def code_revision() -> str:
+    """`git describe` of this checkout ('unknown' outside git)."""
+    try:
+        return subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True,
+                              text=True, check=True, cwd=os.path.dirname(__file__)).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _read_json(path: str) -> dict | None:
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
+    checkpoint_path = latest_checkpoint(run_dir)
+    if checkpoint_path is None:
+        raise FileNotFoundError(f"no checkpoint model_<it>.pt in {run_dir}")
+    missing = [name for name in POLICY_FILES[:2] if not os.path.exists(os.path.join(run_dir, name))]
+    if missing:
+        raise FileNotFoundError(f"{run_dir} has no exported {missing}: finish or resume the run")
+    os.makedirs(out_dir, exist_ok=True)
+    for name in POLICY_FILES:
+        source = os.path.join(run_dir, name)
+        if os.path.exists(source):
+            shutil.copy2(source, os.path.join(out_dir, name))
+    checkpoint = torch.load(checkpoint_path, map_location="cpu", weights_only=False)
+    slim = {k: v for k, v in checkpoint.items() if k not in _OPTIMISER_KEYS}
+    torch.save(slim, os.path.join(out_dir, "checkpoint.pt"))
+    summary = _read_json(os.path.join(run_dir, "summary.json")) or {}
+    infos = checkpoint.get("infos") or {}
+    manifest = {
+        "run_dir": run_dir,
+        "checkpoint_iteration": checkpoint.get("iter"),
+        "config": infos.get("run_config"),
+        "curriculum": infos.get("curriculum"),
+        "code_revision": code_revision(),
+        "samples": summary.get("samples"),
+        "wall_clock_s": summary.get("wall_clock_s_total", summary.get("wall_clock_s_this_session")),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
+        "export_max_abs_error": summary.get("export_max_abs_error"),
+        "evaluation": _read_json(metrics_path) if metrics_path else None,
+    }
+    with open(os.path.join(out_dir, "manifest.json"), "w") as f:
+        json.dump(manifest, f, indent=2, sort_keys=True)
+    return manifest
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir")
+    parser.add_argument("--out", default=os.path.join("agents", "pretrained", "trot"))
+    parser.add_argument("--metrics", default=None, help="metrics.json of agents.evaluate")
+    args = parser.parse_args()
+    manifest = ship(args.run_dir, args.out, args.metrics)
+    print(json.dumps({k: manifest[k] for k in ("checkpoint_iteration", "samples",
+                                               "wall_clock_s", "code_revision")}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
