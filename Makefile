@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 EXTRAS := gym,train,dev
 
-.PHONY: demo test lint pytest benchmark clean
+.PHONY: demo test lint pytest benchmark train clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,21 @@ test: lint pytest
 
 benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.throughput
+	$(BIN)/python -m benchmarks.batched
+
+# Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, then PPO on the
+# curriculum (resumable: run it again after a kill), then evaluation and shipping.
+TRAIN_DIR ?= runs/trot
+TRAIN_ITERATIONS ?= 3000
+train: $(VENV)/.package-installed
+	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz
+	$(BIN)/python -m agents.train --task curriculum_trot --preset fast \
+		--iterations $(TRAIN_ITERATIONS) --log-dir $(TRAIN_DIR) \
+		--task-kwargs '{"frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]}' \
+		$(if $(wildcard $(TRAIN_DIR)/model_*.pt),--resume,)
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR) --out $(TRAIN_DIR)/eval
+	$(BIN)/python -m agents.ship $(TRAIN_DIR) --out agents/pretrained/trot \
+		--metrics $(TRAIN_DIR)/eval/metrics.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
