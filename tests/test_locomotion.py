@@ -185,3 +185,22 @@ def test_scheduled_command_is_applied():
     for _ in range(25):
         env.step(np.zeros(12))
     assert env.task.command == Command(2.0, 0.4)
+
+
+def test_reference_switches_gait_smoothly_trot_to_pace():
+    def schedule(k):
+        return 2.0, 0.5, "pace"  # pace from now on
+
+    buffer = ReferenceBuffer((0,), CPGConfig())
+    buffer.reset(0.3, lambda k: (2.0, 0.5, "trot"))
+    previous = buffer.state
+    rows = []
+    for _ in range(160):  # 4 s
+        buffer.step(schedule)
+        assert np.abs(buffer.state - previous).max() < 0.5  # no jump in the oscillator state
+        previous = buffer.state
+        rows.append(buffer.reference_contacts()[0])
+    late = np.array(rows[-40:])  # last second: the pace relation holds
+    np.testing.assert_array_equal(late[:, 0], late[:, 2])  # FR with RR
+    np.testing.assert_array_equal(late[:, 1], late[:, 3])  # FL with RL
+    assert (late[:, 0] != late[:, 1]).mean() > 0.9  # the two sides alternate

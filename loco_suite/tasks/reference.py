@@ -64,11 +64,14 @@ class ReferenceBuffer:
         self._horizon = max(self.lookaheads)
         self._states: list[list[complex]] = []
         self._contacts = np.empty((self._horizon + 1, 4))
+        self._offsets_rad = [0.0] * 4  # offsets in use at the horizon's end
+        self._max_offset_step_rad = math.pi * config.control_dt_s / config.gait_transition_s
 
     def reset(self, initial_phase_rad: float, command_at: CommandAt) -> None:
         """Leg 0 at `initial_phase_rad`, the others by the gait offsets, radius mu."""
         _, _, gait = command_at(0)
         offsets = get_gait(gait).phase_offsets_rad
+        self._offsets_rad = list(offsets)
         z0 = [self.config.mu * cmath.exp(1j * (initial_phase_rad + phi - offsets[0]))
               for phi in offsets]
         self._states = [z0]
@@ -78,16 +81,23 @@ class ReferenceBuffer:
 
     def step(self, command_at: CommandAt) -> None:
         """Moves time one control step on; `command_at(k)` is relative to the new time."""
-        self._states.pop(0)
         self._states.append(self._advance(self._states[-1], command_at(self._horizon - 1)))
+        self._states.pop(0)
         self._contacts[:-1] = self._contacts[1:]
         self._contacts[-1] = [1.0 if z.imag > 0.0 or (z.imag == 0.0 and z.real < 0.0) else -1.0
                               for z in self._states[-1]]  # = contacts_from_state, scalar
 
     def _advance(self, z: list[complex], command: tuple[float, float, str]) -> list[complex]:
+        """One step at the commanded frequency and duty; on a gait change the phase offsets
+        move toward the new gait's the shorter way, by at most pi per
+        `config.gait_transition_s` (as `cpg.CentralPatternGenerator`): a jump of pi can
+        leave the oscillators on an unstable equilibrium of the coupling."""
         frequency_hz, duty_factor, gait = command
-        return advance_single(z, frequency_hz, duty_factor,
-                              get_gait(gait).phase_offsets_rad, self.config)
+        limit = self._max_offset_step_rad
+        for leg, target in enumerate(get_gait(gait).phase_offsets_rad):
+            gap = math.remainder(target - self._offsets_rad[leg], 2.0 * math.pi)
+            self._offsets_rad[leg] += min(max(gap, -limit), limit)
+        return advance_single(z, frequency_hz, duty_factor, self._offsets_rad, self.config)
 
     @staticmethod
     def _contacts_of(states: list[list[complex]]) -> np.ndarray:
