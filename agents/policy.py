@@ -33,6 +33,8 @@ class Policy:
         elif path.endswith(".pt"):
             import torch
 
+            # One small MLP per call: torch's thread pool costs 15x more than it saves.
+            torch.set_num_threads(1)
             try:
                 self._module = torch.jit.load(path, map_location="cpu").eval()
             except RuntimeError as error:

@@ -1,0 +1,19 @@
+"""The paper's evaluation suite (Sec. IV): seven experiments, their metrics, figures, report.
+
+    from agents.evaluation import EXPERIMENTS, Runner
+    with Runner("agents/pretrained/trot", workers=2) as runner:
+        result = EXPERIMENTS["noise"].run(EXPERIMENTS["noise"].config_cls(seeds=5), runner)
+
+Each experiment is ``run(config, runner) -> dict`` (keys: experiment, config, metrics,
+limits, series, see :mod:`agents.evaluation.common`), with a frozen config dataclass whose
+defaults are the paper's protocol, and ``plot(result, out_dir)``. The command line is
+``python -m agents.evaluate``. Metric definitions: :mod:`agents.evaluation.metrics`.
+"""
+
+from agents.evaluation.rollout import EpisodeSpec, Runner, Trace, ZeroPolicy, run_episode
+from agents.evaluation.suite import EXPERIMENTS, default_configs, run_experiments
+
+__all__ = [
+    "EXPERIMENTS", "EpisodeSpec", "Runner", "Trace", "ZeroPolicy", "default_configs",
+    "run_episode", "run_experiments",
+]

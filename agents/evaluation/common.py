@@ -1,0 +1,65 @@
+"""What every experiment shares: its config's base class and the shape of its result.
+
+An experiment is ``run(config, runner) -> dict`` with the plain, JSON-ready keys
+``experiment``, ``config``, ``metrics`` (stable keys, see each experiment), ``limits``
+(:func:`limits_summary` over all its episodes) and ``series`` (what its figures draw).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from agents.evaluation.metrics import limits_summary
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Seeds first_seed, ..., first_seed + seeds - 1 per setting; settle_s (s) before metrics.
+
+    Subclasses' defaults are the paper's protocol; :meth:`quick` shrinks one to a smoke test.
+    """
+
+    seeds: int = 20
+    first_seed: int = 0
+    settle_s: float = 2.0
+
+    def seed_range(self) -> range:
+        return range(self.first_seed, self.first_seed + self.seeds)
+
+    def quick(self) -> ExperimentConfig:
+        """A tiny version (2 seeds, 80-step episodes, a smaller grid) for smoke tests."""
+        return dataclasses.replace(self, seeds=2, settle_s=1.0, **self._quick_overrides())
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {}
+
+
+def make_result(name: str, config: ExperimentConfig, limits: Sequence[Mapping[str, Any]],
+                metrics: dict[str, Any], series: dict[str, Any]) -> dict[str, Any]:
+    """The result dict of an experiment (module doc); ``limits``: ``Trace.limits`` of all its
+    episodes."""
+    return {
+        "experiment": name,
+        "config": dataclasses.asdict(config),
+        "metrics": metrics,
+        "limits": limits_summary(limits),
+        "series": series,
+    }
+
+
+def rounded(values: Any, decimals: int = 4) -> list:
+    """A JSON-ready list of rounded floats from an array-like (figure series)."""
+    return np.round(np.asarray(values, dtype=np.float64), decimals).tolist()
+
+
+def frequency_label(frequency_hz: float) -> str:
+    return f"{frequency_hz:.1f}Hz"
+
+
+def speed_label(speed_mps: float) -> str:
+    return f"{speed_mps:.1f}mps"

@@ -1,0 +1,138 @@
+"""Experiments on flat ground: gait tracking, velocity tracking, sensor noise (paper Sec. IV-B
+and its noise table). Metric definitions: :mod:`agents.evaluation.metrics`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from agents.evaluation.common import (
+    ExperimentConfig,
+    frequency_label,
+    make_result,
+    rounded,
+    speed_label,
+)
+from agents.evaluation.metrics import gait_summary, nanmean, outcome_summary, velocity_summary
+from agents.evaluation.rollout import EpisodeSpec, Runner
+
+
+@dataclass(frozen=True)
+class GaitTrackingConfig(ExperimentConfig):
+    """Paper Fig. "gait imitation": 1.5, 2.0, 2.5 Hz at 0.6 m/s on flat ground, 1000 steps.
+
+    plot_window_s: how much of the first seed's front-right contacts the figure shows.
+    """
+
+    frequencies_hz: tuple[float, ...] = (1.5, 2.0, 2.5)
+    speed_mps: float = 0.6
+    episode_steps: int = 1000
+    plot_window_s: float = 3.0
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {"episode_steps": 80}
+
+
+def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
+    """Hamming similarity per foot and frequency, and the front-right foot's contact phases.
+
+    metrics[f"{f:.1f}Hz"]: :func:`gait_summary` plus :func:`outcome_summary`;
+    metrics["hamming"]: the mean over frequencies of the overall similarity.
+    """
+    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=config.speed_mps,
+                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+             for f in config.frequencies_hz for s in config.seed_range()]
+    traces = runner.run(specs, "gait_tracking")
+    metrics: dict[str, Any] = {}
+    series: dict[str, Any] = {}
+    for i, f in enumerate(config.frequencies_hz):
+        group = traces[i * config.seeds:(i + 1) * config.seeds]
+        metrics[frequency_label(f)] = {**gait_summary(group), **outcome_summary(group)}
+        first = group[0]
+        start = min(first.settle_steps, first.steps)
+        stop = min(start + int(round(config.plot_window_s / first.dt)), first.steps)
+        window = slice(start, stop)
+        series[frequency_label(f)] = {
+            "t_s": rounded([k * first.dt for k in range(start, stop)]),
+            "ref": rounded(first.ref[window, 0]),
+            "contact": rounded(first.contact[window, 0]),
+            "ground_fraction": rounded(first.ground_fraction[window, 0]),
+        }
+    metrics["hamming"] = nanmean([m["hamming"] for m in metrics.values()])
+    return make_result("gait_tracking", config, [t.limits for t in traces], metrics, series)
+
+
+@dataclass(frozen=True)
+class VelocityTrackingConfig(ExperimentConfig):
+    """Paper Fig. "traveling velocities": 1.5-3.0 Hz x 0.4-1.0 m/s, 20 seeds, 1000 steps."""
+
+    frequencies_hz: tuple[float, ...] = (1.5, 2.0, 2.5, 3.0)
+    speeds_mps: tuple[float, ...] = (0.4, 0.6, 0.8, 1.0)
+    episode_steps: int = 1000
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {"episode_steps": 80, "frequencies_hz": (1.5, 3.0), "speeds_mps": (0.4, 1.0)}
+
+
+def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[str, Any]:
+    """Measured forward velocities against the commanded speed for every (frequency, speed).
+
+    metrics[f"{f:.1f}Hz_{v:.1f}mps"]: :func:`velocity_summary` plus ``fall_rate`` and
+    ``frequency_hz`` / ``speed_mps``; metrics["rmse_mps"]: the mean of the cells' RMSEs.
+    """
+    cells = [(f, v) for f in config.frequencies_hz for v in config.speeds_mps]
+    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=v,
+                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+             for f, v in cells for s in config.seed_range()]
+    traces = runner.run(specs, "velocity_tracking")
+    metrics: dict[str, Any] = {}
+    for i, (f, v) in enumerate(cells):
+        group = traces[i * config.seeds:(i + 1) * config.seeds]
+        metrics[f"{frequency_label(f)}_{speed_label(v)}"] = {
+            "frequency_hz": f, "speed_mps": v, **velocity_summary(group),
+            "fall_rate": outcome_summary(group)["fall_rate"],
+        }
+    metrics["rmse_mps"] = nanmean([m["rmse_mps"] for m in metrics.values()])
+    return make_result("velocity_tracking", config, [t.limits for t in traces], metrics, {})
+
+
+@dataclass(frozen=True)
+class SensorNoiseConfig(ExperimentConfig):
+    """Paper's noise table: 1x, 5x, 10x, 25x the nominal sensor noise on flat ground.
+
+    The command (2.0 Hz, 0.6 m/s, the paper's benchmark setting) is our choice; the paper
+    does not give it for this table.
+    """
+
+    noise_scales: tuple[float, ...] = (1.0, 5.0, 10.0, 25.0)
+    frequency_hz: float = 2.0
+    speed_mps: float = 0.6
+    episode_steps: int = 1000
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {"episode_steps": 80, "noise_scales": (1.0, 25.0)}
+
+
+def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
+    """Velocity RMSE and Hamming similarity at each noise level.
+
+    metrics[f"{scale:g}x"]: ``velocity_rmse_mps``, ``hamming``, ``hamming_fractional``,
+    ``fall_rate``, ``noise_scale``.
+    """
+    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=config.frequency_hz,
+                         speed_mps=config.speed_mps, noise_scale=scale,
+                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+             for scale in config.noise_scales for s in config.seed_range()]
+    traces = runner.run(specs, "noise")
+    metrics: dict[str, Any] = {}
+    for i, scale in enumerate(config.noise_scales):
+        group = traces[i * config.seeds:(i + 1) * config.seeds]
+        gait = gait_summary(group)
+        metrics[f"{scale:g}x"] = {
+            "noise_scale": scale,
+            "velocity_rmse_mps": velocity_summary(group)["rmse_mps"],
+            "hamming": gait["hamming"],
+            "hamming_fractional": gait["hamming_fractional"],
+            "fall_rate": outcome_summary(group)["fall_rate"],
+        }
+    return make_result("noise", config, [t.limits for t in traces], metrics, {})

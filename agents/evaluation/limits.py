@@ -1,0 +1,109 @@
+"""Terrain limits (paper Sec. V): the largest step, hurdle, stair and heightfield heights
+crossed with >= 90 % success at 2.0 Hz / 0.6 m/s.
+
+Per terrain, every height of a grid (3, 6, ..., 15 cm) is tried on N seeds (20), each
+episode on that terrain's whole course with every obstacle at that height; a height passes
+when >= 90 % of the seeds succeed (:func:`agents.evaluation.metrics.success`). The bracket is
+[largest passing grid height below the first failing one (0 if the first fails), first failing
+one]; it is then bisected (the midpoint tried on the same N seeds, all terrains in one
+parallel batch per round) until it is at most 1 cm wide. The limit is the bracket's lower end.
+Success need not be monotonic in height; heights above the first grid failure are not
+searched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from agents.evaluation.common import ExperimentConfig, make_result
+from agents.evaluation.metrics import success
+from agents.evaluation.rollout import EpisodeSpec, Runner
+from agents.evaluation.terrain import TERRAIN_TASKS
+
+
+@dataclass(frozen=True)
+class TerrainLimitsConfig(ExperimentConfig):
+    """Heights grid_m (m) first, then bisection to resolution_m, per terrain.
+
+    A height passes when at least success_threshold of the seeds succeed (crossed the whole
+    course of that terrain, every obstacle at that height, without a fall). "platforms" are
+    the paper's steps; for "stairs" the height is the rise of every step, for "heightfield"
+    the largest cell height.
+    """
+
+    terrains: tuple[str, ...] = ("platforms", "hurdles", "stairs", "heightfield")
+    frequency_hz: float = 2.0
+    speed_mps: float = 0.6
+    grid_m: tuple[float, ...] = (0.03, 0.06, 0.09, 0.12, 0.15)
+    resolution_m: float = 0.01
+    success_threshold: float = 0.9
+    episode_steps: int | None = None
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {"episode_steps": 80, "terrains": ("platforms", "hurdles"),
+                "grid_m": (0.04, 0.1), "resolution_m": 0.03}
+
+
+def bracket(success_by_height: dict[float, float], grid_m: tuple[float, ...],
+            threshold: float) -> tuple[float, float | None]:
+    """(lo, hi) from the grid: lo the largest grid height below the first failing one that
+    passes (0.0 if the first fails), hi the first failing one (None if all pass)."""
+    lo = 0.0
+    for height in sorted(grid_m):
+        if success_by_height[height] < threshold:
+            return lo, height
+        lo = height
+    return lo, None
+
+
+def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any]:
+    """Largest passing height per terrain: grid, then bisection of [lo, hi] in lockstep.
+
+    metrics[terrain]: ``limit_m`` (largest height that passed, 0.0 if none did),
+    ``first_failure_m`` (smallest failing height above it, None if the whole grid passed),
+    ``above_grid`` (the whole grid passed: the limit is only a lower bound) and
+    ``success_by_height`` ({f"{h:.3f}": success rate}).
+    """
+    limits: list[dict[str, bool | float]] = []
+    rates: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
+
+    def evaluate(jobs: list[tuple[str, float]], desc: str) -> None:
+        specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, height_m=height,
+                             frequency_hz=config.frequency_hz, speed_mps=config.speed_mps,
+                             episode_steps=config.episode_steps, settle_s=config.settle_s)
+                 for name, height in jobs for s in config.seed_range()]
+        results = runner.run(specs, desc)
+        limits.extend(t.limits for t in results)
+        for i, (name, height) in enumerate(jobs):
+            group = results[i * config.seeds:(i + 1) * config.seeds]
+            rates[name][height] = sum(success(t) for t in group) / len(group)
+
+    evaluate([(name, h) for name in config.terrains for h in config.grid_m],
+             "terrain_limits grid")
+    brackets = {name: bracket(rates[name], config.grid_m, config.success_threshold)
+                for name in config.terrains}
+    round_number = 0
+    while True:
+        open_brackets = {name: (lo, hi) for name, (lo, hi) in brackets.items()
+                         if hi is not None and hi - lo > config.resolution_m + 1e-9}
+        if not open_brackets:
+            break
+        round_number += 1
+        mids = {name: round(0.5 * (lo + hi), 4) for name, (lo, hi) in open_brackets.items()}
+        evaluate(list(mids.items()), f"terrain_limits bisection {round_number}")
+        for name, mid in mids.items():
+            lo, hi = brackets[name]
+            passed = rates[name][mid] >= config.success_threshold
+            brackets[name] = (mid, hi) if passed else (lo, mid)
+    metrics = {
+        name: {
+            "limit_m": round(brackets[name][0], 4),
+            "first_failure_m": brackets[name][1],
+            "above_grid": brackets[name][1] is None,
+            "success_by_height": {f"{h:.3f}": round(r, 6)
+                                  for h, r in sorted(rates[name].items())},
+        }
+        for name in config.terrains
+    }
+    return make_result("terrain_limits", config, limits, metrics, {})

@@ -1,0 +1,190 @@
+"""Episode-level metrics of the evaluation suite, on top of the pure :mod:`loco_suite.metrics`.
+
+Definitions (the paper publishes none beyond the Hamming formula):
+
+* Window: every metric of tracking uses the control steps from ``settle_s`` (2 s by default;
+  the robot starts from a stand and the CPG from a random phase) to the episode's end
+  (time limit, fall, or the course end); an episode that fell before it is left out.
+* Velocity error: RMSE of the base forward velocity, i.e. the yaw-aligned x component of the
+  trunk's linear velocity at the end of each control step (noise-free, 40 Hz), against the
+  commanded speed in force during that step, pooled over the windows of all episodes. The
+  mean and (population) std of the samples and the bias mean(v - v_cmd) come with it.
+* Hamming similarity: 1 - mean(|ref - act| / 2) with ref the reference contacts (row 0) in
+  force during a step and act the binary touch-sensor contacts at its end (+1 stance,
+  -1 swing), pooled over the windows, per foot (FR, FL, RR, RL) and over all feet. The
+  fractional variant (paper's code) uses act = 2 g - 1, g the fraction of the step's 25
+  substeps the foot touched the ground.
+* Success: the episode did not fall (trunk tilt beyond 60 degrees), the base got
+  ``margin`` m past the course end (the end of the last obstacle) within the episode, and it
+  never left the course sideways (|y| <= ``max_lateral_m``). On flat ground: no fall.
+* Lateral recovery after a thrown cube (launched at step k): the peak |y - y[k-1]| over the
+  next ``window_s``; recovered if afterwards |y| comes back within ``tol_m`` of |y[k-1]|
+  (the reference path is the line y = 0, which the target steers back to).
+* Foot clearance: the highest the front feet's soles get above the terrain below them while
+  they are within ``approach_m`` before the first obstacle's riser.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from agents.evaluation.rollout import Trace
+from loco_suite.metrics import (
+    duty_factor,
+    fractional_contact,
+    gait_frequency_hz,
+    hamming_similarity,
+    velocity_stats,
+)
+
+NAN = float("nan")
+FRONT_FEET = (0, 1)
+
+
+def _windows(traces: Sequence[Trace]) -> list[tuple[Trace, slice]]:
+    """Each trace with its post-settling window, leaving out traces with an empty one."""
+    out = []
+    for trace in traces:
+        window = slice(trace.settle_steps, trace.steps)
+        if trace.steps > trace.settle_steps:
+            out.append((trace, window))
+    return out
+
+
+def _floats(values: np.ndarray | float) -> list[float] | float:
+    return np.asarray(values, dtype=np.float64).round(6).tolist()
+
+
+def gait_summary(traces: Sequence[Trace]) -> dict[str, object]:
+    """Hamming similarities (binary, fractional), gait frequency and duty factor per foot.
+
+    Frequencies and duty factors (from the binary contacts) are means over episodes; NaN
+    everywhere when no episode lasted past the settling time.
+    """
+    windows = _windows(traces)
+    if not windows:
+        nan4 = [NAN] * 4
+        return {"hamming": NAN, "hamming_per_foot": nan4, "hamming_fractional": NAN,
+                "hamming_fractional_per_foot": nan4, "gait_frequency_hz_per_foot": nan4,
+                "duty_factor_per_foot": nan4}
+    ref = np.concatenate([t.ref[w] for t, w in windows])
+    act = np.concatenate([t.contact[w] for t, w in windows])
+    frac = fractional_contact(np.concatenate([t.ground_fraction[w] for t, w in windows]))
+    freq = np.mean([gait_frequency_hz(t.contact[w], t.dt) for t, w in windows], axis=0)
+    duty = np.mean([duty_factor(t.contact[w]) for t, w in windows], axis=0)
+    return {
+        "hamming": round(float(hamming_similarity(ref, act, axis=None)), 6),
+        "hamming_per_foot": _floats(hamming_similarity(ref, act)),
+        "hamming_fractional": round(float(hamming_similarity(ref, frac, axis=None)), 6),
+        "hamming_fractional_per_foot": _floats(hamming_similarity(ref, frac)),
+        "gait_frequency_hz_per_foot": _floats(freq),
+        "duty_factor_per_foot": _floats(duty),
+    }
+
+
+PERCENTILES = (5, 25, 50, 75, 95)
+
+
+def velocity_summary(traces: Sequence[Trace]) -> dict[str, object]:
+    """Velocity error (RMSE, mean, std, bias, m/s) pooled over the windows, see module doc.
+
+    Also the sample percentiles ``PERCENTILES`` (box plots) and each episode's mean velocity.
+    """
+    windows = _windows(traces)
+    if not windows:
+        return {"rmse_mps": NAN, "mean_mps": NAN, "std_mps": NAN, "bias_mps": NAN,
+                "percentiles_mps": [NAN] * len(PERCENTILES), "episode_mean_mps": []}
+    v = np.concatenate([t.vx[w] for t, w in windows])
+    v_cmd = np.concatenate([t.speed_cmd[w] for t, w in windows])
+    stats = velocity_stats(v, v_cmd)
+    return {
+        "rmse_mps": round(stats.rmse_mps, 6), "mean_mps": round(stats.mean_mps, 6),
+        "std_mps": round(stats.std_mps, 6), "bias_mps": round(stats.bias_mps, 6),
+        "percentiles_mps": _floats(np.percentile(v, PERCENTILES)),
+        "episode_mean_mps": _floats([float(np.mean(t.vx[w])) for t, w in windows]),
+    }
+
+
+def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 1.5) -> bool:
+    """Crossed the whole course without falling or leaving it sideways (module doc).
+
+    ``margin_m`` defaults to the spec's ``success_margin_m``.
+    """
+    if trace.fell or trace.steps == 0:
+        return False
+    if float(np.max(np.abs(trace.y))) > max_lateral_m:
+        return False
+    if not trace.obstacle_intervals:
+        return True
+    margin = trace.spec.success_margin_m if margin_m is None else margin_m
+    return float(np.max(trace.x)) >= trace.course_end_x_m + margin
+
+
+def outcome_summary(traces: Sequence[Trace], max_lateral_m: float = 1.5) -> dict[str, object]:
+    """Success and fall rates, and the furthest base x reached (mean over episodes, m)."""
+    n = max(len(traces), 1)
+    return {
+        "episodes": len(traces),
+        "success_rate": round(sum(success(t, max_lateral_m=max_lateral_m) for t in traces) / n,
+                              6),
+        "fall_rate": round(sum(t.fell for t in traces) / n, 6),
+        "progress_x_m": round(float(np.mean([np.max(t.x, initial=0.0) for t in traces]))
+                              if traces else NAN, 6),
+    }
+
+
+def lateral_recovery(y: np.ndarray, launch_steps: Sequence[int], dt: float,
+                     window_s: float = 4.0, tol_m: float = 0.1) -> list[dict[str, object]]:
+    """Per launch: peak deviation |y - y_pre| (m), whether |y| came back within tol of
+    |y_pre|, and how long after the launch (s; NaN if not). See module doc."""
+    out = []
+    n = int(round(window_s / dt))
+    for k in launch_steps:
+        y_pre = float(y[k - 1]) if k > 0 else 0.0
+        seg = np.asarray(y[k:k + n], dtype=np.float64)
+        if seg.size == 0:
+            continue
+        peak = int(np.argmax(np.abs(seg - y_pre)))
+        back = np.nonzero(np.abs(seg[peak:]) <= abs(y_pre) + tol_m)[0]
+        out.append({
+            "peak_deviation_m": round(float(np.abs(seg[peak] - y_pre)), 6),
+            "recovered": bool(back.size),
+            "recovery_time_s": round(float((peak + back[0] + 1) * dt), 6) if back.size else NAN,
+        })
+    return out
+
+
+def approach_clearance(trace: Trace, approach_m: float = 0.3) -> float:
+    """Highest front-foot sole clearance (m) within ``approach_m`` before the first riser,
+    mean over the front feet that got there (NaN if none did)."""
+    if not trace.obstacle_intervals:
+        return NAN
+    riser = trace.obstacle_intervals[0][0]
+    apexes = []
+    for foot in FRONT_FEET:
+        near = (trace.foot_x[:, foot] >= riser - approach_m) & (trace.foot_x[:, foot] < riser)
+        if np.any(near):
+            apexes.append(float(np.max(trace.foot_clearance[near, foot])))
+    return float(np.mean(apexes)) if apexes else NAN
+
+
+def nanmean(values: Sequence[float]) -> float:
+    """Mean of the finite values (NaN if none), rounded for reports."""
+    finite = [v for v in values if np.isfinite(v)]
+    return round(float(np.mean(finite)), 6) if finite else NAN
+
+
+def limits_summary(limits: Sequence[Mapping[str, bool | float]]) -> dict[str, object]:
+    """Whether joint angles, speeds and torques stayed within the hardware limits in every
+    episode (``Trace.limits`` of each, sampled at the end of each control step), with the
+    largest violations."""
+    keys = ("q_violation_rad", "qdot_violation_radps", "tau_violation_nm")
+    worst = {k: max((float(item[k]) for item in limits), default=0.0) for k in keys}
+    return {
+        "episodes": len(limits),
+        "all_ok": all(bool(item["all_ok"]) for item in limits),
+        "episodes_ok": sum(bool(item["all_ok"]) for item in limits),
+        **{k: round(v, 6) for k, v in worst.items()},
+    }

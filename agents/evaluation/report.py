@@ -1,0 +1,181 @@
+"""Outputs of a run: ``results.json`` (everything, figure series included), ``metrics.json``
+(the same without series: machine-readable, stable keys), ``report.md`` (tables with the
+paper's numbers beside ours) and the PNG figures."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from agents.evaluation.paper import PAPER, VELOCITY_CLAIM
+
+Section = Callable[[dict[str, Any]], list[str]]
+
+
+def json_ready(value: Any) -> Any:
+    """``value`` with NaN and infinities as None and tuples as lists (strict JSON)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    return value
+
+
+def _fmt(value: Any, digits: int = 2, percent: bool = False) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if percent:
+        return f"{100 * value:.0f} %"
+    return f"{value:.{digits}f}" if isinstance(value, float) else str(value)
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(row) + " |" for row in rows] + [""]
+
+
+def _gait(result: dict[str, Any]) -> list[str]:
+    paper = _fmt(PAPER["gait_tracking"]["hamming"], 1)
+    rows = [[label, _fmt(m["hamming"]), _fmt(m["hamming_fractional"]),
+             " / ".join(_fmt(h) for h in m["hamming_per_foot"]),
+             " / ".join(_fmt(f) for f in m["gait_frequency_hz_per_foot"]),
+             _fmt(m["fall_rate"], percent=True), paper]
+            for label, m in result["metrics"].items() if isinstance(m, dict)]
+    return _table(["reference", "Hamming", "fractional", "per foot FR/FL/RR/RL",
+                   "measured Hz per foot", "falls", "paper (~)"], rows)
+
+
+def _velocity(result: dict[str, Any]) -> list[str]:
+    rows = [[f"{m['frequency_hz']:.1f}", f"{m['speed_mps']:.1f}", _fmt(m["mean_mps"]),
+             _fmt(m["std_mps"]), _fmt(m["rmse_mps"]), _fmt(m["fall_rate"], percent=True)]
+            for m in result["metrics"].values() if isinstance(m, dict)]
+    return [f"Paper (qualitative): {VELOCITY_CLAIM}.", ""] + _table(
+        ["Hz", "reference m/s", "mean m/s", "std m/s", "RMSE m/s", "falls"], rows)
+
+
+def _noise(result: dict[str, Any]) -> list[str]:
+    rows = []
+    for label, m in result["metrics"].items():
+        paper = PAPER["noise"].get(m["noise_scale"], (None, None))
+        rows.append([label, _fmt(m["velocity_rmse_mps"]), _fmt(paper[0]), _fmt(m["hamming"]),
+                     _fmt(m["hamming_fractional"]), _fmt(paper[1]),
+                     _fmt(m["fall_rate"], percent=True)])
+    return _table(["noise", "velocity RMSE", "paper", "Hamming", "fractional", "paper",
+                   "falls"], rows)
+
+
+def _terrain(name: str, extra: list[tuple[str, str, int]]) -> Section:
+    """A per-terrain table: success (ours, paper), falls and the ``extra`` (title, key,
+    digits) columns."""
+
+    def section(result: dict[str, Any]) -> list[str]:
+        rows = []
+        for terrain, m in result["metrics"].items():
+            paper = PAPER[name].get(terrain)
+            rows.append([terrain, _fmt(m["success_rate"], percent=True),
+                         _fmt(paper, percent=True), _fmt(m["fall_rate"], percent=True)]
+                        + [_fmt(m[key], digits) for _, key, digits in extra])
+        return _table(["", "success", "paper", "falls"] + [t for t, _, _ in extra], rows)
+
+    return section
+
+
+def _limits(result: dict[str, Any]) -> list[str]:
+    rows = []
+    for terrain, m in result["metrics"].items():
+        limit = f"{100 * m['limit_m']:.1f} cm" + (" (whole grid passed)" if m["above_grid"]
+                                                  else "")
+        paper = PAPER["terrain_limits"].get(terrain)
+        tried = ", ".join(f"{100 * float(h):.1f}: {100 * r:.0f} %"
+                          for h, r in m["success_by_height"].items())
+        rows.append([terrain, limit, f"{100 * paper:.0f} cm" if paper else "n/a", tried])
+    return _table(["", "largest height with >= 90 % success", "paper",
+                   "success by height (cm)"], rows)
+
+
+SECTIONS: dict[str, tuple[str, Section]] = {
+    "gait_tracking": ("Gait tracking (1.5-2.5 Hz at 0.6 m/s, flat)", _gait),
+    "velocity_tracking": ("Velocity tracking (flat)", _velocity),
+    "transitions": ("Gait transitions (3.0 Hz / 0.8 m/s -> 2.0 Hz / 0.4 m/s over obstacles)",
+                    _terrain("transitions", [("velocity RMSE", "velocity_rmse_mps", 2),
+                                             ("Hamming", "hamming", 2),
+                                             ("crossing time s", "crossing_time_s", 1)])),
+    "perception_ablation": ("Perception ablation (9 cm platform)",
+                            _terrain("perception_ablation",
+                                     [("front-foot clearance m", "approach_clearance_m", 3),
+                                      ("furthest x m", "progress_x_m", 2)])),
+    "robustness": ("Thrown objects (3 kg at 10 m/s before each obstacle)",
+                   _terrain("robustness", [("peak push m", "peak_deviation_m", 2),
+                                           ("recovered", "recovered_rate", 2),
+                                           ("recovery s", "recovery_time_s", 1)])),
+    "noise": ("Sensor noise (flat, 2.0 Hz / 0.6 m/s)", _noise),
+    "terrain_limits": ("Terrain limits (2.0 Hz / 0.6 m/s)", _limits),
+}
+
+
+def render_report(results: dict[str, dict[str, Any]]) -> str:
+    """report.md: one section per experiment (in suite order), then the hardware limits."""
+    lines = ["# Evaluation report", "",
+             "Metric definitions: `agents/evaluation/metrics.py`. Paper numbers from "
+             "Sec. IV-V of the paper; n/a where it gives none.", ""]
+    for name, (title, section) in SECTIONS.items():
+        if name not in results:
+            continue
+        result = results[name]
+        meta = result.get("meta", {})
+        lines += [f"## {title}", "",
+                  f"`{name}`: policy `{meta.get('policy')}`, {result['config']['seeds']} seeds"
+                  f"{' (quick)' if meta.get('quick') else ''}, "
+                  f"{_fmt(meta.get('wall_s'), 0)} s. Figure: `{name}.png`.", ""]
+        lines += section(result)
+    rows = [[name, str(r["limits"]["episodes_ok"]) + f" / {r['limits']['episodes']}",
+             _fmt(r["limits"]["q_violation_rad"], 4), _fmt(r["limits"]["qdot_violation_radps"], 2),
+             _fmt(r["limits"]["tau_violation_nm"], 2)] for name, r in results.items()]
+    lines += ["## Hardware limits", "",
+              "Paper: joint positions, velocities and torques always within the hardware "
+              "limits. Ours: joint ranges of `assets/a1.xml`, 21 rad/s, 33.5 N m, checked at "
+              "the end of every control step (largest violations, 0 = within).", ""]
+    lines += _table(["experiment", "episodes within", "angle rad", "speed rad/s", "torque N m"],
+                    rows)
+    return "\n".join(lines)
+
+
+def load_results(out_dir: str) -> dict[str, dict[str, Any]]:
+    """The experiments already in ``out_dir/results.json`` ({} if none)."""
+    path = os.path.join(out_dir, "results.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        return json.load(f)
+
+
+def write_outputs(results: dict[str, dict[str, Any]], out_dir: str,
+                  figures: Iterable[str] | None = None) -> list[str]:
+    """Write results.json, metrics.json, report.md and the figures of the experiments named
+    in ``figures`` (default: all of ``results``); returns the paths written."""
+    from agents.evaluation.suite import EXPERIMENTS
+
+    os.makedirs(out_dir, exist_ok=True)
+    results = json_ready(results)
+    paths = []
+    for name, content in (
+        ("results.json", results),
+        ("metrics.json", {k: {key: v for key, v in r.items() if key != "series"}
+                          for k, r in results.items()}),
+    ):
+        paths.append(os.path.join(out_dir, name))
+        with open(paths[-1], "w") as f:
+            json.dump(content, f, indent=1, allow_nan=False)
+    paths.append(os.path.join(out_dir, "report.md"))
+    with open(paths[-1], "w") as f:
+        f.write(render_report(results))
+    for name in results if figures is None else figures:
+        paths += EXPERIMENTS[name].plot(results[name], out_dir)
+    return paths

@@ -1,0 +1,342 @@
+"""Episodes of the evaluation suite: what to run (EpisodeSpec), what comes back (Trace), and a
+Runner that runs many of them in parallel over cores with a progress bar.
+
+Policies are named, not shipped: a spec's policy is a path (a directory or file that
+:func:`agents.policy.load` reads) or "zero", loaded once per worker process. In-process
+(``workers <= 1``) any callable ``policy(observation_dict) -> (12,)`` also works; with a pool it
+must be picklable (e.g. :class:`ZeroPolicy`).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import multiprocessing.pool
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+import loco_suite
+from loco_suite.environment import LocoEnvironment
+from loco_suite.metrics import within_limits
+from loco_suite.tasks.base import TimingConfig
+from loco_suite.tasks.commands import Command, ScheduledCommand, obstacle_slowdown_schedule
+from loco_suite.tasks.observations import FOOT_CONTACTS, REFERENCE_CONTACTS
+from loco_suite.tasks.perturbations import ThrownObjectConfig
+from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
+
+PolicyFn = Callable[[Mapping[str, np.ndarray]], np.ndarray]
+PolicyLike = str | PolicyFn
+JOINT_SPEED_LIMIT_RADPS = 21.0
+"""The A1 motors' no-load speed (shared/reference/a1_parameters.md); torque: TORQUE_LIMIT_NM."""
+FLAT_EPISODE_STEPS = 1000
+"""The paper's episode (25 s at 40 Hz), used where there is no course to cross."""
+CONTROL_DT_S = TimingConfig().control_timestep_s
+"""The paper's control period (s): the policy runs at 40 Hz."""
+
+
+class ZeroPolicy:
+    """Always the zero action: the robot holds the action offset pose (a do-nothing baseline)."""
+
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        return np.zeros(12)
+
+
+def load_policy(policy: PolicyLike) -> PolicyFn:
+    """A callable policy from "zero", a path for :func:`agents.policy.load`, or a callable."""
+    if callable(policy):
+        return policy
+    if policy == "zero":
+        return ZeroPolicy()
+    from agents.policy import load
+
+    return load(policy)
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One evaluation episode, built and run inside a worker.
+
+    The command is constant ``frequency_hz`` / ``speed_mps`` unless ``schedule`` is set: then
+    it is the paper's gait-transition schedule (3.0 Hz / 0.8 m/s on flat ground, ramped
+    linearly to 2.0 Hz / 0.4 m/s over the 0.5 m before each obstacle, see
+    :func:`obstacle_slowdown_schedule`). ``throw_before_m`` = (low, high) launches one 3 kg
+    cube (:class:`ThrownObjectConfig`) per obstacle when the base passes x_start - U(low, high).
+    ``episode_steps`` None sizes the episode to the course (:func:`course_episode_steps`);
+    with ``stop_at_course_end`` it ends once the base is ``success_margin_m`` past the course.
+    """
+
+    task: str = "flat_trot"
+    seed: int = 0
+    frequency_hz: float = 2.0
+    speed_mps: float = 0.6
+    schedule: bool = False
+    height_m: float | None = None
+    terrain_config: Any = None
+    noise_scale: float = 1.0
+    perception: bool = True
+    throw_before_m: tuple[float, float] | None = None
+    episode_steps: int | None = None
+    stop_at_course_end: bool = True
+    success_margin_m: float = 0.5
+    time_slack: float = 1.25
+    settle_s: float = 2.0
+    policy: str | None = None
+    """Overrides the Runner's policy for this episode (e.g. a policy trained blind)."""
+
+
+@dataclass
+class Trace:
+    """What one episode recorded, one row per control step (time axis 0).
+
+    Per step k: ``ref`` the reference contacts (row 0) in force during the step and
+    ``speed_cmd`` / ``freq_cmd`` the command in force; after the step: base ``x``, ``y`` (m),
+    ``vx`` the base forward velocity in the yaw-aligned frame (m/s, noise-free),
+    ``contact`` the binary touch-sensor contacts (+1 stance, -1 swing), ``ground_fraction``
+    the fraction of the step's 25 substeps each foot touched the ground, ``foot_x``,
+    ``foot_z`` each foot sole's world x and z (m), ``foot_clearance`` its height above the
+    terrain below it.
+    """
+
+    spec: EpisodeSpec
+    dt: float
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    speed_cmd: np.ndarray
+    freq_cmd: np.ndarray
+    ref: np.ndarray
+    contact: np.ndarray
+    ground_fraction: np.ndarray
+    foot_x: np.ndarray
+    foot_z: np.ndarray
+    foot_clearance: np.ndarray
+    fell: bool
+    launch_steps: tuple[int, ...]
+    obstacle_intervals: tuple[tuple[float, float], ...]
+    course_end_x_m: float
+    limits: dict[str, bool | float] = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        return len(self.x)
+
+    @property
+    def settle_steps(self) -> int:
+        return int(round(self.spec.settle_s / self.dt))
+
+
+def course_episode_steps(spec: EpisodeSpec, intervals: Sequence[tuple[float, float]],
+                         course_end_x_m: float, dt: float) -> int:
+    """Episode length (control steps) that lets a robot on the command cross the course.
+
+    settle_s + time_slack x (time to go from x = 0 to course_end + success_margin at the
+    commanded speed, the schedule's speed at each x when scheduled); the paper's 1000 steps
+    where there is no course (flat ground).
+    """
+    if not intervals:
+        return FLAT_EPISODE_STEPS
+    xs = np.linspace(0.0, course_end_x_m + spec.success_margin_m, 2001)
+    if spec.schedule:
+        schedule = obstacle_slowdown_schedule(intervals)
+        speeds = np.array([schedule(0.0, (x, 0.0)).speed_mps for x in xs])
+    else:
+        speeds = np.full(xs.shape, spec.speed_mps)
+    travel_s = float(np.sum(np.diff(xs) / np.maximum(speeds[:-1], 1e-3)))
+    return math.ceil((spec.settle_s + spec.time_slack * travel_s) / dt)
+
+
+def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
+    kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception}
+    if spec.height_m is not None:
+        kwargs["height"] = spec.height_m
+    if spec.terrain_config is not None:
+        kwargs["terrain_config"] = spec.terrain_config
+    return kwargs
+
+
+def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...]]:
+    """The spec's environment, its episode length (steps) and the cube trigger positions (m).
+
+    A first environment of the same terrain gives the obstacle intervals that the schedule,
+    the episode length and the triggers depend on (building one costs about 0.1 s).
+    """
+    course = loco_suite.load("a1", spec.task, seed=spec.seed, **_task_kwargs(spec)).task.arena
+    intervals = tuple(course.obstacle_intervals_x())
+    steps = spec.episode_steps or course_episode_steps(spec, intervals, course.course_end_x_m,
+                                                       CONTROL_DT_S)
+    kwargs = _task_kwargs(spec)
+    kwargs["timing"] = TimingConfig(episode_steps=steps)
+    if spec.schedule:
+        kwargs["command"] = ScheduledCommand(obstacle_slowdown_schedule(intervals))
+    else:
+        kwargs["command"] = Command(spec.frequency_hz, spec.speed_mps)
+    triggers: tuple[float, ...] = ()
+    if spec.throw_before_m is not None:
+        rng = np.random.default_rng([spec.seed, 0x7470])
+        triggers = tuple(float(start - rng.uniform(*spec.throw_before_m))
+                         for start, _ in intervals)
+        kwargs["thrown_objects"] = ThrownObjectConfig(trigger_x_m=triggers)
+    env = loco_suite.load("a1", spec.task, seed=spec.seed, **kwargs)
+    return env, steps, triggers
+
+
+def run_episode(spec: EpisodeSpec, policy: PolicyFn,
+                on_step: Callable[[LocoEnvironment, np.ndarray], None] | None = None) -> Trace:
+    """Run one episode of ``spec`` with ``policy``; ``on_step(env, ref_row)`` after each step."""
+    env, max_steps, triggers = build_env(spec)
+    timestep = env.reset()
+    task, physics = env.task, env.physics  # after reset: the first one compiles the physics
+    walker = task.walker
+    joints = physics.bind(walker.joints)
+    feet = physics.bind(walker.foot_geoms)
+    foot_radius = feet.size[:, 0].copy()
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in (
+        "x", "y", "vx", "speed_cmd", "freq_cmd", "ref", "contact", "ground_fraction",
+        "foot_x", "foot_z", "foot_clearance", "q", "qdot", "tau")}
+    pending = list(triggers)  # cube triggers not yet passed (base x, m)
+    launch_steps: list[int] = []
+    arena = task.arena
+    end_x = arena.course_end_x_m + spec.success_margin_m
+    fell = False
+    for k in range(max_steps):
+        ref = np.asarray(timestep.observation[REFERENCE_CONTACTS])[0].copy()
+        command = task.command
+        base_x = walker.base_position(physics)[0]
+        if any(base_x >= trigger for trigger in pending):  # as the task's ThrowSchedule
+            launch_steps.append(k)
+            pending = [trigger for trigger in pending if base_x < trigger]
+        timestep = env.step(policy(timestep.observation))
+        if task.diverged:
+            fell = True
+            break
+        base = walker.base_position(physics)
+        foot_pos = feet.xpos.copy()
+        foot_pos[:, 2] -= foot_radius
+        ground = arena.terrain_height(foot_pos[:, 0], foot_pos[:, 1])
+        for key, value in (
+            ("x", base[0]), ("y", base[1]),
+            ("vx", walker.base_linear_velocity_yaw_frame(physics)[0]),
+            ("speed_cmd", command.speed_mps), ("freq_cmd", command.frequency_hz),
+            ("ref", ref), ("contact", np.asarray(timestep.observation[FOOT_CONTACTS])),
+            ("ground_fraction", task.ground_fraction), ("foot_x", foot_pos[:, 0]),
+            ("foot_z", foot_pos[:, 2]), ("foot_clearance", foot_pos[:, 2] - ground),
+            ("q", walker.joint_angles(physics)), ("qdot", walker.joint_velocities(physics)),
+            ("tau", walker.joint_torques(physics)),
+        ):
+            rows[key].append(np.array(value, dtype=np.float64))
+        if on_step is not None:
+            on_step(env, ref)
+        if timestep.last():
+            fell = timestep.discount == 0.0
+            break
+        if spec.stop_at_course_end and arena.obstacle_intervals_x() and base[0] >= end_x:
+            break
+    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
+    q_range = (joints.range[:, 0].copy(), joints.range[:, 1].copy())
+    limits = within_limits(arrays.pop("q").reshape(-1, 12), arrays.pop("qdot").reshape(-1, 12),
+                           arrays.pop("tau").reshape(-1, 12), q_range, JOINT_SPEED_LIMIT_RADPS,
+                           TORQUE_LIMIT_NM)
+    for key in ("ref", "contact", "ground_fraction", "foot_x", "foot_z", "foot_clearance"):
+        arrays[key] = arrays[key].reshape(-1, 4)
+    return Trace(spec=spec, dt=env.control_timestep(), fell=fell,
+                 launch_steps=tuple(launch_steps),
+                 obstacle_intervals=tuple(arena.obstacle_intervals_x()),
+                 course_end_x_m=float(arena.course_end_x_m), limits=limits, **arrays)
+
+
+# --- parallel execution -------------------------------------------------------------------
+
+_WORKER_POLICIES: dict[str, PolicyFn] = {}
+_WORKER_DEFAULT: list[PolicyLike] = []
+
+
+def limit_threads() -> None:
+    """One intra-op thread per worker: the pool already fills the cores (10x faster torch)."""
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(1)
+
+
+def _worker_init(default_policy: PolicyLike) -> None:
+    limit_threads()
+    _WORKER_DEFAULT[:] = [default_policy]
+
+
+def _policy_for(spec: EpisodeSpec, default: PolicyLike) -> PolicyFn:
+    name = spec.policy if spec.policy is not None else default
+    if callable(name):
+        return name
+    if name not in _WORKER_POLICIES:
+        _WORKER_POLICIES[name] = load_policy(name)
+    return _WORKER_POLICIES[name]
+
+
+def _worker_run(item: tuple[int, EpisodeSpec]) -> tuple[int, Trace]:
+    index, spec = item
+    return index, run_episode(spec, _policy_for(spec, _WORKER_DEFAULT[0]))
+
+
+class Runner:
+    """Runs EpisodeSpecs with a default policy, in-process or over a process pool.
+
+    ``workers`` <= 1 runs in this process; otherwise a pool of that many processes (start
+    method "forkserver", or "spawn" where unavailable) is created on first use and kept until
+    :meth:`close` (or the end of a ``with`` block). ``workers=None`` uses every core.
+    """
+
+    def __init__(self, policy: PolicyLike = "zero", workers: int | None = 1,
+                 progress: bool = True) -> None:
+        self.policy = policy
+        self.workers = (os.cpu_count() or 1) if workers is None else workers
+        self.progress = progress
+        self._pool: multiprocessing.pool.Pool | None = None
+
+    def __enter__(self) -> Runner:
+        return self
+
+    def __exit__(self, exc_type: type | None, *exc_info: object) -> None:
+        self.close(terminate=exc_type is not None)
+
+    def close(self, terminate: bool = False) -> None:
+        """Stop the pool: let it finish, or with ``terminate`` drop its pending episodes."""
+        if self._pool is not None:
+            if terminate:
+                self._pool.terminate()
+            else:
+                self._pool.close()
+            self._pool.join()
+            self._pool = None
+
+    def _get_pool(self) -> multiprocessing.pool.Pool:
+        if self._pool is None:
+            methods = multiprocessing.get_all_start_methods()
+            context = multiprocessing.get_context(
+                "forkserver" if "forkserver" in methods else "spawn")
+            self._pool = context.Pool(self.workers, initializer=_worker_init,
+                                      initargs=(self.policy,))
+        return self._pool
+
+    def run(self, specs: Sequence[EpisodeSpec], desc: str = "episodes") -> list[Trace]:
+        """Traces of ``specs``, in their order."""
+        bar = tqdm(total=len(specs), desc=desc, disable=not self.progress, leave=False)
+        results: list[Trace | None] = [None] * len(specs)
+        try:
+            if self.workers <= 1 or len(specs) <= 1:
+                for i, spec in enumerate(specs):
+                    results[i] = run_episode(spec, _policy_for(spec, self.policy))
+                    bar.update()
+            else:
+                for i, trace in self._get_pool().imap_unordered(
+                        _worker_run, list(enumerate(specs))):
+                    results[i] = trace
+                    bar.update()
+        finally:
+            bar.close()
+        return [r for r in results if r is not None]

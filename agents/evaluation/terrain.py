@@ -1,0 +1,194 @@
+"""Experiments over terrain: gait transitions, the perception ablation and thrown objects
+(paper Sec. IV-C/D). Metric definitions: :mod:`agents.evaluation.metrics`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from agents.evaluation.common import ExperimentConfig, make_result, rounded
+from agents.evaluation.metrics import (
+    approach_clearance,
+    gait_summary,
+    lateral_recovery,
+    nanmean,
+    outcome_summary,
+    success,
+    velocity_summary,
+)
+from agents.evaluation.rollout import EpisodeSpec, Runner, Trace
+from loco_suite.arenas import PlatformsConfig
+
+TERRAIN_TASKS = {
+    "platforms": "platforms_trot",
+    "hurdles": "hurdles_trot",
+    "heightfield": "heightfield_trot",
+    "stairs": "stairs_trot",
+}
+"""Terrain name -> registered task; terrains take their default (paper figure) heights."""
+
+
+def _course_series(traces: list[Trace]) -> dict[str, Any]:
+    """x and forward velocity of every episode; command and contacts of the first."""
+    first = traces[0]
+    return {
+        "obstacle_intervals": [list(i) for i in first.obstacle_intervals],
+        "x": [rounded(t.x, 3) for t in traces],
+        "vx": [rounded(t.vx, 3) for t in traces],
+        "speed_cmd": rounded(first.speed_cmd, 3),
+        "freq_cmd": rounded(first.freq_cmd, 3),
+        "contact": [rounded(first.contact[:, j], 0) for j in range(4)],
+        "ref": [rounded(first.ref[:, j], 0) for j in range(4)],
+    }
+
+
+def _crossing_time_s(trace: Trace) -> float:
+    """Time (s) at which the base first got success_margin past the course end."""
+    past = np.nonzero(trace.x >= trace.course_end_x_m + trace.spec.success_margin_m)[0]
+    return float((past[0] + 1) * trace.dt) if past.size else float("nan")
+
+
+@dataclass(frozen=True)
+class TransitionsConfig(ExperimentConfig):
+    """Paper Figs. "gait transition": 3.0 Hz / 0.8 m/s on flat ground, linearly reduced to
+    2.0 Hz / 0.4 m/s over obstacles (the 0.5 m ramps of ``obstacle_slowdown_schedule``).
+
+    episode_steps None sizes each episode to its course (``course_episode_steps``).
+    """
+
+    terrains: tuple[str, ...] = ("platforms", "hurdles", "heightfield", "stairs")
+    episode_steps: int | None = None
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {"episode_steps": 80}
+
+
+def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
+    """Velocity and contacts over x under the scheduled command, and success, per terrain.
+
+    metrics[terrain]: :func:`outcome_summary`, ``velocity_rmse_mps`` (against the scheduled
+    speed), ``hamming``, ``crossing_time_s`` (mean over successful episodes).
+    """
+    specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
+                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+             for name in config.terrains for s in config.seed_range()]
+    traces = runner.run(specs, "transitions")
+    metrics: dict[str, Any] = {}
+    series: dict[str, Any] = {}
+    for i, name in enumerate(config.terrains):
+        group = traces[i * config.seeds:(i + 1) * config.seeds]
+        metrics[name] = {
+            **outcome_summary(group),
+            "velocity_rmse_mps": velocity_summary(group)["rmse_mps"],
+            "hamming": gait_summary(group)["hamming"],
+            "crossing_time_s": nanmean([_crossing_time_s(t) for t in group if success(t)]),
+        }
+        series[name] = _course_series(group)
+    return make_result("transitions", config, [t.limits for t in traces], metrics, series)
+
+
+@dataclass(frozen=True)
+class PerceptionAblationConfig(ExperimentConfig):
+    """Paper Fig. "perception": one platform of height_m = 9 cm at x = 1.5-3.5 m, crossed at
+    2.0 Hz / 0.6 m/s (our choice; the paper gives no command) by the policy with its
+    heightmap, the same policy blinded, and ``blind_policy`` (a policy trained blind) if given.
+
+    approach_m: the stretch before the riser where the front feet's clearance is measured.
+    """
+
+    height_m: float = 0.09
+    frequency_hz: float = 2.0
+    speed_mps: float = 0.6
+    blind_policy: str | None = None
+    approach_m: float = 0.3
+    episode_steps: int | None = None
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {"episode_steps": 80}
+
+
+def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dict[str, Any]:
+    """Success and front-foot clearance before a 9 cm platform with and without perception.
+
+    metrics[variant] for variant in "perception", "blind" (and "trained_blind"):
+    :func:`outcome_summary` and ``approach_clearance_m`` (mean over episodes).
+    """
+    variants = [("perception", True, None), ("blind", False, None)]
+    if config.blind_policy is not None:
+        variants.append(("trained_blind", False, config.blind_policy))
+    terrain = PlatformsConfig(rises_m=(config.height_m,))
+    specs = [EpisodeSpec(task="platforms_trot", seed=s, frequency_hz=config.frequency_hz,
+                         speed_mps=config.speed_mps, terrain_config=terrain,
+                         perception=perception, policy=policy,
+                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+             for _, perception, policy in variants for s in config.seed_range()]
+    traces = runner.run(specs, "perception_ablation")
+    metrics: dict[str, Any] = {}
+    series: dict[str, Any] = {"obstacle_intervals": [list(i) for i in
+                                                     traces[0].obstacle_intervals],
+                              "height_m": config.height_m}
+    for i, (name, _, _) in enumerate(variants):
+        group = traces[i * config.seeds:(i + 1) * config.seeds]
+        metrics[name] = {
+            **outcome_summary(group),
+            "approach_clearance_m": nanmean([approach_clearance(t, config.approach_m)
+                                             for t in group]),
+        }
+        series[name] = {"foot_x": rounded(group[0].foot_x[:, 0], 3),
+                        "foot_z": rounded(group[0].foot_z[:, 0], 3),
+                        "x": [rounded(t.x, 3) for t in group]}
+    limits = [t.limits for t in traces]
+    return make_result("perception_ablation", config, limits, metrics, series)
+
+
+@dataclass(frozen=True)
+class RobustnessConfig(ExperimentConfig):
+    """Paper Fig. "thrown objects": the transitions' schedule, plus a 3 kg, 0.1 m cube thrown
+    laterally at 10 m/s from 1 m away when the base is U(throw_before_m) before each obstacle
+    (paper code: within 0.4 m before it); recovery measured over recovery_window_s."""
+
+    terrains: tuple[str, ...] = ("platforms", "hurdles", "heightfield")
+    throw_before_m: tuple[float, float] = (0.0, 0.4)
+    recovery_window_s: float = 4.0
+    recovery_tol_m: float = 0.1
+    episode_steps: int | None = None
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        # Throws 2 m before the first obstacle, i.e. at the start: a standing robot is hit.
+        return {"episode_steps": 80, "throw_before_m": (2.0, 2.0)}
+
+
+def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
+    """Success under thrown cubes and lateral recovery, per terrain.
+
+    metrics[terrain]: :func:`outcome_summary`, ``launches_mean``, ``peak_deviation_m`` (mean
+    over launches), ``recovered_rate`` (fraction of launches recovered from),
+    ``recovery_time_s`` (mean over recovered launches), ``final_lateral_m`` (mean |y| at the
+    end).
+    """
+    specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
+                         throw_before_m=config.throw_before_m,
+                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+             for name in config.terrains for s in config.seed_range()]
+    traces = runner.run(specs, "robustness")
+    metrics: dict[str, Any] = {}
+    series: dict[str, Any] = {}
+    for i, name in enumerate(config.terrains):
+        group = traces[i * config.seeds:(i + 1) * config.seeds]
+        impacts = [r for t in group for r in lateral_recovery(
+            t.y, t.launch_steps, t.dt, config.recovery_window_s, config.recovery_tol_m)]
+        metrics[name] = {
+            **outcome_summary(group),
+            "launches_mean": round(float(np.mean([len(t.launch_steps) for t in group])), 6),
+            "peak_deviation_m": nanmean([r["peak_deviation_m"] for r in impacts]),
+            "recovered_rate": nanmean([float(r["recovered"]) for r in impacts]),
+            "recovery_time_s": nanmean([r["recovery_time_s"] for r in impacts]),
+            "final_lateral_m": nanmean([abs(float(t.y[-1])) for t in group if t.steps]),
+        }
+        series[name] = {"obstacle_intervals": [list(i) for i in group[0].obstacle_intervals],
+                        "x": [rounded(t.x, 3) for t in group],
+                        "y": [rounded(t.y, 3) for t in group],
+                        "launch_steps": [list(t.launch_steps) for t in group]}
+    return make_result("robustness", config, [t.limits for t in traces], metrics, series)
