@@ -20,7 +20,7 @@ $(VENV)/.package-installed: pyproject.toml $(VENV)/.torch-installed
 	touch $@
 
 demo: $(VENV)/.package-installed
-	$(BIN)/python -m loco_suite.demo
+	$(BIN)/python -m agents.demo
 
 lint: $(VENV)/.package-installed
 	$(BIN)/ruff check loco_suite agents benchmarks tests

@@ -10,6 +10,7 @@ frozen encoder, the observation normaliser and the MLP are inside the file).
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping
 
 import numpy as np
@@ -36,7 +37,9 @@ class Policy:
             # One small MLP per call: torch's thread pool costs 15x more than it saves.
             torch.set_num_threads(1)
             try:
-                self._module = torch.jit.load(path, map_location="cpu").eval()
+                with warnings.catch_warnings():  # TorchScript is deprecated, still the best
+                    warnings.simplefilter("ignore", DeprecationWarning)  # CPU-only format
+                    self._module = torch.jit.load(path, map_location="cpu").eval()
             except RuntimeError as error:
                 raise ValueError(f"{path} is not an exported TorchScript policy (export one with "
                                  f"agents.train): {error}") from error
