@@ -87,17 +87,34 @@ def _stance(contacts: ArrayLike) -> NDArray[np.bool_]:
     return c > 0.0
 
 
-def gait_frequency_hz(contacts: ArrayLike, dt: float) -> Value:
+def debounce(stance: np.ndarray, min_run_steps: int) -> np.ndarray:
+    """Boolean contacts (T, ...) with runs shorter than `min_run_steps` merged into the run
+    before them (contact chatter: a foot skimming the ground for one or two control steps)."""
+    if min_run_steps <= 1:
+        return stance
+    out = np.array(stance, dtype=bool).reshape(stance.shape[0], -1)
+    for column in out.T:
+        start = 0
+        for k in range(1, len(column) + 1):
+            if k == len(column) or column[k] != column[start]:
+                if k - start < min_run_steps and start > 0:
+                    column[start:k] = column[start - 1]
+                start = k
+    return out.reshape(stance.shape)
+
+
+def gait_frequency_hz(contacts: ArrayLike, dt: float, min_run_steps: int = 1) -> Value:
     """Stance onsets per second per foot (Hz) from a contact trajectory (T, ...) sampled at dt.
 
     An onset is a swing -> stance transition (value <= 0 then > 0). With at least two onsets the
     frequency is (onsets - 1) / (time from the first onset to the last), the inverse of the
     mean stance-to-stance period, which does not depend on where the window cuts the cycle;
     with fewer it falls back to onsets / (T * dt) (0 for a foot that never lifts or lands).
+    `min_run_steps` > 1 ignores stance or swing runs shorter than that (see `debounce`).
     """
     if dt <= 0.0:
         raise ValueError(f"dt must be > 0, got {dt}")
-    stance = _stance(contacts)
+    stance = debounce(_stance(contacts), min_run_steps)
     onset = stance[1:] & ~stance[:-1]  # (T-1, ...); onset[k] is at step k + 1
     count = np.sum(onset, axis=0)
     steps = np.arange(1, stance.shape[0]).reshape((-1,) + (1,) * (stance.ndim - 1))

@@ -99,3 +99,15 @@ def test_within_limits():
     assert bad["q_violation_rad"] == pytest.approx(0.2)
     assert bad["qdot_violation_radps"] == pytest.approx(1.0)
     assert bad["tau_violation_nm"] == 0.0
+
+
+def test_gait_frequency_ignores_contact_chatter():
+    from loco_suite.metrics import gait_frequency_hz
+
+    dt = 0.025
+    t = np.arange(400) * dt
+    square = np.where(np.sin(2 * np.pi * 2.0 * t) > 0, 1.0, -1.0)
+    chattered = square.copy()
+    chattered[5::20] *= -1  # one-step blips inside each phase
+    assert gait_frequency_hz(chattered, dt) > 3.0  # raw: blips count as onsets
+    assert gait_frequency_hz(chattered, dt, min_run_steps=3) == pytest.approx(2.0, rel=0.01)

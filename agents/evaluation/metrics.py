@@ -39,6 +39,10 @@ from loco_suite.metrics import (
     velocity_stats,
 )
 
+CHATTER_STEPS = 3
+"""Stance or swing runs shorter than this (75 ms; a phase lasts >= 167 ms at 3 Hz) are contact
+chatter, not steps, when measuring gait frequency."""
+
 NAN = float("nan")
 FRONT_FEET = (0, 1)
 
@@ -72,7 +76,8 @@ def gait_summary(traces: Sequence[Trace]) -> dict[str, object]:
     ref = np.concatenate([t.ref[w] for t, w in windows])
     act = np.concatenate([t.contact[w] for t, w in windows])
     frac = fractional_contact(np.concatenate([t.ground_fraction[w] for t, w in windows]))
-    freq = np.mean([gait_frequency_hz(t.contact[w], t.dt) for t, w in windows], axis=0)
+    freq = np.mean([gait_frequency_hz(t.contact[w], t.dt, CHATTER_STEPS)
+                    for t, w in windows], axis=0)
     duty = np.mean([duty_factor(t.contact[w]) for t, w in windows], axis=0)
     return {
         "hamming": round(float(hamming_similarity(ref, act, axis=None)), 6),
