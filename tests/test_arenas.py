@@ -1,11 +1,9 @@
 """Terrain arenas: heights against MuJoCo's geometry, per-episode redraws, collision bounds."""
 
-import mujoco
 import numpy as np
 import pytest
-from dm_control import mjcf
+from terrain_probes import compile_arena, ray_heights
 
-from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
 from loco_suite.arenas.box_course import refresh_body_bvh
 from loco_suite.arenas.heightfield import Heightfield
 from loco_suite.arenas.hurdles import Hurdles
@@ -25,24 +23,6 @@ ARENAS = {
     "heightfield": lambda: Heightfield(max_height_m=0.08),
     "heightfield_1_sample": lambda: Heightfield(samples_per_cell=1, width_m=1.0),
 }
-
-
-def compile_arena(arena):
-    return mjcf.Physics.from_mjcf_model(arena.mjcf_model)
-
-
-def ray_heights(physics, x_m, y_m, start_z_m=1.0):
-    """Height of the first terrain geom straight below each point, by mj_ray."""
-    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
-    groups[TERRAIN_GEOM_GROUP] = 1
-    geom_id = np.zeros(1, dtype=np.int32)
-    down = np.array([0.0, 0.0, -1.0])
-    heights = []
-    for x, y in zip(x_m, y_m, strict=True):
-        dist = mujoco.mj_ray(physics.model.ptr, physics.data.ptr, np.array([x, y, start_z_m]),
-                             down, groups, 1, -1, geom_id)
-        heights.append(start_z_m - dist)
-    return np.array(heights)
 
 
 def vertical_edges(arena):

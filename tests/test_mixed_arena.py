@@ -1,12 +1,11 @@
 """MixedTerrain: any terrain at any height per episode, in one compiled model."""
 
-import mujoco
 import numpy as np
 import pytest
-from dm_control import composer, mjcf
+from dm_control import composer
+from terrain_probes import compile_arena, ray_heights
 
 from loco_suite.arenas import mixed
-from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
 from loco_suite.arenas.curriculum import Curriculum
 from loco_suite.arenas.heightfield import Heightfield, HeightfieldConfig
 from loco_suite.arenas.hurdles import Hurdles, HurdlesConfig
@@ -28,24 +27,6 @@ HEIGHTS = {"platforms": 0.09, "hurdles": 0.08, "stairs": 0.07, "heightfield": 0.
 def make_arena(terrains=TERRAIN_NAMES, **kwargs):
     configs = {t: NARROW[t] for t in terrains}
     return MixedTerrain(terrains, **configs, **kwargs)
-
-
-def compile_arena(arena):
-    return mjcf.Physics.from_mjcf_model(arena.mjcf_model)
-
-
-def ray_heights(physics, x_m, y_m, start_z_m=1.0):
-    """Height of the first terrain geom straight below each point, by mj_ray."""
-    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
-    groups[TERRAIN_GEOM_GROUP] = 1
-    geom_id = np.zeros(1, dtype=np.int32)
-    down = np.array([0.0, 0.0, -1.0])
-    heights = []
-    for x, y in zip(x_m, y_m, strict=True):
-        dist = mujoco.mj_ray(physics.model.ptr, physics.data.ptr, np.array([x, y, start_z_m]),
-                             down, groups, 1, -1, geom_id)
-        heights.append(start_z_m - dist)
-    return np.array(heights)
 
 
 def current_edges(arena):
