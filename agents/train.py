@@ -161,8 +161,8 @@ class CheckpointingRunner(OnPolicyRunner):
         except (RuntimeError, KeyError, EOFError, ValueError) as error:
             raise ValueError(f"checkpoint {path} cannot be loaded into this model: "
                              f"{type(error).__name__}: {error}") from error
-        if infos and infos.get("curriculum"):
-            self.env.set_curriculum_state(infos["curriculum"])
+        if infos and infos.get("curriculum") and self.env.curriculum_state() is not None:
+            self.env.set_curriculum_state(infos["curriculum"])  # else: fine-tuning elsewhere
         return infos or {}
 
 
