@@ -227,7 +227,12 @@ def target_displacement(
     The world-frame vector of :func:`target_displacement_world` rotated by -yaw_rad (the
     policy's observation slice 74:76).
     """
-    world = target_displacement_world(base_xy, command, control_dt_s)
+    return to_yaw_frame(target_displacement_world(base_xy, command, control_dt_s), yaw_rad)
+
+
+def to_yaw_frame(vector_xy: ArrayLike, yaw_rad: ArrayLike) -> NDArray[np.float64]:
+    """World-frame (..., 2) vectors expressed in the frame rotated by yaw_rad about z."""
+    world = np.asarray(vector_xy, dtype=np.float64)
     yaw = np.asarray(yaw_rad, dtype=np.float64)
     c, s = np.cos(yaw), np.sin(yaw)
     dx, dy = world[..., 0], world[..., 1]

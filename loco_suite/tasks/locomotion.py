@@ -19,8 +19,8 @@ from loco_suite.tasks.commands import (
     CommandSource,
     ConstantCommand,
     SampledCommand,
-    target_displacement,
     target_displacement_world,
+    to_yaw_frame,
 )
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig
 from loco_suite.tasks.observations import NoiseConfig, gaussian_corruptor
@@ -168,10 +168,8 @@ class Locomotion(LocoTask):
         return np.concatenate([rpy[:2], self._walker.base_angular_velocity(physics)])
 
     def _target_local(self, physics: mjcf.Physics) -> np.ndarray:
-        base = self._walker.base_position(physics)
-        yaw = self._walker.base_roll_pitch_yaw(physics)[2]
-        return target_displacement(base[:2], yaw, self._command,
-                                   self._config.timing.control_timestep_s)
+        """This step's target displacement (set by `_update_command`) in the yaw frame."""
+        return to_yaw_frame(self._target_world, self._walker.base_roll_pitch_yaw(physics)[2])
 
     def _command_vector(self) -> np.ndarray:
         """(frequency_hz, speed_mps, lateral_target_m, duty_factor, gait index)."""
