@@ -30,6 +30,7 @@ import torch  # noqa: E402
 from rsl_rl.runners import OnPolicyRunner  # noqa: E402
 
 from agents import observation_groups  # noqa: E402
+from agents.distributed import RankLayout, rank_layout  # noqa: E402
 from agents.heightmap_autoencoder import ENCODER_PATH  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
@@ -93,6 +94,7 @@ class TrainConfig:
     activation: str = "elu"
     init_std: float = 0.3
     encoder_path: str = ENCODER_PATH
+    device: str = "cpu"
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
     @classmethod
@@ -208,7 +210,16 @@ def make_env(config: TrainConfig) -> RslRlVecEnv:
         observation_fn=observation_groups.policy_and_privileged,
         info_fn=observation_groups.step_log,
     )
-    return RslRlVecEnv(batched)
+    return RslRlVecEnv(batched, device=config.device)
+
+
+def layout_for(config: TrainConfig) -> tuple[RankLayout, TrainConfig]:
+    """This process's rank layout (agents.distributed) and the config it runs with."""
+    layout = rank_layout(os.environ, os.cpu_count() or 1, seed=config.seed,
+                         device=config.device, num_workers=config.num_workers,
+                         cuda_device_count=torch.cuda.device_count())
+    return layout, dataclasses.replace(config, seed=layout.seed, device=layout.device,
+                                       num_workers=layout.num_workers)
 
 
 class _ProgressBar:
@@ -250,9 +261,14 @@ class _ProgressBar:
 
 def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool = False
           ) -> dict:
-    """Runs (or resumes) training; returns a summary with samples and wall-clock."""
+    """Runs (or resumes) training; returns a summary with samples and wall-clock.
+
+    Under torchrun every rank trains on its own envs; only rank 0 writes files.
+    """
+    layout, config = layout_for(config)
     torch.manual_seed(config.seed)
-    os.makedirs(log_dir, exist_ok=True)
+    if layout.is_main:
+        os.makedirs(log_dir, exist_ok=True)
     checkpoint = latest_checkpoint(log_dir) if resume else None
     if resume and checkpoint is None:
         raise FileNotFoundError(f"--resume: no checkpoint model_<it>.pt in {log_dir}")
@@ -260,7 +276,9 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     start = time.perf_counter()
     try:
         cfg = config.rsl_rl_cfg(run_name=os.path.basename(os.path.normpath(log_dir)))
-        runner = CheckpointingRunner(env, copy.deepcopy(cfg), log_dir, config)
+        runner = CheckpointingRunner(env, copy.deepcopy(cfg),
+                                     log_dir if layout.is_main else None, config,
+                                     device=config.device)
         if checkpoint is not None:
             runner.load(checkpoint)
             runner.current_learning_iteration += 1  # its iteration is complete
@@ -271,6 +289,8 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
                 runner.learn(remaining, init_at_random_ep_len=checkpoint is None)
         finally:
             progress.close()
+        if not layout.is_main:
+            return {"rank": layout.rank, "iterations": runner.current_learning_iteration + 1}
         final = os.path.join(log_dir, f"model_{runner.current_learning_iteration}.pt")
         runner.save(final)
         export_error = export_and_verify(runner, env, log_dir)
@@ -286,10 +306,12 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         "checkpoint": final,
         "iterations": runner.current_learning_iteration + 1,
         "samples": (runner.current_learning_iteration + 1) * config.num_envs
-        * config.num_steps_per_env,
+        * config.num_steps_per_env * layout.world_size,
         "wall_clock_s_this_session": session_s,
         "wall_clock_s_total": earlier_s + session_s,
         "resumed_from": checkpoint,
+        "world_size": layout.world_size,
+        "workers_per_rank": layout.num_workers,
         "export_max_abs_error": export_error,
     }
     with open(summary_path, "w") as f:
@@ -298,10 +320,18 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
 
 
 def _tuples(kwargs: dict | None) -> dict | None:
-    """JSON lists become tuples (config dataclasses hold tuples)."""
+    """JSON lists become tuples, also in nested objects (config dataclasses hold tuples)."""
     if kwargs is None:
         return None
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
+
+    def convert(value):
+        if isinstance(value, list):
+            return tuple(convert(v) for v in value)
+        if isinstance(value, dict):
+            return {k: convert(v) for k, v in value.items()}
+        return value
+
+    return convert(kwargs)
 
 
 def main() -> None:
@@ -316,6 +346,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes (default: one per core)")
     parser.add_argument("--seed", type=int, default=defaults.seed)
+    parser.add_argument("--device", default=defaults.device,
+                        help="torch device for learning (under torchrun: cuda:LOCAL_RANK)")
     parser.add_argument("--save-interval", type=int, default=defaults.save_interval)
     parser.add_argument("--log-dir", default=os.path.join("runs", defaults.task))
     parser.add_argument("--task-kwargs", type=json.loads, default=None,
@@ -326,6 +358,7 @@ def main() -> None:
     config = TrainConfig.from_preset(args.preset, task=args.task, iterations=args.iterations,
                                      num_envs=args.num_envs, num_workers=args.workers,
                                      seed=args.seed, save_interval=args.save_interval,
+                                     device=args.device,
                                      task_kwargs=_tuples(args.task_kwargs))
     print(json.dumps(train(config, args.log_dir, args.resume, args.verbose), indent=2))
 

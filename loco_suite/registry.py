@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from dm_control import composer
@@ -48,11 +48,21 @@ def load(robot: str, task: str, *, seed: int | None = None, **task_kwargs: Any
 
 
 def override_config(config: Any, overrides: dict[str, Any]) -> Any:
-    """`dataclasses.replace` that names the valid keywords when given an unknown one."""
+    """`dataclasses.replace` that names the valid keywords when given an unknown one.
+
+    A mapping given for a field that holds a dataclass overrides that dataclass's own fields
+    (recursively), so JSON such as ``{"reward": {"velocity_tail": 0.5}}`` works.
+    """
     valid = {f.name for f in dataclasses.fields(config)}
     unknown = sorted(set(overrides) - valid)
     if unknown:
         raise TypeError(
             f"unknown keyword(s) {unknown} for {type(config).__name__}; valid: {sorted(valid)}"
         )
-    return dataclasses.replace(config, **overrides)
+    resolved = {}
+    for name, value in overrides.items():
+        current = getattr(config, name)
+        if isinstance(value, Mapping) and dataclasses.is_dataclass(current):
+            value = override_config(current, dict(value))
+        resolved[name] = value
+    return dataclasses.replace(config, **resolved)

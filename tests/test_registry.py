@@ -25,6 +25,14 @@ def test_unknown_names_raise_naming_the_choices():
         loco_suite.load("a1", "flat_stand", not_a_keyword=1)
 
 
+def test_nested_config_overrides_take_mappings():
+    env = loco_suite.load("a1", "flat_trot", reward={"velocity_tail": 0.5, "w_contact": 1.0})
+    reward = env.task.config.reward
+    assert (reward.velocity_tail, reward.w_contact, reward.w_velocity) == (0.5, 1.0, 1.0)
+    with pytest.raises(TypeError, match="velocity_tail"):
+        loco_suite.load("a1", "flat_trot", reward={"velocity_tails": 0.5})
+
+
 def rollout(env, steps, seed):
     rng = np.random.default_rng(seed)
     spec = env.action_spec()

@@ -74,6 +74,24 @@ def test_velocity_reward_in_unit_interval(d, t):
     assert 0.0 <= r <= 1.0
 
 
+def test_velocity_tail_rewards_every_step_towards_the_target():
+    tail = RewardConfig(velocity_tail=0.5)
+    # Exact tracking: 1 + k. At 2x the target the paper's term is 0; the tail is k e^-1.
+    assert velocity_reward(TARGET, TARGET, tail) == pytest.approx(1.5)
+    assert velocity_reward(2 * TARGET, TARGET, tail) == pytest.approx(0.5 * math.exp(-1.0))
+    # Monotone on both sides of the target, so overshoot always has a gradient back.
+    speeds = np.linspace(0.0, 3.0, 31)[:, None] * TARGET
+    rewards = velocity_reward(speeds, np.tile(TARGET, (31, 1)), tail)
+    assert np.all(np.diff(rewards[:11]) > 0) and np.all(np.diff(rewards[10:]) < 0)
+    # Heading: a sideways error of |t| costs like a speed error of |t|.
+    sideways = TARGET + np.array([0.0, TARGET[0]])
+    assert velocity_reward(sideways, TARGET, tail) - velocity_reward(sideways, TARGET) == \
+        pytest.approx(0.5 * math.exp(-1.0))
+    assert velocity_reward(TARGET, np.zeros(2), tail) == 0.0
+    with pytest.raises(ValueError, match="velocity_tail"):
+        RewardConfig(velocity_tail=-1.0)
+
+
 def test_config_rejects_band_beyond_bump_zero():
     with pytest.raises(ValueError, match="overshoot_band"):
         RewardConfig(overshoot_band=0.3)
