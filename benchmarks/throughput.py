@@ -1,11 +1,14 @@
 """Environment control steps/s per task against raw `mj_step` of the identical model.
 
     python -m benchmarks.throughput [--tasks flat_trot stairs_trot] [--steps 2000]
+    python -m benchmarks.throughput --policy agents/pretrained/trot   # trotting workload
 
 The environment's control steps are replayed with raw `mujoco.mj_step(model, data,
 n_substeps)` on the same compiled model with the same controls and initial states: the
 physics limit for exactly the states the environment visits. The ratio
-ours/raw is the share of time spent in physics (1.0 = no overhead). Prints a table and
+ours/raw is the share of time spent in physics (1.0 = no overhead). Random actions make the
+robot fall (cheap physics, frequent resets); `--policy` drives it with a trained policy
+instead, the training workload (the policy's own time is not counted). Prints a table and
 writes JSON to benchmarks/results/throughput.json.
 """
 
@@ -24,17 +27,19 @@ import loco_suite
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
-def measure(task: str, steps: int, seed: int = 0) -> dict[str, float]:
-    """Times `steps` random-action control steps of ('a1', task), then the raw physics.
+
+def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, float]:
+    """Times `steps` control steps of ('a1', task), then the raw physics.
 
     Pass 1 steps the environment and records each step's controls and each episode's
     initial state. Pass 2 replays them with raw `mj_step` on a twin MjData: the same
     trajectory (checked), so the same contacts and solver work, with nothing else around it.
+    Actions are uniform random, or `policy(observation)` when a policy is given.
     """
     env = loco_suite.load("a1", task, seed=seed)
     spec = env.action_spec()
     rng = np.random.default_rng(seed)
-    actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))
+    random_actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))
     env.reset()  # composer compiles the physics again at the first reset
     model, data = env.physics.model.ptr, env.physics.data.ptr
     n_substeps = env.task.timing.n_substeps
@@ -47,17 +52,18 @@ def measure(task: str, steps: int, seed: int = 0) -> dict[str, float]:
     segments: list[tuple[np.ndarray, list[np.ndarray]]] = []
     env_s = reset_s = 0.0
     t0 = time.perf_counter()
-    env.reset()
+    timestep = env.reset()
     reset_s += time.perf_counter() - t0
     segments.append((snapshot(), []))
-    for action in actions:
+    for random_action in random_actions:
+        action = random_action if policy is None else policy(timestep.observation)
         t0 = time.perf_counter()
         timestep = env.step(action)
         env_s += time.perf_counter() - t0
         segments[-1][1].append(data.ctrl.copy())
         if timestep.last():
             t0 = time.perf_counter()
-            env.reset()
+            timestep = env.reset()
             reset_s += time.perf_counter() - t0
             segments.append((snapshot(), []))
     final_qpos = data.qpos.copy()
@@ -87,22 +93,35 @@ def main() -> None:
     default_tasks = [t for r, t in loco_suite.ALL_TASKS if t.endswith("_trot")] or ["flat_stand"]
     parser.add_argument("--tasks", nargs="+", default=default_tasks)
     parser.add_argument("--steps", type=int, default=2000)
-    parser.add_argument("--out", default=os.path.join("benchmarks", "results", "throughput.json"))
+    parser.add_argument("--policy", default=None,
+                        help="drive the robot with this policy (agents.policy.load) instead of "
+                             "random actions")
+    parser.add_argument("--out", default=None,
+                        help="JSON output (default benchmarks/results/throughput[_policy].json)")
     args = parser.parse_args()
+    policy = None
+    if args.policy is not None:
+        from agents.policy import load
+
+        policy = load(args.policy)
+    name = "throughput.json" if policy is None else "throughput_policy.json"
+    out = args.out or os.path.join("benchmarks", "results", name)
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
-    print(f"machine: {machine}; one process, random actions, {args.steps} control steps")
+    actions = "random actions" if policy is None else f"policy {args.policy}"
+    print(f"machine: {machine}; one process, {actions}, {args.steps} control steps")
     print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}"
           f"{'episodes':>9}{'same':>6}")
     results = {}
     for task in args.tasks:
-        row = measure(task, args.steps)
+        row = measure(task, args.steps, policy=policy)
         results[task] = row
         print(f"{task:<18}{row['env_steps_per_s']:>12.0f}{row['raw_steps_per_s']:>12.0f}"
               f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}{row['episodes']:>9}"
               f"{'yes' if row['same_trajectory'] else 'NO':>6}")
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump({"machine": machine, "steps": args.steps, "results": results}, f, indent=2)
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    with open(out, "w") as f:
+        json.dump({"machine": machine, "steps": args.steps, "actions": actions,
+                   "results": results}, f, indent=2)
 
 
 if __name__ == "__main__":

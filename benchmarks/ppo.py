@@ -1,0 +1,141 @@
+"""End-to-end PPO samples/s and where each iteration's time goes.
+
+    python -m benchmarks.ppo [--task flat_trot] [--workers 1 2] [--iterations 12]
+
+Runs `agents.train`'s real runner (the `fast` preset unless --preset) without writing files,
+and times, per iteration: stepping (`BatchedEnv.step`: the workers' simulation and the
+shared-memory exchange, the main process waiting), observation transfer (numpy to torch
+tensors, NaN guards, the shared curriculum), policy inference (`PPO.act`), rollout
+bookkeeping (storage and episode logs) and learning (returns and the PPO update). The first
+`--warmup` iterations are dropped; medians are reported. Writes benchmarks/results/ppo.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import functools
+import io
+import json
+import os
+import platform
+import statistics
+import time
+from collections import defaultdict
+
+from agents.train import CheckpointingRunner, TrainConfig, layout_for, make_env
+
+PARTS = ("stepping", "transfer", "inference", "bookkeeping", "learning")
+
+
+class PartTimer:
+    """Accumulates wall-clock seconds per named part of an iteration."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+
+    def wrap(self, owner: object, method: str, part: str) -> None:
+        """Replace owner.method by a timed call that adds its duration to `part`."""
+        original = getattr(owner, method)
+
+        @functools.wraps(original)
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                self.seconds[part] += time.perf_counter() - start
+
+        setattr(owner, method, timed)
+
+    def pop(self) -> dict[str, float]:
+        values, self.seconds = dict(self.seconds), defaultdict(float)
+        return values
+
+
+def measure(config: TrainConfig, iterations: int, warmup: int) -> dict[str, object]:
+    """Median per-iteration seconds of each part, and samples/s, for one worker count."""
+    _, config = layout_for(config)
+    env = make_env(config)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the model
+            runner = CheckpointingRunner(env, config.rsl_rl_cfg(run_name="benchmark"), None,
+                                         config)
+        timer = PartTimer()
+        timer.wrap(env.env, "step", "stepping")
+        timer.wrap(env, "step", "vec_env_step")
+        timer.wrap(runner.alg, "act", "inference")
+        timer.wrap(runner.alg, "process_env_step", "storage")
+        timer.wrap(runner.logger, "process_env_step", "episode_logs")
+        timer.wrap(runner.alg, "compute_returns", "learning")
+        timer.wrap(runner.alg, "update", "learning")
+        rows = []
+        log = runner.logger.log
+
+        def log_iteration(*args, **kwargs) -> None:
+            seconds = timer.pop()
+            total = kwargs["collect_time"] + kwargs["learn_time"]
+            row = {
+                "stepping": seconds["stepping"],
+                "transfer": seconds["vec_env_step"] - seconds["stepping"],
+                "inference": seconds["inference"],
+                "bookkeeping": seconds["storage"] + seconds["episode_logs"],
+                "learning": seconds["learning"],
+                "total": total,
+            }
+            row["other"] = total - sum(row[p] for p in PARTS)
+            rows.append(row)
+            with contextlib.redirect_stdout(io.StringIO()):  # and a block per iteration
+                log(*args, **kwargs)
+
+        runner.logger.log = log_iteration
+        runner.learn(warmup + iterations, init_at_random_ep_len=True)
+    finally:
+        env.close()
+    kept = rows[warmup:]
+    median = {key: statistics.median(r[key] for r in kept) for key in kept[0]}
+    samples = config.num_envs * config.num_steps_per_env
+    return {"workers": config.num_workers, "num_envs": config.num_envs,
+            "samples_per_iteration": samples, "samples_per_s": samples / median["total"],
+            "median_seconds": median}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", default="flat_trot")
+    parser.add_argument("--preset", default="fast")
+    parser.add_argument("--workers", type=int, nargs="+",
+                        default=sorted({1, os.cpu_count() or 1}))
+    parser.add_argument("--num-envs", type=int, default=None)
+    parser.add_argument("--iterations", type=int, default=12)
+    parser.add_argument("--warmup", type=int, default=3)
+    parser.add_argument("--out", default=os.path.join("benchmarks", "results", "ppo.json"))
+    args = parser.parse_args()
+    machine = f"{platform.machine()}, {os.cpu_count()} cores"
+    print(f"machine: {machine}; task {args.task}; preset {args.preset}; medians of "
+          f"{args.iterations} iterations after {args.warmup} warm-up")
+    header = "".join(f"{p:>12}" for p in (*PARTS, "other", "total"))
+    print(f"{'workers':>8}{'envs':>6}{'samples/s':>11}{header}   (seconds per iteration)")
+    results = []
+    for workers in args.workers:
+        config = TrainConfig.from_preset(args.preset, task=args.task, num_workers=workers,
+                                         num_envs=args.num_envs)
+        result = measure(config, args.iterations, args.warmup)
+        results.append(result)
+        seconds = result["median_seconds"]
+        cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
+        print(f"{workers:>8}{result['num_envs']:>6}{result['samples_per_s']:>11.0f}{cells}")
+    if len(results) > 1:
+        base = results[0]["samples_per_s"]
+        for result in results[1:]:
+            print(f"{result['workers']} workers / {results[0]['workers']}: "
+                  f"{result['samples_per_s'] / base:.2f}x")
+    os.makedirs(os.path.dirname(args.out), exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump({"machine": machine, "task": args.task, "preset": args.preset,
+                   "results": results}, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
