@@ -63,6 +63,23 @@ def test_exported_policy_drives_an_environment(trained_run):
     assert isinstance(policy_module.load(log_dir), policy_module.Policy)
 
 
+def test_any_checkpoint_exports_a_policy_that_matches_the_final_one(trained_run, tmp_path):
+    from agents.export import export_checkpoint
+
+    log_dir, _ = trained_run
+    assert export_checkpoint(latest_checkpoint(log_dir), str(tmp_path)) < 1e-4
+    # The newest checkpoint is the one the run exported at its end: same actions.
+    observation = loco_suite.load("a1", "flat_trot", seed=3).reset().observation
+    ours = policy_module.load(str(tmp_path))(observation)
+    theirs = policy_module.load(os.path.join(log_dir, "policy.pt"))(observation)
+    np.testing.assert_allclose(ours, theirs, atol=1e-5)
+    with pytest.raises(FileNotFoundError, match="no checkpoint file"):
+        export_checkpoint(str(tmp_path / "model_9.pt"), str(tmp_path))
+    (tmp_path / "junk.pt").write_bytes(b"junk")
+    with pytest.raises(ValueError, match="junk.pt"):
+        export_checkpoint(str(tmp_path / "junk.pt"), str(tmp_path))
+
+
 def test_bad_inputs_give_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="valid presets"):
         TrainConfig.from_preset("turbo")
