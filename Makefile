@@ -35,16 +35,23 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.batched
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, then PPO on the
-# curriculum (resumable: run it again after a kill), then evaluation and shipping.
+# curriculum in two stages (resumable: run it again after a kill), evaluation and shipping.
+# Stage 1: the paper's reward. Stage 2: the same run continued with the velocity reward's
+# overshoot penalty (README, "Deviations"), which teaches the speed command.
 TRAIN_DIR ?= runs/trot
 TRAIN_ITERATIONS ?= 3000
+FINETUNE_ITERATIONS ?= 5500
+TRAIN_COMMANDS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
 train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz
 	$(BIN)/python -m agents.train --task curriculum_trot --preset fast \
 		--iterations $(TRAIN_ITERATIONS) --log-dir $(TRAIN_DIR) \
-		--task-kwargs '{"frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]}' \
+		--task-kwargs '{$(TRAIN_COMMANDS)}' \
 		$(if $(wildcard $(TRAIN_DIR)/model_*.pt),--resume,)
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR) --out $(TRAIN_DIR)/eval
+	$(BIN)/python -m agents.train --task curriculum_trot --preset fast \
+		--iterations $(FINETUNE_ITERATIONS) --log-dir $(TRAIN_DIR) --resume \
+		--task-kwargs '{$(TRAIN_COMMANDS), "reward": {"overshoot_penalty": 0.5}}'
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR) --out $(TRAIN_DIR)/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR) --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)/eval/metrics.json
 

@@ -1,13 +1,14 @@
 """End-to-end PPO samples/s and where each iteration's time goes.
 
-    python -m benchmarks.ppo [--task flat_trot] [--workers 1 2] [--iterations 12]
+    python -m benchmarks.ppo [--task flat_trot] [--workers 1 2] [--torch-threads 1 2]
 
 Runs `agents.train`'s real runner (the `fast` preset unless --preset) without writing files,
 and times, per iteration: stepping (`BatchedEnv.step`: the workers' simulation and the
 shared-memory exchange, the main process waiting), observation transfer (numpy to torch
 tensors, NaN guards, the shared curriculum), policy inference (`PPO.act`), rollout
 bookkeeping (storage and episode logs) and learning (returns and the PPO update). The first
-`--warmup` iterations are dropped; medians are reported. Writes benchmarks/results/ppo.json.
+`--warmup` iterations are dropped; medians are reported. `--torch-threads` sets the learner
+process's intra-op threads (torch's default is one per core). Writes benchmarks/results/ppo.json.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ import platform
 import statistics
 import time
 from collections import defaultdict
+
+import torch
 
 from agents.train import CheckpointingRunner, TrainConfig, layout_for, make_env
 
@@ -107,6 +110,8 @@ def main() -> None:
     parser.add_argument("--preset", default="fast")
     parser.add_argument("--workers", type=int, nargs="+",
                         default=sorted({1, os.cpu_count() or 1}))
+    parser.add_argument("--torch-threads", type=int, nargs="+",
+                        default=[torch.get_num_threads()])
     parser.add_argument("--num-envs", type=int, default=None)
     parser.add_argument("--iterations", type=int, default=12)
     parser.add_argument("--warmup", type=int, default=3)
@@ -116,21 +121,20 @@ def main() -> None:
     print(f"machine: {machine}; task {args.task}; preset {args.preset}; medians of "
           f"{args.iterations} iterations after {args.warmup} warm-up")
     header = "".join(f"{p:>12}" for p in (*PARTS, "other", "total"))
-    print(f"{'workers':>8}{'envs':>6}{'samples/s':>11}{header}   (seconds per iteration)")
+    print(f"{'workers':>8}{'threads':>8}{'envs':>6}{'samples/s':>11}{header}"
+          "   (seconds per iteration)")
     results = []
-    for workers in args.workers:
-        config = TrainConfig.from_preset(args.preset, task=args.task, num_workers=workers,
-                                         num_envs=args.num_envs)
-        result = measure(config, args.iterations, args.warmup)
-        results.append(result)
-        seconds = result["median_seconds"]
-        cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
-        print(f"{workers:>8}{result['num_envs']:>6}{result['samples_per_s']:>11.0f}{cells}")
-    if len(results) > 1:
-        base = results[0]["samples_per_s"]
-        for result in results[1:]:
-            print(f"{result['workers']} workers / {results[0]['workers']}: "
-                  f"{result['samples_per_s'] / base:.2f}x")
+    for threads in args.torch_threads:
+        torch.set_num_threads(threads)
+        for workers in args.workers:
+            config = TrainConfig.from_preset(args.preset, task=args.task, num_workers=workers,
+                                             num_envs=args.num_envs)
+            result = {"torch_threads": threads, **measure(config, args.iterations, args.warmup)}
+            results.append(result)
+            seconds = result["median_seconds"]
+            cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
+            print(f"{workers:>8}{threads:>8}{result['num_envs']:>6}"
+                  f"{result['samples_per_s']:>11.0f}{cells}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"machine": machine, "task": args.task, "preset": args.preset,

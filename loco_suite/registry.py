@@ -51,7 +51,7 @@ def override_config(config: Any, overrides: dict[str, Any]) -> Any:
     """`dataclasses.replace` that names the valid keywords when given an unknown one.
 
     A mapping given for a field that holds a dataclass overrides that dataclass's own fields
-    (recursively), so JSON such as ``{"reward": {"velocity_tail": 0.5}}`` works.
+    (recursively), so JSON such as ``{"reward": {"overshoot_penalty": 0.5}}`` works.
     """
     valid = {f.name for f in dataclasses.fields(config)}
     unknown = sorted(set(overrides) - valid)

@@ -26,11 +26,11 @@ def test_unknown_names_raise_naming_the_choices():
 
 
 def test_nested_config_overrides_take_mappings():
-    env = loco_suite.load("a1", "flat_trot", reward={"velocity_tail": 0.5, "w_contact": 1.0})
+    env = loco_suite.load("a1", "flat_trot", reward={"overshoot_penalty": 0.5, "w_contact": 1.0})
     reward = env.task.config.reward
-    assert (reward.velocity_tail, reward.w_contact, reward.w_velocity) == (0.5, 1.0, 1.0)
-    with pytest.raises(TypeError, match="velocity_tail"):
-        loco_suite.load("a1", "flat_trot", reward={"velocity_tails": 0.5})
+    assert (reward.overshoot_penalty, reward.w_contact, reward.w_velocity) == (0.5, 1.0, 1.0)
+    with pytest.raises(TypeError, match="overshoot_penalty"):
+        loco_suite.load("a1", "flat_trot", reward={"overshoot_penalties": 0.5})
 
 
 def rollout(env, steps, seed):

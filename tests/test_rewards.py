@@ -74,22 +74,20 @@ def test_velocity_reward_in_unit_interval(d, t):
     assert 0.0 <= r <= 1.0
 
 
-def test_velocity_tail_rewards_every_step_towards_the_target():
-    tail = RewardConfig(velocity_tail=0.5)
-    # Exact tracking: 1 + k. At 2x the target the paper's term is 0; the tail is k e^-1.
-    assert velocity_reward(TARGET, TARGET, tail) == pytest.approx(1.5)
-    assert velocity_reward(2 * TARGET, TARGET, tail) == pytest.approx(0.5 * math.exp(-1.0))
-    # Monotone on both sides of the target, so overshoot always has a gradient back.
-    speeds = np.linspace(0.0, 3.0, 31)[:, None] * TARGET
-    rewards = velocity_reward(speeds, np.tile(TARGET, (31, 1)), tail)
-    assert np.all(np.diff(rewards[:11]) > 0) and np.all(np.diff(rewards[10:]) < 0)
-    # Heading: a sideways error of |t| costs like a speed error of |t|.
-    sideways = TARGET + np.array([0.0, TARGET[0]])
-    assert velocity_reward(sideways, TARGET, tail) - velocity_reward(sideways, TARGET) == \
-        pytest.approx(0.5 * math.exp(-1.0))
-    assert velocity_reward(TARGET, np.zeros(2), tail) == 0.0
-    with pytest.raises(ValueError, match="velocity_tail"):
-        RewardConfig(velocity_tail=-1.0)
+def test_overshoot_penalty_slopes_back_from_any_overshoot():
+    penalised = RewardConfig(overshoot_penalty=0.5)
+    assert velocity_reward(TARGET, TARGET, penalised) == pytest.approx(1.0)
+    # At twice the target the paper's term is flat 0; the penalty is -k diff.
+    assert velocity_reward(2 * TARGET, TARGET, penalised) == pytest.approx(-0.5)
+    speeds = np.linspace(1.3, 3.0, 18)[:, None] * TARGET
+    rewards = velocity_reward(speeds, np.tile(TARGET, (18, 1)), penalised)
+    assert np.all(np.diff(rewards) < 0)
+    # Under-speed (and standing) are the paper's: the start of training is unchanged.
+    for scale in (0.0, 0.5, 0.9):
+        assert velocity_reward(scale * TARGET, TARGET, penalised) == \
+            pytest.approx(velocity_reward(scale * TARGET, TARGET))
+    with pytest.raises(ValueError, match="overshoot_penalty"):
+        RewardConfig(overshoot_penalty=-1.0)
 
 
 def test_config_rejects_band_beyond_bump_zero():

@@ -39,11 +39,10 @@ class RewardConfig:
         overshoot_band: relative overshoot beyond which r_v = 0. The paper writes the bound
             as 1/c_beta (0.04), but the bump only reaches zero at 1/sqrt(c_beta) = 0.2, which is
             the authors' code value; using 0.2 keeps r_v continuous. Must be <= 1/sqrt(c_beta).
-        velocity_tail: weight k of an extra term k exp(-||d - t|| / |t|) in r_v (0 = the paper).
-            The paper's r_v is exactly 0 beyond 20 % overshoot (and nearly 0 beyond 50 %
-            undershoot), so a policy that settles on one fast trot gets no gradient towards a
-            slower command; this long tail keeps one everywhere, for speed and heading alike.
-            It is positive so that no state pays the policy to end the episode by falling.
+        overshoot_penalty: slope k of an extra term -k max(diff, 0) in r_v (0 = the paper).
+            The paper's r_v is exactly 0 beyond 20 % overshoot, so a policy that settles on one
+            fast trot gets no gradient towards a slower command; this keeps one. It leaves the
+            under-speed side (and so the start of training) as the paper has it.
         stability_mode: "norm" (default) is the paper's r_s = -||(R20, R21)||, i.e. minus the
             sine of the body's tilt. "signed_sum" is the authors' code, -|R20 + R21|, in which a
             tilt with R20 = -R21 (a combined roll and pitch) goes unpunished. The paper's form is
@@ -58,7 +57,7 @@ class RewardConfig:
     c_alpha: float = 16.0
     c_beta: float = 25.0
     overshoot_band: float = 0.2
-    velocity_tail: float = 0.0
+    overshoot_penalty: float = 0.0
     stability_mode: StabilityMode = "norm"
     control_dt_s: float = 0.025
 
@@ -75,8 +74,9 @@ class RewardConfig:
                 f"overshoot_band must be in [0, 1/sqrt(c_beta)] = [0, {bump_zero:g}], "
                 f"got {self.overshoot_band}"
             )
-        if not (np.isfinite(self.velocity_tail) and self.velocity_tail >= 0.0):
-            raise ValueError(f"velocity_tail must be finite and >= 0, got {self.velocity_tail}")
+        if not (np.isfinite(self.overshoot_penalty) and self.overshoot_penalty >= 0.0):
+            raise ValueError(
+                f"overshoot_penalty must be finite and >= 0, got {self.overshoot_penalty}")
         if self.control_dt_s <= 0.0:
             raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
 
@@ -103,8 +103,8 @@ def velocity_reward(
     reward at exact tracking.
 
     r_v = exp(-c_alpha diff^2) if diff < 0; exp(1 - 1/(1 - c_beta diff^2)) if
-    0 <= diff < overshoot_band; 0 otherwise; plus velocity_tail * exp(-||d - t|| / |t|)
-    (not in the paper; 0 by default). r_v = 1 + velocity_tail at d = t. Where |t| < MIN_TARGET_NORM
+    0 <= diff < overshoot_band; 0 otherwise; minus overshoot_penalty * max(diff, 0)
+    (not in the paper; 0 by default). r_v = 1 at diff = 0. Where |t| < MIN_TARGET_NORM
     (a zero command) the direction is undefined and r_v = 0; NaN is never produced for finite
     inputs.
     """
@@ -123,9 +123,8 @@ def velocity_reward(
     denom = 1.0 - config.c_beta * np.square(np.where(over, diff, 0.0))
     bump = np.exp(1.0 - 1.0 / denom)
     reward = np.where(under, gauss, np.where(over, bump, 0.0))
-    if config.velocity_tail > 0.0:
-        error = np.linalg.norm(d - t, axis=-1) / safe_norm
-        reward = reward + config.velocity_tail * np.exp(-error)
+    if config.overshoot_penalty > 0.0:
+        reward = reward - config.overshoot_penalty * np.maximum(diff, 0.0)
     return _as_value(np.where(valid, reward, 0.0))
 
 
