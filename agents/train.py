@@ -33,6 +33,7 @@ from agents import observation_groups  # noqa: E402
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
 from agents.heightmap_autoencoder import ENCODER_PATH  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
+from loco_suite.registry import override_config  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
 
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
@@ -282,6 +283,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         if checkpoint is not None:
             runner.load(checkpoint)
             runner.current_learning_iteration += 1  # its iteration is complete
+        start_iteration = runner.current_learning_iteration
         remaining = config.iterations - runner.current_learning_iteration
         progress = _ProgressBar(runner, max(remaining, 0), verbose)
         try:
@@ -297,16 +299,21 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     finally:
         env.close()
     summary_path = os.path.join(log_dir, "summary.json")
-    earlier_s = 0.0
+    iteration_samples = config.num_envs * config.num_steps_per_env * layout.world_size
+    earlier_s, earlier_samples = 0.0, start_iteration * iteration_samples
     if checkpoint is not None and os.path.exists(summary_path):
         with open(summary_path) as f:
-            earlier_s = json.load(f).get("wall_clock_s_total", 0.0)
+            earlier = json.load(f)
+        earlier_s = earlier.get("wall_clock_s_total", 0.0)
+        if "samples" in earlier and "iterations" in earlier:  # iterations of a killed session
+            earlier_samples = earlier["samples"] + (  # count at this session's rollout size
+                start_iteration - earlier["iterations"]) * iteration_samples
     session_s = time.perf_counter() - start
+    session_iterations = runner.current_learning_iteration + 1 - start_iteration
     summary = {
         "checkpoint": final,
         "iterations": runner.current_learning_iteration + 1,
-        "samples": (runner.current_learning_iteration + 1) * config.num_envs
-        * config.num_steps_per_env * layout.world_size,
+        "samples": earlier_samples + session_iterations * iteration_samples,
         "wall_clock_s_this_session": session_s,
         "wall_clock_s_total": earlier_s + session_s,
         "resumed_from": checkpoint,
@@ -352,14 +359,20 @@ def main() -> None:
     parser.add_argument("--log-dir", default=os.path.join("runs", defaults.task))
     parser.add_argument("--task-kwargs", type=json.loads, default=None,
                         help='task config overrides as JSON, e.g. {"speed_range_mps": [0.4, 1]}')
+    parser.add_argument("--ppo", type=json.loads, default=None,
+                        help='PPO overrides of the preset as JSON, e.g. {"entropy_coef": 0}')
+    parser.add_argument("--steps-per-env", type=int, default=None,
+                        help="rollout length per iteration (default: the preset's)")
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args()
     config = TrainConfig.from_preset(args.preset, task=args.task, iterations=args.iterations,
                                      num_envs=args.num_envs, num_workers=args.workers,
                                      seed=args.seed, save_interval=args.save_interval,
-                                     device=args.device,
+                                     device=args.device, num_steps_per_env=args.steps_per_env,
                                      task_kwargs=_tuples(args.task_kwargs))
+    if args.ppo:
+        config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
     print(json.dumps(train(config, args.log_dir, args.resume, args.verbose), indent=2))
 
 

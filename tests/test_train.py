@@ -44,9 +44,12 @@ def test_cli_trains_checkpoints_and_exports(trained_run):
 
 def test_resume_continues_the_iteration_count(trained_run):
     log_dir, _ = trained_run
-    summary = run_cli("--iterations", "3", "--log-dir", log_dir, "--resume")
+    # A second stage may change the rollout length and PPO settings; samples add up.
+    summary = run_cli("--iterations", "3", "--log-dir", log_dir, "--resume",
+                      "--steps-per-env", "12", "--ppo", '{"entropy_coef": 0.0}')
     assert summary["resumed_from"].endswith("model_1.pt")
     assert summary["iterations"] == 3
+    assert summary["samples"] == 2 * 4 * 24 + 1 * 4 * 12
     assert latest_checkpoint(log_dir).endswith("model_2.pt")
 
 
