@@ -94,6 +94,9 @@ class TrainConfig:
     hidden_dims: tuple[int, ...] = (256, 256)
     activation: str = "elu"
     init_std: float = 0.3
+    noise_correlation: float = 0.0
+    """AR(1) correlation of the exploration noise per control step (agents.exploration);
+    0 is rsl-rl's white Gaussian noise."""
     encoder_path: str = ENCODER_PATH
     device: str = "cpu"
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -116,8 +119,12 @@ class TrainConfig:
                  "class_name": "agents.models:EncodedMLPModel",
                  "heightmap_start": observation_groups.POLICY_HEIGHTMAP_START,
                  "encoder_path": self.encoder_path}
-        actor = dict(model, distribution_cfg={"class_name": "GaussianDistribution",
-                                              "init_std": self.init_std, "std_type": "scalar"})
+        distribution = {"class_name": "GaussianDistribution", "init_std": self.init_std,
+                        "std_type": "scalar"}
+        if self.noise_correlation > 0.0:
+            distribution.update(class_name="agents.exploration:CorrelatedGaussianDistribution",
+                                correlation=self.noise_correlation)
+        actor = dict(model, distribution_cfg=distribution)
         return {
             "num_steps_per_env": self.num_steps_per_env, "save_interval": self.save_interval,
             "obs_groups": {"actor": ["policy"], "critic": ["policy", "privileged"]},
@@ -363,6 +370,8 @@ def main() -> None:
                         help='PPO overrides of the preset as JSON, e.g. {"entropy_coef": 0}')
     parser.add_argument("--steps-per-env", type=int, default=None,
                         help="rollout length per iteration (default: the preset's)")
+    parser.add_argument("--noise-correlation", type=float, default=None,
+                        help="AR(1) correlation of the exploration noise per step (default 0)")
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args()
@@ -370,6 +379,7 @@ def main() -> None:
                                      num_envs=args.num_envs, num_workers=args.workers,
                                      seed=args.seed, save_interval=args.save_interval,
                                      device=args.device, num_steps_per_env=args.steps_per_env,
+                                     noise_correlation=args.noise_correlation,
                                      task_kwargs=_tuples(args.task_kwargs))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
