@@ -20,6 +20,7 @@ import pickle
 
 import torch
 
+from agents.heightmap_autoencoder import ENCODER_PATH
 from agents.train import (
     CheckpointingRunner,
     PPOConfig,
@@ -46,6 +47,8 @@ def run_config_of(checkpoint_path: str) -> TrainConfig:
     values = {k: v for k, v in values.items() if k in known}
     values["ppo"] = PPOConfig(**values.get("ppo", {}))
     values["hidden_dims"] = tuple(values.get("hidden_dims", TrainConfig.hidden_dims))
+    if not os.path.exists(values.get("encoder_path", "")):  # trained in another checkout
+        values["encoder_path"] = ENCODER_PATH
     return TrainConfig(**values)
 
 

@@ -67,6 +67,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "wall_clock_s": summary.get("wall_clock_s_total", summary.get("wall_clock_s_this_session")),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
         "export_max_abs_error": summary.get("export_max_abs_error"),
+        "training_notes": summary.get("notes"),
         "evaluation": _read_json(metrics_path) if metrics_path else None,
     }
     with open(os.path.join(out_dir, "manifest.json"), "w") as f:
