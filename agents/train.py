@@ -307,6 +307,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         env.close()
     summary_path = os.path.join(log_dir, "summary.json")
     iteration_samples = config.num_envs * config.num_steps_per_env * layout.world_size
+    earlier: dict = {}
     earlier_s, earlier_samples = 0.0, start_iteration * iteration_samples
     if checkpoint is not None and os.path.exists(summary_path):
         with open(summary_path) as f:
@@ -328,6 +329,8 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         "workers_per_rank": layout.num_workers,
         "export_max_abs_error": export_error,
     }
+    if "notes" in earlier:
+        summary["notes"] = earlier["notes"]  # a person's record of earlier stages
     with open(summary_path, "w") as f:
         json.dump(summary, f, indent=2)
     return summary
