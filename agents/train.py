@@ -94,6 +94,9 @@ class TrainConfig:
     hidden_dims: tuple[int, ...] = (256, 256)
     activation: str = "elu"
     init_std: float = 0.3
+    action_bound_penalty: float = 0.0
+    """Reward penalty per squared radian of policy output beyond the action clip
+    (agents.vec_env.RslRlVecEnv); 0 is the paper."""
     noise_correlation: float = 0.0
     """AR(1) correlation of the exploration noise per control step (agents.exploration);
     0 is rsl-rl's white Gaussian noise."""
@@ -218,7 +221,8 @@ def make_env(config: TrainConfig) -> RslRlVecEnv:
         observation_fn=observation_groups.policy_and_privileged,
         info_fn=observation_groups.step_log,
     )
-    return RslRlVecEnv(batched, device=config.device)
+    return RslRlVecEnv(batched, device=config.device,
+                       action_bound_penalty=config.action_bound_penalty)
 
 
 def layout_for(config: TrainConfig) -> tuple[RankLayout, TrainConfig]:
@@ -375,6 +379,8 @@ def main() -> None:
                         help="rollout length per iteration (default: the preset's)")
     parser.add_argument("--noise-correlation", type=float, default=None,
                         help="AR(1) correlation of the exploration noise per step (default 0)")
+    parser.add_argument("--action-bound-penalty", type=float, default=None,
+                        help="reward penalty on policy outputs beyond the action clip (default 0)")
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args()
@@ -383,6 +389,7 @@ def main() -> None:
                                      seed=args.seed, save_interval=args.save_interval,
                                      device=args.device, num_steps_per_env=args.steps_per_env,
                                      noise_correlation=args.noise_correlation,
+                                     action_bound_penalty=args.action_bound_penalty,
                                      task_kwargs=_tuples(args.task_kwargs))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
