@@ -37,11 +37,12 @@ benchmark: $(VENV)/.package-installed
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, then PPO on the
 # curriculum in two stages (resumable: run it again after a kill), evaluation and shipping.
 # Stage 1: the paper's reward and PPO settings. Stage 2: the same run continued with the
-# velocity overshoot penalty, the action-bound penalty, AR(1) exploration noise, 48-step
-# rollouts and no entropy bonus (README, "Deviations"), which target the speed command.
+# velocity overshoot penalty, AR(1) exploration noise, 48-step rollouts and no entropy bonus
+# (README, "Deviations"). The shipped run reached stage 2's settings in three steps
+# (agents/pretrained/trot/manifest.json, "training_notes"); this recipe goes straight there.
 TRAIN_DIR ?= runs/trot
 TRAIN_ITERATIONS ?= 3000
-FINETUNE_ITERATIONS ?= 5900
+FINETUNE_ITERATIONS ?= 4800
 TRAIN_COMMANDS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
 train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz
@@ -51,7 +52,7 @@ train: $(VENV)/.package-installed
 		$(if $(wildcard $(TRAIN_DIR)/model_*.pt),--resume,)
 	$(BIN)/python -m agents.train --task curriculum_trot --preset fast \
 		--iterations $(FINETUNE_ITERATIONS) --log-dir $(TRAIN_DIR) --resume \
-		--steps-per-env 48 --noise-correlation 0.9 --action-bound-penalty 0.1 \
+		--steps-per-env 48 --noise-correlation 0.9 \
 		--ppo '{"entropy_coef": 0.0}' \
 		--task-kwargs '{$(TRAIN_COMMANDS), "reward": {"overshoot_penalty": 1.0}}'
 	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR) --out $(TRAIN_DIR)/eval --seeds 20
