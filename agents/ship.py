@@ -47,6 +47,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
     missing = [name for name in POLICY_FILES[:2] if not os.path.exists(os.path.join(run_dir, name))]
     if missing:
         raise FileNotFoundError(f"{run_dir} has no exported {missing}: finish or resume the run")
+    revision = code_revision()  # before copying: the copies would make the checkout dirty
     os.makedirs(out_dir, exist_ok=True)
     for name in POLICY_FILES:
         source = os.path.join(run_dir, name)
@@ -62,7 +63,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "checkpoint_iteration": checkpoint.get("iter"),
         "config": infos.get("run_config"),
         "curriculum": infos.get("curriculum"),
-        "code_revision": code_revision(),
+        "code_revision": revision,
         "samples": summary.get("samples"),
         "wall_clock_s": summary.get("wall_clock_s_total", summary.get("wall_clock_s_this_session")),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
