@@ -32,7 +32,9 @@ test: lint pytest
 
 benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.throughput
+	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot
 	$(BIN)/python -m benchmarks.batched
+	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, then PPO on the
 # curriculum in two stages (resumable: run it again after a kill), evaluation and shipping.
