@@ -40,8 +40,7 @@ class RslRlVecEnv(VecEnv):
     """
 
     def __init__(self, env: BatchedEnv, *, device: str | torch.device = "cpu",
-                 cfg: dict[str, Any] | None = None, action_bound_penalty: float = 0.0,
-                 control_dt_s: float = 0.025) -> None:
+                 cfg: dict[str, Any] | None = None, action_bound_penalty: float = 0.0) -> None:
         if env.max_episode_steps is None:
             raise ValueError("the task has no fixed episode length (env.task.timing)")
         self.env = env
@@ -56,7 +55,8 @@ class RslRlVecEnv(VecEnv):
         if not (action_bound_penalty >= 0.0 and math.isfinite(action_bound_penalty)):
             raise ValueError(f"action_bound_penalty must be finite and >= 0, "
                              f"got {action_bound_penalty}")
-        self._bound_penalty = action_bound_penalty * control_dt_s
+        # Per control step, like the task's reward terms (weight * dt).
+        self._bound_penalty = action_bound_penalty * env.control_timestep_s
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
         self._action_low = torch.as_tensor(env.action_low, dtype=torch.float32, device=self.device)
         self._action_high = torch.as_tensor(env.action_high, dtype=torch.float32,

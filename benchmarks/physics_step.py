@@ -32,9 +32,9 @@ HAMMING_LOSS_LIMIT = 0.02
 
 
 def train_at(step_s: float, iterations: int, seed: int, out_dir: str) -> dict[str, object]:
-    kwargs = {"timing": {"physics_timestep_s": step_s}} if step_s != 0.001 else {}
     config = TrainConfig.from_preset("fast", task="flat_trot", iterations=iterations, seed=seed,
-                                     task_kwargs=kwargs, save_interval=max(iterations, 1))
+                                     task_kwargs={"timing": {"physics_timestep_s": step_s}},
+                                     save_interval=max(iterations, 1))
     log_dir = os.path.join(out_dir, f"dt_{step_s * 1e3:g}ms")
     summary = train(config, log_dir)
     summary["log_dir"] = log_dir

@@ -229,7 +229,7 @@ def test_action_bound_penalty_charges_only_outputs_beyond_the_clip():
     with BatchedEnv(STAND, 2, seed=0, num_workers=0) as plain_batched, \
             BatchedEnv(STAND, 2, seed=0, num_workers=0) as penalised_batched:
         plain = RslRlVecEnv(plain_batched)
-        penalised = RslRlVecEnv(penalised_batched, action_bound_penalty=2.0, control_dt_s=0.025)
+        penalised = RslRlVecEnv(penalised_batched, action_bound_penalty=2.0)
         high = float(plain_batched.action_high.max())
         # Row 0 inside the bounds; row 1 one radian beyond them on three joints (the applied,
         # clipped action is the same as at the bound).

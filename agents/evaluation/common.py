@@ -39,6 +39,12 @@ class ExperimentConfig:
         return {}
 
 
+def seed_groups(results: Sequence[Any], seeds: int) -> list[Sequence[Any]]:
+    """Split results run setting-major (all seeds of setting 0, then 1, ...) into one group of
+    ``seeds`` per setting."""
+    return [results[i:i + seeds] for i in range(0, len(results), seeds)]
+
+
 def make_result(name: str, config: ExperimentConfig, limits: Sequence[Mapping[str, Any]],
                 metrics: dict[str, Any], series: dict[str, Any]) -> dict[str, Any]:
     """The result dict of an experiment (module doc); ``limits``: ``Trace.limits`` of all its

@@ -11,6 +11,7 @@ from agents.evaluation.common import (
     frequency_label,
     make_result,
     rounded,
+    seed_groups,
     speed_label,
 )
 from agents.evaluation.metrics import gait_summary, nanmean, outcome_summary, velocity_summary
@@ -45,8 +46,7 @@ def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
     traces = runner.run(specs, "gait_tracking")
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
-    for i, f in enumerate(config.frequencies_hz):
-        group = traces[i * config.seeds:(i + 1) * config.seeds]
+    for f, group in zip(config.frequencies_hz, seed_groups(traces, config.seeds), strict=True):
         metrics[frequency_label(f)] = {**gait_summary(group), **outcome_summary(group)}
         first = group[0]
         start = min(first.settle_steps, first.steps)
@@ -86,8 +86,7 @@ def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[st
              for f, v in cells for s in config.seed_range()]
     traces = runner.run(specs, "velocity_tracking")
     metrics: dict[str, Any] = {}
-    for i, (f, v) in enumerate(cells):
-        group = traces[i * config.seeds:(i + 1) * config.seeds]
+    for (f, v), group in zip(cells, seed_groups(traces, config.seeds), strict=True):
         metrics[f"{frequency_label(f)}_{speed_label(v)}"] = {
             "frequency_hz": f, "speed_mps": v, **velocity_summary(group),
             "fall_rate": outcome_summary(group)["fall_rate"],
@@ -125,8 +124,8 @@ def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
              for scale in config.noise_scales for s in config.seed_range()]
     traces = runner.run(specs, "noise")
     metrics: dict[str, Any] = {}
-    for i, scale in enumerate(config.noise_scales):
-        group = traces[i * config.seeds:(i + 1) * config.seeds]
+    for scale, group in zip(config.noise_scales, seed_groups(traces, config.seeds),
+                            strict=True):
         gait = gait_summary(group)
         metrics[f"{scale:g}x"] = {
             "noise_scale": scale,

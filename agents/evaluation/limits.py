@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from agents.evaluation.common import ExperimentConfig, make_result
+from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
 from agents.evaluation.metrics import success
 from agents.evaluation.rollout import EpisodeSpec, Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
@@ -75,8 +75,7 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
                  for name, height in jobs for s in config.seed_range()]
         results = runner.run(specs, desc)
         limits.extend(t.limits for t in results)
-        for i, (name, height) in enumerate(jobs):
-            group = results[i * config.seeds:(i + 1) * config.seeds]
+        for (name, height), group in zip(jobs, seed_groups(results, config.seeds), strict=True):
             rates[name][height] = sum(success(t) for t in group) / len(group)
 
     evaluate([(name, h) for name in config.terrains for h in config.grid_m],

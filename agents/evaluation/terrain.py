@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.evaluation.common import ExperimentConfig, make_result, rounded
+from agents.evaluation.common import ExperimentConfig, make_result, rounded, seed_groups
 from agents.evaluation.metrics import (
     approach_clearance,
     gait_summary,
@@ -77,8 +77,7 @@ def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
     traces = runner.run(specs, "transitions")
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
-    for i, name in enumerate(config.terrains):
-        group = traces[i * config.seeds:(i + 1) * config.seeds]
+    for name, group in zip(config.terrains, seed_groups(traces, config.seeds), strict=True):
         metrics[name] = {
             **outcome_summary(group),
             "velocity_rmse_mps": velocity_summary(group)["rmse_mps"],
@@ -129,8 +128,7 @@ def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dic
     series: dict[str, Any] = {"obstacle_intervals": [list(i) for i in
                                                      traces[0].obstacle_intervals],
                               "height_m": config.height_m}
-    for i, (name, _, _) in enumerate(variants):
-        group = traces[i * config.seeds:(i + 1) * config.seeds]
+    for (name, _, _), group in zip(variants, seed_groups(traces, config.seeds), strict=True):
         metrics[name] = {
             **outcome_summary(group),
             "approach_clearance_m": nanmean([approach_clearance(t, config.approach_m)
@@ -175,8 +173,7 @@ def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
     traces = runner.run(specs, "robustness")
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
-    for i, name in enumerate(config.terrains):
-        group = traces[i * config.seeds:(i + 1) * config.seeds]
+    for name, group in zip(config.terrains, seed_groups(traces, config.seeds), strict=True):
         impacts = [r for t in group for r in lateral_recovery(
             t.y, t.launch_steps, t.dt, config.recovery_window_s, config.recovery_tol_m)]
         metrics[name] = {

@@ -84,6 +84,7 @@ class _Spec:
     action_low: tuple[float, ...]
     action_high: tuple[float, ...]
     max_episode_steps: int | None
+    control_timestep_s: float | None
 
 
 _Layout = tuple[tuple[str, int, tuple[int, ...], str], ...]
@@ -130,6 +131,7 @@ class _EnvGroup:
             groups=tuple((group, int(np.size(vec))) for group, vec in self._initial[0].items()),
             action_low=tuple(low), action_high=tuple(high),
             max_episode_steps=getattr(timing, "episode_steps", None),
+            control_timestep_s=getattr(timing, "control_timestep_s", None),
         )
 
     def _write(self, views: dict[str, np.ndarray], index: int,
@@ -320,6 +322,8 @@ class BatchedEnv:
         self.num_actions = self.action_low.size
         self.max_episode_steps = spec.max_episode_steps
         """`env.task.timing.episode_steps` of the sub-envs (None if they have none)."""
+        self.control_timestep_s = spec.control_timestep_s
+        """`env.task.timing.control_timestep_s` (s) of the sub-envs (None if they have none)."""
         layout, size = _layout(num_envs, self.num_actions, spec.groups)
         if self.num_workers == 0:
             self._res.views.update(_views(bytearray(size), layout))
