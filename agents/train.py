@@ -19,6 +19,7 @@ import dataclasses
 import glob
 import io
 import json
+import math
 import os
 import re
 import time
@@ -100,9 +101,20 @@ class TrainConfig:
     noise_correlation: float = 0.0
     """AR(1) correlation of the exploration noise per control step (agents.exploration);
     0 is rsl-rl's white Gaussian noise."""
+    mean_bound: float = 0.0
+    """Soft bound B on the policy's mean, B tanh(x / B) (rad; agents.exploration); 0 is rsl-rl's
+    unbounded mean."""
     encoder_path: str = ENCODER_PATH
     device: str = "cpu"
     ppo: PPOConfig = field(default_factory=PPOConfig)
+
+    def __post_init__(self) -> None:
+        """Rejects bad exploration settings before any worker starts."""
+        if not 0.0 <= self.noise_correlation < 1.0:
+            raise ValueError(f"noise_correlation must be in [0, 1), got {self.noise_correlation}")
+        if not (math.isfinite(self.mean_bound) and self.mean_bound >= 0.0):
+            raise ValueError(f"mean_bound must be finite and >= 0 (0: unbounded), "
+                             f"got {self.mean_bound}")
 
     @classmethod
     def from_preset(cls, preset: str, **overrides) -> TrainConfig:
@@ -127,6 +139,10 @@ class TrainConfig:
         if self.noise_correlation > 0.0:
             distribution.update(class_name="agents.exploration:CorrelatedGaussianDistribution",
                                 correlation=self.noise_correlation)
+        elif self.mean_bound > 0.0:
+            distribution.update(class_name="agents.exploration:BoundedGaussianDistribution")
+        if self.mean_bound > 0.0:
+            distribution.update(mean_bound=self.mean_bound)
         actor = dict(model, distribution_cfg=distribution)
         return {
             "num_steps_per_env": self.num_steps_per_env, "save_interval": self.save_interval,
@@ -379,6 +395,8 @@ def main() -> None:
                         help="rollout length per iteration (default: the preset's)")
     parser.add_argument("--noise-correlation", type=float, default=None,
                         help="AR(1) correlation of the exploration noise per step (default 0)")
+    parser.add_argument("--mean-bound", type=float, default=None,
+                        help="soft bound B on the mean (rad), B tanh(x / B) (default: none)")
     parser.add_argument("--action-bound-penalty", type=float, default=None,
                         help="reward penalty on policy outputs beyond the action clip (default 0)")
     parser.add_argument("--resume", action="store_true")
@@ -389,6 +407,7 @@ def main() -> None:
                                      seed=args.seed, save_interval=args.save_interval,
                                      device=args.device, num_steps_per_env=args.steps_per_env,
                                      noise_correlation=args.noise_correlation,
+                                     mean_bound=args.mean_bound,
                                      action_bound_penalty=args.action_bound_penalty,
                                      task_kwargs=_tuples(args.task_kwargs))
     if args.ppo:
