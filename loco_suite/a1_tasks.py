@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from loco_suite.arenas import (
@@ -114,12 +115,21 @@ for _terrain in TERRAINS:
 
 
 @register("a1", "curriculum_trot", "terrain", "locomotion", "trot", "training")
-def curriculum_trot(seed: int | None = None, *, curriculum: CurriculumConfig | None = None,
+def curriculum_trot(seed: int | None = None, *,
+                    curriculum: CurriculumConfig | Mapping | None = None,
                     **overrides: Any) -> LocoEnvironment:
-    """The paper's training task: platforms and stairs of 2/5/7 cm by the curriculum."""
-    curriculum_config = curriculum if curriculum is not None else CurriculumConfig()
+    """The paper's training task: platforms and stairs of 2/5/7 cm by the curriculum.
+
+    `curriculum` replaces the CurriculumConfig, or overrides some of its fields as a mapping
+    (from JSON: {"terrains": ["platforms", "stairs", "hurdles", "heightfield"]}).
+    """
+    if curriculum is None or isinstance(curriculum, Mapping):
+        curriculum_config = override_config(CurriculumConfig(), curriculum or {})
+    else:
+        curriculum_config = curriculum
     if not isinstance(curriculum_config, CurriculumConfig):
-        raise TypeError(f"curriculum must be a CurriculumConfig, got {curriculum_config!r}")
+        raise TypeError(f"curriculum must be a CurriculumConfig or a mapping of its fields, "
+                        f"got {curriculum_config!r}")
     config = override_config(default_locomotion_config("trot"), overrides)
     arena = MixedTerrain(curriculum_config.terrains, selection_fn=None)
     task = CurriculumLocomotion(A1(), arena, config, Curriculum(curriculum_config))

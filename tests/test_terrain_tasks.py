@@ -90,3 +90,19 @@ def test_mixed_trot_visits_every_terrain_without_recompiling():
         assert env.physics is physics
     assert seen == {"platforms", "hurdles", "heightfield", "stairs"}
     assert env.reset().observation[keys.HEIGHTMAP].shape == (192,)
+
+
+def test_curriculum_terrains_can_be_overridden_from_json_like_mappings():
+    four = ("platforms", "stairs", "hurdles", "heightfield")
+    env = loco_suite.load("a1", "curriculum_trot", seed=1, curriculum={"terrains": four})
+    assert env.task.curriculum.config.terrains == four
+    assert env.task.curriculum.config.levels_m == (0.02, 0.05, 0.07)  # the rest stays the paper's
+    seen = set()
+    for _ in range(24):
+        env.reset()
+        seen.add(env.task.arena.current_terrain)
+    assert seen == set(four)
+    with pytest.raises(TypeError, match="valid: .*terrains"):
+        loco_suite.load("a1", "curriculum_trot", curriculum={"terain": four})
+    with pytest.raises(ValueError, match="valid terrains"):
+        loco_suite.load("a1", "curriculum_trot", curriculum={"terrains": ("lava",)})
