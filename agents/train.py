@@ -316,6 +316,9 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         try:
             if remaining > 0:
                 runner.learn(remaining, init_at_random_ep_len=checkpoint is None)
+            elif checkpoint is not None:  # nothing left: the checkpoint is the final model
+                runner.current_learning_iteration -= 1
+                start_iteration = runner.current_learning_iteration + 1
         finally:
             progress.close()
         if not layout.is_main:

@@ -53,6 +53,15 @@ def test_resume_continues_the_iteration_count(trained_run):
     assert latest_checkpoint(log_dir).endswith("model_2.pt")
 
 
+def test_resume_with_nothing_left_finalises_the_checkpoint(trained_run):
+    # A stage stopped at a checkpoint is finalised (exports, summary) without training.
+    log_dir, _ = trained_run
+    before = run_cli("--iterations", "3", "--log-dir", log_dir, "--resume")
+    assert before["iterations"] == 3 and before["checkpoint"].endswith("model_2.pt")
+    assert before["samples"] == 2 * 4 * 24 + 1 * 4 * 12  # no phantom iteration
+    assert before["export_max_abs_error"] < 1e-4
+
+
 def test_exported_policy_drives_an_environment(trained_run):
     log_dir, _ = trained_run
     for name in ("policy.pt", "policy.onnx"):
