@@ -307,18 +307,16 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         runner = CheckpointingRunner(env, copy.deepcopy(cfg),
                                      log_dir if layout.is_main else None, config,
                                      device=config.device)
+        start_iteration = 0
         if checkpoint is not None:
             runner.load(checkpoint)
-            runner.current_learning_iteration += 1  # its iteration is complete
-        start_iteration = runner.current_learning_iteration
-        remaining = config.iterations - runner.current_learning_iteration
+            start_iteration = runner.current_learning_iteration + 1  # its iteration is complete
+        remaining = config.iterations - start_iteration
         progress = _ProgressBar(runner, max(remaining, 0), verbose)
         try:
-            if remaining > 0:
+            if remaining > 0:  # else the checkpoint is the final model
+                runner.current_learning_iteration = start_iteration
                 runner.learn(remaining, init_at_random_ep_len=checkpoint is None)
-            elif checkpoint is not None:  # nothing left: the checkpoint is the final model
-                runner.current_learning_iteration -= 1
-                start_iteration = runner.current_learning_iteration + 1
         finally:
             progress.close()
         if not layout.is_main:

@@ -124,15 +124,13 @@ def curriculum_trot(seed: int | None = None, *,
     (from JSON: {"terrains": ["platforms", "stairs", "hurdles", "heightfield"]}).
     """
     if curriculum is None or isinstance(curriculum, Mapping):
-        curriculum_config = override_config(CurriculumConfig(), curriculum or {})
-    else:
-        curriculum_config = curriculum
-    if not isinstance(curriculum_config, CurriculumConfig):
+        curriculum = override_config(CurriculumConfig(), curriculum or {})
+    if not isinstance(curriculum, CurriculumConfig):
         raise TypeError(f"curriculum must be a CurriculumConfig or a mapping of its fields, "
-                        f"got {curriculum_config!r}")
+                        f"got {curriculum!r}")
     config = override_config(default_locomotion_config("trot"), overrides)
-    arena = MixedTerrain(curriculum_config.terrains, selection_fn=None)
-    task = CurriculumLocomotion(A1(), arena, config, Curriculum(curriculum_config))
+    arena = MixedTerrain(curriculum.terrains, selection_fn=None)
+    task = CurriculumLocomotion(A1(), arena, config, Curriculum(curriculum))
     return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)
 
 

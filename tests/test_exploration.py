@@ -1,4 +1,4 @@
-"""Correlated exploration noise: the marginal is the policy's Gaussian, the steps are AR(1)."""
+"""Exploration: AR(1) noise keeps the Gaussian marginal; the bounded mean stays within its bound."""
 
 import math
 
