@@ -71,7 +71,7 @@ class EncodedMLPModel(MLPModel):
     def as_jit(self) -> nn.Module:
         return _ExportModel(self)
 
-    def as_onnx(self, verbose: bool) -> nn.Module:
+    def as_onnx(self, verbose: bool = False) -> nn.Module:
         return _ExportModel(self, verbose)
 
 

@@ -7,7 +7,7 @@ from dm_control import mjcf
 
 from loco_suite.arenas import Flat
 from loco_suite.walkers import A1, LEG_NAMES, STAND_POSE_RAD
-from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
+from loco_suite.walkers.a1 import KP_NM_PER_RAD, TORQUE_LIMIT_NM
 
 JOINT_TABLE = {
     "hip": ((1, 0, 0), (-0.80285, 0.80285)),
@@ -16,8 +16,11 @@ JOINT_TABLE = {
 }
 
 
-def make_physics(fixed_base: bool = False, base_height_m: float = 0.32):
+def make_physics(fixed_base: bool = False, base_height_m: float = 0.32,
+                 position_error_limit_rad: float | None = None):
     arena, walker = Flat(), A1()
+    if position_error_limit_rad is not None:
+        walker.limit_position_error(position_error_limit_rad)
     if fixed_base:
         arena.attach(walker).pos = (0, 0, 1.0)
     else:
@@ -98,3 +101,42 @@ def test_joint_step_reaches_90_percent_within_100ms():
     physics.bind(walker.actuators).ctrl = ctrl
     mujoco.mj_step(model, data, 100)
     assert physics.bind(thigh).qpos[0] - start >= 0.9 * 0.3
+
+
+def test_position_error_limit_bounds_the_p_term_in_every_substep():
+    """tau = Kp clip(q* - q, +-0.15) - Kd qdot, re-clipped at every 1 ms step (paper code)."""
+    physics, walker = make_physics(fixed_base=True, position_error_limit_rad=0.15)
+    model, data = physics.model.ptr, physics.data.ptr
+    mujoco.mj_step(model, data, 500)  # settle
+    thigh = walker.joints[1]
+    dof = int(physics.bind(thigh).dofadr)
+    start = float(physics.bind(thigh).qpos[0])
+    ctrl = STAND_POSE_RAD.copy()
+    ctrl[1] = start + 1.0
+    physics.bind(walker.actuators).ctrl = ctrl
+    mujoco.mj_step(model, data, 1)
+    assert data.actuator_force[1] == pytest.approx(KP_NM_PER_RAD * 0.15)  # 15 N m, not 100
+    mujoco.mj_step(model, data, 23)
+    qvel = float(data.qvel[dof])  # the damping torque of a step uses the velocity at its start
+    mujoco.mj_step(model, data, 1)  # the 25th: the end of one 25 ms control step
+    torques = walker.joint_torques(physics)
+    assert torques[1] == pytest.approx(15.0 - 2.0 * qvel, rel=1e-6)  # P bound minus Kd qdot
+    mujoco.mj_step(model, data, 3 * 25)  # three more control steps
+    travel = physics.bind(thigh).qpos[0] - start
+    # The bound follows the joint, so it keeps pulling with 15 N m through every control step;
+    # a target bounded once per control step (q + 0.15 at its start) pulls less and less as the
+    # joint closes in, so over 100 ms the joint covers clearly less ground.
+    once, once_walker = make_physics(fixed_base=True)
+    mujoco.mj_step(once.model.ptr, once.data.ptr, 500)
+    once_thigh = once.bind(once_walker.joints[1])
+    once_start = float(once_thigh.qpos[0])
+    for _ in range(4):
+        ctrl[1] = float(once_thigh.qpos[0]) + 0.15
+        once.bind(once_walker.actuators).ctrl = ctrl
+        mujoco.mj_step(once.model.ptr, once.data.ptr, 25)
+    assert travel > 1.3 * (once_thigh.qpos[0] - once_start)
+
+
+def test_position_error_limit_rejects_bad_limits():
+    with pytest.raises(ValueError, match="limit_rad"):
+        A1().limit_position_error(0.0)

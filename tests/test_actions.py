@@ -60,12 +60,22 @@ def test_clip_and_offset_without_filter():
 
 
 def test_rate_limit_clamps_large_request():
-    pipe = ActionPipeline(ActionConfig(enable_filter=False, clip_rad=2.0))
+    pipe = ActionPipeline(ActionConfig(enable_filter=False, clip_rad=2.0,
+                                       rate_limit_mode="control_step"))
     q = OFFSET.copy()
     pipe.reset(q)
     out = pipe(np.full(12, 1.0), q)
     np.testing.assert_allclose(out, q + 0.15)
     np.testing.assert_allclose(rate_limit([1.0, -1.0], [0.0, 0.0], 0.15), [0.15, -0.15])
+
+
+def test_physics_step_mode_leaves_the_bound_to_the_actuators():
+    pipe = ActionPipeline(ActionConfig(enable_filter=False, clip_rad=2.0))
+    assert pipe.config.rate_limit_mode == "physics_step"  # the authors' code is the default
+    pipe.reset(OFFSET)
+    np.testing.assert_allclose(pipe(np.full(12, 1.0), OFFSET), OFFSET + 1.0)
+    with pytest.raises(ValueError, match="control_step"):
+        ActionConfig(rate_limit_mode="substep")
 
 
 def test_nan_holds_previous_target():

@@ -5,14 +5,19 @@ pose; (2) Butterworth low-pass filter; (3) rate limit to within rate_limit_rad o
 joint angle. The paper's text lists the rate limit before the filter; the code's order is used
 because it makes the rate limit the last, hard, safety bound.
 
-The rate limit is applied once per control step here; the authors' code re-applies it at
-every 1 ms physics substep against the then-current angle. :func:`rate_limit` is public so an
-environment can do the same per substep.
+The authors' code re-applies the rate limit at every 1 ms physics substep against the
+then-current angle. ``rate_limit_mode`` chooses: "physics_step" (the code) leaves the bound to
+the robot's actuators, which MuJoCo evaluates in every substep
+(:meth:`loco_suite.walkers.a1.A1.limit_position_error`); "control_step" applies it here once
+per control step against the angle measured at its start. The two differ a lot: with the
+bound fixed for a whole 25 ms step the PD torque decays as the joint closes in, so a joint
+moves at most ``rate_limit_rad`` per control step (6 rad/s) and the policy learns to saturate.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import scipy.signal
@@ -21,6 +26,8 @@ from numpy.typing import ArrayLike, NDArray
 NUM_JOINTS = 12
 LEG_OFFSET_POSE_RAD = (0.0, 0.67, -1.25)  # hip, thigh, calf; authors' code
 NUM_LEGS = 4
+RateLimitMode = Literal["physics_step", "control_step"]
+RATE_LIMIT_MODES: tuple[str, ...] = ("physics_step", "control_step")
 
 
 @dataclass(frozen=True)
@@ -34,6 +41,8 @@ class ActionConfig:
         control_rate_hz: sampling rate of the filter (the policy rate).
         filter_order: Butterworth order (the paper: first order).
         rate_limit_rad: bound on |q_target - q_measured|.
+        rate_limit_mode: where the bound is applied, "physics_step" (authors' code: by the
+            actuators in every substep) or "control_step" (by the pipeline, once per step).
         enable_filter: apply the low-pass filter.
         enable_rate_limit: apply the rate limit.
     """
@@ -44,6 +53,7 @@ class ActionConfig:
     control_rate_hz: float = 40.0
     filter_order: int = 1
     rate_limit_rad: float = 0.15
+    rate_limit_mode: RateLimitMode = "physics_step"
     enable_filter: bool = True
     enable_rate_limit: bool = True
 
@@ -56,6 +66,9 @@ class ActionConfig:
                 f"filter_cutoff_hz must be in (0, control_rate_hz / 2) = (0, {nyquist_hz}), "
                 f"got {self.filter_cutoff_hz}"
             )
+        if self.rate_limit_mode not in RATE_LIMIT_MODES:
+            raise ValueError(f"rate_limit_mode must be one of {RATE_LIMIT_MODES}, "
+                             f"got {self.rate_limit_mode!r}")
         if self.filter_order < 1:
             raise ValueError(f"filter_order must be >= 1, got {self.filter_order}")
 
@@ -150,7 +163,7 @@ class ActionPipeline:
         if cfg.enable_filter:
             command = self._filter(command, is_nan)
         target = np.where(is_nan, self._prev_target, command)
-        if cfg.enable_rate_limit:
+        if cfg.enable_rate_limit and cfg.rate_limit_mode == "control_step":
             target = rate_limit(target, current_q, cfg.rate_limit_rad)
         self._prev_target = target
         return target

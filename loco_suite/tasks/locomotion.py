@@ -96,6 +96,9 @@ class Locomotion(LocoTask):
         self._commands = config.command_source()
         self._reference = ReferenceBuffer(config.lookaheads, config.cpg)
         self._pipeline = ActionPipeline(config.actions)
+        actions = config.actions
+        if actions.enable_rate_limit and actions.rate_limit_mode == "physics_step":
+            walker.limit_position_error(actions.rate_limit_rad)
         self._cube = self._throws = None
         if config.thrown_objects is not None:
             self._cube = ThrownCube(config.thrown_objects)

@@ -4,6 +4,10 @@ The MJCF (``assets/a1.xml``) is written from the maker's published masses, inert
 offsets and joint ranges. PD control is the paper's: position actuators with Kp = 100 and
 Kd = (1, 2, 2) for (hip, thigh, calf) through the actuator's ``kv``, evaluated by MuJoCo
 inside every physics step, torques clipped at 33.5 N m.
+
+`A1.limit_position_error` moves the paper code's per-physics-step rate limit (the PD target
+kept within r of the current angle at every 1 ms substep) into MuJoCo itself, so it costs no
+Python per substep: Kp clip(q* - q, -r, r) is a position actuator with force range +-Kp r.
 """
 
 from __future__ import annotations
@@ -29,6 +33,10 @@ ACTION_OFFSET_POSE_RAD = np.tile([0.0, 0.67, -1.25], 4)
 """Pose that policy actions are added to (paper code)."""
 RESET_HEIGHT_M = 0.32
 TORQUE_LIMIT_NM = 33.5
+KP_NM_PER_RAD = 100.0
+"""Proportional gain of every joint's PD law (paper code); the MJCF's position kp."""
+KD_NMS_PER_RAD = {"hip": 1.0, "thigh": 2.0, "calf": 2.0}
+"""Derivative gain per joint kind (paper code); the MJCF's position kv."""
 FOOT_CONTACT_FORCE_N = 1e-6
 """A foot counts as in stance when its touch sensor reads more than this normal force."""
 
@@ -61,6 +69,7 @@ class A1(base.Walker):
         self._rpy = np.zeros(3)
         self.blind_heightmap_m: float | None = None
         """When set, the heightmap observable reads this everywhere (perception ablation)."""
+        self._damped_joints = False  # Kd as joint damping (see limit_position_error)
 
     def _build_observables(self) -> A1Observables:
         return A1Observables(self)
@@ -98,6 +107,28 @@ class A1(base.Walker):
     def head_site(self) -> mjcf.Element:
         return self._head_site
 
+    def limit_position_error(self, limit_rad: float) -> None:
+        """Rate-limit the PD target at every physics step: |q* - q| <= limit_rad (paper code).
+
+        tau = Kp clip(q* - q, +-r) - Kd qdot, clipped at TORQUE_LIMIT_NM, is built from MJCF
+        parts MuJoCo evaluates in every substep: the position actuator keeps only Kp, with
+        force range +-Kp r; Kd becomes the joint's damping, which MuJoCo integrates
+        implicitly; the joint's actuator force range keeps the motor limit. The passive
+        damping torque is not clipped at the motor limit (it would need 12 more actuators);
+        `joint_torques` reports the sum. Call before the model is compiled.
+        """
+        if not (math.isfinite(limit_rad) and limit_rad > 0.0):
+            raise ValueError(f"limit_rad must be finite and > 0, got {limit_rad}")
+        p_limit = min(KP_NM_PER_RAD * limit_rad, TORQUE_LIMIT_NM)
+        kinds = JOINT_KINDS * len(LEG_NAMES)
+        for joint, actuator, kind in zip(self._joints, self._actuators, kinds, strict=True):
+            actuator.kp = KP_NM_PER_RAD
+            actuator.kv = 0.0
+            actuator.forcerange = (-p_limit, p_limit)
+            joint.damping = KD_NMS_PER_RAD[kind]
+            joint.actuatorfrcrange = (-TORQUE_LIMIT_NM, TORQUE_LIMIT_NM)
+        self._damped_joints = True
+
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
         self._scan_time = None
 
@@ -126,8 +157,13 @@ class A1(base.Walker):
         return physics.data.ptr.qvel[self._addresses(physics).dof]
 
     def joint_torques(self, physics: mjcf.Physics) -> np.ndarray:
-        """Motor torques (N m) applied in the last physics step."""
-        return physics.data.ptr.actuator_force[self._addresses(physics).actuators]
+        """Motor torques (N m) applied in the last physics step (PD: Kp and Kd terms)."""
+        addr = self._addresses(physics)
+        data = physics.data.ptr
+        torque = data.actuator_force[addr.actuators]
+        if self._damped_joints:
+            return torque + data.qfrc_damper[addr.dof]
+        return torque
 
     def set_joint_targets(self, physics: mjcf.Physics, q_target_rad: np.ndarray) -> None:
         """PD targets (rad) for the 12 position actuators."""
