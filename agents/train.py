@@ -185,6 +185,11 @@ class CheckpointingRunner(OnPolicyRunner):
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None) -> dict:
+        if load_cfg is None and "optimizer_state_dict" not in torch.load(
+                path, map_location="cpu", weights_only=False):
+            # A shipped checkpoint (agents.ship drops the optimiser): fine-tune it with a
+            # fresh Adam state.
+            load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": True}
         try:
             infos = super().load(path, load_cfg, strict, map_location)
         except (RuntimeError, KeyError, EOFError, ValueError) as error:

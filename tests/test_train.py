@@ -105,6 +105,21 @@ def test_bad_inputs_give_clear_errors(tmp_path):
     assert PRESETS["paper"].ppo.learning_rate == 3e-5 and PRESETS["paper"].ppo.clip_param == 0.4
 
 
+def test_a_checkpoint_without_optimiser_state_fine_tunes(trained_run, tmp_path):
+    # agents.ship drops the Adam state; resuming such a checkpoint starts a fresh optimiser.
+    log_dir, _ = trained_run
+    state = torch.load(latest_checkpoint(log_dir), weights_only=False)
+    del state["optimizer_state_dict"]
+    fine_tune_dir = tmp_path / "fine_tune"
+    fine_tune_dir.mkdir()
+    torch.save(state, fine_tune_dir / f"model_{state['iter']}.pt")
+    summary = run_cli("--iterations", str(state["iter"] + 2), "--log-dir", str(fine_tune_dir),
+                      "--resume")
+    assert summary["iterations"] == state["iter"] + 2
+    resumed = torch.load(latest_checkpoint(str(fine_tune_dir)), weights_only=False)
+    assert "optimizer_state_dict" in resumed
+
+
 def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
     log_dir, _ = trained_run
     bad = tmp_path / "model_0.pt"
