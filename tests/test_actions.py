@@ -60,8 +60,8 @@ def test_clip_and_offset_without_filter():
 
 
 def test_rate_limit_clamps_large_request():
-    pipe = ActionPipeline(ActionConfig(enable_filter=False, clip_rad=2.0,
-                                       rate_limit_mode="control_step"))
+    pipe = ActionPipeline(ActionConfig(enable_filter=False, clip_rad=2.0))
+    assert pipe.config.rate_limit_mode == "control_step"  # the default
     q = OFFSET.copy()
     pipe.reset(q)
     out = pipe(np.full(12, 1.0), q)
@@ -70,11 +70,11 @@ def test_rate_limit_clamps_large_request():
 
 
 def test_physics_step_mode_leaves_the_bound_to_the_actuators():
-    pipe = ActionPipeline(ActionConfig(enable_filter=False, clip_rad=2.0))
-    assert pipe.config.rate_limit_mode == "physics_step"  # the authors' code is the default
+    pipe = ActionPipeline(ActionConfig(enable_filter=False, clip_rad=2.0,
+                                       rate_limit_mode="physics_step"))
     pipe.reset(OFFSET)
     np.testing.assert_allclose(pipe(np.full(12, 1.0), OFFSET), OFFSET + 1.0)
-    with pytest.raises(ValueError, match="control_step"):
+    with pytest.raises(ValueError, match="physics_step"):
         ActionConfig(rate_limit_mode="substep")
 
 

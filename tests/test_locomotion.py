@@ -204,3 +204,26 @@ def test_reference_switches_gait_smoothly_trot_to_pace():
     np.testing.assert_array_equal(late[:, 0], late[:, 2])  # FR with RR
     np.testing.assert_array_equal(late[:, 1], late[:, 3])  # FL with RL
     assert (late[:, 0] != late[:, 1]).mean() > 0.9  # the two sides alternate
+
+
+def test_physics_step_rate_limit_configures_the_actuators():
+    """rate_limit_mode="physics_step" bounds Kp (q* - q) at 15 N m in MuJoCo; Kd moves to the
+    joints' damping. The default bounds the target once per control step instead."""
+    default = loco_suite.load("a1", "flat_trot", seed=0)
+    default.reset()
+    walker = default.task.walker
+    np.testing.assert_allclose(default.physics.bind(walker.actuators).forcerange[:, 1], 33.5)
+    np.testing.assert_allclose(default.physics.bind(walker.joints).damping, 0.0)
+
+    env = loco_suite.load("a1", "flat_trot", seed=0, actions={"rate_limit_mode": "physics_step"})
+    env.reset()
+    model = env.physics.model
+    walker = env.task.walker
+    np.testing.assert_allclose(env.physics.bind(walker.actuators).forcerange[:, 1], 15.0)
+    np.testing.assert_allclose(env.physics.bind(walker.joints).damping, np.tile([1.0, 2.0, 2.0], 4))
+    assert np.all(model.actuator_biasprm[:, 2] == 0.0)  # no kv in the actuators
+    timestep = env.step(np.zeros(12))
+    for _ in range(40):
+        timestep = env.step(np.full(12, 0.5))
+    assert not timestep.last()
+    assert np.abs(walker.joint_torques(env.physics)).max() <= 33.5

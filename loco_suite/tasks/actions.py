@@ -6,12 +6,12 @@ joint angle. The paper's text lists the rate limit before the filter; the code's
 because it makes the rate limit the last, hard, safety bound.
 
 The authors' code re-applies the rate limit at every 1 ms physics substep against the
-then-current angle. ``rate_limit_mode`` chooses: "physics_step" (the code) leaves the bound to
-the robot's actuators, which MuJoCo evaluates in every substep
-(:meth:`loco_suite.walkers.a1.A1.limit_position_error`); "control_step" applies it here once
-per control step against the angle measured at its start. The two differ a lot: with the
-bound fixed for a whole 25 ms step the PD torque decays as the joint closes in, so a joint
-moves at most ``rate_limit_rad`` per control step (6 rad/s) and the policy learns to saturate.
+then-current angle. ``rate_limit_mode`` chooses: "control_step" (default; the shipped policies
+were trained with it) applies it here once per control step against the angle measured at its
+start; "physics_step" (the code) leaves the bound to the robot's actuators, which MuJoCo
+evaluates in every substep (:meth:`loco_suite.walkers.a1.A1.limit_position_error`). They differ:
+with the bound fixed for a whole 25 ms step the PD torque decays as the joint closes in, so over
+100 ms from rest a thigh travels 0.42 rad against 0.62 rad with the per-substep bound.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ NUM_JOINTS = 12
 LEG_OFFSET_POSE_RAD = (0.0, 0.67, -1.25)  # hip, thigh, calf; authors' code
 NUM_LEGS = 4
 RateLimitMode = Literal["physics_step", "control_step"]
-RATE_LIMIT_MODES: tuple[str, ...] = ("physics_step", "control_step")
+RATE_LIMIT_MODES: tuple[str, ...] = ("control_step", "physics_step")
 
 
 @dataclass(frozen=True)
@@ -41,8 +41,8 @@ class ActionConfig:
         control_rate_hz: sampling rate of the filter (the policy rate).
         filter_order: Butterworth order (the paper: first order).
         rate_limit_rad: bound on |q_target - q_measured|.
-        rate_limit_mode: where the bound is applied, "physics_step" (authors' code: by the
-            actuators in every substep) or "control_step" (by the pipeline, once per step).
+        rate_limit_mode: where the bound is applied, "control_step" (by the pipeline, once per
+            control step) or "physics_step" (authors' code: by the actuators in every substep).
         enable_filter: apply the low-pass filter.
         enable_rate_limit: apply the rate limit.
     """
@@ -53,7 +53,7 @@ class ActionConfig:
     control_rate_hz: float = 40.0
     filter_order: int = 1
     rate_limit_rad: float = 0.15
-    rate_limit_mode: RateLimitMode = "physics_step"
+    rate_limit_mode: RateLimitMode = "control_step"
     enable_filter: bool = True
     enable_rate_limit: bool = True
 
