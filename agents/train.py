@@ -35,9 +35,11 @@ from agents.distributed import RankLayout, rank_layout  # noqa: E402
 from agents.heightmap_autoencoder import ENCODER_PATH  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
 from loco_suite.registry import override_config  # noqa: E402
+from loco_suite.tasks.actions import ActionConfig  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
 
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
+DISTRIBUTIONS = ("gaussian", "beta")
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,10 @@ class TrainConfig:
     mean_bound: float = 0.0
     """Soft bound B on the policy's mean, B tanh(x / B) (rad; agents.exploration); 0 is rsl-rl's
     unbounded mean."""
+    distribution: str = "gaussian"
+    """Action distribution, one of DISTRIBUTIONS: rsl-rl's Gaussian (its samples are clipped by
+    the task), or rsl-rl's Beta scaled to the task's +-clip_rad, whose samples never leave the
+    clip, so no mean can sit in the clipped region where PPO has no gradient (Chou et al. 2017)."""
     encoder_path: str = ENCODER_PATH
     device: str = "cpu"
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -115,6 +121,18 @@ class TrainConfig:
         if not (math.isfinite(self.mean_bound) and self.mean_bound >= 0.0):
             raise ValueError(f"mean_bound must be finite and >= 0 (0: unbounded), "
                              f"got {self.mean_bound}")
+        if self.distribution not in DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, "
+                             f"got {self.distribution!r}")
+        if self.distribution == "beta" and (self.noise_correlation > 0.0 or self.mean_bound > 0.0):
+            raise ValueError("distribution 'beta' is bounded by itself and has no AR(1) noise: "
+                             "leave noise_correlation and mean_bound at 0")
+
+    @property
+    def action_clip_rad(self) -> float:
+        """The task's action clip (ActionConfig.clip_rad, or the task_kwargs override)."""
+        actions = self.task_kwargs.get("actions") or {}
+        return float(actions.get("clip_rad", ActionConfig().clip_rad))
 
     @classmethod
     def from_preset(cls, preset: str, **overrides) -> TrainConfig:
@@ -136,7 +154,10 @@ class TrainConfig:
                  "encoder_path": self.encoder_path}
         distribution = {"class_name": "GaussianDistribution", "init_std": self.init_std,
                         "std_type": "scalar"}
-        if self.noise_correlation > 0.0:
+        if self.distribution == "beta":
+            clip = self.action_clip_rad
+            distribution = {"class_name": "BetaDistribution", "action_range": (-clip, clip)}
+        elif self.noise_correlation > 0.0:
             distribution.update(class_name="agents.exploration:CorrelatedGaussianDistribution",
                                 correlation=self.noise_correlation)
         elif self.mean_bound > 0.0:
@@ -403,6 +424,8 @@ def main() -> None:
                         help="AR(1) correlation of the exploration noise per step (default 0)")
     parser.add_argument("--mean-bound", type=float, default=None,
                         help="soft bound B on the mean (rad), B tanh(x / B) (default: none)")
+    parser.add_argument("--distribution", default=None, choices=DISTRIBUTIONS,
+                        help="action distribution (default gaussian)")
     parser.add_argument("--action-bound-penalty", type=float, default=None,
                         help="reward penalty on policy outputs beyond the action clip (default 0)")
     parser.add_argument("--resume", action="store_true")
@@ -414,6 +437,7 @@ def main() -> None:
                                      device=args.device, num_steps_per_env=args.steps_per_env,
                                      noise_correlation=args.noise_correlation,
                                      mean_bound=args.mean_bound,
+                                     distribution=args.distribution,
                                      action_bound_penalty=args.action_bound_penalty,
                                      task_kwargs=_tuples(args.task_kwargs))
     if args.ppo:

@@ -12,7 +12,13 @@ torch = pytest.importorskip("torch")
 
 import loco_suite  # noqa: E402
 from agents import policy as policy_module  # noqa: E402
-from agents.train import PRESETS, CheckpointingRunner, TrainConfig, latest_checkpoint  # noqa: E402
+from agents.train import (  # noqa: E402
+    PRESETS,
+    CheckpointingRunner,
+    TrainConfig,
+    latest_checkpoint,
+    train,
+)
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -118,6 +124,24 @@ def test_a_checkpoint_without_optimiser_state_fine_tunes(trained_run, tmp_path):
     assert summary["iterations"] == state["iter"] + 2
     resumed = torch.load(latest_checkpoint(str(fine_tune_dir)), weights_only=False)
     assert "optimizer_state_dict" in resumed
+
+
+def test_beta_distribution_keeps_actions_inside_the_clip(tmp_path):
+    config = TrainConfig(task="flat_trot", num_envs=4, num_workers=0, iterations=2,
+                         distribution="beta",
+                         task_kwargs={"actions": {"clip_rad": 0.4}})
+    cfg = config.rsl_rl_cfg("t")["actor"]["distribution_cfg"]
+    assert cfg == {"class_name": "BetaDistribution", "action_range": (-0.4, 0.4)}
+    summary = train(config, str(tmp_path))
+    assert summary["export_max_abs_error"] < 1e-4
+    policy = policy_module.load(str(tmp_path))
+    rng = np.random.default_rng(0)
+    actions = np.stack([policy.vector(rng.normal(0.0, 3.0, size=268)) for _ in range(50)])
+    assert np.all(np.abs(actions) < 0.4)  # the deterministic output too: the Beta's mean
+    with pytest.raises(ValueError, match="valid|one of"):
+        TrainConfig(distribution="cauchy")
+    with pytest.raises(ValueError, match="noise_correlation"):
+        TrainConfig(distribution="beta", noise_correlation=0.9)
 
 
 def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
