@@ -36,27 +36,21 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.batched
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
-# Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, then PPO on the
-# curriculum in two stages (resumable: run it again after a kill), evaluation and shipping.
-# Stage 1: the paper's reward and PPO settings. Stage 2: the same run continued with the
-# velocity overshoot penalty, AR(1) exploration noise, 48-step rollouts and no entropy bonus
-# (README, "Deviations"). The shipped run reached stage 2's settings in three steps
-# (agents/pretrained/trot/manifest.json, "training_notes"); this recipe goes straight there.
+# Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
+# curriculum (resumable: run it again after a kill), evaluation and shipping. One stage: the
+# paper's curriculum and PPO (`fast` preset), rsl-rl's Beta action distribution scaled to the
+# +-0.5 rad clip, 48-step rollouts, and the velocity reward with a wider under-speed kernel and
+# an overshoot penalty (README, "Deviations").
 TRAIN_DIR ?= runs/trot
-TRAIN_ITERATIONS ?= 3000
-FINETUNE_ITERATIONS ?= 4800
-TRAIN_COMMANDS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
+TRAIN_ITERATIONS ?= 851
+TRAIN_TASK_KWARGS = {"frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0], \
+	"reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}}
 train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz
 	$(BIN)/python -m agents.train --task curriculum_trot --preset fast \
-		--iterations $(TRAIN_ITERATIONS) --log-dir $(TRAIN_DIR) \
-		--task-kwargs '{$(TRAIN_COMMANDS)}' \
+		--iterations $(TRAIN_ITERATIONS) --log-dir $(TRAIN_DIR) --steps-per-env 48 \
+		--distribution beta --task-kwargs '$(TRAIN_TASK_KWARGS)' \
 		$(if $(wildcard $(TRAIN_DIR)/model_*.pt),--resume,)
-	$(BIN)/python -m agents.train --task curriculum_trot --preset fast \
-		--iterations $(FINETUNE_ITERATIONS) --log-dir $(TRAIN_DIR) --resume \
-		--steps-per-env 48 --noise-correlation 0.9 \
-		--ppo '{"entropy_coef": 0.0}' \
-		--task-kwargs '{$(TRAIN_COMMANDS), "reward": {"overshoot_penalty": 1.0}}'
 	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR) --out $(TRAIN_DIR)/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR) --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)/eval/metrics.json
