@@ -7,7 +7,7 @@ from dm_control import mjcf
 
 from loco_suite.arenas import Flat
 from loco_suite.walkers import A1, LEG_NAMES, STAND_POSE_RAD
-from loco_suite.walkers.a1 import KP_NM_PER_RAD, TORQUE_LIMIT_NM
+from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
 
 JOINT_TABLE = {
     "hip": ((1, 0, 0), (-0.80285, 0.80285)),
@@ -115,7 +115,7 @@ def test_position_error_limit_bounds_the_p_term_in_every_substep():
     ctrl[1] = start + 1.0
     physics.bind(walker.actuators).ctrl = ctrl
     mujoco.mj_step(model, data, 1)
-    assert data.actuator_force[1] == pytest.approx(KP_NM_PER_RAD * 0.15)  # 15 N m, not 100
+    assert data.actuator_force[1] == pytest.approx(100.0 * 0.15)  # 15 N m, not 100
     mujoco.mj_step(model, data, 23)
     qvel = float(data.qvel[dof])  # the damping torque of a step uses the velocity at its start
     mujoco.mj_step(model, data, 1)  # the 25th: the end of one 25 ms control step

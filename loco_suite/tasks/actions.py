@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 NUM_JOINTS = 12
 LEG_OFFSET_POSE_RAD = (0.0, 0.67, -1.25)  # hip, thigh, calf; authors' code
 NUM_LEGS = 4
-RateLimitMode = Literal["physics_step", "control_step"]
+RateLimitMode = Literal["control_step", "physics_step"]
 RATE_LIMIT_MODES: tuple[str, ...] = ("control_step", "physics_step")
 
 

@@ -33,10 +33,6 @@ ACTION_OFFSET_POSE_RAD = np.tile([0.0, 0.67, -1.25], 4)
 """Pose that policy actions are added to (paper code)."""
 RESET_HEIGHT_M = 0.32
 TORQUE_LIMIT_NM = 33.5
-KP_NM_PER_RAD = 100.0
-"""Proportional gain of every joint's PD law (paper code); the MJCF's position kp."""
-KD_NMS_PER_RAD = {"hip": 1.0, "thigh": 2.0, "calf": 2.0}
-"""Derivative gain per joint kind (paper code); the MJCF's position kv."""
 FOOT_CONTACT_FORCE_N = 1e-6
 """A foot counts as in stance when its touch sensor reads more than this normal force."""
 
@@ -119,13 +115,12 @@ class A1(base.Walker):
         """
         if not (math.isfinite(limit_rad) and limit_rad > 0.0):
             raise ValueError(f"limit_rad must be finite and > 0, got {limit_rad}")
-        p_limit = min(KP_NM_PER_RAD * limit_rad, TORQUE_LIMIT_NM)
-        kinds = JOINT_KINDS * len(LEG_NAMES)
-        for joint, actuator, kind in zip(self._joints, self._actuators, kinds, strict=True):
-            actuator.kp = KP_NM_PER_RAD
+        for joint, actuator in zip(self._joints, self._actuators, strict=True):
+            gains = actuator.dclass  # the joint kind's default class; its parent holds kp
+            p_limit = min(gains.parent.position.kp * limit_rad, TORQUE_LIMIT_NM)
+            joint.damping = gains.position.kv
             actuator.kv = 0.0
             actuator.forcerange = (-p_limit, p_limit)
-            joint.damping = KD_NMS_PER_RAD[kind]
             joint.actuatorfrcrange = (-TORQUE_LIMIT_NM, TORQUE_LIMIT_NM)
         self._damped_joints = True
 
