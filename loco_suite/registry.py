@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import types
+import typing
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -51,7 +53,9 @@ def override_config(config: Any, overrides: dict[str, Any]) -> Any:
     """`dataclasses.replace` that names the valid keywords when given an unknown one.
 
     A mapping given for a field that holds a dataclass overrides that dataclass's own fields
-    (recursively), so JSON such as ``{"reward": {"overshoot_penalty": 0.5}}`` works.
+    (recursively), so JSON such as ``{"reward": {"overshoot_penalty": 0.5}}`` works. A mapping
+    for an optional dataclass field that is None builds that dataclass from its defaults, so
+    ``{"thrown_objects": {"trigger_time_s": [5.0]}}`` works too.
     """
     valid = {f.name for f in dataclasses.fields(config)}
     unknown = sorted(set(overrides) - valid)
@@ -62,7 +66,20 @@ def override_config(config: Any, overrides: dict[str, Any]) -> Any:
     resolved = {}
     for name, value in overrides.items():
         current = getattr(config, name)
-        if isinstance(value, Mapping) and dataclasses.is_dataclass(current):
-            value = override_config(current, dict(value))
+        if isinstance(value, Mapping):
+            if current is None:
+                current = _optional_dataclass(type(config), name)
+            if dataclasses.is_dataclass(current):
+                value = override_config(current, dict(value))
         resolved[name] = value
     return dataclasses.replace(config, **resolved)
+
+
+def _optional_dataclass(config_type: type, name: str) -> Any:
+    """A default instance of the dataclass in field `name`'s `X | None` type, else None."""
+    hint = typing.get_type_hints(config_type)[name]
+    if typing.get_origin(hint) not in (typing.Union, types.UnionType):
+        return None
+    candidates = [t for t in typing.get_args(hint)
+                  if isinstance(t, type) and dataclasses.is_dataclass(t)]
+    return candidates[0]() if len(candidates) == 1 else None

@@ -33,6 +33,19 @@ def test_nested_config_overrides_take_mappings():
         loco_suite.load("a1", "flat_trot", reward={"overshoot_penalties": 0.5})
 
 
+
+def test_optional_config_built_from_a_mapping():
+    """A mapping for a None-valued dataclass field (JSON task kwargs) builds that dataclass."""
+    from loco_suite.tasks.perturbations import ThrownObjectConfig
+
+    env = loco_suite.load("a1", "curriculum_trot",
+                          thrown_objects={"trigger_time_s": (4.0, 10.0), "mass_kg": 2.0})
+    assert env.task.config.thrown_objects == ThrownObjectConfig(trigger_time_s=(4.0, 10.0),
+                                                                mass_kg=2.0)
+    with pytest.raises(TypeError, match="trigger_time_s"):
+        loco_suite.load("a1", "flat_trot", thrown_objects={"trigger_times": (4.0,)})
+
+
 def rollout(env, steps, seed):
     rng = np.random.default_rng(seed)
     spec = env.action_spec()
