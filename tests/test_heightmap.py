@@ -68,3 +68,41 @@ def test_readings_are_clipped_to_camera_range():
     np.testing.assert_allclose(heights, 0.1)
     heights, _, _ = scan_arena(Flat(), base_pos=(0.0, 0.0, 20.0))
     np.testing.assert_allclose(heights, 8.0)
+
+
+@pytest.mark.parametrize("task", ["stairs_trot", "hurdles_trot", "curriculum_trot"])
+def test_culling_unreachable_geoms_leaves_readings_identical(task):
+    """The scanner hides terrain geoms out of the fan's reach for its mj_multiRay call: over
+    random poses, yaws and heights (on the course and off it, a thrown cube flying), every
+    reading equals the uncut scan's, the geom groups are restored, and on stairs most of the
+    27 boxes are culled."""
+    import mujoco
+
+    import loco_suite
+    from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
+
+    env = loco_suite.load("a1", task, seed=0,
+                          thrown_objects={"trigger_time_s": (0.0,), "speed_mps": 2.0})
+    env.reset()
+    for _ in range(3):
+        env.step(np.zeros(12))  # launches the cube, slowly
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    scanner, groups = env.task.walker.scanner, model.geom_group.copy()
+    uncut = HeightmapScanner(scanner.config)
+    uncut._unreachable_geoms = lambda *args: np.empty(0, np.intp)
+    rng = np.random.default_rng(0)
+    culled = []
+    for _ in range(60):
+        base = np.array([rng.uniform(-1.0, 12.0), rng.uniform(-2.0, 2.0),
+                         rng.uniform(0.02, 0.6)])
+        yaw = rng.uniform(-np.pi, np.pi)
+        culled.append(scanner._unreachable_geoms(model, data, base, np.cos(yaw),
+                                                 np.sin(yaw)).size)
+        np.testing.assert_array_equal(scanner.scan(model, data, base, yaw),
+                                      uncut.scan(model, data, base, yaw))
+        np.testing.assert_array_equal(scanner.last_geom_ids, uncut.last_geom_ids)
+    np.testing.assert_array_equal(model.geom_group, groups)
+    terrain = np.flatnonzero(groups == TERRAIN_GEOM_GROUP)
+    boxes = int(np.sum(model.geom_type[terrain] == mujoco.mjtGeom.mjGEOM_BOX))
+    if task == "stairs_trot":
+        assert boxes >= 20 and np.median(culled) >= boxes - 6

@@ -1,4 +1,10 @@
-"""The paper's 12 x 16 ray heightmap, cast once per control step with one `mj_multiRay` call."""
+"""The paper's 12 x 16 ray heightmap, cast once per control step with one `mj_multiRay` call.
+
+`mj_multiRay` tests every ray against every geom in the group mask, so on stairs (27 boxes)
+the scan costs ~3x what it does on flat ground. Before each call the scanner hides, for the
+call's duration, the terrain geoms no ray of the fan can reach (world bounding boxes against
+the fan's extent over each geom's height range); readings are identical, the cost is not.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +15,13 @@ import mujoco
 import numpy as np
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
+
+HIDDEN_GEOM_GROUP = (TERRAIN_GEOM_GROUP + 1) % mujoco.mjNGROUP
+"""Group a culled geom sits in during one `mj_multiRay` call (outside the scan's mask)."""
+CULL_MIN_GEOMS = 4
+"""Fewest cullable terrain geoms for which culling pays for itself (~4 us per geom saved)."""
+CULL_MARGIN_M = 1e-6
+"""Slack added to every bounding box before culling, against round-off at tangent rays."""
 
 
 @dataclass(frozen=True)
@@ -53,8 +66,9 @@ def grid_points_local(config: RayGridConfig) -> np.ndarray:
 class HeightmapScanner:
     """Casts the ray grid for one MuJoCo model; sees only terrain geoms (group 0).
 
-    Per scan: a 2x2 rotation of the ray directions into the yaw frame, one `mj_multiRay`
-    call, and the vertical distances; hit points are computed only when asked for.
+    Per scan: a 2x2 rotation of the ray directions into the yaw frame, the culling of terrain
+    geoms out of the fan's reach, one `mj_multiRay` call, and the vertical distances; hit
+    points are computed only when asked for.
     """
 
     def __init__(self, config: RayGridConfig = RayGridConfig()) -> None:
@@ -73,6 +87,17 @@ class HeightmapScanner:
         self._rotation_t = np.empty((2, 2))
         self._geomgroup = np.zeros(mujoco.mjNGROUP, np.uint8)
         self._geomgroup[TERRAIN_GEOM_GROUP] = 1
+        # xy travel per metre of descent (yaw frame) of the four corner rays: the slopes of
+        # all rays fill the rectangle they span (a ray to grid point p has slope (p - head) /
+        # aim_depth), which bounds the fan's extent.
+        slopes = self._dirs_local_xy / self._down[:, None]
+        lo, hi = slopes.min(axis=0), slopes.max(axis=0)
+        self._slope_corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]],
+                                        [hi[0], hi[1]]])
+        self._cull_model: mujoco.MjModel | None = None
+        self._cullable = np.empty(0, np.intp)
+        self._boxes_key: tuple[bytes, ...] | None = None
+        self._boxes = (np.empty((0, 3)), np.empty((0, 3)))
         self._geom_id = np.empty(config.num_rays, np.int32)
         self._dist = np.empty(config.num_rays)
         self._heights = np.empty(config.num_rays)
@@ -98,15 +123,64 @@ class HeightmapScanner:
         origin[0] = base_pos[0] + cos_yaw * cfg.head_offset_m
         origin[1] = base_pos[1] + sin_yaw * cfg.head_offset_m
         origin[2] = base_pos[2]
-        mujoco.mj_multiRay(
-            model, data, origin, self._dirs_world.reshape(-1), self._geomgroup, 1, -1,
-            self._geom_id, self._dist, None, cfg.num_rays, self._cutoff_m,
-        )
+        hidden = self._unreachable_geoms(model, data, origin, cos_yaw, sin_yaw)
+        model.geom_group[hidden] = HIDDEN_GEOM_GROUP
+        try:
+            mujoco.mj_multiRay(
+                model, data, origin, self._dirs_world.reshape(-1), self._geomgroup, 1, -1,
+                self._geom_id, self._dist, None, cfg.num_rays, self._cutoff_m,
+            )
+        finally:
+            model.geom_group[hidden] = TERRAIN_GEOM_GROUP
         heights = self._heights
         np.multiply(self._dist, self._down, out=heights)
         heights[self._geom_id < 0] = cfg.max_range_m
         np.clip(heights, cfg.min_range_m, cfg.max_range_m, out=heights)
         return heights.copy()
+
+    def _unreachable_geoms(self, model: mujoco.MjModel, data: mujoco.MjData,
+                           origin: np.ndarray, cos_yaw: float, sin_yaw: float) -> np.ndarray:
+        """Terrain geoms (planes excepted) whose world bounding box no ray can enter.
+
+        A ray descends from the head, so it meets geoms spanning z in [z_lo, z_hi] only at
+        depths d in [max(0, head_z - max z_hi), head_z - min z_lo] below the head, where its
+        xy is origin_xy + slope * d. The slopes (xy travel per metre of descent) fill the
+        rectangle spanned by the corner rays, so the fan's xy range over those depths is four
+        numbers; a box outside it in x or y cannot be hit. Culling costs ~10 us, so it runs
+        only with at least `CULL_MIN_GEOMS` candidates (stairs: 27 boxes, ~2x faster scans).
+        """
+        if self._cull_model is not model:  # geom types and groups are fixed per model
+            terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
+            self._cullable = terrain[model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE]
+            self._cull_model, self._boxes_key = model, None
+        ids = self._cullable
+        if ids.size < CULL_MIN_GEOMS:
+            return ids[:0]
+        low, high = self._world_boxes(model, data, ids)
+        depth_near = max(origin[2] - float(high[:, 2].max()), 0.0)
+        depth_far = origin[2] - float(low[:, 2].min())
+        if depth_far < 0.0:  # every candidate lies above the head
+            return ids
+        rotated = self._slope_corners @ np.array([[cos_yaw, sin_yaw], [-sin_yaw, cos_yaw]])
+        slope_min, slope_max = rotated.min(axis=0), rotated.max(axis=0)
+        reach_low = origin[:2] + np.minimum(slope_min * depth_near, slope_min * depth_far)
+        reach_high = origin[:2] + np.maximum(slope_max * depth_near, slope_max * depth_far)
+        unreachable = ((high[:, 0] < reach_low[0]) | (low[:, 0] > reach_high[0])
+                       | (high[:, 1] < reach_low[1]) | (low[:, 1] > reach_high[1]))
+        return ids[unreachable]
+
+    def _world_boxes(self, model: mujoco.MjModel, data: mujoco.MjData, ids: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """World axis-aligned boxes (low, high), each (n, 3), of geoms `ids`, with a margin;
+        recomputed only when their poses or local boxes changed (terrain is mostly static)."""
+        pos, mat, aabb = data.geom_xpos[ids], data.geom_xmat[ids], model.geom_aabb[ids]
+        key = (pos.tobytes(), mat.tobytes(), aabb.tobytes())
+        if key != self._boxes_key:
+            rot = mat.reshape(-1, 3, 3)
+            centre = pos + np.einsum("gij,gj->gi", rot, aabb[:, :3])
+            half = np.einsum("gij,gj->gi", np.abs(rot), aabb[:, 3:]) + CULL_MARGIN_M
+            self._boxes, self._boxes_key = (centre - half, centre + half), key
+        return self._boxes
 
     @property
     def last_geom_ids(self) -> np.ndarray:
