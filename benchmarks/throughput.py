@@ -8,8 +8,10 @@ n_substeps)` on the same compiled model with the same controls and initial state
 physics limit for exactly the states the environment visits. The ratio
 ours/raw is the share of time spent in physics (1.0 = no overhead). Random actions make the
 robot fall (cheap physics, frequent resets); `--policy` drives it with a trained policy
-instead, the training workload (the policy's own time is not counted). Prints a table and
-writes JSON to benchmarks/results/throughput.json.
+instead, the training workload (the policy's own time is not counted). The replay also
+times the 192-ray heightmap scan alone at every visited state ("rays us"): part of the
+environment's overhead over raw physics. Prints a table and writes JSON to
+benchmarks/results/throughput.json.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
         mujoco.mj_getState(model, data, state, _STATE)
         return state.copy()
 
+    walker = env.task.walker
+    poses: list[tuple[np.ndarray, float]] = []  # base position and yaw after each step
     segments: list[tuple[np.ndarray, list[np.ndarray]]] = []
     env_s = reset_s = 0.0
     t0 = time.perf_counter()
@@ -61,6 +65,8 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
         timestep = env.step(action)
         env_s += time.perf_counter() - t0
         segments[-1][1].append(data.ctrl.copy())
+        poses.append((walker.base_position(env.physics),
+                      float(walker.base_roll_pitch_yaw(env.physics)[2])))
         if timestep.last():
             t0 = time.perf_counter()
             timestep = env.reset()
@@ -69,7 +75,8 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
     final_qpos = data.qpos.copy()
 
     twin = mujoco.MjData(model)
-    raw_s = 0.0
+    raw_s = rays_s = 0.0
+    step_poses = iter(poses)
     for initial_state, controls in segments:
         mujoco.mj_setState(model, twin, initial_state, _STATE)
         for ctrl in controls:
@@ -77,11 +84,16 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
             t0 = time.perf_counter()
             mujoco.mj_step(model, twin, n_substeps)
             raw_s += time.perf_counter() - t0
+            base_pos, yaw = next(step_poses)
+            t0 = time.perf_counter()
+            walker.scanner.scan(model, twin, base_pos, yaw)
+            rays_s += time.perf_counter() - t0
     same = bool(np.allclose(twin.qpos, final_qpos)) if segments[-1][1] else True
     return {
         "env_steps_per_s": steps / env_s,
         "raw_steps_per_s": steps / raw_s,
         "ratio": raw_s / env_s,
+        "rays_us_per_step": 1e6 * rays_s / steps,
         "reset_ms": 1e3 * reset_s / len(segments),
         "episodes": len(segments),
         "same_trajectory": same,
@@ -110,13 +122,14 @@ def main() -> None:
     actions = "random actions" if policy is None else f"policy {args.policy}"
     print(f"machine: {machine}; one process, {actions}, {args.steps} control steps")
     print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}"
-          f"{'episodes':>9}{'same':>6}")
+          f"{'rays us':>9}{'episodes':>9}{'same':>6}")
     results = {}
     for task in args.tasks:
         row = measure(task, args.steps, policy=policy)
         results[task] = row
         print(f"{task:<18}{row['env_steps_per_s']:>12.0f}{row['raw_steps_per_s']:>12.0f}"
-              f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}{row['episodes']:>9}"
+              f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}{row['rays_us_per_step']:>9.0f}"
+              f"{row['episodes']:>9}"
               f"{'yes' if row['same_trajectory'] else 'NO':>6}")
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as f:
