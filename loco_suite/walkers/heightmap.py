@@ -19,7 +19,9 @@ from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
 HIDDEN_GEOM_GROUP = (TERRAIN_GEOM_GROUP + 1) % mujoco.mjNGROUP
 """Group a culled geom sits in during one `mj_multiRay` call (outside the scan's mask)."""
 CULL_MIN_GEOMS = 4
-"""Fewest cullable terrain geoms for which culling pays for itself (~4 us per geom saved)."""
+"""Fewest wide terrain geoms for which culling pays for itself (~4 us saved per geom)."""
+CULL_MIN_WIDTH_M = 0.5
+"""Geoms at least this wide in x or y (m) are culling candidates; the fan spans ~0.5 m."""
 CULL_MARGIN_M = 1e-6
 """Slack added to every bounding box before culling, against round-off at tangent rays."""
 
@@ -97,7 +99,8 @@ class HeightmapScanner:
         self._cull_model: mujoco.MjModel | None = None
         self._cullable = np.empty(0, np.intp)
         self._boxes_key: tuple[bytes, ...] | None = None
-        self._boxes = (np.empty((0, 3)), np.empty((0, 3)))
+        self._wide = (np.empty(0, np.intp), np.empty((0, 3)), np.empty((0, 3)))
+        self._wide_top_m = self._wide_bottom_m = 0.0
         self._geom_id = np.empty(config.num_rays, np.int32)
         self._dist = np.empty(config.num_rays)
         self._heights = np.empty(config.num_rays)
@@ -124,14 +127,16 @@ class HeightmapScanner:
         origin[1] = base_pos[1] + sin_yaw * cfg.head_offset_m
         origin[2] = base_pos[2]
         hidden = self._unreachable_geoms(model, data, origin, cos_yaw, sin_yaw)
-        model.geom_group[hidden] = HIDDEN_GEOM_GROUP
+        if hidden.size:
+            model.geom_group[hidden] = HIDDEN_GEOM_GROUP
         try:
             mujoco.mj_multiRay(
                 model, data, origin, self._dirs_world.reshape(-1), self._geomgroup, 1, -1,
                 self._geom_id, self._dist, None, cfg.num_rays, self._cutoff_m,
             )
         finally:
-            model.geom_group[hidden] = TERRAIN_GEOM_GROUP
+            if hidden.size:
+                model.geom_group[hidden] = TERRAIN_GEOM_GROUP
         heights = self._heights
         np.multiply(self._dist, self._down, out=heights)
         heights[self._geom_id < 0] = cfg.max_range_m
@@ -140,47 +145,59 @@ class HeightmapScanner:
 
     def _unreachable_geoms(self, model: mujoco.MjModel, data: mujoco.MjData,
                            origin: np.ndarray, cos_yaw: float, sin_yaw: float) -> np.ndarray:
-        """Terrain geoms (planes excepted) whose world bounding box no ray can enter.
+        """Wide terrain geoms whose world bounding box no ray can enter.
 
         A ray descends from the head, so it meets geoms spanning z in [z_lo, z_hi] only at
         depths d in [max(0, head_z - max z_hi), head_z - min z_lo] below the head, where its
         xy is origin_xy + slope * d. The slopes (xy travel per metre of descent) fill the
         rectangle spanned by the corner rays, so the fan's xy range over those depths is four
-        numbers; a box outside it in x or y cannot be hit. Culling costs ~10 us, so it runs
-        only with at least `CULL_MIN_GEOMS` candidates (stairs: 27 boxes, ~2x faster scans).
+        numbers; a box outside it in x or y cannot be hit. Only geoms wider than
+        `CULL_MIN_WIDTH_M` are candidates: `mj_multiRay` already skips small geoms cheaply by
+        their angular bounds, but tests wide ones (20 m stair steps) against every ray.
         """
         if self._cull_model is not model:  # geom types and groups are fixed per model
             terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
             self._cullable = terrain[model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE]
             self._cull_model, self._boxes_key = model, None
-        ids = self._cullable
+        if self._cullable.size < CULL_MIN_GEOMS:
+            return self._cullable[:0]
+        ids, low, high = self._wide_boxes(model, data, self._cullable)
         if ids.size < CULL_MIN_GEOMS:
             return ids[:0]
-        low, high = self._world_boxes(model, data, ids)
-        depth_near = max(origin[2] - float(high[:, 2].max()), 0.0)
-        depth_far = origin[2] - float(low[:, 2].min())
+        depth_near = max(origin[2] - self._wide_top_m, 0.0)
+        depth_far = origin[2] - self._wide_bottom_m
         if depth_far < 0.0:  # every candidate lies above the head
             return ids
-        rotated = self._slope_corners @ np.array([[cos_yaw, sin_yaw], [-sin_yaw, cos_yaw]])
-        slope_min, slope_max = rotated.min(axis=0), rotated.max(axis=0)
-        reach_low = origin[:2] + np.minimum(slope_min * depth_near, slope_min * depth_far)
-        reach_high = origin[:2] + np.maximum(slope_max * depth_near, slope_max * depth_far)
-        unreachable = ((high[:, 0] < reach_low[0]) | (low[:, 0] > reach_high[0])
-                       | (high[:, 1] < reach_low[1]) | (low[:, 1] > reach_high[1]))
+        reach = []
+        for axis_slopes in (self._slope_corners[:, 0] * cos_yaw - self._slope_corners[:, 1]
+                            * sin_yaw, self._slope_corners[:, 0] * sin_yaw
+                            + self._slope_corners[:, 1] * cos_yaw):
+            slope_min, slope_max = float(axis_slopes.min()), float(axis_slopes.max())
+            reach.append((min(slope_min * depth_near, slope_min * depth_far),
+                          max(slope_max * depth_near, slope_max * depth_far)))
+        (x_lo, x_hi), (y_lo, y_hi) = reach
+        unreachable = ((high[:, 0] < origin[0] + x_lo) | (low[:, 0] > origin[0] + x_hi)
+                       | (high[:, 1] < origin[1] + y_lo) | (low[:, 1] > origin[1] + y_hi))
         return ids[unreachable]
 
-    def _world_boxes(self, model: mujoco.MjModel, data: mujoco.MjData, ids: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
-        """World axis-aligned boxes (low, high), each (n, 3), of geoms `ids`, with a margin;
-        recomputed only when their poses or local boxes changed (terrain is mostly static)."""
+    def _wide_boxes(self, model: mujoco.MjModel, data: mujoco.MjData, ids: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(ids, low, high): the geoms of `ids` wider than `CULL_MIN_WIDTH_M` in x or y, with
+        their world axis-aligned boxes (n, 3) plus a margin; recomputed only when the poses or
+        local boxes of `ids` changed (terrain moves only when an episode re-draws it)."""
         pos, mat, aabb = data.geom_xpos[ids], data.geom_xmat[ids], model.geom_aabb[ids]
         key = (pos.tobytes(), mat.tobytes(), aabb.tobytes())
         if key != self._boxes_key:
             rot = mat.reshape(-1, 3, 3)
             centre = pos + np.einsum("gij,gj->gi", rot, aabb[:, :3])
             half = np.einsum("gij,gj->gi", np.abs(rot), aabb[:, 3:]) + CULL_MARGIN_M
-            self._boxes, self._boxes_key = (centre - half, centre + half), key
-        return self._boxes
+            wide = 2.0 * half[:, :2].max(axis=1) > CULL_MIN_WIDTH_M
+            low, high = centre[wide] - half[wide], centre[wide] + half[wide]
+            self._wide = (ids[wide], low, high)
+            self._wide_top_m = float(high[:, 2].max()) if wide.any() else 0.0
+            self._wide_bottom_m = float(low[:, 2].min()) if wide.any() else 0.0
+            self._boxes_key = key
+        return self._wide
 
     @property
     def last_geom_ids(self) -> np.ndarray:
