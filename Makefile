@@ -37,23 +37,49 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum (resumable: run it again after a kill), evaluation and shipping. One stage: the
-# paper's curriculum and PPO (`fast` preset), rsl-rl's Beta action distribution scaled to the
-# +-0.5 rad clip, 48-step rollouts, and the velocity reward with a wider under-speed kernel and
-# an overshoot penalty (README, "Deviations").
+# curriculum in three stages (each resumable: run `make train` again after a kill; each stage
+# continues the last checkpoint of the one before, optimiser and curriculum level included),
+# evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
+# scaled to the +-0.5 rad clip, 48-step rollouts, commands 1.5-3.0 Hz / 0.4-1.0 m/s and an
+# overshoot penalty in the velocity reward (README, "Deviations").
+# Stage 1: the paper's curriculum (platforms and stairs of 2/5/7 cm), a wide under-speed
+#   kernel (c_alpha 2).
+# Stage 2: all four terrains up to 9 cm, a 3 kg cube thrown at the robot at 4, 10, 16, 22 s.
+# Stage 3: as stage 2 with the paper's under-speed kernel (c_alpha 16).
 TRAIN_DIR ?= runs/trot
-TRAIN_ITERATIONS ?= 851
-TRAIN_TASK_KWARGS = {"frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0], \
-	"reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}}
+STAGE1_ITERATIONS ?= 851
+STAGE2_ITERATIONS ?= 1576
+STAGE3_ITERATIONS ?= 2776
+TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
+COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
+TERRAIN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}, \
+	"curriculum": {"terrains": ["platforms", "stairs", "hurdles", "heightfield"], \
+	"levels_m": [0.02, 0.05, 0.07, 0.09]}
+STAGE1_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}}
+STAGE2_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}, \
+	$(TERRAIN_KWARGS)}
+STAGE3_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0}, \
+	$(TERRAIN_KWARGS)}
+# $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS): train one stage,
+# seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
+define stage
+	mkdir -p $(1)
+	test -n "$$(ls $(1)/model_*.pt 2>/dev/null)" || \
+		cp $(4)/model_$(shell echo $$(($(5) - 1))).pt $(4)/summary.json $(1)/
+	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(2) --log-dir $(1) \
+		--task-kwargs '$(3)' --resume
+endef
 train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz
-	$(BIN)/python -m agents.train --task curriculum_trot --preset fast \
-		--iterations $(TRAIN_ITERATIONS) --log-dir $(TRAIN_DIR) --steps-per-env 48 \
-		--distribution beta --task-kwargs '$(TRAIN_TASK_KWARGS)' \
-		$(if $(wildcard $(TRAIN_DIR)/model_*.pt),--resume,)
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR) --out $(TRAIN_DIR)/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR) --out agents/pretrained/trot \
-		--metrics $(TRAIN_DIR)/eval/metrics.json
+	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
+		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
+		$(if $(wildcard $(TRAIN_DIR)_stage1/model_*.pt),--resume,)
+	$(call stage,$(TRAIN_DIR)_stage2,$(STAGE2_ITERATIONS),$(STAGE2_KWARGS),$(TRAIN_DIR)_stage1,$(STAGE1_ITERATIONS))
+	$(call stage,$(TRAIN_DIR)_stage3,$(STAGE3_ITERATIONS),$(STAGE3_KWARGS),$(TRAIN_DIR)_stage2,$(STAGE2_ITERATIONS))
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage3 \
+		--out $(TRAIN_DIR)_stage3/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage3 --out agents/pretrained/trot \
+		--metrics $(TRAIN_DIR)_stage3/eval/metrics.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
