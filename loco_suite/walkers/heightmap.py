@@ -1,9 +1,10 @@
 """The paper's 12 x 16 ray heightmap, cast once per control step with one `mj_multiRay` call.
 
-`mj_multiRay` tests every ray against every geom in the group mask, so on stairs (27 boxes)
-the scan costs ~3x what it does on flat ground. Before each call the scanner hides, for the
-call's duration, the terrain geoms no ray of the fan can reach (world bounding boxes against
-the fan's extent over each geom's height range); readings are identical, the cost is not.
+`mj_multiRay` tests each ray against every geom whose angular bounds (seen from the head)
+contain it; a wide geom, such as a 20 m stair step, contains every ray, so on stairs (27 boxes)
+the scan cost ~4x what it does on flat ground. Before each call the scanner hides, for the
+call's duration, the wide static terrain geoms no ray of the fan can reach (their world
+bounding boxes against the fan's extent over their height range): readings are identical.
 """
 
 from __future__ import annotations
@@ -68,8 +69,8 @@ def grid_points_local(config: RayGridConfig) -> np.ndarray:
 class HeightmapScanner:
     """Casts the ray grid for one MuJoCo model; sees only terrain geoms (group 0).
 
-    Per scan: a 2x2 rotation of the ray directions into the yaw frame, the culling of terrain
-    geoms out of the fan's reach, one `mj_multiRay` call, and the vertical distances; hit
+    Per scan: a 2x2 rotation of the ray directions into the yaw frame, the culling of wide
+    terrain geoms out of the fan's reach, one `mj_multiRay` call, and the vertical distances; hit
     points are computed only when asked for.
     """
 
@@ -145,7 +146,7 @@ class HeightmapScanner:
 
     def _unreachable_geoms(self, model: mujoco.MjModel, data: mujoco.MjData,
                            origin: np.ndarray, cos_yaw: float, sin_yaw: float) -> np.ndarray:
-        """Wide terrain geoms whose world bounding box no ray can enter.
+        """Wide static terrain geoms whose world bounding box no ray can enter.
 
         A ray descends from the head, so it meets geoms spanning z in [z_lo, z_hi] only at
         depths d in [max(0, head_z - max z_hi), head_z - min z_lo] below the head, where its
@@ -153,11 +154,14 @@ class HeightmapScanner:
         rectangle spanned by the corner rays, so the fan's xy range over those depths is four
         numbers; a box outside it in x or y cannot be hit. Only geoms wider than
         `CULL_MIN_WIDTH_M` are candidates: `mj_multiRay` already skips small geoms cheaply by
-        their angular bounds, but tests wide ones (20 m stair steps) against every ray.
+        their angular bounds, but tests wide ones (20 m stair steps) against every ray. Moving
+        geoms (a thrown cube) are never hidden, so the cached boxes stay valid all episode.
         """
-        if self._cull_model is not model:  # geom types and groups are fixed per model
+        if self._cull_model is not model:  # geom types, groups and bodies are fixed per model
             terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
-            self._cullable = terrain[model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE]
+            static = model.body_weldid[model.geom_bodyid[terrain]] == 0  # welded to the world
+            not_plane = model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE
+            self._cullable = terrain[static & not_plane]
             self._cull_model, self._boxes_key = model, None
         if self._cullable.size < CULL_MIN_GEOMS:
             return self._cullable[:0]
@@ -184,7 +188,7 @@ class HeightmapScanner:
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(ids, low, high): the geoms of `ids` wider than `CULL_MIN_WIDTH_M` in x or y, with
         their world axis-aligned boxes (n, 3) plus a margin; recomputed only when the poses or
-        local boxes of `ids` changed (terrain moves only when an episode re-draws it)."""
+        local boxes of `ids` changed (static terrain changes only when an episode re-draws it)."""
         pos, mat, aabb = data.geom_xpos[ids], data.geom_xmat[ids], model.geom_aabb[ids]
         key = (pos.tobytes(), mat.tobytes(), aabb.tobytes())
         if key != self._boxes_key:
