@@ -90,13 +90,12 @@ class HeightmapScanner:
         self._rotation_t = np.empty((2, 2))
         self._geomgroup = np.zeros(mujoco.mjNGROUP, np.uint8)
         self._geomgroup[TERRAIN_GEOM_GROUP] = 1
-        # xy travel per metre of descent (yaw frame) of the four corner rays: the slopes of
-        # all rays fill the rectangle they span (a ray to grid point p has slope (p - head) /
-        # aim_depth), which bounds the fan's extent.
+        # xy travel per metre of descent (yaw frame): a ray to grid point p has slope
+        # (p - head) / aim_depth, so the slopes of all rays fill the rectangle
+        # [x_lo, x_hi] x [y_lo, y_hi], which bounds the fan's extent.
         slopes = self._dirs_local_xy / self._down[:, None]
-        lo, hi = slopes.min(axis=0), slopes.max(axis=0)
-        self._slope_corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]],
-                                        [hi[0], hi[1]]])
+        (x_lo, y_lo), (x_hi, y_hi) = slopes.min(axis=0), slopes.max(axis=0)
+        self._slope_box = (float(x_lo), float(x_hi), float(y_lo), float(y_hi))
         self._cull_model: mujoco.MjModel | None = None
         self._cullable = np.empty(0, np.intp)
         self._boxes_key: tuple[bytes, ...] | None = None
@@ -172,13 +171,14 @@ class HeightmapScanner:
         depth_far = origin[2] - self._wide_bottom_m
         if depth_far < 0.0:  # every candidate lies above the head
             return ids
-        reach = []
-        for axis_slopes in (self._slope_corners[:, 0] * cos_yaw - self._slope_corners[:, 1]
-                            * sin_yaw, self._slope_corners[:, 0] * sin_yaw
-                            + self._slope_corners[:, 1] * cos_yaw):
-            slope_min, slope_max = float(axis_slopes.min()), float(axis_slopes.max())
-            reach.append((min(slope_min * depth_near, slope_min * depth_far),
-                          max(slope_max * depth_near, slope_max * depth_far)))
+        sx_lo, sx_hi, sy_lo, sy_hi = self._slope_box
+        reach = []  # world (x, y) ranges of the fan over the depths, relative to the origin
+        for slope_lo, slope_hi in (_sum_ranges(_scaled(sx_lo, sx_hi, cos_yaw),
+                                               _scaled(sy_lo, sy_hi, -sin_yaw)),
+                                   _sum_ranges(_scaled(sx_lo, sx_hi, sin_yaw),
+                                               _scaled(sy_lo, sy_hi, cos_yaw))):
+            reach.append((min(slope_lo * depth_near, slope_lo * depth_far),
+                          max(slope_hi * depth_near, slope_hi * depth_far)))
         (x_lo, x_hi), (y_lo, y_hi) = reach
         unreachable = ((high[:, 0] < origin[0] + x_lo) | (low[:, 0] > origin[0] + x_hi)
                        | (high[:, 1] < origin[1] + y_lo) | (low[:, 1] > origin[1] + y_hi))
@@ -213,3 +213,13 @@ class HeightmapScanner:
         missed = self._geom_id < 0
         dist = np.where(missed, self.config.max_range_m / self._down, self._dist)
         return self._origin + dist[:, None] * self._dirs_world
+
+
+def _scaled(lo: float, hi: float, k: float) -> tuple[float, float]:
+    """The interval k * [lo, hi]."""
+    return (lo * k, hi * k) if k >= 0.0 else (hi * k, lo * k)
+
+
+def _sum_ranges(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    """The interval a + b (Minkowski sum)."""
+    return a[0] + b[0], a[1] + b[1]
