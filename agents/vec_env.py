@@ -106,21 +106,21 @@ class RslRlVecEnv(VecEnv):
         return self._observations.clone(), rewards_t, done.long(), extras
 
     def _update_curriculum(self, done_any: bool) -> None:
-        """Feeds finished episodes to the shared curriculum; pushes a new level to all."""
+        """Feeds finished episodes to the shared curriculum; pushes new levels to all."""
         if not done_any:
             return
-        level = self._curriculum.level
+        levels = self._curriculum.state_dict().get("levels", self._curriculum.level)
         for reports in self.env.call_task("pop_episode_reports"):
-            for crossed, at_level in reports or ():
-                self._curriculum.report_episode(crossed, at_level)
-        if self._curriculum.level != level:
+            for report in reports or ():
+                self._curriculum.report_episode(*report)
+        if self._curriculum.state_dict().get("levels", self._curriculum.level) != levels:
             self.env.call_task("set_curriculum_state", self._curriculum.state_dict())
 
-    def curriculum_state(self) -> dict[str, int] | None:
+    def curriculum_state(self) -> dict | None:
         """The shared curriculum's state (for checkpoints), or None without a curriculum."""
         return None if self._curriculum is None else self._curriculum.state_dict()
 
-    def set_curriculum_state(self, state: dict[str, int]) -> None:
+    def set_curriculum_state(self, state: dict) -> None:
         """Restores the shared curriculum (from a checkpoint) in this process and every sub-env."""
         if self._curriculum is None:
             raise ValueError("this task has no curriculum to restore")

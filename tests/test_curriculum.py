@@ -100,3 +100,79 @@ def test_bad_config_raises(kwargs, match):
 def test_level_of_unknown_height_raises():
     with pytest.raises(ValueError, match="not a level height"):
         Curriculum().level_of(0.03)
+
+
+FOUR = ("platforms", "stairs", "hurdles", "heightfield")
+
+
+def test_terrain_weights_set_terrain_frequencies():
+    curriculum = Curriculum(CurriculumConfig(terrains=FOUR, terrain_weights=(1.0, 2.0, 1.0, 1.0)))
+    rng = np.random.default_rng(4)
+    terrains = [curriculum.sample(rng)[0] for _ in range(N_SAMPLES)]
+    freq = [terrains.count(name) / N_SAMPLES for name in FOUR]
+    np.testing.assert_allclose(freq, [0.2, 0.4, 0.2, 0.2], atol=0.015)
+
+
+def test_per_terrain_levels_rise_independently():
+    curriculum = Curriculum(CurriculumConfig(terrains=FOUR, per_terrain=True,
+                                             levels_m=(0.02, 0.05, 0.07, 0.09)))
+    assert curriculum.report_episode(True, at_level=1, terrain="stairs")
+    assert curriculum.report_episode(True, at_level=2, terrain="stairs")
+    assert not curriculum.report_episode(True, at_level=2, terrain="hurdles")  # hurdles at 1
+    assert [curriculum.terrain_level(t) for t in FOUR] == [1, 3, 1, 1]
+    assert curriculum.level == 3
+    rng = np.random.default_rng(5)
+    heights = {t: set() for t in FOUR}
+    for _ in range(4000):
+        terrain, height = curriculum.sample(rng)
+        heights[terrain].add(height)
+    assert heights["stairs"] == {0.02, 0.05, 0.07}
+    assert heights["platforms"] == heights["hurdles"] == heights["heightfield"] == {0.02}
+    log = curriculum.log_dict()
+    assert log["curriculum/level_stairs"] == 3.0 and log["curriculum/level_platforms"] == 1.0
+    with pytest.raises(ValueError, match="terrain must be one of"):
+        curriculum.report_episode(True, at_level=1)
+    with pytest.raises(ValueError, match="need a terrain"):
+        curriculum.sample_level(rng)
+
+
+def test_demotion_after_a_window_of_failed_attempts():
+    config = CurriculumConfig(terrains=FOUR, per_terrain=True, demote_window=3, demote_below=0.5)
+    curriculum = Curriculum(config)
+    curriculum.load_state_dict({"level": 3, "episodes": 0, "crossings": 0})  # a shared state
+    assert [curriculum.terrain_level(t) for t in FOUR] == [3, 3, 3, 3]
+    curriculum.report_episode(False, at_level=3, terrain="hurdles")
+    curriculum.report_episode(False, at_level=2, terrain="hurdles")  # lower level: not counted
+    curriculum.report_episode(False, at_level=3, terrain="hurdles", attempted=False)  # on top
+    curriculum.report_episode(True, at_level=3, terrain="hurdles")  # top: counts as a crossing
+    assert curriculum.terrain_level("hurdles") == 3
+    curriculum.report_episode(False, at_level=3, terrain="hurdles")  # 1 of 3 crossed < 0.5
+    assert curriculum.terrain_level("hurdles") == 2
+    for _ in range(3):
+        curriculum.report_episode(True, at_level=3, terrain="stairs")  # 3 of 3: stays
+    assert [curriculum.terrain_level(t) for t in FOUR] == [3, 3, 2, 3]
+    restored = Curriculum(config)
+    restored.load_state_dict(curriculum.state_dict())
+    assert restored.state_dict() == curriculum.state_dict()
+    assert restored.state_dict()["levels"]["hurdles"] == 2
+    with pytest.raises(ValueError, match="do not match"):
+        Curriculum(CurriculumConfig(per_terrain=True)).load_state_dict(curriculum.state_dict())
+
+
+def test_demotion_stops_at_level_one():
+    curriculum = Curriculum(CurriculumConfig(demote_window=2))
+    for _ in range(4):
+        curriculum.report_episode(False, at_level=1)
+    assert curriculum.level == 1
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"terrains": ("stairs", "stairs")}, "must not repeat"),
+    ({"terrain_weights": (1.0,)}, "one finite weight > 0 per terrain"),
+    ({"terrain_weights": (1.0, 0.0)}, "one finite weight > 0 per terrain"),
+    ({"demote_window": -1}, "demote_window must be >= 0"),
+    ({"demote_below": 2.0}, r"demote_below must be in \[0, 1\]"),
+])
+def test_bad_extension_config_raises(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        CurriculumConfig(**kwargs)

@@ -66,12 +66,13 @@ def test_curriculum_levels_up_after_a_crossing_and_shares_state():
     end_of_obstacle = task.arena.obstacle_intervals_x()[0][1]
     teleport(env, end_of_obstacle + 0.5)
     env.step(np.zeros(12))
+    terrain = task.arena.current_terrain
     env.reset()  # reports the finished episode
-    assert task.pop_episode_reports() == [(True, 1)]
+    assert task.pop_episode_reports() == [(True, 1, terrain, True)]
     assert task.curriculum.level == 2
     task.set_curriculum_state({"level": 3, "episodes": 10, "crossings": 2})
     levels = set()
-    for _ in range(30):
+    for _ in range(60):  # P(a level never drawn) < 1e-3
         env.reset()
         levels.add(task.episode_level)
         assert task.arena.current_height_m in (0.02, 0.05, 0.07)

@@ -187,3 +187,26 @@ def test_sigkill_mid_run_resumes_from_newest_complete_checkpoint(tmp_path):
     summary = run_cli("--iterations", str(iteration + 2), "--log-dir", log_dir, "--resume")
     assert summary["resumed_from"] == killed_at
     assert summary["iterations"] == iteration + 2
+
+
+def test_vec_env_shares_per_terrain_levels_with_every_sub_env():
+    from agents.vec_env import RslRlVecEnv
+    from loco_suite.wrappers.batched import BatchedEnv, TaskFactory
+
+    curriculum = {"terrains": ["platforms", "stairs"], "per_terrain": True,
+                  "demote_window": 2}
+    batched = BatchedEnv(TaskFactory("a1", "curriculum_trot", {"curriculum": curriculum}),
+                         num_envs=2, num_workers=0)
+    try:
+        vec = RslRlVecEnv(batched)
+        sub_envs = batched._res.group._envs
+        sub_envs[0].task._reports.append((True, 1, "stairs", True))
+        vec._update_curriculum(done_any=True)
+        assert vec.curriculum_state()["levels"] == {"platforms": 1, "stairs": 2}
+        assert [env.task.curriculum.terrain_level("stairs") for env in sub_envs] == [2, 2]
+        for _ in range(2):  # two failed attempts at level 2: back to 1 everywhere
+            sub_envs[1].task._reports.append((False, 2, "stairs", True))
+        vec._update_curriculum(done_any=True)
+        assert [env.task.curriculum.terrain_level("stairs") for env in sub_envs] == [1, 1]
+    finally:
+        batched.close()

@@ -27,12 +27,26 @@ Rng = np.random.Generator | np.random.RandomState
 @dataclass(frozen=True)
 class CurriculumConfig:
     """levels_m: obstacle height (m) of each level, easiest first; terrains: arena names
-    drawn uniformly at each reset; start_on_platform_prob: share of resets that start on top
-    of the obstacle (such episodes cannot level up: they did not climb it)."""
+    drawn at each reset; start_on_platform_prob: share of platform resets that start on top
+    of the obstacle (such episodes cannot level up: they did not climb it).
+
+    Beyond the paper (defaults keep its single shared level and uniform terrains):
+    terrain_weights: relative sampling weight of each terrain (None: uniform).
+    per_terrain: give every terrain its own level, raised only by its own crossings, so one
+    terrain's progress does not push the others to heights they cannot climb yet.
+    demote_window, demote_below: after demote_window attempts at a level (0: never), drop one
+    level if fewer than demote_below of them crossed; the count restarts at each level change.
+    Below the top level a crossing promotes at once, so there this means demote_window
+    failures in a row; at the top it is a crossing rate.
+    """
 
     levels_m: tuple[float, ...] = (0.02, 0.05, 0.07)
     terrains: tuple[str, ...] = ("platforms", "stairs")
     start_on_platform_prob: float = 0.4
+    terrain_weights: tuple[float, ...] | None = None
+    per_terrain: bool = False
+    demote_window: int = 0
+    demote_below: float = 0.25
 
     def __post_init__(self) -> None:
         levels = np.asarray(self.levels_m, dtype=float)
@@ -41,9 +55,28 @@ class CurriculumConfig:
                              f"increasing order (got {self.levels_m!r})")
         if not self.terrains:
             raise ValueError("terrains must name at least one terrain")
+        if len(set(self.terrains)) != len(self.terrains):
+            raise ValueError(f"terrains must not repeat a name (got {self.terrains!r}); "
+                             "use terrain_weights to sample one more often")
         if not 0.0 <= self.start_on_platform_prob <= 1.0:
             raise ValueError("start_on_platform_prob must be in [0, 1] "
                              f"(got {self.start_on_platform_prob})")
+        if self.terrain_weights is not None:
+            weights = np.asarray(self.terrain_weights, dtype=float)
+            if (weights.shape != (len(self.terrains),) or not np.all(np.isfinite(weights))
+                    or np.any(weights <= 0)):
+                raise ValueError(f"terrain_weights must hold one finite weight > 0 per terrain "
+                                 f"{self.terrains} (got {self.terrain_weights!r})")
+        if self.demote_window < 0:
+            raise ValueError(f"demote_window must be >= 0 (got {self.demote_window})")
+        if not 0.0 <= self.demote_below <= 1.0:
+            raise ValueError(f"demote_below must be in [0, 1] (got {self.demote_below})")
+
+    def terrain_probabilities(self) -> np.ndarray:
+        """Sampling probability of each terrain, in the order of ``terrains``."""
+        weights = np.ones(len(self.terrains)) if self.terrain_weights is None else \
+            np.asarray(self.terrain_weights, dtype=float)
+        return weights / weights.sum()
 
 
 def level_weights(level: int) -> np.ndarray:
@@ -68,12 +101,24 @@ def crossed_obstacle(x_trajectory_m: np.ndarray, obstacle_interval: tuple[float,
     return bool(x[0] < start and x[-1] > end)
 
 
+SHARED = "all"
+"""Key of the one level every terrain shares (the paper's curriculum)."""
+
+
 class Curriculum:
-    """Level state and terrain sampling of the fixed-order curriculum."""
+    """Level state and terrain sampling of the fixed-order curriculum.
+
+    The state is one level per group: a single shared group (the paper), or one group per
+    terrain with ``per_terrain``. Each group also counts the attempts and crossings at its
+    current level, for demotion.
+    """
 
     def __init__(self, config: CurriculumConfig = CurriculumConfig()) -> None:
         self._config = config
-        self._level = FIRST_LEVEL
+        self._groups = config.terrains if config.per_terrain else (SHARED,)
+        self._levels = dict.fromkeys(self._groups, FIRST_LEVEL)
+        self._attempts = dict.fromkeys(self._groups, 0)
+        self._attempt_crossings = dict.fromkeys(self._groups, 0)
         self._episodes = 0
         self._crossings = 0
 
@@ -83,8 +128,12 @@ class Curriculum:
 
     @property
     def level(self) -> int:
-        """Current (highest unlocked) level, from 1 to max_level."""
-        return self._level
+        """Highest unlocked level (of any terrain with ``per_terrain``), from 1 to max_level."""
+        return max(self._levels.values())
+
+    def terrain_level(self, terrain: str) -> int:
+        """Highest unlocked level of one terrain."""
+        return self._levels[self._group(terrain)]
 
     @property
     def max_level(self) -> int:
@@ -95,9 +144,14 @@ class Curriculum:
         self._check_level(level)
         return self._config.levels_m[level - FIRST_LEVEL]
 
-    def sample_level(self, rng: Rng) -> int:
-        """A level k <= current level, with probability proportional to (k + 1)^2."""
-        weights = level_weights(self._level)
+    def sample_level(self, rng: Rng, terrain: str | None = None) -> int:
+        """A level k <= the current level (of ``terrain`` with ``per_terrain``), with
+        probability proportional to (k + 1)^2."""
+        if terrain is None and self._config.per_terrain:
+            raise ValueError(f"per_terrain curricula need a terrain, one of "
+                             f"{self._config.terrains}")
+        weights = level_weights(self._levels[SHARED] if terrain is None
+                                else self.terrain_level(terrain))
         return FIRST_LEVEL + int(rng.choice(len(weights), p=weights))
 
     def sample(self, rng: Rng) -> tuple[str, float]:
@@ -106,8 +160,9 @@ class Curriculum:
         Pass the height to the arena's ``set_difficulty``; ``level_of(height)`` gives the
         level to report with the episode's outcome.
         """
-        terrain = self._config.terrains[int(rng.choice(len(self._config.terrains)))]
-        return terrain, self.height_m(self.sample_level(rng))
+        terrains = self._config.terrains
+        terrain = terrains[int(rng.choice(len(terrains), p=self._config.terrain_probabilities()))]
+        return terrain, self.height_m(self.sample_level(rng, terrain))
 
     def level_of(self, height_m: float) -> int:
         """The level whose obstacle height is height_m (as returned by sample)."""
@@ -120,42 +175,90 @@ class Curriculum:
         """Whether the next episode starts on top of the obstacle."""
         return bool(rng.uniform() < self._config.start_on_platform_prob)
 
-    def report_episode(self, crossed_up_and_down: bool, at_level: int) -> bool:
-        """Record a finished episode; return whether the level went up.
+    def report_episode(self, crossed_up_and_down: bool, at_level: int,
+                       terrain: str | None = None, attempted: bool = True) -> bool:
+        """Record a finished episode; return whether its terrain's level went up.
 
         The level rises by one (up to max_level) when the episode ran at the current level and
-        the robot crossed the obstacle up and down (pass False for episodes that started on
-        top). Results at lower levels, or at a level already left behind by another
-        sub-environment, only count as episodes.
+        the robot crossed the obstacle up and down. Results at lower levels, or at a level
+        already left behind by another sub-environment, only count as episodes; so do those
+        that could not climb (``attempted`` False: started on top). With ``demote_window``,
+        the attempts at the current level can also lower it (see `CurriculumConfig`).
+        ``terrain`` is required with ``per_terrain``.
         """
         self._check_level(at_level)
+        group = self._group(terrain)
         self._episodes += 1
-        if not crossed_up_and_down or at_level != self._level:
+        if not attempted or at_level != self._levels[group]:
             return False
-        self._crossings += 1
-        if self._level == self.max_level:
-            return False
-        self._level += 1
-        return True
+        if crossed_up_and_down:
+            self._crossings += 1
+            if self._levels[group] < self.max_level:
+                self._set_level(group, self._levels[group] + 1)
+                return True
+        self._count_attempt(group, crossed_up_and_down)
+        return False
 
-    def state_dict(self) -> dict[str, int]:
+    def state_dict(self) -> dict:
         """Everything needed to resume (for checkpoints)."""
-        return {"level": self._level, "episodes": self._episodes, "crossings": self._crossings}
+        state = {"level": self.level, "episodes": self._episodes, "crossings": self._crossings}
+        if self._config.per_terrain or self._config.demote_window:
+            state.update(levels=dict(self._levels), attempts=dict(self._attempts),
+                         attempt_crossings=dict(self._attempt_crossings))
+        return state
 
-    def load_state_dict(self, state: dict[str, int]) -> None:
-        self._check_level(int(state["level"]))
-        self._level = int(state["level"])
+    def load_state_dict(self, state: dict) -> None:
+        """Restores a state; one with a single "level" (a shared curriculum's) sets every
+        terrain to that level."""
+        levels = state.get("levels") or dict.fromkeys(self._groups, int(state["level"]))
+        if set(levels) != set(self._groups):
+            raise ValueError(f"the state's curriculum levels {sorted(levels)} do not match this "
+                             f"curriculum's {sorted(self._groups)}")
+        for level in levels.values():
+            self._check_level(int(level))
+        self._levels = {g: int(levels[g]) for g in self._groups}
+        self._attempts = {g: int(state.get("attempts", {}).get(g, 0)) for g in self._groups}
+        self._attempt_crossings = {g: int(state.get("attempt_crossings", {}).get(g, 0))
+                                   for g in self._groups}
         self._episodes = int(state["episodes"])
         self._crossings = int(state["crossings"])
 
     def log_dict(self) -> dict[str, float]:
         """Scalars for a training log."""
-        return {
-            "curriculum/level": float(self._level),
-            "curriculum/max_height_m": self.height_m(self._level),
+        log = {
+            "curriculum/level": float(self.level),
+            "curriculum/max_height_m": self.height_m(self.level),
             "curriculum/episodes": float(self._episodes),
             "curriculum/crossings": float(self._crossings),
         }
+        if self._config.per_terrain:
+            log.update({f"curriculum/level_{g}": float(k) for g, k in self._levels.items()})
+        return log
+
+    def _group(self, terrain: str | None) -> str:
+        if not self._config.per_terrain:
+            return SHARED
+        if terrain not in self._levels:
+            raise ValueError(f"terrain must be one of {self._config.terrains} (got {terrain!r})")
+        return terrain
+
+    def _set_level(self, group: str, level: int) -> None:
+        self._levels[group] = level
+        self._attempts[group] = self._attempt_crossings[group] = 0
+
+    def _count_attempt(self, group: str, crossed: bool) -> None:
+        """Counts an attempt at the current level; demotes after a window of few crossings."""
+        window = self._config.demote_window
+        if not window:
+            return
+        self._attempts[group] += 1
+        self._attempt_crossings[group] += int(crossed)
+        if self._attempts[group] < window:
+            return
+        rate = self._attempt_crossings[group] / self._attempts[group]
+        level = self._levels[group]
+        self._set_level(group, level - 1 if rate < self._config.demote_below and
+                        level > FIRST_LEVEL else level)
 
     def _check_level(self, level: int) -> None:
         if not FIRST_LEVEL <= level <= self.max_level:

@@ -21,8 +21,9 @@ from loco_suite.arenas.mixed import MixedTerrain
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
 from loco_suite.walkers.a1 import A1
 
-EpisodeReport = tuple[bool, int]
-"""(crossed the obstacle up and down, level the episode ran at)."""
+EpisodeReport = tuple[bool, int, str, bool]
+"""(crossed the obstacle up and down, level the episode ran at, terrain, whether it started
+before the obstacle and so could climb it): `Curriculum.report_episode`'s arguments."""
 
 
 class CurriculumLocomotion(Locomotion):
@@ -37,6 +38,7 @@ class CurriculumLocomotion(Locomotion):
         super().__init__(walker, arena, config)
         self.curriculum = curriculum
         self._level: int | None = None
+        self._terrain = ""
         self._start_on_top = False
         self._x_start = self._x_now = 0.0
         self._reports: list[EpisodeReport] = []
@@ -46,6 +48,7 @@ class CurriculumLocomotion(Locomotion):
             self._report(self._finished_episode_crossed())
         terrain, height = self.curriculum.sample(random_state)
         self._level = self.curriculum.level_of(height)
+        self._terrain = terrain
         self._arena.select(terrain, height)
         self._start_on_top = (terrain == "platforms"
                               and self.curriculum.sample_start_on_obstacle(random_state))
@@ -69,8 +72,9 @@ class CurriculumLocomotion(Locomotion):
         return crossed_obstacle(np.array([self._x_start, self._x_now]), first_obstacle)
 
     def _report(self, crossed: bool) -> None:
-        self.curriculum.report_episode(crossed, self._level)
-        self._reports.append((crossed, self._level))
+        report = (crossed, self._level, self._terrain, not self._start_on_top)
+        self.curriculum.report_episode(*report)
+        self._reports.append(report)
 
     @property
     def episode_level(self) -> int | None:
@@ -86,6 +90,6 @@ class CurriculumLocomotion(Locomotion):
         """The curriculum's config, so a trainer can build the shared curriculum."""
         return self.curriculum.config
 
-    def set_curriculum_state(self, state: dict[str, int]) -> None:
+    def set_curriculum_state(self, state: dict) -> None:
         """Adopt a shared curriculum's state (its level applies from the next reset)."""
         self.curriculum.load_state_dict(state)
