@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from loco_suite.arenas import (
@@ -18,7 +18,7 @@ from loco_suite.arenas import (
     Stairs,
     StairsConfig,
 )
-from loco_suite.arenas.mixed import MixedTerrain
+from loco_suite.arenas.mixed import CONFIG_TYPES, MixedTerrain
 from loco_suite.environment import LocoEnvironment
 from loco_suite.registry import override_config, register
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
@@ -114,14 +114,27 @@ for _terrain in TERRAINS:
     _register_terrain(_terrain)
 
 
+def _terrain_configs(terrains: Sequence[str], given: Mapping[str, Any]) -> dict[str, Any]:
+    """MixedTerrain keyword arguments from {terrain: config or mapping of its fields}."""
+    unknown = set(given) - set(terrains)
+    if unknown:
+        raise ValueError(f"terrain_configs names {sorted(unknown)}, not among the curriculum's "
+                         f"terrains {tuple(terrains)}")
+    return {name: value if isinstance(value, CONFIG_TYPES[name])
+            else override_config(CONFIG_TYPES[name](), value) for name, value in given.items()}
+
+
 @register("a1", "curriculum_trot", "terrain", "locomotion", "trot", "training")
 def curriculum_trot(seed: int | None = None, *,
                     curriculum: CurriculumConfig | Mapping | None = None,
+                    terrain_configs: Mapping[str, Any] | None = None,
                     **overrides: Any) -> LocoEnvironment:
     """The paper's training task: platforms and stairs of 2/5/7 cm by the curriculum.
 
     `curriculum` replaces the CurriculumConfig, or overrides some of its fields as a mapping
     (from JSON: {"terrains": ["platforms", "stairs", "hurdles", "heightfield"]}).
+    `terrain_configs` maps a terrain name to its config or a mapping of fields to override
+    (e.g. {"heightfield": {"elevation_m": 0.12}} for levels above the default 0.1 m).
     """
     if curriculum is None or isinstance(curriculum, Mapping):
         curriculum = override_config(CurriculumConfig(), curriculum or {})
@@ -129,7 +142,8 @@ def curriculum_trot(seed: int | None = None, *,
         raise TypeError(f"curriculum must be a CurriculumConfig or a mapping of its fields, "
                         f"got {curriculum!r}")
     config = override_config(default_locomotion_config("trot"), overrides)
-    arena = MixedTerrain(curriculum.terrains, selection_fn=None)
+    arena = MixedTerrain(curriculum.terrains, selection_fn=None,
+                         **_terrain_configs(curriculum.terrains, terrain_configs or {}))
     task = CurriculumLocomotion(A1(), arena, config, Curriculum(curriculum))
     return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)
 

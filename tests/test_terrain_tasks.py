@@ -107,3 +107,22 @@ def test_curriculum_terrains_can_be_overridden_from_json_like_mappings():
         loco_suite.load("a1", "curriculum_trot", curriculum={"terain": four})
     with pytest.raises(ValueError, match="valid terrains"):
         loco_suite.load("a1", "curriculum_trot", curriculum={"terrains": ("lava",)})
+
+
+def test_curriculum_heights_are_checked_against_every_terrain_when_built():
+    four = ("platforms", "stairs", "hurdles", "heightfield")
+    curriculum = {"terrains": four, "levels_m": (0.02, 0.11)}
+    with pytest.raises(ValueError, match=r"heightfield must be .* elevation_m = 0.1\] m"):
+        loco_suite.load("a1", "curriculum_trot", curriculum=curriculum)
+    env = loco_suite.load("a1", "curriculum_trot", curriculum=curriculum, seed=0,
+                          terrain_configs={"heightfield": {"elevation_m": 0.12}})
+    task = env.task
+    task.set_curriculum_state({"level": 2, "episodes": 0, "crossings": 0})
+    heights = set()
+    for _ in range(40):
+        env.reset()
+        if task.arena.current_terrain == "heightfield":
+            heights.add(task.arena.current_height_m)
+    assert heights == {0.02, 0.11}
+    with pytest.raises(ValueError, match="not among the curriculum's terrains"):
+        loco_suite.load("a1", "curriculum_trot", terrain_configs={"hurdles": {}})

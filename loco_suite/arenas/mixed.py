@@ -204,7 +204,7 @@ class MixedTerrain(LocoArena):
         terrain at this height (None: the config's own heights), instead of asking
         ``selection_fn``. A prepared but not yet written episode is dropped: the hook draws
         again."""
-        self._requested = self._check_selection(terrain, height_m)
+        self._requested = self.check_selection(terrain, height_m)
         self._pending = False
 
     @property
@@ -329,7 +329,8 @@ class MixedTerrain(LocoArena):
             raise ValueError(f"terrain {terrain!r}{known} is not enabled; enabled terrains: "
                              f"{', '.join(self._terrains)}")
 
-    def _check_selection(self, terrain: str, height_m: float | None) -> Selection:
+    def check_selection(self, terrain: str, height_m: float | None) -> Selection:
+        """(terrain, height) as `select` would take it; raises naming the valid choices."""
         self._check_enabled(terrain)
         if height_m is None:
             return terrain, None
@@ -355,7 +356,7 @@ class MixedTerrain(LocoArena):
             except (TypeError, ValueError):
                 raise ValueError("selection_fn must return (terrain, height_m or None) "
                                  f"(got {selection!r})") from None
-            terrain, height_m = self._check_selection(terrain, height_m)
+            terrain, height_m = self.check_selection(terrain, height_m)
         else:
             terrain, height_m = self._terrain, self._height_m
         config = self._configs[terrain]

@@ -35,6 +35,9 @@ class CurriculumLocomotion(Locomotion):
         if unknown:
             raise ValueError(f"curriculum terrains {sorted(unknown)} are not in the arena's "
                              f"{arena.terrains}")
+        for terrain in curriculum.config.terrains:  # fail at build time, not mid-training
+            for height_m in curriculum.config.levels_m:
+                arena.check_selection(terrain, height_m)
         super().__init__(walker, arena, config)
         self.curriculum = curriculum
         self._level: int | None = None
