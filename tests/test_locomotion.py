@@ -227,3 +227,21 @@ def test_physics_step_rate_limit_configures_the_actuators():
         timestep = env.step(np.full(12, 0.5))
     assert not timestep.last()
     assert np.abs(walker.joint_torques(env.physics)).max() <= 33.5
+
+
+def test_initial_yaw_is_drawn_within_the_range_and_scored_by_the_heading_term():
+    env = loco_suite.load("a1", "flat_trot", seed=0, initial_yaw_range_rad=0.5,
+                          reward={"w_heading": 1.0})
+    yaws = []
+    for _ in range(12):
+        env.reset()
+        yaw = env.task.walker.base_roll_pitch_yaw(env.physics)[2]
+        env.step(np.zeros(12))
+        assert env.task.reward_terms["heading"] < 0.0
+        yaws.append(yaw)
+    assert max(np.abs(yaws)) <= 0.5 and np.std(yaws) > 0.1
+    facing = loco_suite.load("a1", "flat_trot", seed=0)
+    facing.reset()
+    assert facing.task.walker.base_roll_pitch_yaw(facing.physics)[2] == 0.0  # the paper's start
+    with pytest.raises(ValueError, match=r"initial_yaw_range_rad must be in \[0, pi\]"):
+        loco_suite.load("a1", "flat_trot", initial_yaw_range_rad=4.0)

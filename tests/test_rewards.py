@@ -11,6 +11,7 @@ from loco_suite.tasks.rewards import (
     RewardConfig,
     contact_reward,
     energy_reward,
+    heading_reward,
     reward_terms,
     stability_reward,
     tilt_components,
@@ -167,3 +168,28 @@ def test_reward_terms_batched():
         np.zeros((n, 12)),
     )
     np.testing.assert_allclose(total(terms), np.full(n, 0.025 * 3.0))
+
+
+def test_heading_reward_is_minus_the_angle_to_the_target():
+    target = [0.015, 0.0]
+    for angle_deg in (0.0, 20.0, -35.0, 90.0, 180.0):
+        a = math.radians(angle_deg)
+        assert heading_reward([math.cos(a), math.sin(a)], target) == pytest.approx(-abs(a))
+    steer = [0.015, 0.0075]  # the target turned back towards y = 0 by atan(0.5)
+    assert heading_reward([1.0, 0.0], steer) == pytest.approx(-math.atan(0.5))
+    assert heading_reward([1.0, 0.0], [0.0, 0.0]) == 0.0
+    batch = heading_reward(np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([[1.0, 0.0]] * 2))
+    np.testing.assert_allclose(batch, [0.0, -math.pi / 2])
+
+
+def test_heading_term_only_when_weighted():
+    tau, qdot = np.zeros(12), np.zeros(12)
+    args = (TARGET, TARGET, [0.0, 0.0], np.ones(4), np.ones(4), tau, qdot)
+    assert "heading" not in reward_terms(*args)
+    cfg = RewardConfig(w_heading=0.5)
+    terms = reward_terms(*args, config=cfg, heading_xy=[0.0, 1.0])
+    assert terms["heading"] == pytest.approx(-0.5 * math.pi / 2 * cfg.control_dt_s)
+    with pytest.raises(ValueError, match="needs heading_xy"):
+        reward_terms(*args, config=cfg)
+    with pytest.raises(ValueError, match="w_heading must be finite and >= 0"):
+        RewardConfig(w_heading=-1.0)

@@ -92,13 +92,18 @@ class LocoTask(composer.Task):
         """Where an episode starts (world x, y); terrain tasks override this."""
         return np.zeros(2)
 
+    def initial_yaw_rad(self, random_state: np.random.RandomState) -> float:
+        """The trunk's yaw at the start of an episode (rad); 0 faces world +x."""
+        return 0.0
+
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
         self._arena.prepare_episode(random_state)
         xy = self.initial_base_xy(random_state)
         ground_z = float(self._arena.terrain_height(xy[0], xy[1]))
+        half_yaw = 0.5 * self.initial_yaw_rad(random_state)
         self._walker.set_pose(
             physics, position=(xy[0], xy[1], ground_z + self._reset_height_m),
-            quaternion=(1.0, 0.0, 0.0, 0.0),
+            quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)),
         )
         self._walker.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
         physics.bind(self._walker.joints).qpos = STAND_POSE_RAD

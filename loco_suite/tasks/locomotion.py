@@ -39,6 +39,8 @@ class LocomotionConfig:
     `frequency_range_hz` x `speed_range_mps` with `gait` and `duty_factor`.
     perception=False blinds the heightmap (paper ablation): every cell then reads
     `blind_heightmap_m`, what flat ground reads at the nominal height, so shapes are kept.
+    initial_yaw_range_rad: each episode starts at a yaw drawn from U(-range, range) (0, the
+    paper: facing the target), so a policy must learn to turn onto its course.
     """
 
     command: Command | CommandSource | None = None
@@ -57,8 +59,12 @@ class LocomotionConfig:
     actions: ActionConfig = field(default_factory=ActionConfig)
     cpg: CPGConfig = field(default_factory=CPGConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
+    initial_yaw_range_rad: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.initial_yaw_range_rad <= np.pi:
+            raise ValueError(f"initial_yaw_range_rad must be in [0, pi], "
+                             f"got {self.initial_yaw_range_rad}")
         if self.gait not in VALID_GAITS:
             raise ValueError(f"unknown gait {self.gait!r}; valid gaits: {VALID_GAITS}")
         if self.noise_scale is not None and not (np.isfinite(self.noise_scale)
@@ -192,6 +198,10 @@ class Locomotion(LocoTask):
         c = self._commands(self._time_s(physics) + steps_ahead * dt, xy)
         return c.frequency_hz, c.duty_factor, c.gait
 
+    def initial_yaw_rad(self, random_state: np.random.RandomState) -> float:
+        yaw_range = self._config.initial_yaw_range_rad
+        return float(random_state.uniform(-yaw_range, yaw_range)) if yaw_range else 0.0
+
     def _update_command(self, physics: mjcf.Physics) -> None:
         xy = self._walker.base_position(physics)[:2]
         self._command = self._commands(self._time_s(physics), xy)
@@ -238,15 +248,17 @@ class Locomotion(LocoTask):
             return
         xy = self._walker.base_position(physics)[:2]
         reference_now = self._reference.reference_contacts()[0]
+        rotation = self._walker.base_rotation(physics)
         self.reward_terms = reward_terms(
             displacement_xy=xy - self._xy_before,
             target_xy=self._target_world,
-            up_xy=tilt_components(self._walker.base_rotation(physics)),
+            up_xy=tilt_components(rotation),
             ground_fraction=self.ground_fraction,
             ref_contacts=reference_now,
             torque=self._walker.joint_torques(physics),
             joint_vel=self._walker.joint_velocities(physics),
             config=self._config.reward,
+            heading_xy=rotation[:2, 0],
         )
         self._update_command(physics)
         self._reference.step(lambda k: self._command_at(physics, k))

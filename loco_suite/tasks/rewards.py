@@ -48,6 +48,10 @@ class RewardConfig:
             tilt with R20 = -R21 (a combined roll and pitch) goes unpunished. The paper's form is
             the default because it penalises every tilt direction equally.
         control_dt_s: control period (s) multiplying every weighted term (40 Hz policy).
+        w_heading: weight of a heading penalty, minus the angle (rad) between the trunk's
+            heading and the target direction (0 = the paper, which has none). The velocity
+            term scores only where the base goes, so a trunk turned 20-35 deg off its course
+            costs nothing until the drift builds up; this makes the heading itself count.
     """
 
     w_velocity: float = 1.0
@@ -60,6 +64,7 @@ class RewardConfig:
     overshoot_penalty: float = 0.0
     stability_mode: StabilityMode = "norm"
     control_dt_s: float = 0.025
+    w_heading: float = 0.0
 
     def __post_init__(self) -> None:
         if self.stability_mode not in STABILITY_MODES:
@@ -79,6 +84,8 @@ class RewardConfig:
                 f"overshoot_penalty must be finite and >= 0, got {self.overshoot_penalty}")
         if self.control_dt_s <= 0.0:
             raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
+        if not (np.isfinite(self.w_heading) and self.w_heading >= 0.0):
+            raise ValueError(f"w_heading must be finite and >= 0, got {self.w_heading}")
 
 
 DEFAULT_REWARD_CONFIG = RewardConfig()
@@ -182,6 +189,21 @@ def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
     return _as_value(-np.abs(np.sum(tau * qdot, axis=-1)))
 
 
+def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
+    """Heading penalty r_h = -|angle from the trunk's heading to the target| (rad), in [-pi, 0].
+
+    ``heading_xy`` (..., 2) is the trunk's x axis in the world xy plane (R00, R10) and
+    ``target_xy`` (..., 2) the target displacement, same frame. Not in the paper. 0 where the
+    target is (almost) zero, as r_v.
+    """
+    h = np.asarray(heading_xy, dtype=np.float64)
+    t = np.asarray(target_xy, dtype=np.float64)
+    cross = h[..., 0] * t[..., 1] - h[..., 1] * t[..., 0]
+    dot = np.sum(h * t, axis=-1)
+    valid = np.linalg.norm(t, axis=-1) >= MIN_TARGET_NORM
+    return _as_value(np.where(valid, -np.abs(np.arctan2(cross, dot)), 0.0))
+
+
 def reward_terms(
     displacement_xy: ArrayLike,
     target_xy: ArrayLike,
@@ -191,10 +213,12 @@ def reward_terms(
     torque: ArrayLike,
     joint_vel: ArrayLike,
     config: RewardConfig = DEFAULT_REWARD_CONFIG,
+    heading_xy: ArrayLike | None = None,
 ) -> dict[str, Value]:
     """Weighted reward terms of paper Eq. reward, each already multiplied by weight * dt.
 
-    Returns {"velocity", "stability", "contact", "energy"}; values are floats for unbatched
+    Returns {"velocity", "stability", "contact", "energy"}, and "heading" when
+    ``config.w_heading`` > 0 (then ``heading_xy`` is required); values are floats for unbatched
     inputs and arrays of the batch shape otherwise. See the per-term functions for inputs.
     """
     scale = config.control_dt_s
@@ -204,6 +228,10 @@ def reward_terms(
         "contact": (config.w_contact, contact_reward(ground_fraction, ref_contacts)),
         "energy": (config.w_energy, energy_reward(torque, joint_vel)),
     }
+    if config.w_heading > 0.0:
+        if heading_xy is None:
+            raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
+        raw["heading"] = (config.w_heading, heading_reward(heading_xy, target_xy))
     return {name: weight * value * scale for name, (weight, value) in raw.items()}
 
 
