@@ -161,7 +161,9 @@ class Curriculum:
         level to report with the episode's outcome.
         """
         terrains = self._config.terrains
-        terrain = terrains[int(rng.choice(len(terrains), p=self._config.terrain_probabilities()))]
+        weighted = self._config.terrain_weights is not None  # uniform: the paper's draw
+        terrain = terrains[int(rng.choice(len(terrains), p=self._config.terrain_probabilities()
+                                          if weighted else None))]
         return terrain, self.height_m(self.sample_level(rng, terrain))
 
     def level_of(self, height_m: float) -> int:
