@@ -176,3 +176,14 @@ def test_demotion_stops_at_level_one():
 def test_bad_extension_config_raises(kwargs, match):
     with pytest.raises(ValueError, match=match):
         CurriculumConfig(**kwargs)
+
+
+def test_states_convert_between_shared_and_per_terrain_curricula():
+    per_terrain = Curriculum(CurriculumConfig(terrains=FOUR, per_terrain=True))
+    per_terrain.load_state_dict({"level": 2, "levels": {"all": 2}, "episodes": 3,
+                                 "crossings": 1})  # a shared curriculum with demotion
+    assert [per_terrain.terrain_level(t) for t in FOUR] == [2, 2, 2, 2]
+    per_terrain.report_episode(True, at_level=2, terrain="hurdles")
+    shared = Curriculum(CurriculumConfig(terrains=FOUR))
+    shared.load_state_dict(per_terrain.state_dict())
+    assert shared.state_dict() == {"level": 3, "episodes": 4, "crossings": 2}

@@ -35,7 +35,8 @@ class CurriculumConfig:
     per_terrain: give every terrain its own level, raised only by its own crossings, so one
     terrain's progress does not push the others to heights they cannot climb yet.
     demote_window, demote_below: after demote_window attempts at a level (0: never), drop one
-    level if fewer than demote_below of them crossed; the count restarts at each level change.
+    level if fewer than demote_below of them crossed; the count restarts after each window and
+    at each level change.
     Below the top level a crossing promotes at once, so there this means demote_window
     failures in a row; at the top it is a crossing rate.
     """
@@ -210,9 +211,13 @@ class Curriculum:
         return state
 
     def load_state_dict(self, state: dict) -> None:
-        """Restores a state; one with a single "level" (a shared curriculum's) sets every
-        terrain to that level."""
-        levels = state.get("levels") or dict.fromkeys(self._groups, int(state["level"]))
+        """Restores a state. A shared curriculum's state sets every terrain to its level; a
+        per-terrain state restored into a shared curriculum gives it the highest level."""
+        levels = state.get("levels") or {SHARED: int(state["level"])}
+        if set(levels) == {SHARED} and self._config.per_terrain:
+            levels = dict.fromkeys(self._groups, levels[SHARED])
+        elif not self._config.per_terrain:
+            levels = {SHARED: max(levels.values())}
         if set(levels) != set(self._groups):
             raise ValueError(f"the state's curriculum levels {sorted(levels)} do not match this "
                              f"curriculum's {sorted(self._groups)}")
