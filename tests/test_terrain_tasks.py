@@ -126,3 +126,23 @@ def test_curriculum_heights_are_checked_against_every_terrain_when_built():
     assert heights == {0.02, 0.11}
     with pytest.raises(ValueError, match="not among the curriculum's terrains"):
         loco_suite.load("a1", "curriculum_trot", terrain_configs={"hurdles": {}})
+
+
+def test_obstacles_to_cross_sets_what_counts_as_a_crossing():
+    env = loco_suite.load("a1", "curriculum_trot", seed=4,
+                          curriculum={"obstacles_to_cross": 2, "start_on_platform_prob": 0.0})
+    task = env.task
+    outcomes = []
+    for past in (0, 1):  # past the end of the first obstacle, then of the second
+        env.reset()
+        task.pop_episode_reports()
+        intervals = task.arena.obstacle_intervals_x()
+        assert len(intervals) >= 2
+        env.step(np.zeros(12))
+        teleport(env, intervals[past][1] + 0.3)
+        env.step(np.zeros(12))
+        env.reset()
+        outcomes.append(task.pop_episode_reports()[0][0])
+    assert outcomes == [False, True]
+    with pytest.raises(ValueError, match="obstacles_to_cross must be >= 1"):
+        loco_suite.load("a1", "curriculum_trot", curriculum={"obstacles_to_cross": 0})

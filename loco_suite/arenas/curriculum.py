@@ -34,6 +34,8 @@ class CurriculumConfig:
     terrain_weights: relative sampling weight of each terrain (None: uniform).
     per_terrain: give every terrain its own level, raised only by its own crossings, so one
     terrain's progress does not push the others to heights they cannot climb yet.
+    obstacles_to_cross: how many obstacles, from the first, an episode must get past to count
+    as a crossing (1: the paper's code; all of them where a course has fewer).
     demote_window, demote_below: after demote_window attempts at a level (0: never), drop one
     level if fewer than demote_below of them crossed; the count restarts after each window and
     at each level change.
@@ -46,6 +48,7 @@ class CurriculumConfig:
     start_on_platform_prob: float = 0.4
     terrain_weights: tuple[float, ...] | None = None
     per_terrain: bool = False
+    obstacles_to_cross: int = 1
     demote_window: int = 0
     demote_below: float = 0.25
 
@@ -68,6 +71,8 @@ class CurriculumConfig:
                     or np.any(weights <= 0)):
                 raise ValueError(f"terrain_weights must hold one finite weight > 0 per terrain "
                                  f"{self.terrains} (got {self.terrain_weights!r})")
+        if self.obstacles_to_cross < 1:
+            raise ValueError(f"obstacles_to_cross must be >= 1 (got {self.obstacles_to_cross})")
         if self.demote_window < 0:
             raise ValueError(f"demote_window must be >= 0 (got {self.demote_window})")
         if not 0.0 <= self.demote_below <= 1.0:

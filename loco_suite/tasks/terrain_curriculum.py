@@ -71,8 +71,10 @@ class CurriculumLocomotion(Locomotion):
     def _finished_episode_crossed(self) -> bool:
         if self._start_on_top:
             return False
-        first_obstacle = self._arena.obstacle_intervals_x()[0]
-        return crossed_obstacle(np.array([self._x_start, self._x_now]), first_obstacle)
+        intervals = self._arena.obstacle_intervals_x()
+        last = intervals[min(self.curriculum.config.obstacles_to_cross, len(intervals)) - 1]
+        return crossed_obstacle(np.array([self._x_start, self._x_now]),
+                                (intervals[0][0], last[1]))
 
     def _report(self, crossed: bool) -> None:
         report = (crossed, self._level, self._terrain, not self._start_on_top)
