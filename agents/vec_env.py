@@ -109,11 +109,11 @@ class RslRlVecEnv(VecEnv):
         """Feeds finished episodes to the shared curriculum; pushes new levels to all."""
         if not done_any:
             return
-        levels = self._curriculum.state_dict().get("levels", self._curriculum.level)
+        levels = self._curriculum.levels
         for reports in self.env.call_task("pop_episode_reports"):
             for report in reports or ():
                 self._curriculum.report_episode(*report)
-        if self._curriculum.state_dict().get("levels", self._curriculum.level) != levels:
+        if self._curriculum.levels != levels:
             self.env.call_task("set_curriculum_state", self._curriculum.state_dict())
 
     def curriculum_state(self) -> dict | None:

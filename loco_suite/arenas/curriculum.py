@@ -137,8 +137,13 @@ class Curriculum:
         """Highest unlocked level (of any terrain with ``per_terrain``), from 1 to max_level."""
         return max(self._levels.values())
 
-    def terrain_level(self, terrain: str) -> int:
-        """Highest unlocked level of one terrain."""
+    @property
+    def levels(self) -> dict[str, int]:
+        """Highest unlocked level of each group: one "all" entry, or one per terrain."""
+        return dict(self._levels)
+
+    def terrain_level(self, terrain: str | None) -> int:
+        """Highest unlocked level of one terrain (None: the shared level)."""
         return self._levels[self._group(terrain)]
 
     @property
@@ -156,8 +161,7 @@ class Curriculum:
         if terrain is None and self._config.per_terrain:
             raise ValueError(f"per_terrain curricula need a terrain, one of "
                              f"{self._config.terrains}")
-        weights = level_weights(self._levels[SHARED] if terrain is None
-                                else self.terrain_level(terrain))
+        weights = level_weights(self.terrain_level(terrain))
         return FIRST_LEVEL + int(rng.choice(len(weights), p=weights))
 
     def sample(self, rng: Rng) -> tuple[str, float]:
@@ -211,7 +215,7 @@ class Curriculum:
         """Everything needed to resume (for checkpoints)."""
         state = {"level": self.level, "episodes": self._episodes, "crossings": self._crossings}
         if self._config.per_terrain or self._config.demote_window:
-            state.update(levels=dict(self._levels), attempts=dict(self._attempts),
+            state.update(levels=self.levels, attempts=dict(self._attempts),
                          attempt_crossings=dict(self._attempt_crossings))
         return state
 

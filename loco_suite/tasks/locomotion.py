@@ -200,6 +200,7 @@ class Locomotion(LocoTask):
 
     def initial_yaw_rad(self, random_state: np.random.RandomState) -> float:
         yaw_range = self._config.initial_yaw_range_rad
+        # No draw at range 0, so the paper's task keeps its random stream.
         return float(random_state.uniform(-yaw_range, yaw_range)) if yaw_range else 0.0
 
     def _update_command(self, physics: mjcf.Physics) -> None:
