@@ -159,6 +159,15 @@ def test_demotion_after_a_window_of_failed_attempts():
         Curriculum(CurriculumConfig(per_terrain=True)).load_state_dict(curriculum.state_dict())
 
 
+def test_obstacles_to_cross_per_terrain():
+    shared = CurriculumConfig(terrains=FOUR, obstacles_to_cross=3)
+    assert [shared.obstacles_to_cross_on(t) for t in FOUR] == [3, 3, 3, 3]
+    per_terrain = CurriculumConfig(terrains=FOUR, obstacles_to_cross=[2, 1, 4, 1])  # JSON list
+    assert [per_terrain.obstacles_to_cross_on(t) for t in FOUR] == [2, 1, 4, 1]
+    with pytest.raises(ValueError, match="terrain must be one of"):
+        per_terrain.obstacles_to_cross_on("flat")
+
+
 def test_demotion_stops_at_level_one():
     curriculum = Curriculum(CurriculumConfig(demote_window=2))
     for _ in range(4):
@@ -172,6 +181,9 @@ def test_demotion_stops_at_level_one():
     ({"terrain_weights": (1.0, 0.0)}, "one finite weight > 0 per terrain"),
     ({"demote_window": -1}, "demote_window must be >= 0"),
     ({"demote_below": 2.0}, r"demote_below must be in \[0, 1\]"),
+    ({"obstacles_to_cross": 0}, "obstacles_to_cross must be an integer >= 1"),
+    ({"obstacles_to_cross": (2, 3, 4)}, r"one per terrain \('platforms', 'stairs'\)"),
+    ({"obstacles_to_cross": 1.5}, "obstacles_to_cross must be an integer >= 1"),
 ])
 def test_bad_extension_config_raises(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -144,5 +144,23 @@ def test_obstacles_to_cross_sets_what_counts_as_a_crossing():
         env.reset()
         outcomes.append(task.pop_episode_reports()[0][0])
     assert outcomes == [False, True]
-    with pytest.raises(ValueError, match="obstacles_to_cross must be >= 1"):
+    with pytest.raises(ValueError, match="obstacles_to_cross must be an integer >= 1"):
         loco_suite.load("a1", "curriculum_trot", curriculum={"obstacles_to_cross": 0})
+
+
+def test_obstacles_to_cross_per_terrain_counts_on_the_episodes_terrain():
+    env = loco_suite.load("a1", "curriculum_trot", seed=4,
+                          curriculum={"terrains": ["stairs", "hurdles"],
+                                      "obstacles_to_cross": [1, 3]})
+    task = env.task
+    outcomes = {}
+    while len(outcomes) < 2:  # past the end of the second obstacle on each terrain
+        env.reset()
+        task.pop_episode_reports()
+        terrain = task.arena.current_terrain
+        env.step(np.zeros(12))
+        teleport(env, task.arena.obstacle_intervals_x()[1][1] + 0.3)
+        env.step(np.zeros(12))
+        env.reset()
+        outcomes.setdefault(terrain, task.pop_episode_reports()[0][0])
+    assert outcomes == {"stairs": True, "hurdles": False}

@@ -35,7 +35,9 @@ class CurriculumConfig:
     per_terrain: give every terrain its own level, raised only by its own crossings, so one
     terrain's progress does not push the others to heights they cannot climb yet.
     obstacles_to_cross: how many obstacles, from the first, an episode must get past to count
-    as a crossing (1: the paper's code; all of them where a course has fewer).
+    as a crossing (1: the paper's code; all of them where a course has fewer): one count for
+    every terrain, or one per terrain in the order of ``terrains`` (a course's obstacles are
+    spaced differently, so the same count asks for a different distance on each).
     demote_window, demote_below: after demote_window attempts at a level (0: never), drop one
     level if fewer than demote_below of them crossed; the count restarts after each window and
     at each level change.
@@ -48,7 +50,7 @@ class CurriculumConfig:
     start_on_platform_prob: float = 0.4
     terrain_weights: tuple[float, ...] | None = None
     per_terrain: bool = False
-    obstacles_to_cross: int = 1
+    obstacles_to_cross: int | tuple[int, ...] = 1
     demote_window: int = 0
     demote_below: float = 0.25
 
@@ -71,12 +73,22 @@ class CurriculumConfig:
                     or np.any(weights <= 0)):
                 raise ValueError(f"terrain_weights must hold one finite weight > 0 per terrain "
                                  f"{self.terrains} (got {self.terrain_weights!r})")
-        if self.obstacles_to_cross < 1:
-            raise ValueError(f"obstacles_to_cross must be >= 1 (got {self.obstacles_to_cross})")
+        counts = np.atleast_1d(np.asarray(self.obstacles_to_cross))
+        if (counts.ndim != 1 or counts.size not in (1, len(self.terrains))
+                or not np.issubdtype(counts.dtype, np.integer) or np.any(counts < 1)):
+            raise ValueError(f"obstacles_to_cross must be an integer >= 1, or one per terrain "
+                             f"{self.terrains} (got {self.obstacles_to_cross!r})")
         if self.demote_window < 0:
             raise ValueError(f"demote_window must be >= 0 (got {self.demote_window})")
         if not 0.0 <= self.demote_below <= 1.0:
             raise ValueError(f"demote_below must be in [0, 1] (got {self.demote_below})")
+
+    def obstacles_to_cross_on(self, terrain: str) -> int:
+        """How many obstacles an episode on ``terrain`` must get past to count as a crossing."""
+        if terrain not in self.terrains:
+            raise ValueError(f"terrain must be one of {self.terrains} (got {terrain!r})")
+        counts = np.atleast_1d(self.obstacles_to_cross)
+        return int(counts[0] if counts.size == 1 else counts[list(self.terrains).index(terrain)])
 
     def terrain_probabilities(self) -> np.ndarray:
         """Sampling probability of each terrain, in the order of ``terrains``."""

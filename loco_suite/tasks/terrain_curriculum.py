@@ -72,7 +72,8 @@ class CurriculumLocomotion(Locomotion):
         if self._start_on_top:
             return False
         intervals = self._arena.obstacle_intervals_x()
-        last = intervals[min(self.curriculum.config.obstacles_to_cross, len(intervals)) - 1]
+        count = self.curriculum.config.obstacles_to_cross_on(self._terrain)
+        last = intervals[min(count, len(intervals)) - 1]
         return crossed_obstacle(np.array([self._x_start, self._x_now]),
                                 (intervals[0][0], last[1]))
 
