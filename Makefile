@@ -37,7 +37,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum in three stages (each resumable: run `make train` again after a kill; each stage
+# curriculum in five stages (each resumable: run `make train` again after a kill; each stage
 # continues the last checkpoint of the one before, optimiser and curriculum level included),
 # evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
 # scaled to the +-0.5 rad clip, 48-step rollouts, commands 1.5-3.0 Hz / 0.4-1.0 m/s and an
@@ -46,10 +46,16 @@ benchmark: $(VENV)/.package-installed
 #   kernel (c_alpha 2).
 # Stage 2: all four terrains up to 9 cm, a 3 kg cube thrown at the robot at 4, 10, 16, 22 s.
 # Stage 3: as stage 2 with the paper's under-speed kernel (c_alpha 16).
+# Stage 4: as stage 3 with a curriculum level per terrain (2/5/7/9/11 cm; stairs drawn twice
+#   as often; a level drops after 20 attempts with under 25 % crossed), heightfield cells up
+#   to 12 cm, a heading penalty (w_heading 0.5) and a random start yaw of +-0.5 rad.
+# Stage 5: as stage 4, an episode counts as a crossing only past the first two obstacles.
 TRAIN_DIR ?= runs/trot
 STAGE1_ITERATIONS ?= 851
 STAGE2_ITERATIONS ?= 1576
 STAGE3_ITERATIONS ?= 2776
+STAGE4_ITERATIONS ?= 3351
+STAGE5_ITERATIONS ?= 4051
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
 TERRAIN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}, \
@@ -60,6 +66,17 @@ STAGE2_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alp
 	$(TERRAIN_KWARGS)}
 STAGE3_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0}, \
 	$(TERRAIN_KWARGS)}
+PER_TERRAIN_CURRICULUM = "per_terrain": true, "terrain_weights": [1.0, 2.0, 1.0, 1.0], \
+	"demote_window": 20, "demote_below": 0.25
+HEADING_KWARGS = "reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0, "w_heading": 0.5}, \
+	"initial_yaw_range_rad": 0.5, "terrain_configs": {"heightfield": {"elevation_m": 0.12}}, \
+	"thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}
+FOUR_TERRAINS_TO_11CM = "terrains": ["platforms", "stairs", "hurdles", "heightfield"], \
+	"levels_m": [0.02, 0.05, 0.07, 0.09, 0.11]
+STAGE4_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), \
+	"curriculum": {$(FOUR_TERRAINS_TO_11CM), $(PER_TERRAIN_CURRICULUM)}}
+STAGE5_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), \
+	"curriculum": {$(FOUR_TERRAINS_TO_11CM), $(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS): train one stage,
 # seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
@@ -76,10 +93,12 @@ train: $(VENV)/.package-installed
 		$(if $(wildcard $(TRAIN_DIR)_stage1/model_*.pt),--resume,)
 	$(call stage,$(TRAIN_DIR)_stage2,$(STAGE2_ITERATIONS),$(STAGE2_KWARGS),$(TRAIN_DIR)_stage1,$(STAGE1_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage3,$(STAGE3_ITERATIONS),$(STAGE3_KWARGS),$(TRAIN_DIR)_stage2,$(STAGE2_ITERATIONS))
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage3 \
-		--out $(TRAIN_DIR)_stage3/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage3 --out agents/pretrained/trot \
-		--metrics $(TRAIN_DIR)_stage3/eval/metrics.json
+	$(call stage,$(TRAIN_DIR)_stage4,$(STAGE4_ITERATIONS),$(STAGE4_KWARGS),$(TRAIN_DIR)_stage3,$(STAGE3_ITERATIONS))
+	$(call stage,$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS),$(STAGE5_KWARGS),$(TRAIN_DIR)_stage4,$(STAGE4_ITERATIONS))
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage5 \
+		--out $(TRAIN_DIR)_stage5/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage5 --out agents/pretrained/trot \
+		--metrics $(TRAIN_DIR)_stage5/eval/metrics.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
