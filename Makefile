@@ -37,7 +37,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum in five stages (each resumable: run `make train` again after a kill; each stage
+# curriculum in six stages (each resumable: run `make train` again after a kill; each stage
 # continues the last checkpoint of the one before, optimiser and curriculum level included),
 # evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
 # scaled to the +-0.5 rad clip, 48-step rollouts, commands 1.5-3.0 Hz / 0.4-1.0 m/s and an
@@ -50,12 +50,15 @@ benchmark: $(VENV)/.package-installed
 #   as often; a level drops after 20 attempts with under 25 % crossed), heightfield cells up
 #   to 12 cm, a heading penalty (w_heading 0.5) and a random start yaw of +-0.5 rad.
 # Stage 5: as stage 4, an episode counts as a crossing only past the first two obstacles.
+# Stage 6: as stage 5, past the first four hurdles (still two platforms, two stairs flights,
+#   the heightfield's one patch).
 TRAIN_DIR ?= runs/trot
 STAGE1_ITERATIONS ?= 851
 STAGE2_ITERATIONS ?= 1576
 STAGE3_ITERATIONS ?= 2776
 STAGE4_ITERATIONS ?= 3351
 STAGE5_ITERATIONS ?= 4051
+STAGE6_ITERATIONS ?= 5351
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
 TERRAIN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}, \
@@ -77,6 +80,8 @@ STAGE4_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), \
 	"curriculum": {$(FOUR_TERRAINS_TO_11CM), $(PER_TERRAIN_CURRICULUM)}}
 STAGE5_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), \
 	"curriculum": {$(FOUR_TERRAINS_TO_11CM), $(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
+STAGE6_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), "curriculum": {$(FOUR_TERRAINS_TO_11CM), \
+	$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": [2, 2, 4, 2]}}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS): train one stage,
 # seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
@@ -95,10 +100,11 @@ train: $(VENV)/.package-installed
 	$(call stage,$(TRAIN_DIR)_stage3,$(STAGE3_ITERATIONS),$(STAGE3_KWARGS),$(TRAIN_DIR)_stage2,$(STAGE2_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage4,$(STAGE4_ITERATIONS),$(STAGE4_KWARGS),$(TRAIN_DIR)_stage3,$(STAGE3_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS),$(STAGE5_KWARGS),$(TRAIN_DIR)_stage4,$(STAGE4_ITERATIONS))
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage5 \
-		--out $(TRAIN_DIR)_stage5/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage5 --out agents/pretrained/trot \
-		--metrics $(TRAIN_DIR)_stage5/eval/metrics.json
+	$(call stage,$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS))
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage6 \
+		--out $(TRAIN_DIR)_stage6/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage6 --out agents/pretrained/trot \
+		--metrics $(TRAIN_DIR)_stage6/eval/metrics.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
