@@ -154,7 +154,9 @@ def test_obstacles_to_cross_per_terrain_counts_on_the_episodes_terrain():
                                       "obstacles_to_cross": [1, 3]})
     task = env.task
     outcomes = {}
-    while len(outcomes) < 2:  # past the end of the second obstacle on each terrain
+    for _ in range(20):  # past the end of the second obstacle, until both terrains came up
+        if len(outcomes) == 2:
+            break
         env.reset()
         task.pop_episode_reports()
         terrain = task.arena.current_terrain
