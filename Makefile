@@ -61,27 +61,27 @@ STAGE5_ITERATIONS ?= 4051
 STAGE6_ITERATIONS ?= 5351
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
-TERRAIN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}, \
-	"curriculum": {"terrains": ["platforms", "stairs", "hurdles", "heightfield"], \
-	"levels_m": [0.02, 0.05, 0.07, 0.09]}
+FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
+THROWN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}
+TERRAIN_KWARGS = $(THROWN_KWARGS), \
+	"curriculum": {$(FOUR_TERRAINS), "levels_m": [0.02, 0.05, 0.07, 0.09]}
 STAGE1_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}}
 STAGE2_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}, \
 	$(TERRAIN_KWARGS)}
 STAGE3_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0}, \
 	$(TERRAIN_KWARGS)}
-PER_TERRAIN_CURRICULUM = "per_terrain": true, "terrain_weights": [1.0, 2.0, 1.0, 1.0], \
+# Stages 4-6 share everything but the curriculum's crossing count.
+LATE_STAGE_KWARGS = $(COMMANDS_KWARGS), $(THROWN_KWARGS), "initial_yaw_range_rad": 0.5, \
+	"reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0, "w_heading": 0.5}, \
+	"terrain_configs": {"heightfield": {"elevation_m": 0.12}}
+PER_TERRAIN_CURRICULUM = $(FOUR_TERRAINS), "levels_m": [0.02, 0.05, 0.07, 0.09, 0.11], \
+	"per_terrain": true, "terrain_weights": [1.0, 2.0, 1.0, 1.0], \
 	"demote_window": 20, "demote_below": 0.25
-HEADING_KWARGS = "reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0, "w_heading": 0.5}, \
-	"initial_yaw_range_rad": 0.5, "terrain_configs": {"heightfield": {"elevation_m": 0.12}}, \
-	"thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}
-FOUR_TERRAINS_TO_11CM = "terrains": ["platforms", "stairs", "hurdles", "heightfield"], \
-	"levels_m": [0.02, 0.05, 0.07, 0.09, 0.11]
-STAGE4_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), \
-	"curriculum": {$(FOUR_TERRAINS_TO_11CM), $(PER_TERRAIN_CURRICULUM)}}
-STAGE5_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), \
-	"curriculum": {$(FOUR_TERRAINS_TO_11CM), $(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
-STAGE6_KWARGS = {$(COMMANDS_KWARGS), $(HEADING_KWARGS), "curriculum": {$(FOUR_TERRAINS_TO_11CM), \
-	$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": [2, 2, 4, 2]}}
+STAGE4_KWARGS = {$(LATE_STAGE_KWARGS), "curriculum": {$(PER_TERRAIN_CURRICULUM)}}
+STAGE5_KWARGS = {$(LATE_STAGE_KWARGS), \
+	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
+STAGE6_KWARGS = {$(LATE_STAGE_KWARGS), \
+	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": [2, 2, 4, 2]}}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS): train one stage,
 # seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
