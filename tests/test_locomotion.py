@@ -8,7 +8,7 @@ from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import Command, ScheduledCommand
 from loco_suite.tasks.cpg import CPGConfig, contacts_from_state, cpg_step, get_gait
 from loco_suite.tasks.observations import paper_observation
-from loco_suite.tasks.perturbations import ThrownObjectConfig
+from loco_suite.tasks.perturbations import ThrownObjectConfig, obstacle_triggers_x
 from loco_suite.tasks.reference import ReferenceBuffer
 
 EXPECTED_SHAPES = {
@@ -245,3 +245,37 @@ def test_initial_yaw_is_drawn_within_the_range_and_scored_by_the_heading_term():
     assert facing.task.walker.base_roll_pitch_yaw(facing.physics)[2] == 0.0  # the paper's start
     with pytest.raises(ValueError, match=r"initial_yaw_range_rad must be in \[0, pi\]"):
         loco_suite.load("a1", "flat_trot", initial_yaw_range_rad=4.0)
+
+
+def test_obstacle_triggers_one_per_obstacle_ahead_of_the_start():
+    rng = np.random.default_rng(0)
+    intervals = [(2.0, 3.0), (5.0, 6.0), (8.0, 9.0)]
+    assert obstacle_triggers_x(intervals, 0.0, (0.4, 0.4), rng) == pytest.approx((1.6, 4.6, 7.6))
+    assert obstacle_triggers_x(intervals, 3.0, (0.4, 0.4), rng) == pytest.approx((4.6, 7.6))
+    triggers = obstacle_triggers_x(intervals, 0.0, (0.0, 0.4), rng)
+    gaps = np.array([start for start, _ in intervals]) - np.array(triggers)
+    assert np.all((gaps >= 0.0) & (gaps <= 0.4))
+
+
+def test_cube_is_thrown_before_each_hurdle():
+    env = loco_suite.load("a1", "hurdles_trot", seed=3,
+                          thrown_objects={"before_obstacles_m": [0.0, 0.4]})
+    env.reset()
+    task, physics = env.task, env.physics
+    hurdle_starts = np.array([start for start, _ in task.arena.obstacle_intervals_x()])
+    triggers = np.array(task._throws.trigger_x_m)
+    assert triggers.shape == hurdle_starts.shape
+    assert np.all((hurdle_starts - triggers >= 0.0) & (hurdle_starts - triggers <= 0.4))
+    cube = physics.bind(task._cube.mjcf_model.find_all("body")[0])
+    env.step(np.zeros(12))
+    assert abs(cube.xpos[1]) > 10.0  # parked: the base has not reached the first trigger
+    physics.named.data.qpos[:1] = triggers[0] + 0.01  # the trunk's free joint x, past it
+    env.step(np.zeros(12))
+    base_xy = task.walker.base_position(physics)[:2]
+    assert np.linalg.norm(cube.xpos[:2] - base_xy) < 1.2  # launched beside the robot
+    assert task._throws.launches == 1
+
+
+def test_bad_throw_window_names_the_field():
+    with pytest.raises(ValueError, match="before_obstacles_m"):
+        ThrownObjectConfig(before_obstacles_m=(0.4, 0.1))

@@ -24,7 +24,12 @@ from loco_suite.tasks.commands import (
 )
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig
 from loco_suite.tasks.observations import NoiseConfig, gaussian_corruptor
-from loco_suite.tasks.perturbations import ThrownCube, ThrownObjectConfig, ThrowSchedule
+from loco_suite.tasks.perturbations import (
+    ThrownCube,
+    ThrownObjectConfig,
+    ThrowSchedule,
+    obstacle_triggers_x,
+)
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.tasks.rewards import RewardConfig, reward_terms, tilt_components
 from loco_suite.walkers.a1 import A1
@@ -223,10 +228,19 @@ class Locomotion(LocoTask):
         self._pipeline.reset(self._walker.joint_angles(physics))
         if self._cube is not None:
             self._cube.park(physics)
-            self._throws.reset()
+            self._throws.reset(self._episode_throw_triggers(physics))
         self.reward_terms = {}
         self.num_sanitised_actions = 0
         self.diverged = False
+
+    def _episode_throw_triggers(self, physics: mjcf.Physics) -> tuple[float, ...]:
+        """Cube triggers before this episode's obstacles (`before_obstacles_m`), if asked."""
+        window = self._config.thrown_objects.before_obstacles_m
+        if window is None:  # no draw, so the random stream stays as without the option
+            return ()
+        return obstacle_triggers_x(self._arena.obstacle_intervals_x(),
+                                   float(self._walker.base_position(physics)[0]), window,
+                                   self._rng)
 
     def before_step(self, physics: mjcf.Physics, action, random_state) -> None:
         q = self._walker.joint_angles(physics)

@@ -17,6 +17,9 @@ class ThrownObjectConfig:
     Each launch fires once when the base passes a trigger x position (m) or a trigger time
     (s); the cube appears `lateral_distance_m` to a random side of the base and flies toward
     it at `speed_mps`. Between launches it rests on the ground far away (`park_y_m`).
+    before_obstacles_m = (low, high) adds, every episode, one trigger U(low, high) m before
+    the start of each obstacle ahead of the robot (the evaluation's protocol, paper code:
+    "once within 0-0.4 m before each obstacle"), so training can meet the same hits.
     """
 
     size_m: float = 0.1
@@ -27,11 +30,17 @@ class ThrownObjectConfig:
     trigger_x_m: tuple[float, ...] = ()
     trigger_time_s: tuple[float, ...] = ()
     park_y_m: float = 50.0
+    before_obstacles_m: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("size_m", "mass_kg", "speed_mps", "lateral_distance_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        window = self.before_obstacles_m
+        if window is not None and not (len(window) == 2 and 0.0 <= window[0] <= window[1]
+                                       and np.isfinite(window[1])):
+            raise ValueError(f"before_obstacles_m must be (low, high) with 0 <= low <= high, "
+                             f"got {window}")
 
 
 class ThrownCube(composer.Entity):
@@ -68,6 +77,18 @@ class ThrownCube(composer.Entity):
                           angular_velocity=np.zeros(3))
 
 
+def obstacle_triggers_x(obstacle_intervals_x: list[tuple[float, float]], start_x_m: float,
+                        window_m: tuple[float, float], rng: np.random.Generator
+                        ) -> tuple[float, ...]:
+    """One trigger x (m) U(window_m) before each obstacle whose trigger lies ahead of the start.
+
+    One draw per obstacle, so the triggers of an episode do not depend on the start.
+    """
+    before = rng.uniform(*window_m, size=len(obstacle_intervals_x))
+    triggers = [start - gap for (start, _), gap in zip(obstacle_intervals_x, before, strict=True)]
+    return tuple(float(x) for x in triggers if x > start_x_m)
+
+
 class ThrowSchedule:
     """Fires each trigger once per episode; returns which launches happen now."""
 
@@ -75,16 +96,24 @@ class ThrowSchedule:
         self._config = config
         self._fired_x: set[int] = set()
         self._fired_t: set[int] = set()
+        self._trigger_x_m: tuple[float, ...] = config.trigger_x_m
         self.launches = 0
 
-    def reset(self) -> None:
+    def reset(self, episode_triggers_x_m: tuple[float, ...] = ()) -> None:
+        """A new episode: the config's triggers plus this episode's x triggers (m)."""
         self._fired_x.clear()
         self._fired_t.clear()
+        self._trigger_x_m = tuple(self._config.trigger_x_m) + tuple(episode_triggers_x_m)
         self.launches = 0
+
+    @property
+    def trigger_x_m(self) -> tuple[float, ...]:
+        """This episode's x triggers (m): the config's and the per-episode ones."""
+        return self._trigger_x_m
 
     def due(self, base_x_m: float, time_s: float) -> bool:
         due = False
-        for i, x in enumerate(self._config.trigger_x_m):
+        for i, x in enumerate(self._trigger_x_m):
             if i not in self._fired_x and base_x_m >= x:
                 self._fired_x.add(i)
                 due = True
