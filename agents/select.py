@@ -1,0 +1,196 @@
+"""Pick a run's best checkpoint on held-out validation episodes, not on the evaluation's.
+
+    python -m agents.select runs/trot --every 250             # score every 250th checkpoint
+    python -m agents.select runs/trot --checkpoints 5350 5600 --seeds 4
+
+Checkpoints of one PPO run differ a lot (within 600 iterations one stalled on 6 cm hurdles
+and another drifted sideways), so the last one is not necessarily the best. Each selected
+checkpoint is exported (`agents.export`) and run through a few experiments of the evaluation
+suite on seeds `first_seed`, ... (default 1000 onwards: never the suite's own seeds 0-19).
+Its validation score is the mean of every per-setting `success_rate` those experiments report
+(by default: the four scheduled terrain transitions, the three thrown-cube courses and gait
+tracking at three frequencies, which fails on sideways drift). Scores are kept in
+OUT/selection.json, so an interrupted selection resumes where it stopped; the best
+checkpoint is printed with the command that finalises it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import re
+import sys
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from agents.evaluation import EXPERIMENTS, run_experiments
+from agents.evaluation.rollout import Runner, limit_threads
+
+DEFAULT_EXPERIMENTS = ("transitions", "robustness", "gait_tracking")
+VALIDATION_FIRST_SEED = 1000
+"""First held-out seed: the evaluation suite uses seeds 0-19."""
+_CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
+
+
+def run_checkpoints(run_dir: str) -> dict[int, str]:
+    """Iteration -> path of every `model_<iteration>.pt` in `run_dir`."""
+    if not os.path.isdir(run_dir):
+        raise FileNotFoundError(f"no run directory {run_dir}")
+    found = {}
+    for name in os.listdir(run_dir):
+        match = _CHECKPOINT.fullmatch(name)
+        if match:
+            found[int(match.group(1))] = os.path.join(run_dir, name)
+    return dict(sorted(found.items()))
+
+
+def choose_iterations(available: Sequence[int], every: int | None,
+                      wanted: Sequence[int] | None) -> list[int]:
+    """The iterations to score: `wanted` (each must exist), else every `every`-th, plus the last."""
+    if not available:
+        raise ValueError("the run has no model_<iteration>.pt checkpoints")
+    if wanted:
+        missing = sorted(set(wanted) - set(available))
+        if missing:
+            raise ValueError(f"no checkpoints for iterations {missing}; the run has "
+                             f"{available[0]}..{available[-1]}")
+        return sorted(set(wanted))
+    if every is None or every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    chosen = {it for it in available if it % every == 0}
+    chosen.add(available[-1])
+    return sorted(chosen)
+
+
+def validation_score(results: Mapping[str, Mapping[str, Any]]) -> float:
+    """Mean of the per-setting `success_rate` of the experiments' metrics (NaN if none)."""
+    rates = [float(setting["success_rate"])
+             for result in results.values() for setting in result["metrics"].values()
+             if isinstance(setting, Mapping) and "success_rate" in setting]
+    return float(np.mean(rates)) if rates else float("nan")
+
+
+def success_rates(results: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
+    """"experiment/setting" -> success rate, for the table."""
+    return {f"{name}/{setting_name}": float(setting["success_rate"])
+            for name, result in results.items()
+            for setting_name, setting in result["metrics"].items()
+            if isinstance(setting, Mapping) and "success_rate" in setting}
+
+
+def validation_configs(names: Sequence[str], seeds: int, first_seed: int) -> dict[str, Any]:
+    """The experiments' paper-protocol configs on `seeds` held-out seeds from `first_seed`."""
+    unknown = sorted(set(names) - set(EXPERIMENTS))
+    if unknown:
+        raise ValueError(f"unknown experiments {unknown}; valid: {sorted(EXPERIMENTS)}")
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    return {name: dataclasses.replace(EXPERIMENTS[name].config_cls(), seeds=seeds,
+                                      first_seed=first_seed) for name in names}
+
+
+def _load_selection(path: str) -> dict[str, Any]:
+    if not os.path.isfile(path):
+        return {"checkpoints": {}}
+    with open(path) as handle:
+        return json.load(handle)
+
+
+def _save_selection(path: str, selection: dict[str, Any]) -> None:
+    tmp = path + ".tmp"
+    with open(tmp, "w") as handle:
+        json.dump(selection, handle, indent=1)
+    os.replace(tmp, path)  # never a half-written file
+
+
+def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mapping[str, Any],
+           workers: int | None = None) -> dict[str, Any]:
+    """Scores each iteration's checkpoint (reusing saved scores of the same settings)."""
+    from agents.export import export_checkpoint  # torch only when selecting
+
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, "selection.json")
+    settings = json.loads(json.dumps(  # as saved: tuples become lists
+        {name: dataclasses.asdict(config) for name, config in configs.items()}))
+    selection = _load_selection(path)
+    if selection.get("settings") not in (None, settings):
+        selection = {"checkpoints": {}}  # other experiments or seeds: start again
+    selection["settings"] = settings
+    checkpoints = run_checkpoints(run_dir)
+    for iteration in iterations:
+        key = str(iteration)
+        if key in selection["checkpoints"]:
+            continue
+        policy_dir = os.path.join(out_dir, f"model_{iteration}")
+        export_checkpoint(checkpoints[iteration], policy_dir)
+        with Runner(policy_dir, workers=workers, progress=False) as runner:
+            results = run_experiments(configs, runner)
+        selection["checkpoints"][key] = {"score": validation_score(results),
+                                         "success_rates": success_rates(results)}
+        _save_selection(path, selection)
+        print(f"model_{iteration}: score {selection['checkpoints'][key]['score']:.3f}",
+              flush=True)
+    scored = {int(k): v["score"] for k, v in selection["checkpoints"].items()
+              if np.isfinite(v["score"])}
+    selection["best_iteration"] = max(scored, key=lambda it: (scored[it], it)) if scored else None
+    _save_selection(path, selection)
+    return selection
+
+
+def format_table(selection: Mapping[str, Any]) -> str:
+    """One row per scored checkpoint: score and each success rate."""
+    rows = sorted(selection["checkpoints"].items(), key=lambda item: int(item[0]))
+    if not rows:
+        return "(no checkpoints scored)"
+    columns = list(rows[0][1]["success_rates"])
+    lines = ["iteration  score  " + "  ".join(columns)]
+    for key, entry in rows:
+        rates = "  ".join(f"{entry['success_rates'].get(c, float('nan')):>{len(c)}.2f}"
+                          for c in columns)
+        lines.append(f"{int(key):>9}  {entry['score']:.3f}  {rates}")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m agents.select", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", help="a training run directory (model_<iteration>.pt files)")
+    parser.add_argument("--every", type=int, default=250,
+                        help="score every N-th iteration's checkpoint, and the last (default 250)")
+    parser.add_argument("--checkpoints", type=int, nargs="+", default=None,
+                        metavar="ITERATION", help="score exactly these iterations instead")
+    parser.add_argument("--experiments", nargs="+", default=list(DEFAULT_EXPERIMENTS),
+                        help=f"validation experiments (default {' '.join(DEFAULT_EXPERIMENTS)})")
+    parser.add_argument("--seeds", type=int, default=8, help="held-out seeds per setting")
+    parser.add_argument("--first-seed", type=int, default=VALIDATION_FIRST_SEED)
+    parser.add_argument("--workers", type=int, default=None, help="default: all cores")
+    parser.add_argument("--out", default=None, help="default RUN_DIR/select")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        configs = validation_configs(args.experiments, args.seeds, args.first_seed)
+        iterations = choose_iterations(list(run_checkpoints(args.run_dir)), args.every,
+                                       args.checkpoints)
+    except (ValueError, FileNotFoundError) as error:
+        raise SystemExit(f"agents.select: {error}") from error
+    out_dir = args.out or os.path.join(args.run_dir, "select")
+    limit_threads()
+    selection = select(args.run_dir, out_dir, iterations, configs, workers=args.workers)
+    print(format_table(selection))
+    best = selection["best_iteration"]
+    if best is not None:
+        print(f"best: model_{best} (score {selection['checkpoints'][str(best)]['score']:.3f}); "
+              f"finalise it alone in a new directory with "
+              f"`python -m agents.train ... --resume --iterations {best + 1}`")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""Checkpoint selection on held-out seeds: which checkpoints, the score, resuming, errors."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("torch")
+
+from agents import select  # noqa: E402
+from agents.evaluation import EXPERIMENTS  # noqa: E402
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_every_nth_checkpoint_and_the_last():
+    assert select.choose_iterations([0, 25, 50, 75, 100, 110], 50, None) == [0, 50, 100, 110]
+    assert select.choose_iterations([0, 25, 50], None, [25]) == [25]
+    with pytest.raises(ValueError, match=r"iterations \[30\]"):
+        select.choose_iterations([0, 25, 50], None, [25, 30])
+    with pytest.raises(ValueError, match="no model_"):
+        select.choose_iterations([], 50, None)
+
+
+def test_score_is_the_mean_success_rate_of_every_setting():
+    results = {
+        "transitions": {"metrics": {"platforms": {"success_rate": 1.0, "hamming": 0.9},
+                                    "stairs": {"success_rate": 0.5}}},
+        "gait_tracking": {"metrics": {"2.0Hz": {"success_rate": 0.0}, "note": "text"}},
+    }
+    assert select.validation_score(results) == pytest.approx(0.5)
+    assert select.success_rates(results) == {"transitions/platforms": 1.0,
+                                             "transitions/stairs": 0.5,
+                                             "gait_tracking/2.0Hz": 0.0}
+
+
+def test_validation_seeds_are_held_out_and_bad_names_listed():
+    configs = select.validation_configs(["robustness"], seeds=3, first_seed=1000)
+    assert list(configs["robustness"].seed_range()) == [1000, 1001, 1002]
+    with pytest.raises(ValueError, match="valid:.*gait_tracking"):
+        select.validation_configs(["nope"], seeds=3, first_seed=1000)
+
+
+def test_selects_scores_and_resumes_on_a_tiny_run(tmp_path, monkeypatch):
+    run_dir = str(tmp_path / "run")
+    command = [sys.executable, "-m", "agents.train", "--task", "flat_trot", "--num-envs", "2",
+               "--workers", "0", "--save-interval", "1", "--iterations", "2",
+               "--log-dir", run_dir]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    config = EXPERIMENTS["gait_tracking"].config_cls().quick()
+    configs = {"gait_tracking": config.__class__(**{**vars(config), "seeds": 1,
+                                                    "first_seed": 1000,
+                                                    "frequencies_hz": (2.0,)})}
+    out_dir = str(tmp_path / "select")
+    selection = select.select(run_dir, out_dir, [0, 1], configs, workers=1)
+    assert set(selection["checkpoints"]) == {"0", "1"}
+    assert selection["best_iteration"] in (0, 1)
+    with open(os.path.join(out_dir, "selection.json")) as handle:
+        saved = json.load(handle)
+    assert saved["checkpoints"] == selection["checkpoints"]
+    assert os.path.isfile(os.path.join(out_dir, "model_1", "policy.pt"))
+    # Scored checkpoints are not run again; other settings start the selection again.
+    monkeypatch.setattr(select, "run_experiments", lambda *a, **k: pytest.fail("re-ran"))
+    assert select.select(run_dir, out_dir, [0, 1], configs, workers=1)["checkpoints"] == \
+        selection["checkpoints"]
+    assert select.format_table(saved).splitlines()[0].startswith("iteration  score")
+
+
+def test_cli_names_a_missing_run(tmp_path):
+    with pytest.raises(SystemExit, match="no run directory"):
+        select.main([str(tmp_path / "missing")])
