@@ -33,6 +33,23 @@ def code_revision() -> str:
         return "unknown"
 
 
+REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def portable_config(run_config: dict | None) -> dict | None:
+    """The run config with paths inside this checkout made relative to its root, so the
+    manifest reads the same on every machine (absolute paths elsewhere are kept)."""
+    if run_config is None:
+        return None
+    config = dict(run_config)
+    path = config.get("encoder_path")
+    if isinstance(path, str) and os.path.isabs(path):
+        relative = os.path.relpath(path, REPO_ROOT)
+        if not relative.startswith(os.pardir):
+            config["encoder_path"] = relative
+    return config
+
+
 def _read_json(path: str) -> dict | None:
     if not os.path.exists(path):
         return None
@@ -61,7 +78,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
     manifest = {
         "run_dir": run_dir,
         "checkpoint_iteration": checkpoint.get("iter"),
-        "config": infos.get("run_config"),
+        "config": portable_config(infos.get("run_config")),
         "curriculum": infos.get("curriculum"),
         "code_revision": revision,
         "samples": summary.get("samples"),

@@ -210,3 +210,16 @@ def test_vec_env_shares_per_terrain_levels_with_every_sub_env():
         assert [env.task.curriculum.terrain_level("stairs") for env in sub_envs] == [1, 1]
     finally:
         batched.close()
+
+
+def test_ship_writes_a_portable_manifest_without_optimiser_state(trained_run, tmp_path):
+    from agents.ship import REPO_ROOT, ship
+
+    log_dir, _ = trained_run
+    manifest = ship(log_dir, str(tmp_path / "shipped"))
+    assert manifest["config"]["encoder_path"] == os.path.join("agents", "pretrained",
+                                                              "heightmap_encoder.pt")
+    assert os.path.isfile(os.path.join(REPO_ROOT, manifest["config"]["encoder_path"]))
+    shipped = torch.load(tmp_path / "shipped" / "checkpoint.pt", weights_only=False)
+    assert "optimizer_state_dict" not in shipped
+    assert os.path.isfile(tmp_path / "shipped" / "policy.onnx")
