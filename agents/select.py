@@ -7,9 +7,11 @@ Checkpoints of one PPO run differ a lot (within 600 iterations one stalled on 6 
 and another drifted sideways), so the last one is not necessarily the best. Each selected
 checkpoint is exported (`agents.export`) and run through a few experiments of the evaluation
 suite on seeds `first_seed`, ... (default 1000 onwards: never the suite's own seeds 0-19).
-Its validation score is the mean of every per-setting `success_rate` those experiments report
-(by default: the four scheduled terrain transitions, the three thrown-cube courses and gait
-tracking at three frequencies, which fails on sideways drift). Scores are kept in
+Its validation score is the mean of every success rate those experiments report (by default:
+the four scheduled terrain transitions, the three thrown-cube courses and gait tracking at
+three frequencies, which fails on sideways drift; `terrain_limits` adds one per grid height:
+`--experiments ... terrain_limits --set grid_m="(0.075, 0.09)" --set resolution_m=1`, as
+`agents.evaluate --set`). Scores are kept in
 OUT/selection.json, so an interrupted selection resumes where it stopped; the best
 checkpoint is printed with the command that finalises it.
 """
@@ -27,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.evaluate import apply_overrides, parse_overrides
 from agents.evaluation import EXPERIMENTS, run_experiments
 from agents.evaluation.rollout import Runner, limit_threads
 
@@ -66,31 +69,39 @@ def choose_iterations(available: Sequence[int], every: int | None,
     return sorted(chosen)
 
 
+def success_rates(results: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
+    """Every success rate the experiments report: "experiment/setting" -> per-setting
+    `success_rate`, and "experiment/setting@height" -> `success_by_height` (terrain limits)."""
+    rates = {}
+    for name, result in results.items():
+        for setting_name, setting in result["metrics"].items():
+            if not isinstance(setting, Mapping):
+                continue
+            if "success_rate" in setting:
+                rates[f"{name}/{setting_name}"] = float(setting["success_rate"])
+            for height, rate in (setting.get("success_by_height") or {}).items():
+                rates[f"{name}/{setting_name}@{height}"] = float(rate)
+    return rates
+
+
 def validation_score(results: Mapping[str, Mapping[str, Any]]) -> float:
-    """Mean of the per-setting `success_rate` of the experiments' metrics (NaN if none)."""
-    rates = [float(setting["success_rate"])
-             for result in results.values() for setting in result["metrics"].values()
-             if isinstance(setting, Mapping) and "success_rate" in setting]
+    """Mean of every success rate of :func:`success_rates` (NaN if there is none)."""
+    rates = list(success_rates(results).values())
     return float(np.mean(rates)) if rates else float("nan")
 
 
-def success_rates(results: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
-    """"experiment/setting" -> success rate, for the table."""
-    return {f"{name}/{setting_name}": float(setting["success_rate"])
-            for name, result in results.items()
-            for setting_name, setting in result["metrics"].items()
-            if isinstance(setting, Mapping) and "success_rate" in setting}
-
-
-def validation_configs(names: Sequence[str], seeds: int, first_seed: int) -> dict[str, Any]:
-    """The experiments' paper-protocol configs on `seeds` held-out seeds from `first_seed`."""
+def validation_configs(names: Sequence[str], seeds: int, first_seed: int,
+                       overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """The experiments' paper-protocol configs on `seeds` held-out seeds from `first_seed`,
+    with `agents.evaluate`-style KEY=VALUE `overrides`."""
     unknown = sorted(set(names) - set(EXPERIMENTS))
     if unknown:
         raise ValueError(f"unknown experiments {unknown}; valid: {sorted(EXPERIMENTS)}")
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
-    return {name: dataclasses.replace(EXPERIMENTS[name].config_cls(), seeds=seeds,
-                                      first_seed=first_seed) for name in names}
+    configs = {name: EXPERIMENTS[name].config_cls() for name in names}
+    values = {**parse_overrides(overrides), "seeds": seeds, "first_seed": first_seed}
+    return apply_overrides(configs, values)
 
 
 def _load_selection(path: str) -> dict[str, Any]:
@@ -167,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"validation experiments (default {' '.join(DEFAULT_EXPERIMENTS)})")
     parser.add_argument("--seeds", type=int, default=8, help="held-out seeds per setting")
     parser.add_argument("--first-seed", type=int, default=VALIDATION_FIRST_SEED)
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override an experiment config field, as "
+                        "agents.evaluate --set (repeatable)")
     parser.add_argument("--workers", type=int, default=None, help="default: all cores")
     parser.add_argument("--out", default=None, help="default RUN_DIR/select")
     return parser
@@ -175,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        configs = validation_configs(args.experiments, args.seeds, args.first_seed)
+        configs = validation_configs(args.experiments, args.seeds, args.first_seed,
+                                     args.overrides)
         iterations = choose_iterations(list(run_checkpoints(args.run_dir)), args.every,
                                        args.checkpoints)
     except (ValueError, FileNotFoundError) as error:

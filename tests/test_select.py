@@ -1,6 +1,7 @@
 """Checkpoint selection on held-out seeds: which checkpoints, the score, resuming, errors."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -24,16 +25,21 @@ def test_every_nth_checkpoint_and_the_last():
         select.choose_iterations([], 50, None)
 
 
-def test_score_is_the_mean_success_rate_of_every_setting():
+def test_score_is_the_mean_of_every_success_rate():
     results = {
         "transitions": {"metrics": {"platforms": {"success_rate": 1.0, "hamming": 0.9},
                                     "stairs": {"success_rate": 0.5}}},
         "gait_tracking": {"metrics": {"2.0Hz": {"success_rate": 0.0}, "note": "text"}},
+        "terrain_limits": {"metrics": {"hurdles": {"limit_m": 0.06, "success_by_height": {
+            "0.075": 0.25, "0.090": 0.0}}}},
     }
-    assert select.validation_score(results) == pytest.approx(0.5)
     assert select.success_rates(results) == {"transitions/platforms": 1.0,
                                              "transitions/stairs": 0.5,
-                                             "gait_tracking/2.0Hz": 0.0}
+                                             "gait_tracking/2.0Hz": 0.0,
+                                             "terrain_limits/hurdles@0.075": 0.25,
+                                             "terrain_limits/hurdles@0.090": 0.0}
+    assert select.validation_score(results) == pytest.approx(1.75 / 5)
+    assert math.isnan(select.validation_score({"noise": {"metrics": {"1x": {"hamming": 0.9}}}}))
 
 
 def test_validation_seeds_are_held_out_and_bad_names_listed():
@@ -41,6 +47,12 @@ def test_validation_seeds_are_held_out_and_bad_names_listed():
     assert list(configs["robustness"].seed_range()) == [1000, 1001, 1002]
     with pytest.raises(ValueError, match="valid:.*gait_tracking"):
         select.validation_configs(["nope"], seeds=3, first_seed=1000)
+    limits = select.validation_configs(["terrain_limits", "transitions"], 2, 1000,
+                                       ["grid_m=(0.075, 0.09)", "resolution_m=1"])
+    assert limits["terrain_limits"].grid_m == (0.075, 0.09)
+    assert limits["transitions"].first_seed == 1000
+    with pytest.raises(SystemExit, match="grid_m"):
+        select.validation_configs(["transitions"], 2, 1000, ["grid_m=(0.075,)"])
 
 
 def test_selects_scores_and_resumes_on_a_tiny_run(tmp_path, monkeypatch):
