@@ -18,8 +18,9 @@ class ThrownObjectConfig:
     (s); the cube appears `lateral_distance_m` to a random side of the base and flies toward
     it at `speed_mps`. Between launches it rests on the ground far away (`park_y_m`).
     before_obstacles_m = (low, high) adds, every episode, one trigger U(low, high) m before
-    the start of each obstacle ahead of the robot (the evaluation's protocol, paper code:
-    "once within 0-0.4 m before each obstacle"), so training can meet the same hits.
+    the start of each obstacle ahead of the robot: the evaluation's protocol (the paper's code
+    throws "once within +-0.4 m before each obstacle", read as 0-0.4 m before it), so
+    training can meet the same hits.
     """
 
     size_m: float = 0.1
@@ -96,7 +97,7 @@ class ThrowSchedule:
         self._config = config
         self._fired_x: set[int] = set()
         self._fired_t: set[int] = set()
-        self._trigger_x_m: tuple[float, ...] = config.trigger_x_m
+        self._trigger_x_m: tuple[float, ...] = tuple(config.trigger_x_m)
         self.launches = 0
 
     def reset(self, episode_triggers_x_m: tuple[float, ...] = ()) -> None:
