@@ -107,8 +107,12 @@ def validation_configs(names: Sequence[str], seeds: int, first_seed: int,
 def _load_selection(path: str) -> dict[str, Any]:
     if not os.path.isfile(path):
         return {"checkpoints": {}}
-    with open(path) as handle:
-        return json.load(handle)
+    try:
+        with open(path) as handle:
+            return json.load(handle)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path} is not a selection file ({error}): move it away to start "
+                         f"again") from error
 
 
 def _save_selection(path: str, selection: dict[str, Any]) -> None:
@@ -197,7 +201,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise SystemExit(f"agents.select: {error}") from error
     out_dir = args.out or os.path.join(args.run_dir, "select")
     limit_threads()
-    selection = select(args.run_dir, out_dir, iterations, configs, workers=args.workers)
+    try:  # a corrupt checkpoint or selection file
+        selection = select(args.run_dir, out_dir, iterations, configs, workers=args.workers)
+    except (ValueError, FileNotFoundError) as error:
+        raise SystemExit(f"agents.select: {error}") from error
     print(format_table(selection))
     best = selection["best_iteration"]
     if best is not None:

@@ -81,6 +81,13 @@ def test_selects_scores_and_resumes_on_a_tiny_run(tmp_path, monkeypatch):
     assert select.format_table(saved).splitlines()[0].startswith("iteration  score")
 
 
-def test_cli_names_a_missing_run(tmp_path):
+def test_cli_names_a_missing_run_and_a_bad_checkpoint(tmp_path):
     with pytest.raises(SystemExit, match="no run directory"):
         select.main([str(tmp_path / "missing")])
+    (tmp_path / "model_0.pt").write_bytes(b"junk")
+    with pytest.raises(SystemExit, match="model_0.pt is not an agents.train checkpoint"):
+        select.main([str(tmp_path), "--workers", "1"])
+    (tmp_path / "select").mkdir(exist_ok=True)
+    (tmp_path / "select" / "selection.json").write_text("{")
+    with pytest.raises(SystemExit, match="not a selection file"):
+        select.main([str(tmp_path), "--workers", "1"])
