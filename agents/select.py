@@ -22,7 +22,6 @@ import argparse
 import dataclasses
 import json
 import os
-import re
 import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -32,11 +31,12 @@ import numpy as np
 from agents.evaluate import apply_overrides, parse_overrides
 from agents.evaluation import EXPERIMENTS, run_experiments
 from agents.evaluation.rollout import Runner, limit_threads
+from agents.export import export_checkpoint
+from agents.train import CHECKPOINT_PATTERN
 
 DEFAULT_EXPERIMENTS = ("transitions", "robustness", "gait_tracking")
 VALIDATION_FIRST_SEED = 1000
 """First held-out seed: the evaluation suite uses seeds 0-19."""
-_CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 
 
 def run_checkpoints(run_dir: str) -> dict[int, str]:
@@ -45,7 +45,7 @@ def run_checkpoints(run_dir: str) -> dict[int, str]:
         raise FileNotFoundError(f"no run directory {run_dir}")
     found = {}
     for name in os.listdir(run_dir):
-        match = _CHECKPOINT.fullmatch(name)
+        match = CHECKPOINT_PATTERN.fullmatch(name)
         if match:
             found[int(match.group(1))] = os.path.join(run_dir, name)
     return dict(sorted(found.items()))
@@ -125,8 +125,6 @@ def _save_selection(path: str, selection: dict[str, Any]) -> None:
 def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mapping[str, Any],
            workers: int | None = None) -> dict[str, Any]:
     """Scores each iteration's checkpoint (reusing saved scores of the same settings)."""
-    from agents.export import export_checkpoint  # torch only when selecting
-
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, "selection.json")
     settings = json.loads(json.dumps(  # as saved: tuples become lists

@@ -26,7 +26,7 @@ from loco_suite.metrics import within_limits
 from loco_suite.tasks.base import TimingConfig
 from loco_suite.tasks.commands import Command, ScheduledCommand, obstacle_slowdown_schedule
 from loco_suite.tasks.observations import FOOT_CONTACTS, REFERENCE_CONTACTS
-from loco_suite.tasks.perturbations import ThrownObjectConfig
+from loco_suite.tasks.perturbations import ThrownObjectConfig, obstacle_triggers_x
 from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
 
 PolicyFn = Callable[[Mapping[str, np.ndarray]], np.ndarray]
@@ -178,8 +178,7 @@ def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...
     triggers: tuple[float, ...] = ()
     if spec.throw_before_m is not None:
         rng = np.random.default_rng([spec.seed, 0x7470])
-        triggers = tuple(float(start - rng.uniform(*spec.throw_before_m))
-                         for start, _ in intervals)
+        triggers = obstacle_triggers_x(list(intervals), -math.inf, spec.throw_before_m, rng)
         kwargs["thrown_objects"] = ThrownObjectConfig(trigger_x_m=triggers)
     env = loco_suite.load("a1", spec.task, seed=spec.seed, **kwargs)
     return env, steps, triggers

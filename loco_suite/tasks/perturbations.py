@@ -91,36 +91,37 @@ def obstacle_triggers_x(obstacle_intervals_x: list[tuple[float, float]], start_x
 
 
 class ThrowSchedule:
-    """Fires each trigger once per episode; returns which launches happen now."""
+    """Fires each trigger once per episode; returns which launches happen now.
+
+    Triggers are kept sorted, so the ones passed so far are a prefix (base x: every trigger
+    up to the largest x reached; time only grows): one comparison per control step.
+    """
 
     def __init__(self, config: ThrownObjectConfig) -> None:
         self._config = config
-        self._fired_x: set[int] = set()
-        self._fired_t: set[int] = set()
-        self._trigger_x_m: tuple[float, ...] = tuple(config.trigger_x_m)
+        self._times_s = sorted(config.trigger_time_s)
+        self._xs_m: list[float] = []
+        self._next_x = self._next_t = 0
         self.launches = 0
+        self.reset()
 
     def reset(self, episode_triggers_x_m: tuple[float, ...] = ()) -> None:
         """A new episode: the config's triggers plus this episode's x triggers (m)."""
-        self._fired_x.clear()
-        self._fired_t.clear()
-        self._trigger_x_m = tuple(self._config.trigger_x_m) + tuple(episode_triggers_x_m)
+        self._xs_m = sorted((*self._config.trigger_x_m, *episode_triggers_x_m))
+        self._next_x = self._next_t = 0
         self.launches = 0
 
     @property
     def trigger_x_m(self) -> tuple[float, ...]:
-        """This episode's x triggers (m): the config's and the per-episode ones."""
-        return self._trigger_x_m
+        """This episode's x triggers (m), sorted: the config's and the per-episode ones."""
+        return tuple(self._xs_m)
 
     def due(self, base_x_m: float, time_s: float) -> bool:
-        due = False
-        for i, x in enumerate(self._trigger_x_m):
-            if i not in self._fired_x and base_x_m >= x:
-                self._fired_x.add(i)
-                due = True
-        for i, t in enumerate(self._config.trigger_time_s):
-            if i not in self._fired_t and time_s >= t:
-                self._fired_t.add(i)
-                due = True
+        fired_x, fired_t = self._next_x, self._next_t
+        while self._next_x < len(self._xs_m) and base_x_m >= self._xs_m[self._next_x]:
+            self._next_x += 1
+        while self._next_t < len(self._times_s) and time_s >= self._times_s[self._next_t]:
+            self._next_t += 1
+        due = self._next_x > fired_x or self._next_t > fired_t
         self.launches += int(due)
         return due
