@@ -276,6 +276,31 @@ def test_cube_is_thrown_before_each_hurdle():
     assert task._throws.launches == 1
 
 
+def test_throws_before_obstacles_only_on_the_named_terrains():
+    env = loco_suite.load("a1", "mixed_trot", seed=0, thrown_objects={
+        "before_obstacles_m": [0.0, 0.4], "before_obstacles_on": ["platforms", "hurdles"]})
+    seen = set()
+    for _ in range(12):
+        env.reset()
+        terrain = env.task.arena.current_terrain
+        seen.add(terrain)
+        has_triggers = len(env.task._throws.trigger_x_m) > 0
+        assert has_triggers == (terrain in ("platforms", "hurdles")), terrain
+    assert {"stairs", "heightfield"} & seen and {"platforms", "hurdles"} & seen
+    stairs = loco_suite.load("a1", "stairs_trot", seed=0, thrown_objects={
+        "before_obstacles_m": [0.0, 0.4], "before_obstacles_on": ["hurdles"]})
+    stairs.reset()
+    assert stairs.task.arena.current_terrain == "stairs"
+    assert stairs.task._throws.trigger_x_m == ()
+
+
+def test_bad_throw_terrains_name_the_valid_ones():
+    with pytest.raises(ValueError, match="platforms"):
+        ThrownObjectConfig(before_obstacles_on=("hurdle",))
+    with pytest.raises(ValueError, match="tuple of terrain names"):
+        ThrownObjectConfig(before_obstacles_on="hurdles")
+
+
 def test_bad_throw_window_names_the_field():
     with pytest.raises(ValueError, match="before_obstacles_m"):
         ThrownObjectConfig(before_obstacles_m=(0.4, 0.1))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import abc
 import os
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from dm_control import composer
@@ -31,6 +32,9 @@ class GroundConfig:
 class LocoArena(composer.Arena, abc.ABC):
     """A composer arena with loco_suite's physics options and a vectorised height query."""
 
+    TERRAIN_NAME: ClassVar[str]
+    """The terrain this arena is ("flat", "platforms", "hurdles", "heightfield", "stairs")."""
+
     def _build(self, name: str = "arena", ground: GroundConfig = GroundConfig()) -> None:
         super()._build(name=name, xml_path=_BASE_XML)
         self._ground_config = ground
@@ -56,6 +60,11 @@ class LocoArena(composer.Arena, abc.ABC):
     @abc.abstractmethod
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         """Ground height (m) at world points (x, y), vectorised; broadcasts its inputs."""
+
+    @property
+    def current_terrain(self) -> str:
+        """The terrain of the current episode (one name for single-terrain arenas)."""
+        return self.TERRAIN_NAME
 
     def obstacle_intervals_x(self) -> list[tuple[float, float]]:
         """World x intervals (m) occupied by obstacles, ordered along the course."""

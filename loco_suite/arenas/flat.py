@@ -10,5 +10,7 @@ from loco_suite.arenas.base import LocoArena
 class Flat(LocoArena):
     """An infinite-looking flat plane with a skybox and lighting."""
 
+    TERRAIN_NAME = "flat"
+
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         return np.zeros(np.broadcast(np.asarray(x_m), np.asarray(y_m)).shape)

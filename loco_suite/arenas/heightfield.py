@@ -95,6 +95,8 @@ class Heightfield(LocoArena):
     redrawn every episode into ``physics.model.hfield_data`` (no recompilation).
     """
 
+    TERRAIN_NAME = "heightfield"
+
     def _build(self, config: HeightfieldConfig | None = None, *, name: str = "heightfield",
                ground: GroundConfig = GroundConfig(), **overrides) -> None:
         super()._build(name=name, ground=ground)

@@ -52,6 +52,8 @@ class Hurdles(BoxCourseArena):
     ``Hurdles(height_m=0.06)`` overrides config fields by keyword.
     """
 
+    TERRAIN_NAME = "hurdles"
+
     def _build(self, config: HurdlesConfig | None = None, *, name: str = "hurdles",
                ground: GroundConfig = GroundConfig(),
                random_state: int | np.random.RandomState = 0, **overrides) -> None:

@@ -49,6 +49,8 @@ class Platforms(BoxCourseArena):
     ``Platforms(rises_m=(0.09,) * 3)`` overrides config fields by keyword.
     """
 
+    TERRAIN_NAME = "platforms"
+
     def _build(self, config: PlatformsConfig | None = None, *, name: str = "platforms",
                ground: GroundConfig = GroundConfig(),
                random_state: int | np.random.RandomState = 0, **overrides) -> None:

@@ -69,6 +69,8 @@ class Stairs(BoxCourseArena):
     coplanar seams). ``Stairs(rise_m=0.09)`` overrides config fields by keyword.
     """
 
+    TERRAIN_NAME = "stairs"
+
     def _build(self, config: StairsConfig | None = None, *, name: str = "stairs",
                ground: GroundConfig = GroundConfig(),
                random_state: int | np.random.RandomState = 0, **overrides) -> None:

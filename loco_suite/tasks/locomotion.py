@@ -235,9 +235,11 @@ class Locomotion(LocoTask):
 
     def _episode_throw_triggers(self, physics: mjcf.Physics) -> tuple[float, ...]:
         """Cube triggers before this episode's obstacles (`before_obstacles_m`), if asked."""
-        window = self._config.thrown_objects.before_obstacles_m
-        if window is None:  # no draw, so the random stream stays as without the option
-            return ()
+        config = self._config.thrown_objects
+        window, terrains = config.before_obstacles_m, config.before_obstacles_on
+        if window is None or (terrains is not None
+                              and self._arena.current_terrain not in terrains):
+            return ()  # no draw, so the random stream stays as without the option
         return obstacle_triggers_x(self._arena.obstacle_intervals_x(),
                                    float(self._walker.base_position(physics)[0]), window,
                                    self._rng)

@@ -8,6 +8,7 @@ import numpy as np
 from dm_control import composer, mjcf
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
+from loco_suite.arenas.mixed import TERRAIN_NAMES
 
 
 @dataclass(frozen=True)
@@ -20,7 +21,8 @@ class ThrownObjectConfig:
     before_obstacles_m = (low, high) adds, every episode, one trigger U(low, high) m before
     the start of each obstacle ahead of the robot: the evaluation's protocol (the paper's code
     throws "once within +-0.4 m before each obstacle", read as 0-0.4 m before it), so
-    training can meet the same hits.
+    training can meet the same hits. before_obstacles_on names the terrains that get these
+    triggers (None: every terrain), e.g. the evaluation's thrown-cube courses without stairs.
     """
 
     size_m: float = 0.1
@@ -32,6 +34,7 @@ class ThrownObjectConfig:
     trigger_time_s: tuple[float, ...] = ()
     park_y_m: float = 50.0
     before_obstacles_m: tuple[float, float] | None = None
+    before_obstacles_on: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("size_m", "mass_kg", "speed_mps", "lateral_distance_m"):
@@ -42,6 +45,12 @@ class ThrownObjectConfig:
                                        and np.isfinite(window[1])):
             raise ValueError(f"before_obstacles_m must be (low, high) with 0 <= low <= high, "
                              f"got {window}")
+        terrains = self.before_obstacles_on
+        if terrains is not None:
+            if isinstance(terrains, str) or not set(terrains) <= set(TERRAIN_NAMES):
+                raise ValueError(f"before_obstacles_on must be a tuple of terrain names from "
+                                 f"{TERRAIN_NAMES} (or None: all), got {terrains!r}")
+            object.__setattr__(self, "before_obstacles_on", tuple(terrains))
 
 
 class ThrownCube(composer.Entity):
