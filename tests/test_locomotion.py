@@ -295,10 +295,14 @@ def test_throws_before_obstacles_only_on_the_named_terrains():
 
 
 def test_bad_throw_terrains_name_the_valid_ones():
+    window = (0.0, 0.4)
     with pytest.raises(ValueError, match="platforms"):
-        ThrownObjectConfig(before_obstacles_on=("hurdle",))
-    with pytest.raises(ValueError, match="tuple of terrain names"):
-        ThrownObjectConfig(before_obstacles_on="hurdles")
+        ThrownObjectConfig(before_obstacles_m=window, before_obstacles_on=("hurdle",))
+    for not_names in ("hurdles", 5):
+        with pytest.raises(ValueError, match="tuple of terrain names"):
+            ThrownObjectConfig(before_obstacles_m=window, before_obstacles_on=not_names)
+    with pytest.raises(ValueError, match="needs before_obstacles_m"):
+        ThrownObjectConfig(before_obstacles_on=("hurdles",))
 
 
 def test_bad_throw_window_names_the_field():
