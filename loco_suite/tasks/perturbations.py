@@ -50,8 +50,7 @@ class ThrownObjectConfig:
             if window is None:
                 raise ValueError("before_obstacles_on needs before_obstacles_m, the (low, high) "
                                  "window of the triggers it places")
-            if (isinstance(terrains, str) or not isinstance(terrains, tuple | list)
-                    or not set(terrains) <= set(TERRAIN_NAMES)):
+            if not isinstance(terrains, tuple | list) or not set(terrains) <= set(TERRAIN_NAMES):
                 raise ValueError(f"before_obstacles_on must be a tuple of terrain names from "
                                  f"{TERRAIN_NAMES} (or None: all), got {terrains!r}")
             object.__setattr__(self, "before_obstacles_on", tuple(terrains))
