@@ -110,6 +110,12 @@ class TrainConfig:
     """Action distribution, one of DISTRIBUTIONS: rsl-rl's Gaussian (its samples are clipped by
     the task), or rsl-rl's Beta scaled to the task's +-clip_rad, whose samples never leave the
     clip, so no mean can sit in the clipped region where PPO has no gradient (Chou et al. 2017)."""
+    symmetry_augmentation: bool = False
+    """Append left-right mirrored samples to every PPO mini-batch (agents.symmetry); the paper
+    has none."""
+    mirror_loss_coef: float = 0.0
+    """Weight of rsl-rl's mirror loss, |pi(mirror(o)) - mirror(pi(o))|^2 (agents.symmetry); 0
+    is none, the paper."""
     encoder_path: str = ENCODER_PATH
     device: str = "cpu"
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -127,6 +133,9 @@ class TrainConfig:
         if self.distribution == "beta" and (self.noise_correlation > 0.0 or self.mean_bound > 0.0):
             raise ValueError("distribution 'beta' is bounded by itself and has no AR(1) noise: "
                              "leave noise_correlation and mean_bound at 0")
+        if not (math.isfinite(self.mirror_loss_coef) and self.mirror_loss_coef >= 0.0):
+            raise ValueError(f"mirror_loss_coef must be finite and >= 0 (0: none), "
+                             f"got {self.mirror_loss_coef}")
 
     @property
     def action_clip_rad(self) -> float:
@@ -165,12 +174,19 @@ class TrainConfig:
         if self.mean_bound > 0.0:
             distribution.update(mean_bound=self.mean_bound)
         actor = dict(model, distribution_cfg=distribution)
+        algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
+        if self.symmetry_augmentation or self.mirror_loss_coef > 0.0:
+            algorithm["symmetry_cfg"] = {
+                "data_augmentation_func": "agents.symmetry:mirror_augment",
+                "use_data_augmentation": self.symmetry_augmentation,
+                "use_mirror_loss": self.mirror_loss_coef > 0.0,
+                "mirror_loss_coeff": self.mirror_loss_coef}
         return {
             "num_steps_per_env": self.num_steps_per_env, "save_interval": self.save_interval,
             "obs_groups": {"actor": ["policy"], "critic": ["policy", "privileged"]},
             "logger": "tensorboard", "run_name": run_name, "check_for_nan": True,
             "actor": actor, "critic": dict(model),
-            "algorithm": {"class_name": "PPO", **dataclasses.asdict(self.ppo)},
+            "algorithm": algorithm,
         }
 
 
@@ -428,6 +444,10 @@ def main() -> None:
                         help="action distribution (default gaussian)")
     parser.add_argument("--action-bound-penalty", type=float, default=None,
                         help="reward penalty on policy outputs beyond the action clip (default 0)")
+    parser.add_argument("--symmetry-augmentation", action="store_true", default=None,
+                        help="append left-right mirrored samples to every mini-batch")
+    parser.add_argument("--mirror-loss-coef", type=float, default=None,
+                        help="weight of the left-right mirror loss (default 0: none)")
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args()
@@ -439,6 +459,8 @@ def main() -> None:
                                      mean_bound=args.mean_bound,
                                      distribution=args.distribution,
                                      action_bound_penalty=args.action_bound_penalty,
+                                     symmetry_augmentation=args.symmetry_augmentation,
+                                     mirror_loss_coef=args.mirror_loss_coef,
                                      task_kwargs=_tuples(args.task_kwargs))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))

@@ -34,9 +34,9 @@ OK_LIMITS = {"all_ok": True, "q_violation_rad": 0.0, "qdot_violation_radps": 0.0
 def make_trace(steps: int = 200, settle_s: float = 0.0, **fields) -> Trace:
     """A synthetic episode: zeros and all-swing contacts unless given."""
     zeros, zeros4 = np.zeros(steps), np.zeros((steps, 4))
-    rows = dict(x=zeros, y=zeros, vx=zeros, speed_cmd=zeros, freq_cmd=zeros, ref=zeros4 - 1,
-                contact=zeros4 - 1, ground_fraction=zeros4, foot_x=zeros4, foot_z=zeros4,
-                foot_clearance=zeros4)
+    rows = dict(x=zeros, y=zeros, vx=zeros, yaw=zeros, speed_cmd=zeros, freq_cmd=zeros,
+                ref=zeros4 - 1, contact=zeros4 - 1, ground_fraction=zeros4, foot_x=zeros4,
+                foot_z=zeros4, foot_clearance=zeros4)
     rest = dict(fell=False, launch_steps=(), obstacle_intervals=(), course_end_x_m=0.0,
                 limits=dict(OK_LIMITS))
     for key, value in fields.items():

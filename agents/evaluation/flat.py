@@ -14,7 +14,13 @@ from agents.evaluation.common import (
     seed_groups,
     speed_label,
 )
-from agents.evaluation.metrics import gait_summary, nanmean, outcome_summary, velocity_summary
+from agents.evaluation.metrics import (
+    gait_summary,
+    heading_summary,
+    nanmean,
+    outcome_summary,
+    velocity_summary,
+)
 from agents.evaluation.rollout import EpisodeSpec, Runner
 
 
@@ -37,7 +43,8 @@ class GaitTrackingConfig(ExperimentConfig):
 def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
     """Hamming similarity per foot and frequency, and the front-right foot's contact phases.
 
-    metrics[f"{f:.1f}Hz"]: :func:`gait_summary` plus :func:`outcome_summary`;
+    metrics[f"{f:.1f}Hz"]: :func:`gait_summary`, :func:`heading_summary` and
+    :func:`outcome_summary`;
     metrics["hamming"]: the mean over frequencies of the overall similarity.
     """
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=config.speed_mps,
@@ -47,7 +54,8 @@ def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
     for f, group in zip(config.frequencies_hz, seed_groups(traces, config.seeds), strict=True):
-        metrics[frequency_label(f)] = {**gait_summary(group), **outcome_summary(group)}
+        metrics[frequency_label(f)] = {**gait_summary(group), **heading_summary(group),
+                                       **outcome_summary(group)}
         first = group[0]
         start = min(first.settle_steps, first.steps)
         stop = min(start + int(round(config.plot_window_s / first.dt)), first.steps)
@@ -77,8 +85,9 @@ class VelocityTrackingConfig(ExperimentConfig):
 def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[str, Any]:
     """Measured forward velocities against the commanded speed for every (frequency, speed).
 
-    metrics[f"{f:.1f}Hz_{v:.1f}mps"]: :func:`velocity_summary` plus ``fall_rate`` and
-    ``frequency_hz`` / ``speed_mps``; metrics["rmse_mps"]: the mean of the cells' RMSEs.
+    metrics[f"{f:.1f}Hz_{v:.1f}mps"]: :func:`velocity_summary`, :func:`heading_summary`,
+    ``fall_rate``, ``frequency_hz`` / ``speed_mps``; metrics["rmse_mps"]: the mean of the
+    cells' RMSEs.
     """
     cells = [(f, v) for f in config.frequencies_hz for v in config.speeds_mps]
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=v,
@@ -89,6 +98,7 @@ def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[st
     for (f, v), group in zip(cells, seed_groups(traces, config.seeds), strict=True):
         metrics[f"{frequency_label(f)}_{speed_label(v)}"] = {
             "frequency_hz": f, "speed_mps": v, **velocity_summary(group),
+            **heading_summary(group),
             "fall_rate": outcome_summary(group)["fall_rate"],
         }
     metrics["rmse_mps"] = nanmean([m["rmse_mps"] for m in metrics.values()])

@@ -14,6 +14,9 @@ Definitions (the paper publishes none beyond the Hamming formula):
   -1 swing), pooled over the windows, per foot (FR, FL, RR, RL) and over all feet. The
   fractional variant (paper's code) uses act = 2 g - 1, g the fraction of the step's 25
   substeps the foot touched the ground.
+* Trunk yaw: the trunk's yaw (rad, 0 facing the course direction +x) over the windows; its
+  mean is the heading bias of a policy that walks its path with the trunk turned (crab-walks),
+  which the velocity metric, taken along the trunk's heading, reads as a slower gait.
 * Success: the episode did not fall (trunk tilt beyond 60 degrees), the base got
   ``margin`` m past the course end (the end of the last obstacle) within the episode, and it
   never left the course sideways (|y| <= ``max_lateral_m``). On flat ground: no fall.
@@ -110,6 +113,16 @@ def velocity_summary(traces: Sequence[Trace]) -> dict[str, object]:
         "percentiles_mps": _floats(np.percentile(v, PERCENTILES)),
         "episode_mean_mps": _floats([float(np.mean(t.vx[w])) for t, w in windows]),
     }
+
+
+def heading_summary(traces: Sequence[Trace]) -> dict[str, float]:
+    """Mean and RMS trunk yaw (rad) pooled over the windows, see module doc; NaN if none."""
+    windows = _windows(traces)
+    if not windows:
+        return {"yaw_mean_rad": NAN, "yaw_rms_rad": NAN}
+    yaw = np.concatenate([t.yaw[w] for t, w in windows])
+    return {"yaw_mean_rad": round(float(np.mean(yaw)), 6),
+            "yaw_rms_rad": round(float(np.sqrt(np.mean(yaw**2))), 6)}
 
 
 def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 1.5) -> bool:

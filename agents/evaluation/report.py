@@ -46,18 +46,26 @@ def _gait(result: dict[str, Any]) -> list[str]:
     rows = [[label, _fmt(m["hamming"]), _fmt(m["hamming_fractional"]),
              " / ".join(_fmt(h) for h in m["hamming_per_foot"]),
              " / ".join(_fmt(f) for f in m["gait_frequency_hz_per_foot"]),
-             _fmt(m["fall_rate"], percent=True), paper]
+             _yaw_deg(m), _fmt(m["fall_rate"], percent=True), paper]
             for label, m in result["metrics"].items() if isinstance(m, dict)]
     return _table(["reference", "Hamming", "fractional", "per foot FR/FL/RR/RL",
-                   "measured Hz per foot", "falls", "paper (~)"], rows)
+                   "measured Hz per foot", "trunk yaw deg", "falls", "paper (~)"], rows)
+
+
+def _yaw_deg(metrics: dict[str, Any]) -> str:
+    """Mean trunk yaw in degrees ("n/a" in results written before it was measured)."""
+    yaw = metrics.get("yaw_mean_rad")
+    return _fmt(None if yaw is None else math.degrees(yaw), 1)
 
 
 def _velocity(result: dict[str, Any]) -> list[str]:
     rows = [[f"{m['frequency_hz']:.1f}", f"{m['speed_mps']:.1f}", _fmt(m["mean_mps"]),
-             _fmt(m["std_mps"]), _fmt(m["rmse_mps"]), _fmt(m["fall_rate"], percent=True)]
+             _fmt(m["std_mps"]), _fmt(m["rmse_mps"]), _yaw_deg(m),
+             _fmt(m["fall_rate"], percent=True)]
             for m in result["metrics"].values() if isinstance(m, dict)]
     return [f"Paper (qualitative): {VELOCITY_CLAIM}.", ""] + _table(
-        ["Hz", "reference m/s", "mean m/s", "std m/s", "RMSE m/s", "falls"], rows)
+        ["Hz", "reference m/s", "mean m/s", "std m/s", "RMSE m/s", "trunk yaw deg", "falls"],
+        rows)
 
 
 def _noise(result: dict[str, Any]) -> list[str]:

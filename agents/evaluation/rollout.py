@@ -95,7 +95,8 @@ class Trace:
 
     Per step k: ``ref`` the reference contacts (row 0) in force during the step and
     ``speed_cmd`` / ``freq_cmd`` the command in force; after the step: base ``x``, ``y`` (m),
-    ``vx`` the base forward velocity in the yaw-aligned frame (m/s, noise-free),
+    ``vx`` the base forward velocity in the yaw-aligned frame (m/s, noise-free), ``yaw`` the
+    trunk's yaw (rad; 0 faces the course direction, world +x),
     ``contact`` the binary touch-sensor contacts (+1 stance, -1 swing), ``ground_fraction``
     the fraction of the step's 25 substeps each foot touched the ground, ``foot_x``,
     ``foot_z`` each foot sole's world x and z (m), ``foot_clearance`` its height above the
@@ -107,6 +108,7 @@ class Trace:
     x: np.ndarray
     y: np.ndarray
     vx: np.ndarray
+    yaw: np.ndarray
     speed_cmd: np.ndarray
     freq_cmd: np.ndarray
     ref: np.ndarray
@@ -195,7 +197,7 @@ def run_episode(spec: EpisodeSpec, policy: PolicyFn,
     feet = physics.bind(walker.foot_geoms)
     foot_radius = feet.size[:, 0].copy()
     rows: dict[str, list[np.ndarray]] = {k: [] for k in (
-        "x", "y", "vx", "speed_cmd", "freq_cmd", "ref", "contact", "ground_fraction",
+        "x", "y", "vx", "yaw", "speed_cmd", "freq_cmd", "ref", "contact", "ground_fraction",
         "foot_x", "foot_z", "foot_clearance", "q", "qdot", "tau")}
     pending = list(triggers)  # cube triggers not yet passed (base x, m)
     launch_steps: list[int] = []
@@ -220,6 +222,7 @@ def run_episode(spec: EpisodeSpec, policy: PolicyFn,
         for key, value in (
             ("x", base[0]), ("y", base[1]),
             ("vx", walker.base_linear_velocity_yaw_frame(physics)[0]),
+            ("yaw", walker.base_roll_pitch_yaw(physics)[2]),
             ("speed_cmd", command.speed_mps), ("freq_cmd", command.frequency_hz),
             ("ref", ref), ("contact", np.asarray(timestep.observation[FOOT_CONTACTS])),
             ("ground_fraction", task.ground_fraction), ("foot_x", foot_pos[:, 0]),

@@ -1,0 +1,120 @@
+"""Left-right mirror of the A1's observations and actions, for rsl-rl's symmetry extension.
+
+The A1 and every terrain of the suite are symmetric under y -> -y, and so is the trot: the
+mirror swaps FR with FL and RR with RL, a valid CPG state half a period on. A policy with no
+such constraint may settle on a lopsided gait; the shipped trot walks with its trunk yawed
+20-30 deg off its path. rsl-rl's `Symmetry` extension (Mittal et al., ICRA 2024) appends
+mirrored samples to every PPO mini-batch and/or penalises pi(mirror(o)) != mirror(pi(o));
+:func:`mirror_augment` is the function it calls.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from agents import observation_groups
+from loco_suite.walkers import LEG_NAMES
+from loco_suite.walkers.heightmap import RayGridConfig
+
+MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for leg in LEG_NAMES)
+"""For each leg (FR, FL, RR, RL) the index of its mirror image: (1, 0, 3, 2)."""
+JOINTS_PER_LEG = 3
+NUM_LEGS = len(LEG_NAMES)
+IMU_SIGNS = (-1.0, 1.0, -1.0, 1.0, -1.0)
+"""Roll, pitch, roll rate, pitch rate, yaw rate: a rotation about x or z changes sign."""
+
+
+def _joint_permutation_and_signs() -> tuple[np.ndarray, np.ndarray]:
+    """Index and sign maps of the 12 joints (hip, thigh, calf per leg): legs swap, hips negate."""
+    index = np.array([MIRROR_LEG[leg] * JOINTS_PER_LEG + joint
+                      for leg in range(NUM_LEGS) for joint in range(JOINTS_PER_LEG)])
+    signs = np.tile([-1.0, 1.0, 1.0], NUM_LEGS)  # hip abduction turns about x
+    return index, signs
+
+
+def _policy_maps(grid: RayGridConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(source index, sign) for each entry of the 268-float "policy" vector's mirror image.
+
+    Layout (loco_suite.tasks.observations.paper_observation): base linear velocity (3), IMU
+    history (3 x 5), joint-angle history (3 x 12), reference contacts (5 x 4 legs), target
+    displacement in the yaw frame (2), raw heightmap (num_y x num_x, y-major, y ascending).
+    """
+    joint_index, joint_signs = _joint_permutation_and_signs()
+    index: list[np.ndarray] = [np.arange(3)]
+    signs: list[np.ndarray] = [np.array([1.0, -1.0, 1.0])]
+    start = 3
+    for _ in range(3):
+        index.append(start + np.arange(5))
+        signs.append(np.array(IMU_SIGNS))
+        start += 5
+    for _ in range(3):
+        index.append(start + joint_index)
+        signs.append(joint_signs)
+        start += 12
+    rows = 5
+    index.append(start + (np.arange(rows)[:, None] * NUM_LEGS + np.array(MIRROR_LEG)).ravel())
+    signs.append(np.ones(rows * NUM_LEGS))
+    start += rows * NUM_LEGS
+    index.append(start + np.arange(2))
+    signs.append(np.array([1.0, -1.0]))
+    start += 2
+    if start != observation_groups.POLICY_HEIGHTMAP_START:
+        raise AssertionError("the policy layout changed; update agents.symmetry")
+    cells = np.arange(grid.num_rays).reshape(grid.num_y, grid.num_x)[::-1]
+    index.append(start + cells.ravel())
+    signs.append(np.ones(grid.num_rays))
+    return np.concatenate(index), np.concatenate(signs)
+
+
+def _privileged_maps() -> tuple[np.ndarray, np.ndarray]:
+    """Foot contacts (4), ground fractions (4), command (frequency, speed, lateral target,
+    duty factor, gait index): legs swap, the lateral target changes sign."""
+    legs = np.array(MIRROR_LEG)
+    index = np.concatenate([legs, NUM_LEGS + legs, 2 * NUM_LEGS + np.arange(5)])
+    signs = np.ones(index.size)
+    signs[2 * NUM_LEGS + 2] = -1.0
+    return index, signs
+
+
+POLICY_INDEX, POLICY_SIGNS = _policy_maps(RayGridConfig())
+PRIVILEGED_INDEX, PRIVILEGED_SIGNS = _privileged_maps()
+ACTION_INDEX, ACTION_SIGNS = _joint_permutation_and_signs()
+_MAPS = {"policy": (POLICY_INDEX, POLICY_SIGNS), "privileged": (PRIVILEGED_INDEX, PRIVILEGED_SIGNS)}
+
+
+def _mirror(values: torch.Tensor, index: np.ndarray, signs: np.ndarray) -> torch.Tensor:
+    """values[..., index] * signs: the mirror image of a batch of vectors."""
+    if values.shape[-1] != index.size:
+        raise ValueError(f"expected {index.size} entries in the last axis, got {values.shape[-1]}")
+    index_t = torch.as_tensor(index, device=values.device)
+    signs_t = torch.as_tensor(signs, dtype=values.dtype, device=values.device)
+    return values[..., index_t] * signs_t
+
+
+def mirror_observations(obs: TensorDict) -> TensorDict:
+    """The mirror image of every group ("policy", "privileged") of an observation batch."""
+    groups = list(obs.keys())  # iterating a TensorDict runs over its batch, not its keys
+    unknown = sorted(set(groups) - set(_MAPS))
+    if unknown:
+        raise ValueError(f"no mirror for observation groups {unknown}; known: {sorted(_MAPS)}")
+    return TensorDict({key: _mirror(obs[key], *_MAPS[key]) for key in groups},
+                      batch_size=obs.batch_size, device=obs.device)
+
+
+def mirror_actions(actions: torch.Tensor) -> torch.Tensor:
+    """The mirror image of a batch of 12 joint actions (offsets from a symmetric pose)."""
+    return _mirror(actions, ACTION_INDEX, ACTION_SIGNS)
+
+
+def mirror_augment(env=None, obs: TensorDict | None = None, actions: torch.Tensor | None = None
+                   ) -> tuple[TensorDict | None, torch.Tensor | None]:
+    """rsl-rl's `data_augmentation_func`: [originals; mirror images] of what is given.
+
+    Either argument may be None (rsl-rl asks for one at a time); `env` is unused.
+    """
+    obs_out = None if obs is None else torch.cat([obs, mirror_observations(obs)], dim=0)
+    actions_out = None if actions is None else torch.cat([actions, mirror_actions(actions)],
+                                                         dim=0)
+    return obs_out, actions_out

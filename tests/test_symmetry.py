@@ -1,0 +1,101 @@
+"""Left-right mirror of observations and actions (agents.symmetry) and its use in training."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from tensordict import TensorDict  # noqa: E402
+
+from agents import policy as policy_module  # noqa: E402
+from agents import symmetry  # noqa: E402
+from agents.export import export_checkpoint  # noqa: E402
+from agents.train import TrainConfig, train  # noqa: E402
+
+ASSET_PATH = Path(__file__).parents[1] / "loco_suite" / "assets" / "a1.xml"
+HEIGHTMAP_START = 76
+HIP, THIGH, CALF = 0, 1, 2
+
+
+def batch(n: int = 5, seed: int = 0) -> TensorDict:
+    generator = torch.Generator().manual_seed(seed)
+    return TensorDict({"policy": torch.randn(n, 268, generator=generator),
+                       "privileged": torch.randn(n, 13, generator=generator)}, batch_size=[n])
+
+
+def test_mirrored_joint_angles_mirror_the_feet_of_the_a1_model():
+    # Forward kinematics of our MJCF: the mirrored pose puts FL's foot where FR's was, y negated.
+    model = mujoco.MjModel.from_xml_path(str(ASSET_PATH))
+    data = mujoco.MjData(model)
+    q = np.tile([0.0, 0.67, -1.25], 4) + np.random.default_rng(3).uniform(-0.4, 0.4, 12)
+
+    def feet(angles):
+        data.qpos[:] = angles
+        mujoco.mj_kinematics(model, data)
+        return np.array([data.geom(f"{leg}_foot").xpos for leg in ("FR", "FL", "RR", "RL")])
+
+    q_mirror = symmetry.mirror_actions(torch.as_tensor(q)).numpy()
+    np.testing.assert_allclose(feet(q_mirror)[list(symmetry.MIRROR_LEG)] * [1, -1, 1], feet(q),
+                               atol=1e-12)
+    assert symmetry.MIRROR_LEG == (1, 0, 3, 2)
+
+
+def test_mirror_is_an_involution_and_moves_each_slot_as_stated():
+    obs = batch()
+    twice = symmetry.mirror_observations(symmetry.mirror_observations(obs))
+    for key in ("policy", "privileged"):
+        torch.testing.assert_close(twice[key], obs[key])
+    p, m = obs["policy"], symmetry.mirror_observations(obs)["policy"]
+    torch.testing.assert_close(m[:, :3], p[:, :3] * torch.tensor([1.0, -1.0, 1.0]))
+    torch.testing.assert_close(m[:, 3:8], p[:, 3:8] * torch.tensor([-1.0, 1, -1, 1, -1]))
+    fr, fl = 18, 21  # newest joint angles: FR hip, FL hip
+    torch.testing.assert_close(m[:, fl + HIP], -p[:, fr + HIP])
+    torch.testing.assert_close(m[:, fl + CALF], p[:, fr + CALF])
+    torch.testing.assert_close(m[:, 54:58], p[:, [55, 54, 57, 56]])  # reference contacts, row 0
+    torch.testing.assert_close(m[:, 74:76], p[:, 74:76] * torch.tensor([1.0, -1.0]))
+    heightmap = p[:, HEIGHTMAP_START:].reshape(-1, 16, 12)  # y-major, y ascending
+    torch.testing.assert_close(m[:, HEIGHTMAP_START:].reshape(-1, 16, 12), heightmap.flip(1))
+    q, mq = obs["privileged"], symmetry.mirror_observations(obs)["privileged"]
+    torch.testing.assert_close(mq[:, :8], q[:, [1, 0, 3, 2, 5, 4, 7, 6]])
+    torch.testing.assert_close(mq[:, 10], -q[:, 10])  # the lateral target
+    torch.testing.assert_close(mq[:, [8, 9, 11, 12]], q[:, [8, 9, 11, 12]])
+
+
+def test_augment_stacks_originals_then_mirrors_and_rejects_unknown_groups():
+    obs, actions = batch(3), torch.randn(3, 12)
+    obs_out, actions_out = symmetry.mirror_augment(obs=obs, actions=actions)
+    assert obs_out.batch_size == torch.Size([6]) and actions_out.shape == (6, 12)
+    torch.testing.assert_close(obs_out["policy"][:3], obs["policy"])
+    torch.testing.assert_close(actions_out[3:], symmetry.mirror_actions(actions))
+    assert symmetry.mirror_augment(obs=None, actions=actions)[0] is None
+    with pytest.raises(ValueError, match="known: \\['policy', 'privileged'\\]"):
+        symmetry.mirror_observations(TensorDict({"camera": torch.zeros(2, 4)}, batch_size=[2]))
+    with pytest.raises(ValueError, match="268"):
+        symmetry.mirror_observations(TensorDict({"policy": torch.zeros(2, 4)}, batch_size=[2]))
+
+
+def test_mirror_loss_makes_the_policy_more_symmetric(tmp_path):
+    config = TrainConfig(task="flat_trot", num_envs=4, num_workers=0, iterations=6,
+                         symmetry_augmentation=True, mirror_loss_coef=10.0, save_interval=1)
+    assert config.rsl_rl_cfg("t")["algorithm"]["symmetry_cfg"]["mirror_loss_coeff"] == 10.0
+    assert "symmetry_cfg" not in TrainConfig().rsl_rl_cfg("t")["algorithm"]
+    train(config, str(tmp_path))
+    obs = batch(256, seed=1)["policy"].numpy() * 0.1
+
+    def asymmetry(iteration: int) -> float:
+        out_dir = str(tmp_path / f"export_{iteration}")
+        export_checkpoint(str(tmp_path / f"model_{iteration}.pt"), out_dir)
+        act = policy_module.load(out_dir).vector
+        mirrored = symmetry.mirror_observations(
+            TensorDict({"policy": torch.as_tensor(obs)}, batch_size=[len(obs)]))["policy"]
+        ours = symmetry.mirror_actions(torch.as_tensor(np.stack([act(o) for o in obs])))
+        theirs = np.stack([act(o) for o in mirrored.numpy()])
+        return float(np.sqrt(np.mean((ours.numpy() - theirs) ** 2)))
+
+    first, last = asymmetry(0), asymmetry(5)
+    assert last < 0.8 * first, (first, last)  # measured: 1.03 -> 0.62 rad
+    with pytest.raises(ValueError, match="mirror_loss_coef"):
+        TrainConfig(mirror_loss_coef=-1.0)
