@@ -15,6 +15,7 @@ from agents.evaluation.limits import TerrainLimitsConfig, bracket, terrain_limit
 from agents.evaluation.metrics import (
     approach_clearance,
     gait_summary,
+    heading_summary,
     lateral_recovery,
     limits_summary,
     outcome_summary,
@@ -81,6 +82,14 @@ def test_constant_velocity_rmse_is_the_offset_and_settling_is_excluded():
     assert summary["bias_mps"] == pytest.approx(-0.1)
     assert summary["std_mps"] == pytest.approx(0.0, abs=1e-9)
     assert summary["episode_mean_mps"] == pytest.approx([0.5])
+
+
+def test_heading_summary_reads_a_crab_walk_after_settling():
+    # 2 s of settling facing the course, then the trunk turned 0.4 rad right of it.
+    yaw = np.where(np.arange(200) * DT < 2.0, 0.0, -0.4)
+    summary = heading_summary([make_trace(yaw=yaw, settle_s=2.0)])
+    assert summary == pytest.approx({"yaw_mean_rad": -0.4, "yaw_rms_rad": 0.4})
+    assert math.isnan(heading_summary([make_trace(steps=10, settle_s=2.0)])["yaw_mean_rad"])
 
 
 def test_episode_shorter_than_settling_gives_nan():
@@ -193,6 +202,9 @@ def test_experiment_end_to_end_tiny(name, tmp_path):
     assert (tmp_path / f"{name}.png").read_bytes()[:8] == PNG_MAGIC
     assert f"{name}" in (tmp_path / "report.md").read_text()
     assert len(paths) == 4
+    if name == "gait_tracking":  # a standing robot keeps facing the course
+        assert abs(metrics[name]["metrics"]["2.0Hz"]["yaw_mean_rad"]) < 0.05
+        assert "trunk yaw deg" in (tmp_path / "report.md").read_text()
     if name == "noise":  # a standing robot: speed error = the command, all-stance Hamming
         one = metrics[name]["metrics"]["1x"]
         assert one["velocity_rmse_mps"] == pytest.approx(0.6, abs=0.05)
