@@ -37,7 +37,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum in six stages (each resumable: run `make train` again after a kill; each stage
+# curriculum in seven stages (each resumable: run `make train` again after a kill; each stage
 # continues the last checkpoint of the one before, optimiser and curriculum level included),
 # evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
 # scaled to the +-0.5 rad clip, 48-step rollouts, commands 1.5-3.0 Hz / 0.4-1.0 m/s and an
@@ -52,6 +52,7 @@ benchmark: $(VENV)/.package-installed
 # Stage 5: as stage 4, an episode counts as a crossing only past the first two obstacles.
 # Stage 6: as stage 5, past the first four hurdles (still two platforms, two stairs flights,
 #   the heightfield's one patch).
+# Stage 7: as stage 6 with rsl-rl's left-right mirror loss (agents.symmetry, weight 5).
 TRAIN_DIR ?= runs/trot
 STAGE1_ITERATIONS ?= 851
 STAGE2_ITERATIONS ?= 1576
@@ -59,6 +60,7 @@ STAGE3_ITERATIONS ?= 2776
 STAGE4_ITERATIONS ?= 3351
 STAGE5_ITERATIONS ?= 4051
 STAGE6_ITERATIONS ?= 5351
+STAGE7_ITERATIONS ?= 7001
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
@@ -82,14 +84,14 @@ STAGE5_KWARGS = {$(LATE_STAGE_KWARGS), \
 	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
 STAGE6_KWARGS = {$(LATE_STAGE_KWARGS), \
 	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": [2, 2, 4, 2]}}
-# $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS): train one stage,
-# seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
+# $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
+# stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
 	mkdir -p $(1)
 	test -n "$$(ls $(1)/model_*.pt 2>/dev/null)" || \
 		cp $(4)/model_$(shell echo $$(($(5) - 1))).pt $(4)/summary.json $(1)/
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(2) --log-dir $(1) \
-		--task-kwargs '$(3)' --resume
+		--task-kwargs '$(3)' --resume $(6)
 endef
 train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz
@@ -101,10 +103,11 @@ train: $(VENV)/.package-installed
 	$(call stage,$(TRAIN_DIR)_stage4,$(STAGE4_ITERATIONS),$(STAGE4_KWARGS),$(TRAIN_DIR)_stage3,$(STAGE3_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS),$(STAGE5_KWARGS),$(TRAIN_DIR)_stage4,$(STAGE4_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS))
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage6 \
-		--out $(TRAIN_DIR)_stage6/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage6 --out agents/pretrained/trot \
-		--metrics $(TRAIN_DIR)_stage6/eval/metrics.json
+	$(call stage,$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),--mirror-loss-coef 5.0)
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage7 \
+		--out $(TRAIN_DIR)_stage7/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage7 --out agents/pretrained/trot \
+		--metrics $(TRAIN_DIR)_stage7/eval/metrics.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
