@@ -15,6 +15,8 @@ import torch
 from tensordict import TensorDict
 
 from agents import observation_groups
+from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS
+from loco_suite.tasks.observations import HISTORY_STEPS
 from loco_suite.walkers import LEG_NAMES
 from loco_suite.walkers.heightmap import RayGridConfig
 
@@ -22,6 +24,7 @@ MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for le
 """For each leg (FR, FL, RR, RL) the index of its mirror image: (1, 0, 3, 2)."""
 JOINTS_PER_LEG = 3
 NUM_LEGS = len(LEG_NAMES)
+NUM_JOINTS = JOINTS_PER_LEG * NUM_LEGS
 IMU_SIGNS = (-1.0, 1.0, -1.0, 1.0, -1.0)
 """Roll, pitch, roll rate, pitch rate, yaw rate: a rotation about x or z changes sign."""
 
@@ -45,15 +48,15 @@ def _policy_maps(grid: RayGridConfig) -> tuple[np.ndarray, np.ndarray]:
     index: list[np.ndarray] = [np.arange(3)]
     signs: list[np.ndarray] = [np.array([1.0, -1.0, 1.0])]
     start = 3
-    for _ in range(3):
-        index.append(start + np.arange(5))
+    for _ in range(HISTORY_STEPS):
+        index.append(start + np.arange(len(IMU_SIGNS)))
         signs.append(np.array(IMU_SIGNS))
-        start += 5
-    for _ in range(3):
+        start += len(IMU_SIGNS)
+    for _ in range(HISTORY_STEPS):
         index.append(start + joint_index)
         signs.append(joint_signs)
-        start += 12
-    rows = 5
+        start += NUM_JOINTS
+    rows = len(DEFAULT_LOOKAHEADS)
     index.append(start + (np.arange(rows)[:, None] * NUM_LEGS + np.array(MIRROR_LEG)).ravel())
     signs.append(np.ones(rows * NUM_LEGS))
     start += rows * NUM_LEGS
