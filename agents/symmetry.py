@@ -15,6 +15,7 @@ import torch
 from tensordict import TensorDict
 
 from agents import observation_groups
+from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS
 from loco_suite.tasks.observations import HISTORY_STEPS
 from loco_suite.walkers import LEG_NAMES
@@ -22,9 +23,7 @@ from loco_suite.walkers.heightmap import RayGridConfig
 
 MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for leg in LEG_NAMES)
 """For each leg (FR, FL, RR, RL) the index of its mirror image: (1, 0, 3, 2)."""
-JOINTS_PER_LEG = 3
-NUM_LEGS = len(LEG_NAMES)
-NUM_JOINTS = JOINTS_PER_LEG * NUM_LEGS
+JOINTS_PER_LEG = NUM_JOINTS // NUM_LEGS
 IMU_SIGNS = (-1.0, 1.0, -1.0, 1.0, -1.0)
 """Roll, pitch, roll rate, pitch rate, yaw rate: a rotation about x or z changes sign."""
 
