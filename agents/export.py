@@ -21,13 +21,8 @@ import pickle
 import torch
 
 from agents.heightmap_autoencoder import ENCODER_PATH
-from agents.train import (
-    CheckpointingRunner,
-    PPOConfig,
-    TrainConfig,
-    export_and_verify,
-    make_env,
-)
+from agents.train import CheckpointingRunner, export_and_verify, make_env
+from agents.train_config import PPOConfig, TrainConfig
 
 EXPORT_ENVS = 2
 """Sub-envs stepped (in-process) to record the observations the exports are checked on."""

@@ -25,7 +25,8 @@ from agents.evaluation.flat import (
     velocity_tracking,
 )
 from agents.evaluation.rollout import Runner
-from agents.train import TrainConfig, train
+from agents.train import train
+from agents.train_config import TrainConfig
 
 HAMMING_LOSS_LIMIT = 0.02
 """The largest Hamming loss (absolute) at which a coarser training step is worth offering."""

@@ -26,7 +26,8 @@ from collections import defaultdict
 
 import torch
 
-from agents.train import CheckpointingRunner, TrainConfig, layout_for, make_env
+from agents.train import CheckpointingRunner, layout_for, make_env
+from agents.train_config import TrainConfig
 
 PARTS = ("stepping", "transfer", "inference", "bookkeeping", "learning")
 

@@ -11,7 +11,7 @@ from agents.exploration import (  # noqa: E402
     CorrelatedGaussianDistribution,
     ar1_step,
 )
-from agents.train import TrainConfig  # noqa: E402
+from agents.train_config import TrainConfig  # noqa: E402
 
 
 def test_samples_keep_the_gaussian_marginal_and_the_step_correlation():

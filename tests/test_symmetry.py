@@ -13,7 +13,8 @@ from tensordict import TensorDict  # noqa: E402
 from agents import policy as policy_module  # noqa: E402
 from agents import symmetry  # noqa: E402
 from agents.export import export_checkpoint  # noqa: E402
-from agents.train import TrainConfig, train  # noqa: E402
+from agents.train import train  # noqa: E402
+from agents.train_config import TrainConfig  # noqa: E402
 
 ASSET_PATH = Path(__file__).parents[1] / "loco_suite" / "assets" / "a1.xml"
 HEIGHTMAP_START = 76

@@ -12,13 +12,8 @@ torch = pytest.importorskip("torch")
 
 import loco_suite  # noqa: E402
 from agents import policy as policy_module  # noqa: E402
-from agents.train import (  # noqa: E402
-    PRESETS,
-    CheckpointingRunner,
-    TrainConfig,
-    latest_checkpoint,
-    train,
-)
+from agents.train import CheckpointingRunner, latest_checkpoint, train  # noqa: E402
+from agents.train_config import PRESETS, TrainConfig  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

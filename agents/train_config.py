@@ -1,0 +1,164 @@
+"""Training configuration: PPO settings, presets and the run config (paper values by default).
+
+`TrainConfig.rsl_rl_cfg` turns a run config into rsl-rl 5.x's train_cfg dict; agents.train runs it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from agents import observation_groups
+from agents.heightmap_autoencoder import ENCODER_PATH
+from loco_suite.tasks.actions import ActionConfig
+
+DISTRIBUTIONS = ("gaussian", "beta")
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """rsl-rl PPO settings; defaults are the `fast` preset (legged_gym's adaptive-KL PPO)."""
+
+    learning_rate: float = 1e-3
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.005
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+
+
+@dataclass(frozen=True)
+class Preset:
+    """PPO settings plus the rollout length they were tuned with."""
+
+    ppo: PPOConfig
+    num_envs: int
+    num_steps_per_env: int
+
+
+PRESETS = {
+    # The paper's SB3 run mapped onto rsl-rl: 64 envs x 512 steps, batches of 1024 (32
+    # mini-batches), 20 epochs, lr 3e-5 constant, clip 0.4, gamma 0.95 (paper table; its
+    # code used 0.99), lambda 0.9, no entropy bonus, value coefficient 0.5, grad clip 0.5.
+    "paper": Preset(PPOConfig(learning_rate=3e-5, num_learning_epochs=20, num_mini_batches=32,
+                              clip_param=0.4, gamma=0.95, lam=0.9, value_loss_coef=0.5,
+                              entropy_coef=0.0, max_grad_norm=0.5, schedule="fixed"),
+                    num_envs=64, num_steps_per_env=512),
+    # Short rollouts, few epochs, adaptive learning rate: many more updates per sample.
+    "fast": Preset(PPOConfig(), num_envs=64, num_steps_per_env=24),
+}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run. Paper network: 2 x 256 (ReLU there; ELU here, as rsl-rl's default)."""
+
+    task: str = "curriculum_trot"
+    task_kwargs: dict = field(default_factory=dict)
+    preset: str = "fast"
+    num_envs: int = 64
+    num_workers: int | None = None
+    seed: int = 0
+    iterations: int = 1500
+    num_steps_per_env: int = 24
+    save_interval: int = 25
+    hidden_dims: tuple[int, ...] = (256, 256)
+    activation: str = "elu"
+    init_std: float = 0.3
+    action_bound_penalty: float = 0.0
+    """Reward penalty per squared radian of policy output beyond the action clip
+    (agents.vec_env.RslRlVecEnv); 0 is the paper."""
+    noise_correlation: float = 0.0
+    """AR(1) correlation of the exploration noise per control step (agents.exploration);
+    0 is rsl-rl's white Gaussian noise."""
+    mean_bound: float = 0.0
+    """Soft bound B on the policy's mean, B tanh(x / B) (rad; agents.exploration); 0 is rsl-rl's
+    unbounded mean."""
+    distribution: str = "gaussian"
+    """Action distribution, one of DISTRIBUTIONS: rsl-rl's Gaussian (its samples are clipped by
+    the task), or rsl-rl's Beta scaled to the task's +-clip_rad, whose samples never leave the
+    clip, so no mean can sit in the clipped region where PPO has no gradient (Chou et al. 2017)."""
+    symmetry_augmentation: bool = False
+    """Append left-right mirrored samples to every PPO mini-batch (agents.symmetry); the paper
+    has none."""
+    mirror_loss_coef: float = 0.0
+    """Weight of rsl-rl's mirror loss, |pi(mirror(o)) - mirror(pi(o))|^2 (agents.symmetry); 0
+    is none, the paper."""
+    encoder_path: str = ENCODER_PATH
+    device: str = "cpu"
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+
+    def __post_init__(self) -> None:
+        """Rejects bad exploration settings before any worker starts."""
+        if not 0.0 <= self.noise_correlation < 1.0:
+            raise ValueError(f"noise_correlation must be in [0, 1), got {self.noise_correlation}")
+        if not (math.isfinite(self.mean_bound) and self.mean_bound >= 0.0):
+            raise ValueError(f"mean_bound must be finite and >= 0 (0: unbounded), "
+                             f"got {self.mean_bound}")
+        if self.distribution not in DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, "
+                             f"got {self.distribution!r}")
+        if self.distribution == "beta" and (self.noise_correlation > 0.0 or self.mean_bound > 0.0):
+            raise ValueError("distribution 'beta' is bounded by itself and has no AR(1) noise: "
+                             "leave noise_correlation and mean_bound at 0")
+        if not (math.isfinite(self.mirror_loss_coef) and self.mirror_loss_coef >= 0.0):
+            raise ValueError(f"mirror_loss_coef must be finite and >= 0 (0: none), "
+                             f"got {self.mirror_loss_coef}")
+
+    @property
+    def action_clip_rad(self) -> float:
+        """The task's action clip (ActionConfig.clip_rad, or the task_kwargs override)."""
+        actions = self.task_kwargs.get("actions") or {}
+        return float(actions.get("clip_rad", ActionConfig().clip_rad))
+
+    @classmethod
+    def from_preset(cls, preset: str, **overrides) -> TrainConfig:
+        """A config with a preset's PPO settings, env count and rollout length."""
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; valid presets: {sorted(PRESETS)}")
+        chosen = PRESETS[preset]
+        values = {"preset": preset, "ppo": chosen.ppo, "num_envs": chosen.num_envs,
+                  "num_steps_per_env": chosen.num_steps_per_env}
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**values)
+
+    def rsl_rl_cfg(self, run_name: str) -> dict:
+        """The rsl-rl 5.x train_cfg dict."""
+        model = {"hidden_dims": list(self.hidden_dims), "activation": self.activation,
+                 "obs_normalization": True,
+                 "class_name": "agents.models:EncodedMLPModel",
+                 "heightmap_start": observation_groups.POLICY_HEIGHTMAP_START,
+                 "encoder_path": self.encoder_path}
+        distribution = {"class_name": "GaussianDistribution", "init_std": self.init_std,
+                        "std_type": "scalar"}
+        if self.distribution == "beta":
+            clip = self.action_clip_rad
+            distribution = {"class_name": "BetaDistribution", "action_range": (-clip, clip)}
+        elif self.noise_correlation > 0.0:
+            distribution.update(class_name="agents.exploration:CorrelatedGaussianDistribution",
+                                correlation=self.noise_correlation)
+        elif self.mean_bound > 0.0:
+            distribution.update(class_name="agents.exploration:BoundedGaussianDistribution")
+        if self.mean_bound > 0.0:
+            distribution.update(mean_bound=self.mean_bound)
+        actor = dict(model, distribution_cfg=distribution)
+        algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
+        if self.symmetry_augmentation or self.mirror_loss_coef > 0.0:
+            algorithm["symmetry_cfg"] = {
+                "data_augmentation_func": "agents.symmetry:mirror_augment",
+                "use_data_augmentation": self.symmetry_augmentation,
+                "use_mirror_loss": self.mirror_loss_coef > 0.0,
+                "mirror_loss_coeff": self.mirror_loss_coef}
+        return {
+            "num_steps_per_env": self.num_steps_per_env, "save_interval": self.save_interval,
+            "obs_groups": {"actor": ["policy"], "critic": ["policy", "privileged"]},
+            "logger": "tensorboard", "run_name": run_name, "check_for_nan": True,
+            "actor": actor, "critic": dict(model),
+            "algorithm": algorithm,
+        }
