@@ -14,6 +14,7 @@ from agents.evaluation import EXPERIMENTS, EpisodeSpec, Runner, Trace, ZeroPolic
 from agents.evaluation.limits import TerrainLimitsConfig, bracket, terrain_limits
 from agents.evaluation.metrics import (
     approach_clearance,
+    failure_mode,
     gait_summary,
     heading_summary,
     lateral_recovery,
@@ -22,7 +23,7 @@ from agents.evaluation.metrics import (
     success,
     velocity_summary,
 )
-from agents.evaluation.report import json_ready, write_outputs
+from agents.evaluation.report import SECTIONS, json_ready, write_outputs
 from agents.evaluation.rollout import FLAT_EPISODE_STEPS, course_episode_steps
 from agents.evaluation.video import contact_strip
 
@@ -108,6 +109,11 @@ def test_success_needs_the_whole_course_no_fall_and_staying_on_it():
     assert success(make_trace())  # flat ground: no fall is enough
     summary = outcome_summary([make_trace(x=x, **course), make_trace(fell=True, **course)])
     assert summary["success_rate"] == 0.5 and summary["fall_rate"] == 0.5
+    assert failure_mode(make_trace(x=x, **course)) is None
+    assert failure_mode(make_trace(x=x * 0.9, **course)) == "too_slow"
+    assert failure_mode(make_trace(x=x, y=np.full(200, 2.0), **course)) == "left_course"
+    # a fall outranks the rest: it also ended short of the course, and sideways
+    assert failure_mode(make_trace(x=x * 0.5, y=np.full(200, 2.0), fell=True, **course)) == "fell"
 
 
 def test_lateral_recovery_known_push_and_return():
@@ -169,6 +175,12 @@ def test_terrain_limits_grid_then_bisection_to_resolution():
     assert metrics["platforms"]["first_failure_m"] == pytest.approx(0.075)
     assert list(metrics["stairs"]["success_by_height"]) == [
         "0.030", "0.060", "0.068", "0.075", "0.090", "0.120"]
+    # FakeRunner's failures stop short of the course without falling: too slow
+    assert metrics["platforms"]["failures_by_height"]["0.075"] == {
+        "fell": 0.0, "left_course": 0.0, "too_slow": 1.0}
+    assert metrics["platforms"]["failures_by_height"]["0.060"]["too_slow"] == 0.0
+    assert "7.5 cm: too_slow 100 %" in "\n".join(SECTIONS["terrain_limits"][1](
+        {"metrics": metrics}))
     assert terrain_limits(config, FakeRunner(1.0))["metrics"]["stairs"]["above_grid"]
 
 

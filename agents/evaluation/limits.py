@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
-from agents.evaluation.metrics import success
+from agents.evaluation.metrics import FAILURE_MODES, failure_mode
 from agents.evaluation.rollout import EpisodeSpec, Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
 
@@ -62,11 +62,13 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
 
     metrics[terrain]: ``limit_m`` (largest height that passed, 0.0 if none did),
     ``first_failure_m`` (smallest failing height above it, None if the whole grid passed),
-    ``above_grid`` (the whole grid passed: the limit is only a lower bound) and
-    ``success_by_height`` ({f"{h:.3f}": success rate}).
+    ``above_grid`` (the whole grid passed: the limit is only a lower bound),
+    ``success_by_height`` ({f"{h:.3f}": success rate}) and ``failures_by_height``
+    ({f"{h:.3f}": {mode: rate}} for each of ``FAILURE_MODES``: why the others failed).
     """
     limits: list[dict[str, bool | float]] = []
     rates: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
+    failures: dict[str, dict[float, dict[str, float]]] = {name: {} for name in config.terrains}
 
     def evaluate(jobs: list[tuple[str, float]], desc: str) -> None:
         specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, height_m=height,
@@ -76,7 +78,10 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
         results = runner.run(specs, desc)
         limits.extend(t.limits for t in results)
         for (name, height), group in zip(jobs, seed_groups(results, config.seeds), strict=True):
-            rates[name][height] = sum(success(t) for t in group) / len(group)
+            modes = [failure_mode(t) for t in group]
+            rates[name][height] = modes.count(None) / len(group)
+            failures[name][height] = {mode: round(modes.count(mode) / len(group), 6)
+                                      for mode in FAILURE_MODES}
 
     evaluate([(name, h) for name in config.terrains for h in config.grid_m],
              "terrain_limits grid")
@@ -102,6 +107,7 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
             "above_grid": brackets[name][1] is None,
             "success_by_height": {f"{h:.3f}": round(r, 6)
                                   for h, r in sorted(rates[name].items())},
+            "failures_by_height": {f"{h:.3f}": f for h, f in sorted(failures[name].items())},
         }
         for name in config.terrains
     }

@@ -20,6 +20,8 @@ Definitions (the paper publishes none beyond the Hamming formula):
 * Success: the episode did not fall (trunk tilt beyond 60 degrees), the base got
   ``margin`` m past the course end (the end of the last obstacle) within the episode, and it
   never left the course sideways (|y| <= ``max_lateral_m``). On flat ground: no fall.
+  A failed episode is put down to the first of these it missed (``FAILURE_MODES``): a fall,
+  leaving the course, or too slow (still short of the end when its time was up).
 * Lateral recovery after a thrown cube (launched at step k): the peak |y - y[k-1]| over the
   next ``window_s``; recovered if afterwards |y| comes back within ``tol_m`` of |y[k-1]|
   (the reference path is the line y = 0, which the target steers back to).
@@ -125,19 +127,30 @@ def heading_summary(traces: Sequence[Trace]) -> dict[str, float]:
             "yaw_rms_rad": round(float(np.sqrt(np.mean(yaw**2))), 6)}
 
 
-def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 1.5) -> bool:
-    """Crossed the whole course without falling or leaving it sideways (module doc).
+FAILURE_MODES = ("fell", "left_course", "too_slow")
+"""Why an episode failed, checked in this order: a fall, |y| beyond the course's half width,
+or the time limit reached short of the course end."""
+
+
+def failure_mode(trace: Trace, margin_m: float | None = None,
+                 max_lateral_m: float = 1.5) -> str | None:
+    """None when the episode succeeded (module doc), else the first of FAILURE_MODES it hit.
 
     ``margin_m`` defaults to the spec's ``success_margin_m``.
     """
     if trace.fell or trace.steps == 0:
-        return False
+        return "fell"
     if float(np.max(np.abs(trace.y))) > max_lateral_m:
-        return False
+        return "left_course"
     if not trace.obstacle_intervals:
-        return True
+        return None
     margin = trace.spec.success_margin_m if margin_m is None else margin_m
-    return float(np.max(trace.x)) >= trace.course_end_x_m + margin
+    return None if float(np.max(trace.x)) >= trace.course_end_x_m + margin else "too_slow"
+
+
+def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 1.5) -> bool:
+    """Crossed the whole course without falling or leaving it sideways (module doc)."""
+    return failure_mode(trace, margin_m, max_lateral_m) is None
 
 
 def outcome_summary(traces: Sequence[Trace], max_lateral_m: float = 1.5) -> dict[str, object]:

@@ -103,9 +103,20 @@ def _limits(result: dict[str, Any]) -> list[str]:
         paper = PAPER["terrain_limits"].get(terrain)
         tried = ", ".join(f"{100 * float(h):.1f}: {100 * r:.0f} %"
                           for h, r in m["success_by_height"].items())
-        rows.append([terrain, limit, f"{100 * paper:.0f} cm" if paper else "n/a", tried])
+        rows.append([terrain, limit, f"{100 * paper:.0f} cm" if paper else "n/a", tried,
+                     _first_failure(m)])
     return _table(["", "largest height with >= 90 % success", "paper",
-                   "success by height (cm)"], rows)
+                   "success by height (cm)", "why the first failing height failed"], rows)
+
+
+def _first_failure(limits: dict[str, Any]) -> str:
+    """The failure modes at the first failing height, e.g. "7.5 cm: too_slow 40 %"."""
+    height, failures = limits["first_failure_m"], limits.get("failures_by_height")
+    if height is None or not failures:
+        return "n/a"
+    modes = failures.get(f"{height:.3f}", {})
+    shares = ", ".join(f"{mode} {100 * rate:.0f} %" for mode, rate in modes.items() if rate > 0)
+    return f"{100 * height:.1f} cm: {shares or 'none'}"
 
 
 SECTIONS: dict[str, tuple[str, Section]] = {
