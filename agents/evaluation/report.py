@@ -114,9 +114,10 @@ def _first_failure(limits: dict[str, Any]) -> str:
     height, failures = limits["first_failure_m"], limits.get("failures_by_height")
     if height is None or not failures:
         return "n/a"
-    modes = failures.get(f"{height:.3f}", {})
-    shares = ", ".join(f"{mode} {100 * rate:.0f} %" for mode, rate in modes.items() if rate > 0)
-    return f"{100 * height:.1f} cm: {shares or 'none'}"
+    key = f"{height:.3f}"  # as success_by_height's keys, so both columns print it alike
+    shares = ", ".join(f"{mode} {100 * rate:.0f} %"
+                       for mode, rate in failures.get(key, {}).items() if rate > 0)
+    return f"{100 * float(key):.1f} cm: {shares or 'none'}"
 
 
 SECTIONS: dict[str, tuple[str, Section]] = {
