@@ -1,7 +1,9 @@
 """The CPG-guided locomotion task on flat ground: observations, rollouts, commands, faults."""
 
+import mujoco
 import numpy as np
 import pytest
+from dm_control import mjcf
 
 import loco_suite
 from loco_suite.tasks import observations as keys
@@ -245,6 +247,38 @@ def test_initial_yaw_is_drawn_within_the_range_and_scored_by_the_heading_term():
     assert facing.task.walker.base_roll_pitch_yaw(facing.physics)[2] == 0.0  # the paper's start
     with pytest.raises(ValueError, match=r"initial_yaw_range_rad must be in \[0, pi\]"):
         loco_suite.load("a1", "flat_trot", initial_yaw_range_rad=4.0)
+
+
+def test_clearance_term_reads_the_feet_and_the_terrain_ahead():
+    env = loco_suite.load("a1", "hurdles_trot", seed=0, height=0.09, reward={"w_clearance": 2.0})
+    env.reset()
+    task, physics = env.task, env.physics
+    for _ in range(20):  # the robot starts a few cm up and settles
+        env.step(np.zeros(12))
+    walker = task.walker
+    feet = walker.foot_bottoms(physics)
+    np.testing.assert_allclose(feet[:, 2], 0.0, atol=0.005)  # standing: the soles on the ground
+    assert task.reward_terms["clearance"] == 0.0  # nothing rises ahead of the start
+    # Move the robot so the first hurdle lies 5-10 cm ahead of the front feet.
+    start_x = task.arena.obstacle_intervals_x()[0][0]
+    free = mujoco_free_qpos(walker, physics)
+    physics.data.qpos[free] += start_x - 0.08 - feet[:2, 0].max()
+    mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
+    foot_z, terrain_z = task._clearance_inputs(physics, walker.base_rotation(physics))
+    assert terrain_z.shape == (4, 4)
+    np.testing.assert_allclose(terrain_z[:2].max(axis=1), 0.09)  # the bar, seen ahead
+    np.testing.assert_allclose(terrain_z[:, 0], 0.0)  # the ground under every foot
+    np.testing.assert_allclose(terrain_z[2:], 0.0)  # the hind feet are 0.36 m further back
+    np.testing.assert_allclose(foot_z, walker.foot_bottoms(physics)[:, 2])
+    plain = loco_suite.load("a1", "hurdles_trot", seed=0)
+    plain.reset()
+    plain.step(np.zeros(12))
+    assert "clearance" not in plain.task.reward_terms
+
+
+def mujoco_free_qpos(walker, physics) -> int:
+    """qpos address of the walker's free joint x coordinate."""
+    return int(physics.bind(mjcf.get_frame_freejoint(walker.mjcf_model)).qposadr)
 
 
 def test_obstacle_triggers_one_per_obstacle_ahead_of_the_start():

@@ -9,6 +9,8 @@ from hypothesis import strategies as st
 
 from loco_suite.tasks.rewards import (
     RewardConfig,
+    clearance_points,
+    clearance_reward,
     contact_reward,
     energy_reward,
     heading_reward,
@@ -193,3 +195,66 @@ def test_heading_term_only_when_weighted():
         reward_terms(*args, config=cfg)
     with pytest.raises(ValueError, match="w_heading must be finite and >= 0"):
         RewardConfig(w_heading=-1.0)
+
+
+SWING_FR_STANCE_REST = np.array([-1.0, 1.0, 1.0, 1.0])
+
+
+def test_clearance_points_run_ahead_along_the_heading():
+    cfg = RewardConfig(clearance_lookahead_m=0.15, clearance_samples=3)
+    feet = np.array([[0.2, -0.1], [0.2, 0.1], [0.0, -0.1], [0.0, 0.1]])
+    points = clearance_points(feet, [0.0, 2.0], cfg)  # heading +y, not normalised
+    assert points.shape == (4, 4, 2)
+    np.testing.assert_allclose(points[1, :, 0], 0.2)
+    np.testing.assert_allclose(points[1, :, 1], [0.1, 0.15, 0.2, 0.25])
+
+
+def test_clearance_reward_before_a_9cm_hurdle():
+    cfg = RewardConfig(clearance_rise_m=0.02, clearance_margin_m=0.03)
+    hurdle = np.array([[0.0, 0.0, 0.09, 0.0]] + [[0.0] * 4] * 3)  # a bar 10 cm ahead of FR
+    # FR in swing 1.5 cm above the bar's top: half the margin, so 0.5 / 4.
+    assert clearance_reward([0.105, 0.0, 0.0, 0.0], hurdle, SWING_FR_STANCE_REST, cfg) == (
+        pytest.approx(0.125))
+    assert clearance_reward([0.20, 0.0, 0.0, 0.0], hurdle, SWING_FR_STANCE_REST, cfg) == 0.25
+    assert clearance_reward([0.07, 0.0, 0.0, 0.0], hurdle, SWING_FR_STANCE_REST, cfg) == 0.0
+    stance = np.ones(4)  # the same height in reference stance earns nothing
+    assert clearance_reward([0.20, 0.0, 0.0, 0.0], hurdle, stance, cfg) == 0.0
+
+
+def test_clearance_reward_is_zero_on_flat_ground_small_bumps_and_going_down():
+    cfg = RewardConfig(clearance_rise_m=0.02)
+    feet_z, swing = np.full(4, 0.10), -np.ones(4)
+    assert clearance_reward(feet_z, np.zeros((4, 4)), swing, cfg) == 0.0
+    bump = np.tile([0.0, 0.01, 0.015, 0.0], (4, 1))  # 1.5 cm: under the rise threshold
+    assert clearance_reward(feet_z, bump, swing, cfg) == 0.0
+    down = np.tile([0.09, 0.09, 0.0, 0.0], (4, 1))  # off the top of a step
+    assert clearance_reward(feet_z, down, swing, cfg) == 0.0
+    stair = np.tile([0.0, 0.0, 0.09, 0.09], (4, 1))  # every swing foot 1 cm over the next step
+    assert clearance_reward(feet_z, stair, swing, cfg) == pytest.approx(1.0 / 3.0)
+
+
+def test_clearance_reward_batched_and_checked():
+    z = np.array([[0.2, 0.0, 0.0, 0.0], [0.0] * 4])
+    terrain = np.zeros((2, 4, 4))
+    terrain[:, 0, 3] = 0.05
+    np.testing.assert_allclose(
+        clearance_reward(z, terrain, np.tile(SWING_FR_STANCE_REST, (2, 1))), [0.25, 0.0])
+    with pytest.raises(ValueError, match="need foot_z"):
+        clearance_reward(np.zeros(3), np.zeros((4, 4)), SWING_FR_STANCE_REST)
+
+
+def test_clearance_term_only_when_weighted():
+    tau, qdot = np.zeros(12), np.zeros(12)
+    args = (TARGET, TARGET, [0.0, 0.0], np.ones(4), SWING_FR_STANCE_REST, tau, qdot)
+    assert "clearance" not in reward_terms(*args)
+    cfg = RewardConfig(w_clearance=4.0)
+    hurdle = np.zeros((4, 4))
+    hurdle[0, 2] = 0.09
+    terms = reward_terms(*args, config=cfg, clearance=([0.2, 0.0, 0.0, 0.0], hurdle))
+    assert terms["clearance"] == pytest.approx(4.0 * 0.25 * cfg.control_dt_s)
+    with pytest.raises(ValueError, match="needs clearance"):
+        reward_terms(*args, config=cfg)
+    for bad in ({"w_clearance": -1.0}, {"clearance_margin_m": 0.0},
+                {"clearance_lookahead_m": float("nan")}, {"clearance_samples": 0}):
+        with pytest.raises(ValueError, match="must be"):
+            RewardConfig(**bad)

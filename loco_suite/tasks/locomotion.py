@@ -31,7 +31,12 @@ from loco_suite.tasks.perturbations import (
     obstacle_triggers_x,
 )
 from loco_suite.tasks.reference import ReferenceBuffer
-from loco_suite.tasks.rewards import RewardConfig, reward_terms, tilt_components
+from loco_suite.tasks.rewards import (
+    RewardConfig,
+    clearance_points,
+    reward_terms,
+    tilt_components,
+)
 from loco_suite.walkers.a1 import A1
 
 
@@ -276,9 +281,21 @@ class Locomotion(LocoTask):
             joint_vel=self._walker.joint_velocities(physics),
             config=self._config.reward,
             heading_xy=rotation[:2, 0],
+            clearance=self._clearance_inputs(physics, rotation),
         )
         self._update_command(physics)
         self._reference.step(lambda k: self._command_at(physics, k))
+
+    def _clearance_inputs(self, physics: mjcf.Physics, rotation: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(foot_z, terrain_z) of the clearance reward, from the arena's exact terrain height;
+        None when the term is off (no terrain lookups then)."""
+        config = self._config.reward
+        if config.w_clearance <= 0.0:
+            return None
+        feet = self._walker.foot_bottoms(physics)
+        points = clearance_points(feet[:, :2], rotation[:2, 0], config)
+        return feet[:, 2], self._arena.terrain_height(points[..., 0], points[..., 1])
 
     def get_reward(self, physics: mjcf.Physics) -> float:
         return float(sum(self.reward_terms.values()))

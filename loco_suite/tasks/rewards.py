@@ -52,6 +52,16 @@ class RewardConfig:
             heading and the target direction (0 = the paper, which has none). The velocity
             term scores only where the base goes, so a trunk turned 20-35 deg off its course
             costs nothing until the drift builds up; this makes the heading itself count.
+        w_clearance: weight of a swing-foot clearance bonus before rises (0 = the paper, which
+            has none); see :func:`clearance_reward`. The paper's terms never say how high a
+            foot must swing, and the shipped policy swings ~7 cm at 2 Hz, under a 9 cm hurdle.
+        clearance_lookahead_m: how far ahead of each foot, along the trunk's heading, the
+            terrain is sampled for a rise (about one swing's foot travel at 0.6 m/s, 2 Hz).
+        clearance_samples: evenly spaced samples over the look-ahead (spacing must stay under
+            the narrowest obstacle, the 6 cm hurdle bar, so none is stepped over unseen).
+        clearance_rise_m: a rise ahead counts when it is at least this much above the ground
+            under the foot (so flat ground and small bumps give no bonus).
+        clearance_margin_m: height above the rise's top at which the bonus saturates.
     """
 
     w_velocity: float = 1.0
@@ -65,6 +75,11 @@ class RewardConfig:
     stability_mode: StabilityMode = "norm"
     control_dt_s: float = 0.025
     w_heading: float = 0.0
+    w_clearance: float = 0.0
+    clearance_lookahead_m: float = 0.15
+    clearance_samples: int = 3
+    clearance_rise_m: float = 0.02
+    clearance_margin_m: float = 0.03
 
     def __post_init__(self) -> None:
         if self.stability_mode not in STABILITY_MODES:
@@ -86,6 +101,14 @@ class RewardConfig:
             raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
         if not (np.isfinite(self.w_heading) and self.w_heading >= 0.0):
             raise ValueError(f"w_heading must be finite and >= 0, got {self.w_heading}")
+        if not (np.isfinite(self.w_clearance) and self.w_clearance >= 0.0):
+            raise ValueError(f"w_clearance must be finite and >= 0, got {self.w_clearance}")
+        for name in ("clearance_lookahead_m", "clearance_rise_m", "clearance_margin_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if self.clearance_samples < 1:
+            raise ValueError(f"clearance_samples must be >= 1, got {self.clearance_samples}")
 
 
 DEFAULT_REWARD_CONFIG = RewardConfig()
@@ -204,6 +227,45 @@ def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
     return _as_value(np.where(valid, -np.abs(np.arctan2(cross, dot)), 0.0))
 
 
+def clearance_points(foot_xy: ArrayLike, heading_xy: ArrayLike,
+                     config: RewardConfig = DEFAULT_REWARD_CONFIG) -> NDArray[np.float64]:
+    """World xy (..., 4, 1 + samples, 2) where :func:`clearance_reward` reads the terrain.
+
+    Index 0 is under each foot; then ``clearance_samples`` points spaced evenly up to
+    ``clearance_lookahead_m`` ahead along the (normalised) trunk heading ``heading_xy`` (..., 2).
+    """
+    feet = np.asarray(foot_xy, dtype=np.float64)
+    h = np.asarray(heading_xy, dtype=np.float64)
+    h = h / np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), MIN_TARGET_NORM)
+    n = config.clearance_samples
+    s = np.linspace(0.0, config.clearance_lookahead_m, n + 1)
+    return feet[..., :, None, :] + s[:, None] * h[..., None, None, :]
+
+
+def clearance_reward(foot_z: ArrayLike, terrain_z: ArrayLike, ref_contacts: ArrayLike,
+                     config: RewardConfig = DEFAULT_REWARD_CONFIG) -> Value:
+    """Swing-foot clearance bonus r_c in [0, 0.5] (not in the paper).
+
+    ``foot_z`` (..., 4) is each foot's lowest point (m); ``terrain_z`` (..., 4, 1 + samples) the
+    terrain height at :func:`clearance_points` (under the foot first); ``ref_contacts`` (..., 4)
+    the CPG reference (+1 stance, -1 swing). A foot in reference swing whose look-ahead holds a
+    rise at least ``clearance_rise_m`` above the ground under it scores
+    clip((z - top) / clearance_margin_m, 0, 1), top the highest sample; r_c is the sum over feet
+    / 4. Zero on flat ground, going down and in stance, so it only asks for a higher swing
+    where one is needed.
+    """
+    z = np.asarray(foot_z, dtype=np.float64)
+    terrain = np.asarray(terrain_z, dtype=np.float64)
+    swing = np.asarray(ref_contacts, dtype=np.float64) < 0.0
+    if z.shape[-1] != NUM_LEGS or terrain.shape[:-1] != z.shape:
+        raise ValueError(f"need foot_z (..., {NUM_LEGS}) and terrain_z (..., {NUM_LEGS}, n), "
+                         f"got {z.shape} and {terrain.shape}")
+    top = terrain.max(axis=-1)
+    rise = (top - terrain[..., 0]) >= config.clearance_rise_m
+    above = np.clip((z - top) / config.clearance_margin_m, 0.0, 1.0)
+    return _as_value(np.sum(np.where(swing & rise, above, 0.0), axis=-1) / NUM_LEGS)
+
+
 def reward_terms(
     displacement_xy: ArrayLike,
     target_xy: ArrayLike,
@@ -214,12 +276,15 @@ def reward_terms(
     joint_vel: ArrayLike,
     config: RewardConfig = DEFAULT_REWARD_CONFIG,
     heading_xy: ArrayLike | None = None,
+    clearance: tuple[ArrayLike, ArrayLike] | None = None,
 ) -> dict[str, Value]:
     """Weighted reward terms of paper Eq. reward, each already multiplied by weight * dt.
 
-    Returns {"velocity", "stability", "contact", "energy"}, and "heading" when
-    ``config.w_heading`` > 0 (then ``heading_xy`` is required); values are floats for unbatched
-    inputs and arrays of the batch shape otherwise. See the per-term functions for inputs.
+    Returns {"velocity", "stability", "contact", "energy"}, "heading" when ``config.w_heading``
+    > 0 (then ``heading_xy`` is required) and "clearance" when ``config.w_clearance`` > 0 (then
+    ``clearance`` = (foot_z, terrain_z) of :func:`clearance_reward` is required); values are
+    floats for unbatched inputs and arrays of the batch shape otherwise. See the per-term
+    functions for inputs.
     """
     scale = config.control_dt_s
     raw = {
@@ -232,6 +297,11 @@ def reward_terms(
         if heading_xy is None:
             raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
         raw["heading"] = (config.w_heading, heading_reward(heading_xy, target_xy))
+    if config.w_clearance > 0.0:
+        if clearance is None:
+            raise ValueError("w_clearance > 0 needs clearance=(foot_z, terrain_z)")
+        raw["clearance"] = (config.w_clearance,
+                            clearance_reward(*clearance, ref_contacts, config))
     return {name: weight * value * scale for name, (weight, value) in raw.items()}
 
 

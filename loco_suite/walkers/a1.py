@@ -218,6 +218,16 @@ class A1(base.Walker):
         cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
         return np.array([cos_yaw * vx + sin_yaw * vy, -sin_yaw * vx + cos_yaw * vy, vz])
 
+    def foot_bottoms(self, physics: mjcf.Physics) -> np.ndarray:
+        """World positions (4, 3) of the feet's lowest points (m): sphere centres minus radius.
+
+        Read from the last forward pass of the physics step (one substep old, as the sensors).
+        """
+        addr = self._addresses(physics)
+        bottoms = physics.data.ptr.geom_xpos[addr.feet].copy()
+        bottoms[:, 2] -= addr.foot_radius_m
+        return bottoms
+
     def foot_contacts(self, physics: mjcf.Physics) -> np.ndarray:
         """Measured contacts (4,), +1 stance, -1 swing, from the foot touch sensors."""
         force = physics.data.ptr.sensordata[self._addresses(physics).touch]
@@ -264,6 +274,8 @@ class _Addresses:
         self.dof = np.asarray(physics.bind(walker.joints).dofadr, dtype=int)
         self.actuators = np.asarray(physics.bind(walker.actuators).element_id, dtype=int)
         self.touch = np.asarray(physics.bind(walker.foot_touch_sensors).adr, dtype=int)
+        self.feet = np.asarray(physics.bind(walker.foot_geoms).element_id, dtype=int)
+        self.foot_radius_m = physics.model.ptr.geom_size[self.feet, 0].copy()
         freejoint = mjcf.get_frame_freejoint(walker.mjcf_model)
         self.free_qpos = None if freejoint is None else int(physics.bind(freejoint).qposadr)
         self.free_dof = None if freejoint is None else int(physics.bind(freejoint).dofadr)
