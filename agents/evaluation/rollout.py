@@ -194,8 +194,6 @@ def run_episode(spec: EpisodeSpec, policy: PolicyFn,
     task, physics = env.task, env.physics  # after reset: the first one compiles the physics
     walker = task.walker
     joints = physics.bind(walker.joints)
-    feet = physics.bind(walker.foot_geoms)
-    foot_radius = feet.size[:, 0].copy()
     rows: dict[str, list[np.ndarray]] = {k: [] for k in (
         "x", "y", "vx", "yaw", "speed_cmd", "freq_cmd", "ref", "contact", "ground_fraction",
         "foot_x", "foot_z", "foot_clearance", "q", "qdot", "tau")}
@@ -216,8 +214,7 @@ def run_episode(spec: EpisodeSpec, policy: PolicyFn,
             fell = True
             break
         base = walker.base_position(physics)
-        foot_pos = feet.xpos.copy()
-        foot_pos[:, 2] -= foot_radius
+        foot_pos = walker.foot_bottoms(physics)
         ground = arena.terrain_height(foot_pos[:, 0], foot_pos[:, 1])
         for key, value in (
             ("x", base[0]), ("y", base[1]),
