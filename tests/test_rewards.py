@@ -251,11 +251,7 @@ def test_clearance_term_only_when_weighted():
     hurdle = np.zeros((4, 4))
     hurdle[0, 2] = 0.09
     terms = reward_terms(*args, config=cfg, clearance=([0.2, 0.0, 0.0, 0.0], hurdle))
-    assert terms["clearance"] == pytest.approx(4.0 * 0.25 * cfg.control_dt_s)  # on pace: r_v = 1
-    half_pace = (TARGET * 0.5,) + args[1:]  # r_v = exp(-16 * 0.25): lingering earns ~2 %
-    slow = reward_terms(*half_pace, config=cfg, clearance=([0.2, 0.0, 0.0, 0.0], hurdle))
-    assert slow["clearance"] == pytest.approx(
-        4.0 * 0.25 * math.exp(-4.0) * cfg.control_dt_s)
+    assert terms["clearance"] == pytest.approx(4.0 * 0.25 * cfg.control_dt_s)
     with pytest.raises(ValueError, match="needs clearance"):
         reward_terms(*args, config=cfg)
     for bad in ({"w_clearance": -1.0}, {"clearance_margin_m": 0.0},

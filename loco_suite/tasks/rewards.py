@@ -53,8 +53,7 @@ class RewardConfig:
             term scores only where the base goes, so a trunk turned 20-35 deg off its course
             costs nothing until the drift builds up; this makes the heading itself count.
         w_clearance: weight of a swing-foot clearance bonus before rises (0 = the paper, which
-            has none), multiplied by max(r_v, 0) so it is earned only on pace; see
-            :func:`clearance_reward`. The paper's terms never say how high a
+            has none); see :func:`clearance_reward`. The paper's terms never say how high a
             foot must swing, and the shipped policy swings ~7 cm at 2 Hz, under a 9 cm hurdle.
         clearance_lookahead_m: how far ahead of each foot, along the trunk's heading, the
             terrain is sampled for a rise (about one swing's foot travel at 0.6 m/s, 2 Hz).
@@ -283,8 +282,7 @@ def reward_terms(
 
     Returns {"velocity", "stability", "contact", "energy"}, "heading" when ``config.w_heading``
     > 0 (then ``heading_xy`` is required) and "clearance" when ``config.w_clearance`` > 0 (then
-    ``clearance`` = (foot_z, terrain_z) of :func:`clearance_reward` is required; the term is
-    r_c max(r_v, 0), scored only on pace); values are
+    ``clearance`` = (foot_z, terrain_z) of :func:`clearance_reward` is required); values are
     floats for unbatched inputs and arrays of the batch shape otherwise. See the per-term
     functions for inputs.
     """
@@ -302,11 +300,8 @@ def reward_terms(
     if config.w_clearance > 0.0:
         if clearance is None:
             raise ValueError("w_clearance > 0 needs clearance=(foot_z, terrain_z)")
-        # Gated by r_v: a bonus alone pays a robot for lingering at a rise with its feet up
-        # (session 12's first run slowed on stairs); gated, it pays only while on pace.
-        gate = np.maximum(raw["velocity"][1], 0.0)
         raw["clearance"] = (config.w_clearance,
-                            clearance_reward(*clearance, ref_contacts, config) * gate)
+                            clearance_reward(*clearance, ref_contacts, config))
     return {name: weight * value * scale for name, (weight, value) in raw.items()}
 
 
