@@ -3,7 +3,6 @@
 import mujoco
 import numpy as np
 import pytest
-from dm_control import mjcf
 
 import loco_suite
 from loco_suite.tasks import observations as keys
@@ -261,8 +260,8 @@ def test_clearance_term_reads_the_feet_and_the_terrain_ahead():
     assert task.reward_terms["clearance"] == 0.0  # nothing rises ahead of the start
     # Move the robot so the first hurdle lies 5-10 cm ahead of the front feet.
     start_x = task.arena.obstacle_intervals_x()[0][0]
-    free = mujoco_free_qpos(walker, physics)
-    physics.data.qpos[free] += start_x - 0.08 - feet[:2, 0].max()
+    free_x = walker._addresses(physics).free_qpos
+    physics.data.qpos[free_x] += start_x - 0.08 - feet[:2, 0].max()
     mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
     foot_z, terrain_z = task._clearance_inputs(physics, walker.base_rotation(physics))
     assert terrain_z.shape == (4, 4)
@@ -274,11 +273,6 @@ def test_clearance_term_reads_the_feet_and_the_terrain_ahead():
     plain.reset()
     plain.step(np.zeros(12))
     assert "clearance" not in plain.task.reward_terms
-
-
-def mujoco_free_qpos(walker, physics) -> int:
-    """qpos address of the walker's free joint x coordinate."""
-    return int(physics.bind(mjcf.get_frame_freejoint(walker.mjcf_model)).qposadr)
 
 
 def test_obstacle_triggers_one_per_obstacle_ahead_of_the_start():

@@ -244,7 +244,8 @@ def clearance_points(foot_xy: ArrayLike, heading_xy: ArrayLike,
 
 def clearance_reward(foot_z: ArrayLike, terrain_z: ArrayLike, ref_contacts: ArrayLike,
                      config: RewardConfig = DEFAULT_REWARD_CONFIG) -> Value:
-    """Swing-foot clearance bonus r_c in [0, 0.5] (not in the paper).
+    """Swing-foot clearance bonus r_c in [0, 1] (not in the paper; a trot, two feet in swing,
+    reaches at most 0.5).
 
     ``foot_z`` (..., 4) is each foot's lowest point (m); ``terrain_z`` (..., 4, 1 + samples) the
     terrain height at :func:`clearance_points` (under the foot first); ``ref_contacts`` (..., 4)
