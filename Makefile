@@ -37,7 +37,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum in seven stages (each resumable: run `make train` again after a kill; each stage
+# curriculum in eight stages (each resumable: run `make train` again after a kill; each stage
 # continues the last checkpoint of the one before, optimiser and curriculum level included),
 # evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
 # scaled to the +-0.5 rad clip, 48-step rollouts, commands 1.5-3.0 Hz / 0.4-1.0 m/s and an
@@ -53,6 +53,9 @@ benchmark: $(VENV)/.package-installed
 # Stage 6: as stage 5, past the first four hurdles (still two platforms, two stairs flights,
 #   the heightfield's one patch).
 # Stage 7: as stage 6 with rsl-rl's left-right mirror loss (agents.symmetry, weight 5).
+# Stage 8: as stage 7 with a swing-foot clearance bonus before rises (reward w_clearance 1.5,
+#   not in the paper), from stage 7's last checkpoint; shipped at its 250th iteration, the
+#   one chosen on held-out seeds (agents.select).
 TRAIN_DIR ?= runs/trot
 STAGE1_ITERATIONS ?= 851
 STAGE2_ITERATIONS ?= 1576
@@ -61,6 +64,7 @@ STAGE4_ITERATIONS ?= 3351
 STAGE5_ITERATIONS ?= 4051
 STAGE6_ITERATIONS ?= 5351
 STAGE7_ITERATIONS ?= 7001
+STAGE8_ITERATIONS ?= 7251
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
@@ -72,18 +76,22 @@ STAGE2_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alp
 	$(TERRAIN_KWARGS)}
 STAGE3_KWARGS = {$(COMMANDS_KWARGS), "reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0}, \
 	$(TERRAIN_KWARGS)}
-# Stages 4-6 share everything but the curriculum's crossing count.
-LATE_STAGE_KWARGS = $(COMMANDS_KWARGS), $(THROWN_KWARGS), "initial_yaw_range_rad": 0.5, \
-	"reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0, "w_heading": 0.5}, \
+# Stages 4-8 share everything but the curriculum's crossing count and stage 8's reward term.
+LATE_STAGE_REWARD = "overshoot_penalty": 1.0, "c_alpha": 16.0, "w_heading": 0.5
+LATE_STAGE_COMMON = $(COMMANDS_KWARGS), $(THROWN_KWARGS), "initial_yaw_range_rad": 0.5, \
 	"terrain_configs": {"heightfield": {"elevation_m": 0.12}}
+LATE_STAGE_KWARGS = $(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD)}
 PER_TERRAIN_CURRICULUM = $(FOUR_TERRAINS), "levels_m": [0.02, 0.05, 0.07, 0.09, 0.11], \
 	"per_terrain": true, "terrain_weights": [1.0, 2.0, 1.0, 1.0], \
 	"demote_window": 20, "demote_below": 0.25
 STAGE4_KWARGS = {$(LATE_STAGE_KWARGS), "curriculum": {$(PER_TERRAIN_CURRICULUM)}}
 STAGE5_KWARGS = {$(LATE_STAGE_KWARGS), \
 	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
-STAGE6_KWARGS = {$(LATE_STAGE_KWARGS), \
-	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": [2, 2, 4, 2]}}
+WHOLE_COURSE_CURRICULUM = "curriculum": {$(PER_TERRAIN_CURRICULUM), \
+	"obstacles_to_cross": [2, 2, 4, 2]}
+STAGE6_KWARGS = {$(LATE_STAGE_KWARGS), $(WHOLE_COURSE_CURRICULUM)}
+STAGE8_KWARGS = {$(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD), "w_clearance": 1.5}, \
+	$(WHOLE_COURSE_CURRICULUM)}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
@@ -104,10 +112,11 @@ train: $(VENV)/.package-installed
 	$(call stage,$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS),$(STAGE5_KWARGS),$(TRAIN_DIR)_stage4,$(STAGE4_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),--mirror-loss-coef 5.0)
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage7 \
-		--out $(TRAIN_DIR)_stage7/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage7 --out agents/pretrained/trot \
-		--metrics $(TRAIN_DIR)_stage7/eval/metrics.json
+	$(call stage,$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),$(STAGE8_KWARGS),$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),--mirror-loss-coef 5.0)
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage8 \
+		--out $(TRAIN_DIR)_stage8/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
+		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
