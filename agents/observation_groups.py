@@ -14,7 +14,9 @@ import dm_env
 import numpy as np
 
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.observations import paper_observation
+from loco_suite.tasks.observations import paper_observation, paper_observation_batch
+from loco_suite.wrappers.env_groups import BatchFunctions
+from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch
 
 POLICY_HEIGHTMAP_START = 76
 """Index of the raw heightmap's first entry in the "policy" vector."""
@@ -30,6 +32,14 @@ def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Env
         np.asarray(observation[keys.COMMAND], float),
     ])
     return {"policy": paper_observation(observation), "privileged": privileged}
+
+
+def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
+    """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268) and (n, 13)."""
+    observation = batch.observation
+    privileged = np.concatenate([observation[keys.FOOT_CONTACTS], batch.ground_fraction,
+                                 observation[keys.COMMAND]], axis=1)
+    return {"policy": paper_observation_batch(observation), "privileged": privileged}
 
 
 def step_log(env: dm_env.Environment, timestep: dm_env.TimeStep) -> dict[str, float]:
@@ -48,3 +58,23 @@ def step_log(env: dm_env.Environment, timestep: dm_env.TimeStep) -> dict[str, fl
     if level is not None:
         values["Curriculum/episode_level"] = float(level)
     return values
+
+
+def step_log_batch(step: BatchStep) -> dict[str, np.ndarray]:
+    """`step_log` of every sub-env of a `LocomotionBatch` step: {key: (n,)}."""
+    observation = step.observation
+    reference = observation[keys.REFERENCE_CONTACTS][:, 0]
+    measured = observation[keys.FOOT_CONTACTS]
+    forward_velocity = observation[keys.BASE_LINEAR_VELOCITY][:, 0]
+    values = {f"Reward/{name}": value for name, value in step.reward_terms.items()}
+    values["Metrics/hamming_similarity"] = 1.0 - np.mean(np.abs(reference - measured), axis=1) / 2
+    values["Metrics/velocity_error_mps"] = np.abs(forward_velocity - step.speed_mps)
+    values["Metrics/sanitised_actions"] = step.num_sanitised_actions.astype(float)
+    values["Metrics/diverged"] = step.diverged.astype(float)
+    if step.episode_level is not None:
+        values["Curriculum/episode_level"] = step.episode_level
+    return values
+
+
+BATCH_FUNCTIONS = BatchFunctions(policy_and_privileged_batch, step_log_batch)
+"""The two functions above, for `BatchedEnv(batch_fns=...)`."""

@@ -126,6 +126,7 @@ def make_env(config: TrainConfig) -> RslRlVecEnv:
         seed=config.seed, num_workers=config.num_workers,
         observation_fn=observation_groups.policy_and_privileged,
         info_fn=observation_groups.step_log,
+        batch_fns=observation_groups.BATCH_FUNCTIONS if config.batched_stepping else None,
     )
     return RslRlVecEnv(batched, device=config.device,
                        action_bound_penalty=config.action_bound_penalty)
@@ -296,6 +297,8 @@ def main() -> None:
                         help="append left-right mirrored samples to every mini-batch")
     parser.add_argument("--mirror-loss-coef", type=float, default=None,
                         help="weight of the left-right mirror loss (default 0: none)")
+    parser.add_argument("--step-envs-alone", action="store_true",
+                        help="step every sub-env through composer, not as a LocomotionBatch")
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args()
@@ -309,6 +312,7 @@ def main() -> None:
                                      action_bound_penalty=args.action_bound_penalty,
                                      symmetry_augmentation=args.symmetry_augmentation,
                                      mirror_loss_coef=args.mirror_loss_coef,
+                                     batched_stepping=False if args.step_envs_alone else None,
                                      task_kwargs=_tuples(args.task_kwargs))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))

@@ -71,6 +71,9 @@ class TrainConfig:
     hidden_dims: tuple[int, ...] = (256, 256)
     activation: str = "elu"
     init_std: float = 0.3
+    batched_stepping: bool = True
+    """Step each worker's `Locomotion` sub-envs as one `LocomotionBatch` (same MDP, ~1.7x
+    faster); False steps them one by one through composer (other tasks always are)."""
     action_bound_penalty: float = 0.0
     """Reward penalty per squared radian of policy output beyond the action clip
     (agents.vec_env.RslRlVecEnv); 0 is the paper."""

@@ -17,6 +17,7 @@ import argparse
 import contextlib
 import functools
 import io
+import itertools
 import json
 import os
 import platform
@@ -114,6 +115,9 @@ def main() -> None:
     parser.add_argument("--torch-threads", type=int, nargs="+",
                         default=[torch.get_num_threads()])
     parser.add_argument("--num-envs", type=int, default=None)
+    parser.add_argument("--stepping", nargs="+", default=["batched", "alone"],
+                        choices=["batched", "alone"],
+                        help="sub-envs as one LocomotionBatch per worker, or each alone")
     parser.add_argument("--iterations", type=int, default=12)
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--out", default=os.path.join("benchmarks", "results", "ppo.json"))
@@ -122,20 +126,22 @@ def main() -> None:
     print(f"machine: {machine}; task {args.task}; preset {args.preset}; medians of "
           f"{args.iterations} iterations after {args.warmup} warm-up")
     header = "".join(f"{p:>12}" for p in (*PARTS, "other", "total"))
-    print(f"{'workers':>8}{'threads':>8}{'envs':>6}{'samples/s':>11}{header}"
+    print(f"{'stepping':>9}{'workers':>8}{'threads':>8}{'envs':>6}{'samples/s':>11}{header}"
           "   (seconds per iteration)")
     results = []
-    for threads in args.torch_threads:
+    for threads, workers, stepping in itertools.product(args.torch_threads, args.workers,
+                                                        args.stepping):
         torch.set_num_threads(threads)
-        for workers in args.workers:
-            config = TrainConfig.from_preset(args.preset, task=args.task, num_workers=workers,
-                                             num_envs=args.num_envs)
-            result = {"torch_threads": threads, **measure(config, args.iterations, args.warmup)}
-            results.append(result)
-            seconds = result["median_seconds"]
-            cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
-            print(f"{workers:>8}{threads:>8}{result['num_envs']:>6}"
-                  f"{result['samples_per_s']:>11.0f}{cells}")
+        config = TrainConfig.from_preset(args.preset, task=args.task, num_workers=workers,
+                                         num_envs=args.num_envs,
+                                         batched_stepping=stepping == "batched")
+        result = {"stepping": stepping, "torch_threads": threads,
+                  **measure(config, args.iterations, args.warmup)}
+        results.append(result)
+        seconds = result["median_seconds"]
+        cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
+        print(f"{stepping:>9}{workers:>8}{threads:>8}{result['num_envs']:>6}"
+              f"{result['samples_per_s']:>11.0f}{cells}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"machine": machine, "task": args.task, "preset": args.preset,

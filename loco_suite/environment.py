@@ -28,6 +28,8 @@ class LocoEnvironment(composer.Environment):
         kwargs.setdefault("raise_exception_on_physics_error", False)
         kwargs.setdefault("strip_singleton_obs_buffer_dim", True)
         super().__init__(task, time_limit=time_limit, random_state=random_state, **kwargs)
+        self.time_limit_s = time_limit
+        """Episodes end once the physics time reaches this (s)."""
 
     def _recompile_physics_and_update_observables(self) -> None:
         super()._recompile_physics_and_update_observables()

@@ -83,6 +83,13 @@ class LocoTask(composer.Task):
     def timing(self) -> TimingConfig:
         return self._timing
 
+    @property
+    def substep_runner(self) -> SubstepRunner:
+        """Steps this task's physics a control step at a time (set when the model compiles)."""
+        if self._runner is None:
+            raise RuntimeError("the physics is not compiled yet: reset the environment first")
+        return self._runner
+
     def after_compile(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         touch_ids = physics.bind(self._walker.foot_touch_sensors).element_id
         self._runner = SubstepRunner(physics.model.ptr, physics.data.ptr,

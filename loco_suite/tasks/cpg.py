@@ -153,13 +153,18 @@ def _advance(z: NDArray[np.complex128], command: _Validated, config: CPGConfig
     h = config.control_dt_s / config.integration_substeps
     stance, swing = np.pi * freq / duty, np.pi * freq / (1.0 - duty)
     unrotate = np.conj(rotor)
+    exponential = config.integrator == "exponential"
     for _ in range(config.integration_substeps):
         e = np.exp(-np.clip(config.b * z.imag, -_MAX_EXPONENT, _MAX_EXPONENT))
         w = (stance + swing * e) / (1.0 + e)  # = stance / (e + 1) + swing / (1 / e + 1)
         growth = config.alpha * (config.mu**2 - (z.real * z.real + z.imag * z.imag))
         # sum_{j != i} R(phi_i - phi_j) z_j = e^{i phi_i} sum_j e^{-i phi_j} z_j - z_i
         pooled = np.sum(z * unrotate, axis=1, keepdims=True)
-        z = z + h * ((growth - 1j * w) * z + config.coupling * (rotor * pooled - z))
+        coupling = config.coupling * (rotor * pooled - z)
+        if exponential:  # split step: Euler for amplitude and coupling, exact rotation
+            z = (z + h * (growth * z + coupling)) * np.exp(-1j * w * h)
+        else:
+            z = z + h * ((growth - 1j * w) * z + coupling)
     return z
 
 
@@ -191,6 +196,18 @@ def cpg_step(
     z = _to_complex(state)
     command = _command(z.shape[0], frequency_hz, duty_factor, phase_offsets_rad)
     return _to_real(_advance(z, command, config))
+
+
+def advance_oscillators(
+    z: NDArray[np.complex128],
+    frequency_hz: ArrayLike,
+    duty_factor: ArrayLike,
+    phase_offsets_rad: ArrayLike,
+    config: CPGConfig = CPGConfig(),
+) -> NDArray[np.complex128]:
+    """`cpg_step` on the complex state z = x + i y, shape (n, 4); returns a new array."""
+    command = _command(z.shape[0], frequency_hz, duty_factor, phase_offsets_rad)
+    return _advance(np.asarray(z, np.complex128), command, config)
 
 
 def _contacts(z: NDArray[np.complex128]) -> NDArray[np.float64]:

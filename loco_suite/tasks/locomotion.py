@@ -176,6 +176,28 @@ class Locomotion(LocoTask):
         """The command in force at the current control step."""
         return self._command
 
+    @property
+    def command_source(self) -> CommandSource:
+        return self._commands
+
+    @property
+    def target_world(self) -> np.ndarray:
+        """This step's target displacement (m), world frame."""
+        return self._target_world.copy()
+
+    @property
+    def action_pipeline(self) -> ActionPipeline:
+        return self._pipeline
+
+    @property
+    def reference(self) -> ReferenceBuffer:
+        return self._reference
+
+    @property
+    def noise_rng(self) -> np.random.Generator:
+        """The episode's observation-noise stream (re-drawn at every reset)."""
+        return self._noise_rng
+
     def action_spec(self, physics: mjcf.Physics):
         return self.joint_target_spec(self._config.actions.clip_rad)
 
@@ -255,8 +277,12 @@ class Locomotion(LocoTask):
         self.num_sanitised_actions += self._pipeline.last_num_sanitised
         base = self._walker.base_position(physics)
         self._xy_before = base[:2]
-        if self._throws is not None and self._throws.due(base[0], self._time_s(physics)):
-            self._cube.launch(physics, base, side=1.0 if self._rng.random() < 0.5 else -1.0)
+        self.throw_if_due(physics, base)
+
+    def throw_if_due(self, physics: mjcf.Physics, base_pos: np.ndarray) -> None:
+        """Launch the cube if a trigger was passed (base x, m) or reached (time, s)."""
+        if self._throws is not None and self._throws.due(base_pos[0], self._time_s(physics)):
+            self._cube.launch(physics, base_pos, side=1.0 if self._rng.random() < 0.5 else -1.0)
 
     def step_physics(self, physics: mjcf.Physics) -> None:
         try:
@@ -285,6 +311,10 @@ class Locomotion(LocoTask):
         )
         self._update_command(physics)
         self._reference.step(lambda k: self._command_at(physics, k))
+        self.note_base_position(self._walker.base_position(physics))
+
+    def note_base_position(self, base_pos: np.ndarray) -> None:
+        """Told the base position (m) after every control step; terrain tasks track progress."""
 
     def _clearance_inputs(self, physics: mjcf.Physics, rotation: np.ndarray
                           ) -> tuple[np.ndarray, np.ndarray] | None:

@@ -72,15 +72,28 @@ def paper_observation(
     heightmap latent (32) if an encoder is given (108 floats) or the raw heightmap (192;
     268 floats). Composer buffers keep the newest entry last, hence the reversal.
     """
-    heightmap = np.asarray(observation[HEIGHTMAP], dtype=np.float64).ravel()
-    if heightmap_encoder is not None:
-        heightmap = np.asarray(heightmap_encoder(heightmap), dtype=np.float64).ravel()
+    vector = paper_observation_batch({key: np.asarray(observation[key])[None]
+                                      for key in PAPER_OBSERVATION_KEYS})[0]
+    if heightmap_encoder is None:
+        return vector
+    latent = np.asarray(heightmap_encoder(vector[-np.size(observation[HEIGHTMAP]):]), np.float64)
+    return np.concatenate([vector[:-np.size(observation[HEIGHTMAP])], latent.ravel()])
+
+
+PAPER_OBSERVATION_KEYS = (BASE_LINEAR_VELOCITY, IMU, JOINT_ANGLES, REFERENCE_CONTACTS,
+                          TARGET_DISPLACEMENT, HEIGHTMAP)
+
+
+def paper_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
+    """`paper_observation` (raw heightmap, 268 floats) of n envs at once: every entry has a
+    leading axis of n (e.g. `LocomotionBatch.observation`); returns (n, 268) float64."""
+    n = len(observation[HEIGHTMAP])
     parts = [
-        np.asarray(observation[BASE_LINEAR_VELOCITY]).ravel(),
-        np.asarray(observation[IMU])[::-1].ravel(),
-        np.asarray(observation[JOINT_ANGLES])[::-1].ravel(),
-        np.asarray(observation[REFERENCE_CONTACTS]).ravel(),
-        np.asarray(observation[TARGET_DISPLACEMENT]).ravel(),
-        heightmap,
+        observation[BASE_LINEAR_VELOCITY],
+        np.asarray(observation[IMU])[:, ::-1],
+        np.asarray(observation[JOINT_ANGLES])[:, ::-1],
+        observation[REFERENCE_CONTACTS],
+        observation[TARGET_DISPLACEMENT],
+        observation[HEIGHTMAP],
     ]
-    return np.concatenate(parts).astype(np.float64)
+    return np.concatenate([np.asarray(p, np.float64).reshape(n, -1) for p in parts], axis=1)

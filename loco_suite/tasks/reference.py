@@ -15,7 +15,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, contacts_from_state, get_gait
+from loco_suite.tasks.cpg import (
+    DEFAULT_LOOKAHEADS,
+    CPGConfig,
+    advance_oscillators,
+    contacts_from_state,
+    get_gait,
+)
 
 CommandAt = Callable[[int], tuple[float, float, str]]
 """k -> (frequency_hz, duty_factor, gait name) for the step from t + k to t + k + 1."""
@@ -104,6 +110,11 @@ class ReferenceBuffer:
         array = np.array([[[z.real, z.imag] for z in s] for s in states])
         return contacts_from_state(array)
 
+    def horizon(self) -> tuple[list[complex], np.ndarray, list[float]]:
+        """(state at the horizon's end (4 complex), contacts (horizon + 1, 4), phase offsets
+        (rad) in use there): what `ReferenceBatch.load` needs to continue this buffer."""
+        return list(self._states[-1]), self._contacts.copy(), list(self._offsets_rad)
+
     @property
     def state(self) -> np.ndarray:
         """The current oscillator state (4, 2)."""
@@ -112,3 +123,49 @@ class ReferenceBuffer:
     def reference_contacts(self) -> np.ndarray:
         """(len(lookaheads), 4) contacts, +1 stance / -1 swing; rows t + lookaheads."""
         return self._contacts[list(self.lookaheads)]
+
+
+class ReferenceBatch:
+    """The horizon ends of N `ReferenceBuffer`s, advanced together as numpy (`LocomotionBatch`).
+
+    Keeps each env's contacts from t to t + max(lookaheads) and the oscillator state and phase
+    offsets at the horizon's end; a step is the same maths as `ReferenceBuffer.step` (offsets
+    ramped the shorter way, then one CPG step), for all envs in one call.
+    """
+
+    def __init__(self, num_envs: int, lookaheads: Sequence[int] = DEFAULT_LOOKAHEADS,
+                 config: CPGConfig = CPGConfig()) -> None:
+        self.lookaheads = [int(k) for k in lookaheads]
+        self.config = config
+        horizon = max(self.lookaheads)
+        self._z = np.zeros((num_envs, 4), np.complex128)
+        self._offsets_rad = np.zeros((num_envs, 4))
+        self._contacts = np.zeros((num_envs, horizon + 1, 4))
+        self._max_offset_step_rad = math.pi * config.control_dt_s / config.gait_transition_s
+
+    def load(self, index: int, buffer: ReferenceBuffer) -> None:
+        """Continue `buffer` (one env's, just reset) in row `index`."""
+        z, contacts, offsets = buffer.horizon()
+        if contacts.shape != self._contacts.shape[1:]:
+            raise ValueError(f"buffer horizon {contacts.shape[0] - 1} != "
+                             f"{self._contacts.shape[1] - 1}")
+        self._z[index], self._contacts[index], self._offsets_rad[index] = z, contacts, offsets
+
+    def step(self, frequency_hz: np.ndarray, duty_factor: np.ndarray,
+             target_offsets_rad: np.ndarray) -> None:
+        """Moves every env one control step on; the arguments, (n,), (n,) and (n, 4), are the
+        commands expected at the horizon's end (`ReferenceBuffer.step`'s `command_at`)."""
+        gap = target_offsets_rad - self._offsets_rad
+        gap -= 2.0 * math.pi * np.rint(gap / (2.0 * math.pi))  # math.remainder, vectorised
+        limit = self._max_offset_step_rad
+        self._offsets_rad += np.clip(gap, -limit, limit)
+        self._z = advance_oscillators(self._z, frequency_hz, duty_factor, self._offsets_rad,
+                                      self.config)
+        self._contacts[:, :-1] = self._contacts[:, 1:]
+        z = self._z
+        self._contacts[:, -1] = np.where((z.imag > 0.0) | ((z.imag == 0.0) & (z.real < 0.0)),
+                                         1.0, -1.0)
+
+    def reference_contacts(self) -> np.ndarray:
+        """(n, len(lookaheads), 4) contacts, +1 stance / -1 swing; rows t + lookaheads."""
+        return self._contacts[:, self.lookaheads]

@@ -64,9 +64,8 @@ class CurriculumLocomotion(Locomotion):
             return np.array([0.5 * (start + end), 0.0])
         return super().initial_base_xy(random_state)
 
-    def after_step(self, physics: mjcf.Physics, random_state) -> None:
-        super().after_step(physics, random_state)
-        self._x_now = float(self._walker.base_position(physics)[0])
+    def note_base_position(self, base_pos: np.ndarray) -> None:
+        self._x_now = float(base_pos[0])
 
     def _finished_episode_crossed(self) -> bool:
         if self._start_on_top:

@@ -60,7 +60,7 @@ class A1(base.Walker):
         self.scanner = HeightmapScanner(ray_grid)
         self._scan_time = None
         self._scan = None
-        self._addr: _Addresses | None = None
+        self._addr: StateAddresses | None = None
         self._rpy_quat: np.ndarray | None = None  # roll-pitch-yaw memo, keyed by quaternion
         self._rpy = np.zeros(3)
         self.blind_heightmap_m: float | None = None
@@ -130,13 +130,22 @@ class A1(base.Walker):
     def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         self._scan_time = None
 
-    def _addresses(self, physics: mjcf.Physics) -> _Addresses:
+    def addresses(self, physics: mjcf.Physics) -> StateAddresses:
+        """Where this walker's joints, actuators, sensors and feet live in `physics`'s MjData."""
+        return self._addresses(physics)
+
+    @property
+    def damped_joints(self) -> bool:
+        """Whether Kd is joint damping (`limit_position_error`): torques then add qfrc_damper."""
+        return self._damped_joints
+
+    def _addresses(self, physics: mjcf.Physics) -> StateAddresses:
         """Index arrays into the raw MjData of this physics (recomputed per compiled model)."""
         addr = self._addr
         if addr is not None and addr.physics is physics:  # the per-step fast path
             return addr
         if addr is None or addr.model is not physics.model.ptr:
-            addr = self._addr = _Addresses(self, physics)
+            addr = self._addr = StateAddresses(self, physics)
         addr.physics = physics
         return addr
 
@@ -264,7 +273,7 @@ def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
-class _Addresses:
+class StateAddresses:
     """Where the walker's joints, actuators and sensors live in one compiled model."""
 
     def __init__(self, walker: A1, physics: mjcf.Physics) -> None:

@@ -24,7 +24,7 @@ import signal
 import time
 import traceback
 import weakref
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from multiprocessing import connection, resource_tracker, shared_memory
 from typing import Any
 
@@ -32,13 +32,18 @@ import dm_env
 import numpy as np
 
 from loco_suite.registry import load
-
-EnvFn = Callable[[int, int], dm_env.Environment]
-ObservationFn = Callable[[Mapping[str, Any], dm_env.Environment], Mapping[str, np.ndarray]]
-InfoFn = Callable[[dm_env.Environment, dm_env.TimeStep], Mapping[str, float]]
+from loco_suite.wrappers.env_groups import (
+    BatchFunctions,
+    EnvFn,
+    EnvGroup,
+    GroupSpec,
+    InfoFn,
+    LocomotionGroup,
+    ObservationFn,
+    make_group,
+)
 
 START_METHOD = "forkserver"
-_EpisodeMeans = dict[str, list[float]]  # per info key: per-step means of the episodes just ended
 
 
 class WorkerError(RuntimeError):
@@ -76,17 +81,6 @@ def default_observation_fn(observation: Mapping[str, Any], env: dm_env.Environme
     return {"policy": flatten_observation(observation)}
 
 
-@dataclasses.dataclass(frozen=True)
-class _Spec:
-    """What a worker reports about its sub-envs (flattened action bounds, group sizes)."""
-
-    groups: tuple[tuple[str, int], ...]
-    action_low: tuple[float, ...]
-    action_high: tuple[float, ...]
-    max_episode_steps: int | None
-    control_timestep_s: float | None
-
-
 _Layout = tuple[tuple[str, int, tuple[int, ...], str], ...]
 """Each shared array's (name, byte offset, shape, dtype)."""
 
@@ -110,88 +104,14 @@ def _views(buffer: Any, layout: _Layout) -> dict[str, np.ndarray]:
             for name, offset, shape, dtype in layout}
 
 
-class _EnvGroup:
-    """Sub-envs [start, stop): steps them on the shared arrays (in a worker or in-process)."""
-
-    def __init__(self, env_fn: EnvFn, start: int, stop: int, seed: int,
-                 observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
-        self._start = start
-        self._envs = [env_fn(index, seed + index) for index in range(start, stop)]
-        self._observation_fn = observation_fn
-        self._info_fn = info_fn
-        self._episode_infos: list[dict[str, list[float]]] = [{} for _ in self._envs]
-        self._initial = [observation_fn(env.reset().observation, env) for env in self._envs]
-        self._group_names = set(self._initial[0])
-        spec = self._envs[0].action_spec()
-        self._action_shape = tuple(spec.shape)
-        low, high = (np.broadcast_to(getattr(spec, name, fill), spec.shape).ravel().astype(float)
-                     for name, fill in (("minimum", -np.inf), ("maximum", np.inf)))
-        timing = getattr(getattr(self._envs[0], "task", None), "timing", None)
-        self.spec = _Spec(
-            groups=tuple((group, int(np.size(vec))) for group, vec in self._initial[0].items()),
-            action_low=tuple(low), action_high=tuple(high),
-            max_episode_steps=getattr(timing, "episode_steps", None),
-            control_timestep_s=getattr(timing, "control_timestep_s", None),
-        )
-
-    def _write(self, views: dict[str, np.ndarray], index: int,
-               groups: Mapping[str, np.ndarray]) -> None:
-        if groups.keys() != self._group_names:
-            raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
-                             f"{sorted(self._group_names)}")
-        for group, vec in groups.items():
-            views[f"obs/{group}"][index] = np.ravel(vec)
-
-    def write_initial(self, views: dict[str, np.ndarray]) -> None:
-        for local, groups in enumerate(self._initial):
-            self._write(views, self._start + local, groups)
-        self._initial = []
-
-    def step(self, views: dict[str, np.ndarray]) -> _EpisodeMeans:
-        """Steps every sub-env with its action row; resets the finished ones."""
-        actions, truncate = views["actions"], views["truncate"]
-        finished: _EpisodeMeans = {}
-        for local, env in enumerate(self._envs):
-            index = self._start + local
-            timestep = env.step(actions[index].reshape(self._action_shape))
-            infos = self._episode_infos[local]
-            if self._info_fn is not None:
-                for key, value in self._info_fn(env, timestep).items():
-                    infos.setdefault(key, []).append(float(value))
-            last = timestep.last()
-            done = last or bool(truncate[index])
-            views["rewards"][index] = timestep.reward
-            views["dones"][index] = done
-            views["time_outs"][index] = timestep.discount > 0.0 if last else done
-            if done:
-                for key, values in infos.items():
-                    finished.setdefault(key, []).append(float(np.mean(values)))
-                self._episode_infos[local] = {}
-                timestep = env.reset()
-            self._write(views, index, self._observation_fn(timestep.observation, env))
-        return finished
-
-    def call_task(self, method: str, args: tuple) -> list[Any]:
-        """`env.task.<method>(*args)` for every sub-env (an attribute's value if not callable;
-        None where the task has no such attribute)."""
-        results = []
-        for env in self._envs:
-            value = getattr(getattr(env, "task", None), method, None)
-            results.append(value(*args) if callable(value) else value)
-        return results
-
-    def close(self) -> None:
-        for env in self._envs:
-            env.close()
-
-
 def _worker_main(conn: connection.Connection, env_fn: EnvFn, start: int, stop: int, seed: int,
-                 observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
+                 observation_fn: ObservationFn, info_fn: InfoFn | None,
+                 batch_fns: BatchFunctions | None) -> None:
     """Worker loop: build the share, report its spec, attach the shared block, serve commands."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and shuts us down
     block, views = None, {}
     try:
-        group = _EnvGroup(env_fn, start, stop, seed, observation_fn, info_fn)
+        group = make_group(env_fn, start, stop, seed, observation_fn, info_fn, batch_fns)
         conn.send(("ok", group.spec))
         while True:
             command, argument = conn.recv()
@@ -227,7 +147,7 @@ class _Resources:
     conns: list[connection.Connection] = dataclasses.field(default_factory=list)
     block: shared_memory.SharedMemory | None = None
     views: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
-    group: _EnvGroup | None = None
+    group: EnvGroup | LocomotionGroup | None = None
 
     def release(self) -> None:
         """Stops the workers (asking first, killing after 2 s) and frees the shared block."""
@@ -272,6 +192,9 @@ class BatchedEnv:
         info_fn: picklable `(env, timestep) -> {key: float}`, called after every step (before
             an auto-reset); `step` logs per key the mean, over the episodes that just ended, of
             each episode's per-step mean.
+        batch_fns: `BatchFunctions` of a whole batch; where given and every sub-env of a worker
+            runs a `Locomotion` task, the worker steps its share as one `LocomotionBatch`
+            (same MDP, ~1.7x faster) and these replace `observation_fn` and `info_fn`.
         step_timeout_s, start_timeout_s: a worker silent this long (stepping, building) is hung.
 
     A worker that raises, dies or hangs makes the call raise `WorkerError` after shutting down
@@ -280,8 +203,9 @@ class BatchedEnv:
 
     def __init__(self, env_fn: EnvFn, num_envs: int, *, seed: int = 0,
                  num_workers: int | None = None, observation_fn: ObservationFn | None = None,
-                 info_fn: InfoFn | None = None, start_method: str = START_METHOD,
-                 step_timeout_s: float = 30.0, start_timeout_s: float = 300.0) -> None:
+                 info_fn: InfoFn | None = None, batch_fns: BatchFunctions | None = None,
+                 start_method: str = START_METHOD, step_timeout_s: float = 30.0,
+                 start_timeout_s: float = 300.0) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         workers = (os.cpu_count() or 1) if num_workers is None else num_workers
@@ -294,7 +218,8 @@ class BatchedEnv:
         self._finalizer = weakref.finalize(self, self._res.release)
         observation_fn = observation_fn or default_observation_fn
         if self.num_workers == 0:
-            self._res.group = _EnvGroup(env_fn, 0, num_envs, seed, observation_fn, info_fn)
+            self._res.group = make_group(env_fn, 0, num_envs, seed, observation_fn, info_fn,
+                                         batch_fns)
             specs = [self._res.group.spec]
         else:
             context = _context(start_method)
@@ -303,7 +228,7 @@ class BatchedEnv:
                 for w in range(self.num_workers):
                     parent_end, child_end = context.Pipe()
                     args = (child_end, env_fn, bounds[w], bounds[w + 1], seed, observation_fn,
-                            info_fn)
+                            info_fn, batch_fns)
                     process = context.Process(target=_worker_main, args=args, daemon=True,
                                               name=f"BatchedEnv-worker-{w}")
                     process.start()
@@ -314,7 +239,7 @@ class BatchedEnv:
                 self.close()
                 raise
             specs = self._gather(start_timeout_s)
-        spec: _Spec = specs[0]
+        spec: GroupSpec = specs[0]
         self.observation_sizes: dict[str, int] = dict(spec.groups)
         """Size of each observation group's vector."""
         self.action_low = np.array(spec.action_low)

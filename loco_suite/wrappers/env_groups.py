@@ -1,0 +1,195 @@
+"""A worker's share of a `BatchedEnv`: its sub-envs stepped on the shared arrays.
+
+`EnvGroup` steps each dm_env environment in turn. `LocomotionGroup` steps `Locomotion`
+sub-envs as one `LocomotionBatch` (the per-step maths as numpy over the share, ~1.7x faster
+here), with observation and log functions of the whole batch; `make_group` picks it when
+`BatchFunctions` are given and every sub-env supports it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import dm_env
+import numpy as np
+
+from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch, batch_incompatibility
+
+EnvFn = Callable[[int, int], dm_env.Environment]
+ObservationFn = Callable[[Mapping[str, Any], dm_env.Environment], Mapping[str, np.ndarray]]
+InfoFn = Callable[[dm_env.Environment, dm_env.TimeStep], Mapping[str, float]]
+EpisodeMeans = dict[str, list[float]]
+"""Per info key: the per-step means of the episodes that just ended."""
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchFunctions:
+    """Picklable functions of a whole `LocomotionBatch`, used instead of the per-env ones.
+
+    observation_fn(batch) -> {group: (n, size)} from `batch.observation` (and
+    `batch.ground_fraction`); info_fn(step: BatchStep) -> {key: (n,)} per-step log values.
+    """
+
+    observation_fn: Callable[[LocomotionBatch], Mapping[str, np.ndarray]]
+    info_fn: Callable[[BatchStep], Mapping[str, np.ndarray]] | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class GroupSpec:
+    """What a worker reports about its sub-envs (flattened action bounds, group sizes)."""
+
+    groups: tuple[tuple[str, int], ...]
+    action_low: tuple[float, ...]
+    action_high: tuple[float, ...]
+    max_episode_steps: int | None
+    control_timestep_s: float | None
+
+
+def _spec(env: dm_env.Environment, groups: Mapping[str, np.ndarray], batched: bool) -> GroupSpec:
+    spec = env.action_spec()
+    low, high = (np.broadcast_to(getattr(spec, name, fill), spec.shape).ravel().astype(float)
+                 for name, fill in (("minimum", -np.inf), ("maximum", np.inf)))
+    timing = getattr(getattr(env, "task", None), "timing", None)
+    sizes = tuple((group, int(np.size(vec[0] if batched else vec)))
+                  for group, vec in groups.items())
+    return GroupSpec(groups=sizes, action_low=tuple(low), action_high=tuple(high),
+                     max_episode_steps=getattr(timing, "episode_steps", None),
+                     control_timestep_s=getattr(timing, "control_timestep_s", None))
+
+
+def _call_task(envs: Sequence[dm_env.Environment], method: str, args: tuple) -> list[Any]:
+    """`env.task.<method>(*args)` for every env (an attribute's value if not callable; None
+    where the task has no such attribute)."""
+    results = []
+    for env in envs:
+        value = getattr(getattr(env, "task", None), method, None)
+        results.append(value(*args) if callable(value) else value)
+    return results
+
+
+class EnvGroup:
+    """Sub-envs [start, stop), each stepped alone through its dm_env interface."""
+
+    def __init__(self, envs: list[dm_env.Environment], start: int,
+                 observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
+        self._start = start
+        self._envs = envs
+        self._observation_fn = observation_fn
+        self._info_fn = info_fn
+        self._episode_infos: list[dict[str, list[float]]] = [{} for _ in self._envs]
+        self._initial = [observation_fn(env.reset().observation, env) for env in self._envs]
+        self._group_names = set(self._initial[0])
+        self._action_shape = tuple(self._envs[0].action_spec().shape)
+        self.spec = _spec(self._envs[0], self._initial[0], batched=False)
+
+    def _write(self, views: dict[str, np.ndarray], index: int,
+               groups: Mapping[str, np.ndarray]) -> None:
+        if groups.keys() != self._group_names:
+            raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
+                             f"{sorted(self._group_names)}")
+        for group, vec in groups.items():
+            views[f"obs/{group}"][index] = np.ravel(vec)
+
+    def write_initial(self, views: dict[str, np.ndarray]) -> None:
+        for local, groups in enumerate(self._initial):
+            self._write(views, self._start + local, groups)
+        self._initial = []
+
+    def step(self, views: dict[str, np.ndarray]) -> EpisodeMeans:
+        """Steps every sub-env with its action row; resets the finished ones."""
+        actions, truncate = views["actions"], views["truncate"]
+        finished: EpisodeMeans = {}
+        for local, env in enumerate(self._envs):
+            index = self._start + local
+            timestep = env.step(actions[index].reshape(self._action_shape))
+            infos = self._episode_infos[local]
+            if self._info_fn is not None:
+                for key, value in self._info_fn(env, timestep).items():
+                    infos.setdefault(key, []).append(float(value))
+            last = timestep.last()
+            done = last or bool(truncate[index])
+            views["rewards"][index] = timestep.reward
+            views["dones"][index] = done
+            views["time_outs"][index] = timestep.discount > 0.0 if last else done
+            if done:
+                for key, values in infos.items():
+                    finished.setdefault(key, []).append(float(np.mean(values)))
+                self._episode_infos[local] = {}
+                timestep = env.reset()
+            self._write(views, index, self._observation_fn(timestep.observation, env))
+        return finished
+
+    def call_task(self, method: str, args: tuple) -> list[Any]:
+        return _call_task(self._envs, method, args)
+
+    def close(self) -> None:
+        for env in self._envs:
+            env.close()
+
+
+class LocomotionGroup:
+    """Sub-envs [start, stop) of a `Locomotion` task, stepped together as a `LocomotionBatch`."""
+
+    def __init__(self, envs: list[dm_env.Environment], start: int, fns: BatchFunctions) -> None:
+        self._start, self._stop = start, start + len(envs)
+        self._batch = LocomotionBatch(envs)
+        self._fns = fns
+        groups = fns.observation_fn(self._batch)
+        self._group_names = set(groups)
+        self.spec = _spec(envs[0], groups, batched=True)
+        self._sums: dict[str, np.ndarray] = {}
+        self._steps = np.zeros(len(envs), np.int64)
+
+    def _write(self, views: dict[str, np.ndarray]) -> None:
+        groups = self._fns.observation_fn(self._batch)
+        if groups.keys() != self._group_names:
+            raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
+                             f"{sorted(self._group_names)}")
+        for group, values in groups.items():
+            views[f"obs/{group}"][self._start:self._stop] = values
+
+    def write_initial(self, views: dict[str, np.ndarray]) -> None:
+        self._write(views)
+
+    def step(self, views: dict[str, np.ndarray]) -> EpisodeMeans:
+        """Steps the batch; resets the finished sub-envs, then writes every observation."""
+        rows = slice(self._start, self._stop)
+        result = self._batch.step(views["actions"][rows])
+        self._steps += 1
+        if self._fns.info_fn is not None:
+            for key, values in self._fns.info_fn(result).items():
+                self._sums.setdefault(key, np.zeros(self._batch.num_envs))
+                self._sums[key] += values
+        done = result.last | views["truncate"][rows]
+        views["rewards"][rows] = result.reward
+        views["dones"][rows] = done
+        views["time_outs"][rows] = np.where(result.last, result.discount > 0.0, done)
+        finished: EpisodeMeans = {key: [] for key in self._sums}
+        for local in np.flatnonzero(done):
+            for key, sums in self._sums.items():
+                finished[key].append(float(sums[local] / self._steps[local]))
+                sums[local] = 0.0
+            self._steps[local] = 0
+            self._batch.reset(int(local))
+        self._write(views)
+        return {key: means for key, means in finished.items() if means}
+
+    def call_task(self, method: str, args: tuple) -> list[Any]:
+        return _call_task(self._batch.envs, method, args)
+
+    def close(self) -> None:
+        for env in self._batch.envs:
+            env.close()
+
+
+def make_group(env_fn: EnvFn, start: int, stop: int, seed: int, observation_fn: ObservationFn,
+               info_fn: InfoFn | None, batch_fns: BatchFunctions | None
+               ) -> EnvGroup | LocomotionGroup:
+    """Builds sub-envs [start, stop) (sub-env i is `env_fn(i, seed + i)`) and their group:
+    batched when `batch_fns` is given and every sub-env supports it, else one by one."""
+    envs = [env_fn(index, seed + index) for index in range(start, stop)]
+    if batch_fns is not None and all(batch_incompatibility(env) is None for env in envs):
+        return LocomotionGroup(envs, start, batch_fns)
+    return EnvGroup(envs, start, observation_fn, info_fn)

@@ -1,0 +1,354 @@
+"""`LocomotionBatch`: N `Locomotion` environments stepped together, the per-step maths batched.
+
+composer steps one environment at a time, and the paper's task spends more Python per control
+step (hooks, observables, action pipeline, CPG, rewards: ~400-600 us) than MuJoCo spends on its
+25 substeps. Here each sub-env still makes its own calls into C (one `mj_step` of all substeps,
+one `mj_multiRay` for its heightmap) and reads its state into shared arrays; the action
+pipeline, the CPG reference, the commands' targets, the rewards, the observations and their
+noise then run as numpy over all N at once. Resets go through each sub-env's own composer
+`reset()` (terrain, curriculum, pose, command, CPG phase), after which its state is loaded
+into the batch. The MDP is the composer task's: `tests/test_locomotion_batch.py` steps both
+side by side (noise, thrown cubes, clearance reward and curriculum included).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+from dm_control.rl import control
+
+from loco_suite.environment import LocoEnvironment
+from loco_suite.tasks import observations as keys
+from loco_suite.tasks.actions import ActionPipeline
+from loco_suite.tasks.base import MIN_UPRIGHT_Z
+from loco_suite.tasks.commands import LATERAL_FRACTION, VALID_GAITS, to_yaw_frame
+from loco_suite.tasks.cpg import get_gait
+from loco_suite.tasks.locomotion import Locomotion
+from loco_suite.tasks.reference import ReferenceBatch
+from loco_suite.tasks.rewards import clearance_points, reward_terms
+from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N
+
+OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
+                    keys.BASE_LINEAR_VELOCITY, keys.FOOT_CONTACTS, keys.HEIGHTMAP,
+                    keys.JOINT_ANGLES)
+"""The observables `Locomotion` enables, in composer's update order (the noise draw order:
+imu, heightmap, joint angles)."""
+NUM_JOINTS = 12
+
+
+@dataclasses.dataclass
+class BatchStep:
+    """One control step of every sub-env; arrays have a leading axis of n sub-envs.
+
+    `observation` holds composer's keys and per-env shapes; its arrays are the batch's own
+    buffers, valid until the next `step` or `reset`.
+    """
+
+    observation: dict[str, np.ndarray]
+    reward: np.ndarray
+    discount: np.ndarray
+    last: np.ndarray
+    reward_terms: dict[str, np.ndarray]
+    ground_fraction: np.ndarray
+    speed_mps: np.ndarray
+    num_sanitised_actions: np.ndarray
+    diverged: np.ndarray
+    episode_level: np.ndarray | None
+
+
+class _SubEnv:
+    """One sub-env's raw MuJoCo handles and index arrays."""
+
+    def __init__(self, env: LocoEnvironment) -> None:
+        task: Locomotion = env.task
+        physics = env.physics
+        walker = task.walker
+        addr = walker.addresses(physics)
+        if addr.free_qpos is None:
+            raise ValueError("LocomotionBatch needs the walker attached by a free joint")
+        self.env, self.task, self.physics = env, task, physics
+        self.model, self.data = physics.model.ptr, physics.data.ptr
+        self.runner = task.substep_runner
+        self.scanner = walker.scanner
+        self.arena = task.arena
+        self.qpos, self.dof, self.actuators = addr.qpos, addr.dof, addr.actuators
+        self.touch, self.feet, self.foot_radius_m = addr.touch, addr.feet, addr.foot_radius_m
+        self.free_qpos, self.free_dof = addr.free_qpos, addr.free_dof
+        self.damped = walker.damped_joints
+        self.blind = walker.blind_heightmap_m is not None
+
+
+def batch_incompatibility(env: object) -> str | None:
+    """Why `env` cannot join a `LocomotionBatch` (None if it can)."""
+    task = getattr(env, "task", None)
+    if not isinstance(env, LocoEnvironment) or not isinstance(task, Locomotion):
+        return (f"LocomotionBatch steps LocoEnvironments of a Locomotion task, got "
+                f"{type(env).__name__} of {type(task).__name__}")
+    observed = tuple(env.observation_spec())
+    if observed != OBSERVATION_KEYS:
+        return (f"LocomotionBatch computes the observables {OBSERVATION_KEYS}; this env has "
+                f"{observed} (step it alone instead)")
+    return None
+
+
+def _check_same(envs: Sequence[LocoEnvironment]) -> None:
+    """Every sub-env must run the same batched maths: same configs, same observables."""
+    for env in envs:
+        reason = batch_incompatibility(env)
+        if reason is not None:
+            raise TypeError(reason)
+    first = envs[0].task.config
+    for env in envs:
+        config = env.task.config
+        for name in ("reward", "actions", "cpg", "timing", "lookaheads", "perception",
+                     "blind_heightmap_m", "effective_noise"):
+            if getattr(config, name) != getattr(first, name):
+                raise ValueError(f"sub-envs differ in LocomotionConfig.{name}; a batch needs "
+                                 f"them equal")
+
+
+class LocomotionBatch:
+    """Steps `envs` (built alike, e.g. by one `loco_suite.load` call each) in lock-step.
+
+    `reset(i)` starts a new episode of sub-env i through composer; `step(actions)` advances
+    all. A sub-env belongs to the batch once loaded: stepping it alone afterwards would use
+    its task's stale per-step state (reward terms, filter, reference).
+    """
+
+    def __init__(self, envs: Sequence[LocoEnvironment]) -> None:
+        if not envs:
+            raise ValueError("LocomotionBatch needs at least one env")
+        envs = list(envs)
+        first = [env.reset().observation for env in envs]  # compiles the physics handles
+        _check_same(envs)
+        self._subs = [_SubEnv(env) for env in envs]
+        config = envs[0].task.config
+        self._config = config
+        n = self.num_envs = len(envs)
+        self._dt_s = config.timing.control_timestep_s
+        self._time_limit_s = np.array([env.time_limit_s for env in envs])
+        self._pipeline = ActionPipeline(config.actions)
+        self._pipeline.reset(np.zeros((n, NUM_JOINTS)))
+        self._reference = ReferenceBatch(n, config.lookaheads, config.cpg)
+        self._horizon = max(config.lookaheads)
+        self._clearance = config.reward.w_clearance > 0.0
+        noise = config.effective_noise
+        scale = noise.noise_scale
+        self._noise_std = {
+            keys.IMU: scale * np.array([noise.roll_pitch_rad] * 2
+                                       + [noise.angular_velocity_radps] * 3),
+            keys.HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
+            keys.JOINT_ANGLES: np.full(1, scale * noise.joint_angle_rad),
+        }
+        sizes = {keys.IMU: 5, keys.HEIGHTMAP: self._subs[0].scanner.config.num_rays,
+                 keys.JOINT_ANGLES: NUM_JOINTS}
+        self._noise_slices: dict[str, slice] = {}
+        start = 0
+        for key in (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES):  # composer's draw order
+            if np.any(self._noise_std[key] > 0):
+                self._noise_slices[key] = slice(start, start + sizes[key])
+                start += sizes[key]
+        self._noise_size = start
+        spec = envs[0].observation_spec()
+        self._obs = {key: np.zeros((n, *spec[key].shape)) for key in OBSERVATION_KEYS}
+        self._base_pos = np.zeros((n, 3))
+        self._quat = np.zeros((n, 4))
+        self._q = np.zeros((n, NUM_JOINTS))
+        self._sources = [sub.task.command_source for sub in self._subs]
+        self._noise_rngs = [sub.task.noise_rng for sub in self._subs]
+        self._speed = np.zeros(n)
+        self._lateral = np.zeros(n)
+        self._target_world = np.zeros((n, 2))
+        self._ground = np.zeros((n, 4))
+        self._num_sanitised = np.zeros(n, np.int64)
+        self._levels = (np.zeros(n) if hasattr(self._subs[0].task, "episode_level") else None)
+        self._gait_offsets = {g: np.array(get_gait(g).phase_offsets_rad) for g in VALID_GAITS}
+        for index, observation in enumerate(first):
+            self._load(index, observation)
+
+    @property
+    def envs(self) -> list[LocoEnvironment]:
+        return [sub.env for sub in self._subs]
+
+    @property
+    def observation(self) -> dict[str, np.ndarray]:
+        """The current observation of every sub-env (the batch's buffers, not copies)."""
+        return self._obs
+
+    @property
+    def ground_fraction(self) -> np.ndarray:
+        """(n, 4) fraction of the last step's substeps each foot touched the ground."""
+        return self._ground
+
+    def reset(self, index: int) -> None:
+        """A new episode for sub-env `index`, drawn by its composer environment."""
+        self._load(index, self._subs[index].env.reset().observation)
+
+    def _load(self, index: int, observation: dict[str, np.ndarray]) -> None:
+        """Copy sub-env `index`'s freshly reset task state and first observation into the
+        batch's rows."""
+        sub = self._subs[index]
+        task = sub.task
+        for key in OBSERVATION_KEYS:
+            self._obs[key][index] = observation[key]
+        self._pipeline.set_row(index, task.action_pipeline.state)
+        self._reference.load(index, task.reference)
+        self._read_state(index, sub)
+        self._noise_rngs[index] = task.noise_rng
+        self._target_world[index] = task.target_world
+        command = task.command
+        self._speed[index], self._lateral[index] = command.speed_mps, command.lateral_target_m
+        self._ground[index] = task.ground_fraction
+        self._num_sanitised[index] = 0
+        if self._levels is not None:
+            self._levels[index] = task.episode_level
+
+    def _read_state(self, index: int, sub: _SubEnv) -> None:
+        qpos = sub.data.qpos
+        self._base_pos[index] = qpos[sub.free_qpos: sub.free_qpos + 3]
+        self._quat[index] = qpos[sub.free_qpos + 3: sub.free_qpos + 7]
+        self._q[index] = qpos[sub.qpos]
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        """Applies `actions` (n, 12) rad and advances every sub-env one control step.
+
+        Finished sub-envs (`last`) are not reset here: call `reset(i)` for each.
+        """
+        n = self.num_envs
+        actions = np.asarray(actions, np.float64).reshape(n, NUM_JOINTS)
+        self._num_sanitised += np.count_nonzero(~np.isfinite(actions), axis=1)
+        targets = self._pipeline(actions, self._q)
+        xy_before = self._base_pos[:, :2].copy()
+        diverged = np.zeros(n, bool)
+        time_s = np.zeros(n)
+        lin_vel, ang_vel = np.zeros((n, 3)), np.zeros((n, 3))
+        qdot, torque = np.zeros((n, NUM_JOINTS)), np.zeros((n, NUM_JOINTS))
+        touch = np.zeros((n, 4))
+        feet = np.zeros((n, 4, 3))
+        touch_force = np.zeros((n, self._subs[0].runner.n_substeps, 4))
+        for i, sub in enumerate(self._subs):
+            data = sub.data
+            data.ctrl[sub.actuators] = targets[i]
+            sub.task.throw_if_due(sub.physics, self._base_pos[i])
+            try:
+                touch_force[i] = sub.runner.step()
+            except control.PhysicsError as error:  # as composer: end the episode, warn
+                logging.warning(error)
+                sub.task.diverged = diverged[i] = True
+                continue
+            self._read_state(i, sub)
+            qvel = data.qvel
+            lin_vel[i] = qvel[sub.free_dof: sub.free_dof + 3]
+            ang_vel[i] = qvel[sub.free_dof + 3: sub.free_dof + 6]
+            qdot[i] = qvel[sub.dof]
+            torque[i] = data.actuator_force[sub.actuators]
+            if sub.damped:
+                torque[i] += data.qfrc_damper[sub.dof]
+            touch[i] = data.sensordata[sub.touch]
+            if self._clearance:
+                feet[i] = data.geom_xpos[sub.feet]
+                feet[i, :, 2] -= sub.foot_radius_m
+            time_s[i] = data.time
+            sub.task.note_base_position(self._base_pos[i])
+
+        self._ground[~diverged] = (touch_force[~diverged] > 0.0).mean(axis=1)
+        w, x, y, z = self._quat.T
+        roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        pitch = np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0))
+        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        up_xy = np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x)], axis=-1)  # R20, R21
+        heading_xy = np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)], axis=-1)
+
+        reward_config = self._config.reward
+        clearance = None
+        if self._clearance:
+            points = clearance_points(feet[..., :2], heading_xy, reward_config)
+            terrain = np.stack([sub.arena.terrain_height(p[..., 0], p[..., 1])
+                                for sub, p in zip(self._subs, points, strict=True)])
+            clearance = (feet[..., 2], terrain)
+        terms = reward_terms(
+            displacement_xy=self._base_pos[:, :2] - xy_before, target_xy=self._target_world,
+            up_xy=up_xy, ground_fraction=self._ground,
+            ref_contacts=self._reference.reference_contacts()[:, 0], torque=torque,
+            joint_vel=qdot, config=reward_config, heading_xy=heading_xy, clearance=clearance)
+        reward = sum(terms.values(), np.zeros(n))
+        fell = (1.0 - 2.0 * (x * x + y * y)) < MIN_UPRIGHT_Z
+        terminal = fell | diverged
+        last = terminal | (time_s >= self._time_limit_s)
+        reward[diverged] = 0.0
+        for values in terms.values():
+            values[diverged] = 0.0
+
+        self._update_commands(time_s)
+        self._observe(roll, pitch, yaw, lin_vel, ang_vel, touch, diverged)
+        return BatchStep(
+            observation=self._obs, reward=reward, discount=np.where(terminal, 0.0, 1.0),
+            last=last | diverged, reward_terms=terms, ground_fraction=self._ground,
+            speed_mps=self._speed.copy(), num_sanitised_actions=self._num_sanitised.copy(),
+            diverged=diverged, episode_level=None if self._levels is None else self._levels.copy())
+
+    def _update_commands(self, time_s: np.ndarray) -> None:
+        """Each env's command now and at the horizon's end (`Locomotion._update_command` and
+        `_command_at`), then one reference step for all."""
+        commands = [source(t, xy) for source, t, xy
+                    in zip(self._sources, time_s, self._base_pos[:, :2], strict=True)]
+        self._speed[:] = [c.speed_mps for c in commands]
+        self._lateral[:] = [c.lateral_target_m for c in commands]
+        dx = self._speed * self._dt_s
+        bound = LATERAL_FRACTION * dx
+        self._target_world[:, 0] = dx
+        self._target_world[:, 1] = np.clip(self._lateral - self._base_pos[:, 1], -bound, bound)
+        ahead_time = time_s + self._horizon * self._dt_s
+        ahead_xy = self._base_pos[:, :2] + self._horizon * self._target_world
+        ahead = [source(t, xy) for source, t, xy
+                 in zip(self._sources, ahead_time, ahead_xy, strict=True)]
+        self._reference.step(np.array([c.frequency_hz for c in ahead]),
+                             np.array([c.duty_factor for c in ahead]),
+                             np.array([self._gait_offsets[c.gait] for c in ahead]))
+        command = self._obs[keys.COMMAND]
+        command[:, 0] = [c.frequency_hz for c in commands]
+        command[:, 1] = self._speed
+        command[:, 2] = self._lateral
+        command[:, 3] = [c.duty_factor for c in commands]
+        command[:, 4] = [VALID_GAITS.index(c.gait) for c in commands]
+
+    def _observe(self, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray,
+                 lin_vel: np.ndarray, ang_vel: np.ndarray, touch: np.ndarray,
+                 diverged: np.ndarray) -> None:
+        """The observables after the step, noise drawn per env in composer's order."""
+        obs = self._obs
+        n = self.num_envs
+        noise = np.zeros((n, self._noise_size))
+        for i, rng in enumerate(self._noise_rngs):
+            if self._noise_size:
+                noise[i] = rng.standard_normal(self._noise_size)
+
+        def noisy(key: str, value: np.ndarray) -> np.ndarray:
+            part = self._noise_slices.get(key)
+            return value if part is None else value + self._noise_std[key] * noise[:, part]
+
+        heights = np.empty((n, obs[keys.HEIGHTMAP].shape[1]))
+        for i, sub in enumerate(self._subs):
+            if sub.blind:
+                heights[i] = sub.task.config.blind_heightmap_m
+            elif not diverged[i]:
+                heights[i] = sub.scanner.scan(sub.model, sub.data, self._base_pos[i], yaw[i])
+        imu = noisy(keys.IMU, np.column_stack([roll, pitch, ang_vel]))
+        joints = noisy(keys.JOINT_ANGLES, self._q)
+        keep = ~diverged  # a diverged env's state may be non-finite; it is reset next
+        for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
+            history = obs[key]
+            history[keep, :-1] = history[keep, 1:]
+            history[keep, -1] = new[keep]
+        obs[keys.HEIGHTMAP][keep] = noisy(keys.HEIGHTMAP, heights)[keep]
+        cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
+        velocity = np.column_stack([cos_yaw * lin_vel[:, 0] + sin_yaw * lin_vel[:, 1],
+                                    -sin_yaw * lin_vel[:, 0] + cos_yaw * lin_vel[:, 1],
+                                    lin_vel[:, 2]])
+        obs[keys.BASE_LINEAR_VELOCITY][keep] = velocity[keep]
+        obs[keys.FOOT_CONTACTS][keep] = np.where(touch > FOOT_CONTACT_FORCE_N, 1.0, -1.0)[keep]
+        obs[keys.REFERENCE_CONTACTS][:] = self._reference.reference_contacts()
+        obs[keys.TARGET_DISPLACEMENT][keep] = to_yaw_frame(self._target_world, yaw)[keep]

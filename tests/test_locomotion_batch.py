@@ -1,0 +1,105 @@
+"""`LocomotionBatch` against stepping each composer environment alone: the same MDP."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import loco_suite
+from loco_suite.tasks.commands import Command
+from loco_suite.wrappers.locomotion_batch import OBSERVATION_KEYS, LocomotionBatch
+
+ROBOT_OFFSET = 0.3  # rad: actions that make a robot stumble, fall and reset within a rollout
+
+
+def _actions(rng: np.random.Generator, n: int, step: int) -> np.ndarray:
+    """A rough gait-like action signal plus noise, so episodes differ and some robots fall."""
+    phase = 2.0 * np.pi * 2.0 * step * 0.025
+    base = 0.25 * np.sin(phase + np.arange(12))
+    return base + ROBOT_OFFSET * rng.standard_normal((n, 12))
+
+
+def _compare(task: str, steps: int, n: int = 3, **kwargs) -> int:
+    """Steps n envs alone and as a batch with the same actions; returns the resets seen."""
+    alone = [loco_suite.load("a1", task, seed=10 + i, **kwargs) for i in range(n)]
+    batch = LocomotionBatch([loco_suite.load("a1", task, seed=10 + i, **kwargs)
+                             for i in range(n)])
+    first = [env.reset().observation for env in alone]
+    for key in OBSERVATION_KEYS:
+        np.testing.assert_allclose(batch.observation[key], np.stack([o[key] for o in first]))
+    rng = np.random.default_rng(0)
+    resets = 0
+    for step in range(steps):
+        actions = _actions(rng, n, step)
+        result = batch.step(actions)
+        for i, env in enumerate(alone):
+            timestep = env.step(actions[i])
+            assert result.reward[i] == pytest.approx(timestep.reward, abs=1e-9), (step, i)
+            assert result.discount[i] == timestep.discount
+            assert bool(result.last[i]) == timestep.last(), (step, i)
+            for name, value in env.task.reward_terms.items():
+                assert result.reward_terms[name][i] == pytest.approx(value, abs=1e-9)
+            np.testing.assert_allclose(result.ground_fraction[i], env.task.ground_fraction)
+            assert result.speed_mps[i] == env.task.command.speed_mps
+            for key in OBSERVATION_KEYS:
+                np.testing.assert_allclose(result.observation[key][i], timestep.observation[key],
+                                           rtol=0, atol=1e-9, err_msg=f"{key} step {step}")
+            if timestep.last():
+                resets += 1
+                reset = env.reset().observation
+                batch.reset(i)
+                for key in OBSERVATION_KEYS:
+                    np.testing.assert_allclose(batch.observation[key][i], reset[key])
+    return resets
+
+
+def test_flat_trot_matches_composer_with_noise_and_resets():
+    assert _compare("flat_trot", 160, noise_scale=5.0) >= 2  # robots fall: resets covered
+
+
+def test_curriculum_with_cubes_and_clearance_matches_composer():
+    kwargs = {"reward": {"w_clearance": 1.5}, "command": Command(2.0, 0.6),
+              "thrown_objects": {"trigger_time_s": (0.5, 1.5), "lateral_distance_m": 0.6}}
+    assert _compare("curriculum_trot", 120, **kwargs) >= 2  # cubes fly at 0.5 and 1.5 s
+
+
+def test_mixed_configs_are_refused():
+    envs = [loco_suite.load("a1", "flat_trot", seed=0),
+            loco_suite.load("a1", "flat_trot", seed=1, noise_scale=2.0)]
+    with pytest.raises(ValueError, match="effective_noise"):
+        LocomotionBatch(envs)
+    with pytest.raises(TypeError, match="Locomotion task"):
+        LocomotionBatch([loco_suite.load("a1", "flat_stand", seed=0)])
+
+
+def test_batched_env_with_batch_functions_matches_stepping_alone():
+    """BatchedEnv's LocomotionGroup: observation groups, rewards, dones and episode logs as
+    the per-env functions give them; a task the batch cannot step falls back to them."""
+    from agents import observation_groups as groups
+    from loco_suite.wrappers.batched import BatchedEnv, TaskFactory
+
+    factory = TaskFactory("a1", "flat_trot", {"noise_scale": 2.0})
+    per_env = {"observation_fn": groups.policy_and_privileged, "info_fn": groups.step_log}
+    rng = np.random.default_rng(1)
+    with BatchedEnv(factory, 3, seed=4, num_workers=0, **per_env) as alone, \
+            BatchedEnv(factory, 3, seed=4, num_workers=0, batch_fns=groups.BATCH_FUNCTIONS,
+                       **per_env) as batched:
+        logged = 0
+        for step in range(120):
+            actions = _actions(rng, 3, step)
+            obs_a, rew_a, done_a, info_a = alone.step(actions)
+            obs_b, rew_b, done_b, info_b = batched.step(actions)
+            for group in obs_a:
+                np.testing.assert_allclose(obs_b[group], obs_a[group], atol=1e-5)
+            np.testing.assert_allclose(rew_b, rew_a, atol=1e-6)
+            np.testing.assert_array_equal(done_b, done_a)
+            np.testing.assert_array_equal(info_b["time_outs"], info_a["time_outs"])
+            assert info_b["log"].keys() == info_a["log"].keys()
+            for key, value in info_a["log"].items():
+                assert info_b["log"][key] == pytest.approx(value, abs=1e-9), key
+            logged += bool(info_a["log"])
+        assert logged >= 2  # episodes ended and were logged
+    with BatchedEnv(TaskFactory("a1", "flat_stand"), 2, num_workers=0,
+                    batch_fns=groups.BATCH_FUNCTIONS) as stand:  # not Locomotion: one by one
+        _, rewards, _, _ = stand.step(np.zeros((2, 12)))
+        assert rewards.shape == (2,)
