@@ -60,6 +60,14 @@ class Policy:
         """Action for the paper's 268-float observation vector."""
         return np.asarray(self._run(np.asarray(observation_vector, np.float32)), np.float64)
 
+    def vectors(self, observation_vectors: np.ndarray) -> np.ndarray:
+        """Actions (n, 12) for n observation vectors (n, 268), e.g. of a `LocomotionBatch`."""
+        x = np.asarray(observation_vectors, np.float32)
+        if self._run is self._run_onnx:
+            return np.stack([self.vector(row) for row in x])
+        with self._torch.no_grad():
+            return self._module(self._torch.as_tensor(x)).numpy().astype(np.float64)
+
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         return self.vector(paper_observation(observation))
 

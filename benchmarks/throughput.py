@@ -2,6 +2,7 @@
 
     python -m benchmarks.throughput [--tasks flat_trot stairs_trot] [--steps 2000]
     python -m benchmarks.throughput --policy agents/pretrained/trot   # trotting workload
+    python -m benchmarks.throughput --batch 32 --policy agents/pretrained/trot  # as training
 
 The environment's control steps are replayed with raw `mujoco.mj_step(model, data,
 n_substeps)` on the same compiled model with the same controls and initial states: the
@@ -10,8 +11,10 @@ ours/raw is the share of time spent in physics (1.0 = no overhead). Random actio
 robot fall (cheap physics, frequent resets); `--policy` drives it with a trained policy
 instead, the training workload (the policy's own time is not counted). The replay also
 times the 192-ray heightmap scan alone at every visited state ("rays us"): part of the
-environment's overhead over raw physics. Prints a table and writes JSON to
-benchmarks/results/throughput.json.
+environment's overhead over raw physics. `--batch N` steps N envs as one `LocomotionBatch`
+(how a training worker steps its share) and replays each env's steps the same way; "env
+steps/s" then counts the steps of all N. Prints a table and writes JSON to
+benchmarks/results/throughput[_policy][_batch].json.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ import mujoco
 import numpy as np
 
 import loco_suite
+from loco_suite.tasks.observations import paper_observation_batch
+from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -100,6 +105,58 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
     }
 
 
+def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=None
+                  ) -> dict[str, float]:
+    """`measure` for `num_envs` envs stepped as one `LocomotionBatch` (`steps` in all).
+
+    The raw replay is interleaved: after each batch step, every env's step is replayed from
+    its state before it on a twin MjData with the same controls, so a busy machine slows
+    both sides alike (this VM's speed varies by up to 1.5x within a minute).
+    """
+    batch = LocomotionBatch([loco_suite.load("a1", task, seed=seed + i) for i in range(num_envs)])
+    envs = batch.envs
+    spec = envs[0].action_spec()
+    rng = np.random.default_rng(seed)
+    handles = [(env.physics.model.ptr, env.physics.data.ptr) for env in envs]
+    twins = [mujoco.MjData(model) for model, _ in handles]
+    before = np.empty((num_envs, mujoco.mj_stateSize(handles[0][0], _STATE)))
+    n_substeps = envs[0].task.timing.n_substeps
+    batch_s = raw_s = reset_s = 0.0
+    same, resets, batch_steps = True, 0, max(steps // num_envs, 1)
+    for _ in range(batch_steps):
+        if policy is None:
+            actions = rng.uniform(spec.minimum, spec.maximum, size=(num_envs, *spec.shape))
+        else:
+            actions = policy.vectors(paper_observation_batch(batch.observation))
+        for i, (model, data) in enumerate(handles):
+            mujoco.mj_getState(model, data, before[i], _STATE)
+        t0 = time.perf_counter()
+        result = batch.step(actions)
+        batch_s += time.perf_counter() - t0
+        for i, ((model, data), twin) in enumerate(zip(handles, twins, strict=True)):
+            mujoco.mj_setState(model, twin, before[i], _STATE)
+            twin.ctrl[:] = data.ctrl
+            t0 = time.perf_counter()
+            mujoco.mj_step(model, twin, n_substeps)
+            raw_s += time.perf_counter() - t0
+            same = same and bool(np.allclose(twin.qpos, data.qpos))
+        for i in np.flatnonzero(result.last):
+            t0 = time.perf_counter()
+            batch.reset(int(i))
+            reset_s += time.perf_counter() - t0
+            resets += 1
+    total = batch_steps * num_envs
+    return {
+        "env_steps_per_s": total / batch_s,
+        "raw_steps_per_s": total / raw_s,
+        "ratio": raw_s / batch_s,
+        "rays_us_per_step": float("nan"),
+        "reset_ms": 1e3 * reset_s / max(resets, 1),
+        "episodes": num_envs + resets,
+        "same_trajectory": same,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     default_tasks = [t for r, t in loco_suite.ALL_TASKS if t.endswith("_trot")] or ["flat_stand"]
@@ -108,24 +165,29 @@ def main() -> None:
     parser.add_argument("--policy", default=None,
                         help="drive the robot with this policy (agents.policy.load) instead of "
                              "random actions")
+    parser.add_argument("--batch", type=int, default=0,
+                        help="step this many envs as one LocomotionBatch (0: one env alone)")
     parser.add_argument("--out", default=None,
-                        help="JSON output (default benchmarks/results/throughput[_policy].json)")
+                        help="JSON output (default benchmarks/results/"
+                             "throughput[_policy][_batch].json)")
     args = parser.parse_args()
     policy = None
     if args.policy is not None:
         from agents.policy import load
 
         policy = load(args.policy)
-    name = "throughput.json" if policy is None else "throughput_policy.json"
-    out = args.out or os.path.join("benchmarks", "results", name)
+    name = "throughput" + ("" if policy is None else "_policy") + ("_batch" if args.batch else "")
+    out = args.out or os.path.join("benchmarks", "results", f"{name}.json")
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
     actions = "random actions" if policy is None else f"policy {args.policy}"
-    print(f"machine: {machine}; one process, {actions}, {args.steps} control steps")
+    stepping = f"a LocomotionBatch of {args.batch} envs" if args.batch else "one env"
+    print(f"machine: {machine}; one process, {stepping}, {actions}, {args.steps} control steps")
     print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}"
           f"{'rays us':>9}{'episodes':>9}{'same':>6}")
     results = {}
     for task in args.tasks:
-        row = measure(task, args.steps, policy=policy)
+        row = (measure_batch(task, args.steps, args.batch, policy=policy) if args.batch
+               else measure(task, args.steps, policy=policy))
         results[task] = row
         print(f"{task:<18}{row['env_steps_per_s']:>12.0f}{row['raw_steps_per_s']:>12.0f}"
               f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}{row['rays_us_per_step']:>9.0f}"
@@ -134,6 +196,7 @@ def main() -> None:
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as f:
         json.dump({"machine": machine, "steps": args.steps, "actions": actions,
+                   "batch": args.batch,
                    "results": results}, f, indent=2)
 
 
