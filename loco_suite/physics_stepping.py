@@ -47,6 +47,7 @@ class SubstepRunner:
         self._data = data
         self.n_substeps = n_substeps
         self._history_indices = history_value_indices(model, sensor_ids, n_substeps)
+        self._min_advance_s = (n_substeps - 0.5) * model.opt.timestep
 
     def step(self) -> np.ndarray:
         """Runs the substeps; raises `control.PhysicsError` if the physics diverged.
@@ -54,9 +55,10 @@ class SubstepRunner:
         On a bad qpos/qvel/qacc MuJoCo warns and resets the data inside `mj_step`, which
         sets the time back; that cheap test runs first, the full check only then.
         """
-        expected_time = self._data.time + (self.n_substeps - 0.5) * self._model.opt.timestep
-        mujoco.mj_step(self._model, self._data, self.n_substeps)
-        if self._data.time < expected_time:
+        data = self._data
+        expected_time = data.time + self._min_advance_s
+        mujoco.mj_step(self._model, data, self.n_substeps)
+        if data.time < expected_time:
             check_divergence(self._data)
             raise control.PhysicsError(f"physics was reset by MuJoCo at t={self._data.time}")
         return self._data.history[self._history_indices]

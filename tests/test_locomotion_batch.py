@@ -63,6 +63,10 @@ def test_curriculum_with_cubes_and_clearance_matches_composer():
     assert _compare("curriculum_trot", 120, **kwargs) >= 2  # cubes fly at 0.5 and 1.5 s
 
 
+def test_blind_stairs_match_composer():
+    assert _compare("stairs_trot", 60, n=2, perception=False) >= 0
+
+
 def test_mixed_configs_are_refused():
     envs = [loco_suite.load("a1", "flat_trot", seed=0),
             loco_suite.load("a1", "flat_trot", seed=1, noise_scale=2.0)]

@@ -103,7 +103,6 @@ class HeightmapScanner:
         self._wide_top_m = self._wide_bottom_m = 0.0
         self._geom_id = np.empty(config.num_rays, np.int32)
         self._dist = np.empty(config.num_rays)
-        self._heights = np.empty(config.num_rays)
         self._origin = np.empty(3)
         # Longest ray that can still read max_range_m vertically; farther geoms are skipped.
         self._cutoff_m = config.max_range_m / float(np.min(self._down))
@@ -116,6 +115,21 @@ class HeightmapScanner:
         Rays that miss read ``max_range_m``. `last_geom_ids` and `hit_points()` describe
         this scan, for plots and debugging.
         """
+        self.cast(model, data, base_pos, yaw_rad, self._geom_id, self._dist)
+        return self.heights(self._dist, self._geom_id)
+
+    def heights(self, dist: np.ndarray, geom_id: np.ndarray) -> np.ndarray:
+        """Readings (..., num_rays) in m from `cast`'s ray lengths and geom ids (any batch)."""
+        cfg = self.config
+        heights = dist * self._down
+        heights[geom_id < 0] = cfg.max_range_m
+        return np.clip(heights, cfg.min_range_m, cfg.max_range_m, out=heights)
+
+    def cast(self, model: mujoco.MjModel, data: mujoco.MjData, base_pos: np.ndarray,
+             yaw_rad: float, geom_id: np.ndarray, dist: np.ndarray) -> None:
+        """Casts the rays into `geom_id` (int32) and `dist` (float64), contiguous (num_rays,)
+        each: the hit geom (-1: none) and the distance along each ray. `heights` converts.
+        (`last_geom_ids` and `hit_points` describe `scan` calls only.)"""
         cfg = self.config
         cos_yaw, sin_yaw = math.cos(yaw_rad), math.sin(yaw_rad)
         rot_t = self._rotation_t
@@ -132,16 +146,11 @@ class HeightmapScanner:
         try:
             mujoco.mj_multiRay(
                 model, data, origin, self._dirs_world.reshape(-1), self._geomgroup, 1, -1,
-                self._geom_id, self._dist, None, cfg.num_rays, self._cutoff_m,
+                geom_id, dist, None, cfg.num_rays, self._cutoff_m,
             )
         finally:
             if hidden.size:
                 model.geom_group[hidden] = TERRAIN_GEOM_GROUP
-        heights = self._heights
-        np.multiply(self._dist, self._down, out=heights)
-        heights[self._geom_id < 0] = cfg.max_range_m
-        np.clip(heights, cfg.min_range_m, cfg.max_range_m, out=heights)
-        return heights.copy()
 
     def _unreachable_geoms(self, model: mujoco.MjModel, data: mujoco.MjData,
                            origin: np.ndarray, cos_yaw: float, sin_yaw: float) -> np.ndarray:

@@ -80,6 +80,14 @@ class _SubEnv:
         self.damped = walker.damped_joints
         self.blind = walker.blind_heightmap_m is not None
 
+    def layout(self) -> tuple:
+        """What the batch reads by the first sub-env's indices: equal across its sub-envs."""
+        data = self.data
+        return (data.qpos.size, data.qvel.size, data.actuator_force.size, data.sensordata.size,
+                self.free_qpos, self.free_dof, self.damped, self.qpos.tobytes(),
+                self.dof.tobytes(), self.actuators.tobytes(), self.touch.tobytes(),
+                self.feet.tobytes(), self.foot_radius_m.tobytes())
+
 
 def batch_incompatibility(env: object) -> str | None:
     """Why `env` cannot join a `LocomotionBatch` (None if it can)."""
@@ -104,7 +112,7 @@ def _check_same(envs: Sequence[LocoEnvironment]) -> None:
     for env in envs:
         config = env.task.config
         for name in ("reward", "actions", "cpg", "timing", "lookaheads", "perception",
-                     "blind_heightmap_m", "effective_noise"):
+                     "blind_heightmap_m", "effective_noise", "thrown_objects"):
             if getattr(config, name) != getattr(first, name):
                 raise ValueError(f"sub-envs differ in LocomotionConfig.{name}; a batch needs "
                                  f"them equal")
@@ -125,6 +133,9 @@ class LocomotionBatch:
         first = [env.reset().observation for env in envs]  # compiles the physics handles
         _check_same(envs)
         self._subs = [_SubEnv(env) for env in envs]
+        layout = self._subs[0].layout()
+        if any(sub.layout() != layout for sub in self._subs):
+            raise ValueError("sub-envs differ in their models' layout; a batch needs them alike")
         config = envs[0].task.config
         self._config = config
         n = self.num_envs = len(envs)
@@ -207,6 +218,7 @@ class LocomotionBatch:
             self._levels[index] = task.episode_level
 
     def _read_state(self, index: int, sub: _SubEnv) -> None:
+        """Base position, quaternion and joint angles of sub-env `index` after a reset."""
         qpos = sub.data.qpos
         self._base_pos[index] = qpos[sub.free_qpos: sub.free_qpos + 3]
         self._quat[index] = qpos[sub.free_qpos + 3: sub.free_qpos + 7]
@@ -224,37 +236,47 @@ class LocomotionBatch:
         xy_before = self._base_pos[:, :2].copy()
         diverged = np.zeros(n, bool)
         time_s = np.zeros(n)
-        lin_vel, ang_vel = np.zeros((n, 3)), np.zeros((n, 3))
-        qdot, torque = np.zeros((n, NUM_JOINTS)), np.zeros((n, NUM_JOINTS))
-        touch = np.zeros((n, 4))
+        first = self._subs[0]
+        data0 = first.data
+        qpos, qvel = np.zeros((n, data0.qpos.size)), np.zeros((n, data0.qvel.size))
+        force, damper = np.zeros((n, data0.actuator_force.size)), np.zeros((n, data0.qvel.size))
+        sensors = np.zeros((n, data0.sensordata.size))
         feet = np.zeros((n, 4, 3))
-        touch_force = np.zeros((n, self._subs[0].runner.n_substeps, 4))
+        touch_force = np.zeros((n, first.runner.n_substeps, 4))
+        throws = self._config.thrown_objects is not None
         for i, sub in enumerate(self._subs):
             data = sub.data
-            data.ctrl[sub.actuators] = targets[i]
-            sub.task.throw_if_due(sub.physics, self._base_pos[i])
+            data.ctrl[first.actuators] = targets[i]
+            if throws:
+                sub.task.throw_if_due(sub.physics, self._base_pos[i])
             try:
                 touch_force[i] = sub.runner.step()
             except control.PhysicsError as error:  # as composer: end the episode, warn
                 logging.warning(error)
                 sub.task.diverged = diverged[i] = True
                 continue
-            self._read_state(i, sub)
-            qvel = data.qvel
-            lin_vel[i] = qvel[sub.free_dof: sub.free_dof + 3]
-            ang_vel[i] = qvel[sub.free_dof + 3: sub.free_dof + 6]
-            qdot[i] = qvel[sub.dof]
-            torque[i] = data.actuator_force[sub.actuators]
-            if sub.damped:
-                torque[i] += data.qfrc_damper[sub.dof]
-            touch[i] = data.sensordata[sub.touch]
+            qpos[i], qvel[i], force[i], sensors[i] = (data.qpos, data.qvel, data.actuator_force,
+                                                      data.sensordata)
+            if first.damped:
+                damper[i] = data.qfrc_damper
             if self._clearance:
-                feet[i] = data.geom_xpos[sub.feet]
-                feet[i, :, 2] -= sub.foot_radius_m
+                feet[i] = data.geom_xpos[first.feet]
             time_s[i] = data.time
-            sub.task.note_base_position(self._base_pos[i])
-
-        self._ground[~diverged] = (touch_force[~diverged] > 0.0).mean(axis=1)
+        ok = ~diverged
+        fq, fd = first.free_qpos, first.free_dof
+        self._base_pos[ok] = qpos[ok, fq:fq + 3]
+        self._quat[ok] = qpos[ok, fq + 3:fq + 7]
+        self._q[ok] = qpos[ok][:, first.qpos]
+        for sub, base_pos in zip(self._subs, self._base_pos, strict=True):
+            sub.task.note_base_position(base_pos)
+        lin_vel, ang_vel = qvel[:, fd:fd + 3], qvel[:, fd + 3:fd + 6]
+        qdot = qvel[:, first.dof]
+        torque = force[:, first.actuators]
+        if first.damped:
+            torque += damper[:, first.dof]
+        touch = sensors[:, first.touch]
+        feet[..., 2] -= first.foot_radius_m
+        self._ground[ok] = (touch_force[ok] > 0.0).mean(axis=1)
         w, x, y, z = self._quat.T
         roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
         pitch = np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0))
@@ -330,12 +352,15 @@ class LocomotionBatch:
             part = self._noise_slices.get(key)
             return value if part is None else value + self._noise_std[key] * noise[:, part]
 
-        heights = np.empty((n, obs[keys.HEIGHTMAP].shape[1]))
+        rays = obs[keys.HEIGHTMAP].shape[1]
+        geom_id, dist = np.full((n, rays), -1, np.int32), np.zeros((n, rays))
         for i, sub in enumerate(self._subs):
-            if sub.blind:
-                heights[i] = sub.task.config.blind_heightmap_m
-            elif not diverged[i]:
-                heights[i] = sub.scanner.scan(sub.model, sub.data, self._base_pos[i], yaw[i])
+            if not (sub.blind or diverged[i]):
+                sub.scanner.cast(sub.model, sub.data, self._base_pos[i], yaw[i], geom_id[i],
+                                 dist[i])
+        heights = self._subs[0].scanner.heights(dist, geom_id)
+        if self._subs[0].blind:
+            heights[:] = self._config.blind_heightmap_m
         imu = noisy(keys.IMU, np.column_stack([roll, pitch, ang_vel]))
         joints = noisy(keys.JOINT_ANGLES, self._q)
         keep = ~diverged  # a diverged env's state may be non-finite; it is reset next
