@@ -4,9 +4,10 @@
     python -m benchmarks.throughput --policy agents/pretrained/trot   # trotting workload
     python -m benchmarks.throughput --batch 32 --policy agents/pretrained/trot  # as training
 
-The environment's control steps are replayed with raw `mujoco.mj_step(model, data,
-n_substeps)` on the same compiled model with the same controls and initial states: the
-physics limit for exactly the states the environment visits. The ratio
+Each of the environment's control steps is replayed at once with raw `mujoco.mj_step(model,
+data, n_substeps)` on the same compiled model from the same state with the same controls: the
+physics limit for exactly the states the environment visits (interleaved, so the VM's
+varying speed slows both alike). The ratio
 ours/raw is the share of time spent in physics (1.0 = no overhead). Random actions make the
 robot fall (cheap physics, frequent resets); `--policy` drives it with a trained policy
 instead, the training workload (the policy's own time is not counted). The replay also
@@ -36,11 +37,12 @@ _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, float]:
-    """Times `steps` control steps of ('a1', task), then the raw physics.
+    """Times `steps` control steps of ('a1', task) against the raw physics, interleaved.
 
-    Pass 1 steps the environment and records each step's controls and each episode's
-    initial state. Pass 2 replays them with raw `mj_step` on a twin MjData: the same
-    trajectory (checked), so the same contacts and solver work, with nothing else around it.
+    After each environment step, the step is replayed from the state before it with raw
+    `mj_step` on a twin MjData with the same controls (the same trajectory, checked), so the
+    same contacts and solver work with nothing else around it, and a busy machine slows both
+    sides alike. The heightmap scan alone is timed at each replayed state too.
     Actions are uniform random, or `policy(observation)` when a policy is given.
     """
     env = loco_suite.load("a1", task, seed=seed)
@@ -50,57 +52,43 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
     env.reset()  # composer compiles the physics again at the first reset
     model, data = env.physics.model.ptr, env.physics.data.ptr
     n_substeps = env.task.timing.n_substeps
-    state = np.empty(mujoco.mj_stateSize(model, _STATE))
-
-    def snapshot() -> np.ndarray:
-        mujoco.mj_getState(model, data, state, _STATE)
-        return state.copy()
-
+    before = np.empty(mujoco.mj_stateSize(model, _STATE))
+    twin = mujoco.MjData(model)
     walker = env.task.walker
-    poses: list[tuple[np.ndarray, float]] = []  # base position and yaw after each step
-    segments: list[tuple[np.ndarray, list[np.ndarray]]] = []
-    env_s = reset_s = 0.0
+    env_s = raw_s = rays_s = reset_s = 0.0
+    same, episodes = True, 1
     t0 = time.perf_counter()
     timestep = env.reset()
     reset_s += time.perf_counter() - t0
-    segments.append((snapshot(), []))
     for random_action in random_actions:
         action = random_action if policy is None else policy(timestep.observation)
+        mujoco.mj_getState(model, data, before, _STATE)
         t0 = time.perf_counter()
         timestep = env.step(action)
         env_s += time.perf_counter() - t0
-        segments[-1][1].append(data.ctrl.copy())
-        poses.append((walker.base_position(env.physics),
-                      float(walker.base_roll_pitch_yaw(env.physics)[2])))
+        mujoco.mj_setState(model, twin, before, _STATE)
+        twin.ctrl[:] = data.ctrl
+        t0 = time.perf_counter()
+        mujoco.mj_step(model, twin, n_substeps)
+        raw_s += time.perf_counter() - t0
+        same = same and bool(np.allclose(twin.qpos, data.qpos))
+        base_pos = walker.base_position(env.physics)
+        yaw = float(walker.base_roll_pitch_yaw(env.physics)[2])
+        t0 = time.perf_counter()
+        walker.scanner.scan(model, twin, base_pos, yaw)
+        rays_s += time.perf_counter() - t0
         if timestep.last():
             t0 = time.perf_counter()
             timestep = env.reset()
             reset_s += time.perf_counter() - t0
-            segments.append((snapshot(), []))
-    final_qpos = data.qpos.copy()
-
-    twin = mujoco.MjData(model)
-    raw_s = rays_s = 0.0
-    step_poses = iter(poses)
-    for initial_state, controls in segments:
-        mujoco.mj_setState(model, twin, initial_state, _STATE)
-        for ctrl in controls:
-            twin.ctrl[:] = ctrl
-            t0 = time.perf_counter()
-            mujoco.mj_step(model, twin, n_substeps)
-            raw_s += time.perf_counter() - t0
-            base_pos, yaw = next(step_poses)
-            t0 = time.perf_counter()
-            walker.scanner.scan(model, twin, base_pos, yaw)
-            rays_s += time.perf_counter() - t0
-    same = bool(np.allclose(twin.qpos, final_qpos)) if segments[-1][1] else True
+            episodes += 1
     return {
         "env_steps_per_s": steps / env_s,
         "raw_steps_per_s": steps / raw_s,
         "ratio": raw_s / env_s,
         "rays_us_per_step": 1e6 * rays_s / steps,
-        "reset_ms": 1e3 * reset_s / len(segments),
-        "episodes": len(segments),
+        "reset_ms": 1e3 * reset_s / episodes,
+        "episodes": episodes,
         "same_trajectory": same,
     }
 
@@ -121,7 +109,7 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
     twins = [mujoco.MjData(model) for model, _ in handles]
     before = np.empty((num_envs, mujoco.mj_stateSize(handles[0][0], _STATE)))
     n_substeps = envs[0].task.timing.n_substeps
-    batch_s = raw_s = reset_s = 0.0
+    batch_s = raw_s = rays_s = reset_s = 0.0
     same, resets, batch_steps = True, 0, max(steps // num_envs, 1)
     for _ in range(batch_steps):
         if policy is None:
@@ -140,6 +128,11 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
             mujoco.mj_step(model, twin, n_substeps)
             raw_s += time.perf_counter() - t0
             same = same and bool(np.allclose(twin.qpos, data.qpos))
+            walker, physics = envs[i].task.walker, envs[i].physics
+            base_pos, yaw = walker.base_position(physics), walker.base_roll_pitch_yaw(physics)[2]
+            t0 = time.perf_counter()
+            walker.scanner.scan(model, twin, base_pos, float(yaw))
+            rays_s += time.perf_counter() - t0
         for i in np.flatnonzero(result.last):
             t0 = time.perf_counter()
             batch.reset(int(i))
@@ -150,7 +143,7 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
         "env_steps_per_s": total / batch_s,
         "raw_steps_per_s": total / raw_s,
         "ratio": raw_s / batch_s,
-        "rays_us_per_step": float("nan"),
+        "rays_us_per_step": 1e6 * rays_s / total,
         "reset_ms": 1e3 * reset_s / max(resets, 1),
         "episodes": num_envs + resets,
         "same_trajectory": same,

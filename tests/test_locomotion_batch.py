@@ -64,7 +64,7 @@ def test_curriculum_with_cubes_and_clearance_matches_composer():
 
 
 def test_blind_stairs_match_composer():
-    assert _compare("stairs_trot", 60, n=2, perception=False) >= 0
+    _compare("stairs_trot", 60, n=2, perception=False)
 
 
 def test_mixed_configs_are_refused():
