@@ -74,6 +74,11 @@ def test_mixed_configs_are_refused():
         LocomotionBatch(envs)
     with pytest.raises(TypeError, match="Locomotion task"):
         LocomotionBatch([loco_suite.load("a1", "flat_stand", seed=0)])
+    batch = LocomotionBatch(envs[:1])
+    with pytest.raises(ValueError, match=r"shape \(1, 12\)"):
+        batch.step(np.zeros(11))
+    result = batch.step(np.full((1, 12), np.nan))  # sanitised, as composer's task does
+    assert result.num_sanitised_actions[0] == 12 and np.isfinite(result.reward[0])
 
 
 def test_batched_env_with_batch_functions_matches_stepping_alone():

@@ -130,8 +130,8 @@ class LocomotionBatch:
         if not envs:
             raise ValueError("LocomotionBatch needs at least one env")
         envs = list(envs)
-        first = [env.reset().observation for env in envs]  # compiles the physics handles
         _check_same(envs)
+        first = [env.reset().observation for env in envs]
         self._subs = [_SubEnv(env) for env in envs]
         layout = self._subs[0].layout()
         if any(sub.layout() != layout for sub in self._subs):
@@ -154,8 +154,8 @@ class LocomotionBatch:
             keys.HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
             keys.JOINT_ANGLES: np.full(1, scale * noise.joint_angle_rad),
         }
-        sizes = {keys.IMU: 5, keys.HEIGHTMAP: self._subs[0].scanner.config.num_rays,
-                 keys.JOINT_ANGLES: NUM_JOINTS}
+        spec = envs[0].observation_spec()
+        sizes = {key: spec[key].shape[-1] for key in (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES)}
         self._noise_slices: dict[str, slice] = {}
         start = 0
         for key in (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES):  # composer's draw order
@@ -163,7 +163,6 @@ class LocomotionBatch:
                 self._noise_slices[key] = slice(start, start + sizes[key])
                 start += sizes[key]
         self._noise_size = start
-        spec = envs[0].observation_spec()
         self._obs = {key: np.zeros((n, *spec[key].shape)) for key in OBSERVATION_KEYS}
         self._base_pos = np.zeros((n, 3))
         self._quat = np.zeros((n, 4))
@@ -230,7 +229,10 @@ class LocomotionBatch:
         Finished sub-envs (`last`) are not reset here: call `reset(i)` for each.
         """
         n = self.num_envs
-        actions = np.asarray(actions, np.float64).reshape(n, NUM_JOINTS)
+        actions = np.asarray(actions, np.float64)
+        if actions.size != n * NUM_JOINTS:
+            raise ValueError(f"actions must have shape ({n}, {NUM_JOINTS}), got {actions.shape}")
+        actions = actions.reshape(n, NUM_JOINTS)
         self._num_sanitised += np.count_nonzero(~np.isfinite(actions), axis=1)
         targets = self._pipeline(actions, self._q)
         xy_before = self._base_pos[:, :2].copy()
