@@ -33,6 +33,7 @@ test: lint pytest
 benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.throughput
 	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot
+	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot --batch 32 --steps 3200
 	$(BIN)/python -m benchmarks.batched
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
