@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from loco_suite.tasks.cpg import (
+    DEFAULT_LOOKAHEADS,
     GAITS,
+    INTEGRATORS,
     CentralPatternGenerator,
     CPGConfig,
     contacts_from_state,
@@ -277,3 +279,40 @@ def test_invalid_shapes_and_gait():
         cpg_step(np.ones((2, 4, 2)), [2.0, 2.0, 2.0], 0.5, TROT)
     with pytest.raises(ValueError, match="lookaheads"):
         reference_contacts(np.ones((1, 4, 2)), 2.0, 0.5, TROT, lookaheads=(-1,))
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_numpy_step_equals_the_tasks_scalar_step(integrator):
+    """`cpg_step` (numpy, batched) and `reference.advance_single` (the task's scalar path)
+    integrate alike for either integrator, at any frequency, duty and offsets."""
+    from loco_suite.tasks.reference import advance_single
+
+    config = CPGConfig(integrator=integrator)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        offsets = rng.uniform(-np.pi, np.pi, 4)
+        frequency, duty = rng.uniform(1.0, 3.0), rng.uniform(0.3, 0.8)
+        z = [complex(*rng.normal(size=2)) for _ in range(4)]
+        scalar = advance_single(z, frequency, duty, list(offsets), config)
+        state = np.array([[[v.real, v.imag] for v in z]])
+        batched = cpg_step(state, frequency, duty, offsets, config)[0]
+        np.testing.assert_allclose(batched, [[v.real, v.imag] for v in scalar], atol=1e-14)
+
+
+def test_reference_batch_follows_each_buffer_through_a_gait_change():
+    from loco_suite.tasks.reference import ReferenceBatch, ReferenceBuffer
+
+    buffers = [ReferenceBuffer(DEFAULT_LOOKAHEADS) for _ in range(3)]
+    for phase, buffer in zip((0.3, -1.0, 2.0), buffers, strict=True):
+        buffer.reset(phase, lambda k: (2.0, 0.5, "trot"))
+    batch = ReferenceBatch(3, DEFAULT_LOOKAHEADS)
+    for index, buffer in enumerate(buffers):
+        batch.load(index, buffer)
+    commands = [(2.0, 0.5, "pace"), (2.5, 0.6, "trot"), (1.5, 0.5, "bound")]
+    for _ in range(120):  # 3 s: the pace and bound offsets ramp in over 1 s
+        for buffer, command in zip(buffers, commands, strict=True):
+            buffer.step(lambda k, c=command: c)
+        batch.step(np.array([c[0] for c in commands]), np.array([c[1] for c in commands]),
+                   np.array([get_gait(c[2]).phase_offsets_rad for c in commands]))
+        np.testing.assert_array_equal(batch.reference_contacts(),
+                                      [b.reference_contacts() for b in buffers])

@@ -162,9 +162,7 @@ class ReferenceBatch:
         self._z = advance_oscillators(self._z, frequency_hz, duty_factor, self._offsets_rad,
                                       self.config)
         self._contacts[:, :-1] = self._contacts[:, 1:]
-        z = self._z
-        self._contacts[:, -1] = np.where((z.imag > 0.0) | ((z.imag == 0.0) & (z.real < 0.0)),
-                                         1.0, -1.0)
+        self._contacts[:, -1] = contacts_from_state(np.stack([self._z.real, self._z.imag], -1))
 
     def reference_contacts(self) -> np.ndarray:
         """(n, len(lookaheads), 4) contacts, +1 stance / -1 swing; rows t + lookaheads."""
