@@ -9,14 +9,14 @@ import loco_suite
 from loco_suite.tasks.commands import Command
 from loco_suite.wrappers.locomotion_batch import OBSERVATION_KEYS, LocomotionBatch
 
-ROBOT_OFFSET = 0.3  # rad: actions that make a robot stumble, fall and reset within a rollout
+ACTION_NOISE_RAD = 0.3  # per-step action noise that makes robots stumble, fall and reset
 
 
 def _actions(rng: np.random.Generator, n: int, step: int) -> np.ndarray:
     """A rough gait-like action signal plus noise, so episodes differ and some robots fall."""
     phase = 2.0 * np.pi * 2.0 * step * 0.025
     base = 0.25 * np.sin(phase + np.arange(12))
-    return base + ROBOT_OFFSET * rng.standard_normal((n, 12))
+    return base + ACTION_NOISE_RAD * rng.standard_normal((n, 12))
 
 
 def _compare(task: str, steps: int, n: int = 3, **kwargs) -> int:
