@@ -210,12 +210,20 @@ def target_displacement_world(
     target direction thus turns by at most atan(0.5) = 26.6 deg towards the line
     y = lateral_target. ``base_xy`` is (..., 2) in m.
     """
+    return steering_displacement(base_xy, command.speed_mps, command.lateral_target_m,
+                                 control_dt_s)
+
+
+def steering_displacement(base_xy: ArrayLike, speed_mps: ArrayLike, lateral_target_m: ArrayLike,
+                          control_dt_s: float) -> NDArray[np.float64]:
+    """`target_displacement_world` with the command's speed and lateral line given as numbers
+    or arrays broadcasting against ``base_xy[..., 0]`` (one per env of a batch)."""
     xy = np.asarray(base_xy, dtype=np.float64)
-    dx = command.speed_mps * control_dt_s
+    dx = np.asarray(speed_mps, dtype=np.float64) * control_dt_s
     bound = LATERAL_FRACTION * dx
     out = np.empty(xy.shape)
     out[..., 0] = dx
-    out[..., 1] = np.clip(command.lateral_target_m - xy[..., 1], -bound, bound)
+    out[..., 1] = np.clip(np.asarray(lateral_target_m) - xy[..., 1], -bound, bound)
     return out
 
 

@@ -294,7 +294,8 @@ class Locomotion(LocoTask):
     def after_step(self, physics: mjcf.Physics, random_state) -> None:
         if self.diverged:  # the environment ends the episode; the state may be non-finite
             return
-        xy = self._walker.base_position(physics)[:2]
+        base = self._walker.base_position(physics)
+        xy = base[:2]
         reference_now = self._reference.reference_contacts()[0]
         rotation = self._walker.base_rotation(physics)
         self.reward_terms = reward_terms(
@@ -311,7 +312,7 @@ class Locomotion(LocoTask):
         )
         self._update_command(physics)
         self._reference.step(lambda k: self._command_at(physics, k))
-        self.note_base_position(self._walker.base_position(physics))
+        self.note_base_position(base)
 
     def note_base_position(self, base_pos: np.ndarray) -> None:
         """Told the base position (m) after every control step; terrain tasks track progress."""

@@ -24,7 +24,7 @@ from loco_suite.environment import LocoEnvironment
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import ActionPipeline
 from loco_suite.tasks.base import MIN_UPRIGHT_Z
-from loco_suite.tasks.commands import LATERAL_FRACTION, VALID_GAITS, to_yaw_frame
+from loco_suite.tasks.commands import VALID_GAITS, steering_displacement, to_yaw_frame
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.locomotion import Locomotion
 from loco_suite.tasks.reference import ReferenceBatch
@@ -321,10 +321,8 @@ class LocomotionBatch:
                     in zip(self._sources, time_s, self._base_pos[:, :2], strict=True)]
         self._speed[:] = [c.speed_mps for c in commands]
         self._lateral[:] = [c.lateral_target_m for c in commands]
-        dx = self._speed * self._dt_s
-        bound = LATERAL_FRACTION * dx
-        self._target_world[:, 0] = dx
-        self._target_world[:, 1] = np.clip(self._lateral - self._base_pos[:, 1], -bound, bound)
+        self._target_world[:] = steering_displacement(self._base_pos[:, :2], self._speed,
+                                                      self._lateral, self._dt_s)
         ahead_time = time_s + self._horizon * self._dt_s
         ahead_xy = self._base_pos[:, :2] + self._horizon * self._target_world
         ahead = [source(t, xy) for source, t, xy
@@ -346,8 +344,8 @@ class LocomotionBatch:
         obs = self._obs
         n = self.num_envs
         noise = np.zeros((n, self._noise_size))
-        for i, rng in enumerate(self._noise_rngs):
-            if self._noise_size:
+        if self._noise_size:
+            for i, rng in enumerate(self._noise_rngs):
                 noise[i] = rng.standard_normal(self._noise_size)
 
         def noisy(key: str, value: np.ndarray) -> np.ndarray:
@@ -371,10 +369,7 @@ class LocomotionBatch:
             history[keep, :-1] = history[keep, 1:]
             history[keep, -1] = new[keep]
         obs[keys.HEIGHTMAP][keep] = noisy(keys.HEIGHTMAP, heights)[keep]
-        cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
-        velocity = np.column_stack([cos_yaw * lin_vel[:, 0] + sin_yaw * lin_vel[:, 1],
-                                    -sin_yaw * lin_vel[:, 0] + cos_yaw * lin_vel[:, 1],
-                                    lin_vel[:, 2]])
+        velocity = np.column_stack([to_yaw_frame(lin_vel[:, :2], yaw), lin_vel[:, 2]])
         obs[keys.BASE_LINEAR_VELOCITY][keep] = velocity[keep]
         obs[keys.FOOT_CONTACTS][keep] = np.where(touch > FOOT_CONTACT_FORCE_N, 1.0, -1.0)[keep]
         obs[keys.REFERENCE_CONTACTS][:] = self._reference.reference_contacts()
