@@ -106,3 +106,53 @@ def test_culling_unreachable_geoms_leaves_readings_identical(task):
     boxes = int(np.sum(model.geom_type[terrain] == mujoco.mjtGeom.mjGEOM_BOX))
     if task == "stairs_trot":
         assert boxes >= 20 and np.median(culled) >= boxes - 6
+
+
+@pytest.mark.parametrize("task", ["flat_trot", "stairs_trot", "heightfield_trot",
+                                  "curriculum_trot", "mixed_trot"])
+def test_scan_equals_plain_multiray_and_restores_the_model(task):
+    """The scanner's culling and its skipping of the A1's bounding volumes change nothing:
+    over random poses (a thrown cube flying) every ray's geom and distance equal one plain
+    `mj_multiRay` on the untouched model, the A1's bodies are skipped (13 of them), and the
+    model's geom groups and body bounding-volume addresses are restored after each scan."""
+    import mujoco
+
+    import loco_suite
+    from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
+
+    env = loco_suite.load("a1", task, seed=1,
+                          thrown_objects={"trigger_time_s": (0.0,), "speed_mps": 2.0})
+    env.reset()
+    for _ in range(3):
+        env.step(np.zeros(12))  # launches the cube, slowly
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    scanner = env.task.walker.scanner
+    groups, bvhadr = model.geom_group.copy(), model.body_bvhadr.copy()
+    walker_bodies = env.physics.bind(env.task.walker.mjcf_model.find_all("body")).element_id
+    mask = np.zeros(mujoco.mjNGROUP, np.uint8)
+    mask[TERRAIN_GEOM_GROUP] = 1
+    config = scanner.config
+    points = grid_points_local(config)
+    rng = np.random.default_rng(0)
+    geom_id, dist = np.empty(192, np.int32), np.empty(192)
+    ref_id, ref_dist = np.empty(192, np.int32), np.empty(192)
+    for _ in range(40):
+        base = np.array([rng.uniform(-1.0, 12.0), rng.uniform(-2.0, 2.0),
+                         rng.uniform(0.05, 0.6)])
+        yaw = rng.uniform(-np.pi, np.pi)
+        scanner.cast(model, data, base, yaw, geom_id, dist)
+        cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
+        head = base + config.head_offset_m * np.array([cos_yaw, sin_yaw, 0.0])
+        local = np.column_stack([points[:, 0] - config.head_offset_m, points[:, 1],
+                                 np.full(192, -config.aim_depth_m)])
+        local /= np.linalg.norm(local, axis=1, keepdims=True)
+        dirs = np.column_stack([cos_yaw * local[:, 0] - sin_yaw * local[:, 1],
+                                sin_yaw * local[:, 0] + cos_yaw * local[:, 1], local[:, 2]])
+        mujoco.mj_multiRay(model, data, head, dirs.reshape(-1), mask, 1, -1, ref_id,
+                           ref_dist, None, 192, config.max_range_m / -local[:, 2].max())
+        np.testing.assert_array_equal(geom_id, ref_id)
+        np.testing.assert_allclose(dist, ref_dist, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(model.geom_group, groups)
+        np.testing.assert_array_equal(model.body_bvhadr, bvhadr)
+    assert set(scanner._blind_bodies.tolist()) <= set(walker_bodies.tolist())
+    assert len(scanner._blind_bodies) >= 13

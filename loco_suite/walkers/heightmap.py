@@ -4,7 +4,11 @@
 contain it; a wide geom, such as a 20 m stair step, contains every ray, so on stairs (27 boxes)
 the scan cost ~4x what it does on flat ground. Before each call the scanner hides, for the
 call's duration, the wide static terrain geoms no ray of the fan can reach (their world
-bounding boxes against the fan's extent over their height range): readings are identical.
+bounding boxes against the fan's extent over their height range). Every ray also tests the
+bounding sphere of every body with a bounding-volume hierarchy before looking at its geoms,
+the A1's 13 included, although the scan's mask rejects all their geoms; for the call's
+duration the scanner marks those bodies as having none (``body_bvhadr`` -1), so MuJoCo only
+reads their geoms' rejection flags (~30 % of the scan on flat ground). Readings are identical.
 """
 
 from __future__ import annotations
@@ -98,6 +102,8 @@ class HeightmapScanner:
         self._slope_box = (float(x_lo), float(x_hi), float(y_lo), float(y_hi))
         self._cull_model: mujoco.MjModel | None = None
         self._cullable = np.empty(0, np.intp)
+        self._blind_bodies = np.empty(0, np.intp)
+        self._blind_bvhadr = np.empty(0, np.int32)
         self._boxes_key: tuple[bytes, ...] | None = None
         self._wide = (np.empty(0, np.intp), np.empty((0, 3)), np.empty((0, 3)))
         self._wide_top_m = self._wide_bottom_m = 0.0
@@ -140,17 +146,38 @@ class HeightmapScanner:
         origin[0] = base_pos[0] + cos_yaw * cfg.head_offset_m
         origin[1] = base_pos[1] + sin_yaw * cfg.head_offset_m
         origin[2] = base_pos[2]
+        if self._cull_model is not model:
+            self._prepare(model)
         hidden = self._unreachable_geoms(model, data, origin, cos_yaw, sin_yaw)
         if hidden.size:
             model.geom_group[hidden] = HIDDEN_GEOM_GROUP
+        blind = self._blind_bodies
+        model.body_bvhadr[blind] = -1
         try:
             mujoco.mj_multiRay(
                 model, data, origin, self._dirs_world.reshape(-1), self._geomgroup, 1, -1,
                 geom_id, dist, None, cfg.num_rays, self._cutoff_m,
             )
         finally:
+            model.body_bvhadr[blind] = self._blind_bvhadr
             if hidden.size:
                 model.geom_group[hidden] = TERRAIN_GEOM_GROUP
+
+    def _prepare(self, model: mujoco.MjModel) -> None:
+        """Per-model constants (geom types, groups and bodies never change): the terrain geoms
+        that culling may hide, and the bodies no ray can hit (none of their geoms is in the
+        scan's mask, a plane or a height field) whose bounding volumes the scan skips."""
+        terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
+        static = model.body_weldid[model.geom_bodyid[terrain]] == 0  # welded to the world
+        not_plane = model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE
+        self._cullable = terrain[static & not_plane]
+        visible_types = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
+        visible = (model.geom_group == TERRAIN_GEOM_GROUP) | np.isin(model.geom_type,
+                                                                     visible_types)
+        seen = np.unique(model.geom_bodyid[visible])
+        blind = np.setdiff1d(np.flatnonzero(model.body_bvhadr >= 0), seen)
+        self._blind_bodies, self._blind_bvhadr = blind, model.body_bvhadr[blind].copy()
+        self._cull_model, self._boxes_key = model, None
 
     def _unreachable_geoms(self, model: mujoco.MjModel, data: mujoco.MjData,
                            origin: np.ndarray, cos_yaw: float, sin_yaw: float) -> np.ndarray:
@@ -165,12 +192,8 @@ class HeightmapScanner:
         their angular bounds, but tests wide ones (20 m stair steps) against every ray. Moving
         geoms (a thrown cube) are never hidden, so the cached boxes stay valid all episode.
         """
-        if self._cull_model is not model:  # geom types, groups and bodies are fixed per model
-            terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
-            static = model.body_weldid[model.geom_bodyid[terrain]] == 0  # welded to the world
-            not_plane = model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE
-            self._cullable = terrain[static & not_plane]
-            self._cull_model, self._boxes_key = model, None
+        if self._cull_model is not model:
+            self._prepare(model)
         if self._cullable.size < CULL_MIN_GEOMS:
             return self._cullable[:0]
         ids, low, high = self._wide_boxes(model, data, self._cullable)
