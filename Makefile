@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 EXTRAS := gym,train,dev
 
-.PHONY: demo test lint pytest benchmark train clean
+.PHONY: demo test lint pytest benchmark train train-policy clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -58,6 +58,11 @@ benchmark: $(VENV)/.package-installed
 #   not in the paper), from stage 7's last checkpoint; shipped at its 250th iteration, the
 #   one chosen on held-out seeds (agents.select).
 TRAIN_DIR ?= runs/trot
+# PHYSICS_TIMESTEP_S=0.0025 trains every stage at 2.5 ms physics (10 substeps; evaluation
+# stays at 1 ms), e.g. `make train-policy PHYSICS_TIMESTEP_S=0.0025 TRAIN_DIR=runs/fast`.
+PHYSICS_TIMESTEP_S ?=
+COMMA := ,
+TIMING_KWARGS = $(if $(PHYSICS_TIMESTEP_S),$(COMMA) "timing": {"physics_timestep_s": $(PHYSICS_TIMESTEP_S)})
 STAGE1_ITERATIONS ?= 851
 STAGE2_ITERATIONS ?= 1576
 STAGE3_ITERATIONS ?= 2776
@@ -67,7 +72,7 @@ STAGE6_ITERATIONS ?= 5351
 STAGE7_ITERATIONS ?= 7001
 STAGE8_ITERATIONS ?= 7251
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
-COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]
+COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
 THROWN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}
 TERRAIN_KWARGS = $(THROWN_KWARGS), \
@@ -104,6 +109,14 @@ define stage
 endef
 train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz
+	$(MAKE) train-policy
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage8 \
+		--out $(TRAIN_DIR)_stage8/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
+		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
+
+# The eight PPO stages alone, with the encoder already trained (agents/pretrained/).
+train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
 		$(if $(wildcard $(TRAIN_DIR)_stage1/model_*.pt),--resume,)
@@ -114,10 +127,6 @@ train: $(VENV)/.package-installed
 	$(call stage,$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call stage,$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),$(STAGE8_KWARGS),$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),--mirror-loss-coef 5.0)
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage8 \
-		--out $(TRAIN_DIR)_stage8/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
-		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

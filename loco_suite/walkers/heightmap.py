@@ -102,10 +102,11 @@ class HeightmapScanner:
         self._slope_box = (float(x_lo), float(x_hi), float(y_lo), float(y_hi))
         self._cull_model: mujoco.MjModel | None = None
         self._cullable = np.empty(0, np.intp)
+        self._cullable_index: np.ndarray | slice = self._cullable
         self._blind_bodies = np.empty(0, np.intp)
         self._blind_bvhadr = np.empty(0, np.int32)
         self._boxes_key: tuple[bytes, ...] | None = None
-        self._wide = (np.empty(0, np.intp), np.empty((0, 3)), np.empty((0, 3)))
+        self._wide = (np.empty(0, np.intp), np.empty((2, 0)), np.empty((2, 0)))
         self._wide_top_m = self._wide_bottom_m = 0.0
         self._geom_id = np.empty(config.num_rays, np.int32)
         self._dist = np.empty(config.num_rays)
@@ -170,7 +171,10 @@ class HeightmapScanner:
         terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
         static = model.body_weldid[model.geom_bodyid[terrain]] == 0  # welded to the world
         not_plane = model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE
-        self._cullable = terrain[static & not_plane]
+        self._cullable = cullable = terrain[static & not_plane]
+        consecutive = cullable.size and cullable[-1] - cullable[0] + 1 == cullable.size
+        self._cullable_index = (slice(int(cullable[0]), int(cullable[-1]) + 1) if consecutive
+                                else cullable)
         visible_types = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
         visible = (model.geom_group == TERRAIN_GEOM_GROUP) | np.isin(model.geom_type,
                                                                      visible_types)
@@ -196,31 +200,34 @@ class HeightmapScanner:
             self._prepare(model)
         if self._cullable.size < CULL_MIN_GEOMS:
             return self._cullable[:0]
-        ids, low, high = self._wide_boxes(model, data, self._cullable)
+        ids, low, high = self._wide_boxes(model, data, self._cullable_index)
         if ids.size < CULL_MIN_GEOMS:
             return ids[:0]
         depth_near = max(origin[2] - self._wide_top_m, 0.0)
         depth_far = origin[2] - self._wide_bottom_m
         if depth_far < 0.0:  # every candidate lies above the head
             return ids
+        # The fan's world (x, y) slopes: the slope box rotated by the yaw, as intervals.
         sx_lo, sx_hi, sy_lo, sy_hi = self._slope_box
-        reach = []  # world (x, y) ranges of the fan over the depths, relative to the origin
-        for slope_lo, slope_hi in (_sum_ranges(_scaled(sx_lo, sx_hi, cos_yaw),
-                                               _scaled(sy_lo, sy_hi, -sin_yaw)),
-                                   _sum_ranges(_scaled(sx_lo, sx_hi, sin_yaw),
-                                               _scaled(sy_lo, sy_hi, cos_yaw))):
-            reach.append((min(slope_lo * depth_near, slope_lo * depth_far),
-                          max(slope_hi * depth_near, slope_hi * depth_far)))
-        (x_lo, x_hi), (y_lo, y_hi) = reach
-        unreachable = ((high[:, 0] < origin[0] + x_lo) | (low[:, 0] > origin[0] + x_hi)
-                       | (high[:, 1] < origin[1] + y_lo) | (low[:, 1] > origin[1] + y_hi))
+        x_lo = min(cos_yaw * sx_lo, cos_yaw * sx_hi) + min(-sin_yaw * sy_lo, -sin_yaw * sy_hi)
+        x_hi = max(cos_yaw * sx_lo, cos_yaw * sx_hi) + max(-sin_yaw * sy_lo, -sin_yaw * sy_hi)
+        y_lo = min(sin_yaw * sx_lo, sin_yaw * sx_hi) + min(cos_yaw * sy_lo, cos_yaw * sy_hi)
+        y_hi = max(sin_yaw * sx_lo, sin_yaw * sx_hi) + max(cos_yaw * sy_lo, cos_yaw * sy_hi)
+        # ... over the depths: the reach (world, relative to the origin) of the whole fan.
+        reach_lo = (origin[0] + min(x_lo * depth_near, x_lo * depth_far),
+                    origin[1] + min(y_lo * depth_near, y_lo * depth_far))
+        reach_hi = (origin[0] + max(x_hi * depth_near, x_hi * depth_far),
+                    origin[1] + max(y_hi * depth_near, y_hi * depth_far))
+        unreachable = ((high[0] < reach_lo[0]) | (low[0] > reach_hi[0])
+                       | (high[1] < reach_lo[1]) | (low[1] > reach_hi[1]))
         return ids[unreachable]
 
-    def _wide_boxes(self, model: mujoco.MjModel, data: mujoco.MjData, ids: np.ndarray
+    def _wide_boxes(self, model: mujoco.MjModel, data: mujoco.MjData, ids: np.ndarray | slice
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(ids, low, high): the geoms of `ids` wider than `CULL_MIN_WIDTH_M` in x or y, with
-        their world axis-aligned boxes (n, 3) plus a margin; recomputed only when the poses or
-        local boxes of `ids` changed (static terrain changes only when an episode re-draws it)."""
+        """(ids, low, high): the geoms of `ids` wider than `CULL_MIN_WIDTH_M` in x or y, and
+        the x and y bounds (2, n) of their world axis-aligned boxes plus a margin; recomputed
+        only when the poses or local boxes of `ids` changed (static terrain changes only when
+        an episode re-draws it). `ids` is a slice when the candidates are consecutive."""
         pos, mat, aabb = data.geom_xpos[ids], data.geom_xmat[ids], model.geom_aabb[ids]
         key = (pos.tobytes(), mat.tobytes(), aabb.tobytes())
         if key != self._boxes_key:
@@ -229,7 +236,7 @@ class HeightmapScanner:
             half = np.einsum("gij,gj->gi", np.abs(rot), aabb[:, 3:]) + CULL_MARGIN_M
             wide = 2.0 * half[:, :2].max(axis=1) > CULL_MIN_WIDTH_M
             low, high = centre[wide] - half[wide], centre[wide] + half[wide]
-            self._wide = (ids[wide], low, high)
+            self._wide = (self._cullable[wide], low[:, :2].T.copy(), high[:, :2].T.copy())
             self._wide_top_m = float(high[:, 2].max()) if wide.any() else 0.0
             self._wide_bottom_m = float(low[:, 2].min()) if wide.any() else 0.0
             self._boxes_key = key
@@ -246,12 +253,3 @@ class HeightmapScanner:
         dist = np.where(missed, self.config.max_range_m / self._down, self._dist)
         return self._origin + dist[:, None] * self._dirs_world
 
-
-def _scaled(lo: float, hi: float, k: float) -> tuple[float, float]:
-    """The interval k * [lo, hi]."""
-    return (lo * k, hi * k) if k >= 0.0 else (hi * k, lo * k)
-
-
-def _sum_ranges(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
-    """The interval a + b (Minkowski sum)."""
-    return a[0] + b[0], a[1] + b[1]
