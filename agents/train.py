@@ -248,7 +248,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     return summary
 
 
-def _tuples(kwargs: dict | None) -> dict | None:
+def json_tuples(kwargs: dict | None) -> dict | None:
     """JSON lists become tuples, also in nested objects (config dataclasses hold tuples)."""
     if kwargs is None:
         return None
@@ -313,7 +313,7 @@ def main() -> None:
                                      symmetry_augmentation=args.symmetry_augmentation,
                                      mirror_loss_coef=args.mirror_loss_coef,
                                      batched_stepping=False if args.step_envs_alone else None,
-                                     task_kwargs=_tuples(args.task_kwargs))
+                                     task_kwargs=json_tuples(args.task_kwargs))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
     print(json.dumps(train(config, args.log_dir, args.resume, args.verbose), indent=2))

@@ -27,7 +27,7 @@ from collections import defaultdict
 
 import torch
 
-from agents.train import CheckpointingRunner, layout_for, make_env
+from agents.train import CheckpointingRunner, json_tuples, layout_for, make_env
 from agents.train_config import TrainConfig
 
 PARTS = ("stepping", "transfer", "inference", "bookkeeping", "learning")
@@ -115,6 +115,11 @@ def main() -> None:
     parser.add_argument("--torch-threads", type=int, nargs="+",
                         default=[torch.get_num_threads()])
     parser.add_argument("--num-envs", type=int, default=None)
+    parser.add_argument("--steps-per-env", type=int, default=None,
+                        help="rollout length per iteration (default: the preset's)")
+    parser.add_argument("--task-kwargs", type=json.loads, default=None,
+                        help='task config overrides as JSON, as agents.train, e.g. '
+                             '{"timing": {"physics_timestep_s": 0.0025}}')
     parser.add_argument("--stepping", nargs="+", default=["batched", "alone"],
                         choices=["batched", "alone"],
                         help="sub-envs as one LocomotionBatch per worker, or each alone")
@@ -123,7 +128,8 @@ def main() -> None:
     parser.add_argument("--out", default=os.path.join("benchmarks", "results", "ppo.json"))
     args = parser.parse_args()
     machine = f"{platform.machine()}, {os.cpu_count()} cores"
-    print(f"machine: {machine}; task {args.task}; preset {args.preset}; medians of "
+    print(f"machine: {machine}; task {args.task} {args.task_kwargs or ''}; preset "
+          f"{args.preset}; medians of "
           f"{args.iterations} iterations after {args.warmup} warm-up")
     header = "".join(f"{p:>12}" for p in (*PARTS, "other", "total"))
     print(f"{'stepping':>9}{'workers':>8}{'threads':>8}{'envs':>6}{'samples/s':>11}{header}"
@@ -134,6 +140,8 @@ def main() -> None:
         torch.set_num_threads(threads)
         config = TrainConfig.from_preset(args.preset, task=args.task, num_workers=workers,
                                          num_envs=args.num_envs,
+                                         num_steps_per_env=args.steps_per_env,
+                                         task_kwargs=json_tuples(args.task_kwargs),
                                          batched_stepping=stepping == "batched")
         result = {"stepping": stepping, "torch_threads": threads,
                   **measure(config, args.iterations, args.warmup)}
@@ -144,7 +152,8 @@ def main() -> None:
               f"{result['samples_per_s']:>11.0f}{cells}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
-        json.dump({"machine": machine, "task": args.task, "preset": args.preset,
+        json.dump({"machine": machine, "task": args.task, "task_kwargs": args.task_kwargs,
+                   "preset": args.preset,
                    "results": results}, f, indent=2)
 
 
