@@ -19,6 +19,7 @@ from agents.evaluation.metrics import (
     heading_summary,
     lateral_recovery,
     limits_summary,
+    obstacles_crossed,
     outcome_summary,
     success,
     velocity_summary,
@@ -110,6 +111,9 @@ def test_success_needs_the_whole_course_no_fall_and_staying_on_it():
     summary = outcome_summary([make_trace(x=x, **course), make_trace(fell=True, **course)])
     assert summary["success_rate"] == 0.5 and summary["fall_rate"] == 0.5
     assert failure_mode(make_trace(x=x, **course)) is None
+    three = dict(obstacle_intervals=((1.0, 1.2), (2.0, 2.2), (3.0, 3.5)), course_end_x_m=3.5)
+    assert obstacles_crossed(make_trace(x=np.linspace(0.0, 2.5, 50), **three)) == 2 / 3
+    assert math.isnan(obstacles_crossed(make_trace()))
     assert failure_mode(make_trace(x=x * 0.9, **course)) == "too_slow"
     assert failure_mode(make_trace(x=x, y=np.full(200, 2.0), **course)) == "left_course"
     # a fall outranks the rest: it also ended short of the course, and sideways
@@ -179,8 +183,10 @@ def test_terrain_limits_grid_then_bisection_to_resolution():
     assert metrics["platforms"]["failures_by_height"]["0.075"] == {
         "fell": 0.0, "left_course": 0.0, "too_slow": 1.0}
     assert metrics["platforms"]["failures_by_height"]["0.060"]["too_slow"] == 0.0
-    assert "7.5 cm: too_slow 100 %" in "\n".join(SECTIONS["terrain_limits"][1](
-        {"metrics": metrics}))
+    assert metrics["platforms"]["obstacles_crossed_by_height"]["0.075"] == 0.0
+    assert metrics["platforms"]["obstacles_crossed_by_height"]["0.060"] == 1.0
+    assert "7.5 cm: too_slow 100 %; 0 % of the obstacles crossed" in "\n".join(
+        SECTIONS["terrain_limits"][1]({"metrics": metrics}))
     assert terrain_limits(config, FakeRunner(1.0))["metrics"]["stairs"]["above_grid"]
 
 

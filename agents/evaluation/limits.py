@@ -16,8 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
-from agents.evaluation.metrics import FAILURE_MODES, failure_mode
+from agents.evaluation.metrics import FAILURE_MODES, failure_mode, obstacles_crossed
 from agents.evaluation.rollout import EpisodeSpec, Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
 
@@ -63,12 +65,15 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
     metrics[terrain]: ``limit_m`` (largest height that passed, 0.0 if none did),
     ``first_failure_m`` (smallest failing height above it, None if the whole grid passed),
     ``above_grid`` (the whole grid passed: the limit is only a lower bound),
-    ``success_by_height`` ({f"{h:.3f}": success rate}) and ``failures_by_height``
-    ({f"{h:.3f}": {mode: rate}} for each of ``FAILURE_MODES``: why the others failed).
+    ``success_by_height`` ({f"{h:.3f}": success rate}), ``failures_by_height``
+    ({f"{h:.3f}": {mode: rate}} for each of ``FAILURE_MODES``: why the others failed) and
+    ``obstacles_crossed_by_height`` ({f"{h:.3f}": mean fraction of the course's obstacles
+    passed}: how far the failures got).
     """
     limits: list[dict[str, bool | float]] = []
     rates: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
     failures: dict[str, dict[float, dict[str, float]]] = {name: {} for name in config.terrains}
+    crossed: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
 
     def evaluate(jobs: list[tuple[str, float]], desc: str) -> None:
         specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, height_m=height,
@@ -82,6 +87,8 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
             rates[name][height] = modes.count(None) / len(group)
             failures[name][height] = {mode: round(modes.count(mode) / len(group), 6)
                                       for mode in FAILURE_MODES}
+            crossed[name][height] = round(float(np.mean([obstacles_crossed(t)
+                                                         for t in group])), 6)
 
     evaluate([(name, h) for name in config.terrains for h in config.grid_m],
              "terrain_limits grid")
@@ -108,6 +115,8 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
             "success_by_height": {f"{h:.3f}": round(r, 6)
                                   for h, r in sorted(rates[name].items())},
             "failures_by_height": {f"{h:.3f}": f for h, f in sorted(failures[name].items())},
+            "obstacles_crossed_by_height": {f"{h:.3f}": c
+                                            for h, c in sorted(crossed[name].items())},
         }
         for name in config.terrains
     }

@@ -148,6 +148,16 @@ def failure_mode(trace: Trace, margin_m: float | None = None,
     return None if float(np.max(trace.x)) >= trace.course_end_x_m + margin else "too_slow"
 
 
+def obstacles_crossed(trace: Trace) -> float:
+    """Fraction of the course's obstacles whose far end the base passed (NaN without any):
+    how far a failed episode got, e.g. a "too_slow" one that ran out of time."""
+    if not trace.obstacle_intervals:
+        return NAN
+    furthest = float(np.max(trace.x, initial=-np.inf))
+    ends = np.array([end for _, end in trace.obstacle_intervals])
+    return float(np.mean(furthest > ends))
+
+
 def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 1.5) -> bool:
     """Crossed the whole course without falling or leaving it sideways (module doc)."""
     return failure_mode(trace, margin_m, max_lateral_m) is None

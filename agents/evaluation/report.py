@@ -110,14 +110,17 @@ def _limits(result: dict[str, Any]) -> list[str]:
 
 
 def _first_failure(limits: dict[str, Any]) -> str:
-    """The failure modes at the first failing height, e.g. "7.5 cm: too_slow 40 %"."""
+    """The failure modes at the first failing height and how far its episodes got, e.g.
+    "7.5 cm: too_slow 40 %; 91 % of the obstacles crossed"."""
     height, failures = limits["first_failure_m"], limits.get("failures_by_height")
     if height is None or not failures:
         return "n/a"
     key = f"{height:.3f}"  # as success_by_height's keys, so both columns print it alike
     shares = ", ".join(f"{mode} {100 * rate:.0f} %"
                        for mode, rate in failures.get(key, {}).items() if rate > 0)
-    return f"{100 * float(key):.1f} cm: {shares or 'none'}"
+    crossed = limits.get("obstacles_crossed_by_height", {}).get(key)
+    got = "" if crossed is None else f"; {100 * crossed:.0f} % of the obstacles crossed"
+    return f"{100 * float(key):.1f} cm: {shares or 'none'}{got}"
 
 
 SECTIONS: dict[str, tuple[str, Section]] = {
