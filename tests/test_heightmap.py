@@ -154,5 +154,5 @@ def test_scan_equals_plain_multiray_and_restores_the_model(task):
         np.testing.assert_allclose(dist, ref_dist, rtol=0, atol=1e-12)
         np.testing.assert_array_equal(model.geom_group, groups)
         np.testing.assert_array_equal(model.body_bvhadr, bvhadr)
-    assert set(scanner._blind_bodies.tolist()) <= set(walker_bodies.tolist())
-    assert len(scanner._blind_bodies) >= 13
+    blind = np.arange(model.nbody)[scanner._blind_bodies]
+    assert set(blind.tolist()) <= set(walker_bodies.tolist()) and blind.size == 13

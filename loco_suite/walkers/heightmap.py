@@ -103,7 +103,7 @@ class HeightmapScanner:
         self._cull_model: mujoco.MjModel | None = None
         self._cullable = np.empty(0, np.intp)
         self._cullable_index: np.ndarray | slice = self._cullable
-        self._blind_bodies = np.empty(0, np.intp)
+        self._blind_bodies: np.ndarray | slice = np.empty(0, np.intp)
         self._blind_bvhadr = np.empty(0, np.int32)
         self._boxes_key: tuple[bytes, ...] | None = None
         self._wide = (np.empty(0, np.intp), np.empty((2, 0)), np.empty((2, 0)))
@@ -171,16 +171,15 @@ class HeightmapScanner:
         terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
         static = model.body_weldid[model.geom_bodyid[terrain]] == 0  # welded to the world
         not_plane = model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE
-        self._cullable = cullable = terrain[static & not_plane]
-        consecutive = cullable.size and cullable[-1] - cullable[0] + 1 == cullable.size
-        self._cullable_index = (slice(int(cullable[0]), int(cullable[-1]) + 1) if consecutive
-                                else cullable)
+        self._cullable = terrain[static & not_plane]
+        self._cullable_index = _as_slice(self._cullable)
         visible_types = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
         visible = (model.geom_group == TERRAIN_GEOM_GROUP) | np.isin(model.geom_type,
                                                                      visible_types)
         seen = np.unique(model.geom_bodyid[visible])
         blind = np.setdiff1d(np.flatnonzero(model.body_bvhadr >= 0), seen)
-        self._blind_bodies, self._blind_bvhadr = blind, model.body_bvhadr[blind].copy()
+        self._blind_bodies = _as_slice(blind)
+        self._blind_bvhadr = model.body_bvhadr[self._blind_bodies].copy()
         self._cull_model, self._boxes_key = model, None
 
     def _unreachable_geoms(self, model: mujoco.MjModel, data: mujoco.MjData,
@@ -253,3 +252,10 @@ class HeightmapScanner:
         dist = np.where(missed, self.config.max_range_m / self._down, self._dist)
         return self._origin + dist[:, None] * self._dirs_world
 
+
+def _as_slice(ids: np.ndarray) -> np.ndarray | slice:
+    """`ids` (sorted) as a slice when they are consecutive (indexing by it makes views and
+    assigns without a gather), else unchanged."""
+    if ids.size and int(ids[-1]) - int(ids[0]) + 1 == ids.size:
+        return slice(int(ids[0]), int(ids[-1]) + 1)
+    return ids
