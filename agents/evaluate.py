@@ -70,6 +70,9 @@ def _experiment_parser(parent: argparse.ArgumentParser) -> None:
     parent.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override a config field (repeatable)")
     parent.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parent.add_argument("--batched", action="store_true",
+                        help="step the seeds of each setting together as one LocomotionBatch "
+                             "(~1.5x faster; the same episodes up to float32 rounding)")
 
 
 def _video_parser(parser: argparse.ArgumentParser) -> None:
@@ -119,7 +122,8 @@ def run_command(args: argparse.Namespace) -> int:
         print(f"{name}: done in {result['meta']['wall_s']} s -> {args.out}")
 
     limit_threads()
-    with Runner(args.policy, workers=args.workers, progress=not args.no_progress) as runner:
+    with Runner(args.policy, workers=args.workers, progress=not args.no_progress,
+                batched=args.batched) as runner:
         run_experiments(configs, runner, meta=meta, on_done=save)
     print(f"report: {os.path.join(args.out, 'report.md')}")
     return 0

@@ -264,6 +264,21 @@ def test_cli_all_quick_then_report(tmp_path, capsys):
     assert "Hardware limits" in (tmp_path / "eval" / "report.md").read_text()
 
 
+def test_cli_batched_runs_the_experiments(tmp_path):
+    """--batched steps each setting's seeds as one batch and gives the one-by-one runs'
+    metrics (to their 6 digits: the zero policy has no float32 batch rounding)."""
+    out = str(tmp_path / "eval")
+    common = ["--policy", "zero", "--quick", "--workers", "1", "--no-progress",
+              "--set", "episode_steps=100"]
+    for experiment in ("gait_tracking", "robustness"):
+        assert evaluate.main([experiment, *common, "--out", out, "--batched"]) == 0
+        assert evaluate.main([experiment, *common, "--out", out + "_alone"]) == 0
+    batched = json.loads((tmp_path / "eval" / "metrics.json").read_text())
+    alone = json.loads((tmp_path / "eval_alone" / "metrics.json").read_text())
+    for experiment in ("gait_tracking", "robustness"):
+        assert batched[experiment]["metrics"] == alone[experiment]["metrics"]  # 6 digits
+
+
 def test_cli_rejects_unknown_override():
     with pytest.raises(SystemExit):
         evaluate.main(["noise", "--policy", "zero", "--set", "no_such_field=1"])

@@ -23,6 +23,12 @@ STYLE = {
 }
 
 
+
+def _two_decimals(value: float | None) -> str:
+    """A metric for a figure title: two decimals, "n/a" when undefined (None or NaN, e.g.
+    an episode shorter than the settling time)."""
+    return "n/a" if value is None or value != value else f"{value:.2f}"
+
 def _save(fig: plt.Figure, out_dir: str, name: str) -> list[str]:
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, f"{name}.png")
@@ -61,7 +67,7 @@ def plot_gait_tracking(result: dict[str, Any], out_dir: str) -> list[str]:
                     alpha=0.8, label="fractional")
             ham = result["metrics"][label]["hamming_per_foot"]
             ax.set_title(f"{label}: Hamming " + ", ".join(
-                f"{f} {h:.2f}" for f, h in zip(FEET, ham, strict=True)))
+                f"{f} {_two_decimals(h)}" for f, h in zip(FEET, ham, strict=True)))
             ax.set_yticks([-1, 1], ["swing", "stance"])
             ax.set_ylim(-1.2, 1.2)
         axes[-1, 0].set_xlabel("time (s)")

@@ -186,66 +186,109 @@ def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...
     return env, steps, triggers
 
 
+class EpisodeRecorder:
+    """Records one episode into a :class:`Trace`, step by step, for any way of stepping it.
+
+    Per control step: :meth:`before_step` (the reference row and the command in force, and a
+    cube launch if the base passed a trigger), the step itself, then :meth:`after_step` (the
+    state after it). :meth:`course_done` says when ``stop_at_course_end`` ends the episode.
+    """
+
+    _KEYS = ("x", "y", "vx", "yaw", "speed_cmd", "freq_cmd", "ref", "contact",
+             "ground_fraction", "foot_x", "foot_z", "foot_clearance", "q", "qdot", "tau")
+
+    def __init__(self, spec: EpisodeSpec, env: LocoEnvironment,
+                 triggers: tuple[float, ...]) -> None:
+        self.spec, self.env = spec, env
+        self.rows: dict[str, list[np.ndarray]] = {key: [] for key in self._KEYS}
+        self.pending = list(triggers)  # cube triggers not yet passed (base x, m)
+        self.launch_steps: list[int] = []
+        self.fell = False
+        self._step = 0
+        self._before: tuple[np.ndarray, float, float] | None = None
+        arena = env.task.arena
+        self._end_x = arena.course_end_x_m + spec.success_margin_m
+        self._has_course = bool(arena.obstacle_intervals_x())
+
+    def before_step(self, ref: np.ndarray, speed_mps: float, frequency_hz: float) -> None:
+        """Before control step k: the reference row and the command in force during it."""
+        base_x = self.env.task.walker.base_position(self.env.physics)[0]
+        if any(base_x >= trigger for trigger in self.pending):  # as the task's ThrowSchedule
+            self.launch_steps.append(self._step)
+            self.pending = [trigger for trigger in self.pending if base_x < trigger]
+        self._before = (np.array(ref, dtype=np.float64), speed_mps, frequency_hz)
+
+    def after_step(self, contact: np.ndarray, ground_fraction: np.ndarray) -> None:
+        """After the step: the base, feet and joints, the touch contacts (+1 / -1) and the
+        fraction of substeps each foot touched the ground."""
+        task, physics = self.env.task, self.env.physics
+        walker = task.walker
+        ref, speed_mps, frequency_hz = self._before
+        base = walker.base_position(physics)
+        foot_pos = walker.foot_bottoms(physics)
+        ground = task.arena.terrain_height(foot_pos[:, 0], foot_pos[:, 1])
+        for key, value in (
+            ("x", base[0]), ("y", base[1]),
+            ("vx", walker.base_linear_velocity_yaw_frame(physics)[0]),
+            ("yaw", walker.base_roll_pitch_yaw(physics)[2]),
+            ("speed_cmd", speed_mps), ("freq_cmd", frequency_hz),
+            ("ref", ref), ("contact", contact),
+            ("ground_fraction", ground_fraction), ("foot_x", foot_pos[:, 0]),
+            ("foot_z", foot_pos[:, 2]), ("foot_clearance", foot_pos[:, 2] - ground),
+            ("q", walker.joint_angles(physics)), ("qdot", walker.joint_velocities(physics)),
+            ("tau", walker.joint_torques(physics)),
+        ):
+            self.rows[key].append(np.array(value, dtype=np.float64))
+        self._step += 1
+
+    def course_done(self) -> bool:
+        """Whether ``stop_at_course_end`` ends the episode now (base past the course end)."""
+        return (self.spec.stop_at_course_end and self._has_course
+                and self.rows["x"][-1] >= self._end_x)
+
+    def trace(self) -> Trace:
+        """The episode so far as a Trace (joint limits checked over all recorded steps)."""
+        env = self.env
+        arena = env.task.arena
+        joints = env.physics.bind(env.task.walker.joints)
+        arrays = {k: np.asarray(v, dtype=np.float64) for k, v in self.rows.items()}
+        q_range = (joints.range[:, 0].copy(), joints.range[:, 1].copy())
+        limits = within_limits(arrays.pop("q").reshape(-1, 12),
+                               arrays.pop("qdot").reshape(-1, 12),
+                               arrays.pop("tau").reshape(-1, 12), q_range,
+                               JOINT_SPEED_LIMIT_RADPS, TORQUE_LIMIT_NM)
+        for key in ("ref", "contact", "ground_fraction", "foot_x", "foot_z", "foot_clearance"):
+            arrays[key] = arrays[key].reshape(-1, 4)
+        return Trace(spec=self.spec, dt=env.control_timestep(), fell=self.fell,
+                     launch_steps=tuple(self.launch_steps),
+                     obstacle_intervals=tuple(arena.obstacle_intervals_x()),
+                     course_end_x_m=float(arena.course_end_x_m), limits=limits, **arrays)
+
+
 def run_episode(spec: EpisodeSpec, policy: PolicyFn,
                 on_step: Callable[[LocoEnvironment, np.ndarray], None] | None = None) -> Trace:
     """Run one episode of ``spec`` with ``policy``; ``on_step(env, ref_row)`` after each step."""
     env, max_steps, triggers = build_env(spec)
     timestep = env.reset()
-    task, physics = env.task, env.physics  # after reset: the first one compiles the physics
-    walker = task.walker
-    joints = physics.bind(walker.joints)
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in (
-        "x", "y", "vx", "yaw", "speed_cmd", "freq_cmd", "ref", "contact", "ground_fraction",
-        "foot_x", "foot_z", "foot_clearance", "q", "qdot", "tau")}
-    pending = list(triggers)  # cube triggers not yet passed (base x, m)
-    launch_steps: list[int] = []
-    arena = task.arena
-    end_x = arena.course_end_x_m + spec.success_margin_m
-    fell = False
-    for k in range(max_steps):
+    task = env.task  # after reset: the first one compiles the physics
+    recorder = EpisodeRecorder(spec, env, triggers)
+    for _ in range(max_steps):
         ref = np.asarray(timestep.observation[REFERENCE_CONTACTS])[0].copy()
-        command = task.command
-        base_x = walker.base_position(physics)[0]
-        if any(base_x >= trigger for trigger in pending):  # as the task's ThrowSchedule
-            launch_steps.append(k)
-            pending = [trigger for trigger in pending if base_x < trigger]
+        recorder.before_step(ref, task.command.speed_mps, task.command.frequency_hz)
         timestep = env.step(policy(timestep.observation))
         if task.diverged:
-            fell = True
+            recorder.fell = True
             break
-        base = walker.base_position(physics)
-        foot_pos = walker.foot_bottoms(physics)
-        ground = arena.terrain_height(foot_pos[:, 0], foot_pos[:, 1])
-        for key, value in (
-            ("x", base[0]), ("y", base[1]),
-            ("vx", walker.base_linear_velocity_yaw_frame(physics)[0]),
-            ("yaw", walker.base_roll_pitch_yaw(physics)[2]),
-            ("speed_cmd", command.speed_mps), ("freq_cmd", command.frequency_hz),
-            ("ref", ref), ("contact", np.asarray(timestep.observation[FOOT_CONTACTS])),
-            ("ground_fraction", task.ground_fraction), ("foot_x", foot_pos[:, 0]),
-            ("foot_z", foot_pos[:, 2]), ("foot_clearance", foot_pos[:, 2] - ground),
-            ("q", walker.joint_angles(physics)), ("qdot", walker.joint_velocities(physics)),
-            ("tau", walker.joint_torques(physics)),
-        ):
-            rows[key].append(np.array(value, dtype=np.float64))
+        recorder.after_step(np.asarray(timestep.observation[FOOT_CONTACTS]),
+                            task.ground_fraction)
         if on_step is not None:
             on_step(env, ref)
         if timestep.last():
-            fell = timestep.discount == 0.0
+            recorder.fell = timestep.discount == 0.0
             break
-        if spec.stop_at_course_end and arena.obstacle_intervals_x() and base[0] >= end_x:
+        if recorder.course_done():
             break
-    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
-    q_range = (joints.range[:, 0].copy(), joints.range[:, 1].copy())
-    limits = within_limits(arrays.pop("q").reshape(-1, 12), arrays.pop("qdot").reshape(-1, 12),
-                           arrays.pop("tau").reshape(-1, 12), q_range, JOINT_SPEED_LIMIT_RADPS,
-                           TORQUE_LIMIT_NM)
-    for key in ("ref", "contact", "ground_fraction", "foot_x", "foot_z", "foot_clearance"):
-        arrays[key] = arrays[key].reshape(-1, 4)
-    return Trace(spec=spec, dt=env.control_timestep(), fell=fell,
-                 launch_steps=tuple(launch_steps),
-                 obstacle_intervals=tuple(arena.obstacle_intervals_x()),
-                 course_end_x_m=float(arena.course_end_x_m), limits=limits, **arrays)
+    return recorder.trace()
 
 
 # --- parallel execution -------------------------------------------------------------------
@@ -277,9 +320,27 @@ def _policy_for(spec: EpisodeSpec, default: PolicyLike) -> PolicyFn:
     return _WORKER_POLICIES[name]
 
 
-def _worker_run(item: tuple[int, EpisodeSpec]) -> tuple[int, Trace]:
-    index, spec = item
-    return index, run_episode(spec, _policy_for(spec, _WORKER_DEFAULT[0]))
+Chunk = tuple[list[int], list[EpisodeSpec]]
+"""Indices of specs in a Runner's list, and the specs."""
+
+
+def run_chunk(item: Chunk, default_policy: PolicyLike) -> tuple[list[int], list[Trace]]:
+    """Runs one chunk: a single spec alone, several (one `batch_groups` chunk) as one batch,
+    or one by one if the batch refuses their envs."""
+    indices, specs = item
+    if len(specs) > 1:
+        from agents.evaluation.episode_batch import run_episodes
+
+        try:
+            return indices, run_episodes(specs, _policy_for(specs[0], default_policy))
+        except (TypeError, ValueError):  # envs a LocomotionBatch cannot step
+            pass
+    return indices, [run_episode(spec, _policy_for(spec, default_policy)) for spec in specs]
+
+
+def _worker_run(item: Chunk) -> tuple[list[int], list[Trace]]:
+    return run_chunk(item, _WORKER_DEFAULT[0])
+
 
 
 class Runner:
@@ -288,13 +349,18 @@ class Runner:
     ``workers`` <= 1 runs in this process; otherwise a pool of that many processes (start
     method "forkserver", or "spawn" where unavailable) is created on first use and kept until
     :meth:`close` (or the end of a ``with`` block). ``workers=None`` uses every core.
+    ``batched`` steps the episodes that differ only in their seed together, as one
+    LocomotionBatch per group (:mod:`agents.evaluation.episode_batch`: faster, the same
+    episodes up to the policy's float32 rounding on a batch); groups it cannot batch run one
+    by one.
     """
 
     def __init__(self, policy: PolicyLike = "zero", workers: int | None = 1,
-                 progress: bool = True) -> None:
+                 progress: bool = True, batched: bool = False) -> None:
         self.policy = policy
         self.workers = (os.cpu_count() or 1) if workers is None else workers
         self.progress = progress
+        self.batched = batched
         self._pool: multiprocessing.pool.Pool | None = None
 
     def __enter__(self) -> Runner:
@@ -326,16 +392,22 @@ class Runner:
         """Traces of ``specs``, in their order."""
         bar = tqdm(total=len(specs), desc=desc, disable=not self.progress, leave=False)
         results: list[Trace | None] = [None] * len(specs)
+        if self.batched:
+            from agents.evaluation.episode_batch import batch_groups
+
+            chunks = batch_groups(specs, self.workers)
+        else:
+            chunks = [[i] for i in range(len(specs))]
+        items = [(chunk, [specs[i] for i in chunk]) for chunk in chunks]
         try:
-            if self.workers <= 1 or len(specs) <= 1:
-                for i, spec in enumerate(specs):
-                    results[i] = run_episode(spec, _policy_for(spec, self.policy))
-                    bar.update()
+            if self.workers <= 1 or len(items) <= 1:
+                replies = (run_chunk(item, self.policy) for item in items)
             else:
-                for i, trace in self._get_pool().imap_unordered(
-                        _worker_run, list(enumerate(specs))):
+                replies = self._get_pool().imap_unordered(_worker_run, items)
+            for chunk, traces in replies:
+                for i, trace in zip(chunk, traces, strict=True):
                     results[i] = trace
-                    bar.update()
+                bar.update(len(chunk))
         finally:
             bar.close()
         return [r for r in results if r is not None]

@@ -112,10 +112,14 @@ def _check_same(envs: Sequence[LocoEnvironment]) -> None:
     for env in envs:
         config = env.task.config
         for name in ("reward", "actions", "cpg", "timing", "lookaheads", "perception",
-                     "blind_heightmap_m", "effective_noise", "thrown_objects"):
+                     "blind_heightmap_m", "effective_noise"):
             if getattr(config, name) != getattr(first, name):
                 raise ValueError(f"sub-envs differ in LocomotionConfig.{name}; a batch needs "
                                  f"them equal")
+        # Each task launches its own cube on its own triggers; the batch only asks whether.
+        if (config.thrown_objects is None) != (first.thrown_objects is None):
+            raise ValueError("sub-envs differ in whether objects are thrown "
+                             "(LocomotionConfig.thrown_objects); a batch needs them alike")
 
 
 class LocomotionBatch:

@@ -1,0 +1,102 @@
+"""Evaluation episodes that differ only in their seed, stepped together as one LocomotionBatch.
+
+The same episodes as :func:`agents.evaluation.rollout.run_episode` (same envs, same recording
+by :class:`~agents.evaluation.rollout.EpisodeRecorder`), but the sub-envs step in lock-step:
+the per-step maths runs once as numpy over the group, and a policy with a ``vectors`` method
+(:class:`agents.policy.Policy`) acts on all of them in one call. Its float32 arithmetic on a
+batch may round differently from one row at a time, so trajectories then differ from the
+one-by-one runs as they would under another seed; results agree in distribution, not digit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from agents.evaluation.rollout import EpisodeRecorder, EpisodeSpec, PolicyFn, Trace, build_env
+from loco_suite.tasks.observations import (
+    COMMAND,
+    FOOT_CONTACTS,
+    REFERENCE_CONTACTS,
+    paper_observation_batch,
+)
+from loco_suite.wrappers.locomotion_batch import LocomotionBatch
+
+COMMAND_FREQUENCY, COMMAND_SPEED = 0, 1
+"""Columns of the command observation: gait frequency (Hz) and speed (m/s)."""
+
+
+def batch_key(spec: EpisodeSpec) -> EpisodeSpec:
+    """Specs with equal keys build alike envs (all but the seed equal) and can share a batch."""
+    return dataclasses.replace(spec, seed=0)
+
+
+def batch_groups(specs: Sequence[EpisodeSpec], workers: int) -> list[list[int]]:
+    """Indices of `specs` in chunks that may share a batch (equal but for the seed), each at
+    most half a worker's share of all specs, so the chunks keep every worker busy."""
+    groups: list[tuple[EpisodeSpec, list[int]]] = []
+    for i, spec in enumerate(specs):
+        key = batch_key(spec)
+        for other, members in groups:
+            if other == key:
+                members.append(i)
+                break
+        else:
+            groups.append((key, [i]))
+    size = max(1, math.ceil(len(specs) / (2 * max(workers, 1))))
+    return [members[start:start + size] for _, members in groups
+            for start in range(0, len(members), size)]
+
+
+def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+    """(n, 12) actions for the batch's observations: one ``vectors`` call when the policy
+    has one, else the policy on each row's observation dict."""
+    vectors = getattr(policy, "vectors", None)
+    if vectors is not None:
+        return np.asarray(vectors(paper_observation_batch(observation)), np.float64)
+    n = len(observation[COMMAND])
+    return np.stack([np.asarray(policy({key: value[i] for key, value in observation.items()}),
+                                np.float64) for i in range(n)])
+
+
+def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
+    """Traces of ``specs`` (equal `batch_key`), stepped as one LocomotionBatch.
+
+    Raises ValueError if the specs differ in more than their seed, and what LocomotionBatch
+    raises for envs it cannot step (then run them one by one instead).
+    """
+    if any(batch_key(spec) != batch_key(specs[0]) for spec in specs):
+        raise ValueError("run_episodes needs specs that differ only in their seed")
+    built = [build_env(spec) for spec in specs]
+    batch = LocomotionBatch([env for env, _, _ in built])
+    recorders = [EpisodeRecorder(spec, env, triggers)
+                 for spec, (env, _, triggers) in zip(specs, built, strict=True)]
+    max_steps = np.array([steps for _, steps, _ in built])
+    active = np.ones(len(specs), bool)
+    observation = batch.observation  # the batch's buffers: updated in place by each step
+    for k in range(int(max_steps.max())):
+        rows = np.flatnonzero(active)
+        for i in rows:
+            command = observation[COMMAND][i]
+            recorders[i].before_step(observation[REFERENCE_CONTACTS][i, 0],
+                                     command[COMMAND_SPEED], command[COMMAND_FREQUENCY])
+        actions = batch_actions(policy, observation)
+        actions[~active] = 0.0  # finished episodes step on, unrecorded
+        result = batch.step(actions)
+        for i in rows:
+            recorder = recorders[i]
+            if result.diverged[i]:
+                recorder.fell, active[i] = True, False
+                continue
+            recorder.after_step(observation[FOOT_CONTACTS][i].copy(),
+                                batch.ground_fraction[i].copy())
+            if result.last[i]:
+                recorder.fell, active[i] = bool(result.discount[i] == 0.0), False
+            elif recorder.course_done() or k + 1 >= max_steps[i]:
+                active[i] = False
+        if not active.any():
+            break
+    return [recorder.trace() for recorder in recorders]
