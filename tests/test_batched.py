@@ -174,6 +174,32 @@ def test_hung_worker_times_out_and_is_killed():
     assert not workers()
 
 
+def test_a_suspended_job_is_not_a_hung_worker(monkeypatch):
+    """Suspending the whole job (Ctrl-Z, SIGSTOP) for longer than the step timeout and
+    resuming it: the time this process stood still does not count against the workers (here
+    its clock jumps 100 s during one wait of each step), while a truly hung worker still
+    times out."""
+    import loco_suite.wrappers.batched as batched
+
+    env = BatchedEnv(STAND, 2, num_workers=2, step_timeout_s=5.0)
+    offset, readings = [0.0], [0]
+
+    def suspended_clock():
+        readings[0] += 1
+        if readings[0] % 2 == 0:  # the end of a wait: 100 s later, as after a suspension
+            offset[0] += 100.0
+        return time.monotonic() + offset[0]
+
+    monkeypatch.setattr(batched, "_clock", suspended_clock)
+    for _ in range(3):
+        env.step(np.zeros((2, 12)))
+    env.close()
+    hung = BatchedEnv(FaultyFactory("hang", k=1), 2, num_workers=2, step_timeout_s=1.0)
+    with pytest.raises(WorkerError, match="did not answer within 1 s"):
+        hung.step(np.zeros((2, 12)))
+    assert not workers()
+
+
 def test_in_process_mode_raises_the_original_exception():
     env = BatchedEnv(FaultyFactory("raise", k=1), 2, num_workers=0)
     with pytest.raises(RuntimeError, match="boom"):

@@ -44,6 +44,11 @@ from loco_suite.wrappers.env_groups import (
 )
 
 START_METHOD = "forkserver"
+WAIT_SLICE_S = 1.0
+"""Workers are awaited in slices of at most this (s); a slice that took longer than asked (this
+process was suspended: Ctrl-Z, SIGSTOP, a paused container) counts as asked, so a suspension
+of the whole job does not read as a hung worker when it resumes."""
+_clock = time.monotonic
 
 
 class WorkerError(RuntimeError):
@@ -329,12 +334,17 @@ class BatchedEnv:
         conns, processes = self._res.conns, self._res.processes
         replies: list[Any] = [None] * len(conns)
         pending = set(range(len(conns)))
-        deadline = time.monotonic() + timeout_s
+        waited_s = 0.0
         while pending:
             waitables = [conns[w] for w in pending] + [processes[w].sentinel for w in pending]
-            ready = connection.wait(waitables, timeout=max(deadline - time.monotonic(), 0.0))
+            asked_s = min(WAIT_SLICE_S, timeout_s - waited_s)
+            start = _clock()
+            ready = connection.wait(waitables, timeout=asked_s)
+            waited_s += min(_clock() - start, asked_s)
             if not ready:
-                self._fail(min(pending), f"did not answer within {timeout_s:g} s (hung?)")
+                if waited_s >= timeout_s:
+                    self._fail(min(pending), f"did not answer within {timeout_s:g} s (hung?)")
+                continue
             for w in sorted(pending):
                 if conns[w] in ready or processes[w].sentinel in ready:
                     replies[w] = self._receive(w)
