@@ -16,7 +16,8 @@ import os
 import time
 
 from agents.evaluation.plots import plot_transitions
-from agents.evaluation.rollout import EpisodeSpec, Runner, load_policy
+from agents.evaluation.rollout import EpisodeSpec, load_policy
+from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import TransitionsConfig, transitions
 from agents.evaluation.video import RenderUnavailable, record_frames, write_video
 from agents.policy import POLICY_FILES

@@ -24,7 +24,8 @@ from typing import Any
 from agents.evaluation import EXPERIMENTS, EpisodeSpec, default_configs, run_experiments
 from agents.evaluation.common import ExperimentConfig
 from agents.evaluation.report import load_results, write_outputs
-from agents.evaluation.rollout import CONTROL_DT_S, Runner, limit_threads, load_policy
+from agents.evaluation.rollout import CONTROL_DT_S, load_policy
+from agents.evaluation.runner import Runner, limit_threads
 
 DEFAULT_OUT = "runs/eval"
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from agents.evaluate import apply_overrides, parse_overrides
 from agents.evaluation import EXPERIMENTS, run_experiments
-from agents.evaluation.rollout import Runner, limit_threads
+from agents.evaluation.runner import Runner, limit_threads
 from agents.export import export_checkpoint
 from agents.train import CHECKPOINT_PATTERN
 

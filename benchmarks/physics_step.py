@@ -24,7 +24,7 @@ from agents.evaluation.flat import (
     gait_tracking,
     velocity_tracking,
 )
-from agents.evaluation.rollout import Runner
+from agents.evaluation.runner import Runner
 from agents.train import train
 from agents.train_config import TrainConfig
 

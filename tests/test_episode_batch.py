@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from agents.evaluation.episode_batch import batch_actions, batch_groups, run_episodes
-from agents.evaluation.rollout import EpisodeSpec, Runner, ZeroPolicy, run_episode
+from agents.evaluation.rollout import EpisodeSpec, ZeroPolicy, run_episode
+from agents.evaluation.runner import Runner
 from loco_suite.tasks.observations import IMU, JOINT_ANGLES
 
 ARRAYS = ("x", "y", "vx", "yaw", "speed_cmd", "freq_cmd", "ref", "contact", "ground_fraction",

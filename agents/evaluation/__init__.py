@@ -10,7 +10,8 @@ defaults are the paper's protocol, and ``plot(result, out_dir)``. The command li
 ``python -m agents.evaluate``. Metric definitions: :mod:`agents.evaluation.metrics`.
 """
 
-from agents.evaluation.rollout import EpisodeSpec, Runner, Trace, ZeroPolicy, run_episode
+from agents.evaluation.rollout import EpisodeSpec, Trace, ZeroPolicy, run_episode
+from agents.evaluation.runner import Runner
 from agents.evaluation.suite import EXPERIMENTS, default_configs, run_experiments
 
 __all__ = [

@@ -21,7 +21,8 @@ from agents.evaluation.metrics import (
     outcome_summary,
     velocity_summary,
 )
-from agents.evaluation.rollout import EpisodeSpec, Runner
+from agents.evaluation.rollout import EpisodeSpec
+from agents.evaluation.runner import Runner
 
 
 @dataclass(frozen=True)

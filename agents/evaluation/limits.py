@@ -20,7 +20,8 @@ import numpy as np
 
 from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
 from agents.evaluation.metrics import FAILURE_MODES, failure_mode, obstacles_crossed
-from agents.evaluation.rollout import EpisodeSpec, Runner
+from agents.evaluation.rollout import EpisodeSpec
+from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
 
 

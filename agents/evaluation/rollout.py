@@ -1,24 +1,16 @@
-"""Episodes of the evaluation suite: what to run (EpisodeSpec), what comes back (Trace), and a
-Runner that runs many of them in parallel over cores with a progress bar.
-
-Policies are named, not shipped: a spec's policy is a path (a directory or file that
-:func:`agents.policy.load` reads) or "zero", loaded once per worker process. In-process
-(``workers <= 1``) any callable ``policy(observation_dict) -> (12,)`` also works; with a pool it
-must be picklable (e.g. :class:`ZeroPolicy`).
+"""Episodes of the evaluation suite: what to run (EpisodeSpec), how one is run and recorded
+(`run_episode`, `EpisodeRecorder`) and what comes back (Trace). `agents.evaluation.runner`
+runs many of them over cores.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing
-import multiprocessing.pool
-import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 import loco_suite
 from loco_suite.environment import LocoEnvironment
@@ -289,125 +281,3 @@ def run_episode(spec: EpisodeSpec, policy: PolicyFn,
         if recorder.course_done():
             break
     return recorder.trace()
-
-
-# --- parallel execution -------------------------------------------------------------------
-
-_WORKER_POLICIES: dict[str, PolicyFn] = {}
-_WORKER_DEFAULT: list[PolicyLike] = []
-
-
-def limit_threads() -> None:
-    """One intra-op thread per worker: the pool already fills the cores (10x faster torch)."""
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(1)
-
-
-def _worker_init(default_policy: PolicyLike) -> None:
-    limit_threads()
-    _WORKER_DEFAULT[:] = [default_policy]
-
-
-def _policy_for(spec: EpisodeSpec, default: PolicyLike) -> PolicyFn:
-    name = spec.policy if spec.policy is not None else default
-    if callable(name):
-        return name
-    if name not in _WORKER_POLICIES:
-        _WORKER_POLICIES[name] = load_policy(name)
-    return _WORKER_POLICIES[name]
-
-
-Chunk = tuple[list[int], list[EpisodeSpec]]
-"""Indices of specs in a Runner's list, and the specs."""
-
-
-def run_chunk(item: Chunk, default_policy: PolicyLike) -> tuple[list[int], list[Trace]]:
-    """Runs one chunk: a single spec alone, several (one `batch_groups` chunk) as one batch,
-    or one by one if the batch refuses their envs."""
-    indices, specs = item
-    if len(specs) > 1:
-        from agents.evaluation.episode_batch import run_episodes
-
-        try:
-            return indices, run_episodes(specs, _policy_for(specs[0], default_policy))
-        except (TypeError, ValueError):  # envs a LocomotionBatch cannot step
-            pass
-    return indices, [run_episode(spec, _policy_for(spec, default_policy)) for spec in specs]
-
-
-def _worker_run(item: Chunk) -> tuple[list[int], list[Trace]]:
-    return run_chunk(item, _WORKER_DEFAULT[0])
-
-
-
-class Runner:
-    """Runs EpisodeSpecs with a default policy, in-process or over a process pool.
-
-    ``workers`` <= 1 runs in this process; otherwise a pool of that many processes (start
-    method "forkserver", or "spawn" where unavailable) is created on first use and kept until
-    :meth:`close` (or the end of a ``with`` block). ``workers=None`` uses every core.
-    ``batched`` steps the episodes that differ only in their seed together, as one
-    LocomotionBatch per group (:mod:`agents.evaluation.episode_batch`: faster, the same
-    episodes up to the policy's float32 rounding on a batch); groups it cannot batch run one
-    by one.
-    """
-
-    def __init__(self, policy: PolicyLike = "zero", workers: int | None = 1,
-                 progress: bool = True, batched: bool = False) -> None:
-        self.policy = policy
-        self.workers = (os.cpu_count() or 1) if workers is None else workers
-        self.progress = progress
-        self.batched = batched
-        self._pool: multiprocessing.pool.Pool | None = None
-
-    def __enter__(self) -> Runner:
-        return self
-
-    def __exit__(self, exc_type: type | None, *exc_info: object) -> None:
-        self.close(terminate=exc_type is not None)
-
-    def close(self, terminate: bool = False) -> None:
-        """Stop the pool: let it finish, or with ``terminate`` drop its pending episodes."""
-        if self._pool is not None:
-            if terminate:
-                self._pool.terminate()
-            else:
-                self._pool.close()
-            self._pool.join()
-            self._pool = None
-
-    def _get_pool(self) -> multiprocessing.pool.Pool:
-        if self._pool is None:
-            methods = multiprocessing.get_all_start_methods()
-            context = multiprocessing.get_context(
-                "forkserver" if "forkserver" in methods else "spawn")
-            self._pool = context.Pool(self.workers, initializer=_worker_init,
-                                      initargs=(self.policy,))
-        return self._pool
-
-    def run(self, specs: Sequence[EpisodeSpec], desc: str = "episodes") -> list[Trace]:
-        """Traces of ``specs``, in their order."""
-        bar = tqdm(total=len(specs), desc=desc, disable=not self.progress, leave=False)
-        results: list[Trace | None] = [None] * len(specs)
-        if self.batched:
-            from agents.evaluation.episode_batch import batch_groups
-
-            chunks = batch_groups(specs, self.workers)
-        else:
-            chunks = [[i] for i in range(len(specs))]
-        items = [(chunk, [specs[i] for i in chunk]) for chunk in chunks]
-        try:
-            if self.workers <= 1 or len(items) <= 1:
-                replies = (run_chunk(item, self.policy) for item in items)
-            else:
-                replies = self._get_pool().imap_unordered(_worker_run, items)
-            for chunk, traces in replies:
-                for i, trace in zip(chunk, traces, strict=True):
-                    results[i] = trace
-                bar.update(len(chunk))
-        finally:
-            bar.close()
-        return [r for r in results if r is not None]

@@ -18,7 +18,7 @@ from agents.evaluation.flat import (
     velocity_tracking,
 )
 from agents.evaluation.limits import TerrainLimitsConfig, terrain_limits
-from agents.evaluation.rollout import Runner
+from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import (
     PerceptionAblationConfig,
     RobustnessConfig,

@@ -18,7 +18,8 @@ from agents.evaluation.metrics import (
     success,
     velocity_summary,
 )
-from agents.evaluation.rollout import EpisodeSpec, Runner, Trace
+from agents.evaluation.rollout import EpisodeSpec, Trace
+from agents.evaluation.runner import Runner
 from loco_suite.arenas import PlatformsConfig
 
 TERRAIN_TASKS = {
