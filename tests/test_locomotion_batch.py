@@ -53,6 +53,22 @@ def _compare(task: str, steps: int, n: int = 3, **kwargs) -> int:
     return resets
 
 
+def _pace_changes(time_s, base_xy):
+    """A command that changes every 0.3 s (frequency, speed, duty factor, gait): the
+    look-ahead then sees changes ahead, as under the evaluation's obstacle schedule."""
+    k = int(time_s / 0.3) % 3
+    return Command(frequency_hz=(2.0, 3.0, 1.5)[k], speed_mps=(0.6, 0.8, 0.4)[k],
+                   duty_factor=(0.5, 0.6, 0.5)[k], gait=("trot", "trot", "pace")[k])
+
+
+def test_changing_commands_match_composer():
+    """Commands that change within an episode reach the reference look-ahead at the same step
+    as in the composer task (the batch once asked for the command one step too far ahead)."""
+    from loco_suite.tasks.commands import ScheduledCommand
+
+    _compare("flat_trot", steps=60, command=ScheduledCommand(_pace_changes))
+
+
 def test_flat_trot_matches_composer_with_noise_and_resets():
     assert _compare("flat_trot", 160, noise_scale=5.0) >= 2  # robots fall: resets covered
 

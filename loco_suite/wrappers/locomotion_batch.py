@@ -327,8 +327,11 @@ class LocomotionBatch:
         self._lateral[:] = [c.lateral_target_m for c in commands]
         self._target_world[:] = steering_displacement(self._base_pos[:, :2], self._speed,
                                                       self._lateral, self._dt_s)
-        ahead_time = time_s + self._horizon * self._dt_s
-        ahead_xy = self._base_pos[:, :2] + self._horizon * self._target_world
+        # The new last state of the look-ahead advances with the command of the step before
+        # it, horizon - 1 steps from now (`ReferenceBuffer.step`).
+        steps_ahead = self._horizon - 1
+        ahead_time = time_s + steps_ahead * self._dt_s
+        ahead_xy = self._base_pos[:, :2] + steps_ahead * self._target_world
         ahead = [source(t, xy) for source, t, xy
                  in zip(self._sources, ahead_time, ahead_xy, strict=True)]
         self._reference.step(np.array([c.frequency_hz for c in ahead]),
