@@ -71,9 +71,9 @@ def _experiment_parser(parent: argparse.ArgumentParser) -> None:
     parent.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override a config field (repeatable)")
     parent.add_argument("--no-progress", action="store_true", help="no progress bars")
-    parent.add_argument("--batched", action="store_true",
-                        help="step the seeds of each setting together as one LocomotionBatch "
-                             "(~1.5x faster; the same episodes up to float32 rounding)")
+    parent.add_argument("--one-by-one", action="store_true",
+                        help="step every episode alone (default: the seeds of each setting "
+                             "together as one LocomotionBatch; the same episodes, faster)")
 
 
 def _video_parser(parser: argparse.ArgumentParser) -> None:
@@ -124,7 +124,7 @@ def run_command(args: argparse.Namespace) -> int:
 
     limit_threads()
     with Runner(args.policy, workers=args.workers, progress=not args.no_progress,
-                batched=args.batched) as runner:
+                batched=not args.one_by_one) as runner:
         run_experiments(configs, runner, meta=meta, on_done=save)
     print(f"report: {os.path.join(args.out, 'report.md')}")
     return 0

@@ -123,16 +123,13 @@ def _save_selection(path: str, selection: dict[str, Any]) -> None:
 
 
 def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mapping[str, Any],
-           workers: int | None = None, batched: bool = False) -> dict[str, Any]:
-    """Scores each iteration's checkpoint (reusing saved scores of the same settings; with
-    ``batched`` the seeds of each setting step as one batch, and only batched scores are
-    reused)."""
+           workers: int | None = None, batched: bool = True) -> dict[str, Any]:
+    """Scores each iteration's checkpoint (reusing saved scores of the same settings);
+    ``batched`` as `Runner`'s (the same episodes either way)."""
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, "selection.json")
     settings = json.loads(json.dumps(  # as saved: tuples become lists
         {name: dataclasses.asdict(config) for name, config in configs.items()}))
-    if batched:  # scores of one-by-one runs (saved without the key) stay comparable
-        settings["batched"] = True
     selection = _load_selection(path)
     if selection.get("settings") not in (None, settings):
         selection = {"checkpoints": {}}  # other experiments or seeds: start again
@@ -188,9 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
                         metavar="KEY=VALUE", help="override an experiment config field, as "
                         "agents.evaluate --set (repeatable)")
     parser.add_argument("--workers", type=int, default=None, help="default: all cores")
-    parser.add_argument("--batched", action="store_true",
-                        help="step the seeds of each setting together (agents.evaluate "
-                             "--batched); scores are kept apart from one-by-one ones")
+    parser.add_argument("--one-by-one", action="store_true",
+                        help="step every episode alone (agents.evaluate --one-by-one)")
     parser.add_argument("--out", default=None, help="default RUN_DIR/select")
     return parser
 
@@ -208,7 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     limit_threads()
     try:  # a corrupt checkpoint or selection file
         selection = select(args.run_dir, out_dir, iterations, configs, workers=args.workers,
-                           batched=args.batched)
+                           batched=not args.one_by_one)
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"agents.select: {error}") from error
     print(format_table(selection))

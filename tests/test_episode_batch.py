@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from agents.evaluation.episode_batch import batch_actions, batch_groups, run_episodes
-from agents.evaluation.rollout import EpisodeSpec, ZeroPolicy, run_episode
+from agents.evaluation.rollout import EpisodeSpec, ZeroPolicy, load_policy, run_episode
 from agents.evaluation.runner import Runner
 from loco_suite.tasks.observations import IMU, JOINT_ANGLES
 
@@ -25,19 +25,20 @@ def assert_same_traces(batched, alone):
     for a, b in zip(batched, alone, strict=True):
         assert a.spec == b.spec and a.steps == b.steps
         for key in ARRAYS:
-            np.testing.assert_allclose(getattr(a, key), getattr(b, key), rtol=0, atol=1e-7,
-                                       err_msg=key)
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
         assert a.fell == b.fell and a.launch_steps == b.launch_steps
         assert a.obstacle_intervals == b.obstacle_intervals and a.limits == b.limits
 
 
-@pytest.mark.parametrize("policy", [ZeroPolicy(), lean_policy])
+@pytest.mark.parametrize("policy", [ZeroPolicy(), lean_policy, "agents/pretrained/trot"])
 def test_batched_episodes_equal_one_by_one(policy):
-    """Three seeds of the thrown-cube hurdle course (a cube before each hurdle, each seed its
-    own triggers) and of a scheduled platform course: every recorded array, the launches, the
-    falls and the joint-limit checks agree with `run_episode`'s."""
-    for base in (EpisodeSpec(task="hurdles_trot", frequency_hz=3.0, speed_mps=0.8,
-                             throw_before_m=(0.0, 0.4), episode_steps=70),
+    """Three seeds of the scheduled thrown-cube hurdle course (a cube before each hurdle, each
+    seed its own triggers) and of a scheduled platform course, the shipped policy among the
+    policies: every recorded array, the launches, the falls and the joint-limit checks equal
+    `run_episode`'s, bit for bit."""
+    policy = load_policy(policy)
+    for base in (EpisodeSpec(task="hurdles_trot", schedule=True, throw_before_m=(0.0, 0.4),
+                             episode_steps=120),
                  EpisodeSpec(task="platforms_trot", schedule=True, episode_steps=50)):
         specs = [dataclasses.replace(base, seed=seed) for seed in (0, 1, 2)]
         assert_same_traces(run_episodes(specs, policy),
@@ -70,7 +71,7 @@ def test_runner_batched_keeps_order_and_results():
     specs = [specs[0], specs[2], specs[1], specs[3]]  # groups interleaved
     with Runner("zero", workers=1, progress=False, batched=True) as runner:
         batched = runner.run(specs)
-    with Runner("zero", workers=1, progress=False) as runner:
+    with Runner("zero", workers=1, progress=False, batched=False) as runner:
         alone = runner.run(specs)
     assert_same_traces(batched, alone)
 

@@ -264,19 +264,20 @@ def test_cli_all_quick_then_report(tmp_path, capsys):
     assert "Hardware limits" in (tmp_path / "eval" / "report.md").read_text()
 
 
-def test_cli_batched_runs_the_experiments(tmp_path):
-    """--batched steps each setting's seeds as one batch and gives the one-by-one runs'
-    metrics (to their 6 digits: the zero policy has no float32 batch rounding)."""
-    out = str(tmp_path / "eval")
-    common = ["--policy", "zero", "--quick", "--workers", "1", "--no-progress",
-              "--set", "episode_steps=100"]
-    for experiment in ("gait_tracking", "robustness"):
-        assert evaluate.main([experiment, *common, "--out", out, "--batched"]) == 0
-        assert evaluate.main([experiment, *common, "--out", out + "_alone"]) == 0
-    batched = json.loads((tmp_path / "eval" / "metrics.json").read_text())
-    alone = json.loads((tmp_path / "eval_alone" / "metrics.json").read_text())
-    for experiment in ("gait_tracking", "robustness"):
-        assert batched[experiment]["metrics"] == alone[experiment]["metrics"]  # 6 digits
+def test_cli_batched_and_one_by_one_agree(tmp_path):
+    """The default steps each setting's seeds as one batch; --one-by-one steps each episode
+    alone: the metrics are equal, with the shipped policy on the thrown-cube courses (the
+    schedule, a cube before each obstacle) and under 10x noise."""
+    common = ["--policy", "agents/pretrained/trot", "--quick", "--workers", "1",
+              "--no-progress", "--set", "episode_steps=150", "--seeds", "2"]
+    for experiment in ("robustness", "noise"):
+        assert evaluate.main([experiment, *common, "--out", str(tmp_path / "batched")]) == 0
+        assert evaluate.main([experiment, *common, "--out", str(tmp_path / "alone"),
+                              "--one-by-one"]) == 0
+    batched = json.loads((tmp_path / "batched" / "metrics.json").read_text())
+    alone = json.loads((tmp_path / "alone" / "metrics.json").read_text())
+    for experiment in ("robustness", "noise"):
+        assert batched[experiment]["metrics"] == alone[experiment]["metrics"]
 
 
 def test_cli_rejects_unknown_override():

@@ -1,11 +1,10 @@
 """Evaluation episodes that differ only in their seed, stepped together as one LocomotionBatch.
 
-The same episodes as :func:`agents.evaluation.rollout.run_episode` (same envs, same recording
-by :class:`~agents.evaluation.rollout.EpisodeRecorder`), but the sub-envs step in lock-step:
-the per-step maths runs once as numpy over the group, and a policy with a ``vectors`` method
-(:class:`agents.policy.Policy`) acts on all of them in one call. Its float32 arithmetic on a
-batch may round differently from one row at a time, so trajectories then differ from the
-one-by-one runs as they would under another seed; results agree in distribution, not digit.
+The same episodes as :func:`agents.evaluation.rollout.run_episode`, to the last digit: the same
+envs, recorded by the same :class:`~agents.evaluation.rollout.EpisodeRecorder`, the policy asked
+row by row (a batched forward pass of a float32 network rounds differently from one row at a
+time, and a rounding difference grows into another trajectory within a few hundred steps),
+while the per-step maths of the envs runs once as numpy over the group.
 """
 
 from __future__ import annotations
@@ -17,12 +16,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from agents.evaluation.rollout import EpisodeRecorder, EpisodeSpec, PolicyFn, Trace, build_env
-from loco_suite.tasks.observations import (
-    COMMAND,
-    FOOT_CONTACTS,
-    REFERENCE_CONTACTS,
-    paper_observation_batch,
-)
+from loco_suite.tasks.observations import COMMAND, FOOT_CONTACTS, REFERENCE_CONTACTS
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
 COMMAND_FREQUENCY, COMMAND_SPEED = 0, 1
@@ -52,11 +46,7 @@ def batch_groups(specs: Sequence[EpisodeSpec], workers: int) -> list[list[int]]:
 
 
 def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-    """(n, 12) actions for the batch's observations: one ``vectors`` call when the policy
-    has one, else the policy on each row's observation dict."""
-    vectors = getattr(policy, "vectors", None)
-    if vectors is not None:
-        return np.asarray(vectors(paper_observation_batch(observation)), np.float64)
+    """(n, 12) actions: the policy on each row's observation dict, as `run_episode` asks it."""
     n = len(observation[COMMAND])
     return np.stack([np.asarray(policy({key: value[i] for key, value in observation.items()}),
                                 np.float64) for i in range(n)])

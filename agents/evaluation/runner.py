@@ -79,14 +79,13 @@ class Runner:
     ``workers`` <= 1 runs in this process; otherwise a pool of that many processes (start
     method "forkserver", or "spawn" where unavailable) is created on first use and kept until
     :meth:`close` (or the end of a ``with`` block). ``workers=None`` uses every core.
-    ``batched`` steps the episodes that differ only in their seed together, as one
-    LocomotionBatch per group (:mod:`agents.evaluation.episode_batch`: faster, the same
-    episodes up to the policy's float32 rounding on a batch); groups it cannot batch run one
-    by one.
+    ``batched`` (the default) steps the episodes that differ only in their seed together, as
+    one LocomotionBatch per chunk (:mod:`agents.evaluation.episode_batch`): the same episodes
+    to the last digit, ~1.25x faster; chunks it cannot batch run one by one.
     """
 
     def __init__(self, policy: PolicyLike = "zero", workers: int | None = 1,
-                 progress: bool = True, batched: bool = False) -> None:
+                 progress: bool = True, batched: bool = True) -> None:
         self.policy = policy
         self.workers = (os.cpu_count() or 1) if workers is None else workers
         self.progress = progress
