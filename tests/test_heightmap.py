@@ -70,6 +70,18 @@ def test_readings_are_clipped_to_camera_range():
     np.testing.assert_allclose(heights, 8.0)
 
 
+def env_with_a_flying_cube(task: str, seed: int):
+    """`task` a few steps in, a cube thrown (slowly) at the robot and still in the air."""
+    import loco_suite
+
+    env = loco_suite.load("a1", task, seed=seed,
+                          thrown_objects={"trigger_time_s": (0.0,), "speed_mps": 2.0})
+    env.reset()
+    for _ in range(3):
+        env.step(np.zeros(12))  # launches the cube, slowly
+    return env
+
+
 @pytest.mark.parametrize("task", ["stairs_trot", "hurdles_trot", "curriculum_trot"])
 def test_culling_unreachable_geoms_leaves_readings_identical(task):
     """The scanner hides terrain geoms out of the fan's reach for its mj_multiRay call: over
@@ -78,14 +90,9 @@ def test_culling_unreachable_geoms_leaves_readings_identical(task):
     27 boxes are culled."""
     import mujoco
 
-    import loco_suite
     from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
 
-    env = loco_suite.load("a1", task, seed=0,
-                          thrown_objects={"trigger_time_s": (0.0,), "speed_mps": 2.0})
-    env.reset()
-    for _ in range(3):
-        env.step(np.zeros(12))  # launches the cube, slowly
+    env = env_with_a_flying_cube(task, seed=0)
     model, data = env.physics.model.ptr, env.physics.data.ptr
     scanner, groups = env.task.walker.scanner, model.geom_group.copy()
     uncut = HeightmapScanner(scanner.config)
@@ -117,14 +124,9 @@ def test_scan_equals_plain_multiray_and_restores_the_model(task):
     model's geom groups and body bounding-volume addresses are restored after each scan."""
     import mujoco
 
-    import loco_suite
     from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
 
-    env = loco_suite.load("a1", task, seed=1,
-                          thrown_objects={"trigger_time_s": (0.0,), "speed_mps": 2.0})
-    env.reset()
-    for _ in range(3):
-        env.step(np.zeros(12))  # launches the cube, slowly
+    env = env_with_a_flying_cube(task, seed=1)
     model, data = env.physics.model.ptr, env.physics.data.ptr
     scanner = env.task.walker.scanner
     groups, bvhadr = model.geom_group.copy(), model.body_bvhadr.copy()
