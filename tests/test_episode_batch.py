@@ -88,5 +88,5 @@ def test_batch_groups_and_refusals():
     with pytest.raises(ValueError, match="differ only in their seed"):
         run_episodes([a[0], b[0]], ZeroPolicy())
     observation = {"command": np.zeros((3, 5)), JOINT_ANGLES: np.zeros((3, 5, 12))}
-    actions = batch_actions(ZeroPolicy(), observation)
-    assert actions.shape == (3, 12) and not actions.any()
+    actions = batch_actions(lambda obs: np.ones(12), observation, rows=[0, 2])
+    np.testing.assert_array_equal(actions.sum(axis=1), [12.0, 0.0, 12.0])

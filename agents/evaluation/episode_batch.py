@@ -16,6 +16,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from agents.evaluation.rollout import EpisodeRecorder, EpisodeSpec, PolicyFn, Trace, build_env
+from loco_suite.tasks.actions import NUM_JOINTS
 from loco_suite.tasks.observations import COMMAND, FOOT_CONTACTS, REFERENCE_CONTACTS
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
@@ -45,11 +46,14 @@ def batch_groups(specs: Sequence[EpisodeSpec], workers: int) -> list[list[int]]:
             for start in range(0, len(members), size)]
 
 
-def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-    """(n, 12) actions: the policy on each row's observation dict, as `run_episode` asks it."""
-    n = len(observation[COMMAND])
-    return np.stack([np.asarray(policy({key: value[i] for key, value in observation.items()}),
-                                np.float64) for i in range(n)])
+def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray],
+                  rows: Sequence[int]) -> np.ndarray:
+    """(n, 12) actions: the policy on each of `rows`' observation dicts, as `run_episode` asks
+    it; zeros for the other rows (finished episodes, which step on unrecorded)."""
+    actions = np.zeros((len(observation[COMMAND]), NUM_JOINTS))
+    for i in rows:
+        actions[i] = policy({key: value[i] for key, value in observation.items()})
+    return actions
 
 
 def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
@@ -73,9 +77,7 @@ def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
             command = observation[COMMAND][i]
             recorders[i].before_step(observation[REFERENCE_CONTACTS][i, 0],
                                      command[COMMAND_SPEED], command[COMMAND_FREQUENCY])
-        actions = batch_actions(policy, observation)
-        actions[~active] = 0.0  # finished episodes step on, unrecorded
-        result = batch.step(actions)
+        result = batch.step(batch_actions(policy, observation, rows))
         for i in rows:
             recorder = recorders[i]
             if result.diverged[i]:
