@@ -81,7 +81,7 @@ class Runner:
     :meth:`close` (or the end of a ``with`` block). ``workers=None`` uses every core.
     ``batched`` (the default) steps the episodes that differ only in their seed together, as
     one LocomotionBatch per chunk (:mod:`agents.evaluation.episode_batch`): the same episodes
-    to the last digit, ~1.25x faster; chunks it cannot batch run one by one.
+    to the last digit, ~1.2x faster; chunks it cannot batch run one by one.
     """
 
     def __init__(self, policy: PolicyLike = "zero", workers: int | None = 1,
