@@ -24,6 +24,11 @@ COMMAND_FREQUENCY, COMMAND_SPEED = 0, 1
 """Columns of the command observation: gait frequency (Hz) and speed (m/s)."""
 
 
+class BatchRefused(ValueError):
+    """The specs cannot share a LocomotionBatch (they differ in more than their seed, or
+    their envs are not alike); run them one by one."""
+
+
 def batch_key(spec: EpisodeSpec) -> EpisodeSpec:
     """Specs with equal keys build alike envs (all but the seed equal) and can share a batch."""
     return dataclasses.replace(spec, seed=0)
@@ -59,13 +64,17 @@ def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray],
 def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
     """Traces of ``specs`` (equal `batch_key`), stepped as one LocomotionBatch.
 
-    Raises ValueError if the specs differ in more than their seed, and what LocomotionBatch
-    raises for envs it cannot step (then run them one by one instead).
+    Raises `BatchRefused` (a ValueError) if the specs differ in more than their seed or
+    LocomotionBatch refuses their envs, before any step.
     """
-    if any(batch_key(spec) != batch_key(specs[0]) for spec in specs):
-        raise ValueError("run_episodes needs specs that differ only in their seed")
+    key = batch_key(specs[0])
+    if any(batch_key(spec) != key for spec in specs):
+        raise BatchRefused("run_episodes needs specs that differ only in their seed")
     built = [build_env(spec) for spec in specs]
-    batch = LocomotionBatch([env for env, _, _ in built])
+    try:
+        batch = LocomotionBatch([env for env, _, _ in built])
+    except (TypeError, ValueError) as error:
+        raise BatchRefused(f"these envs cannot share a LocomotionBatch: {error}") from error
     recorders = [EpisodeRecorder(spec, env, triggers)
                  for spec, (env, _, triggers) in zip(specs, built, strict=True)]
     max_steps = np.array([steps for _, steps, _ in built])

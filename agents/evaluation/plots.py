@@ -23,11 +23,11 @@ STYLE = {
 }
 
 
-
 def _two_decimals(value: float | None) -> str:
     """A metric for a figure title: two decimals, "n/a" when undefined (None or NaN, e.g.
     an episode shorter than the settling time)."""
     return "n/a" if value is None or value != value else f"{value:.2f}"
+
 
 def _save(fig: plt.Figure, out_dir: str, name: str) -> list[str]:
     os.makedirs(out_dir, exist_ok=True)

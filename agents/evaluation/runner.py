@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from tqdm import tqdm
 
-from agents.evaluation.episode_batch import batch_groups, run_episodes
+from agents.evaluation.episode_batch import BatchRefused, batch_groups, run_episodes
 from agents.evaluation.rollout import (
     EpisodeSpec,
     PolicyFn,
@@ -63,14 +63,13 @@ def run_chunk(item: Chunk, default_policy: PolicyLike) -> tuple[list[int], list[
     if len(specs) > 1:
         try:
             return indices, run_episodes(specs, _policy_for(specs[0], default_policy))
-        except (TypeError, ValueError):  # envs a LocomotionBatch cannot step
+        except BatchRefused:  # envs a LocomotionBatch cannot step; errors mid-run propagate
             pass
     return indices, [run_episode(spec, _policy_for(spec, default_policy)) for spec in specs]
 
 
 def _worker_run(item: Chunk) -> tuple[list[int], list[Trace]]:
     return run_chunk(item, _WORKER_DEFAULT[0])
-
 
 
 class Runner:
