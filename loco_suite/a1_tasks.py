@@ -18,7 +18,8 @@ from loco_suite.arenas import (
     Stairs,
     StairsConfig,
 )
-from loco_suite.arenas.mixed import CONFIG_TYPES, MixedTerrain
+from loco_suite.arenas.mixed import MixedTerrain
+from loco_suite.arenas.terrain_kinds import CONFIG_TYPES
 from loco_suite.environment import LocoEnvironment
 from loco_suite.registry import override_config, register
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig

@@ -10,9 +10,10 @@ from loco_suite.arenas.curriculum import Curriculum
 from loco_suite.arenas.heightfield import Heightfield, HeightfieldConfig
 from loco_suite.arenas.hurdles import Hurdles, HurdlesConfig
 from loco_suite.arenas.layouts import stairs_flight_rises_m
-from loco_suite.arenas.mixed import TERRAIN_NAMES, MixedTerrain
+from loco_suite.arenas.mixed import MixedTerrain
 from loco_suite.arenas.platforms import Platforms, PlatformsConfig
 from loco_suite.arenas.stairs import Stairs, StairsConfig
+from loco_suite.arenas.terrain_kinds import TERRAIN_NAMES
 
 RAY_TOLERANCE_M = 1e-3
 EDGE_MARGIN_M = 2e-3

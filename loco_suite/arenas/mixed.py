@@ -12,15 +12,13 @@ of every moved geom and the world body's bounding-volume hierarchy are then reco
 ``box_course``: with stale bounds feet sink through moved boxes).
 
 Layouts, draws and height queries come from :mod:`loco_suite.arenas.layouts`, as in the
-single-terrain arenas, so each terrain here is drawn exactly as its own arena draws it.
+single-terrain arenas, so each terrain here is drawn exactly as its own arena draws it; the
+terrain names, configs and selection from :mod:`loco_suite.arenas.terrain_kinds`.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import numbers
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
@@ -39,37 +37,18 @@ from loco_suite.arenas.hurdles import HurdlesConfig
 from loco_suite.arenas.layouts import BoxLayout, HeightfieldGrid
 from loco_suite.arenas.platforms import PlatformsConfig
 from loco_suite.arenas.stairs import StairsConfig
-
-TERRAIN_NAMES = ("platforms", "hurdles", "heightfield", "stairs")
-"""Terrains a MixedTerrain can become."""
-
-BOX_LAYOUTS: dict[str, tuple[Callable, Callable]] = {
-    "platforms": (layouts.platforms_layout, layouts.platforms_tops_m),
-    "hurdles": (layouts.hurdles_layout, layouts.hurdles_tops_m),
-    "stairs": (layouts.stairs_layout, layouts.stairs_tops_m),
-}
-"""Box terrain name -> (layout(config), tops_m(config, random_state))."""
-
-TerrainConfig = PlatformsConfig | HurdlesConfig | StairsConfig | HeightfieldConfig
-
-CONFIG_TYPES = {"platforms": PlatformsConfig, "hurdles": HurdlesConfig,
-                "heightfield": HeightfieldConfig, "stairs": StairsConfig}
-
-
-def with_height(config: TerrainConfig, height_m: float) -> TerrainConfig:
-    """The config at one obstacle height, as the arenas' ``set_difficulty``: every platform
-    rises height_m, every hurdle is height_m high, every stairs flight rises height_m per step,
-    heightfield cells are U(0, height_m)."""
-    if isinstance(config, PlatformsConfig):
-        return dataclasses.replace(config, rises_m=(height_m,) * len(config.rises_m))
-    if isinstance(config, HurdlesConfig):
-        return dataclasses.replace(config, height_m=height_m)
-    if isinstance(config, StairsConfig):
-        return dataclasses.replace(config, rise_m=height_m)
-    if isinstance(config, HeightfieldConfig):
-        return dataclasses.replace(config, max_height_m=height_m)
-    raise TypeError(f"not a terrain config: {config!r}")
-
+from loco_suite.arenas.terrain_kinds import (
+    BOX_LAYOUTS,
+    CONFIG_TYPES,
+    TERRAIN_NAMES,
+    Selection,
+    SelectionFn,
+    TerrainConfig,
+    UniformSelection,
+    check_terrains,
+    is_real,
+    with_height,
+)
 
 PARK_Y_M = 500.0
 """World y (m) of parked geoms: far beyond the 30 m ground plane, feet, rays and throws."""
@@ -80,25 +59,6 @@ PARK_HALF_SIZE_M = 0.05
 _PARK_X_SPACING_M = 0.5
 """Parked boxes stand in index order along x, like every layout, so that the bounding-volume
 hierarchy compiled from them splits the boxes the way the layouts use them."""
-
-Selection = tuple[str, float | None]
-SelectionFn = Callable[[np.random.RandomState], Selection]
-
-
-class UniformSelection:
-    """Selection function: one of the terrains uniformly, at the config's own heights.
-
-    Draws nothing when there is a single terrain (its stream then matches the single-terrain
-    arena's).
-    """
-
-    def __init__(self, terrains: Sequence[str]) -> None:
-        self._terrains = tuple(terrains)
-
-    def __call__(self, random_state: np.random.RandomState) -> Selection:
-        if len(self._terrains) == 1:
-            return self._terrains[0], None
-        return self._terrains[int(random_state.randint(len(self._terrains)))], None
 
 
 class MixedTerrain(LocoArena):
@@ -128,7 +88,7 @@ class MixedTerrain(LocoArena):
                name: str = "mixed", ground: GroundConfig = GroundConfig(),
                random_state: int | np.random.RandomState = 0) -> None:
         super()._build(name=name, ground=ground)
-        self._terrains = _check_terrains(terrains)
+        self._terrains = check_terrains(terrains)
         given = {"platforms": platforms, "hurdles": hurdles, "heightfield": heightfield,
                  "stairs": stairs}
         self._configs: dict[str, TerrainConfig] = {}
@@ -336,10 +296,10 @@ class MixedTerrain(LocoArena):
             return terrain, None
         if terrain == "heightfield":
             top = self._configs["heightfield"].elevation_m
-            valid = (_is_real(height_m) and 0.0 <= height_m <= top)
+            valid = (is_real(height_m) and 0.0 <= height_m <= top)
             valid_range = f"in [0, elevation_m = {top}] m"
         else:
-            valid = _is_real(height_m) and height_m > 0.0
+            valid = is_real(height_m) and height_m > 0.0
             valid_range = "> 0 m"
         if not valid:
             raise ValueError(f"height_m for {terrain} must be None (the config's heights) or "
@@ -386,24 +346,3 @@ class MixedTerrain(LocoArena):
     def _hfield_pos(self) -> tuple[float, float, float]:
         y = 0.0 if self._terrain == "heightfield" else PARK_Y_M
         return self._grid.centre_x_m, y, 0.0
-
-
-def _is_real(value) -> bool:
-    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
-            and math.isfinite(value))
-
-
-def _check_terrains(terrains: Sequence[str]) -> tuple[str, ...]:
-    if isinstance(terrains, str):
-        terrains = (terrains,)
-    terrains = tuple(terrains)
-    valid = ", ".join(TERRAIN_NAMES)
-    if not terrains:
-        raise ValueError(f"terrains must name at least one of: {valid}")
-    unknown = [t for t in terrains if t not in TERRAIN_NAMES]
-    if unknown:
-        raise ValueError(f"unknown terrain(s) {', '.join(map(repr, unknown))}; valid terrains: "
-                         f"{valid}")
-    if len(set(terrains)) != len(terrains):
-        raise ValueError(f"terrains must not repeat a terrain (got {terrains!r})")
-    return terrains

@@ -8,7 +8,7 @@ import numpy as np
 from dm_control import composer, mjcf
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
-from loco_suite.arenas.mixed import TERRAIN_NAMES
+from loco_suite.arenas.terrain_kinds import TERRAIN_NAMES
 
 
 @dataclass(frozen=True)
