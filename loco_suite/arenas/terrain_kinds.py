@@ -71,7 +71,7 @@ class UniformSelection:
         return self._terrains[int(random_state.randint(len(self._terrains)))], None
 
 
-def is_real(value) -> bool:
+def is_real(value: object) -> bool:
     """Whether `value` is a finite real number (not a bool)."""
     return (isinstance(value, numbers.Real) and not isinstance(value, bool)
             and math.isfinite(value))
