@@ -30,6 +30,7 @@ from loco_suite.tasks.locomotion import Locomotion
 from loco_suite.tasks.reference import ReferenceBatch
 from loco_suite.tasks.rewards import clearance_points, reward_terms
 from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N
+from loco_suite.walkers.batch_scan import BatchRayCaster
 
 OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
                     keys.BASE_LINEAR_VELOCITY, keys.FOOT_CONTACTS, keys.HEIGHTMAP,
@@ -180,6 +181,9 @@ class LocomotionBatch:
         self._num_sanitised = np.zeros(n, np.int64)
         self._levels = (np.zeros(n) if hasattr(self._subs[0].task, "episode_level") else None)
         self._gait_offsets = {g: np.array(get_gait(g).phase_offsets_rad) for g in VALID_GAITS}
+        self._rays = BatchRayCaster([sub.scanner for sub in self._subs],
+                                    [sub.model for sub in self._subs],
+                                    [sub.data for sub in self._subs])
         for index, observation in enumerate(first):
             self._load(index, observation)
 
@@ -211,6 +215,7 @@ class LocomotionBatch:
         self._pipeline.set_row(index, task.action_pipeline.state)
         self._reference.load(index, task.reference)
         self._read_state(index, sub)
+        self._rays.reset(index)
         self._noise_rngs[index] = task.noise_rng
         self._target_world[index] = task.target_world
         command = task.command
@@ -361,10 +366,8 @@ class LocomotionBatch:
 
         rays = obs[keys.HEIGHTMAP].shape[1]
         geom_id, dist = np.full((n, rays), -1, np.int32), np.zeros((n, rays))
-        for i, sub in enumerate(self._subs):
-            if not (sub.blind or diverged[i]):
-                sub.scanner.cast(sub.model, sub.data, self._base_pos[i], yaw[i], geom_id[i],
-                                 dist[i])
+        if not self._subs[0].blind:
+            self._rays.cast(self._base_pos, yaw, ~diverged, geom_id, dist)
         heights = self._subs[0].scanner.heights(dist, geom_id)
         if self._subs[0].blind:
             heights[:] = self._config.blind_heightmap_m

@@ -1,0 +1,234 @@
+"""One heightmap scan for a whole batch of sub-envs, the same numbers as each one's own.
+
+A training worker scans every sub-env each control step. `HeightmapScanner.cast` makes one
+`mj_multiRay` call per sub-env, and on stairs that call and its Python cost ~115 us of the
+~700 us a sub-env's step takes. Where a sub-env's visible terrain is planes and boxes (flat,
+platforms, hurdles, stairs, the box curriculum, thrown cubes) `BatchRayCaster` intersects all
+sub-envs' fans with numpy at once (`ray_casting`); sub-envs with other visible geoms (a
+height field) still call their scanner. The hits, geoms and distances, equal the scanner's
+bit for bit, including `mj_multiRay`'s own rules: which geoms it sees (planes, height fields
+and the scan's group; no transparent geom) and the lowest geom id at equal distances. (Its
+cutoff, the longest ray that can still read ``max_range_m``, ~13 m, never drops the ground
+plane, and the fan's rays meet the ground within a metre, so no box is ever cut off.)
+
+The static terrain of sub-env i is read at `reset(i)`; call it after every episode reset.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
+from loco_suite.walkers.heightmap import CULL_MARGIN_M, HeightmapScanner
+from loco_suite.walkers.ray_casting import (
+    box_distances,
+    nearest,
+    plane_distances,
+    to_local_points,
+    to_local_vectors,
+)
+
+_NO_GEOM = np.iinfo(np.int32).max
+"""Geom id of "no hit yet": above every real id, so any hit at a finite distance wins."""
+_IDENTITY = np.eye(3).ravel()
+
+
+def visible_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Geoms the scan's `mj_multiRay` call can hit (its ``ray_eliminate``): planes and height
+    fields always, other geoms in the terrain group; none that is fully transparent."""
+    group = model.geom_group == TERRAIN_GEOM_GROUP
+    always = np.isin(model.geom_type, (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD))
+    matid = model.geom_matid
+    alpha = np.where(matid >= 0, model.mat_rgba[np.maximum(matid, 0), 3], model.geom_rgba[:, 3])
+    return np.flatnonzero((group | always) & (alpha != 0))
+
+
+class _Scene:
+    """What one sub-env's rays can hit, sorted into the batch's three kinds."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        visible = visible_geoms(model)
+        kinds = model.geom_type[visible]
+        planes = kinds == mujoco.mjtGeom.mjGEOM_PLANE
+        boxes = kinds == mujoco.mjtGeom.mjGEOM_BOX
+        static = model.body_weldid[model.geom_bodyid[visible]] == 0
+        self.analytic = bool(np.all(planes | boxes)) and bool(np.all(static[planes]))
+        self.planes = visible[planes]
+        self.boxes = visible[boxes & static]  # axis-aligned ones: checked at each reset
+        self.moving = visible[boxes & ~static]
+
+
+class BatchRayCaster:
+    """Casts the fans of `scanners` (one per sub-env, same ray grid) into their own models."""
+
+    def __init__(self, scanners: Sequence[HeightmapScanner], models: Sequence[mujoco.MjModel],
+                 datas: Sequence[mujoco.MjData]) -> None:
+        self._scanners, self._models, self._datas = list(scanners), list(models), list(datas)
+        first = self._scanners[0]
+        if any(s.config != first.config for s in self._scanners):
+            raise ValueError("BatchRayCaster needs one ray grid for all sub-envs")
+        n = len(self._scanners)
+        self._scenes = [_Scene(model) for model in self._models]
+        self._local_xy = first._dirs_local_xy
+        self._dirs_z = first._dirs_world[:, 2].copy()
+        self._slope_box = first._slope_box
+        self._head_offset_m = first.config.head_offset_m
+        num_planes = max(len(s.planes) for s in self._scenes)
+        num_boxes = max(len(s.boxes) for s in self._scenes)
+        self._plane_ids = np.full((n, num_planes), _NO_GEOM, np.int32)
+        self._plane_pos = np.zeros((n, num_planes, 3))
+        self._plane_mat = np.tile(_IDENTITY, (n, num_planes, 1))
+        self._plane_size = np.zeros((n, num_planes, 3))
+        self._box_ids = np.full((n, num_boxes), _NO_GEOM, np.int32)
+        self._box_pos = np.zeros((n, num_boxes, 3))
+        self._box_size = np.zeros((n, num_boxes, 3))
+        self._box_valid = np.zeros((n, num_boxes), bool)  # False: padding
+        self._analytic = np.zeros(n, bool)
+        for index in range(n):
+            self.reset(index)
+
+    def reset(self, index: int) -> None:
+        """Re-read sub-env `index`'s planes and static boxes (after its episode reset)."""
+        scene, model, data = self._scenes[index], self._models[index], self._datas[index]
+        boxes = scene.boxes
+        aligned = np.array_equal(data.geom_xmat[boxes], np.tile(_IDENTITY, (boxes.size, 1)))
+        self._analytic[index] = scene.analytic and aligned
+        for ids, pos, size, rows in ((self._plane_ids, self._plane_pos, self._plane_size,
+                                      scene.planes),
+                                     (self._box_ids, self._box_pos, self._box_size, boxes)):
+            k = rows.size
+            ids[index, :k], ids[index, k:] = rows, _NO_GEOM
+            pos[index, :k] = data.geom_xpos[rows]
+            size[index, :k] = model.geom_size[rows]
+        self._box_valid[index] = np.arange(self._box_valid.shape[1]) < boxes.size
+        self._plane_mat[index, :scene.planes.size] = data.geom_xmat[scene.planes]
+        self._planes_aligned = bool(np.all(self._plane_mat == _IDENTITY))
+
+    def cast(self, base_pos: np.ndarray, yaw_rad: np.ndarray, active: np.ndarray,
+             geom_id: np.ndarray, dist: np.ndarray) -> None:
+        """Casts the active sub-envs' fans into `geom_id` (n, R) and `dist` (n, R), as each
+        scanner's `cast` would (-1 and -1 for a miss); inactive rows are left alone."""
+        analytic = np.flatnonzero(active & self._analytic)
+        for i in np.flatnonzero(active & ~self._analytic):
+            self._scanners[i].cast(self._models[i], self._datas[i], base_pos[i],
+                                   float(yaw_rad[i]), geom_id[i], dist[i])
+        if analytic.size == 0:
+            return
+        cos_yaw = np.array([math.cos(float(yaw_rad[i])) for i in analytic])
+        sin_yaw = np.array([math.sin(float(yaw_rad[i])) for i in analytic])
+        origin = np.empty((analytic.size, 3))
+        origin[:, 0] = base_pos[analytic, 0] + cos_yaw * self._head_offset_m
+        origin[:, 1] = base_pos[analytic, 1] + sin_yaw * self._head_offset_m
+        origin[:, 2] = base_pos[analytic, 2]
+        rotation_t = np.empty((analytic.size, 2, 2))
+        rotation_t[:, 0, 0], rotation_t[:, 0, 1] = cos_yaw, sin_yaw
+        rotation_t[:, 1, 0], rotation_t[:, 1, 1] = -sin_yaw, cos_yaw
+        dirs = np.empty((analytic.size, self._dirs_z.size, 3))
+        dirs[..., :2] = np.matmul(self._local_xy, rotation_t)  # the scanner's np.dot, stacked
+        dirs[..., 2] = self._dirs_z
+        best = np.full(dirs.shape[:2], np.inf)
+        best_geom = np.full(dirs.shape[:2], _NO_GEOM, np.int32)
+        self._cast_planes(analytic, origin, dirs, best, best_geom)
+        self._cast_boxes(analytic, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
+        self._cast_moving(analytic, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
+        missed = np.isinf(best)
+        best[missed], best_geom[missed] = -1.0, -1
+        if analytic.size == dist.shape[0]:
+            dist[:], geom_id[:] = best, best_geom
+        else:
+            dist[analytic], geom_id[analytic] = best, best_geom
+
+    def _cast_planes(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
+                     best: np.ndarray, best_geom: np.ndarray) -> None:
+        pos, mat = self._plane_pos[rows], self._plane_mat[rows]
+        local_origin = to_local_points(pos, mat, origin[:, None, :])
+        # MuJoCo's map by an identity is exact: the directions stay as they are.
+        local_dirs = dirs[:, None] if self._planes_aligned else to_local_vectors(mat, dirs[:, None])
+        hits = plane_distances(local_origin, local_dirs, self._plane_size[rows])
+        hits[self._plane_ids[rows] == _NO_GEOM] = np.inf  # padding
+        self._merge(hits, self._plane_ids[rows], best, best_geom)
+
+    def _cast_boxes(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
+                    cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
+                    best_geom: np.ndarray) -> None:
+        """The static axis-aligned boxes some ray of each fan can reach (as the scanner's
+        culling: the fan's xy extent over each box's height range)."""
+        pos, size = self._box_pos[rows], self._box_size[rows]
+        if pos.shape[1] == 0:
+            return
+        reach = self._box_valid[rows] & self._reachable(origin, cos_yaw, sin_yaw, pos - size,
+                                                        pos + size)
+        pair_row, pair_box = np.nonzero(reach)  # by sub-env, then geom id
+        if pair_row.size == 0:
+            return
+        pos, size = pos[pair_row, pair_box], size[pair_row, pair_box]
+        hits = box_distances(origin[pair_row] - pos, dirs[pair_row], size)
+        starts = np.flatnonzero(np.diff(pair_row, prepend=-1))
+        nearest_hit = np.minimum.reduceat(hits, starts, axis=0)
+        segment = np.repeat(np.arange(starts.size), np.diff(np.append(starts, pair_row.size)))
+        ids = self._box_ids[rows][pair_row, pair_box]
+        tied = np.where(hits == nearest_hit[segment], ids[:, None], _NO_GEOM)
+        nearest_geom = np.minimum.reduceat(tied, starts, axis=0)  # lowest id at equal hits
+        hit_rows = pair_row[starts]
+        row_best, row_geom = best[hit_rows], best_geom[hit_rows]
+        nearest(row_best, row_geom, nearest_hit, nearest_geom)
+        best[hit_rows], best_geom[hit_rows] = row_best, row_geom
+
+    def _reachable(self, origin: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray,
+                   low: np.ndarray, high: np.ndarray) -> np.ndarray:
+        """(n, K): whether any ray of fan i can enter world box k (low, high (n, K, 3)): as the
+        scanner's culling, the fan's xy extent over the depths of the box's height range."""
+        low, high = low - CULL_MARGIN_M, high + CULL_MARGIN_M
+        head_z = origin[:, 2:3]
+        near, far = np.maximum(head_z - high[..., 2], 0.0), head_z - low[..., 2]
+        sx_lo, sx_hi, sy_lo, sy_hi = self._slope_box
+        c, s = cos_yaw[:, None], sin_yaw[:, None]
+        x_lo = np.minimum(c * sx_lo, c * sx_hi) + np.minimum(-s * sy_lo, -s * sy_hi)
+        x_hi = np.maximum(c * sx_lo, c * sx_hi) + np.maximum(-s * sy_lo, -s * sy_hi)
+        y_lo = np.minimum(s * sx_lo, s * sx_hi) + np.minimum(c * sy_lo, c * sy_hi)
+        y_hi = np.maximum(s * sx_lo, s * sx_hi) + np.maximum(c * sy_lo, c * sy_hi)
+        ox, oy = origin[:, 0:1], origin[:, 1:2]
+        return ((far >= 0.0)
+                & (high[..., 0] >= ox + np.minimum(x_lo * near, x_lo * far))
+                & (low[..., 0] <= ox + np.maximum(x_hi * near, x_hi * far))
+                & (high[..., 1] >= oy + np.minimum(y_lo * near, y_lo * far))
+                & (low[..., 1] <= oy + np.maximum(y_hi * near, y_hi * far)))
+
+    def _cast_moving(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
+                     cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
+                     best_geom: np.ndarray) -> None:
+        """Boxes on moving bodies (thrown cubes), read from each sub-env's data now; only
+        those whose bounding sphere some ray can reach are intersected."""
+        for j, i in enumerate(rows):
+            ids = self._scenes[i].moving
+            if ids.size == 0:
+                continue
+            model, data = self._models[i], self._datas[i]
+            centre, radius = data.geom_xpos[ids], model.geom_rbound[ids][:, None]
+            reach = self._reachable(origin[j:j + 1], cos_yaw[j:j + 1], sin_yaw[j:j + 1],
+                                    (centre - radius)[None], (centre + radius)[None])[0]
+            if not reach.any():
+                continue
+            ids = ids[reach]
+            pos, mat = data.geom_xpos[ids], data.geom_xmat[ids]
+            hits = box_distances(to_local_points(pos, mat, origin[j]),
+                                 to_local_vectors(mat, dirs[j]), model.geom_size[ids])
+            self._merge(hits[None], ids[None], best[j:j + 1], best_geom[j:j + 1])
+
+    @staticmethod
+    def _merge(hits: np.ndarray, ids: np.ndarray, best: np.ndarray,
+               best_geom: np.ndarray) -> None:
+        """Folds hits (n, G, R) of geoms ids (n, G), in ascending id order, into the best."""
+        if hits.shape[1] == 0:
+            return
+        if hits.shape[1] == 1:
+            nearest(best, best_geom, hits[:, 0], np.broadcast_to(ids, best_geom.shape))
+            return
+        first = np.argmin(hits, axis=1)  # the lowest id among equal distances
+        new = np.take_along_axis(hits, first[:, None], 1)[:, 0]
+        new_geom = np.take_along_axis(ids, first, 1)
+        nearest(best, best_geom, new, new_geom)
