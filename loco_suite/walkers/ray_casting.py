@@ -5,7 +5,9 @@ sub-envs pays its per-call and per-ray overhead (two `atan2` per ray, a loop ove
 and geom) once per sub-env. These functions do the same intersections for whole batches of
 fans at once. They repeat MuJoCo's operations in its order (``engine_ray.c``: the map into
 the geom frame, one face of a box per axis, the plane's front-face test), so the distances
-are bit for bit the ones `mj_multiRay` returns (tested against it). A miss is ``inf``.
+are bit for bit the ones `mj_multiRay` returns (tested against it, on the x86-64 wheels; a
+MuJoCo build that fuses multiply-adds would differ in the last bit for rotated boxes). A miss
+is ``inf``.
 """
 
 from __future__ import annotations
