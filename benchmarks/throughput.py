@@ -14,7 +14,8 @@ instead, the training workload (the policy's own time is not counted). The repla
 times the 192-ray heightmap scan alone at every visited state ("rays us"): part of the
 environment's overhead over raw physics. `--batch N` steps N envs as one `LocomotionBatch`
 (how a training worker steps its share) and replays each env's steps the same way; "env
-steps/s" then counts the steps of all N. Prints a table and writes JSON to
+steps/s" then counts the steps of all N, and "rays us" is the batch's own scan
+(`BatchRayCaster`, all N fans at once) per env-step. Prints a table and writes JSON to
 benchmarks/results/throughput[_policy][_batch].json.
 """
 
@@ -31,6 +32,7 @@ import numpy as np
 
 import loco_suite
 from loco_suite.tasks.observations import paper_observation_batch
+from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -109,6 +111,11 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
     twins = [mujoco.MjData(model) for model, _ in handles]
     before = np.empty((num_envs, mujoco.mj_stateSize(handles[0][0], _STATE)))
     n_substeps = envs[0].task.timing.n_substeps
+    rays = BatchRayCaster([env.task.walker.scanner for env in envs],
+                          [model for model, _ in handles], [data for _, data in handles])
+    base_pos, yaw = np.zeros((num_envs, 3)), np.zeros(num_envs)
+    num_rays = envs[0].task.walker.scanner.config.num_rays
+    geom_id, dist = np.zeros((num_envs, num_rays), np.int32), np.zeros((num_envs, num_rays))
     batch_s = raw_s = rays_s = reset_s = 0.0
     same, resets, batch_steps = True, 0, max(steps // num_envs, 1)
     for _ in range(batch_steps):
@@ -129,14 +136,16 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
             raw_s += time.perf_counter() - t0
             same = same and bool(np.allclose(twin.qpos, data.qpos))
             walker, physics = envs[i].task.walker, envs[i].physics
-            base_pos, yaw = walker.base_position(physics), walker.base_roll_pitch_yaw(physics)[2]
-            t0 = time.perf_counter()
-            walker.scanner.scan(model, twin, base_pos, float(yaw))
-            rays_s += time.perf_counter() - t0
+            base_pos[i] = walker.base_position(physics)
+            yaw[i] = walker.base_roll_pitch_yaw(physics)[2]
+        t0 = time.perf_counter()
+        rays.cast(base_pos, yaw, np.ones(num_envs, bool), geom_id, dist)
+        rays_s += time.perf_counter() - t0
         for i in np.flatnonzero(result.last):
             t0 = time.perf_counter()
             batch.reset(int(i))
             reset_s += time.perf_counter() - t0
+            rays.reset(int(i))
             resets += 1
     total = batch_steps * num_envs
     return {
