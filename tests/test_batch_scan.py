@@ -24,8 +24,22 @@ def envs_with_flying_cubes(task: str) -> list:
     return envs
 
 
-def caster_of(envs: list) -> BatchRayCaster:
-    return BatchRayCaster([env.task.walker.scanner for env in envs],
+class CountingScanner:
+    """A scanner that counts the `cast` calls made through it (the batch's fallback)."""
+
+    def __init__(self, scanner) -> None:
+        self._scanner, self.calls = scanner, 0
+
+    def __getattr__(self, name: str):
+        return getattr(self._scanner, name)
+
+    def cast(self, *args) -> None:
+        self.calls += 1
+        self._scanner.cast(*args)
+
+
+def caster_of(envs: list, scanners: list | None = None) -> BatchRayCaster:
+    return BatchRayCaster(scanners or [env.task.walker.scanner for env in envs],
                           [env.physics.model.ptr for env in envs],
                           [env.physics.data.ptr for env in envs])
 
@@ -45,7 +59,7 @@ def assert_same_as_scanners(envs: list, caster: BatchRayCaster, base: np.ndarray
 
 
 @pytest.mark.parametrize("task", ["flat_trot", "stairs_trot", "hurdles_trot", "platforms_trot",
-                                  "curriculum_trot", "heightfield_trot"])
+                                  "curriculum_trot", "heightfield_trot", "mixed_trot"])
 def test_batch_equals_each_scanner_bit_for_bit(task):
     """Over random poses, yaws and heights (on the course and off it), and 13.5 m from the
     ground plane's centre (past the scan's cutoff, which `mj_multiRay` does not apply to the
@@ -66,12 +80,40 @@ def test_batch_equals_each_scanner_bit_for_bit(task):
     far = data.geom_xpos[plane] + np.array([13.5, 0.0, 0.3])  # 13.5 m > the cutoff + rbound 0
     base = np.tile(far, (NUM_ENVS, 1))
     far_ids = assert_same_as_scanners(envs, caster, base, np.zeros(NUM_ENVS))
-    if task != "heightfield_trot":
-        assert np.all(far_ids == plane)
-    assert caster._analytic.all() == (task != "heightfield_trot")
+    assert np.all(far_ids == plane)
     kinds = {int(model.geom_type[g]) for g in seen if g >= 0}
     if task in ("stairs_trot", "hurdles_trot", "platforms_trot", "curriculum_trot"):
         assert int(mujoco.mjtGeom.mjGEOM_BOX) in kinds
+
+
+def test_only_a_height_field_in_reach_falls_back_to_the_scanner():
+    """On the heightfield course the batch calls each sub-env's scanner while the fan can
+    reach the field, and casts with numpy on the run-up before it; the training curriculum,
+    whose field is parked far away while a box course is drawn, never calls the scanner."""
+    envs = envs_with_flying_cubes("heightfield_trot")
+    scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
+    caster = caster_of(envs, scanners)
+    yaw = np.zeros(NUM_ENVS)
+    for x_m, calls in ((-1.0, 0), (3.0, NUM_ENVS)):
+        base = np.tile([x_m, 0.0, 0.3], (NUM_ENVS, 1))
+        before = sum(s.calls for s in scanners)
+        assert_same_as_scanners(envs, caster, base, yaw)
+        assert sum(s.calls for s in scanners) - before == calls
+    kwargs = {"curriculum": {"terrains": ["platforms", "stairs", "hurdles", "heightfield"]}}
+    envs = [loco_suite.load("a1", "curriculum_trot", seed=seed, **kwargs)
+            for seed in range(NUM_ENVS)]
+    for env in envs:
+        env.reset()
+    scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
+    caster = caster_of(envs, scanners)
+    base = np.tile([3.0, 0.0, 0.3], (NUM_ENVS, 1))
+    geom_id, dist = np.zeros((NUM_ENVS, 192), np.int32), np.zeros((NUM_ENVS, 192))
+    caster.cast(base, yaw, np.ones(NUM_ENVS, bool), geom_id, dist)
+    field_y_m = [env.physics.data.ptr.geom_xpos[
+        np.flatnonzero(env.physics.model.ptr.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD)[0], 1]
+        for env in envs]
+    drawn = sum(abs(y) < 100.0 for y in field_y_m)  # the others parked far away
+    assert sum(s.calls for s in scanners) == drawn < NUM_ENVS
 
 
 def test_thrown_cube_under_the_fan_is_seen_as_mujoco_sees_it():

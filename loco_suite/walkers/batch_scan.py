@@ -48,7 +48,7 @@ def visible_geoms(model: mujoco.MjModel) -> np.ndarray:
 
 
 class _Scene:
-    """What one sub-env's rays can hit, sorted into the batch's three kinds."""
+    """What one sub-env's rays can hit, sorted into the kinds the batch treats apart."""
 
     def __init__(self, model: mujoco.MjModel) -> None:
         visible = visible_geoms(model)
@@ -56,10 +56,12 @@ class _Scene:
         planes = kinds == mujoco.mjtGeom.mjGEOM_PLANE
         boxes = kinds == mujoco.mjtGeom.mjGEOM_BOX
         static = model.body_weldid[model.geom_bodyid[visible]] == 0
-        self.analytic = bool(np.all(planes | boxes)) and bool(np.all(static[planes]))
+        # A moving geom other than a box (or a moving plane) is never cast with numpy.
+        self.castable = bool(np.all(static | boxes) and np.all(static[planes]))
         self.planes = visible[planes]
-        self.boxes = visible[boxes & static]  # axis-aligned ones: checked at each reset
+        self.static_boxes = visible[boxes & static]
         self.moving = visible[boxes & ~static]
+        self.others = visible[static & ~planes & ~boxes]  # height fields: mj_multiRay's
 
 
 class BatchRayCaster:
@@ -78,7 +80,8 @@ class BatchRayCaster:
         self._slope_box = first._slope_box
         self._head_offset_m = first.config.head_offset_m
         num_planes = max(len(s.planes) for s in self._scenes)
-        num_boxes = max(len(s.boxes) for s in self._scenes)
+        num_boxes = max(len(s.static_boxes) for s in self._scenes)
+        num_others = max(len(s.others) + len(s.static_boxes) for s in self._scenes)
         self._plane_ids = np.full((n, num_planes), _NO_GEOM, np.int32)
         self._plane_pos = np.zeros((n, num_planes, 3))
         self._plane_mat = np.tile(_IDENTITY, (n, num_planes, 1))
@@ -87,16 +90,24 @@ class BatchRayCaster:
         self._box_pos = np.zeros((n, num_boxes, 3))
         self._box_size = np.zeros((n, num_boxes, 3))
         self._box_valid = np.zeros((n, num_boxes), bool)  # False: padding
-        self._analytic = np.zeros(n, bool)
+        # World bounding boxes of the static geoms numpy does not cast (height fields, rotated
+        # boxes): a sub-env whose fan can reach one is scanned by its scanner that step.
+        self._other_low = np.zeros((n, num_others, 3))
+        self._other_high = np.zeros((n, num_others, 3))
+        self._other_valid = np.zeros((n, num_others), bool)
+        self._castable = np.array([scene.castable for scene in self._scenes])
+        self._num_moving = np.array([scene.moving.size for scene in self._scenes])
+        self._moving_radius = [model.geom_rbound[scene.moving]
+                               for scene, model in zip(self._scenes, self._models, strict=True)]
         for index in range(n):
             self.reset(index)
 
     def reset(self, index: int) -> None:
-        """Re-read sub-env `index`'s planes and static boxes (after its episode reset)."""
+        """Re-read sub-env `index`'s static terrain (after its episode reset)."""
         scene, model, data = self._scenes[index], self._models[index], self._datas[index]
-        boxes = scene.boxes
-        aligned = np.array_equal(data.geom_xmat[boxes], np.tile(_IDENTITY, (boxes.size, 1)))
-        self._analytic[index] = scene.analytic and aligned
+        candidates = scene.static_boxes
+        aligned = np.all(data.geom_xmat[candidates] == _IDENTITY, axis=1)
+        boxes, others = candidates[aligned], np.concatenate([scene.others, candidates[~aligned]])
         for ids, pos, size, rows in ((self._plane_ids, self._plane_pos, self._plane_size,
                                       scene.planes),
                                      (self._box_ids, self._box_pos, self._box_size, boxes)):
@@ -107,40 +118,57 @@ class BatchRayCaster:
         self._box_valid[index] = np.arange(self._box_valid.shape[1]) < boxes.size
         self._plane_mat[index, :scene.planes.size] = data.geom_xmat[scene.planes]
         self._planes_aligned = bool(np.all(self._plane_mat == _IDENTITY))
+        rotation = data.geom_xmat[others].reshape(-1, 3, 3)
+        aabb = model.geom_aabb[others]
+        centre = data.geom_xpos[others] + np.einsum("gij,gj->gi", rotation, aabb[:, :3])
+        half = np.einsum("gij,gj->gi", np.abs(rotation), aabb[:, 3:])
+        k = others.size
+        self._other_low[index, :k], self._other_high[index, :k] = centre - half, centre + half
+        self._other_valid[index] = np.arange(self._other_valid.shape[1]) < k
 
     def cast(self, base_pos: np.ndarray, yaw_rad: np.ndarray, active: np.ndarray,
              geom_id: np.ndarray, dist: np.ndarray) -> None:
         """Casts the active sub-envs' fans into `geom_id` (n, R) and `dist` (n, R), as each
-        scanner's `cast` would (-1 and -1 for a miss); inactive rows are left alone."""
-        analytic = np.flatnonzero(active & self._analytic)
-        for i in np.flatnonzero(active & ~self._analytic):
+        scanner's `cast` would (-1 and -1 for a miss); inactive rows are left alone. Sub-envs
+        whose fan can reach a geom numpy does not cast (a height field on its course, not
+        parked away) call their scanner instead."""
+        rows = np.flatnonzero(active & self._castable)
+        cos_yaw = np.array([math.cos(float(yaw_rad[i])) for i in rows])
+        sin_yaw = np.array([math.sin(float(yaw_rad[i])) for i in rows])
+        origin = np.empty((rows.size, 3))
+        origin[:, 0] = base_pos[rows, 0] + cos_yaw * self._head_offset_m
+        origin[:, 1] = base_pos[rows, 1] + sin_yaw * self._head_offset_m
+        origin[:, 2] = base_pos[rows, 2]
+        if self._other_valid.shape[1]:
+            near_other = (self._reachable(origin, cos_yaw, sin_yaw, self._other_low[rows],
+                                          self._other_high[rows])
+                          & self._other_valid[rows]).any(axis=1)
+            keep = ~near_other
+            rows, origin, cos_yaw, sin_yaw = rows[keep], origin[keep], cos_yaw[keep], sin_yaw[keep]
+        alone = np.ones(active.size, bool)
+        alone[rows] = False
+        for i in np.flatnonzero(active & alone):
             self._scanners[i].cast(self._models[i], self._datas[i], base_pos[i],
                                    float(yaw_rad[i]), geom_id[i], dist[i])
-        if analytic.size == 0:
+        if rows.size == 0:
             return
-        cos_yaw = np.array([math.cos(float(yaw_rad[i])) for i in analytic])
-        sin_yaw = np.array([math.sin(float(yaw_rad[i])) for i in analytic])
-        origin = np.empty((analytic.size, 3))
-        origin[:, 0] = base_pos[analytic, 0] + cos_yaw * self._head_offset_m
-        origin[:, 1] = base_pos[analytic, 1] + sin_yaw * self._head_offset_m
-        origin[:, 2] = base_pos[analytic, 2]
-        rotation_t = np.empty((analytic.size, 2, 2))
+        rotation_t = np.empty((rows.size, 2, 2))
         rotation_t[:, 0, 0], rotation_t[:, 0, 1] = cos_yaw, sin_yaw
         rotation_t[:, 1, 0], rotation_t[:, 1, 1] = -sin_yaw, cos_yaw
-        dirs = np.empty((analytic.size, self._dirs_z.size, 3))
+        dirs = np.empty((rows.size, self._dirs_z.size, 3))
         dirs[..., :2] = np.matmul(self._local_xy, rotation_t)  # the scanner's np.dot, stacked
         dirs[..., 2] = self._dirs_z
         best = np.full(dirs.shape[:2], np.inf)
         best_geom = np.full(dirs.shape[:2], _NO_GEOM, np.int32)
-        self._cast_planes(analytic, origin, dirs, best, best_geom)
-        self._cast_boxes(analytic, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
-        self._cast_moving(analytic, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
+        self._cast_planes(rows, origin, dirs, best, best_geom)
+        self._cast_boxes(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
+        self._cast_moving(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
         missed = np.isinf(best)
         best[missed], best_geom[missed] = -1.0, -1
-        if analytic.size == dist.shape[0]:
+        if rows.size == dist.shape[0]:
             dist[:], geom_id[:] = best, best_geom
         else:
-            dist[analytic], geom_id[analytic] = best, best_geom
+            dist[rows], geom_id[rows] = best, best_geom
 
     def _cast_planes(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
                      best: np.ndarray, best_geom: np.ndarray) -> None:
@@ -201,19 +229,26 @@ class BatchRayCaster:
     def _cast_moving(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
                      cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
                      best_geom: np.ndarray) -> None:
-        """Boxes on moving bodies (thrown cubes), read from each sub-env's data now; only
-        those whose bounding sphere some ray can reach are intersected."""
-        for j, i in enumerate(rows):
-            ids = self._scenes[i].moving
-            if ids.size == 0:
-                continue
+        """Boxes on moving bodies (thrown cubes), read from each sub-env's data now; one reach
+        test of their bounding spheres for the batch, then only those in reach (a cube rests
+        far away between throws) are intersected."""
+        with_moving = np.flatnonzero(self._num_moving[rows] > 0)
+        if with_moving.size == 0:
+            return
+        centre = np.zeros((with_moving.size, self._num_moving.max(), 3))
+        radius = np.zeros(centre.shape[:2])
+        for k, j in enumerate(with_moving):
+            ids = self._scenes[rows[j]].moving
+            centre[k, :ids.size] = self._datas[rows[j]].geom_xpos[ids]
+            radius[k, :ids.size] = self._moving_radius[rows[j]]
+        reach = self._reachable(origin[with_moving], cos_yaw[with_moving], sin_yaw[with_moving],
+                                centre - radius[..., None], centre + radius[..., None])
+        reach &= np.arange(centre.shape[1]) < self._num_moving[rows[with_moving], None]  # padding
+        for k in np.flatnonzero(reach.any(axis=1)):
+            j = with_moving[k]
+            i = rows[j]
+            ids = self._scenes[i].moving[reach[k, :self._num_moving[i]]]
             model, data = self._models[i], self._datas[i]
-            centre, radius = data.geom_xpos[ids], model.geom_rbound[ids][:, None]
-            reach = self._reachable(origin[j:j + 1], cos_yaw[j:j + 1], sin_yaw[j:j + 1],
-                                    (centre - radius)[None], (centre + radius)[None])[0]
-            if not reach.any():
-                continue
-            ids = ids[reach]
             pos, mat = data.geom_xpos[ids], data.geom_xmat[ids]
             hits = box_distances(to_local_points(pos, mat, origin[j]),
                                  to_local_vectors(mat, dirs[j]), model.geom_size[ids])
