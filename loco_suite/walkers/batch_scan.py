@@ -4,8 +4,10 @@ A training worker scans every sub-env each control step. `HeightmapScanner.cast`
 `mj_multiRay` call per sub-env, and on stairs that call and its Python cost ~115 us of the
 ~700 us a sub-env's step takes. Where a sub-env's visible terrain is planes and boxes (flat,
 platforms, hurdles, stairs, the box curriculum, thrown cubes) `BatchRayCaster` intersects all
-sub-envs' fans with numpy at once (`ray_casting`); sub-envs with other visible geoms (a
-height field) still call their scanner. The hits, geoms and distances, equal the scanner's
+sub-envs' fans with numpy at once (`ray_casting`); a sub-env whose fan can reach another
+kind of geom (a height field on its course, not parked away) calls its scanner for that
+step, and one with a moving geom other than a box always does. The hits, geoms and
+distances, equal the scanner's
 bit for bit, including `mj_multiRay`'s own rules: which geoms it sees (planes, height fields
 and the scan's group; no transparent geom) and the lowest geom id at equal distances. (Its
 cutoff, the longest ray that can still read ``max_range_m``, ~13 m, never drops the ground
