@@ -91,7 +91,6 @@ class BatchRayCaster:
         self._box_ids = np.full((n, num_boxes), _NO_GEOM, np.int32)
         self._box_pos = np.zeros((n, num_boxes, 3))
         self._box_size = np.zeros((n, num_boxes, 3))
-        self._box_valid = np.zeros((n, num_boxes), bool)  # False: padding
         # World bounding boxes of the static geoms numpy does not cast (height fields, rotated
         # boxes): a sub-env whose fan can reach one is scanned by its scanner that step.
         self._other_low = np.zeros((n, num_others, 3))
@@ -117,7 +116,6 @@ class BatchRayCaster:
             ids[index, :k], ids[index, k:] = rows, _NO_GEOM
             pos[index, :k] = data.geom_xpos[rows]
             size[index, :k] = model.geom_size[rows]
-        self._box_valid[index] = np.arange(self._box_valid.shape[1]) < boxes.size
         self._plane_mat[index, :scene.planes.size] = data.geom_xmat[scene.planes]
         self._planes_aligned = bool(np.all(self._plane_mat == _IDENTITY))
         rotation = data.geom_xmat[others].reshape(-1, 3, 3)
@@ -135,6 +133,7 @@ class BatchRayCaster:
         whose fan can reach a geom numpy does not cast (a height field on its course, not
         parked away) call their scanner instead."""
         rows = np.flatnonzero(active & self._castable)
+        # math.cos / math.sin as the scanner's cast, so the directions match it bit for bit.
         cos_yaw = np.array([math.cos(float(yaw_rad[i])) for i in rows])
         sin_yaw = np.array([math.sin(float(yaw_rad[i])) for i in rows])
         origin = np.empty((rows.size, 3))
@@ -178,20 +177,21 @@ class BatchRayCaster:
         local_origin = to_local_points(pos, mat, origin[:, None, :])
         # MuJoCo's map by an identity is exact: the directions stay as they are.
         local_dirs = dirs[:, None] if self._planes_aligned else to_local_vectors(mat, dirs[:, None])
+        ids = self._plane_ids[rows]
         hits = plane_distances(local_origin, local_dirs, self._plane_size[rows])
-        hits[self._plane_ids[rows] == _NO_GEOM] = np.inf  # padding
-        self._merge(hits, self._plane_ids[rows], best, best_geom)
+        hits[ids == _NO_GEOM] = np.inf  # padding
+        self._merge(hits, ids, best, best_geom)
 
     def _cast_boxes(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
                     cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
                     best_geom: np.ndarray) -> None:
         """The static axis-aligned boxes some ray of each fan can reach (as the scanner's
         culling: the fan's xy extent over each box's height range)."""
-        pos, size = self._box_pos[rows], self._box_size[rows]
+        pos, size, ids = self._box_pos[rows], self._box_size[rows], self._box_ids[rows]
         if pos.shape[1] == 0:
             return
-        reach = self._box_valid[rows] & self._reachable(origin, cos_yaw, sin_yaw, pos - size,
-                                                        pos + size)
+        reach = (ids != _NO_GEOM) & self._reachable(origin, cos_yaw, sin_yaw, pos - size,
+                                                    pos + size)
         pair_row, pair_box = np.nonzero(reach)  # by sub-env, then geom id
         if pair_row.size == 0:
             return
@@ -200,7 +200,7 @@ class BatchRayCaster:
         starts = np.flatnonzero(np.diff(pair_row, prepend=-1))
         nearest_hit = np.minimum.reduceat(hits, starts, axis=0)
         segment = np.repeat(np.arange(starts.size), np.diff(np.append(starts, pair_row.size)))
-        ids = self._box_ids[rows][pair_row, pair_box]
+        ids = ids[pair_row, pair_box]
         tied = np.where(hits == nearest_hit[segment], ids[:, None], _NO_GEOM)
         nearest_geom = np.minimum.reduceat(tied, starts, axis=0)  # lowest id at equal hits
         hit_rows = pair_row[starts]
