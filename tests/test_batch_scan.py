@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import loco_suite
+from loco_suite.walkers import batch_scan
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.walkers.ray_casting import box_distances, plane_distances
 
@@ -63,8 +64,7 @@ def assert_same_as_scanners(envs: list, caster: BatchRayCaster, base: np.ndarray
 def test_batch_equals_each_scanner_bit_for_bit(task):
     """Over random poses, yaws and heights (on the course and off it), and 13.5 m from the
     ground plane's centre (past the scan's cutoff, which `mj_multiRay` does not apply to the
-    plane), every ray's geom and distance equal the sub-env's own scan; height fields fall
-    back to that scan."""
+    plane), every ray's geom and distance equal the sub-env's own scan."""
     envs = envs_with_flying_cubes(task)
     caster = caster_of(envs)
     rng = np.random.default_rng(0)
@@ -86,10 +86,25 @@ def test_batch_equals_each_scanner_bit_for_bit(task):
         assert int(mujoco.mjtGeom.mjGEOM_BOX) in kinds
 
 
-def test_only_a_height_field_in_reach_falls_back_to_the_scanner():
-    """On the heightfield course the batch calls each sub-env's scanner while the fan can
-    reach the field, and casts with numpy on the run-up before it; the training curriculum,
-    whose field is parked far away while a box course is drawn, never calls the scanner."""
+def test_height_fields_are_cast_in_c_without_the_scanner():
+    """On the heightfield course the batch casts the field with `_hfield_rays` (the scanner
+    is never called), bit for bit as the scanner, on the course and on its run-up."""
+    if batch_scan._hfield_rays is None:
+        pytest.skip("loco_suite.walkers._hfield_rays is not built")
+    envs = envs_with_flying_cubes("heightfield_trot")
+    scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
+    caster = caster_of(envs, scanners)
+    for x_m in (-1.0, 1.5, 3.0, 7.5):
+        base = np.tile([x_m, 0.0, 0.3], (NUM_ENVS, 1))
+        assert_same_as_scanners(envs, caster, base, np.zeros(NUM_ENVS))
+    assert sum(s.calls for s in scanners) == 0
+
+
+def test_without_the_extension_only_a_field_in_reach_falls_back_to_the_scanner(monkeypatch):
+    """Without `_hfield_rays` the batch calls each sub-env's scanner while the fan can reach
+    the field, and casts with numpy on the run-up before it; the training curriculum, whose
+    field is parked far away while a box course is drawn, calls it only for drawn fields."""
+    monkeypatch.setattr(batch_scan, "_hfield_rays", None)
     envs = envs_with_flying_cubes("heightfield_trot")
     scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
     caster = caster_of(envs, scanners)

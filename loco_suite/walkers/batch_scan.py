@@ -2,16 +2,17 @@
 
 A training worker scans every sub-env each control step. `HeightmapScanner.cast` makes one
 `mj_multiRay` call per sub-env, and on stairs that call and its Python cost ~115 us of the
-~700 us a sub-env's step takes. Where a sub-env's visible terrain is planes and boxes (flat,
-platforms, hurdles, stairs, the box curriculum, thrown cubes) `BatchRayCaster` intersects all
-sub-envs' fans with numpy at once (`ray_casting`); a sub-env whose fan can reach another
-kind of geom (a height field on its course, not parked away) calls its scanner for that
-step, and one with a moving geom other than a box always does. The hits, geoms and
-distances, equal the scanner's
-bit for bit, including `mj_multiRay`'s own rules: which geoms it sees (planes, height fields
-and the scan's group; no transparent geom) and the lowest geom id at equal distances. (Its
-cutoff, the longest ray that can still read ``max_range_m``, ~13 m, never drops the ground
-plane, and the fan's rays meet the ground within a metre, so no box is ever cut off.)
+~700 us a sub-env's step takes. `BatchRayCaster` intersects all sub-envs' fans with numpy at
+once where they meet planes and boxes (flat, platforms, hurdles, stairs, the box curriculum,
+thrown cubes; `ray_casting`), and casts each fan that can reach a height field with the
+compiled `_hfield_rays` (the same distances as `mj_rayHfield`, ~2.5x faster on our patch).
+A sub-env whose fan can reach another kind of static geom (a rotated box), or a height field
+when the extension is not built, calls its scanner for that step, and one with a moving geom
+other than a box always does. The hits, geoms and distances, equal the scanner's bit for
+bit, including `mj_multiRay`'s own rules: which geoms it sees (planes, height fields and the
+scan's group; no transparent geom) and the lowest geom id at equal distances. (Its cutoff,
+the longest ray that can still read ``max_range_m``, ~13 m, never drops the ground plane, and
+the fan's rays meet the ground within a metre, so no box is ever cut off.)
 
 The static terrain of sub-env i is read at `reset(i)`; call it after every episode reset.
 """
@@ -33,6 +34,11 @@ from loco_suite.walkers.ray_casting import (
     to_local_points,
     to_local_vectors,
 )
+
+try:
+    from loco_suite.walkers import _hfield_rays
+except ImportError:  # built without a C compiler: height fields go to mj_multiRay
+    _hfield_rays = None
 
 _NO_GEOM = np.iinfo(np.int32).max
 """Geom id of "no hit yet": above every real id, so any hit at a finite distance wins."""
@@ -57,13 +63,17 @@ class _Scene:
         kinds = model.geom_type[visible]
         planes = kinds == mujoco.mjtGeom.mjGEOM_PLANE
         boxes = kinds == mujoco.mjtGeom.mjGEOM_BOX
+        fields = kinds == mujoco.mjtGeom.mjGEOM_HFIELD
+        if _hfield_rays is None:
+            fields[:] = False
         static = model.body_weldid[model.geom_bodyid[visible]] == 0
-        # A moving geom other than a box (or a moving plane) is never cast with numpy.
+        # A moving geom other than a box (or a moving plane) is never cast by the batch.
         self.castable = bool(np.all(static | boxes) and np.all(static[planes]))
         self.planes = visible[planes]
         self.static_boxes = visible[boxes & static]
         self.moving = visible[boxes & ~static]
-        self.others = visible[static & ~planes & ~boxes]  # height fields: mj_multiRay's
+        self.fields = visible[fields & static]
+        self.others = visible[static & ~planes & ~boxes & ~fields]  # mj_multiRay's
 
 
 class BatchRayCaster:
@@ -84,6 +94,7 @@ class BatchRayCaster:
         num_planes = max(len(s.planes) for s in self._scenes)
         num_boxes = max(len(s.static_boxes) for s in self._scenes)
         num_others = max(len(s.others) + len(s.static_boxes) for s in self._scenes)
+        num_fields = max(len(s.fields) for s in self._scenes)
         self._plane_ids = np.full((n, num_planes), _NO_GEOM, np.int32)
         self._plane_pos = np.zeros((n, num_planes, 3))
         self._plane_mat = np.tile(_IDENTITY, (n, num_planes, 1))
@@ -96,6 +107,12 @@ class BatchRayCaster:
         self._other_low = np.zeros((n, num_others, 3))
         self._other_high = np.zeros((n, num_others, 3))
         self._other_valid = np.zeros((n, num_others), bool)
+        # Height fields' world bounding boxes, and the arguments of their compiled cast.
+        self._field_low = np.zeros((n, num_fields, 3))
+        self._field_high = np.zeros((n, num_fields, 3))
+        self._field_valid = np.zeros((n, num_fields), bool)
+        self._field_args: list[list[tuple]] = [[] for _ in range(n)]
+        self._field_dist = np.empty(self._dirs_z.size)
         self._castable = np.array([scene.castable for scene in self._scenes])
         self._num_moving = np.array([scene.moving.size for scene in self._scenes])
         self._moving_radius = [model.geom_rbound[scene.moving]
@@ -118,13 +135,18 @@ class BatchRayCaster:
             size[index, :k] = model.geom_size[rows]
         self._plane_mat[index, :scene.planes.size] = data.geom_xmat[scene.planes]
         self._planes_aligned = bool(np.all(self._plane_mat == _IDENTITY))
-        rotation = data.geom_xmat[others].reshape(-1, 3, 3)
-        aabb = model.geom_aabb[others]
-        centre = data.geom_xpos[others] + np.einsum("gij,gj->gi", rotation, aabb[:, :3])
-        half = np.einsum("gij,gj->gi", np.abs(rotation), aabb[:, 3:])
-        k = others.size
-        self._other_low[index, :k], self._other_high[index, :k] = centre - half, centre + half
-        self._other_valid[index] = np.arange(self._other_valid.shape[1]) < k
+        for ids, low, high, valid in ((others, self._other_low, self._other_high,
+                                       self._other_valid),
+                                      (scene.fields, self._field_low, self._field_high,
+                                       self._field_valid)):
+            rotation = data.geom_xmat[ids].reshape(-1, 3, 3)
+            aabb = model.geom_aabb[ids]
+            centre = data.geom_xpos[ids] + np.einsum("gij,gj->gi", rotation, aabb[:, :3])
+            half = np.einsum("gij,gj->gi", np.abs(rotation), aabb[:, 3:])
+            k = ids.size
+            low[index, :k], high[index, :k] = centre - half, centre + half
+            valid[index] = np.arange(valid.shape[1]) < k
+        self._field_args[index] = [_field_args(model, data, g) for g in scene.fields]
 
     def cast(self, base_pos: np.ndarray, yaw_rad: np.ndarray, active: np.ndarray,
              geom_id: np.ndarray, dist: np.ndarray) -> None:
@@ -164,6 +186,8 @@ class BatchRayCaster:
         self._cast_planes(rows, origin, dirs, best, best_geom)
         self._cast_boxes(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
         self._cast_moving(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
+        if self._field_valid.shape[1]:
+            self._cast_fields(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
         missed = np.isinf(best)
         best[missed], best_geom[missed] = -1.0, -1
         if rows.size == dist.shape[0]:
@@ -256,6 +280,19 @@ class BatchRayCaster:
                                  to_local_vectors(mat, dirs[j]), model.geom_size[ids])
             self._merge(hits[None], ids[None], best[j:j + 1], best_geom[j:j + 1])
 
+    def _cast_fields(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
+                     cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
+                     best_geom: np.ndarray) -> None:
+        """Height fields in reach of a fan, cast one (sub-env, field) pair at a time in C."""
+        reach = self._reachable(origin, cos_yaw, sin_yaw, self._field_low[rows],
+                                self._field_high[rows]) & self._field_valid[rows]
+        hit = self._field_dist
+        for j, k in zip(*np.nonzero(reach), strict=True):
+            geom, args = self._field_args[rows[j]][k]
+            _hfield_rays.distances(*args, origin[j], dirs[j], hit)
+            hit[hit < 0] = np.inf
+            nearest(best[j], best_geom[j], hit, np.full(hit.shape, geom, np.int32))
+
     @staticmethod
     def _merge(hits: np.ndarray, ids: np.ndarray, best: np.ndarray,
                best_geom: np.ndarray) -> None:
@@ -269,3 +306,14 @@ class BatchRayCaster:
         new = np.take_along_axis(hits, first[:, None], 1)[:, 0]
         new_geom = np.take_along_axis(ids, first, 1)
         nearest(best, best_geom, new, new_geom)
+
+
+def _field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[int, tuple]:
+    """(geom, the leading arguments of `_hfield_rays.distances` for it): its samples (a view
+    of ``hfield_data``, so a new episode's heights are seen), grid and pose."""
+    field = int(model.geom_dataid[geom])
+    nrow, ncol = int(model.hfield_nrow[field]), int(model.hfield_ncol[field])
+    start = int(model.hfield_adr[field])
+    samples = model.hfield_data[start:start + nrow * ncol]
+    return geom, (samples, nrow, ncol, model.hfield_size[field].copy(),
+                  data.geom_xpos[geom].copy(), data.geom_xmat[geom].copy())
