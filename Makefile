@@ -15,7 +15,7 @@ $(VENV)/.torch-installed: | $(BIN)/python
 	$(BIN)/pip install --quiet torch==2.13.0
 	touch $@
 
-$(VENV)/.package-installed: pyproject.toml setup.py loco_suite/walkers/_hfield_rays.c $(VENV)/.torch-installed
+$(VENV)/.package-installed: pyproject.toml setup.py loco_suite/walkers/_fan_rays.c loco_suite/walkers/ray_math.h $(VENV)/.torch-installed
 	$(BIN)/pip install --quiet -e ".[$(EXTRAS)]"
 	touch $@
 

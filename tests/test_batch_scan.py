@@ -12,6 +12,16 @@ from loco_suite.walkers.ray_casting import box_distances, plane_distances
 NUM_ENVS = 4
 
 
+@pytest.fixture(params=["compiled", "numpy"])
+def backend(request, monkeypatch):
+    """Each test of the batch's scan runs with the C extension and with its numpy fallback."""
+    if request.param == "compiled" and batch_scan._fan_rays is None:
+        pytest.skip("loco_suite.walkers._fan_rays is not built")
+    if request.param == "numpy":
+        monkeypatch.setattr(batch_scan, "_fan_rays", None)
+    return request.param
+
+
 def envs_with_flying_cubes(task: str) -> list:
     """`task` a few steps in, each env's cube thrown (slowly) and still in the air."""
     envs = []
@@ -61,7 +71,7 @@ def assert_same_as_scanners(envs: list, caster: BatchRayCaster, base: np.ndarray
 
 @pytest.mark.parametrize("task", ["flat_trot", "stairs_trot", "hurdles_trot", "platforms_trot",
                                   "curriculum_trot", "heightfield_trot", "mixed_trot"])
-def test_batch_equals_each_scanner_bit_for_bit(task):
+def test_batch_equals_each_scanner_bit_for_bit(task, backend):
     """Over random poses, yaws and heights (on the course and off it), and 13.5 m from the
     ground plane's centre (past the scan's cutoff, which `mj_multiRay` does not apply to the
     plane), every ray's geom and distance equal the sub-env's own scan."""
@@ -87,10 +97,10 @@ def test_batch_equals_each_scanner_bit_for_bit(task):
 
 
 def test_height_fields_are_cast_in_c_without_the_scanner():
-    """On the heightfield course the batch casts the field with `_hfield_rays` (the scanner
-    is never called), bit for bit as the scanner, on the course and on its run-up."""
-    if batch_scan._hfield_rays is None:
-        pytest.skip("loco_suite.walkers._hfield_rays is not built")
+    """On the heightfield course the batch casts the field with `_fan_rays` (the scanner is
+    never called), bit for bit as the scanner, on the course and on its run-up."""
+    if batch_scan._fan_rays is None:
+        pytest.skip("loco_suite.walkers._fan_rays is not built")
     envs = envs_with_flying_cubes("heightfield_trot")
     scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
     caster = caster_of(envs, scanners)
@@ -101,10 +111,10 @@ def test_height_fields_are_cast_in_c_without_the_scanner():
 
 
 def test_without_the_extension_only_a_field_in_reach_falls_back_to_the_scanner(monkeypatch):
-    """Without `_hfield_rays` the batch calls each sub-env's scanner while the fan can reach
+    """Without `_fan_rays` the batch calls each sub-env's scanner while the fan can reach
     the field, and casts with numpy on the run-up before it; the training curriculum, whose
     field is parked far away while a box course is drawn, calls it only for drawn fields."""
-    monkeypatch.setattr(batch_scan, "_hfield_rays", None)
+    monkeypatch.setattr(batch_scan, "_fan_rays", None)
     envs = envs_with_flying_cubes("heightfield_trot")
     scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
     caster = caster_of(envs, scanners)
@@ -131,7 +141,7 @@ def test_without_the_extension_only_a_field_in_reach_falls_back_to_the_scanner(m
     assert sum(s.calls for s in scanners) == drawn < NUM_ENVS
 
 
-def test_thrown_cube_under_the_fan_is_seen_as_mujoco_sees_it():
+def test_thrown_cube_under_the_fan_is_seen_as_mujoco_sees_it(backend):
     """With the head above each flying cube, rays hit the (rotated, moving) cube, with the
     same geom and distance as `mj_multiRay`."""
     envs = envs_with_flying_cubes("flat_trot")
@@ -158,7 +168,7 @@ def test_thrown_cube_under_the_fan_is_seen_as_mujoco_sees_it():
     assert hits > 500
 
 
-def test_reset_rereads_the_terrain():
+def test_reset_rereads_the_terrain(backend):
     """After new episodes move the curriculum's boxes, `reset(i)` makes the batch see them."""
     envs = envs_with_flying_cubes("curriculum_trot")
     caster = caster_of(envs)

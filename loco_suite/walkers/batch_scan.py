@@ -2,17 +2,19 @@
 
 A training worker scans every sub-env each control step. `HeightmapScanner.cast` makes one
 `mj_multiRay` call per sub-env, and on stairs that call and its Python cost ~115 us of the
-~700 us a sub-env's step takes. `BatchRayCaster` intersects all sub-envs' fans with numpy at
-once where they meet planes and boxes (flat, platforms, hurdles, stairs, the box curriculum,
-thrown cubes; `ray_casting`), and casts each fan that can reach a height field with the
-compiled `_hfield_rays` (the same distances as `mj_rayHfield`, ~2.5x faster on our patch).
-A sub-env whose fan can reach another kind of static geom (a rotated box), or a height field
-when the extension is not built, calls its scanner for that step, and one with a moving geom
-other than a box always does. The hits, geoms and distances, equal the scanner's bit for
-bit, including `mj_multiRay`'s own rules: which geoms it sees (planes, height fields and the
-scan's group; no transparent geom) and the lowest geom id at equal distances. (Its cutoff,
-the longest ray that can still read ``max_range_m``, ~13 m, never drops the ground plane, and
-the fan's rays meet the ground within a metre, so no box is ever cut off.)
+~700 us a sub-env's step takes. `BatchRayCaster` casts all sub-envs' fans at once: into
+planes and boxes (flat, platforms, hurdles, stairs, the box curriculum, thrown cubes) with one
+call of the compiled `_fan_rays.primitives`, and into each height field in reach with
+`_fan_rays.hfield` (the distances of `mj_rayHfield`, ~2.5x faster on our patch). Built
+without a C compiler, it casts planes and axis-aligned boxes with numpy (`ray_casting`, the
+same arithmetic) and leaves height fields and rotated static boxes to the scanner. A sub-env
+whose fan can reach another kind of static geom calls its scanner for that step, and one with
+a moving geom other than a box always does. The hits, geoms and distances, equal the
+scanner's bit for bit, including `mj_multiRay`'s own rules: which geoms it sees (planes,
+height fields and the scan's group; no transparent geom) and the lowest geom id at equal
+distances. (Its cutoff, the longest ray that can still read ``max_range_m``, ~13 m, never
+drops the ground plane, and the fan's rays meet the ground within a metre, so no box is ever
+cut off.)
 
 The static terrain of sub-env i is read at `reset(i)`; call it after every episode reset.
 """
@@ -36,9 +38,12 @@ from loco_suite.walkers.ray_casting import (
 )
 
 try:
-    from loco_suite.walkers import _hfield_rays
-except ImportError:  # built without a C compiler: height fields go to mj_multiRay
-    _hfield_rays = None
+    from loco_suite.walkers import _fan_rays
+except ImportError:  # built without a C compiler: numpy, and mj_multiRay for height fields
+    _fan_rays = None
+
+_KIND_PLANE, _KIND_BOX, _KIND_SKIP = 0, 1, -1
+"""`_fan_rays.primitives`'s geom kinds (-1: a slot not tested this step)."""
 
 _NO_GEOM = np.iinfo(np.int32).max
 """Geom id of "no hit yet": above every real id, so any hit at a finite distance wins."""
@@ -64,7 +69,7 @@ class _Scene:
         planes = kinds == mujoco.mjtGeom.mjGEOM_PLANE
         boxes = kinds == mujoco.mjtGeom.mjGEOM_BOX
         fields = kinds == mujoco.mjtGeom.mjGEOM_HFIELD
-        if _hfield_rays is None:
+        if _fan_rays is None:
             fields[:] = False
         static = model.body_weldid[model.geom_bodyid[visible]] == 0
         # A moving geom other than a box (or a moving plane) is never cast by the batch.
@@ -93,7 +98,10 @@ class BatchRayCaster:
         self._head_offset_m = first.config.head_offset_m
         num_planes = max(len(s.planes) for s in self._scenes)
         num_boxes = max(len(s.static_boxes) for s in self._scenes)
-        num_others = max(len(s.others) + len(s.static_boxes) for s in self._scenes)
+        self._compiled = _fan_rays is not None
+        # Without the extension, rotated static boxes go to the scanner with the others.
+        num_others = max(len(s.others) + (0 if self._compiled else len(s.static_boxes))
+                         for s in self._scenes)
         num_fields = max(len(s.fields) for s in self._scenes)
         self._plane_ids = np.full((n, num_planes), _NO_GEOM, np.int32)
         self._plane_pos = np.zeros((n, num_planes, 3))
@@ -102,8 +110,9 @@ class BatchRayCaster:
         self._box_ids = np.full((n, num_boxes), _NO_GEOM, np.int32)
         self._box_pos = np.zeros((n, num_boxes, 3))
         self._box_size = np.zeros((n, num_boxes, 3))
-        # World bounding boxes of the static geoms numpy does not cast (height fields, rotated
-        # boxes): a sub-env whose fan can reach one is scanned by its scanner that step.
+        # World bounding boxes of the static geoms the batch does not cast (without the
+        # extension also height fields and rotated boxes): a sub-env whose fan can reach one
+        # is scanned by its scanner that step.
         self._other_low = np.zeros((n, num_others, 3))
         self._other_high = np.zeros((n, num_others, 3))
         self._other_valid = np.zeros((n, num_others), bool)
@@ -112,7 +121,20 @@ class BatchRayCaster:
         self._field_high = np.zeros((n, num_fields, 3))
         self._field_valid = np.zeros((n, num_fields), bool)
         self._field_args: list[list[tuple]] = [[] for _ in range(n)]
-        self._field_dist = np.empty(self._dirs_z.size)
+        if self._compiled:
+            self._slopes = np.array(self._slope_box)
+            # Every sub-env's planes, static boxes and moving boxes as slots for the C cast.
+            num_moving = max(len(s.moving) for s in self._scenes)
+            slots = num_planes + num_boxes + num_moving
+            self._box_slots = slice(num_planes, num_planes + num_boxes)
+            self._cube_slots = slice(num_planes + num_boxes, slots)
+            self._slot_ids = np.full((n, slots), _NO_GEOM, np.int32)
+            self._slot_kinds = np.full((n, slots), _KIND_SKIP, np.int32)
+            self._slot_pos = np.zeros((n, slots, 3))
+            self._slot_mat = np.tile(_IDENTITY, (n, slots, 1))
+            self._slot_size = np.zeros((n, slots, 3))
+            self._slot_low = np.zeros((n, slots, 3))
+            self._slot_high = np.zeros((n, slots, 3))
         self._castable = np.array([scene.castable for scene in self._scenes])
         self._num_moving = np.array([scene.moving.size for scene in self._scenes])
         self._moving_radius = [model.geom_rbound[scene.moving]
@@ -126,6 +148,9 @@ class BatchRayCaster:
         candidates = scene.static_boxes
         aligned = np.all(data.geom_xmat[candidates] == _IDENTITY, axis=1)
         boxes, others = candidates[aligned], np.concatenate([scene.others, candidates[~aligned]])
+        if self._compiled:
+            self._reset_slots(index)
+            boxes, others = candidates, scene.others  # C casts rotated boxes too
         for ids, pos, size, rows in ((self._plane_ids, self._plane_pos, self._plane_size,
                                       scene.planes),
                                      (self._box_ids, self._box_pos, self._box_size, boxes)):
@@ -139,12 +164,8 @@ class BatchRayCaster:
                                        self._other_valid),
                                       (scene.fields, self._field_low, self._field_high,
                                        self._field_valid)):
-            rotation = data.geom_xmat[ids].reshape(-1, 3, 3)
-            aabb = model.geom_aabb[ids]
-            centre = data.geom_xpos[ids] + np.einsum("gij,gj->gi", rotation, aabb[:, :3])
-            half = np.einsum("gij,gj->gi", np.abs(rotation), aabb[:, 3:])
             k = ids.size
-            low[index, :k], high[index, :k] = centre - half, centre + half
+            low[index, :k], high[index, :k] = _world_aabb(model, data, ids)
             valid[index] = np.arange(valid.shape[1]) < k
         self._field_args[index] = [_field_args(model, data, g) for g in scene.fields]
 
@@ -181,19 +202,70 @@ class BatchRayCaster:
         dirs = np.empty((rows.size, self._dirs_z.size, 3))
         dirs[..., :2] = np.matmul(self._local_xy, rotation_t)  # the scanner's np.dot, stacked
         dirs[..., 2] = self._dirs_z
-        best = np.full(dirs.shape[:2], np.inf)
-        best_geom = np.full(dirs.shape[:2], _NO_GEOM, np.int32)
-        self._cast_planes(rows, origin, dirs, best, best_geom)
-        self._cast_boxes(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
-        self._cast_moving(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
-        if self._field_valid.shape[1]:
-            self._cast_fields(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
-        missed = np.isinf(best)
-        best[missed], best_geom[missed] = -1.0, -1
+        if self._compiled:
+            best_geom, best = self._cast_compiled(rows, origin, dirs, cos_yaw, sin_yaw)
+        else:
+            best = np.full(dirs.shape[:2], np.inf)
+            best_geom = np.full(dirs.shape[:2], _NO_GEOM, np.int32)
+            self._cast_planes(rows, origin, dirs, best, best_geom)
+            self._cast_boxes(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
+            self._cast_moving(rows, origin, dirs, cos_yaw, sin_yaw, best, best_geom)
+            missed = np.isinf(best)
+            best[missed], best_geom[missed] = -1.0, -1
         if rows.size == dist.shape[0]:
             dist[:], geom_id[:] = best, best_geom
         else:
             dist[rows], geom_id[rows] = best, best_geom
+
+    def _reset_slots(self, index: int) -> None:
+        """Sub-env `index`'s slots for `_fan_rays.primitives`: planes, its static boxes (with
+        their world bounding boxes) and its moving boxes (tested only when in reach)."""
+        scene, model, data = self._scenes[index], self._models[index], self._datas[index]
+        self._slot_kinds[index] = _KIND_SKIP
+        self._slot_ids[index] = _NO_GEOM
+        for ids, kind, start in ((scene.planes, _KIND_PLANE, 0),
+                                 (scene.static_boxes, _KIND_BOX, self._box_slots.start)):
+            part = slice(start, start + ids.size)
+            self._slot_ids[index, part], self._slot_kinds[index, part] = ids, kind
+            self._slot_pos[index, part] = data.geom_xpos[ids]
+            self._slot_mat[index, part] = data.geom_xmat[ids]
+            self._slot_size[index, part] = model.geom_size[ids]
+            self._slot_low[index, part], self._slot_high[index, part] = _world_aabb(model, data,
+                                                                                   ids)
+        cubes = slice(self._cube_slots.start, self._cube_slots.start + scene.moving.size)
+        self._slot_ids[index, cubes] = scene.moving
+        self._slot_size[index, cubes] = model.geom_size[scene.moving]
+
+    def _cast_compiled(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
+                       cos_yaw: np.ndarray, sin_yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(geom ids, distances) (m, R) of the fans of `rows` by `_fan_rays`: boxes out of a
+        fan's reach (culled in C) and cubes resting away are skipped, height fields in reach
+        cast in turn."""
+        every = rows.size == self._slot_ids.shape[0]
+        index = slice(None) if every else rows
+        ids, pos, mat = self._slot_ids[index], self._slot_pos[index], self._slot_mat[index]
+        size, low, high = self._slot_size[index], self._slot_low[index], self._slot_high[index]
+        kinds = self._slot_kinds[rows]
+        for j, moving in self._moving_in_reach(rows, origin, cos_yaw, sin_yaw):
+            data = self._datas[rows[j]]
+            geoms = self._scenes[rows[j]].moving[moving]
+            slots = self._cube_slots.start + np.flatnonzero(moving)
+            pos[j, slots], mat[j, slots] = data.geom_xpos[geoms], data.geom_xmat[geoms]
+            radius = self._moving_radius[rows[j]][moving][:, None]
+            low[j, slots], high[j, slots] = pos[j, slots] - radius, pos[j, slots] + radius
+            kinds[j, slots] = _KIND_BOX
+        geom_id = np.empty(dirs.shape[:2], np.int32)
+        dist = np.empty(dirs.shape[:2])
+        yaw = np.column_stack([cos_yaw, sin_yaw])
+        _fan_rays.primitives(origin, dirs, yaw, self._slopes, ids, kinds, pos, mat, size, low,
+                             high, geom_id, dist)
+        if self._field_valid.shape[1]:
+            reach = self._reachable(origin, cos_yaw, sin_yaw, self._field_low[rows],
+                                    self._field_high[rows]) & self._field_valid[rows]
+            for j, k in zip(*np.nonzero(reach), strict=True):
+                geom, args = self._field_args[rows[j]][k]
+                _fan_rays.hfield(*args, geom, origin[j], dirs[j], geom_id[j], dist[j])
+        return geom_id, dist
 
     def _cast_planes(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
                      best: np.ndarray, best_geom: np.ndarray) -> None:
@@ -252,15 +324,14 @@ class BatchRayCaster:
                 & (high[..., 1] >= oy + np.minimum(y_lo * near, y_lo * far))
                 & (low[..., 1] <= oy + np.maximum(y_hi * near, y_hi * far)))
 
-    def _cast_moving(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
-                     cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
-                     best_geom: np.ndarray) -> None:
-        """Boxes on moving bodies (thrown cubes), read from each sub-env's data now; one reach
-        test of their bounding spheres for the batch, then only those in reach (a cube rests
-        far away between throws) are intersected."""
+    def _moving_in_reach(self, rows: np.ndarray, origin: np.ndarray, cos_yaw: np.ndarray,
+                         sin_yaw: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """(j, mask over the moving geoms of sub-env rows[j]) for each fan that can reach a
+        moving box (a thrown cube): one reach test of their bounding spheres, read from each
+        sub-env's data now, for the batch (a cube rests far away between throws)."""
         with_moving = np.flatnonzero(self._num_moving[rows] > 0)
         if with_moving.size == 0:
-            return
+            return []
         centre = np.zeros((with_moving.size, self._num_moving.max(), 3))
         radius = np.zeros(centre.shape[:2])
         for k, j in enumerate(with_moving):
@@ -270,28 +341,21 @@ class BatchRayCaster:
         reach = self._reachable(origin[with_moving], cos_yaw[with_moving], sin_yaw[with_moving],
                                 centre - radius[..., None], centre + radius[..., None])
         reach &= np.arange(centre.shape[1]) < self._num_moving[rows[with_moving], None]  # padding
-        for k in np.flatnonzero(reach.any(axis=1)):
-            j = with_moving[k]
+        return [(int(with_moving[k]), reach[k, :self._num_moving[rows[with_moving[k]]]])
+                for k in np.flatnonzero(reach.any(axis=1))]
+
+    def _cast_moving(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
+                     cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
+                     best_geom: np.ndarray) -> None:
+        """Boxes on moving bodies (thrown cubes) in reach, read from each sub-env's data now."""
+        for j, moving in self._moving_in_reach(rows, origin, cos_yaw, sin_yaw):
             i = rows[j]
-            ids = self._scenes[i].moving[reach[k, :self._num_moving[i]]]
+            ids = self._scenes[i].moving[moving]
             model, data = self._models[i], self._datas[i]
             pos, mat = data.geom_xpos[ids], data.geom_xmat[ids]
             hits = box_distances(to_local_points(pos, mat, origin[j]),
                                  to_local_vectors(mat, dirs[j]), model.geom_size[ids])
             self._merge(hits[None], ids[None], best[j:j + 1], best_geom[j:j + 1])
-
-    def _cast_fields(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
-                     cos_yaw: np.ndarray, sin_yaw: np.ndarray, best: np.ndarray,
-                     best_geom: np.ndarray) -> None:
-        """Height fields in reach of a fan, cast one (sub-env, field) pair at a time in C."""
-        reach = self._reachable(origin, cos_yaw, sin_yaw, self._field_low[rows],
-                                self._field_high[rows]) & self._field_valid[rows]
-        hit = self._field_dist
-        for j, k in zip(*np.nonzero(reach), strict=True):
-            geom, args = self._field_args[rows[j]][k]
-            _hfield_rays.distances(*args, origin[j], dirs[j], hit)
-            hit[hit < 0] = np.inf
-            nearest(best[j], best_geom[j], hit, np.full(hit.shape, geom, np.int32))
 
     @staticmethod
     def _merge(hits: np.ndarray, ids: np.ndarray, best: np.ndarray,
@@ -308,9 +372,19 @@ class BatchRayCaster:
         nearest(best, best_geom, new, new_geom)
 
 
+def _world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
+                ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World axis-aligned bounding boxes (low, high) (len(ids), 3) of the geoms `ids`."""
+    rotation = data.geom_xmat[ids].reshape(-1, 3, 3)
+    aabb = model.geom_aabb[ids]
+    centre = data.geom_xpos[ids] + np.einsum("gij,gj->gi", rotation, aabb[:, :3])
+    half = np.einsum("gij,gj->gi", np.abs(rotation), aabb[:, 3:])
+    return centre - half, centre + half
+
+
 def _field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[int, tuple]:
-    """(geom, the leading arguments of `_hfield_rays.distances` for it): its samples (a view
-    of ``hfield_data``, so a new episode's heights are seen), grid and pose."""
+    """(geom, the leading arguments of `_fan_rays.hfield` for it): its samples (a view of
+    ``hfield_data``, so a new episode's heights are seen), grid and pose."""
     field = int(model.geom_dataid[geom])
     nrow, ncol = int(model.hfield_nrow[field]), int(model.hfield_ncol[field])
     start = int(model.hfield_adr[field])

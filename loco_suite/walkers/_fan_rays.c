@@ -1,6 +1,9 @@
-/* Ray distances to a MuJoCo height field for a fan of rays, equal to mj_rayHfield's.
+/* The heightmap's fans of rays cast into planes, boxes and height fields, as mj_multiRay.
  *
- * mj_rayHfield tests both triangles of every grid square in the rectangle that a ray's
+ * `primitives` casts every sub-env's fan of a batch into its planes and boxes in one call,
+ * with the arithmetic of loco_suite.walkers.ray_casting (MuJoCo's, tested bit for bit), where
+ * numpy spends ~20 us per sub-env on ~40 array operations. `hfield` casts one fan into one
+ * height field. mj_rayHfield tests both triangles of every grid square in the rectangle that a ray's
  * segment inside the field's box spans, padded by one square on each side: ~40 triangle
  * tests per heightmap ray on loco_suite's patch (0.05 m samples). Only the squares the ray
  * passes over at a height within their corners' range can be hit, ~2-3 of them. This module
@@ -16,8 +19,10 @@
 #include <math.h>
 #include <string.h>
 
-#define MIN_VAL 1e-15      /* mjMINVAL */
-#define SLACK_M 1e-6       /* margin of the square culling, against round-off */
+#include "ray_math.h"
+
+#define KIND_PLANE 0  /* the `kinds` of `primitives` */
+#define KIND_BOX 1
 
 typedef struct {
   const float* data;       /* the field's samples in [0, 1], nrow x ncol, row-major */
@@ -25,143 +30,6 @@ typedef struct {
   double size[4], xpos[3], xmat[9];
   double base_pos[3], base_size[3], top_pos[3], top_size[3];
 } Field;
-
-static double dot3(const double a[3], const double b[3]) {
-  return a[0]*b[0] + a[1]*b[1] + a[2]*b[2];
-}
-
-static void normalize3(double v[3]) {
-  double norm = sqrt(v[0]*v[0] + v[1]*v[1] + v[2]*v[2]);
-  if (norm < MIN_VAL) {
-    v[0] = 1; v[1] = 0; v[2] = 0;
-  } else {
-    double inv = 1/norm;
-    v[0] *= inv; v[1] *= inv; v[2] *= inv;
-  }
-}
-
-static void cross3(double res[3], const double a[3], const double b[3]) {
-  double r0 = a[1]*b[2] - a[2]*b[1];
-  double r1 = a[2]*b[0] - a[0]*b[2];
-  double r2 = a[0]*b[1] - a[1]*b[0];
-  res[0] = r0; res[1] = r1; res[2] = r2;
-}
-
-/* Point and direction in the frame (pos, mat): mat' (pnt - pos) and mat' vec. */
-static void to_frame(const double pos[3], const double mat[9], const double pnt[3],
-                     const double vec[3], double lpnt[3], double lvec[3]) {
-  double d0 = pnt[0]-pos[0], d1 = pnt[1]-pos[1], d2 = pnt[2]-pos[2];
-  lpnt[0] = mat[0]*d0 + mat[3]*d1 + mat[6]*d2;
-  lpnt[1] = mat[1]*d0 + mat[4]*d1 + mat[7]*d2;
-  lpnt[2] = mat[2]*d0 + mat[5]*d1 + mat[8]*d2;
-  lvec[0] = mat[0]*vec[0] + mat[3]*vec[1] + mat[6]*vec[2];
-  lvec[1] = mat[1]*vec[0] + mat[4]*vec[1] + mat[7]*vec[2];
-  lvec[2] = mat[2]*vec[0] + mat[5]*vec[1] + mat[8]*vec[2];
-}
-
-/* Whether the ray meets the sphere of squared radius r2 about pos (a root of
- * a x^2 + 2 b x + c = 0 at x >= 0), as MuJoCo's bounding-sphere test. */
-static int meets_sphere(const double pos[3], double r2, const double pnt[3],
-                        const double vec[3]) {
-  double dif[3] = {pnt[0]-pos[0], pnt[1]-pos[1], pnt[2]-pos[2]};
-  double a = vec[0]*vec[0] + vec[1]*vec[1] + vec[2]*vec[2];
-  double b = vec[0]*dif[0] + vec[1]*dif[1] + vec[2]*dif[2];
-  double c = dif[0]*dif[0] + dif[1]*dif[1] + dif[2]*dif[2] - r2;
-  double det = b*b - a*c;
-  if (det < 0 || a < MIN_VAL) return 0;
-  det = sqrt(det);
-  return (-b-det)/a >= 0 || (-b+det)/a >= 0;
-}
-
-/* Nearest hit (-1: none) of the ray with the box (pos, mat, half-sizes size); face_hits[6]
- * (if given) gets each face's hit distance, -1 where that face is missed. */
-static double box_hit(const double pos[3], const double mat[9], const double size[3],
-                      const double pnt[3], const double vec[3], double* face_hits) {
-  static const int other[3][2] = {{1, 2}, {0, 2}, {0, 1}};
-  if (face_hits) {
-    for (int i = 0; i < 6; i++) face_hits[i] = -1;
-  }
-  if (!meets_sphere(pos, size[0]*size[0] + size[1]*size[1] + size[2]*size[2], pnt, vec)) {
-    return -1;
-  }
-  double lpnt[3], lvec[3];
-  to_frame(pos, mat, pnt, vec, lpnt, lvec);
-  double x = -1;
-  for (int i = 0; i < 3; i++) {
-    if (fabs(lvec[i]) <= MIN_VAL) continue;
-    for (int side = -1; side <= 1; side += 2) {
-      double sol = (side*size[i] - lpnt[i]) / lvec[i];
-      if (sol < 0) continue;
-      int a = other[i][0], b = other[i][1];
-      if (fabs(lpnt[a] + sol*lvec[a]) <= size[a] && fabs(lpnt[b] + sol*lvec[b]) <= size[b]) {
-        if (x < 0 || sol < x) x = sol;
-        if (face_hits) face_hits[2*i + (side+1)/2] = sol;
-      }
-    }
-  }
-  return x;
-}
-
-/* Distance along lvec from lpnt to the triangle v (-1: a miss), MuJoCo's test: the
- * vertices projected on the plane normal to the ray (basis b0, b1), the origin's barycentric
- * coordinates there, then the ray's intersection with the triangle's plane. */
-static double triangle_hit(double v[3][3], const double lpnt[3], const double lvec[3],
-                           const double b0[3], const double b1[3]) {
-  double dif[3][3], planar[3][2];
-  for (int i = 0; i < 3; i++) {
-    for (int j = 0; j < 3; j++) dif[i][j] = v[i][j] - lpnt[j];
-  }
-  for (int i = 0; i < 3; i++) {
-    planar[i][0] = dot3(b0, dif[i]);
-    planar[i][1] = dot3(b1, dif[i]);
-  }
-  for (int k = 0; k < 2; k++) {
-    if ((planar[0][k] > 0 && planar[1][k] > 0 && planar[2][k] > 0) ||
-        (planar[0][k] < 0 && planar[1][k] < 0 && planar[2][k] < 0)) {
-      return -1;
-    }
-  }
-  double A[4] = {planar[0][0]-planar[2][0], planar[1][0]-planar[2][0],
-                 planar[0][1]-planar[2][1], planar[1][1]-planar[2][1]};
-  double rhs[2] = {-planar[2][0], -planar[2][1]};
-  double det = A[0]*A[3] - A[1]*A[2];
-  if (fabs(det) < MIN_VAL) return -1;
-  double t0 = (A[3]*rhs[0] - A[1]*rhs[1]) / det;
-  double t1 = (-A[2]*rhs[0] + A[0]*rhs[1]) / det;
-  if (t0 < 0 || t1 < 0 || t0+t1 > 1) return -1;
-  double e0[3], e1[3], e2[3], nrm[3];
-  for (int j = 0; j < 3; j++) {
-    e0[j] = v[0][j] - v[2][j];
-    e1[j] = v[1][j] - v[2][j];
-    e2[j] = lpnt[j] - v[2][j];
-  }
-  cross3(nrm, e0, e1);
-  double denom = dot3(lvec, nrm);
-  if (fabs(denom) < MIN_VAL) return -1;
-  return -dot3(e2, nrm) / denom;
-}
-
-#define MIN2(a, b) ((a) < (b) ? (a) : (b))
-#define MAX2(a, b) ((a) > (b) ? (a) : (b))
-
-/* The ray parameters [lo, hi] where p + t v lies in [a, b] widened by SLACK_M (inv_v = 1/v,
- * or 0 for a ray parallel to the slab); 0 if none. Only culls, so it need not round as
- * MuJoCo does. */
-static int slab(double p, double v, double inv_v, double a, double b, double* lo,
-                double* hi) {
-  a -= SLACK_M;
-  b += SLACK_M;
-  if (fabs(v) <= MIN_VAL) {
-    if (p < a || p > b) return 0;
-    *lo = -INFINITY;
-    *hi = INFINITY;
-    return 1;
-  }
-  double ta = (a - p) * inv_v, tb = (b - p) * inv_v;
-  *lo = MIN2(ta, tb);
-  *hi = MAX2(ta, tb);
-  return 1;
-}
 
 /* One ray: mj_rayHfield's distance (-1: a miss). */
 static double field_hit(const Field* f, const double pnt[3], const double vec[3]) {
@@ -290,18 +158,19 @@ static int check_len(const Py_buffer* buf, Py_ssize_t n, const char* name) {
   return 1;
 }
 
-PyDoc_STRVAR(distances_doc,
-"distances(samples, nrow, ncol, size, xpos, xmat, origin, dirs, out) -> None\n\n"
-"Distances along each ray dirs[k] (float64, (R, 3)) from origin (3,) to the height field\n"
-"geom at xpos (3,), xmat (9,) with hfield_size size (4,) and samples (float32, nrow x ncol,\n"
-"the field's slice of the model's hfield_data), into out (float64, (R,)): the same numbers\n"
-"as mujoco.mj_rayHfield, -1 for a miss.");
+PyDoc_STRVAR(hfield_doc,
+"hfield(samples, nrow, ncol, size, xpos, xmat, geom, origin, dirs, geom_id, dist) -> None\n\n"
+"Casts the rays dirs[k] (float64, (R, 3)) from origin (3,) into the height field geom `geom`\n"
+"at xpos (3,), xmat (9,) with hfield_size size (4,) and samples (float32, nrow x ncol, its\n"
+"slice of the model's hfield_data), with the distances of mujoco.mj_rayHfield, and keeps\n"
+"in geom_id (int32, (R,)) and dist (float64, (R,)) the nearer hit of each ray (the lower\n"
+"geom id at equal distances; -1 and -1 for none yet).");
 
-static PyObject* distances(PyObject* self, PyObject* args) {
-  Py_buffer data, size, xpos, xmat, origin, dirs, out;
-  int nrow, ncol;
-  if (!PyArg_ParseTuple(args, "y*iiy*y*y*y*y*w*", &data, &nrow, &ncol, &size, &xpos, &xmat,
-                        &origin, &dirs, &out)) {
+static PyObject* hfield(PyObject* self, PyObject* args) {
+  Py_buffer data, size, xpos, xmat, origin, dirs, ids, out;
+  int nrow, ncol, geom;
+  if (!PyArg_ParseTuple(args, "y*iiy*y*y*iy*y*w*w*", &data, &nrow, &ncol, &size, &xpos, &xmat,
+                        &geom, &origin, &dirs, &ids, &out)) {
     return NULL;
   }
   PyObject* result = NULL;
@@ -316,7 +185,8 @@ static PyObject* distances(PyObject* self, PyObject* args) {
         check_len(&xpos, 3*sizeof(double), "xpos") &&
         check_len(&xmat, 9*sizeof(double), "xmat") &&
         check_len(&origin, 3*sizeof(double), "origin") &&
-        check_len(&out, nray*(Py_ssize_t)sizeof(double), "out") &&
+        check_len(&out, nray*(Py_ssize_t)sizeof(double), "dist") &&
+        check_len(&ids, nray*(Py_ssize_t)sizeof(int), "geom_id") &&
         check_len(&dirs, 3*nray*(Py_ssize_t)sizeof(double), "dirs"))) {
     goto done;
   }
@@ -337,8 +207,11 @@ static PyObject* distances(PyObject* self, PyObject* args) {
   const double* pnt = (const double*)origin.buf;
   const double* vec = (const double*)dirs.buf;
   double* dist = (double*)out.buf;
+  int* geom_id = (int*)ids.buf;
   Py_BEGIN_ALLOW_THREADS
-  for (Py_ssize_t k = 0; k < nray; k++) dist[k] = field_hit(&f, pnt, vec + 3*k);
+  for (Py_ssize_t k = 0; k < nray; k++) {
+    keep_nearest(field_hit(&f, pnt, vec + 3*k), geom, dist + k, geom_id + k);
+  }
   Py_END_ALLOW_THREADS
   result = Py_None;
   Py_INCREF(result);
@@ -349,18 +222,121 @@ done:
   PyBuffer_Release(&xmat);
   PyBuffer_Release(&origin);
   PyBuffer_Release(&dirs);
+  PyBuffer_Release(&ids);
   PyBuffer_Release(&out);
   return result;
 }
 
+PyDoc_STRVAR(primitives_doc,
+"primitives(origins, dirs, yaw_cos_sin, slopes, ids, kinds, pos, mat, size, low, high,"
+" geom_id, dist) -> None\n\n"
+"For each sub-env i, casts its fan of rays dirs[i] (float64, (n, R, 3)) from origins[i]\n"
+"(n, 3), turned by the yaw of yaw_cos_sin[i] (n, 2), into its geoms: ids (int32, (n, G)),\n"
+"kinds (int32, (n, G): 0 a plane, 1 a box, other values skipped), pos (n, G, 3), mat\n"
+"(n, G, 9), size (n, G, 3). A box is skipped when its world bounding box [low, high]\n"
+"(n, G, 3) lies out of the fan's reach (its rays' xy travel per metre of descent fills the\n"
+"yaw frame's rectangle slopes = (x_lo, x_hi, y_lo, y_hi)), and tested only by rays that can\n"
+"enter it. Writes each ray's nearest hit into geom_id (int32, (n, R)) and dist (float64,\n"
+"(n, R)): the lowest geom id at equal distances, -1 and -1 for a miss.");
+
+static PyObject* primitives(PyObject* self, PyObject* args) {
+  Py_buffer origins, dirs, yaw, slopes, ids, kinds, pos, mat, size, low, high, out_id, out_dist;
+  if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*y*y*y*y*w*w*", &origins, &dirs, &yaw, &slopes,
+                        &ids, &kinds, &pos, &mat, &size, &low, &high, &out_id, &out_dist)) {
+    return NULL;
+  }
+  int* in_reach = NULL;
+  PyObject* result = NULL;
+  Py_ssize_t n = origins.len / (3*(Py_ssize_t)sizeof(double));
+  Py_ssize_t nray = n ? out_dist.len / (n*(Py_ssize_t)sizeof(double)) : 0;
+  Py_ssize_t ngeom = n ? ids.len / (n*(Py_ssize_t)sizeof(int)) : 0;
+  if (!(check_len(&origins, 3*n*(Py_ssize_t)sizeof(double), "origins") &&
+        check_len(&dirs, 3*n*nray*(Py_ssize_t)sizeof(double), "dirs") &&
+        check_len(&yaw, 2*n*(Py_ssize_t)sizeof(double), "yaw_cos_sin") &&
+        check_len(&slopes, 4*sizeof(double), "slopes") &&
+        check_len(&out_dist, n*nray*(Py_ssize_t)sizeof(double), "dist") &&
+        check_len(&out_id, n*nray*(Py_ssize_t)sizeof(int), "geom_id") &&
+        check_len(&ids, n*ngeom*(Py_ssize_t)sizeof(int), "ids") &&
+        check_len(&kinds, n*ngeom*(Py_ssize_t)sizeof(int), "kinds") &&
+        check_len(&pos, 3*n*ngeom*(Py_ssize_t)sizeof(double), "pos") &&
+        check_len(&mat, 9*n*ngeom*(Py_ssize_t)sizeof(double), "mat") &&
+        check_len(&size, 3*n*ngeom*(Py_ssize_t)sizeof(double), "size") &&
+        check_len(&low, 3*n*ngeom*(Py_ssize_t)sizeof(double), "low") &&
+        check_len(&high, 3*n*ngeom*(Py_ssize_t)sizeof(double), "high"))) {
+    goto done;
+  }
+  const int* id = (const int*)ids.buf;
+  const int* kind = (const int*)kinds.buf;
+  const double *p = (const double*)pos.buf, *m = (const double*)mat.buf;
+  const double *sz = (const double*)size.buf, *lo = (const double*)low.buf;
+  const double* hi = (const double*)high.buf;
+  const double* cos_sin = (const double*)yaw.buf;
+  in_reach = PyMem_Malloc((ngeom ? ngeom : 1) * sizeof(int));
+  if (!in_reach) {
+    PyErr_NoMemory();
+    goto done;
+  }
+  Py_BEGIN_ALLOW_THREADS
+  for (Py_ssize_t i = 0; i < n; i++) {
+    const double* pnt = (const double*)origins.buf + 3*i;
+    for (Py_ssize_t g = 0; g < ngeom; g++) {
+      Py_ssize_t a = i*ngeom + g;
+      in_reach[g] = kind[a] == KIND_PLANE ||
+          (kind[a] == KIND_BOX && fan_reaches(pnt, cos_sin[2*i], cos_sin[2*i+1],
+                                              (const double*)slopes.buf, lo + 3*a, hi + 3*a));
+    }
+    for (Py_ssize_t k = 0; k < nray; k++) {
+      const double* vec = (const double*)dirs.buf + 3*(i*nray + k);
+      double inv[3];
+      for (int j = 0; j < 3; j++) inv[j] = fabs(vec[j]) <= MIN_VAL ? 0 : 1/vec[j];
+      double best = -1;
+      int best_id = -1;
+      for (Py_ssize_t g = i*ngeom; g < (i+1)*ngeom; g++) {
+        if (!in_reach[g - i*ngeom]) continue;
+        double hit;
+        if (kind[g] == KIND_PLANE) {
+          hit = plane_hit(p + 3*g, m + 9*g, sz + 3*g, pnt, vec);
+        } else {
+          if (!may_enter(lo + 3*g, hi + 3*g, pnt, vec, inv)) continue;
+          hit = box_ahead_hit(p + 3*g, m + 9*g, sz + 3*g, pnt, vec);
+        }
+        keep_nearest(hit, id[g], &best, &best_id);
+      }
+      ((double*)out_dist.buf)[i*nray + k] = best;
+      ((int*)out_id.buf)[i*nray + k] = best_id;
+    }
+  }
+  Py_END_ALLOW_THREADS
+  result = Py_None;
+  Py_INCREF(result);
+done:
+  PyMem_Free(in_reach);
+  PyBuffer_Release(&origins);
+  PyBuffer_Release(&dirs);
+  PyBuffer_Release(&yaw);
+  PyBuffer_Release(&slopes);
+  PyBuffer_Release(&ids);
+  PyBuffer_Release(&kinds);
+  PyBuffer_Release(&pos);
+  PyBuffer_Release(&mat);
+  PyBuffer_Release(&size);
+  PyBuffer_Release(&low);
+  PyBuffer_Release(&high);
+  PyBuffer_Release(&out_id);
+  PyBuffer_Release(&out_dist);
+  return result;
+}
+
 static PyMethodDef methods[] = {
-  {"distances", distances, METH_VARARGS, distances_doc},
+  {"hfield", hfield, METH_VARARGS, hfield_doc},
+  {"primitives", primitives, METH_VARARGS, primitives_doc},
   {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
-  PyModuleDef_HEAD_INIT, "_hfield_rays",
-  "Height-field ray distances for a fan of rays, equal to mj_rayHfield's.", -1, methods,
+  PyModuleDef_HEAD_INIT, "_fan_rays",
+  "Fans of heightmap rays cast into planes, boxes and height fields, as mj_multiRay.", -1,
+  methods,
 };
 
-PyMODINIT_FUNC PyInit__hfield_rays(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__fan_rays(void) { return PyModule_Create(&module); }

@@ -1,0 +1,178 @@
+"""The compiled fan casts against MuJoCo's own ray functions: the same numbers."""
+
+import mujoco
+import numpy as np
+import pytest
+
+_fan_rays = pytest.importorskip("loco_suite.walkers._fan_rays")
+
+FIELD_XML = """
+<mujoco>
+  <asset><hfield name="field" nrow="{nrow}" ncol="{ncol}" size="{size}"/></asset>
+  <worldbody>
+    <geom name="field" type="hfield" hfield="field" pos="{pos}" euler="{euler}"/>
+  </worldbody>
+</mujoco>
+"""
+
+BOXES_XML = """
+<mujoco>
+  <worldbody>
+    <geom type="plane" size="0 0 1"/>
+    <geom type="plane" size="0.4 0.3 1" pos="0.2 0.1 0.05" euler="5 0 0"/>
+    <geom type="box" size="0.1 0.2 0.05" pos="0.3 0 0.05"/>
+    <geom type="box" size="0.1 0.2 0.05" pos="0.3 0 0.05"/>
+    <geom type="box" size="0.05 0.3 0.08" pos="0.5 0.1 0.08" euler="0 0 30"/>
+    <geom type="box" size="0.2 0.2 0.02" pos="0.1 -0.3 0.1" euler="20 -10 45"/>
+    <geom type="box" size="1 1 0.3" pos="3 0 0.3"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+def field_model(nrow: int, ncol: int, size: str, pos: str, euler: str, seed: int):
+    """A model holding one height field with random samples in [0, 1] (some exactly 0)."""
+    model = mujoco.MjModel.from_xml_string(FIELD_XML.format(nrow=nrow, ncol=ncol, size=size,
+                                                            pos=pos, euler=euler))
+    rng = np.random.default_rng(seed)
+    samples = rng.uniform(0.0, 1.0, nrow * ncol)
+    samples[rng.uniform(size=samples.size) < 0.2] = 0.0
+    model.hfield_data[:] = samples
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+def cast_field(model, data, origin: np.ndarray, dirs: np.ndarray, geom: int = 0):
+    """`_fan_rays.hfield` from "no hit yet": (geom ids, distances)."""
+    nrow, ncol = int(model.hfield_nrow[0]), int(model.hfield_ncol[0])
+    geom_id, dist = np.full(len(dirs), -1, np.int32), np.full(len(dirs), -1.0)
+    _fan_rays.hfield(model.hfield_data, nrow, ncol, model.hfield_size[0].copy(),
+                     data.geom_xpos[0].copy(), data.geom_xmat[0].copy(), geom, origin,
+                     np.ascontiguousarray(dirs), geom_id, dist)
+    return geom_id, dist
+
+
+def random_rays(rng, centre: np.ndarray, half_xy: np.ndarray, trial: int) -> tuple:
+    """An origin around `centre` (above, beside or below) and 64 unit rays: a downward fan
+    on even trials, random directions on odd ones."""
+    origin = centre + np.array([rng.uniform(-1.3, 1.3) * half_xy[0],
+                                rng.uniform(-1.3, 1.3) * half_xy[1], rng.uniform(-0.1, 0.6)])
+    if trial % 2:
+        dirs = rng.normal(size=(64, 3))
+    else:
+        dirs = np.column_stack([rng.uniform(-0.3, 1.0, 64), rng.uniform(-0.8, 0.8, 64),
+                                -np.ones(64)])
+    return origin, dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+
+
+@pytest.mark.parametrize("nrow, ncol, size, pos, euler", [
+    (80, 120, "2.975 1.975 0.1 0.05", "4.475 0 0", "0 0 0"),  # the heightfield course's
+    (7, 11, "0.5 0.3 0.2 0.05", "0.1 -0.2 0.05", "0 0 0"),
+    (13, 6, "0.4 0.7 0.15 0.1", "0 0 0.2", "10 -20 35"),      # nrow > ncol, rotated
+])
+def test_hfield_equals_mj_ray_hfield_bit_for_bit(nrow, ncol, size, pos, euler):
+    """Rays from above, beside (through the side walls) and below the field, downward fans
+    and random directions: every distance equals MuJoCo's, hits and misses alike."""
+    model, data = field_model(nrow, ncol, size, pos, euler, seed=nrow)
+    rng = np.random.default_rng(0)
+    hits = 0
+    for trial in range(60):
+        origin, dirs = random_rays(rng, data.geom_xpos[0], model.hfield_size[0], trial)
+        expected = np.array([mujoco.mj_rayHfield(model, data, 0, origin, v) for v in dirs])
+        geom_id, dist = cast_field(model, data, origin, dirs)
+        np.testing.assert_array_equal(dist, expected)
+        np.testing.assert_array_equal(geom_id, np.where(expected >= 0, 0, -1))
+        hits += int(np.sum(expected >= 0))
+    assert hits > 1000
+
+
+def test_hfield_keeps_the_nearer_hit():
+    """Merging into earlier hits: a nearer one stays, a farther one is replaced, and at an
+    equal distance the lower geom id wins."""
+    model, data = field_model(5, 5, "0.5 0.5 0.2 0.05", "0 0 0", "0 0 0", seed=0)
+    model.hfield_data[:] = 0.5  # the surface at 0.1 m: 0.9 m below a head at 1 m
+    origin, down = np.array([0.1, 0.05, 1.0]), np.tile([0.0, 0.0, -1.0], (4, 1))
+    geom_id = np.array([3, 3, 9, 1], np.int32)
+    dist = np.array([0.5, 1.5, 0.9, 0.9])
+    _fan_rays.hfield(model.hfield_data, 5, 5, model.hfield_size[0].copy(),
+                     data.geom_xpos[0].copy(), data.geom_xmat[0].copy(), 7, origin, down,
+                     geom_id, dist)
+    np.testing.assert_allclose(dist, [0.5, 0.9, 0.9, 0.9], atol=1e-12)
+    np.testing.assert_array_equal(geom_id, [3, 7, 7, 1])
+
+
+def test_flat_field_reads_its_height():
+    """Samples of 0.5 on a field 0.2 m high: a ray from 1 m meets it 0.9 m lower."""
+    model, data = field_model(5, 5, "0.5 0.5 0.2 0.05", "0 0 0", "0 0 0", seed=0)
+    model.hfield_data[:] = 0.5
+    down = np.array([[0.0, 0.0, -1.0], [0.3, 0.1, -1.0]])
+    down /= np.linalg.norm(down, axis=1, keepdims=True)
+    _, dist = cast_field(model, data, np.array([0.1, 0.05, 1.0]), down)
+    np.testing.assert_allclose(dist * -down[:, 2], [0.9, 0.9], atol=1e-12)
+    geom_id, missed = cast_field(model, data, np.array([2.0, 0.0, 1.0]), down[:1])
+    np.testing.assert_array_equal(missed, [-1.0])
+    np.testing.assert_array_equal(geom_id, [-1])
+
+
+def test_primitives_equal_mj_multi_ray_bit_for_bit():
+    """Planes (one finite, tilted) and boxes (two identical, rotated ones, one a fan starts
+    inside), fans of three sub-envs at once, at random yaws, on and off the boxes: every ray's
+    geom and distance equal `mj_multiRay`'s, the culled boxes included."""
+    model = mujoco.MjModel.from_xml_string(BOXES_XML)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    num_geoms, fans, rays = model.ngeom, 3, 64
+    kinds = np.where(model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE, 0, 1).astype(np.int32)
+    rotation = data.geom_xmat.reshape(-1, 3, 3)
+    centre = data.geom_xpos + np.einsum("gij,gj->gi", rotation, model.geom_aabb[:, :3])
+    half = np.einsum("gij,gj->gi", np.abs(rotation), model.geom_aabb[:, 3:])
+    slopes = np.array([-0.3, 1.0, -0.8, 0.8])  # x_lo, x_hi, y_lo, y_hi per metre of descent
+    per_fan = {name: np.tile(value, (fans,) + (1,) * value.ndim) for name, value in (
+        ("ids", np.arange(num_geoms, dtype=np.int32)), ("kinds", kinds),
+        ("pos", data.geom_xpos), ("mat", data.geom_xmat), ("size", model.geom_size),
+        ("low", centre - half), ("high", centre + half))}
+    rng = np.random.default_rng(3)
+    hits = set()
+    for _ in range(40):
+        origins = np.column_stack([rng.uniform(-1.0, 4.0, fans), rng.uniform(-1.0, 1.0, fans),
+                                   rng.uniform(0.05, 0.7, fans)])
+        origins[0] = [rng.uniform(2.2, 3.8), rng.uniform(-0.8, 0.8), 0.4]  # inside the last box
+        yaw = rng.uniform(-np.pi, np.pi, fans)
+        local = np.stack([rng.uniform(*slopes[:2], (fans, rays)),
+                          rng.uniform(*slopes[2:], (fans, rays)), -np.ones((fans, rays))], -1)
+        c, s_ = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        dirs = np.stack([c * local[..., 0] - s_ * local[..., 1],
+                         s_ * local[..., 0] + c * local[..., 1], local[..., 2]], -1)
+        dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+        geom_id, dist = np.empty((fans, rays), np.int32), np.empty((fans, rays))
+        _fan_rays.primitives(origins, dirs, np.column_stack([np.cos(yaw), np.sin(yaw)]), slopes,
+                             *per_fan.values(), geom_id, dist)
+        for i in range(fans):
+            ref_id, ref_dist = np.empty(rays, np.int32), np.empty(rays)
+            mujoco.mj_multiRay(model, data, origins[i], dirs[i].ravel(), None, 1, -1, ref_id,
+                               ref_dist, None, rays, 100.0)
+            np.testing.assert_array_equal(geom_id[i], ref_id)
+            np.testing.assert_array_equal(dist[i], ref_dist)
+            hits |= set(ref_id.tolist())
+    assert hits >= set(range(num_geoms)) - {3}  # geom 3 ties with geom 2: 2 wins
+
+
+def test_bad_buffers_are_named():
+    model, data = field_model(5, 5, "0.5 0.5 0.2 0.05", "0 0 0", "0 0 0", seed=0)
+    ids, out = np.full(4, -1, np.int32), np.full(4, -1.0)
+    head = (model.hfield_data, 5, 5, model.hfield_size[0].copy(), data.geom_xpos[0].copy(),
+            data.geom_xmat[0].copy(), 0, np.zeros(3))
+    with pytest.raises(ValueError, match="dirs"):
+        _fan_rays.hfield(*head, np.zeros((3, 3)), ids, out)
+    with pytest.raises(ValueError, match="geom_id"):
+        _fan_rays.hfield(*head, np.zeros((4, 3)), ids[:3], out)
+    with pytest.raises(ValueError, match="samples"):
+        _fan_rays.hfield(model.hfield_data[:20], *head[1:], np.zeros((4, 3)), ids, out)
+    with pytest.raises(ValueError, match="2 x 2 samples"):
+        _fan_rays.hfield(model.hfield_data[:5], 1, 5, *head[3:], np.zeros((4, 3)), ids, out)
+    one = np.zeros((1, 2, 3))
+    with pytest.raises(ValueError, match="mat"):
+        _fan_rays.primitives(np.zeros((1, 3)), np.zeros((1, 4, 3)), np.zeros((1, 2)),
+                             np.zeros(4), np.zeros((1, 2), np.int32), np.zeros((1, 2), np.int32),
+                             one, one, one, one, one, np.zeros((1, 4), np.int32), np.zeros((1, 4)))
