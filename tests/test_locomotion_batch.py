@@ -128,3 +128,29 @@ def test_batched_env_with_batch_functions_matches_stepping_alone():
                     batch_fns=groups.BATCH_FUNCTIONS) as stand:  # not Locomotion: one by one
         _, rewards, _, _ = stand.step(np.zeros((2, 12)))
         assert rewards.shape == (2,)
+
+
+def test_clearance_heights_of_the_batch_equal_each_arenas():
+    """The batch's terrain heights for the clearance reward (box grounds at once, a
+    heightfield by its arena) equal each arena's `terrain_height`, over new episodes of all
+    four curriculum terrains and flat ground."""
+    kwargs = {"reward": {"w_clearance": 1.5},
+              "curriculum": {"terrains": ["platforms", "stairs", "hurdles", "heightfield"]}}
+    envs = [loco_suite.load("a1", "curriculum_trot", seed=seed, **kwargs) for seed in range(6)]
+    envs.append(loco_suite.load("a1", "flat_trot", seed=0, reward={"w_clearance": 1.5}))
+    batch = LocomotionBatch(envs[:6])
+    rng = np.random.default_rng(0)
+    terrains = set()
+    for _ in range(4):
+        for i in range(6):
+            batch.reset(i)
+            terrains.add(envs[i].task.arena.current_terrain)
+        points = np.stack([rng.uniform(-1.0, 14.0, (6, 4, 5)), rng.uniform(-2.5, 2.5, (6, 4, 5))],
+                          axis=-1)
+        expected = np.stack([env.task.arena.terrain_height(p[..., 0], p[..., 1])
+                             for env, p in zip(envs[:6], points, strict=True)])
+        np.testing.assert_array_equal(batch._terrain_heights(points), expected)
+        assert np.any(expected > 0.0)
+    assert terrains == {"platforms", "stairs", "hurdles", "heightfield"}
+    flat = LocomotionBatch(envs[6:])
+    np.testing.assert_array_equal(flat._terrain_heights(np.ones((1, 4, 5, 2))), 0.0)

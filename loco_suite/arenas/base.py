@@ -5,10 +5,13 @@ from __future__ import annotations
 import abc
 import os
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from dm_control import composer
+
+if TYPE_CHECKING:
+    from loco_suite.arenas.layouts import BoxLayout, HeightfieldGrid
 
 _BASE_XML = os.path.join(os.path.dirname(__file__), "base.xml")
 
@@ -60,6 +63,17 @@ class LocoArena(composer.Arena, abc.ABC):
     @abc.abstractmethod
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         """Ground height (m) at world points (x, y), vectorised; broadcasts its inputs."""
+
+    def box_ground(self) -> tuple[BoxLayout, np.ndarray] | None:
+        """The current ground as boxes on flat ground, (layout, tops (m)), so that a batch of
+        arenas can answer height queries at once (`layouts.box_courses_height`); None when it
+        is not (a heightfield): ask `terrain_height`."""
+        return None
+
+    def heightfield_ground(self) -> tuple[HeightfieldGrid, np.ndarray] | None:
+        """The current ground as one heightfield patch on flat ground, (grid, samples (m)), for
+        batched height queries (`layouts.heightfields_height`); None when it is not."""
+        return None
 
     @property
     def current_terrain(self) -> str:

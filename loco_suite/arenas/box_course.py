@@ -184,3 +184,6 @@ class BoxCourseArena(LocoArena, abc.ABC):
 
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         return box_course_height(self._layout, self._tops_m, x_m, y_m)
+
+    def box_ground(self) -> tuple[BoxLayout, np.ndarray]:
+        return self._layout, self._tops_m

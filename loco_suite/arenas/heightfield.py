@@ -28,6 +28,7 @@ from loco_suite.arenas.base import TERRAIN_GEOM_GROUP, GroundConfig, LocoArena
 from loco_suite.arenas.box_course import OBSTACLE_MATERIAL, check_positive
 from loco_suite.arenas.layouts import (
     HFIELD_BASE_DEPTH_M,
+    HeightfieldGrid,
     heightfield_grid,
     heightfield_height,
     heightfield_samples_m,
@@ -171,3 +172,6 @@ class Heightfield(LocoArena):
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         """Ground height (m): MuJoCo's triangulation of the samples on the patch, else 0."""
         return heightfield_height(self._grid, self._samples_m, x_m, y_m)
+
+    def heightfield_ground(self) -> tuple[HeightfieldGrid, np.ndarray]:
+        return self._grid, self._samples_m

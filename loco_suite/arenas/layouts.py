@@ -127,6 +127,10 @@ def stairs_flight_rises_m(config: StairsConfig, tops_m: np.ndarray) -> np.ndarra
     return np.asarray(tops_m)[config.n_steps - 1::n_boxes] / config.n_steps
 
 
+NO_BOXES = BoxLayout(np.zeros(0), np.zeros(0), 0.0, 0.0, ())
+"""The layout of flat ground: a box course without boxes."""
+
+
 def box_course_height(layout: BoxLayout, tops_m: np.ndarray, x_m, y_m) -> np.ndarray:
     """Ground height (m) of a box course at world points (x, y); broadcasts its inputs."""
     x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
@@ -136,6 +140,17 @@ def box_course_height(layout: BoxLayout, tops_m: np.ndarray, x_m, y_m) -> np.nda
     on_box = ((index >= 0) & (x_m < layout.x_end_m[clipped])
               & (np.abs(y_m) <= 0.5 * layout.width_m))
     return np.where(on_box, tops_m[clipped], 0.0)
+
+
+def box_courses_height(x_start_m: np.ndarray, x_end_m: np.ndarray, tops_m: np.ndarray,
+                       half_width_m: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+    """:func:`box_course_height` of n courses at once, the same numbers: boxes (n, B >= 1)
+    sorted along x (padding: x_start inf), half widths (n,), points (n, P); heights (n, P)."""
+    index = np.sum(x_start_m[:, None, :] <= x_m[:, :, None], axis=-1) - 1  # searchsorted right
+    clipped = np.maximum(index, 0)
+    on_box = ((index >= 0) & (x_m < np.take_along_axis(x_end_m, clipped, axis=1))
+              & (np.abs(y_m) <= half_width_m[:, None]))
+    return np.where(on_box, np.take_along_axis(tops_m, clipped, axis=1), 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,6 +211,26 @@ def heightfield_height(grid: HeightfieldGrid, samples_m: np.ndarray, x_m, y_m) -
     z = samples_m
     z00, z10 = z[row, col], z[row, col + 1]
     z01, z11 = z[row + 1, col], z[row + 1, col + 1]
+    lower_right = z00 + fu * (z10 - z00) + fv * (z11 - z10)
+    upper_left = z00 + fv * (z01 - z00) + fu * (z11 - z01)
+    return np.where(inside, np.where(fu >= fv, lower_right, upper_left), 0.0)
+
+
+def heightfields_height(origin_xy_m: np.ndarray, spacing_m: np.ndarray, samples_m: np.ndarray,
+                        which: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+    """:func:`heightfield_height` of k patches at once, the same numbers: patch j has its
+    sample (0, 0) at origin_xy_m[j] (k, 2), spacing_m[j] apart, samples samples_m[which[j]]
+    (of an (n, nrow, ncol) stack); points (k, P); heights (k, P)."""
+    nrow, ncol = samples_m.shape[1:]
+    u = (x_m - origin_xy_m[:, 0:1]) / spacing_m[:, None]
+    v = (y_m - origin_xy_m[:, 1:2]) / spacing_m[:, None]
+    inside = (u >= 0) & (u <= ncol - 1) & (v >= 0) & (v <= nrow - 1)
+    col = np.clip(np.floor(u).astype(int), 0, ncol - 2)
+    row = np.clip(np.floor(v).astype(int), 0, nrow - 2)
+    fu, fv = np.clip(u - col, 0.0, 1.0), np.clip(v - row, 0.0, 1.0)
+    z, patch = samples_m, np.asarray(which)[:, None]
+    z00, z10 = z[patch, row, col], z[patch, row, col + 1]
+    z01, z11 = z[patch, row + 1, col], z[patch, row + 1, col + 1]
     lower_right = z00 + fu * (z10 - z00) + fv * (z11 - z10)
     upper_left = z00 + fv * (z01 - z00) + fu * (z11 - z01)
     return np.where(inside, np.where(fu >= fv, lower_right, upper_left), 0.0)

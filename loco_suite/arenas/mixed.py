@@ -229,6 +229,16 @@ class MixedTerrain(LocoArena):
             return layouts.heightfield_height(self._grid, self._samples_m, x_m, y_m)
         return layouts.box_course_height(self._layouts[self._terrain], self._tops_m, x_m, y_m)
 
+    def box_ground(self) -> tuple[BoxLayout, np.ndarray] | None:
+        if self._terrain == "heightfield":
+            return None
+        return self._layouts[self._terrain], self._tops_m
+
+    def heightfield_ground(self) -> tuple[HeightfieldGrid, np.ndarray] | None:
+        if self._terrain != "heightfield":
+            return None
+        return self._grid, self._samples_m
+
     def obstacle_intervals_x(self) -> list[tuple[float, float]]:
         """The current terrain's obstacles: one interval per platform, hurdle, stairs flight,
         or the heightfield patch."""

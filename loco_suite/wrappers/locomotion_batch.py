@@ -20,6 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 from dm_control.rl import control
 
+from loco_suite.arenas.layouts import box_courses_height, heightfields_height
 from loco_suite.environment import LocoEnvironment
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import ActionPipeline
@@ -151,6 +152,17 @@ class LocomotionBatch:
         self._reference = ReferenceBatch(n, config.lookaheads, config.cpg)
         self._horizon = max(config.lookaheads)
         self._clearance = config.reward.w_clearance > 0.0
+        # Each sub-env's ground for the clearance reward's height queries: boxes (padded,
+        # start inf) or a heightfield patch (grid and samples); others ask their arena.
+        self._on_boxes = np.zeros(n, bool)
+        self._on_field = np.zeros(n, bool)
+        self._field_origin = np.zeros((n, 2))
+        self._field_spacing = np.ones(n)
+        self._field_samples: np.ndarray | None = None
+        self._box_start = np.full((n, 1), np.inf)
+        self._box_end = np.zeros((n, 1))
+        self._box_top = np.zeros((n, 1))
+        self._box_half_width = np.zeros(n)
         noise = config.effective_noise
         scale = noise.noise_scale
         self._noise_std = {
@@ -222,8 +234,61 @@ class LocomotionBatch:
         self._speed[index], self._lateral[index] = command.speed_mps, command.lateral_target_m
         self._ground[index] = task.ground_fraction
         self._num_sanitised[index] = 0
+        if self._clearance:
+            self._load_box_ground(index, sub.arena.box_ground())
+            self._load_field_ground(index, sub.arena.heightfield_ground())
         if self._levels is not None:
             self._levels[index] = task.episode_level
+
+    def _load_box_ground(self, index: int, ground: tuple | None) -> None:
+        """Row `index` of the padded box-ground arrays (widened when a course has more boxes)."""
+        self._on_boxes[index] = ground is not None
+        if ground is None:
+            return
+        layout, tops = ground
+        k = layout.n_boxes
+        if k > self._box_start.shape[1]:
+            extra = k - self._box_start.shape[1]
+            n = self.num_envs
+            self._box_start = np.hstack([self._box_start, np.full((n, extra), np.inf)])
+            self._box_end = np.hstack([self._box_end, np.zeros((n, extra))])
+            self._box_top = np.hstack([self._box_top, np.zeros((n, extra))])
+        self._box_start[index, :k], self._box_start[index, k:] = layout.x_start_m, np.inf
+        self._box_end[index, :k], self._box_top[index, :k] = layout.x_end_m, tops
+        self._box_half_width[index] = 0.5 * layout.width_m
+
+    def _load_field_ground(self, index: int, ground: tuple | None) -> None:
+        """Row `index` of the heightfield arrays; patches of another shape than the first
+        sub-env's are left to their arena."""
+        self._on_field[index] = False
+        if ground is None:
+            return
+        grid, samples = ground
+        if self._field_samples is None:
+            self._field_samples = np.zeros((self.num_envs, *samples.shape))
+        if samples.shape != self._field_samples.shape[1:]:
+            return
+        self._on_field[index] = True
+        self._field_origin[index], self._field_spacing[index] = grid.origin_xy_m, grid.spacing_m
+        self._field_samples[index] = samples
+
+    def _terrain_heights(self, points: np.ndarray) -> np.ndarray:
+        """Ground heights (n, ...) at world points (n, ..., 2) of each sub-env's terrain, as its
+        arena's `terrain_height`: box grounds at once, heightfield patches at once, any other
+        one by one."""
+        n = self.num_envs
+        x, y = points[..., 0].reshape(n, -1), points[..., 1].reshape(n, -1)
+        heights = box_courses_height(self._box_start, self._box_end, self._box_top,
+                                     self._box_half_width, x, y)
+        fields = np.flatnonzero(self._on_field)
+        if fields.size:
+            heights[fields] = heightfields_height(self._field_origin[fields],
+                                                  self._field_spacing[fields],
+                                                  self._field_samples, fields, x[fields],
+                                                  y[fields])
+        for i in np.flatnonzero(~self._on_boxes & ~self._on_field):
+            heights[i] = self._subs[i].arena.terrain_height(x[i], y[i])
+        return heights.reshape(points.shape[:-1])
 
     def _read_state(self, index: int, sub: _SubEnv) -> None:
         """Base position, quaternion and joint angles of sub-env `index` after a reset."""
@@ -299,8 +364,7 @@ class LocomotionBatch:
         clearance = None
         if self._clearance:
             points = clearance_points(feet[..., :2], heading_xy, reward_config)
-            terrain = np.stack([sub.arena.terrain_height(p[..., 0], p[..., 1])
-                                for sub, p in zip(self._subs, points, strict=True)])
+            terrain = self._terrain_heights(points)
             clearance = (feet[..., 2], terrain)
         terms = reward_terms(
             displacement_xy=self._base_pos[:, :2] - xy_before, target_xy=self._target_world,
