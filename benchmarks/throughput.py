@@ -3,6 +3,8 @@
     python -m benchmarks.throughput [--tasks flat_trot stairs_trot] [--steps 2000]
     python -m benchmarks.throughput --policy agents/pretrained/trot   # trotting workload
     python -m benchmarks.throughput --batch 32 --policy agents/pretrained/trot  # as training
+    python -m benchmarks.throughput --batch 32 --policy agents/pretrained/trot \
+        --tasks curriculum_trot --task-kwargs "$(cat kwargs.json)"  # the recipe's task config
 
 Each of the environment's control steps is replayed at once with raw `mujoco.mj_step(model,
 data, n_substeps)` on the same compiled model from the same state with the same controls: the
@@ -15,7 +17,9 @@ times the 192-ray heightmap scan alone at every visited state ("rays us"): part 
 environment's overhead over raw physics. `--batch N` steps N envs as one `LocomotionBatch`
 (how a training worker steps its share) and replays each env's steps the same way; "env
 steps/s" then counts the steps of all N, and "rays us" is the batch's own scan
-(`BatchRayCaster`, all N fans at once) per env-step. Prints a table and writes JSON to
+(`BatchRayCaster`, all N fans at once) per env-step. `--task-kwargs` sets the task config
+as `agents.train` does (the training recipe adds the clearance reward's terrain queries,
+thrown cubes and the curriculum's courses). Prints a table and writes JSON to
 benchmarks/results/throughput[_policy][_batch].json.
 """
 
@@ -38,7 +42,8 @@ from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
-def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, float]:
+def measure(task: str, steps: int, seed: int = 0, policy=None,
+            task_kwargs: dict | None = None) -> dict[str, float]:
     """Times `steps` control steps of ('a1', task) against the raw physics, interleaved.
 
     After each environment step, the step is replayed from the state before it with raw
@@ -47,7 +52,7 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
     sides alike. The heightmap scan alone is timed at each replayed state too.
     Actions are uniform random, or `policy(observation)` when a policy is given.
     """
-    env = loco_suite.load("a1", task, seed=seed)
+    env = loco_suite.load("a1", task, seed=seed, **(task_kwargs or {}))
     spec = env.action_spec()
     rng = np.random.default_rng(seed)
     random_actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))
@@ -95,15 +100,16 @@ def measure(task: str, steps: int, seed: int = 0, policy=None) -> dict[str, floa
     }
 
 
-def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=None
-                  ) -> dict[str, float]:
+def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=None,
+                  task_kwargs: dict | None = None) -> dict[str, float]:
     """`measure` for `num_envs` envs stepped as one `LocomotionBatch` (`steps` in all).
 
     The raw replay is interleaved: after each batch step, every env's step is replayed from
     its state before it on a twin MjData with the same controls, so a busy machine slows
     both sides alike (this VM's speed varies by up to 1.5x within a minute).
     """
-    batch = LocomotionBatch([loco_suite.load("a1", task, seed=seed + i) for i in range(num_envs)])
+    batch = LocomotionBatch([loco_suite.load("a1", task, seed=seed + i, **(task_kwargs or {}))
+                             for i in range(num_envs)])
     envs = batch.envs
     spec = envs[0].action_spec()
     rng = np.random.default_rng(seed)
@@ -169,10 +175,19 @@ def main() -> None:
                              "random actions")
     parser.add_argument("--batch", type=int, default=0,
                         help="step this many envs as one LocomotionBatch (0: one env alone)")
+    parser.add_argument("--task-kwargs", default="{}",
+                        help="task config overrides as JSON (as agents.train's), e.g. the "
+                             "training recipe's: the clearance reward, thrown cubes")
     parser.add_argument("--out", default=None,
                         help="JSON output (default benchmarks/results/"
                              "throughput[_policy][_batch].json)")
     args = parser.parse_args()
+    try:
+        task_kwargs = json.loads(args.task_kwargs)
+    except json.JSONDecodeError as error:
+        parser.error(f"--task-kwargs is not JSON: {error}")
+    if not isinstance(task_kwargs, dict):
+        parser.error("--task-kwargs must be a JSON object")
     policy = None
     if args.policy is not None:
         from agents.policy import load
@@ -188,8 +203,8 @@ def main() -> None:
           f"{'rays us':>9}{'episodes':>9}{'same':>6}")
     results = {}
     for task in args.tasks:
-        row = (measure_batch(task, args.steps, args.batch, policy=policy) if args.batch
-               else measure(task, args.steps, policy=policy))
+        row = (measure_batch(task, args.steps, args.batch, policy=policy, task_kwargs=task_kwargs)
+               if args.batch else measure(task, args.steps, policy=policy, task_kwargs=task_kwargs))
         results[task] = row
         print(f"{task:<18}{row['env_steps_per_s']:>12.0f}{row['raw_steps_per_s']:>12.0f}"
               f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}{row['rays_us_per_step']:>9.0f}"
@@ -198,7 +213,7 @@ def main() -> None:
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as f:
         json.dump({"machine": machine, "steps": args.steps, "actions": actions,
-                   "batch": args.batch,
+                   "batch": args.batch, "task_kwargs": task_kwargs,
                    "results": results}, f, indent=2)
 
 
