@@ -264,13 +264,25 @@ class A1(base.Walker):
         return self.heightmap(physics)
 
 
-def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw (rad) of a unit quaternion (w, x, y, z), R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    w, x, y, z = (float(v) for v in quat)
+def _roll_pitch_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(min(1.0, max(-1.0, 2.0 * (w * y - x * z))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
+    return roll, pitch, yaw
+
+
+def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of a unit quaternion (w, x, y, z), R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return np.array(_roll_pitch_yaw(*(float(v) for v in quat)))
+
+
+def quaternions_to_roll_pitch_yaw(quats: np.ndarray) -> np.ndarray:
+    """`quaternion_to_roll_pitch_yaw` of each row of ``quats`` (n, 4): (n, 3) rad.
+
+    Row by row with `math`, not numpy: numpy's SIMD arctan2 and arcsin (AVX-512) differ from
+    libm's in the last bit, and a batch must observe what one env alone does, bit for bit.
+    """
+    return np.array([_roll_pitch_yaw(*row) for row in quats.tolist()]).reshape(-1, 3)
 
 
 class StateAddresses:

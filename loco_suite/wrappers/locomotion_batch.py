@@ -30,7 +30,7 @@ from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.locomotion import Locomotion
 from loco_suite.tasks.reference import ReferenceBatch
 from loco_suite.tasks.rewards import clearance_points, reward_terms
-from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N
+from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N, quaternions_to_roll_pitch_yaw
 from loco_suite.walkers.batch_scan import BatchRayCaster
 
 OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
@@ -354,9 +354,7 @@ class LocomotionBatch:
         feet[..., 2] -= first.foot_radius_m
         self._ground[ok] = (touch_force[ok] > 0.0).mean(axis=1)
         w, x, y, z = self._quat.T
-        roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0))
-        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        roll, pitch, yaw = quaternions_to_roll_pitch_yaw(self._quat).T
         up_xy = np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x)], axis=-1)  # R20, R21
         heading_xy = np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)], axis=-1)
 
