@@ -1,6 +1,8 @@
 """End-to-end PPO samples/s and where each iteration's time goes.
 
     python -m benchmarks.ppo [--task flat_trot] [--workers 1 2] [--torch-threads 1 2]
+    python -m benchmarks.ppo --checkpoint agents/pretrained/trot/checkpoint.pt  # the recipe
+
 
 Runs `agents.train`'s real runner (the `fast` preset unless --preset) without writing files,
 and times, per iteration: stepping (`BatchedEnv.step`: the workers' simulation and the
@@ -8,13 +10,18 @@ shared-memory exchange, the main process waiting), observation transfer (numpy t
 tensors, NaN guards, the shared curriculum), policy inference (`PPO.act`), rollout
 bookkeeping (storage and episode logs) and learning (returns and the PPO update). The first
 `--warmup` iterations are dropped; medians are reported. `--torch-threads` sets the learner
-process's intra-op threads (torch's default is one per core). Writes benchmarks/results/ppo.json.
+process's intra-op threads (torch's default is one per core). `--checkpoint` continues a
+trained policy with the run config saved in it (the shipped one: `make train`'s last stage,
+its task config, rollout length, Beta actions and mirror loss): the training workload of a
+robot that trots over the courses, whose physics costs 2-3x a falling one's. Writes
+benchmarks/results/ppo.json.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import functools
 import io
 import itertools
@@ -27,6 +34,7 @@ from collections import defaultdict
 
 import torch
 
+from agents.export import run_config_of
 from agents.train import CheckpointingRunner, json_tuples, layout_for, make_env
 from agents.train_config import TrainConfig
 
@@ -58,14 +66,18 @@ class PartTimer:
         return values
 
 
-def measure(config: TrainConfig, iterations: int, warmup: int) -> dict[str, object]:
-    """Median per-iteration seconds of each part, and samples/s, for one worker count."""
+def measure(config: TrainConfig, iterations: int, warmup: int, checkpoint: str | None = None
+            ) -> dict[str, object]:
+    """Median per-iteration seconds of each part, and samples/s, for one worker count;
+    the policy starts from `checkpoint` when given."""
     _, config = layout_for(config)
     env = make_env(config)
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the model
             runner = CheckpointingRunner(env, config.rsl_rl_cfg(run_name="benchmark"), None,
                                          config)
+        if checkpoint is not None:
+            runner.load(checkpoint)
         timer = PartTimer()
         timer.wrap(env.env, "step", "stepping")
         timer.wrap(env, "step", "vec_env_step")
@@ -105,6 +117,17 @@ def measure(config: TrainConfig, iterations: int, warmup: int) -> dict[str, obje
             "median_seconds": median}
 
 
+def make_config(args: argparse.Namespace, workers: int, batched: bool) -> TrainConfig:
+    """The run config to measure: the command line's, or the checkpoint's own."""
+    overrides = {"num_workers": workers, "num_envs": args.num_envs,
+                 "num_steps_per_env": args.steps_per_env, "batched_stepping": batched}
+    if args.checkpoint is None:
+        return TrainConfig.from_preset(args.preset, task=args.task,
+                                       task_kwargs=json_tuples(args.task_kwargs), **overrides)
+    return dataclasses.replace(run_config_of(args.checkpoint),
+                               **{k: v for k, v in overrides.items() if v is not None})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -123,14 +146,18 @@ def main() -> None:
     parser.add_argument("--stepping", nargs="+", default=["batched", "alone"],
                         choices=["batched", "alone"],
                         help="sub-envs as one LocomotionBatch per worker, or each alone")
+    parser.add_argument("--checkpoint", default=None,
+                        help="continue this agents.train checkpoint with its saved run config "
+                             "(--task, --preset and --task-kwargs are then ignored)")
     parser.add_argument("--iterations", type=int, default=12)
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--out", default=os.path.join("benchmarks", "results", "ppo.json"))
     args = parser.parse_args()
     machine = f"{platform.machine()}, {os.cpu_count()} cores"
-    print(f"machine: {machine}; task {args.task} {args.task_kwargs or ''}; preset "
-          f"{args.preset}; medians of "
-          f"{args.iterations} iterations after {args.warmup} warm-up")
+    workload = (f"checkpoint {args.checkpoint} with its run config" if args.checkpoint else
+                f"task {args.task} {args.task_kwargs or ''}; preset {args.preset}")
+    print(f"machine: {machine}; {workload}; medians of {args.iterations} iterations after "
+          f"{args.warmup} warm-up")
     header = "".join(f"{p:>12}" for p in (*PARTS, "other", "total"))
     print(f"{'stepping':>9}{'workers':>8}{'threads':>8}{'envs':>6}{'samples/s':>11}{header}"
           "   (seconds per iteration)")
@@ -138,13 +165,9 @@ def main() -> None:
     for threads, workers, stepping in itertools.product(args.torch_threads, args.workers,
                                                         args.stepping):
         torch.set_num_threads(threads)
-        config = TrainConfig.from_preset(args.preset, task=args.task, num_workers=workers,
-                                         num_envs=args.num_envs,
-                                         num_steps_per_env=args.steps_per_env,
-                                         task_kwargs=json_tuples(args.task_kwargs),
-                                         batched_stepping=stepping == "batched")
+        config = make_config(args, workers, stepping == "batched")
         result = {"stepping": stepping, "torch_threads": threads,
-                  **measure(config, args.iterations, args.warmup)}
+                  **measure(config, args.iterations, args.warmup, args.checkpoint)}
         results.append(result)
         seconds = result["median_seconds"]
         cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
@@ -153,7 +176,7 @@ def main() -> None:
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"machine": machine, "task": args.task, "task_kwargs": args.task_kwargs,
-                   "preset": args.preset,
+                   "preset": args.preset, "checkpoint": args.checkpoint,
                    "results": results}, f, indent=2)
 
 

@@ -42,11 +42,33 @@ from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
+class StateBeforePhysics:
+    """Keeps an env's MuJoCo state from right before each of its physics calls (after the
+    task's controls and any cube it throws), for the raw replay; the seconds spent copying
+    it are kept apart (`seconds`), to be taken off the environment's time."""
+
+    def __init__(self, env) -> None:
+        runner = env.task.substep_runner
+        model, data = env.physics.model.ptr, env.physics.data.ptr
+        self.state = np.empty(mujoco.mj_stateSize(model, _STATE))
+        self.seconds = 0.0
+        step = runner.step
+
+        def recorded_step() -> np.ndarray:
+            t0 = time.perf_counter()
+            mujoco.mj_getState(model, data, self.state, _STATE)
+            self.seconds += time.perf_counter() - t0
+            return step()
+
+        runner.step = recorded_step  # the instance's: what the env and the batch call
+
+
 def measure(task: str, steps: int, seed: int = 0, policy=None,
             task_kwargs: dict | None = None) -> dict[str, float]:
     """Times `steps` control steps of ('a1', task) against the raw physics, interleaved.
 
-    After each environment step, the step is replayed from the state before it with raw
+    After each environment step, the step is replayed from the state right before its physics
+    (`StateBeforePhysics`: after the controls and any cube thrown) with raw
     `mj_step` on a twin MjData with the same controls (the same trajectory, checked), so the
     same contacts and solver work with nothing else around it, and a busy machine slows both
     sides alike. The heightmap scan alone is timed at each replayed state too.
@@ -59,7 +81,7 @@ def measure(task: str, steps: int, seed: int = 0, policy=None,
     env.reset()  # composer compiles the physics again at the first reset
     model, data = env.physics.model.ptr, env.physics.data.ptr
     n_substeps = env.task.timing.n_substeps
-    before = np.empty(mujoco.mj_stateSize(model, _STATE))
+    before = StateBeforePhysics(env)
     twin = mujoco.MjData(model)
     walker = env.task.walker
     env_s = raw_s = rays_s = reset_s = 0.0
@@ -69,11 +91,10 @@ def measure(task: str, steps: int, seed: int = 0, policy=None,
     reset_s += time.perf_counter() - t0
     for random_action in random_actions:
         action = random_action if policy is None else policy(timestep.observation)
-        mujoco.mj_getState(model, data, before, _STATE)
-        t0 = time.perf_counter()
+        t0, copy_s = time.perf_counter(), before.seconds
         timestep = env.step(action)
-        env_s += time.perf_counter() - t0
-        mujoco.mj_setState(model, twin, before, _STATE)
+        env_s += time.perf_counter() - t0 - (before.seconds - copy_s)
+        mujoco.mj_setState(model, twin, before.state, _STATE)
         twin.ctrl[:] = data.ctrl
         t0 = time.perf_counter()
         mujoco.mj_step(model, twin, n_substeps)
@@ -105,8 +126,9 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
     """`measure` for `num_envs` envs stepped as one `LocomotionBatch` (`steps` in all).
 
     The raw replay is interleaved: after each batch step, every env's step is replayed from
-    its state before it on a twin MjData with the same controls, so a busy machine slows
-    both sides alike (this VM's speed varies by up to 1.5x within a minute).
+    its state right before its physics (`StateBeforePhysics`: thrown cubes included) on a
+    twin MjData with the same controls, so a busy machine slows both sides alike (this VM's
+    speed varies by up to 1.5x within a minute).
     """
     batch = LocomotionBatch([loco_suite.load("a1", task, seed=seed + i, **(task_kwargs or {}))
                              for i in range(num_envs)])
@@ -115,7 +137,7 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
     rng = np.random.default_rng(seed)
     handles = [(env.physics.model.ptr, env.physics.data.ptr) for env in envs]
     twins = [mujoco.MjData(model) for model, _ in handles]
-    before = np.empty((num_envs, mujoco.mj_stateSize(handles[0][0], _STATE)))
+    before = [StateBeforePhysics(env) for env in envs]
     n_substeps = envs[0].task.timing.n_substeps
     rays = BatchRayCaster([env.task.walker.scanner for env in envs],
                           [model for model, _ in handles], [data for _, data in handles])
@@ -129,13 +151,12 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
             actions = rng.uniform(spec.minimum, spec.maximum, size=(num_envs, *spec.shape))
         else:
             actions = policy.vectors(paper_observation_batch(batch.observation))
-        for i, (model, data) in enumerate(handles):
-            mujoco.mj_getState(model, data, before[i], _STATE)
+        copy_s = sum(b.seconds for b in before)
         t0 = time.perf_counter()
         result = batch.step(actions)
-        batch_s += time.perf_counter() - t0
+        batch_s += time.perf_counter() - t0 - (sum(b.seconds for b in before) - copy_s)
         for i, ((model, data), twin) in enumerate(zip(handles, twins, strict=True)):
-            mujoco.mj_setState(model, twin, before[i], _STATE)
+            mujoco.mj_setState(model, twin, before[i].state, _STATE)
             twin.ctrl[:] = data.ctrl
             t0 = time.perf_counter()
             mujoco.mj_step(model, twin, n_substeps)
