@@ -19,6 +19,9 @@ benchmarks/results/ppo.json.
 
 from __future__ import annotations
 
+import agents  # noqa: F401  (first: its OpenMP wait policy must precede torch's import)
+
+# isort: split
 import argparse
 import contextlib
 import dataclasses
