@@ -47,6 +47,7 @@ class SubstepRunner:
         self._data = data
         self.n_substeps = n_substeps
         self._history_indices = history_value_indices(model, sensor_ids, n_substeps)
+        self._history = data.history  # a view, read at every step
         self._min_advance_s = (n_substeps - 0.5) * model.opt.timestep
 
     def step(self) -> np.ndarray:
@@ -61,7 +62,7 @@ class SubstepRunner:
         if data.time < expected_time:
             check_divergence(self._data)
             raise control.PhysicsError(f"physics was reset by MuJoCo at t={self._data.time}")
-        return self._data.history[self._history_indices]
+        return self._history[self._history_indices]
 
 
 def check_divergence(data: mujoco.MjData) -> None:

@@ -9,7 +9,11 @@ from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import Command, ScheduledCommand
 from loco_suite.tasks.cpg import CPGConfig, contacts_from_state, cpg_step, get_gait
 from loco_suite.tasks.observations import paper_observation
-from loco_suite.tasks.perturbations import ThrownObjectConfig, obstacle_triggers_x
+from loco_suite.tasks.perturbations import (
+    ThrownObjectConfig,
+    ThrowSchedule,
+    obstacle_triggers_x,
+)
 from loco_suite.tasks.reference import ReferenceBuffer
 
 EXPECTED_SHAPES = {
@@ -283,6 +287,24 @@ def test_obstacle_triggers_one_per_obstacle_ahead_of_the_start():
     triggers = obstacle_triggers_x(intervals, 0.0, (0.0, 0.4), rng)
     gaps = np.array([start for start, _ in intervals]) - np.array(triggers)
     assert np.all((gaps >= 0.0) & (gaps <= 0.4))
+
+
+def test_throw_schedule_names_its_next_triggers_and_fires_each_once():
+    """`due` fires exactly when the base x or the time reaches `next_trigger` (what a batch
+    checks for all its sub-envs at once), once per trigger."""
+    schedule = ThrowSchedule(ThrownObjectConfig(trigger_x_m=(3.0,), trigger_time_s=(2.0, 5.0)))
+    schedule.reset((1.0,))
+    assert schedule.next_trigger() == (1.0, 2.0)
+    fired = []
+    for x_m, time_s in ((0.5, 0.5), (1.0, 1.0), (1.5, 1.5), (3.2, 2.0), (3.4, 4.0), (9.0, 6.0),
+                        (9.5, 7.0)):
+        x_next, t_next = schedule.next_trigger()
+        reaches = x_m >= x_next or time_s >= t_next
+        assert schedule.due(x_m, time_s) == reaches
+        fired.append(reaches)
+    assert fired == [False, True, False, True, False, True, False]
+    assert schedule.next_trigger() == (np.inf, np.inf)
+    assert schedule.launches == 3
 
 
 def test_cube_is_thrown_before_each_hurdle():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -283,6 +284,11 @@ class Locomotion(LocoTask):
         """Launch the cube if a trigger was passed (base x, m) or reached (time, s)."""
         if self._throws is not None and self._throws.due(base_pos[0], self._time_s(physics)):
             self._cube.launch(physics, base_pos, side=1.0 if self._rng.random() < 0.5 else -1.0)
+
+    def next_throw_trigger(self) -> tuple[float, float]:
+        """(base x m, time s) at which `throw_if_due` launches next (inf, inf without throws
+        or with none left): a batch asks only the sub-envs that reach one."""
+        return (math.inf, math.inf) if self._throws is None else self._throws.next_trigger()
 
     def step_physics(self, physics: mjcf.Physics) -> None:
         try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,6 +128,13 @@ class ThrowSchedule:
     def trigger_x_m(self) -> tuple[float, ...]:
         """This episode's x triggers (m), sorted: the config's and the per-episode ones."""
         return tuple(self._xs_m)
+
+    def next_trigger(self) -> tuple[float, float]:
+        """(x m, time s) of the next triggers not yet passed (inf when none): `due` is true
+        exactly when the base x or the time reaches one."""
+        x = self._xs_m[self._next_x] if self._next_x < len(self._xs_m) else math.inf
+        t = self._times_s[self._next_t] if self._next_t < len(self._times_s) else math.inf
+        return x, t
 
     def due(self, base_x_m: float, time_s: float) -> bool:
         fired_x, fired_t = self._next_x, self._next_t

@@ -139,6 +139,13 @@ class BatchRayCaster:
         self._num_moving = np.array([scene.moving.size for scene in self._scenes])
         self._moving_radius = [model.geom_rbound[scene.moving]
                                for scene, model in zip(self._scenes, self._models, strict=True)]
+        # Each sub-env's moving geoms as a slice where contiguous (a thrown cube: one geom),
+        # and views of its geom poses, read at every cast.
+        self._moving_index = [_as_slice(scene.moving) for scene in self._scenes]
+        self._geom_xpos = [data.geom_xpos for data in self._datas]
+        self._geom_xmat = [data.geom_xmat for data in self._datas]
+        if self._compiled:
+            self._cube_radius = np.zeros((n, num_moving, 1))
         for index in range(n):
             self.reset(index)
 
@@ -233,27 +240,31 @@ class BatchRayCaster:
             self._slot_low[index, part], self._slot_high[index, part] = _world_aabb(model, data,
                                                                                    ids)
         cubes = slice(self._cube_slots.start, self._cube_slots.start + scene.moving.size)
-        self._slot_ids[index, cubes] = scene.moving
+        self._slot_ids[index, cubes], self._slot_kinds[index, cubes] = scene.moving, _KIND_BOX
         self._slot_size[index, cubes] = model.geom_size[scene.moving]
+        self._cube_radius[index, :scene.moving.size, 0] = self._moving_radius[index]
 
     def _cast_compiled(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
                        cos_yaw: np.ndarray, sin_yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(geom ids, distances) (m, R) of the fans of `rows` by `_fan_rays`: boxes out of a
-        fan's reach (culled in C) and cubes resting away are skipped, height fields in reach
-        cast in turn."""
+        fan's reach (culled in C: static boxes by their bounding boxes, thrown cubes by their
+        bounding spheres now) are skipped, height fields in reach cast in turn."""
         every = rows.size == self._slot_ids.shape[0]
         index = slice(None) if every else rows
         ids, pos, mat = self._slot_ids[index], self._slot_pos[index], self._slot_mat[index]
         size, low, high = self._slot_size[index], self._slot_low[index], self._slot_high[index]
-        kinds = self._slot_kinds[rows]
-        for j, moving in self._moving_in_reach(rows, origin, cos_yaw, sin_yaw):
-            data = self._datas[rows[j]]
-            geoms = self._scenes[rows[j]].moving[moving]
-            slots = self._cube_slots.start + np.flatnonzero(moving)
-            pos[j, slots], mat[j, slots] = data.geom_xpos[geoms], data.geom_xmat[geoms]
-            radius = self._moving_radius[rows[j]][moving][:, None]
-            low[j, slots], high[j, slots] = pos[j, slots] - radius, pos[j, slots] + radius
-            kinds[j, slots] = _KIND_BOX
+        kinds = self._slot_kinds[index]
+        cubes = self._cube_slots
+        if cubes.stop > cubes.start:
+            for j in np.flatnonzero(self._num_moving[rows] > 0):
+                i = rows[j]
+                end = cubes.start + self._num_moving[i]
+                geoms = self._moving_index[i]
+                pos[j, cubes.start:end] = self._geom_xpos[i][geoms]
+                mat[j, cubes.start:end] = self._geom_xmat[i][geoms]
+            radius = self._cube_radius[index]
+            np.subtract(pos[:, cubes], radius, out=low[:, cubes])
+            np.add(pos[:, cubes], radius, out=high[:, cubes])
         geom_id = np.empty(dirs.shape[:2], np.int32)
         dist = np.empty(dirs.shape[:2])
         yaw = np.column_stack([cos_yaw, sin_yaw])
@@ -328,7 +339,8 @@ class BatchRayCaster:
                          sin_yaw: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """(j, mask over the moving geoms of sub-env rows[j]) for each fan that can reach a
         moving box (a thrown cube): one reach test of their bounding spheres, read from each
-        sub-env's data now, for the batch (a cube rests far away between throws)."""
+        sub-env's data now, for the batch (a cube rests far away between throws); the numpy
+        cast's culling (the compiled one culls in C)."""
         with_moving = np.flatnonzero(self._num_moving[rows] > 0)
         if with_moving.size == 0:
             return []
@@ -336,7 +348,7 @@ class BatchRayCaster:
         radius = np.zeros(centre.shape[:2])
         for k, j in enumerate(with_moving):
             ids = self._scenes[rows[j]].moving
-            centre[k, :ids.size] = self._datas[rows[j]].geom_xpos[ids]
+            centre[k, :ids.size] = self._geom_xpos[rows[j]][self._moving_index[rows[j]]]
             radius[k, :ids.size] = self._moving_radius[rows[j]]
         reach = self._reachable(origin[with_moving], cos_yaw[with_moving], sin_yaw[with_moving],
                                 centre - radius[..., None], centre + radius[..., None])
@@ -391,3 +403,10 @@ def _field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[
     samples = model.hfield_data[start:start + nrow * ncol]
     return geom, (samples, nrow, ncol, model.hfield_size[field].copy(),
                   data.geom_xpos[geom].copy(), data.geom_xmat[geom].copy())
+
+
+def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """`ids` as a slice where they are consecutive (a cheaper index), else as they are."""
+    if ids.size and np.all(np.diff(ids) == 1):
+        return slice(int(ids[0]), int(ids[-1]) + 1)
+    return ids

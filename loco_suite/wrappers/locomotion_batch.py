@@ -20,7 +20,6 @@ from collections.abc import Sequence
 import numpy as np
 from dm_control.rl import control
 
-from loco_suite.arenas.layouts import box_courses_height, heightfields_height
 from loco_suite.environment import LocoEnvironment
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import ActionPipeline
@@ -32,6 +31,7 @@ from loco_suite.tasks.reference import ReferenceBatch
 from loco_suite.tasks.rewards import clearance_points, reward_terms
 from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N, quaternions_to_roll_pitch_yaw
 from loco_suite.walkers.batch_scan import BatchRayCaster
+from loco_suite.wrappers.batch_terrain import BatchTerrainHeights
 
 OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
                     keys.BASE_LINEAR_VELOCITY, keys.FOOT_CONTACTS, keys.HEIGHTMAP,
@@ -81,6 +81,12 @@ class _SubEnv:
         self.free_qpos, self.free_dof = addr.free_qpos, addr.free_dof
         self.damped = walker.damped_joints
         self.blind = walker.blind_heightmap_m is not None
+        # Views of the arrays read or written every step (each MjData attribute access
+        # builds a new numpy view: ~0.5 us, a few per sub-env and step).
+        data = self.data
+        self.ctrl, self.qpos_all, self.qvel_all = data.ctrl, data.qpos, data.qvel
+        self.actuator_force, self.sensordata = data.actuator_force, data.sensordata
+        self.qfrc_damper, self.geom_xpos = data.qfrc_damper, data.geom_xpos
 
     def layout(self) -> tuple:
         """What the batch reads by the first sub-env's indices: equal across its sub-envs."""
@@ -152,17 +158,12 @@ class LocomotionBatch:
         self._reference = ReferenceBatch(n, config.lookaheads, config.cpg)
         self._horizon = max(config.lookaheads)
         self._clearance = config.reward.w_clearance > 0.0
-        # Each sub-env's ground for the clearance reward's height queries: boxes (padded,
-        # start inf) or a heightfield patch (grid and samples); others ask their arena.
-        self._on_boxes = np.zeros(n, bool)
-        self._on_field = np.zeros(n, bool)
-        self._field_origin = np.zeros((n, 2))
-        self._field_spacing = np.ones(n)
-        self._field_samples: np.ndarray | None = None
-        self._box_start = np.full((n, 1), np.inf)
-        self._box_end = np.zeros((n, 1))
-        self._box_top = np.zeros((n, 1))
-        self._box_half_width = np.zeros(n)
+        self._terrain_heights = BatchTerrainHeights([sub.arena for sub in self._subs])
+        self._throws = config.thrown_objects is not None
+        # Each sub-env's next cube triggers (base x m, time s) and its time at the step's start.
+        self._throw_x = np.full(n, np.inf)
+        self._throw_t = np.full(n, np.inf)
+        self._time_s = np.zeros(n)
         noise = config.effective_noise
         scale = noise.noise_scale
         self._noise_std = {
@@ -234,61 +235,12 @@ class LocomotionBatch:
         self._speed[index], self._lateral[index] = command.speed_mps, command.lateral_target_m
         self._ground[index] = task.ground_fraction
         self._num_sanitised[index] = 0
+        self._time_s[index] = sub.data.time
+        self._throw_x[index], self._throw_t[index] = task.next_throw_trigger()
         if self._clearance:
-            self._load_box_ground(index, sub.arena.box_ground())
-            self._load_field_ground(index, sub.arena.heightfield_ground())
+            self._terrain_heights.load(index)
         if self._levels is not None:
             self._levels[index] = task.episode_level
-
-    def _load_box_ground(self, index: int, ground: tuple | None) -> None:
-        """Row `index` of the padded box-ground arrays (widened when a course has more boxes)."""
-        self._on_boxes[index] = ground is not None
-        if ground is None:
-            return
-        layout, tops = ground
-        k = layout.n_boxes
-        if k > self._box_start.shape[1]:
-            extra = k - self._box_start.shape[1]
-            n = self.num_envs
-            self._box_start = np.hstack([self._box_start, np.full((n, extra), np.inf)])
-            self._box_end = np.hstack([self._box_end, np.zeros((n, extra))])
-            self._box_top = np.hstack([self._box_top, np.zeros((n, extra))])
-        self._box_start[index, :k], self._box_start[index, k:] = layout.x_start_m, np.inf
-        self._box_end[index, :k], self._box_top[index, :k] = layout.x_end_m, tops
-        self._box_half_width[index] = 0.5 * layout.width_m
-
-    def _load_field_ground(self, index: int, ground: tuple | None) -> None:
-        """Row `index` of the heightfield arrays; patches of another shape than the first
-        sub-env's are left to their arena."""
-        self._on_field[index] = False
-        if ground is None:
-            return
-        grid, samples = ground
-        if self._field_samples is None:
-            self._field_samples = np.zeros((self.num_envs, *samples.shape))
-        if samples.shape != self._field_samples.shape[1:]:
-            return
-        self._on_field[index] = True
-        self._field_origin[index], self._field_spacing[index] = grid.origin_xy_m, grid.spacing_m
-        self._field_samples[index] = samples
-
-    def _terrain_heights(self, points: np.ndarray) -> np.ndarray:
-        """Ground heights (n, ...) at world points (n, ..., 2) of each sub-env's terrain, as its
-        arena's `terrain_height`: box grounds at once, heightfield patches at once, any other
-        one by one."""
-        n = self.num_envs
-        x, y = points[..., 0].reshape(n, -1), points[..., 1].reshape(n, -1)
-        heights = box_courses_height(self._box_start, self._box_end, self._box_top,
-                                     self._box_half_width, x, y)
-        fields = np.flatnonzero(self._on_field)
-        if fields.size:
-            heights[fields] = heightfields_height(self._field_origin[fields],
-                                                  self._field_spacing[fields],
-                                                  self._field_samples, fields, x[fields],
-                                                  y[fields])
-        for i in np.flatnonzero(~self._on_boxes & ~self._on_field):
-            heights[i] = self._subs[i].arena.terrain_height(x[i], y[i])
-        return heights.reshape(points.shape[:-1])
 
     def _read_state(self, index: int, sub: _SubEnv) -> None:
         """Base position, quaternion and joint angles of sub-env `index` after a reset."""
@@ -319,25 +271,24 @@ class LocomotionBatch:
         sensors = np.zeros((n, data0.sensordata.size))
         feet = np.zeros((n, 4, 3))
         touch_force = np.zeros((n, first.runner.n_substeps, 4))
-        throws = self._config.thrown_objects is not None
+        if self._throws:
+            self._throw_due()
         for i, sub in enumerate(self._subs):
-            data = sub.data
-            data.ctrl[first.actuators] = targets[i]
-            if throws:
-                sub.task.throw_if_due(sub.physics, self._base_pos[i])
+            sub.ctrl[first.actuators] = targets[i]
             try:
                 touch_force[i] = sub.runner.step()
             except control.PhysicsError as error:  # as composer: end the episode, warn
                 logging.warning(error)
                 sub.task.diverged = diverged[i] = True
                 continue
-            qpos[i], qvel[i], force[i], sensors[i] = (data.qpos, data.qvel, data.actuator_force,
-                                                      data.sensordata)
+            qpos[i], qvel[i], force[i], sensors[i] = (sub.qpos_all, sub.qvel_all,
+                                                      sub.actuator_force, sub.sensordata)
             if first.damped:
-                damper[i] = data.qfrc_damper
+                damper[i] = sub.qfrc_damper
             if self._clearance:
-                feet[i] = data.geom_xpos[first.feet]
-            time_s[i] = data.time
+                feet[i] = sub.geom_xpos[first.feet]
+            time_s[i] = sub.data.time
+        self._time_s[:] = time_s
         ok = ~diverged
         fq, fd = first.free_qpos, first.free_dof
         self._base_pos[ok] = qpos[ok, fq:fq + 3]
@@ -384,6 +335,15 @@ class LocomotionBatch:
             last=last | diverged, reward_terms=terms, ground_fraction=self._ground,
             speed_mps=self._speed.copy(), num_sanitised_actions=self._num_sanitised.copy(),
             diverged=diverged, episode_level=None if self._levels is None else self._levels.copy())
+
+    def _throw_due(self) -> None:
+        """`Locomotion.throw_if_due` for the sub-envs whose base x or time reaches their next
+        trigger (the others would not launch), before their physics."""
+        reached = (self._base_pos[:, 0] >= self._throw_x) | (self._time_s >= self._throw_t)
+        for i in np.flatnonzero(reached):
+            sub = self._subs[i]
+            sub.task.throw_if_due(sub.physics, self._base_pos[i])
+            self._throw_x[i], self._throw_t[i] = sub.task.next_throw_trigger()
 
     def _update_commands(self, time_s: np.ndarray) -> None:
         """Each env's command now and at the horizon's end (`Locomotion._update_command` and
