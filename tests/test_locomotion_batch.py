@@ -19,10 +19,14 @@ def _actions(rng: np.random.Generator, n: int, step: int) -> np.ndarray:
     return base + ACTION_NOISE_RAD * rng.standard_normal((n, 12))
 
 
-def _compare(task: str, steps: int, n: int = 3, **kwargs) -> int:
-    """Steps n envs alone and as a batch with the same actions; returns the resets seen."""
-    alone = [loco_suite.load("a1", task, seed=10 + i, **kwargs) for i in range(n)]
-    batch = LocomotionBatch([loco_suite.load("a1", task, seed=10 + i, **kwargs)
+def _compare(task: str, steps: int, n: int = 3, env_kwargs: list[dict] | None = None,
+             **kwargs) -> int:
+    """Steps n envs alone and as a batch with the same actions; returns the resets seen.
+    `env_kwargs[i]` adds to env i's `kwargs`."""
+    env_kwargs = env_kwargs or [{}] * n
+    alone = [loco_suite.load("a1", task, seed=10 + i, **kwargs, **env_kwargs[i])
+             for i in range(n)]
+    batch = LocomotionBatch([loco_suite.load("a1", task, seed=10 + i, **kwargs, **env_kwargs[i])
                              for i in range(n)])
     first = [env.reset().observation for env in alone]
     for key in OBSERVATION_KEYS:
@@ -67,6 +71,15 @@ def test_changing_commands_match_composer():
     from loco_suite.tasks.commands import ScheduledCommand
 
     _compare("flat_trot", steps=60, command=ScheduledCommand(_pace_changes))
+
+
+def test_held_and_changing_commands_in_one_batch_match_composer():
+    """A batch asks only its sources that are not `held` every step; sampled, constant and
+    scheduled commands side by side still match their composer tasks."""
+    from loco_suite.tasks.commands import ScheduledCommand
+
+    _compare("flat_trot", steps=60, env_kwargs=[{}, {"command": Command(2.5, 0.7)},
+                                                 {"command": ScheduledCommand(_pace_changes)}])
 
 
 def test_flat_trot_matches_composer_with_noise_and_resets():

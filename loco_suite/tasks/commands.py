@@ -60,7 +60,14 @@ class Command:
 
 
 class CommandSource(Protocol):
-    """Common interface: ``reset(rng)`` once per episode, then ``source(time_s, base_xy)``."""
+    """Common interface: ``reset(rng)`` once per episode, then ``source(time_s, base_xy)``.
+
+    A source whose command is fixed from one ``reset`` to the next, whatever the time and
+    position, says so with ``held = True``: a batch then asks it once per episode instead of
+    twice per control step. Without the attribute a source is asked every step.
+    """
+
+    held: bool
 
     def reset(self, rng: np.random.Generator) -> None: ...
 
@@ -69,6 +76,8 @@ class CommandSource(Protocol):
 
 class ConstantCommand:
     """The same command at every step and in every episode."""
+
+    held = True
 
     def __init__(self, command: Command = Command()):
         self.command = command
@@ -92,6 +101,8 @@ class SampledCommand:
     Each range is (low, high) and inclusive; a degenerate range fixes the value. The range
     bounds are validated through :class:`Command`.
     """
+
+    held = True
 
     def __init__(
         self,
@@ -141,6 +152,8 @@ class SampledCommand:
 
 class ScheduledCommand:
     """Deterministic command from ``fn(time_s, base_xy)`` (e.g. an obstacle schedule)."""
+
+    held = False
 
     def __init__(self, fn: Callable[[float, ArrayLike], Command]):
         self.fn = fn

@@ -24,7 +24,12 @@ from loco_suite.environment import LocoEnvironment
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import ActionPipeline
 from loco_suite.tasks.base import MIN_UPRIGHT_Z
-from loco_suite.tasks.commands import VALID_GAITS, steering_displacement, to_yaw_frame
+from loco_suite.tasks.commands import (
+    VALID_GAITS,
+    Command,
+    steering_displacement,
+    to_yaw_frame,
+)
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.locomotion import Locomotion
 from loco_suite.tasks.reference import ReferenceBatch
@@ -186,9 +191,16 @@ class LocomotionBatch:
         self._quat = np.zeros((n, 4))
         self._q = np.zeros((n, NUM_JOINTS))
         self._sources = [sub.task.command_source for sub in self._subs]
+        # Sources asked every step; a held one's command is read once per episode (`_load`).
+        self._asked = np.array([i for i, source in enumerate(self._sources)
+                                if not getattr(source, "held", False)], int)
         self._noise_rngs = [sub.task.noise_rng for sub in self._subs]
-        self._speed = np.zeros(n)
-        self._lateral = np.zeros(n)
+        self._command = np.zeros((n, 5))  # now: the observation's (frequency, speed, ...)
+        self._speed, self._lateral = self._command[:, 1], self._command[:, 2]  # views
+        # The command at the horizon's end, for the reference step.
+        self._ahead_frequency_hz = np.zeros(n)
+        self._ahead_duty = np.zeros(n)
+        self._ahead_offsets_rad = np.zeros((n, 4))
         self._target_world = np.zeros((n, 2))
         self._ground = np.zeros((n, 4))
         self._num_sanitised = np.zeros(n, np.int64)
@@ -231,8 +243,8 @@ class LocomotionBatch:
         self._rays.reset(index)
         self._noise_rngs[index] = task.noise_rng
         self._target_world[index] = task.target_world
-        command = task.command
-        self._speed[index], self._lateral[index] = command.speed_mps, command.lateral_target_m
+        self._set_commands([index], [task.command])
+        self._set_ahead([index], [task.command])
         self._ground[index] = task.ground_fraction
         self._num_sanitised[index] = 0
         self._time_s[index] = sub.data.time
@@ -347,29 +359,34 @@ class LocomotionBatch:
 
     def _update_commands(self, time_s: np.ndarray) -> None:
         """Each env's command now and at the horizon's end (`Locomotion._update_command` and
-        `_command_at`), then one reference step for all."""
-        commands = [source(t, xy) for source, t, xy
-                    in zip(self._sources, time_s, self._base_pos[:, :2], strict=True)]
-        self._speed[:] = [c.speed_mps for c in commands]
-        self._lateral[:] = [c.lateral_target_m for c in commands]
+        `_command_at`; sources not held are asked), then one reference step for all."""
+        asked = self._asked
+        if asked.size:
+            self._set_commands(asked, [self._sources[i](time_s[i], self._base_pos[i, :2])
+                                       for i in asked])
         self._target_world[:] = steering_displacement(self._base_pos[:, :2], self._speed,
                                                       self._lateral, self._dt_s)
-        # The new last state of the look-ahead advances with the command of the step before
-        # it, horizon - 1 steps from now (`ReferenceBuffer.step`).
-        steps_ahead = self._horizon - 1
-        ahead_time = time_s + steps_ahead * self._dt_s
-        ahead_xy = self._base_pos[:, :2] + steps_ahead * self._target_world
-        ahead = [source(t, xy) for source, t, xy
-                 in zip(self._sources, ahead_time, ahead_xy, strict=True)]
-        self._reference.step(np.array([c.frequency_hz for c in ahead]),
-                             np.array([c.duty_factor for c in ahead]),
-                             np.array([self._gait_offsets[c.gait] for c in ahead]))
-        command = self._obs[keys.COMMAND]
-        command[:, 0] = [c.frequency_hz for c in commands]
-        command[:, 1] = self._speed
-        command[:, 2] = self._lateral
-        command[:, 3] = [c.duty_factor for c in commands]
-        command[:, 4] = [VALID_GAITS.index(c.gait) for c in commands]
+        if asked.size:
+            # The new last state of the look-ahead advances with the command of the step
+            # before it, horizon - 1 steps from now (`ReferenceBuffer.step`).
+            steps_ahead = self._horizon - 1
+            ahead_time = time_s[asked] + steps_ahead * self._dt_s
+            ahead_xy = self._base_pos[asked, :2] + steps_ahead * self._target_world[asked]
+            self._set_ahead(asked, [self._sources[i](t, xy) for i, t, xy
+                                    in zip(asked, ahead_time, ahead_xy, strict=True)])
+        self._reference.step(self._ahead_frequency_hz, self._ahead_duty, self._ahead_offsets_rad)
+        self._obs[keys.COMMAND][:] = self._command
+
+    def _set_commands(self, rows: Sequence[int], commands: Sequence[Command]) -> None:
+        """The current commands of sub-envs `rows`, as the observation's command vector."""
+        self._command[rows] = [(c.frequency_hz, c.speed_mps, c.lateral_target_m, c.duty_factor,
+                                VALID_GAITS.index(c.gait)) for c in commands]
+
+    def _set_ahead(self, rows: Sequence[int], commands: Sequence[Command]) -> None:
+        """The commands of sub-envs `rows` at the horizon's end."""
+        self._ahead_frequency_hz[rows] = [c.frequency_hz for c in commands]
+        self._ahead_duty[rows] = [c.duty_factor for c in commands]
+        self._ahead_offsets_rad[rows] = [self._gait_offsets[c.gait] for c in commands]
 
     def _observe(self, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray,
                  lin_vel: np.ndarray, ang_vel: np.ndarray, touch: np.ndarray,
