@@ -9,6 +9,8 @@ from loco_suite.tasks.cpg import (
     INTEGRATORS,
     CentralPatternGenerator,
     CPGConfig,
+    advance_oscillators,
+    advance_rotated,
     contacts_from_state,
     cpg_step,
     get_gait,
@@ -297,6 +299,19 @@ def test_numpy_step_equals_the_tasks_scalar_step(integrator):
         state = np.array([[[v.real, v.imag] for v in z]])
         batched = cpg_step(state, frequency, duty, offsets, config)[0]
         np.testing.assert_allclose(batched, [[v.real, v.imag] for v in scalar], atol=1e-14)
+
+
+def test_advance_with_rotors_equals_advance_oscillators_bit_for_bit():
+    """The batch's unchecked step, offsets given as rotors, is the checked one's arithmetic."""
+    rng = np.random.default_rng(4)
+    z = rng.normal(size=(5, 4)) + 1j * rng.normal(size=(5, 4))
+    frequency, duty = rng.uniform(1.5, 3.0, 5), rng.uniform(0.4, 0.7, 5)
+    offsets = rng.uniform(-np.pi, np.pi, (5, 4))
+    for integrator in INTEGRATORS:
+        config = CPGConfig(integrator=integrator)
+        np.testing.assert_array_equal(
+            advance_rotated(z, frequency, duty, np.exp(1j * offsets), config),
+            advance_oscillators(z, frequency, duty, offsets, config))
 
 
 def test_reference_batch_follows_each_buffer_through_a_gait_change():

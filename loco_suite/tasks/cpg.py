@@ -210,6 +210,19 @@ def advance_oscillators(
     return _advance(np.asarray(z, np.complex128), command, config)
 
 
+def advance_rotated(
+    z: NDArray[np.complex128],
+    frequency_hz: NDArray[np.float64],
+    duty_factor: NDArray[np.float64],
+    rotors: NDArray[np.complex128],
+    config: CPGConfig = CPGConfig(),
+) -> NDArray[np.complex128]:
+    """`advance_oscillators` with the phase offsets as rotors exp(i phi) (n, 4) and valid
+    (n,) commands (a batch's, from `Command`s), unchecked: the same numbers, for a batch
+    that steps every control step and changes its offsets rarely."""
+    return _advance(z, (frequency_hz[:, None], duty_factor[:, None], rotors), config)
+
+
 def _contacts(z: NDArray[np.complex128]) -> NDArray[np.float64]:
     # atan2(y, x) > 0  <=>  y > 0, or y == 0 with x < 0 (phase pi).
     stance = (z.imag > 0.0) | ((z.imag == 0.0) & (z.real < 0.0))

@@ -18,7 +18,7 @@ import numpy as np
 from loco_suite.tasks.cpg import (
     DEFAULT_LOOKAHEADS,
     CPGConfig,
-    advance_oscillators,
+    advance_rotated,
     contacts_from_state,
     get_gait,
 )
@@ -140,6 +140,7 @@ class ReferenceBatch:
         horizon = max(self.lookaheads)
         self._z = np.zeros((num_envs, 4), np.complex128)
         self._offsets_rad = np.zeros((num_envs, 4))
+        self._rotors = np.ones((num_envs, 4), np.complex128)  # exp(i offsets)
         self._contacts = np.zeros((num_envs, horizon + 1, 4))
         self._max_offset_step_rad = math.pi * config.control_dt_s / config.gait_transition_s
 
@@ -150,6 +151,7 @@ class ReferenceBatch:
             raise ValueError(f"buffer horizon {contacts.shape[0] - 1} != "
                              f"{self._contacts.shape[1] - 1}")
         self._z[index], self._contacts[index], self._offsets_rad[index] = z, contacts, offsets
+        self._rotors = np.exp(1j * self._offsets_rad)
 
     def step(self, frequency_hz: np.ndarray, duty_factor: np.ndarray,
              target_offsets_rad: np.ndarray) -> None:
@@ -158,9 +160,11 @@ class ReferenceBatch:
         gap = target_offsets_rad - self._offsets_rad
         gap -= 2.0 * math.pi * np.rint(gap / (2.0 * math.pi))  # math.remainder, vectorised
         limit = self._max_offset_step_rad
-        self._offsets_rad += np.clip(gap, -limit, limit)
-        self._z = advance_oscillators(self._z, frequency_hz, duty_factor, self._offsets_rad,
-                                      self.config)
+        ramp = np.clip(gap, -limit, limit)
+        self._offsets_rad += ramp
+        if np.any(ramp):  # a gait transition: new rotors, as advance_oscillators computes them
+            self._rotors = np.exp(1j * self._offsets_rad)
+        self._z = advance_rotated(self._z, frequency_hz, duty_factor, self._rotors, self.config)
         self._contacts[:, :-1] = self._contacts[:, 1:]
         self._contacts[:, -1] = contacts_from_state(np.stack([self._z.real, self._z.imag], -1))
 

@@ -184,8 +184,9 @@ class BatchRayCaster:
         parked away) call their scanner instead."""
         rows = np.flatnonzero(active & self._castable)
         # math.cos / math.sin as the scanner's cast, so the directions match it bit for bit.
-        cos_yaw = np.array([math.cos(float(yaw_rad[i])) for i in rows])
-        sin_yaw = np.array([math.sin(float(yaw_rad[i])) for i in rows])
+        yaws = yaw_rad[rows].tolist()
+        cos_yaw = np.array([math.cos(yaw) for yaw in yaws])
+        sin_yaw = np.array([math.sin(yaw) for yaw in yaws])
         origin = np.empty((rows.size, 3))
         origin[:, 0] = base_pos[rows, 0] + cos_yaw * self._head_offset_m
         origin[:, 1] = base_pos[rows, 1] + sin_yaw * self._head_offset_m
