@@ -397,7 +397,7 @@ class LocomotionBatch:
         noise = np.zeros((n, self._noise_size))
         if self._noise_size:
             for i, rng in enumerate(self._noise_rngs):
-                noise[i] = rng.standard_normal(self._noise_size)
+                rng.standard_normal(out=noise[i])
 
         def noisy(key: str, value: np.ndarray) -> np.ndarray:
             part = self._noise_slices.get(key)
