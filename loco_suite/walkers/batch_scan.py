@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
-from loco_suite.walkers.heightmap import CULL_MARGIN_M, HeightmapScanner
+from loco_suite.walkers.heightmap import CULL_MARGIN_M, HeightmapScanner, as_slice
 from loco_suite.walkers.ray_casting import (
     box_distances,
     nearest,
@@ -141,7 +141,7 @@ class BatchRayCaster:
                                for scene, model in zip(self._scenes, self._models, strict=True)]
         # Each sub-env's moving geoms as a slice where contiguous (a thrown cube: one geom),
         # and views of its geom poses, read at every cast.
-        self._moving_index = [_as_slice(scene.moving) for scene in self._scenes]
+        self._moving_index = [as_slice(scene.moving) for scene in self._scenes]
         self._geom_xpos = [data.geom_xpos for data in self._datas]
         self._geom_xmat = [data.geom_xmat for data in self._datas]
         if self._compiled:
@@ -405,9 +405,3 @@ def _field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[
     return geom, (samples, nrow, ncol, model.hfield_size[field].copy(),
                   data.geom_xpos[geom].copy(), data.geom_xmat[geom].copy())
 
-
-def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
-    """`ids` as a slice where they are consecutive (a cheaper index), else as they are."""
-    if ids.size and np.all(np.diff(ids) == 1):
-        return slice(int(ids[0]), int(ids[-1]) + 1)
-    return ids

@@ -172,13 +172,13 @@ class HeightmapScanner:
         static = model.body_weldid[model.geom_bodyid[terrain]] == 0  # welded to the world
         not_plane = model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE
         self._cullable = terrain[static & not_plane]
-        self._cullable_index = _as_slice(self._cullable)
+        self._cullable_index = as_slice(self._cullable)
         visible_types = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
         visible = (model.geom_group == TERRAIN_GEOM_GROUP) | np.isin(model.geom_type,
                                                                      visible_types)
         seen = np.unique(model.geom_bodyid[visible])
         blind = np.setdiff1d(np.flatnonzero(model.body_bvhadr >= 0), seen)
-        self._blind_bodies = _as_slice(blind)
+        self._blind_bodies = as_slice(blind)
         self._blind_bvhadr = model.body_bvhadr[self._blind_bodies].copy()
         self._cull_model, self._boxes_key = model, None
 
@@ -253,7 +253,7 @@ class HeightmapScanner:
         return self._origin + dist[:, None] * self._dirs_world
 
 
-def _as_slice(ids: np.ndarray) -> np.ndarray | slice:
+def as_slice(ids: np.ndarray) -> np.ndarray | slice:
     """`ids` (sorted) as a slice when they are consecutive (indexing by it makes views and
     assigns without a gather), else unchanged."""
     if ids.size and int(ids[-1]) - int(ids[0]) + 1 == ids.size:
