@@ -21,6 +21,7 @@ from agents.evaluation.metrics import (
     limits_summary,
     obstacles_crossed,
     outcome_summary,
+    rear_lag_s,
     success,
     velocity_summary,
 )
@@ -158,6 +159,24 @@ def test_bracket_and_limits_summary():
                        "tau_violation_nm": 0.0}
 
 
+def test_rear_lag_is_the_rear_feet_time_behind_the_front_at_each_obstacle():
+    # Feet walk at 0.5 m/s; front feet 0.4 m ahead of the rear ones, which also stall 1 s
+    # (40 steps) at the second obstacle's riser: lags 0.8 s and 1.8 s.
+    t = np.arange(400) * DT
+    front = 0.4 + 0.5 * t
+    rear = 0.5 * t
+    stall_x = 2.9
+    stalled = np.where(rear < stall_x, rear, np.maximum(stall_x, 0.5 * (t - 1.0)))
+    foot_x = np.stack([front, front, stalled, stalled], axis=1)
+    course = dict(obstacle_intervals=((1.0, 1.06), (3.0, 3.06)), course_end_x_m=3.06)
+    assert rear_lag_s(make_trace(steps=400, foot_x=foot_x, **course)) == pytest.approx(
+        (0.8 + 1.8) / 2, abs=DT)
+    # an obstacle the rear feet never passed is left out; none passed at all: NaN
+    far = dict(obstacle_intervals=((1.0, 1.06), (9.0, 9.06)), course_end_x_m=9.06)
+    assert rear_lag_s(make_trace(steps=400, foot_x=foot_x, **far)) == pytest.approx(0.8, abs=DT)
+    assert math.isnan(rear_lag_s(make_trace(**course)))
+
+
 class FakeRunner:
     """Crosses every course whose obstacles are at most ``limit_m`` high (no simulation)."""
 
@@ -185,6 +204,7 @@ def test_terrain_limits_grid_then_bisection_to_resolution():
     assert metrics["platforms"]["failures_by_height"]["0.060"]["too_slow"] == 0.0
     assert metrics["platforms"]["obstacles_crossed_by_height"]["0.075"] == 0.0
     assert metrics["platforms"]["obstacles_crossed_by_height"]["0.060"] == 1.0
+    assert metrics["platforms"]["rear_lag_s_by_height"]["0.060"] is None  # feet never move
     assert "7.5 cm: too_slow 100 %; 0 % of the obstacles crossed" in "\n".join(
         SECTIONS["terrain_limits"][1]({"metrics": metrics}))
     assert terrain_limits(config, FakeRunner(1.0))["metrics"]["stairs"]["above_grid"]

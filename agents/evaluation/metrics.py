@@ -25,6 +25,8 @@ Definitions (the paper publishes none beyond the Hamming formula):
 * Lateral recovery after a thrown cube (launched at step k): the peak |y - y[k-1]| over the
   next ``window_s``; recovered if afterwards |y| comes back within ``tol_m`` of |y[k-1]|
   (the reference path is the line y = 0, which the target steers back to).
+* Rear lag: per obstacle all four feet passed, the time from the second front foot's passing
+  its far end to the second rear foot's, averaged over the course's obstacles.
 * Foot clearance: the highest the front feet's soles get above the terrain below them while
   they are within ``approach_m`` before the first obstacle's riser.
 """
@@ -156,6 +158,28 @@ def obstacles_crossed(trace: Trace) -> float:
     furthest = float(np.max(trace.x, initial=-np.inf))
     ends = np.array([end for _, end in trace.obstacle_intervals])
     return float(np.mean(furthest > ends))
+
+
+FRONT_FEET, REAR_FEET = (0, 1), (2, 3)
+"""Indices of the front (FR, FL) and rear (RR, RL) feet in a Trace's foot columns."""
+
+
+def rear_lag_s(trace: Trace) -> float:
+    """Mean over the obstacles all four feet passed (NaN if none) of the time from the
+    second front foot's passing an obstacle's far end to the second rear foot's (s).
+
+    A trot at speed v passes it in about the feet's spacing over v (0.37 m / 0.6 m/s =
+    0.6 s); the excess is the time the rear feet, which the front heightmap never sees
+    (paper, Sec. VI), spend stalled at the obstacle.
+    """
+    lags = []
+    for _, end in trace.obstacle_intervals:
+        passed = trace.foot_x > end  # (steps, 4)
+        if not passed.any(axis=0).all():
+            continue
+        first = np.argmax(passed, axis=0)  # first step each foot is past the end
+        lags.append((first[list(REAR_FEET)].max() - first[list(FRONT_FEET)].max()) * trace.dt)
+    return float(np.mean(lags)) if lags else NAN
 
 
 def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 1.5) -> bool:

@@ -52,6 +52,9 @@ class LocomotionConfig:
     `blind_heightmap_m`, what flat ground reads at the nominal height, so shapes are kept.
     initial_yaw_range_rad: each episode starts at a yaw drawn from U(-range, range) (0, the
     paper: facing the target), so a policy must learn to turn onto its course.
+    rear_heightmap: also observe the rear feet's terrain (`REAR_RAY_GRID`, 64 rays, with the
+    heightmap's noise; not in the paper, whose rear feet step blind: its Sec. VI future
+    work). Off by default; `LocomotionBatch` does not step it (envs with it step alone).
     """
 
     command: Command | CommandSource | None = None
@@ -71,6 +74,7 @@ class LocomotionConfig:
     cpg: CPGConfig = field(default_factory=CPGConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
     initial_yaw_range_rad: float = 0.0
+    rear_heightmap: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.initial_yaw_range_rad <= np.pi:
@@ -151,6 +155,10 @@ class Locomotion(LocoTask):
         walker_obs.heightmap.enabled = True
         walker.blind_heightmap_m = None if config.perception else config.blind_heightmap_m
         walker_obs.heightmap.corruptor = gaussian_corruptor(scale * noise.heightmap_m, rng)
+        if config.rear_heightmap:
+            walker_obs.rear_heightmap.enabled = True
+            walker_obs.rear_heightmap.corruptor = gaussian_corruptor(
+                scale * noise.heightmap_m, rng)
         imu_std = scale * np.array([noise.roll_pitch_rad] * 2 + [noise.angular_velocity_radps] * 3)
         self._task_observables = {
             obs_keys.IMU: observable.Generic(

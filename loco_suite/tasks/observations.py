@@ -14,6 +14,7 @@ HISTORY_STEPS = 3
 BASE_LINEAR_VELOCITY = WALKER_PREFIX + "base_linear_velocity"
 JOINT_ANGLES = WALKER_PREFIX + "joints_pos"
 HEIGHTMAP = WALKER_PREFIX + "heightmap"
+REAR_HEIGHTMAP = WALKER_PREFIX + "rear_heightmap"
 FOOT_CONTACTS = WALKER_PREFIX + "foot_contacts"
 IMU = "imu"
 REFERENCE_CONTACTS = "reference_contacts"

@@ -21,7 +21,7 @@ from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
 from dm_control.locomotion.walkers import base
 
-from loco_suite.walkers.heightmap import HeightmapScanner, RayGridConfig
+from loco_suite.walkers.heightmap import REAR_RAY_GRID, HeightmapScanner, RayGridConfig
 
 _XML_PATH = os.path.join(os.path.dirname(os.path.dirname(__file__)), "assets", "a1.xml")
 
@@ -38,9 +38,10 @@ FOOT_CONTACT_FORCE_N = 1e-6
 
 
 class A1(base.Walker):
-    """Unitree A1 with the paper's 12 x 16 ray heightmap."""
+    """Unitree A1 with the paper's 12 x 16 ray heightmap (and an optional rear one)."""
 
-    def _build(self, name: str = "a1", ray_grid: RayGridConfig = RayGridConfig()) -> None:
+    def _build(self, name: str = "a1", ray_grid: RayGridConfig = RayGridConfig(),
+               rear_ray_grid: RayGridConfig = REAR_RAY_GRID) -> None:
         self._mjcf_root = mjcf.from_path(_XML_PATH)
         if name:
             self._mjcf_root.model = name
@@ -60,11 +61,14 @@ class A1(base.Walker):
         self.scanner = HeightmapScanner(ray_grid)
         self._scan_time = None
         self._scan = None
+        self.rear_scanner = HeightmapScanner(rear_ray_grid)
+        self._rear_scan_time = None
+        self._rear_scan = None
         self._addr: StateAddresses | None = None
         self._rpy_quat: np.ndarray | None = None  # roll-pitch-yaw memo, keyed by quaternion
         self._rpy = np.zeros(3)
         self.blind_heightmap_m: float | None = None
-        """When set, the heightmap observable reads this everywhere (perception ablation)."""
+        """When set, the heightmap observables read this everywhere (perception ablation)."""
         self._damped_joints = False  # Kd as joint damping (see limit_position_error)
 
     def _build_observables(self) -> A1Observables:
@@ -125,10 +129,10 @@ class A1(base.Walker):
         self._damped_joints = True
 
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
-        self._scan_time = None
+        self._scan_time = self._rear_scan_time = None
 
     def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
-        self._scan_time = None
+        self._scan_time = self._rear_scan_time = None
 
     def addresses(self, physics: mjcf.Physics) -> StateAddresses:
         """Where this walker's joints, actuators, sensors and feet live in `physics`'s MjData."""
@@ -263,6 +267,22 @@ class A1(base.Walker):
             return np.full(self.scanner.config.num_rays, self.blind_heightmap_m)
         return self.heightmap(physics)
 
+    def rear_heightmap(self, physics: mjcf.Physics) -> np.ndarray:
+        """The rear grid's readings (m; `REAR_RAY_GRID`), cast at most once per control step."""
+        time = physics.data.ptr.time
+        if self._rear_scan_time != time or self._rear_scan is None:
+            yaw = self.base_roll_pitch_yaw(physics)[2]
+            self._rear_scan = self.rear_scanner.scan(
+                physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw)
+            self._rear_scan_time = time
+        return self._rear_scan
+
+    def rear_heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:
+        """The rear readings (m), or the constant `blind_heightmap_m` when blinded."""
+        if self.blind_heightmap_m is not None:
+            return np.full(self.rear_scanner.config.num_rays, self.blind_heightmap_m)
+        return self.rear_heightmap(physics)
+
 
 def _roll_pitch_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
@@ -334,6 +354,10 @@ class A1Observables(base.WalkerObservables):
     @composer.observable
     def heightmap(self):
         return observable.Generic(self._entity.heightmap_observation)
+
+    @composer.observable
+    def rear_heightmap(self):
+        return observable.Generic(self._entity.rear_heightmap_observation)
 
     @property
     def proprioception(self):

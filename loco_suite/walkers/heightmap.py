@@ -57,10 +57,20 @@ class RayGridConfig:
         return self.num_x * self.num_y
 
 
+REAR_RAY_GRID = RayGridConfig(num_x=8, num_y=8, spacing_m=0.04, grid_center_m=-0.19,
+                              head_offset_m=-0.19)
+"""The optional rear heightmap (not in the paper; its Sec. VI names one as future work): 8 x 8
+rays 4 cm apart under the rear feet, x from -0.33 to -0.05 m and y over +-0.14 m about the
+base (the rear hips sit 0.19 m behind it), cast straight down from the rear hips' height.
+4 cm rows never step over a 6 cm hurdle bar, which the front heightmap has left behind
+when the rear feet reach it."""
+
+
 def grid_points_local(config: RayGridConfig) -> np.ndarray:
     """Grid points (num_rays, 2) in the yaw frame relative to the base, y-major order.
 
-    Index ``iy * num_x + ix`` (paper code), x over +-0.165 m and y over +-0.225 m.
+    Index ``iy * num_x + ix`` (paper code); for the paper's grid x over +-0.165 m about
+    ``grid_center_m`` and y over +-0.225 m.
     """
     half_x = 0.5 * config.spacing_m * (config.num_x - 1)
     half_y = 0.5 * config.spacing_m * (config.num_y - 1)
