@@ -1,7 +1,8 @@
 """Observation groups and per-step log values for training (picklable module functions).
 
 "policy": the paper's 268-vector (proprioception, IMU and joint history, reference
-contacts, target displacement, raw heightmap; the encoder lives in the model).
+contacts, target displacement, raw heightmap; the encoder lives in the model), then the rear
+heightmap's 64 readings where the task observes them (`policy_observation`).
 "privileged": what the critic may add (paper: none); the measured foot contacts, the
 ground-contact fractions of the last step and the command, all known in simulation.
 """
@@ -14,7 +15,7 @@ import dm_env
 import numpy as np
 
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.observations import paper_observation, paper_observation_batch
+from loco_suite.tasks.observations import paper_observation_batch, policy_observation
 from loco_suite.wrappers.env_groups import BatchFunctions
 from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch
 
@@ -24,14 +25,14 @@ POLICY_HEIGHTMAP_START = 76
 
 def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Environment
                           ) -> dict[str, np.ndarray]:
-    """{"policy": (268,), "privileged": (13,)} for one sub-env."""
+    """{"policy": (268,) or (332,) with the rear heightmap, "privileged": (13,)}."""
     task = env.task
     privileged = np.concatenate([
         np.asarray(observation[keys.FOOT_CONTACTS], float),
         np.asarray(task.ground_fraction, float),
         np.asarray(observation[keys.COMMAND], float),
     ])
-    return {"policy": paper_observation(observation), "privileged": privileged}
+    return {"policy": policy_observation(observation), "privileged": privileged}
 
 
 def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:

@@ -4,7 +4,8 @@
     action = policy(timestep.observation)                  # dm_env observation dict -> (12,)
 
 The exported policy takes the paper's raw 268-float observation (heightmap in metres; the
-frozen encoder, the observation normaliser and the MLP are inside the file).
+frozen encoder, the observation normaliser and the MLP are inside the file), followed by the
+rear heightmap's 64 readings for a policy trained with `rear_heightmap=True`.
 """
 
 from __future__ import annotations
@@ -15,9 +16,14 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from loco_suite.tasks.observations import paper_observation
+from loco_suite.tasks.observations import policy_observation
+from loco_suite.walkers.heightmap import REAR_RAY_GRID, RayGridConfig
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
+PAPER_INPUT_SIZE = 76 + RayGridConfig().num_rays
+"""The paper's observation vector (`paper_observation`): 268 floats."""
+REAR_INPUT_SIZE = PAPER_INPUT_SIZE + REAR_RAY_GRID.num_rays
+"""With the rear heightmap appended (`policy_observation`): 332 floats."""
 
 
 class Policy:
@@ -29,7 +35,9 @@ class Policy:
             import onnxruntime
 
             self._session = onnxruntime.InferenceSession(path, providers=["CPUExecutionProvider"])
-            self._input = self._session.get_inputs()[0].name
+            inputs = self._session.get_inputs()[0]
+            self._input = inputs.name
+            self.input_size = int(inputs.shape[-1])
             self._run = self._run_onnx
         elif path.endswith(".pt"):
             import torch
@@ -44,9 +52,19 @@ class Policy:
                 raise ValueError(f"{path} is not an exported TorchScript policy (export one with "
                                  f"agents.train): {error}") from error
             self._torch = torch
+            self.input_size = int(self._module.input_size)
             self._run = self._run_torch
         else:
             raise ValueError(f"unknown policy file type {path!r}; expected one of {POLICY_FILES}")
+        if self.input_size not in (PAPER_INPUT_SIZE, REAR_INPUT_SIZE):
+            raise ValueError(f"{path} takes {self.input_size} inputs; loco_suite policies take "
+                             f"{PAPER_INPUT_SIZE} (the paper's) or {REAR_INPUT_SIZE} (with "
+                             "the rear heightmap)")
+
+    @property
+    def observes_rear_heightmap(self) -> bool:
+        """Whether the policy was trained with the rear heightmap (`rear_heightmap=True`)."""
+        return self.input_size == REAR_INPUT_SIZE
 
     def _run_onnx(self, x: np.ndarray) -> np.ndarray:
         return self._session.run(None, {self._input: x[None].astype(np.float32)})[0][0]
@@ -57,8 +75,14 @@ class Policy:
             return self._module(batch)[0].numpy()
 
     def vector(self, observation_vector: np.ndarray) -> np.ndarray:
-        """Action for the paper's 268-float observation vector."""
-        return np.asarray(self._run(np.asarray(observation_vector, np.float32)), np.float64)
+        """Action for one observation vector (`input_size` floats)."""
+        x = np.asarray(observation_vector, np.float32)
+        if x.shape != (self.input_size,):
+            hint = (" (it was trained with the rear heightmap: load the task with "
+                    "rear_heightmap=True)" if self.observes_rear_heightmap else "")
+            raise ValueError(f"{self.path} takes {self.input_size} observation floats, got "
+                             f"shape {x.shape}{hint}")
+        return np.asarray(self._run(x), np.float64)
 
     def vectors(self, observation_vectors: np.ndarray) -> np.ndarray:
         """Actions (n, 12) for n observation vectors (n, 268), e.g. of a `LocomotionBatch`."""
@@ -69,7 +93,7 @@ class Policy:
             return self._module(self._torch.as_tensor(x)).numpy().astype(np.float64)
 
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        return self.vector(paper_observation(observation))
+        return self.vector(policy_observation(observation))
 
 
 def load(path: str) -> Policy:

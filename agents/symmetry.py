@@ -19,7 +19,7 @@ from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS
 from loco_suite.tasks.observations import HISTORY_STEPS
 from loco_suite.walkers import LEG_NAMES
-from loco_suite.walkers.heightmap import RayGridConfig
+from loco_suite.walkers.heightmap import REAR_RAY_GRID, RayGridConfig
 
 MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for leg in LEG_NAMES)
 """For each leg (FR, FL, RR, RL) the index of its mirror image: (1, 0, 3, 2)."""
@@ -64,10 +64,14 @@ def _policy_maps(grid: RayGridConfig) -> tuple[np.ndarray, np.ndarray]:
     start += 2
     if start != observation_groups.POLICY_HEIGHTMAP_START:
         raise AssertionError("the policy layout changed; update agents.symmetry")
-    cells = np.arange(grid.num_rays).reshape(grid.num_y, grid.num_x)[::-1]
-    index.append(start + cells.ravel())
+    index.append(start + _mirrored_cells(grid))
     signs.append(np.ones(grid.num_rays))
     return np.concatenate(index), np.concatenate(signs)
+
+
+def _mirrored_cells(grid: RayGridConfig) -> np.ndarray:
+    """Source cell of each cell of a y-major, y-ascending ray grid's mirror image (y -> -y)."""
+    return np.arange(grid.num_rays).reshape(grid.num_y, grid.num_x)[::-1].ravel()
 
 
 def _privileged_maps() -> tuple[np.ndarray, np.ndarray]:
@@ -83,7 +87,23 @@ def _privileged_maps() -> tuple[np.ndarray, np.ndarray]:
 POLICY_INDEX, POLICY_SIGNS = _policy_maps(RayGridConfig())
 PRIVILEGED_INDEX, PRIVILEGED_SIGNS = _privileged_maps()
 ACTION_INDEX, ACTION_SIGNS = _joint_permutation_and_signs()
-_MAPS = {"policy": (POLICY_INDEX, POLICY_SIGNS), "privileged": (PRIVILEGED_INDEX, PRIVILEGED_SIGNS)}
+POLICY_REAR_INDEX = np.concatenate([POLICY_INDEX,
+                                    POLICY_INDEX.size + _mirrored_cells(REAR_RAY_GRID)])
+POLICY_REAR_SIGNS = np.concatenate([POLICY_SIGNS, np.ones(REAR_RAY_GRID.num_rays)])
+"""The "policy" vector with the rear heightmap appended (`policy_observation`): 332 floats."""
+_MAPS = {"policy": {POLICY_INDEX.size: (POLICY_INDEX, POLICY_SIGNS),
+                    POLICY_REAR_INDEX.size: (POLICY_REAR_INDEX, POLICY_REAR_SIGNS)},
+         "privileged": {PRIVILEGED_INDEX.size: (PRIVILEGED_INDEX, PRIVILEGED_SIGNS)}}
+"""Per observation group, its (index, signs) maps by the group's vector size."""
+
+
+def _group_maps(key: str, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The mirror maps of observation group `key` for vectors of `size` entries."""
+    by_size = _MAPS[key]
+    if size not in by_size:
+        raise ValueError(f"expected {' or '.join(map(str, sorted(by_size)))} entries in the "
+                         f"last axis of {key!r}, got {size}")
+    return by_size[size]
 
 
 def _mirror(values: torch.Tensor, index: np.ndarray, signs: np.ndarray) -> torch.Tensor:
@@ -101,7 +121,8 @@ def mirror_observations(obs: TensorDict) -> TensorDict:
     unknown = sorted(set(groups) - set(_MAPS))
     if unknown:
         raise ValueError(f"no mirror for observation groups {unknown}; known: {sorted(_MAPS)}")
-    return TensorDict({key: _mirror(obs[key], *_MAPS[key]) for key in groups},
+    return TensorDict({key: _mirror(obs[key], *_group_maps(key, obs[key].shape[-1]))
+                       for key in groups},
                       batch_size=obs.batch_size, device=obs.device)
 
 

@@ -100,3 +100,16 @@ def test_mirror_loss_makes_the_policy_more_symmetric(tmp_path):
     assert last < 0.8 * first, (first, last)  # measured: 1.03 -> 0.62 rad
     with pytest.raises(ValueError, match="mirror_loss_coef"):
         TrainConfig(mirror_loss_coef=-1.0)
+
+
+def test_mirror_of_the_policy_vector_with_the_rear_heightmap():
+    obs = batch(3)
+    rear = torch.randn(3, 64)
+    wide = TensorDict({"policy": torch.cat([obs["policy"], rear], dim=-1),
+                       "privileged": obs["privileged"]}, batch_size=[3])
+    mirrored = symmetry.mirror_observations(wide)["policy"]
+    torch.testing.assert_close(mirrored[:, :268], symmetry.mirror_observations(obs)["policy"])
+    # the 8 x 8 rear grid, y-major with y ascending, flips over y
+    torch.testing.assert_close(mirrored[:, 268:].reshape(-1, 8, 8), rear.reshape(-1, 8, 8).flip(1))
+    with pytest.raises(ValueError, match="268 or 332"):
+        symmetry.mirror_observations(TensorDict({"policy": torch.zeros(2, 300)}, batch_size=[2]))

@@ -79,6 +79,8 @@ class EpisodeSpec:
     settle_s: float = 2.0
     policy: str | None = None
     """Overrides the Runner's policy for this episode (e.g. a policy trained blind)."""
+    rear_heightmap: bool = False
+    """Observe the rear heightmap (set by the Runner for a policy that takes it)."""
 
 
 @dataclass
@@ -146,6 +148,8 @@ def course_episode_steps(spec: EpisodeSpec, intervals: Sequence[tuple[float, flo
 
 def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
     kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception}
+    if spec.rear_heightmap:
+        kwargs["rear_heightmap"] = True
     if spec.height_m is not None:
         kwargs["height"] = spec.height_m
     if spec.terrain_config is not None:

@@ -81,6 +81,15 @@ def paper_observation(
     return np.concatenate([vector[:-np.size(observation[HEIGHTMAP])], latent.ravel()])
 
 
+def policy_observation(observation: Mapping[str, np.ndarray]) -> np.ndarray:
+    """`paper_observation` (268 floats), then the rear heightmap's readings (m) when the env
+    observes them (`LocomotionConfig.rear_heightmap`: 268 + 64 floats)."""
+    vector = paper_observation(observation)
+    if REAR_HEIGHTMAP not in observation:
+        return vector
+    return np.concatenate([vector, np.asarray(observation[REAR_HEIGHTMAP], np.float64)])
+
+
 PAPER_OBSERVATION_KEYS = (BASE_LINEAR_VELOCITY, IMU, JOINT_ANGLES, REFERENCE_CONTACTS,
                           TARGET_DISPLACEMENT, HEIGHTMAP)
 

@@ -1,0 +1,49 @@
+"""Widening a checkpoint for the rear heightmap: the widened policy acts as the shipped one,
+whatever the rear readings, and exports for envs that observe them."""
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+import loco_suite  # noqa: E402
+from agents.export import export_checkpoint  # noqa: E402
+from agents.policy import load  # noqa: E402
+from agents.widen import widen_checkpoint, widen_state_dict  # noqa: E402
+from loco_suite.tasks.observations import policy_observation  # noqa: E402
+
+SHIPPED = "agents/pretrained/trot"
+
+
+def test_widened_shipped_policy_ignores_the_rear_readings(tmp_path):
+    checkpoint = torch.load(f"{SHIPPED}/checkpoint.pt", map_location="cpu", weights_only=False)
+    widened = widen_checkpoint(checkpoint)
+    assert widened["actor_state_dict"]["mlp.0.weight"].shape == (256, 108 + 64)
+    assert widened["critic_state_dict"]["obs_normalizer._mean"].shape == (1, 121 + 64)
+    assert widened["infos"]["run_config"]["task_kwargs"]["rear_heightmap"] is True
+    assert "rear_heightmap" not in checkpoint["infos"]["run_config"]["task_kwargs"]
+    path = tmp_path / "model_7250.pt"
+    torch.save(widened, path)
+    assert export_checkpoint(str(path), str(tmp_path / "export")) < 1e-4
+    rear, shipped = load(str(tmp_path / "export")), load(SHIPPED)
+    assert rear.observes_rear_heightmap and not shipped.observes_rear_heightmap
+    env = loco_suite.load("a1", "hurdles_trot", seed=3, rear_heightmap=True)
+    observation = env.reset().observation
+    vector = policy_observation(observation)
+    assert vector.shape == (332,)
+    rng = np.random.default_rng(0)
+    for rear_readings in (vector[268:], rng.uniform(0.1, 0.5, 64)):
+        np.testing.assert_allclose(rear.vector(np.concatenate([vector[:268], rear_readings])),
+                                   shipped.vector(vector[:268]), atol=1e-5)
+    with pytest.raises(ValueError, match="rear_heightmap=True"):
+        rear.vector(vector[:268])
+
+
+def test_widen_rejects_bad_arguments():
+    state = {"mlp.0.weight": torch.zeros(4, 3)}
+    with pytest.raises(ValueError, match="insert_at"):
+        widen_state_dict(state, insert_at=5, count=2, mean=0.0, std=1.0)
+    with pytest.raises(ValueError, match="count"):
+        widen_state_dict(state, insert_at=1, count=0, mean=0.0, std=1.0)
+    with pytest.raises(ValueError, match="actor_state_dict"):
+        widen_checkpoint({"critic_state_dict": state})
