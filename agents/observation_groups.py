@@ -15,7 +15,7 @@ import dm_env
 import numpy as np
 
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.observations import paper_observation_batch, policy_observation
+from loco_suite.tasks.observations import policy_observation, policy_observation_batch
 from loco_suite.wrappers.env_groups import BatchFunctions
 from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch
 
@@ -36,11 +36,12 @@ def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Env
 
 
 def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
-    """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268) and (n, 13)."""
+    """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268 or 332) and
+    (n, 13)."""
     observation = batch.observation
     privileged = np.concatenate([observation[keys.FOOT_CONTACTS], batch.ground_fraction,
                                  observation[keys.COMMAND]], axis=1)
-    return {"policy": paper_observation_batch(observation), "privileged": privileged}
+    return {"policy": policy_observation_batch(observation), "privileged": privileged}
 
 
 def step_log(env: dm_env.Environment, timestep: dm_env.TimeStep) -> dict[str, float]:

@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 import loco_suite
-from loco_suite.tasks.observations import paper_observation_batch
+from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
@@ -150,7 +150,7 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
         if policy is None:
             actions = rng.uniform(spec.minimum, spec.maximum, size=(num_envs, *spec.shape))
         else:
-            actions = policy.vectors(paper_observation_batch(batch.observation))
+            actions = policy.vectors(policy_observation_batch(batch.observation))
         copy_s = sum(b.seconds for b in before)
         t0 = time.perf_counter()
         result = batch.step(actions)

@@ -7,7 +7,7 @@ import pytest
 
 import loco_suite
 from loco_suite.tasks.commands import Command
-from loco_suite.wrappers.locomotion_batch import OBSERVATION_KEYS, LocomotionBatch
+from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
 ACTION_NOISE_RAD = 0.3  # per-step action noise that makes robots stumble, fall and reset
 
@@ -29,7 +29,8 @@ def _compare(task: str, steps: int, n: int = 3, env_kwargs: list[dict] | None = 
     batch = LocomotionBatch([loco_suite.load("a1", task, seed=10 + i, **kwargs, **env_kwargs[i])
                              for i in range(n)])
     first = [env.reset().observation for env in alone]
-    for key in OBSERVATION_KEYS:
+    observed = tuple(alone[0].observation_spec())  # the batch's OBSERVATION_KEYS (+ rear)
+    for key in observed:
         np.testing.assert_allclose(batch.observation[key], np.stack([o[key] for o in first]))
     rng = np.random.default_rng(0)
     resets = 0
@@ -45,14 +46,14 @@ def _compare(task: str, steps: int, n: int = 3, env_kwargs: list[dict] | None = 
                 assert result.reward_terms[name][i] == pytest.approx(value, abs=1e-9)
             np.testing.assert_allclose(result.ground_fraction[i], env.task.ground_fraction)
             assert result.speed_mps[i] == env.task.command.speed_mps
-            for key in OBSERVATION_KEYS:
+            for key in observed:
                 np.testing.assert_allclose(result.observation[key][i], timestep.observation[key],
                                            rtol=0, atol=1e-9, err_msg=f"{key} step {step}")
             if timestep.last():
                 resets += 1
                 reset = env.reset().observation
                 batch.reset(i)
-                for key in OBSERVATION_KEYS:
+                for key in observed:
                     np.testing.assert_allclose(batch.observation[key][i], reset[key])
     return resets
 
@@ -90,6 +91,13 @@ def test_curriculum_with_cubes_and_clearance_matches_composer():
     kwargs = {"reward": {"w_clearance": 1.5}, "command": Command(2.0, 0.6),
               "thrown_objects": {"trigger_time_s": (0.5, 1.5), "lateral_distance_m": 0.6}}
     assert _compare("curriculum_trot", 120, **kwargs) >= 2  # cubes fly at 0.5 and 1.5 s
+
+
+def test_rear_heightmap_with_noise_cubes_and_resets_matches_composer():
+    kwargs = {"rear_heightmap": True, "noise_scale": 3.0, "command": Command(2.0, 0.6),
+              "thrown_objects": {"trigger_time_s": (0.5, 1.5), "lateral_distance_m": 0.6}}
+    assert _compare("curriculum_trot", 120, **kwargs) >= 1
+    _compare("hurdles_trot", 40, n=2, rear_heightmap=True, perception=False)
 
 
 def test_blind_stairs_match_composer():

@@ -52,7 +52,7 @@ def test_rear_rays_ignore_the_robots_legs():
     np.testing.assert_allclose(heights, BASE_HEIGHT_M, atol=1e-3)
 
 
-def test_task_option_observes_the_rear_terrain_and_steps_alone():
+def test_task_option_observes_the_rear_terrain():
     env = loco_suite.load("a1", "hurdles_trot", seed=0, height=0.08, rear_heightmap=True,
                           noise_scale=0.0)
     timestep = env.reset()
@@ -60,7 +60,7 @@ def test_task_option_observes_the_rear_terrain_and_steps_alone():
     assert rear.shape == (64,)
     base_z = env.task.walker.base_position(env.physics)[2]
     np.testing.assert_allclose(rear, base_z, atol=1e-6)  # flat ground at the start
-    assert keys.REAR_HEIGHTMAP in batch_incompatibility(env)  # the batch refuses it
+    assert batch_incompatibility(env) is None  # LocomotionBatch steps it too
     plain = loco_suite.load("a1", "hurdles_trot", seed=0)
     assert keys.REAR_HEIGHTMAP not in plain.reset().observation
     blind = loco_suite.load("a1", "flat_trot", seed=0, rear_heightmap=True, perception=False,

@@ -54,7 +54,7 @@ class LocomotionConfig:
     paper: facing the target), so a policy must learn to turn onto its course.
     rear_heightmap: also observe the rear feet's terrain (`REAR_RAY_GRID`, 64 rays, with the
     heightmap's noise; not in the paper, whose rear feet step blind: its Sec. VI future
-    work). Off by default; `LocomotionBatch` does not step it (envs with it step alone).
+    work). Off by default.
     """
 
     command: Command | CommandSource | None = None

@@ -90,6 +90,15 @@ def policy_observation(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     return np.concatenate([vector, np.asarray(observation[REAR_HEIGHTMAP], np.float64)])
 
 
+def policy_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
+    """`policy_observation` of n envs at once (e.g. `LocomotionBatch.observation`)."""
+    vectors = paper_observation_batch(observation)
+    if REAR_HEIGHTMAP not in observation:
+        return vectors
+    return np.concatenate([vectors, np.asarray(observation[REAR_HEIGHTMAP], np.float64)],
+                          axis=1)
+
+
 PAPER_OBSERVATION_KEYS = (BASE_LINEAR_VELOCITY, IMU, JOINT_ANGLES, REFERENCE_CONTACTS,
                           TARGET_DISPLACEMENT, HEIGHTMAP)
 

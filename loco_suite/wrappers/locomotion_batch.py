@@ -43,6 +43,10 @@ OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT,
                     keys.JOINT_ANGLES)
 """The observables `Locomotion` enables, in composer's update order (the noise draw order:
 imu, heightmap, joint angles)."""
+REAR_OBSERVATION_KEYS = OBSERVATION_KEYS + (keys.REAR_HEIGHTMAP,)
+"""The same with `LocomotionConfig.rear_heightmap` (its noise drawn last)."""
+NOISY_KEYS = (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES, keys.REAR_HEIGHTMAP)
+"""The observables with sensor noise, in composer's draw order."""
 NUM_JOINTS = 12
 
 
@@ -80,6 +84,7 @@ class _SubEnv:
         self.model, self.data = physics.model.ptr, physics.data.ptr
         self.runner = task.substep_runner
         self.scanner = walker.scanner
+        self.rear_scanner = walker.rear_scanner
         self.arena = task.arena
         self.qpos, self.dof, self.actuators = addr.qpos, addr.dof, addr.actuators
         self.touch, self.feet, self.foot_radius_m = addr.touch, addr.feet, addr.foot_radius_m
@@ -109,9 +114,9 @@ def batch_incompatibility(env: object) -> str | None:
         return (f"LocomotionBatch steps LocoEnvironments of a Locomotion task, got "
                 f"{type(env).__name__} of {type(task).__name__}")
     observed = tuple(env.observation_spec())
-    if observed != OBSERVATION_KEYS:
-        return (f"LocomotionBatch computes the observables {OBSERVATION_KEYS}; this env has "
-                f"{observed} (step it alone instead)")
+    if observed not in (OBSERVATION_KEYS, REAR_OBSERVATION_KEYS):
+        return (f"LocomotionBatch computes the observables {OBSERVATION_KEYS} (and "
+                f"{keys.REAR_HEIGHTMAP}); this env has {observed} (step it alone instead)")
     return None
 
 
@@ -125,7 +130,7 @@ def _check_same(envs: Sequence[LocoEnvironment]) -> None:
     for env in envs:
         config = env.task.config
         for name in ("reward", "actions", "cpg", "timing", "lookaheads", "perception",
-                     "blind_heightmap_m", "effective_noise"):
+                     "blind_heightmap_m", "effective_noise", "rear_heightmap"):
             if getattr(config, name) != getattr(first, name):
                 raise ValueError(f"sub-envs differ in LocomotionConfig.{name}; a batch needs "
                                  f"them equal")
@@ -176,17 +181,18 @@ class LocomotionBatch:
                                        + [noise.angular_velocity_radps] * 3),
             keys.HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
             keys.JOINT_ANGLES: np.full(1, scale * noise.joint_angle_rad),
+            keys.REAR_HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
         }
         spec = envs[0].observation_spec()
-        sizes = {key: spec[key].shape[-1] for key in (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES)}
+        self._keys = tuple(spec)  # OBSERVATION_KEYS, or REAR_OBSERVATION_KEYS
         self._noise_slices: dict[str, slice] = {}
         start = 0
-        for key in (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES):  # composer's draw order
-            if np.any(self._noise_std[key] > 0):
-                self._noise_slices[key] = slice(start, start + sizes[key])
-                start += sizes[key]
+        for key in NOISY_KEYS:  # composer's draw order
+            if key in spec and np.any(self._noise_std[key] > 0):
+                self._noise_slices[key] = slice(start, start + spec[key].shape[-1])
+                start += spec[key].shape[-1]
         self._noise_size = start
-        self._obs = {key: np.zeros((n, *spec[key].shape)) for key in OBSERVATION_KEYS}
+        self._obs = {key: np.zeros((n, *spec[key].shape)) for key in self._keys}
         self._base_pos = np.zeros((n, 3))
         self._quat = np.zeros((n, 4))
         self._q = np.zeros((n, NUM_JOINTS))
@@ -209,6 +215,10 @@ class LocomotionBatch:
         self._rays = BatchRayCaster([sub.scanner for sub in self._subs],
                                     [sub.model for sub in self._subs],
                                     [sub.data for sub in self._subs])
+        self._rear_rays = (BatchRayCaster([sub.rear_scanner for sub in self._subs],
+                                          [sub.model for sub in self._subs],
+                                          [sub.data for sub in self._subs])
+                           if keys.REAR_HEIGHTMAP in spec else None)
         for index, observation in enumerate(first):
             self._load(index, observation)
 
@@ -235,12 +245,14 @@ class LocomotionBatch:
         batch's rows."""
         sub = self._subs[index]
         task = sub.task
-        for key in OBSERVATION_KEYS:
+        for key in self._keys:
             self._obs[key][index] = observation[key]
         self._pipeline.set_row(index, task.action_pipeline.state)
         self._reference.load(index, task.reference)
         self._read_state(index, sub)
         self._rays.reset(index)
+        if self._rear_rays is not None:
+            self._rear_rays.reset(index)
         self._noise_rngs[index] = task.noise_rng
         self._target_world[index] = task.target_world
         self._set_commands([index], [task.command])
@@ -388,6 +400,18 @@ class LocomotionBatch:
         self._ahead_duty[rows] = [c.duty_factor for c in commands]
         self._ahead_offsets_rad[rows] = [self._gait_offsets[c.gait] for c in commands]
 
+    def _heights(self, rays: BatchRayCaster, scanner, yaw: np.ndarray,
+                 diverged: np.ndarray) -> np.ndarray:
+        """Every sub-env's readings (n, rays) of one ray grid (`blind_heightmap_m` if blind)."""
+        n, num_rays = self.num_envs, scanner.config.num_rays
+        geom_id, dist = np.full((n, num_rays), -1, np.int32), np.zeros((n, num_rays))
+        if not self._subs[0].blind:
+            rays.cast(self._base_pos, yaw, ~diverged, geom_id, dist)
+        heights = scanner.heights(dist, geom_id)
+        if self._subs[0].blind:
+            heights[:] = self._config.blind_heightmap_m
+        return heights
+
     def _observe(self, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray,
                  lin_vel: np.ndarray, ang_vel: np.ndarray, touch: np.ndarray,
                  diverged: np.ndarray) -> None:
@@ -403,13 +427,7 @@ class LocomotionBatch:
             part = self._noise_slices.get(key)
             return value if part is None else value + self._noise_std[key] * noise[:, part]
 
-        rays = obs[keys.HEIGHTMAP].shape[1]
-        geom_id, dist = np.full((n, rays), -1, np.int32), np.zeros((n, rays))
-        if not self._subs[0].blind:
-            self._rays.cast(self._base_pos, yaw, ~diverged, geom_id, dist)
-        heights = self._subs[0].scanner.heights(dist, geom_id)
-        if self._subs[0].blind:
-            heights[:] = self._config.blind_heightmap_m
+        heights = self._heights(self._rays, self._subs[0].scanner, yaw, diverged)
         imu = noisy(keys.IMU, np.column_stack([roll, pitch, ang_vel]))
         joints = noisy(keys.JOINT_ANGLES, self._q)
         keep = ~diverged  # a diverged env's state may be non-finite; it is reset next
@@ -418,6 +436,9 @@ class LocomotionBatch:
             history[keep, :-1] = history[keep, 1:]
             history[keep, -1] = new[keep]
         obs[keys.HEIGHTMAP][keep] = noisy(keys.HEIGHTMAP, heights)[keep]
+        if self._rear_rays is not None:
+            rear = self._heights(self._rear_rays, self._subs[0].rear_scanner, yaw, diverged)
+            obs[keys.REAR_HEIGHTMAP][keep] = noisy(keys.REAR_HEIGHTMAP, rear)[keep]
         velocity = np.column_stack([to_yaw_frame(lin_vel[:, :2], yaw), lin_vel[:, 2]])
         obs[keys.BASE_LINEAR_VELOCITY][keep] = velocity[keep]
         obs[keys.FOOT_CONTACTS][keep] = np.where(touch > FOOT_CONTACT_FORCE_N, 1.0, -1.0)[keep]
