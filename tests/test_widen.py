@@ -7,6 +7,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 import loco_suite  # noqa: E402
+from agents.evaluation import EpisodeSpec, Runner  # noqa: E402
 from agents.export import export_checkpoint  # noqa: E402
 from agents.policy import load  # noqa: E402
 from agents.widen import widen_checkpoint, widen_state_dict  # noqa: E402
@@ -37,6 +38,15 @@ def test_widened_shipped_policy_ignores_the_rear_readings(tmp_path):
                                    shipped.vector(vector[:268]), atol=1e-5)
     with pytest.raises(ValueError, match="rear_heightmap=True"):
         rear.vector(vector[:268])
+    # the evaluation turns the rear grid on for it, batched and one by one
+    specs = [EpisodeSpec(task="hurdles_trot", height_m=0.05, seed=s, episode_steps=40)
+             for s in range(2)]
+    for batched in (True, False):
+        with Runner(str(tmp_path / "export"), workers=1, progress=False,
+                    batched=batched) as runner:
+            traces = runner.run(specs)
+        assert all(t.spec.rear_heightmap and t.steps == 40 and not t.fell for t in traces)
+        assert all(t.x[-1] > 0.3 for t in traces)  # it walks: 1 s at 0.6 m/s after a stand
 
 
 def test_widen_rejects_bad_arguments():

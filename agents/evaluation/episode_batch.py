@@ -15,7 +15,14 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from agents.evaluation.rollout import EpisodeRecorder, EpisodeSpec, PolicyFn, Trace, build_env
+from agents.evaluation.rollout import (
+    EpisodeRecorder,
+    EpisodeSpec,
+    PolicyFn,
+    Trace,
+    build_env,
+    for_policy,
+)
 from loco_suite.tasks.actions import NUM_JOINTS
 from loco_suite.tasks.observations import COMMAND, FOOT_CONTACTS, REFERENCE_CONTACTS
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -67,6 +74,7 @@ def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
     Raises `BatchRefused` (a ValueError) if the specs differ in more than their seed or
     LocomotionBatch refuses their envs, before any step.
     """
+    specs = [for_policy(spec, policy) for spec in specs]
     key = batch_key(specs[0])
     if any(batch_key(spec) != key for spec in specs):
         raise BatchRefused("run_episodes needs specs that differ only in their seed")

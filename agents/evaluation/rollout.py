@@ -5,6 +5,7 @@ runs many of them over cores.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -80,7 +81,7 @@ class EpisodeSpec:
     policy: str | None = None
     """Overrides the Runner's policy for this episode (e.g. a policy trained blind)."""
     rear_heightmap: bool = False
-    """Observe the rear heightmap (set by the Runner for a policy that takes it)."""
+    """Observe the rear heightmap (`for_policy` sets it for a policy that takes it)."""
 
 
 @dataclass
@@ -155,6 +156,13 @@ def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
     if spec.terrain_config is not None:
         kwargs["terrain_config"] = spec.terrain_config
     return kwargs
+
+
+def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
+    """`spec` with the rear heightmap on if `policy` takes it (`Policy.observes_rear_heightmap`)."""
+    if getattr(policy, "observes_rear_heightmap", False) and not spec.rear_heightmap:
+        return dataclasses.replace(spec, rear_heightmap=True)
+    return spec
 
 
 def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...]]:
@@ -264,6 +272,7 @@ class EpisodeRecorder:
 def run_episode(spec: EpisodeSpec, policy: PolicyFn,
                 on_step: Callable[[LocoEnvironment, np.ndarray], None] | None = None) -> Trace:
     """Run one episode of ``spec`` with ``policy``; ``on_step(env, ref_row)`` after each step."""
+    spec = for_policy(spec, policy)
     env, max_steps, triggers = build_env(spec)
     timestep = env.reset()
     task = env.task  # after reset: the first one compiles the physics

@@ -8,7 +8,6 @@ must be picklable (e.g. :class:`~agents.evaluation.rollout.ZeroPolicy`).
 
 from __future__ import annotations
 
-import dataclasses
 import multiprocessing
 import multiprocessing.pool
 import os
@@ -61,8 +60,6 @@ def run_chunk(item: Chunk, default_policy: PolicyLike) -> tuple[list[int], list[
     """Runs one chunk: a single spec alone, several (one `batch_groups` chunk) as one batch,
     or one by one if the batch refuses their envs."""
     indices, specs = item
-    if getattr(_policy_for(specs[0], default_policy), "observes_rear_heightmap", False):
-        specs = [dataclasses.replace(spec, rear_heightmap=True) for spec in specs]
     if len(specs) > 1:
         try:
             return indices, run_episodes(specs, _policy_for(specs[0], default_policy))

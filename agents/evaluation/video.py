@@ -15,7 +15,14 @@ from collections.abc import Sequence
 import numpy as np
 from PIL import Image, ImageDraw
 
-from agents.evaluation.rollout import CONTROL_DT_S, EpisodeSpec, PolicyFn, build_env, run_episode
+from agents.evaluation.rollout import (
+    CONTROL_DT_S,
+    EpisodeSpec,
+    PolicyFn,
+    build_env,
+    for_policy,
+    run_episode,
+)
 
 CAMERA = "a1/tracking"
 FEET = ("FR", "FL", "RR", "RL")
@@ -70,6 +77,7 @@ def check_rendering(spec: EpisodeSpec, width: int, height: int) -> None:
 def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height: int = 240,
                   every: int = 2, window_s: float = 2.0) -> list[np.ndarray]:
     """One frame every ``every`` control steps: the camera view above the contact strip."""
+    spec = for_policy(spec, policy)
     check_rendering(spec, width, height)
     frames: list[np.ndarray] = []
     refs: list[np.ndarray] = []
