@@ -16,11 +16,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from agents.observation_groups import POLICY_HEIGHTMAP_START
 from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.heightmap import REAR_RAY_GRID, RayGridConfig
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
-PAPER_INPUT_SIZE = 76 + RayGridConfig().num_rays
+PAPER_INPUT_SIZE = POLICY_HEIGHTMAP_START + RayGridConfig().num_rays
 """The paper's observation vector (`paper_observation`): 268 floats."""
 REAR_INPUT_SIZE = PAPER_INPUT_SIZE + REAR_RAY_GRID.num_rays
 """With the rear heightmap appended (`policy_observation`): 332 floats."""

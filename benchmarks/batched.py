@@ -66,11 +66,11 @@ def batched_rate(task: str, num_envs: int, workers: int, seconds: float, steppin
                     **functions) as env:
         rng = np.random.default_rng(0)
         low, high = env.action_low, env.action_high
-        scale = RANDOM_ACTION_SCALE
-        env.step(rng.uniform(low, high, (num_envs, env.num_actions)) * scale)  # warm up
+        shape = (num_envs, env.num_actions)
+        env.step(rng.uniform(low, high, shape) * RANDOM_ACTION_SCALE)  # warm up
         steps, start = 0, time.perf_counter()
         while time.perf_counter() - start < seconds:
-            env.step(rng.uniform(low, high, (num_envs, env.num_actions)) * scale)
+            env.step(rng.uniform(low, high, shape) * RANDOM_ACTION_SCALE)
             steps += 1
         return steps * num_envs / (time.perf_counter() - start)
 

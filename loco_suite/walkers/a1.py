@@ -59,11 +59,9 @@ class A1(base.Walker):
         self._imu_site = self._mjcf_root.find("site", "imu")
         self._head_site = self._mjcf_root.find("site", "head")
         self.scanner = HeightmapScanner(ray_grid)
-        self._scan_time = None
-        self._scan = None
         self.rear_scanner = HeightmapScanner(rear_ray_grid)
-        self._rear_scan_time = None
-        self._rear_scan = None
+        self._scan_time = None  # physics time of the readings in _scans
+        self._scans: dict[HeightmapScanner, np.ndarray] = {}
         self._addr: StateAddresses | None = None
         self._rpy_quat: np.ndarray | None = None  # roll-pitch-yaw memo, keyed by quaternion
         self._rpy = np.zeros(3)
@@ -129,10 +127,10 @@ class A1(base.Walker):
         self._damped_joints = True
 
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
-        self._scan_time = self._rear_scan_time = None
+        self._scan_time = None
 
     def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
-        self._scan_time = self._rear_scan_time = None
+        self._scan_time = None
 
     def addresses(self, physics: mjcf.Physics) -> StateAddresses:
         """Where this walker's joints, actuators, sensors and feet live in `physics`'s MjData."""
@@ -246,15 +244,28 @@ class A1(base.Walker):
         force = physics.data.ptr.sensordata[self._addresses(physics).touch]
         return np.where(force > FOOT_CONTACT_FORCE_N, 1.0, -1.0)
 
-    def heightmap(self, physics: mjcf.Physics) -> np.ndarray:
-        """The 192 ray readings (m), cast at most once per control step (cached by time)."""
+    def _scan_once(self, scanner: HeightmapScanner, physics: mjcf.Physics) -> np.ndarray:
+        """`scanner`'s readings (m), cast at most once per control step (cached by time)."""
         time = physics.data.ptr.time
-        if self._scan_time != time or self._scan is None:
-            yaw = self.base_roll_pitch_yaw(physics)[2]
-            self._scan = self.scanner.scan(
-                physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw)
+        if self._scan_time != time:
+            self._scans.clear()
             self._scan_time = time
-        return self._scan
+        scan = self._scans.get(scanner)
+        if scan is None:
+            yaw = self.base_roll_pitch_yaw(physics)[2]
+            scan = self._scans[scanner] = scanner.scan(
+                physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw)
+        return scan
+
+    def _observed(self, scanner: HeightmapScanner, physics: mjcf.Physics) -> np.ndarray:
+        """`scanner`'s readings, or the constant `blind_heightmap_m` when blinded."""
+        if self.blind_heightmap_m is not None:
+            return np.full(scanner.config.num_rays, self.blind_heightmap_m)
+        return self._scan_once(scanner, physics)
+
+    def heightmap(self, physics: mjcf.Physics) -> np.ndarray:
+        """The 192 ray readings (m), cast at most once per control step."""
+        return self._scan_once(self.scanner, physics)
 
     def heightmap_hit_points(self, physics: mjcf.Physics) -> np.ndarray:
         """World points (192, 3) the current heightmap's rays hit, for plots and debugging."""
@@ -263,25 +274,15 @@ class A1(base.Walker):
 
     def heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:
         """The 192 readings (m), or the constant `blind_heightmap_m` when blinded."""
-        if self.blind_heightmap_m is not None:
-            return np.full(self.scanner.config.num_rays, self.blind_heightmap_m)
-        return self.heightmap(physics)
+        return self._observed(self.scanner, physics)
 
     def rear_heightmap(self, physics: mjcf.Physics) -> np.ndarray:
         """The rear grid's readings (m; `REAR_RAY_GRID`), cast at most once per control step."""
-        time = physics.data.ptr.time
-        if self._rear_scan_time != time or self._rear_scan is None:
-            yaw = self.base_roll_pitch_yaw(physics)[2]
-            self._rear_scan = self.rear_scanner.scan(
-                physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw)
-            self._rear_scan_time = time
-        return self._rear_scan
+        return self._scan_once(self.rear_scanner, physics)
 
     def rear_heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:
         """The rear readings (m), or the constant `blind_heightmap_m` when blinded."""
-        if self.blind_heightmap_m is not None:
-            return np.full(self.rear_scanner.config.num_rays, self.blind_heightmap_m)
-        return self.rear_heightmap(physics)
+        return self._observed(self.rear_scanner, physics)
 
 
 def _roll_pitch_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
