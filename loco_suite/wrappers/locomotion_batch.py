@@ -5,10 +5,11 @@ step (hooks, observables, action pipeline, CPG, rewards: ~400-600 us) than MuJoC
 25 substeps. Here each sub-env still makes its own calls into C (one `mj_step` of all substeps,
 one `mj_multiRay` for its heightmap) and reads its state into shared arrays; the action
 pipeline, the CPG reference, the commands' targets, the rewards, the observations and their
-noise then run as numpy over all N at once. Resets go through each sub-env's own composer
-`reset()` (terrain, curriculum, pose, command, CPG phase), after which its state is loaded
-into the batch. The MDP is the composer task's: `tests/test_locomotion_batch.py` steps both
-side by side (noise, thrown cubes, clearance reward and curriculum included).
+noise (`batch_observation`) then run as numpy over all N at once. Resets go through each
+sub-env's own composer `reset()` (terrain, curriculum, pose, command, CPG phase), after
+which its state is loaded into the batch. The MDP is the composer task's:
+`tests/test_locomotion_batch.py` steps both side by side (noise, thrown cubes, clearance
+reward and curriculum included).
 """
 
 from __future__ import annotations
@@ -28,25 +29,19 @@ from loco_suite.tasks.commands import (
     VALID_GAITS,
     Command,
     steering_displacement,
-    to_yaw_frame,
 )
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.locomotion import Locomotion
 from loco_suite.tasks.reference import ReferenceBatch
 from loco_suite.tasks.rewards import clearance_points, reward_terms
-from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N, quaternions_to_roll_pitch_yaw
-from loco_suite.walkers.batch_scan import BatchRayCaster
+from loco_suite.walkers.a1 import quaternions_to_roll_pitch_yaw
+from loco_suite.wrappers.batch_observation import (
+    OBSERVATION_KEYS,
+    REAR_OBSERVATION_KEYS,
+    BatchObservables,
+)
 from loco_suite.wrappers.batch_terrain import BatchTerrainHeights
 
-OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
-                    keys.BASE_LINEAR_VELOCITY, keys.FOOT_CONTACTS, keys.HEIGHTMAP,
-                    keys.JOINT_ANGLES)
-"""The observables `Locomotion` enables, in composer's update order (the noise draw order:
-imu, heightmap, joint angles)."""
-REAR_OBSERVATION_KEYS = OBSERVATION_KEYS + (keys.REAR_HEIGHTMAP,)
-"""The same with `LocomotionConfig.rear_heightmap` (its noise drawn last)."""
-NOISY_KEYS = (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES, keys.REAR_HEIGHTMAP)
-"""The observables with sensor noise, in composer's draw order."""
 NUM_JOINTS = 12
 
 
@@ -83,14 +78,12 @@ class _SubEnv:
         self.env, self.task, self.physics = env, task, physics
         self.model, self.data = physics.model.ptr, physics.data.ptr
         self.runner = task.substep_runner
-        self.scanner = walker.scanner
-        self.rear_scanner = walker.rear_scanner
+        self.walker = walker
         self.arena = task.arena
         self.qpos, self.dof, self.actuators = addr.qpos, addr.dof, addr.actuators
         self.touch, self.feet, self.foot_radius_m = addr.touch, addr.feet, addr.foot_radius_m
         self.free_qpos, self.free_dof = addr.free_qpos, addr.free_dof
         self.damped = walker.damped_joints
-        self.blind = walker.blind_heightmap_m is not None
         # Views of the arrays read or written every step (each MjData attribute access
         # builds a new numpy view: ~0.5 us, a few per sub-env and step).
         data = self.data
@@ -174,25 +167,10 @@ class LocomotionBatch:
         self._throw_x = np.full(n, np.inf)
         self._throw_t = np.full(n, np.inf)
         self._time_s = np.zeros(n)
-        noise = config.effective_noise
-        scale = noise.noise_scale
-        self._noise_std = {
-            keys.IMU: scale * np.array([noise.roll_pitch_rad] * 2
-                                       + [noise.angular_velocity_radps] * 3),
-            keys.HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
-            keys.JOINT_ANGLES: np.full(1, scale * noise.joint_angle_rad),
-            keys.REAR_HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
-        }
-        spec = envs[0].observation_spec()
-        self._keys = tuple(spec)  # OBSERVATION_KEYS, or REAR_OBSERVATION_KEYS
-        self._noise_slices: dict[str, slice] = {}
-        start = 0
-        for key in NOISY_KEYS:  # composer's draw order
-            if key in spec and np.any(self._noise_std[key] > 0):
-                self._noise_slices[key] = slice(start, start + spec[key].shape[-1])
-                start += spec[key].shape[-1]
-        self._noise_size = start
-        self._obs = {key: np.zeros((n, *spec[key].shape)) for key in self._keys}
+        self._observables = BatchObservables(
+            envs[0].observation_spec(), config, [sub.walker for sub in self._subs],
+            [sub.model for sub in self._subs], [sub.data for sub in self._subs])
+        self._obs = self._observables.buffers
         self._base_pos = np.zeros((n, 3))
         self._quat = np.zeros((n, 4))
         self._q = np.zeros((n, NUM_JOINTS))
@@ -200,7 +178,6 @@ class LocomotionBatch:
         # Sources asked every step; a held one's command is read once per episode (`_load`).
         self._asked = np.array([i for i, source in enumerate(self._sources)
                                 if not getattr(source, "held", False)], int)
-        self._noise_rngs = [sub.task.noise_rng for sub in self._subs]
         self._command = np.zeros((n, 5))  # now: the observation's (frequency, speed, ...)
         self._speed, self._lateral = self._command[:, 1], self._command[:, 2]  # views
         # The command at the horizon's end, for the reference step.
@@ -212,13 +189,6 @@ class LocomotionBatch:
         self._num_sanitised = np.zeros(n, np.int64)
         self._levels = (np.zeros(n) if hasattr(self._subs[0].task, "episode_level") else None)
         self._gait_offsets = {g: np.array(get_gait(g).phase_offsets_rad) for g in VALID_GAITS}
-        self._rays = BatchRayCaster([sub.scanner for sub in self._subs],
-                                    [sub.model for sub in self._subs],
-                                    [sub.data for sub in self._subs])
-        self._rear_rays = (BatchRayCaster([sub.rear_scanner for sub in self._subs],
-                                          [sub.model for sub in self._subs],
-                                          [sub.data for sub in self._subs])
-                           if keys.REAR_HEIGHTMAP in spec else None)
         for index, observation in enumerate(first):
             self._load(index, observation)
 
@@ -245,15 +215,10 @@ class LocomotionBatch:
         batch's rows."""
         sub = self._subs[index]
         task = sub.task
-        for key in self._keys:
-            self._obs[key][index] = observation[key]
+        self._observables.load(index, observation, task.noise_rng)
         self._pipeline.set_row(index, task.action_pipeline.state)
         self._reference.load(index, task.reference)
         self._read_state(index, sub)
-        self._rays.reset(index)
-        if self._rear_rays is not None:
-            self._rear_rays.reset(index)
-        self._noise_rngs[index] = task.noise_rng
         self._target_world[index] = task.target_world
         self._set_commands([index], [task.command])
         self._set_ahead([index], [task.command])
@@ -329,7 +294,7 @@ class LocomotionBatch:
         feet[..., 2] -= first.foot_radius_m
         self._ground[ok] = (touch_force[ok] > 0.0).mean(axis=1)
         w, x, y, z = self._quat.T
-        roll, pitch, yaw = quaternions_to_roll_pitch_yaw(self._quat).T
+        roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
         up_xy = np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x)], axis=-1)  # R20, R21
         heading_xy = np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)], axis=-1)
 
@@ -353,7 +318,11 @@ class LocomotionBatch:
             values[diverged] = 0.0
 
         self._update_commands(time_s)
-        self._observe(roll, pitch, yaw, lin_vel, ang_vel, touch, diverged)
+        self._observables.update(
+            base_pos=self._base_pos, roll_pitch_yaw=roll_pitch_yaw, joint_angles=self._q,
+            lin_vel=lin_vel, ang_vel=ang_vel, touch=touch,
+            reference_contacts=self._reference.reference_contacts(),
+            target_world=self._target_world, diverged=diverged)
         return BatchStep(
             observation=self._obs, reward=reward, discount=np.where(terminal, 0.0, 1.0),
             last=last | diverged, reward_terms=terms, ground_fraction=self._ground,
@@ -399,48 +368,3 @@ class LocomotionBatch:
         self._ahead_frequency_hz[rows] = [c.frequency_hz for c in commands]
         self._ahead_duty[rows] = [c.duty_factor for c in commands]
         self._ahead_offsets_rad[rows] = [self._gait_offsets[c.gait] for c in commands]
-
-    def _heights(self, rays: BatchRayCaster, scanner, yaw: np.ndarray,
-                 diverged: np.ndarray) -> np.ndarray:
-        """Every sub-env's readings (n, rays) of one ray grid (`blind_heightmap_m` if blind)."""
-        n, num_rays = self.num_envs, scanner.config.num_rays
-        geom_id, dist = np.full((n, num_rays), -1, np.int32), np.zeros((n, num_rays))
-        if not self._subs[0].blind:
-            rays.cast(self._base_pos, yaw, ~diverged, geom_id, dist)
-        heights = scanner.heights(dist, geom_id)
-        if self._subs[0].blind:
-            heights[:] = self._config.blind_heightmap_m
-        return heights
-
-    def _observe(self, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray,
-                 lin_vel: np.ndarray, ang_vel: np.ndarray, touch: np.ndarray,
-                 diverged: np.ndarray) -> None:
-        """The observables after the step, noise drawn per env in composer's order."""
-        obs = self._obs
-        n = self.num_envs
-        noise = np.zeros((n, self._noise_size))
-        if self._noise_size:
-            for i, rng in enumerate(self._noise_rngs):
-                rng.standard_normal(out=noise[i])
-
-        def noisy(key: str, value: np.ndarray) -> np.ndarray:
-            part = self._noise_slices.get(key)
-            return value if part is None else value + self._noise_std[key] * noise[:, part]
-
-        heights = self._heights(self._rays, self._subs[0].scanner, yaw, diverged)
-        imu = noisy(keys.IMU, np.column_stack([roll, pitch, ang_vel]))
-        joints = noisy(keys.JOINT_ANGLES, self._q)
-        keep = ~diverged  # a diverged env's state may be non-finite; it is reset next
-        for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
-            history = obs[key]
-            history[keep, :-1] = history[keep, 1:]
-            history[keep, -1] = new[keep]
-        obs[keys.HEIGHTMAP][keep] = noisy(keys.HEIGHTMAP, heights)[keep]
-        if self._rear_rays is not None:
-            rear = self._heights(self._rear_rays, self._subs[0].rear_scanner, yaw, diverged)
-            obs[keys.REAR_HEIGHTMAP][keep] = noisy(keys.REAR_HEIGHTMAP, rear)[keep]
-        velocity = np.column_stack([to_yaw_frame(lin_vel[:, :2], yaw), lin_vel[:, 2]])
-        obs[keys.BASE_LINEAR_VELOCITY][keep] = velocity[keep]
-        obs[keys.FOOT_CONTACTS][keep] = np.where(touch > FOOT_CONTACT_FORCE_N, 1.0, -1.0)[keep]
-        obs[keys.REFERENCE_CONTACTS][:] = self._reference.reference_contacts()
-        obs[keys.TARGET_DISPLACEMENT][keep] = to_yaw_frame(self._target_world, yaw)[keep]
