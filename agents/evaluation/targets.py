@@ -1,0 +1,149 @@
+"""The project's targets for a trained trot policy, checked against an evaluation's metrics.
+
+    python -m agents.evaluation.targets runs/eval/metrics.json [--against OTHER.json]
+
+Reads the `metrics.json` of `python -m agents.evaluate all` (or a shipped `manifest.json`,
+whose "evaluation" holds it) and prints, per target, the paper's value, the bound we hold
+ourselves to (the paper's own numbers or better), ours and whether it is met; with
+`--against`, a second evaluation beside it and the targets the first meets that the second
+does not (the rule for replacing a shipped policy: keep every target it meets).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+Metrics = Mapping[str, Any]
+"""{experiment: result} with each result's "metrics", as `agents.evaluate` writes them."""
+
+
+@dataclass(frozen=True)
+class Target:
+    """One bound on one number of an evaluation: `read(metrics)` must be >= (or <=) `bound`."""
+
+    name: str
+    paper: str
+    bound: float
+    read: Callable[[Metrics], float]
+    at_least: bool = True
+    unit: str = ""
+
+    def value(self, metrics: Metrics) -> float | None:
+        """The number this target reads, or None where the evaluation lacks it."""
+        try:
+            return float(self.read(metrics))
+        except (KeyError, TypeError, ValueError):
+            return None
+
+    def met(self, metrics: Metrics) -> bool | None:
+        value = self.value(metrics)
+        if value is None:
+            return None
+        return value >= self.bound if self.at_least else value <= self.bound
+
+
+def _metric(experiment: str, *path: str) -> Callable[[Metrics], float]:
+    def read(metrics: Metrics) -> float:
+        value = metrics[experiment]["metrics"]
+        for key in path:
+            value = value[key]
+        return value
+    return read
+
+
+def _frequency_error(frequency: str, commanded_hz: float) -> Callable[[Metrics], float]:
+    """The largest relative error of the four feet's measured stance frequency."""
+    def read(metrics: Metrics) -> float:
+        measured = metrics["gait_tracking"]["metrics"][frequency]["gait_frequency_hz_per_foot"]
+        return max(abs(hz - commanded_hz) / commanded_hz for hz in measured)
+    return read
+
+
+TARGETS: tuple[Target, ...] = (
+    Target("flat 2.0 Hz / 0.6 m/s Hamming similarity", "~0.8", 0.90,
+           _metric("gait_tracking", "2.0Hz", "hamming")),
+    Target("flat 2.0 Hz / 0.6 m/s forward-velocity RMSE", "0.10", 0.10,
+           _metric("velocity_tracking", "2.0Hz_0.6mps", "rmse_mps"), at_least=False,
+           unit="m/s"),
+    *(Target(f"stance frequency error at {hz} Hz (worst foot)", "tracked", 0.03,
+             _frequency_error(f"{hz}Hz", hz), at_least=False)
+      for hz in (1.5, 2.0, 2.5)),
+    *(Target(f"success, scheduled transitions: {terrain}", "100 %", 1.0,
+             _metric("transitions", terrain, "success_rate"))
+      for terrain in ("platforms", "hurdles", "heightfield", "stairs")),
+    *(Target(f"success with thrown objects: {terrain}", f"{bound * 100:.0f} %", bound,
+             _metric("robustness", terrain, "success_rate"))
+      for terrain, bound in (("platforms", 0.85), ("hurdles", 1.0), ("heightfield", 0.9))),
+    *(Target(f"largest {terrain} height crossed", f"{bound * 100:.0f} cm", bound,
+             _metric("terrain_limits", terrain, "limit_m"), unit="m")
+      for terrain, bound in (("platforms", 0.11), ("hurdles", 0.11), ("stairs", 0.09),
+                             ("heightfield", 0.08))),
+    Target("10x sensor noise: velocity RMSE", "0.12", 0.12,
+           _metric("noise", "10x", "velocity_rmse_mps"), at_least=False, unit="m/s"),
+    Target("10x sensor noise: Hamming similarity", "0.83", 0.83,
+           _metric("noise", "10x", "hamming")),
+)
+"""Issue #8's table (README "Results"), one row per number."""
+
+
+def evaluation_of(document: Mapping[str, Any]) -> Metrics:
+    """The evaluation in a `metrics.json` or in a shipped `manifest.json`."""
+    evaluation = document.get("evaluation", document)
+    if not isinstance(evaluation, Mapping):
+        raise ValueError("no evaluation in this document (a manifest shipped without --metrics?)")
+    return evaluation
+
+
+def lost_targets(candidate: Metrics, incumbent: Metrics,
+                 targets: Sequence[Target] = TARGETS) -> list[str]:
+    """Names of the targets `incumbent` meets and `candidate` does not (or cannot show)."""
+    return [t.name for t in targets if t.met(incumbent) and not t.met(candidate)]
+
+
+def _cell(target: Target, metrics: Metrics) -> str:
+    value = target.value(metrics)
+    if value is None:
+        return "-"
+    mark = "" if target.met(metrics) else " (missed)"
+    return f"{value:.4g}{mark}"
+
+
+def render(metrics: Metrics, against: Metrics | None = None,
+           targets: Sequence[Target] = TARGETS) -> str:
+    """A Markdown table of the targets, ours (and `against`'s) values and misses."""
+    header = ["target", "paper", "bound", "ours"] + (["against"] if against is not None else [])
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for target in targets:
+        bound = f"{'>=' if target.at_least else '<='} {target.bound:g} {target.unit}".strip()
+        row = [target.name, target.paper, bound, _cell(target, metrics)]
+        if against is not None:
+            row.append(_cell(target, against))
+        lines.append("| " + " | ".join(row) + " |")
+    met = sum(bool(t.met(metrics)) for t in targets)
+    lines.append(f"\nmet: {met} of {len(targets)}")
+    if against is not None:
+        lost = lost_targets(metrics, against, targets)
+        lines.append("targets `against` meets and ours does not: " + (", ".join(lost) or "none"))
+    return "\n".join(lines)
+
+
+def _load(path: str) -> Metrics:
+    with open(path) as f:
+        return evaluation_of(json.load(f))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("metrics", help="metrics.json of agents.evaluate, or a manifest.json")
+    parser.add_argument("--against", default=None, help="a second one to compare with")
+    args = parser.parse_args()
+    print(render(_load(args.metrics), None if args.against is None else _load(args.against)))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,46 @@
+"""The #8 targets read from an evaluation: every one found in the shipped manifest, the bounds'
+directions, and the replacement rule (targets the incumbent meets that a candidate loses)."""
+
+import copy
+import json
+
+import pytest
+
+from agents.evaluation.targets import TARGETS, evaluation_of, lost_targets, render
+
+SHIPPED_MANIFEST = "agents/pretrained/trot/manifest.json"
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    with open(SHIPPED_MANIFEST) as f:
+        return evaluation_of(json.load(f))
+
+
+def test_every_target_reads_a_number_from_the_shipped_evaluation(shipped):
+    assert len(TARGETS) == 18
+    assert all(t.value(shipped) is not None for t in TARGETS)
+    assert TARGETS[0].value(shipped) == shipped["gait_tracking"]["metrics"]["2.0Hz"]["hamming"]
+
+
+def test_bounds_and_the_replacement_rule(shipped):
+    candidate = copy.deepcopy(shipped)
+    metrics = candidate["velocity_tracking"]["metrics"]["2.0Hz_0.6mps"]
+    metrics["rmse_mps"] = 0.1  # at the bound: met (<=)
+    assert lost_targets(candidate, shipped) == []
+    metrics["rmse_mps"] = 0.11
+    frequencies = candidate["gait_tracking"]["metrics"]["1.5Hz"]["gait_frequency_hz_per_foot"]
+    frequencies[2] = 1.46  # 2.7 % off: within 3 %
+    assert lost_targets(candidate, shipped) == ["flat 2.0 Hz / 0.6 m/s forward-velocity RMSE"]
+    frequencies[2] = 1.45  # 3.3 % off
+    assert lost_targets(candidate, shipped) == ["flat 2.0 Hz / 0.6 m/s forward-velocity RMSE",
+                                                "stance frequency error at 1.5 Hz (worst foot)"]
+    del candidate["noise"]  # a candidate that cannot show a target loses it
+    assert "10x sensor noise: Hamming similarity" in lost_targets(candidate, shipped)
+    table = render(candidate, against=shipped)
+    assert "0.11 (missed)" in table and table.count("\n|") == len(TARGETS) + 1
+
+
+def test_a_manifest_without_an_evaluation_is_refused():
+    with pytest.raises(ValueError, match="no evaluation"):
+        evaluation_of({"evaluation": None})
