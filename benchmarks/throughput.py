@@ -193,7 +193,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--policy", default=None,
                         help="drive the robot with this policy (agents.policy.load) instead of "
-                             "random actions")
+                             "random actions (one that takes the rear heightmap gets it)")
     parser.add_argument("--batch", type=int, default=0,
                         help="step this many envs as one LocomotionBatch (0: one env alone)")
     parser.add_argument("--task-kwargs", default="{}",
@@ -214,6 +214,8 @@ def main() -> None:
         from agents.policy import load
 
         policy = load(args.policy)
+        if policy.observes_rear_heightmap:  # the envs must observe what the policy takes
+            task_kwargs.setdefault("rear_heightmap", True)
     name = "throughput" + ("" if policy is None else "_policy") + ("_batch" if args.batch else "")
     out = args.out or os.path.join("benchmarks", "results", f"{name}.json")
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
