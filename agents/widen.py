@@ -71,11 +71,16 @@ def widen_checkpoint(checkpoint: dict, insert_at: int = POLICY_HEIGHTMAP_START,
     missing = [key for key in MODEL_KEYS if key not in checkpoint]
     if missing:
         raise ValueError(f"not an rsl-rl actor-critic checkpoint: no {missing}")
+    run_config = checkpoint.get("infos", {}).get("run_config")
+    saved = (run_config or {}).get("task_kwargs") or {}
+    already = [key for key, value in (task_kwargs or {}).items() if value and saved.get(key)]
+    if already:
+        raise ValueError(f"the checkpoint's run config already has {already} set: its policy "
+                         f"takes those inputs already")
     widened = {key: value for key, value in checkpoint.items()
                if key != "optimizer_state_dict"}
     for key in MODEL_KEYS:
         widened[key] = widen_state_dict(checkpoint[key], insert_at, count, mean, std)
-    run_config = checkpoint.get("infos", {}).get("run_config")
     if task_kwargs and run_config is not None:
         widened["infos"] = copy.deepcopy(checkpoint["infos"])
         config = widened["infos"]["run_config"]

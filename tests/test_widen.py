@@ -57,3 +57,7 @@ def test_widen_rejects_bad_arguments():
         widen_state_dict(state, insert_at=1, count=0, mean=0.0, std=1.0)
     with pytest.raises(ValueError, match="actor_state_dict"):
         widen_checkpoint({"critic_state_dict": state})
+    rear = {"actor_state_dict": state, "critic_state_dict": state,
+            "infos": {"run_config": {"task_kwargs": {"rear_heightmap": True}}}}
+    with pytest.raises(ValueError, match="already"):  # a second rear grid: a 396-input policy
+        widen_checkpoint(rear)
