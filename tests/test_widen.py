@@ -1,5 +1,8 @@
-"""Widening a checkpoint for the rear heightmap: the widened policy acts as the shipped one,
-whatever the rear readings, and exports for envs that observe them."""
+"""Widening a checkpoint for the rear heightmap: the widened policy acts as the one it came
+from (the shipped policy's front-heightmap part), whatever the rear readings, and exports for
+envs that observe them."""
+
+import copy
 
 import numpy as np
 import pytest
@@ -16,8 +19,31 @@ from loco_suite.tasks.observations import policy_observation  # noqa: E402
 SHIPPED = "agents/pretrained/trot"
 
 
-def test_widened_shipped_policy_ignores_the_rear_readings(tmp_path):
-    checkpoint = torch.load(f"{SHIPPED}/checkpoint.pt", map_location="cpu", weights_only=False)
+def _front_only(checkpoint: dict) -> dict:
+    """The checkpoint without its rear-heightmap inputs, if it has them (the inverse of
+    widening: a 268-input policy whatever the shipped one takes)."""
+    task_kwargs = checkpoint["infos"]["run_config"]["task_kwargs"]
+    if not task_kwargs.get("rear_heightmap"):
+        return checkpoint
+    def keep(tensor: torch.Tensor) -> torch.Tensor:
+        return torch.cat([tensor[..., :76], tensor[..., 76 + 64:]], dim=-1)
+
+    front = copy.deepcopy(checkpoint)
+    for key in ("actor_state_dict", "critic_state_dict"):
+        state = front[key]
+        for name in ("mlp.0.weight", "obs_normalizer._mean", "obs_normalizer._var",
+                     "obs_normalizer._std"):
+            state[name] = keep(state[name])
+    del front["infos"]["run_config"]["task_kwargs"]["rear_heightmap"]
+    return front
+
+
+def test_widened_policy_ignores_the_rear_readings(tmp_path):
+    shipped = torch.load(f"{SHIPPED}/checkpoint.pt", map_location="cpu", weights_only=False)
+    checkpoint = _front_only(shipped)
+    assert checkpoint["actor_state_dict"]["mlp.0.weight"].shape == (256, 108)
+    torch.save(checkpoint, tmp_path / "front.pt")
+    assert export_checkpoint(str(tmp_path / "front.pt"), str(tmp_path / "front")) < 1e-4
     widened = widen_checkpoint(checkpoint)
     assert widened["actor_state_dict"]["mlp.0.weight"].shape == (256, 108 + 64)
     assert widened["critic_state_dict"]["obs_normalizer._mean"].shape == (1, 121 + 64)
@@ -26,8 +52,8 @@ def test_widened_shipped_policy_ignores_the_rear_readings(tmp_path):
     path = tmp_path / "model_7250.pt"
     torch.save(widened, path)
     assert export_checkpoint(str(path), str(tmp_path / "export")) < 1e-4
-    rear, shipped = load(str(tmp_path / "export")), load(SHIPPED)
-    assert rear.observes_rear_heightmap and not shipped.observes_rear_heightmap
+    rear, front = load(str(tmp_path / "export")), load(str(tmp_path / "front"))
+    assert rear.observes_rear_heightmap and not front.observes_rear_heightmap
     env = loco_suite.load("a1", "hurdles_trot", seed=3, rear_heightmap=True)
     observation = env.reset().observation
     vector = policy_observation(observation)
@@ -35,7 +61,7 @@ def test_widened_shipped_policy_ignores_the_rear_readings(tmp_path):
     rng = np.random.default_rng(0)
     for rear_readings in (vector[268:], rng.uniform(0.1, 0.5, 64)):
         np.testing.assert_allclose(rear.vector(np.concatenate([vector[:268], rear_readings])),
-                                   shipped.vector(vector[:268]), atol=1e-5)
+                                   front.vector(vector[:268]), atol=1e-5)
     with pytest.raises(ValueError, match="rear_heightmap=True"):
         rear.vector(vector[:268])
     # the evaluation turns the rear grid on for it, batched and one by one
