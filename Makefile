@@ -38,8 +38,9 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum in eight stages (each resumable: run `make train` again after a kill; each stage
-# continues the last checkpoint of the one before, optimiser and curriculum level included),
+# curriculum in eight stages and a ninth for the rear-heightmap policy (each resumable: run
+# `make train` again after a kill; each stage continues the last checkpoint of the one before,
+# optimiser and curriculum level included),
 # evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
 # scaled to the +-0.5 rad clip, 48-step rollouts, commands 1.5-3.0 Hz / 0.4-1.0 m/s and an
 # overshoot penalty in the velocity reward (README, "Deviations").
@@ -57,6 +58,11 @@ benchmark: $(VENV)/.package-installed
 # Stage 8: as stage 7 with a swing-foot clearance bonus before rises (reward w_clearance 1.5,
 #   not in the paper), from stage 7's last checkpoint; shipped at its 250th iteration, the
 #   one chosen on held-out seeds (agents.select).
+# Stage 9 (agents/pretrained/trot_rear, beside stage 8's policy): as stage 8 with the rear
+#   heightmap (rear_heightmap: 8 x 8 rays under the rear feet; not in the paper, its Sec. VI
+#   future work), from stage 8's last checkpoint widened with zero-weight inputs for the 64
+#   readings (agents.widen), a fresh Adam state; shipped at the iteration chosen on
+#   held-out seeds.
 TRAIN_DIR ?= runs/trot
 # PHYSICS_TIMESTEP_S=0.0025 trains every stage at 2.5 ms physics (10 substeps; evaluation
 # stays at 1 ms), e.g. `make train-policy PHYSICS_TIMESTEP_S=0.0025 TRAIN_DIR=runs/fast`.
@@ -71,6 +77,7 @@ STAGE5_ITERATIONS ?= 4051
 STAGE6_ITERATIONS ?= 5351
 STAGE7_ITERATIONS ?= 7001
 STAGE8_ITERATIONS ?= 7251
+STAGE9_ITERATIONS ?= 8701
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
@@ -96,14 +103,26 @@ STAGE5_KWARGS = {$(LATE_STAGE_KWARGS), \
 WHOLE_COURSE_CURRICULUM = "curriculum": {$(PER_TERRAIN_CURRICULUM), \
 	"obstacles_to_cross": [2, 2, 4, 2]}
 STAGE6_KWARGS = {$(LATE_STAGE_KWARGS), $(WHOLE_COURSE_CURRICULUM)}
-STAGE8_KWARGS = {$(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD), "w_clearance": 1.5}, \
-	$(WHOLE_COURSE_CURRICULUM)}
+STAGE8_BODY = $(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD), "w_clearance": 1.5}, \
+	$(WHOLE_COURSE_CURRICULUM)
+STAGE8_KWARGS = {$(STAGE8_BODY)}
+STAGE9_KWARGS = {$(STAGE8_BODY), "rear_heightmap": true}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
 	mkdir -p $(1)
 	test -n "$$(ls $(1)/model_*.pt 2>/dev/null)" || \
 		cp $(4)/model_$(shell echo $$(($(5) - 1))).pt $(4)/summary.json $(1)/
+	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(2) --log-dir $(1) \
+		--task-kwargs '$(3)' --resume $(6)
+endef
+# $(call widened_stage,...): as `stage`, seeded with the previous stage's last checkpoint
+# widened for the rear heightmap's inputs (agents.widen).
+define widened_stage
+	mkdir -p $(1)
+	test -n "$$(ls $(1)/model_*.pt 2>/dev/null)" || { \
+		$(BIN)/python -m agents.widen $(4)/model_$(shell echo $$(($(5) - 1))).pt \
+			$(1)/model_$(shell echo $$(($(5) - 1))).pt && cp $(4)/summary.json $(1)/; }
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(2) --log-dir $(1) \
 		--task-kwargs '$(3)' --resume $(6)
 endef
@@ -114,8 +133,12 @@ train: $(VENV)/.package-installed
 		--out $(TRAIN_DIR)_stage8/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage9 \
+		--out $(TRAIN_DIR)_stage9/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage9 --out agents/pretrained/trot_rear \
+		--metrics $(TRAIN_DIR)_stage9/eval/metrics.json
 
-# The eight PPO stages alone, with the encoder already trained (agents/pretrained/).
+# The nine PPO stages alone, with the encoder already trained (agents/pretrained/).
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
@@ -127,6 +150,7 @@ train-policy: $(VENV)/.package-installed
 	$(call stage,$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage5,$(STAGE5_ITERATIONS))
 	$(call stage,$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call stage,$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),$(STAGE8_KWARGS),$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),--mirror-loss-coef 5.0)
+	$(call widened_stage,$(TRAIN_DIR)_stage9,$(STAGE9_ITERATIONS),$(STAGE9_KWARGS),$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),--mirror-loss-coef 5.0)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
