@@ -30,7 +30,8 @@ def assert_same_traces(batched, alone):
         assert a.obstacle_intervals == b.obstacle_intervals and a.limits == b.limits
 
 
-@pytest.mark.parametrize("policy", [ZeroPolicy(), lean_policy, "agents/pretrained/trot"])
+@pytest.mark.parametrize("policy", [ZeroPolicy(), lean_policy, "agents/pretrained/trot",
+                                    "agents/pretrained/trot_rear"])
 def test_batched_episodes_equal_one_by_one(policy):
     """Three seeds of the scheduled thrown-cube hurdle course (a cube before each hurdle, each
     seed its own triggers) and of a scheduled platform course, the shipped policy among the
