@@ -113,8 +113,7 @@ define stage
 	mkdir -p $(1)
 	test -n "$$(ls $(1)/model_*.pt 2>/dev/null)" || \
 		cp $(4)/model_$(shell echo $$(($(5) - 1))).pt $(4)/summary.json $(1)/
-	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(2) --log-dir $(1) \
-		--task-kwargs '$(3)' --resume $(6)
+	$(call resume_stage,$(1),$(2),$(3),$(6))
 endef
 # $(call widened_stage,...): as `stage`, seeded with the previous stage's last checkpoint
 # widened for the rear heightmap's inputs (agents.widen).
@@ -123,8 +122,12 @@ define widened_stage
 	test -n "$$(ls $(1)/model_*.pt 2>/dev/null)" || { \
 		$(BIN)/python -m agents.widen $(4)/model_$(shell echo $$(($(5) - 1))).pt \
 			$(1)/model_$(shell echo $$(($(5) - 1))).pt && cp $(4)/summary.json $(1)/; }
-	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(2) --log-dir $(1) \
-		--task-kwargs '$(3)' --resume $(6)
+	$(call resume_stage,$(1),$(2),$(3),$(6))
+endef
+# $(call resume_stage,DIR,ITERATIONS,KWARGS[,EXTRA_ARGS]): train DIR on from its checkpoint.
+define resume_stage
+$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(2) --log-dir $(1) \
+		--task-kwargs '$(3)' --resume $(4)
 endef
 train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.heightmap_autoencoder --data data/heightmaps.npz

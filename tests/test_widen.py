@@ -12,9 +12,11 @@ torch = pytest.importorskip("torch")
 import loco_suite  # noqa: E402
 from agents.evaluation import EpisodeSpec, Runner  # noqa: E402
 from agents.export import export_checkpoint  # noqa: E402
+from agents.observation_groups import POLICY_HEIGHTMAP_START  # noqa: E402
 from agents.policy import load  # noqa: E402
 from agents.widen import widen_checkpoint, widen_state_dict  # noqa: E402
 from loco_suite.tasks.observations import policy_observation  # noqa: E402
+from loco_suite.walkers.heightmap import REAR_RAY_GRID  # noqa: E402
 
 SHIPPED = "agents/pretrained/trot"
 
@@ -26,7 +28,8 @@ def _front_only(checkpoint: dict) -> dict:
     if not task_kwargs.get("rear_heightmap"):
         return checkpoint
     def keep(tensor: torch.Tensor) -> torch.Tensor:
-        return torch.cat([tensor[..., :76], tensor[..., 76 + 64:]], dim=-1)
+        start, end = POLICY_HEIGHTMAP_START, POLICY_HEIGHTMAP_START + REAR_RAY_GRID.num_rays
+        return torch.cat([tensor[..., :start], tensor[..., end:]], dim=-1)
 
     front = copy.deepcopy(checkpoint)
     for key in ("actor_state_dict", "critic_state_dict"):

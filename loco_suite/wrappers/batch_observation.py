@@ -42,13 +42,11 @@ class _RayGrid:
         """Readings (n, rays) m of the sub-envs; rows not `cast` read as missing; all
         `blind_m` if set (`LocomotionConfig.blind_heightmap_m`)."""
         n, num_rays = base_pos.shape[0], self.scanner.config.num_rays
-        geom_id, dist = np.full((n, num_rays), -1, np.int32), np.zeros((n, num_rays))
-        if blind_m is None:
-            self.caster.cast(base_pos, yaw, cast, geom_id, dist)
-        heights = self.scanner.heights(dist, geom_id)
         if blind_m is not None:
-            heights[:] = blind_m
-        return heights
+            return np.full((n, num_rays), blind_m)
+        geom_id, dist = np.full((n, num_rays), -1, np.int32), np.zeros((n, num_rays))
+        self.caster.cast(base_pos, yaw, cast, geom_id, dist)
+        return self.scanner.heights(dist, geom_id)
 
 
 class BatchObservables:
