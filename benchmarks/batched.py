@@ -2,18 +2,22 @@
 
     python -m benchmarks.batched [--task flat_trot] [--envs 8 32 128] [--workers 1 2]
                                  [--stepping batched alone] [--repeats 3]
+    python -m benchmarks.batched --task curriculum_trot --policy agents/pretrained/trot \
+        --task-kwargs "$(cat runs/rear1/task_kwargs.json)"     # the training workload
 
-For each (N sub-envs, W workers, stepping) it steps `BatchedEnv` with random actions and the
-training's observation groups for a fixed time
-and reports samples/s next to one in-process environment stepped alone (the 1-core
-reference), so the ratios are measured in one run. The workers' scaling (W workers against
-the fewest) is set beside the machine's own for the same physics: the sub-envs' states right
-before each physics call are recorded once, and W processes replay their shares of them with
-raw `mj_step` (`raw_physics_rate`), no Python task, observation or exchange. Each repeat
-measures every configuration and its raw replay back to back, so the VM's drifting speed
-(up to 1.5x within minutes here) slows both alike; the table gives the medians of the
-repeats' ratios. Memory per sub-env is the growth of the resident set of one process
-building 16 environments. Writes benchmarks/results/batched.json.
+For each (N sub-envs, W workers, stepping) it steps `BatchedEnv` with random actions (or a
+policy's, computed in this process and not counted: `--policy`) and the training's
+observation groups for a fixed time, and reports samples/s of `BatchedEnv.step` next to one
+in-process environment stepped alone (the 1-core reference), so the ratios are measured in
+one run. Random actions make the robots fall within ~100 steps: cheap physics, a reset every
+few batch steps; a trotting policy gives the training's long episodes and full contacts.
+The workers' scaling (W workers against the fewest) is set beside the machine's own for the
+same physics: the sub-envs' states right before each physics call are recorded once, and W
+processes replay their shares of them with raw `mj_step` (`raw_physics_rate`), no Python task,
+observation or exchange. Each repeat measures every configuration and its raw replay back to
+back, so the VM's drifting speed (up to 1.5x within minutes here) slows both alike; the table
+gives the medians of the repeats' ratios. Memory per sub-env is the growth of the resident
+set of one process building 16 environments. Writes benchmarks/results/batched.json.
 """
 
 from __future__ import annotations
@@ -32,6 +36,8 @@ import numpy as np
 import loco_suite
 from agents import observation_groups
 from benchmarks.throughput import StateBeforePhysics
+from benchmarks.workload import add_workload_arguments, workload_from_args
+from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
@@ -40,48 +46,67 @@ RANDOM_ACTION_SCALE = 0.3
 longer than with the full range)."""
 
 
-def single_env_rate(task: str, seconds: float) -> float:
-    env = loco_suite.load("a1", task, seed=0)
-    env.reset()
+def single_env_rate(task: str, seconds: float, policy=None, task_kwargs: dict | None = None
+                    ) -> float:
+    """Control steps/s of one environment in this process (steps and resets counted, the
+    policy's own time not)."""
+    env = loco_suite.load("a1", task, seed=0, **(task_kwargs or {}))
+    timestep = env.reset()
     spec = env.action_spec()
     rng = np.random.default_rng(0)
-    steps, start = 0, time.perf_counter()
+    steps, stepping_s, start = 0, 0.0, time.perf_counter()
     while time.perf_counter() - start < seconds:
-        timestep = env.step(rng.uniform(spec.minimum, spec.maximum) * RANDOM_ACTION_SCALE)
+        action = (rng.uniform(spec.minimum, spec.maximum) * RANDOM_ACTION_SCALE
+                  if policy is None else policy(timestep.observation))
+        t0 = time.perf_counter()
+        timestep = env.step(action)
         if timestep.last():
-            env.reset()
+            timestep = env.reset()
+        stepping_s += time.perf_counter() - t0
         steps += 1
-    return steps / (time.perf_counter() - start)
+    return steps / stepping_s
 
 
-def batched_rate(task: str, num_envs: int, workers: int, seconds: float, stepping: str
-                 ) -> float:
-    """Samples/s of `BatchedEnv` with the training's observation groups; "batched" steps
-    each worker's share as one `LocomotionBatch`, "alone" each sub-env by itself."""
+def _batch_actions(policy, observations: np.ndarray, rng: np.random.Generator,
+                   low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Actions (n, A): the policy's for the "policy" vectors (n, D), else uniform random."""
+    if policy is None:
+        return rng.uniform(low, high, (len(observations), low.size)) * RANDOM_ACTION_SCALE
+    return policy.vectors(observations)
+
+
+def batched_rate(task: str, num_envs: int, workers: int, seconds: float, stepping: str,
+                 policy=None, task_kwargs: dict | None = None) -> float:
+    """Samples/s of `BatchedEnv.step` with the training's observation groups; "batched"
+    steps each worker's share as one `LocomotionBatch`, "alone" each sub-env by itself."""
     functions = {"observation_fn": observation_groups.policy_and_privileged,
                  "info_fn": observation_groups.step_log}
     if stepping == "batched":
         functions["batch_fns"] = observation_groups.BATCH_FUNCTIONS
-    with BatchedEnv(TaskFactory("a1", task), num_envs, seed=0, num_workers=workers,
-                    **functions) as env:
+    with BatchedEnv(TaskFactory("a1", task, task_kwargs or {}), num_envs, seed=0,
+                    num_workers=workers, **functions) as env:
         rng = np.random.default_rng(0)
         low, high = env.action_low, env.action_high
-        shape = (num_envs, env.num_actions)
-        env.step(rng.uniform(low, high, shape) * RANDOM_ACTION_SCALE)  # warm up
-        steps, start = 0, time.perf_counter()
+        observations = env.step(_batch_actions(policy, env.observations["policy"], rng,
+                                               low, high))[0]  # warm up
+        steps, stepping_s, start = 0, 0.0, time.perf_counter()
         while time.perf_counter() - start < seconds:
-            env.step(rng.uniform(low, high, shape) * RANDOM_ACTION_SCALE)
+            actions = _batch_actions(policy, observations["policy"], rng, low, high)
+            t0 = time.perf_counter()
+            observations = env.step(actions)[0]
+            stepping_s += time.perf_counter() - t0
             steps += 1
-        return steps * num_envs / (time.perf_counter() - start)
+        return steps * num_envs / stepping_s
 
 
 class RecordedPhysics:
     """The MuJoCo state of each of `num_envs` sub-envs right before each of its physics calls
-    (`StateBeforePhysics`; controls included), over `steps` batch steps of random actions as
-    `batched_rate` takes them (sub-env i seeded `seed + i`, as `BatchedEnv` seeds it)."""
+    (`StateBeforePhysics`; controls included), over `steps` batch steps of the actions
+    `batched_rate` takes (sub-env i seeded `seed + i`, as `BatchedEnv` seeds it)."""
 
-    def __init__(self, task: str, num_envs: int, steps: int, seed: int = 0) -> None:
-        batch = LocomotionBatch([loco_suite.load("a1", task, seed=seed + i)
+    def __init__(self, task: str, num_envs: int, steps: int, seed: int = 0, policy=None,
+                 task_kwargs: dict | None = None) -> None:
+        batch = LocomotionBatch([loco_suite.load("a1", task, seed=seed + i, **(task_kwargs or {}))
                                  for i in range(num_envs)])
         before = [StateBeforePhysics(env) for env in batch.envs]
         self.models = [env.physics.model.ptr for env in batch.envs]
@@ -90,8 +115,9 @@ class RecordedPhysics:
         spec = batch.envs[0].action_spec()
         rng = np.random.default_rng(seed)
         for k in range(steps):
-            actions = rng.uniform(spec.minimum, spec.maximum, (num_envs, *spec.shape))
-            result = batch.step(actions * RANDOM_ACTION_SCALE)
+            observations = policy_observation_batch(batch.observation)
+            actions = _batch_actions(policy, observations, rng, spec.minimum, spec.maximum)
+            result = batch.step(actions)
             for i, b in enumerate(before):
                 self.states[i][k] = b.state
             for i in np.flatnonzero(result.last):
@@ -159,9 +185,10 @@ def scaling_table(rows: list[dict], base_workers: int) -> list[dict]:
     return table
 
 
-def reset_and_memory(task: str, count: int = 16) -> dict[str, float]:
+def reset_and_memory(task: str, count: int = 16, task_kwargs: dict | None = None
+                     ) -> dict[str, float]:
     before_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    envs = [loco_suite.load("a1", task, seed=i) for i in range(count)]
+    envs = [loco_suite.load("a1", task, seed=i, **(task_kwargs or {})) for i in range(count)]
     for env in envs:
         env.reset()
     after_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -184,24 +211,31 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--record-steps", type=int, default=100,
                         help="batch steps of recorded physics for the raw replay")
+    add_workload_arguments(parser)
     parser.add_argument("--out", default=os.path.join("benchmarks", "results", "batched.json"))
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error(f"--repeats must be >= 1 (got {args.repeats})")
+    policy, task_kwargs = workload_from_args(parser, args)
+    workload = {"policy": policy, "task_kwargs": task_kwargs}
     machine = f"{platform.machine()}, {os.cpu_count()} cores"
-    reference = single_env_rate(args.task, args.seconds)
-    print(f"machine: {machine}; task {args.task}; one env in-process: {reference:.0f} samples/s")
-    extra = reset_and_memory(args.task)  # first: the resident set's peak is still one env's
+    actions = "random actions" if policy is None else f"policy {args.policy}"
+    # First: the resident set's peak is still one env's.
+    extra = reset_and_memory(args.task, task_kwargs=task_kwargs)
+    reference = single_env_rate(args.task, args.seconds, **workload)
+    print(f"machine: {machine}; task {args.task}, {actions}; one env in-process: "
+          f"{reference:.0f} samples/s")
     print(f"reset {extra['reset_ms']:.2f} ms, memory {extra['memory_mb_per_env']:.1f} MB/env")
     print(f"{'repeat':>6}{'stepping':>9}{'envs':>6}{'workers':>9}{'samples/s':>11}"
           f"{'vs 1 env':>10}{'raw steps/s':>13}")
     rows = []
     for num_envs in args.envs:
-        recorded = RecordedPhysics(args.task, num_envs, args.record_steps)
+        recorded = RecordedPhysics(args.task, num_envs, args.record_steps, **workload)
         for repeat in range(args.repeats):
             for stepping in args.stepping:
                 for workers in args.workers:
-                    rate = batched_rate(args.task, num_envs, workers, args.seconds, stepping)
+                    rate = batched_rate(args.task, num_envs, workers, args.seconds, stepping,
+                                        **workload)
                     raw = raw_physics_rate(recorded, workers, args.seconds)
                     rows.append({"repeat": repeat, "stepping": stepping, "envs": num_envs,
                                  "workers": workers, "samples_per_s": rate,
@@ -217,7 +251,8 @@ def main() -> None:
               f"{s['raw_x']:.2f}x  {s['of_machine']:.2f}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
-        json.dump({"machine": machine, "task": args.task, "single_env_samples_per_s": reference,
+        json.dump({"machine": machine, "task": args.task, "actions": actions,
+                   "task_kwargs": task_kwargs, "single_env_samples_per_s": reference,
                    "rows": rows, "scaling": scaling, **extra}, f, indent=2)
 
 

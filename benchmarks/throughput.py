@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 import loco_suite
+from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -191,31 +192,14 @@ def main() -> None:
     default_tasks = [t for r, t in loco_suite.ALL_TASKS if t.endswith("_trot")] or ["flat_stand"]
     parser.add_argument("--tasks", nargs="+", default=default_tasks)
     parser.add_argument("--steps", type=int, default=2000)
-    parser.add_argument("--policy", default=None,
-                        help="drive the robot with this policy (agents.policy.load) instead of "
-                             "random actions (one that takes the rear heightmap gets it)")
     parser.add_argument("--batch", type=int, default=0,
                         help="step this many envs as one LocomotionBatch (0: one env alone)")
-    parser.add_argument("--task-kwargs", default="{}",
-                        help="task config overrides as JSON (as agents.train's), e.g. the "
-                             "training recipe's: the clearance reward, thrown cubes")
+    add_workload_arguments(parser)
     parser.add_argument("--out", default=None,
                         help="JSON output (default benchmarks/results/"
                              "throughput[_policy][_batch].json)")
     args = parser.parse_args()
-    try:
-        task_kwargs = json.loads(args.task_kwargs)
-    except json.JSONDecodeError as error:
-        parser.error(f"--task-kwargs is not JSON: {error}")
-    if not isinstance(task_kwargs, dict):
-        parser.error("--task-kwargs must be a JSON object")
-    policy = None
-    if args.policy is not None:
-        from agents.policy import load
-
-        policy = load(args.policy)
-        if policy.observes_rear_heightmap:  # the envs must observe what the policy takes
-            task_kwargs.setdefault("rear_heightmap", True)
+    policy, task_kwargs = workload_from_args(parser, args)
     name = "throughput" + ("" if policy is None else "_policy") + ("_batch" if args.batch else "")
     out = args.out or os.path.join("benchmarks", "results", f"{name}.json")
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
