@@ -11,7 +11,10 @@ Its validation score is the mean of every success rate those experiments report 
 the four scheduled terrain transitions, the three thrown-cube courses and gait tracking at
 three frequencies, which fails on sideways drift; `terrain_limits` adds one per grid height:
 `--experiments ... terrain_limits --set grid_m="(0.075, 0.09)" --set resolution_m=1`, as
-`agents.evaluate --set`). Scores are kept in
+`agents.evaluate --set`). Each checkpoint also records which of issue #8's targets
+(`agents.evaluation.targets`) its held-out results show met; `--rank targets` picks the one
+meeting the most, then the best score: a mean of rates can rise while one target is lost
+(include the targets' heights in the grid: `grid_m="(0.08, 0.09, 0.11)"`). Scores are kept in
 OUT/selection.json, so an interrupted selection resumes where it stopped; the best
 checkpoint is printed with the command that finalises it.
 """
@@ -31,10 +34,13 @@ import numpy as np
 from agents.evaluate import apply_overrides, parse_overrides
 from agents.evaluation import EXPERIMENTS, run_experiments
 from agents.evaluation.runner import Runner, limit_threads
+from agents.evaluation.targets import targets_met
 from agents.export import export_checkpoint
 from agents.train import CHECKPOINT_PATTERN
 
 DEFAULT_EXPERIMENTS = ("transitions", "robustness", "gait_tracking")
+RANKINGS = ("score", "targets")
+"""How the best checkpoint is chosen: the highest score, or the most targets met (then score)."""
 VALIDATION_FIRST_SEED = 1000
 """First held-out seed: the evaluation suite uses seeds 0-19."""
 
@@ -122,10 +128,31 @@ def _save_selection(path: str, selection: dict[str, Any]) -> None:
     os.replace(tmp, path)  # never a half-written file
 
 
+def best_iteration(checkpoints: Mapping[str, Mapping[str, Any]], rank: str = "score"
+                   ) -> int | None:
+    """The iteration with the highest score, or with `rank="targets"` the most targets met
+    and then the highest score; ties go to the later iteration. None if nothing is scored."""
+    if rank not in RANKINGS:
+        raise ValueError(f"unknown rank {rank!r}; valid: {', '.join(RANKINGS)}")
+    scored = {int(k): v for k, v in checkpoints.items() if np.isfinite(v["score"])}
+    if not scored:
+        return None
+
+    def key(it: int) -> tuple:
+        entry = scored[it]
+        met = sum(entry.get("targets", {}).values()) if rank == "targets" else 0
+        return met, entry["score"], it
+
+    return max(scored, key=key)
+
+
 def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mapping[str, Any],
-           workers: int | None = None, batched: bool = True) -> dict[str, Any]:
+           workers: int | None = None, batched: bool = True, rank: str = "score"
+           ) -> dict[str, Any]:
     """Scores each iteration's checkpoint (reusing saved scores of the same settings);
-    ``batched`` as `Runner`'s (the same episodes either way)."""
+    ``batched`` as `Runner`'s (the same episodes either way); ``rank`` as `best_iteration`."""
+    if rank not in RANKINGS:
+        raise ValueError(f"unknown rank {rank!r}; valid: {', '.join(RANKINGS)}")
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, "selection.json")
     settings = json.loads(json.dumps(  # as saved: tuples become lists
@@ -137,36 +164,43 @@ def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mappi
     checkpoints = run_checkpoints(run_dir)
     for iteration in iterations:
         key = str(iteration)
-        if key in selection["checkpoints"]:
+        if "targets" in selection["checkpoints"].get(key, {}):  # older files: scored again
             continue
         policy_dir = os.path.join(out_dir, f"model_{iteration}")
         export_checkpoint(checkpoints[iteration], policy_dir)
         with Runner(policy_dir, workers=workers, progress=False, batched=batched) as runner:
             results = run_experiments(configs, runner)
         selection["checkpoints"][key] = {"score": validation_score(results),
-                                         "success_rates": success_rates(results)}
+                                         "success_rates": success_rates(results),
+                                         "targets": targets_met(results)}
         _save_selection(path, selection)
         print(f"model_{iteration}: score {selection['checkpoints'][key]['score']:.3f}",
               flush=True)
-    scored = {int(k): v["score"] for k, v in selection["checkpoints"].items()
-              if np.isfinite(v["score"])}
-    selection["best_iteration"] = max(scored, key=lambda it: (scored[it], it)) if scored else None
+    selection["rank"] = rank
+    selection["best_iteration"] = best_iteration(selection["checkpoints"], rank)
     _save_selection(path, selection)
     return selection
 
 
 def format_table(selection: Mapping[str, Any]) -> str:
-    """One row per scored checkpoint: score and each success rate."""
+    """One row per scored checkpoint: score, targets met (of those shown) and each success
+    rate; then, per checkpoint, the targets it misses."""
     rows = sorted(selection["checkpoints"].items(), key=lambda item: int(item[0]))
     if not rows:
         return "(no checkpoints scored)"
     columns = list(rows[0][1]["success_rates"])
-    lines = ["iteration  score  " + "  ".join(columns)]
+    lines = ["iteration  score  targets  " + "  ".join(columns)]
+    missed = []
     for key, entry in rows:
         rates = "  ".join(f"{entry['success_rates'].get(c, float('nan')):>{len(c)}.2f}"
                           for c in columns)
-        lines.append(f"{int(key):>9}  {entry['score']:.3f}  {rates}")
-    return "\n".join(lines)
+        targets = entry.get("targets", {})
+        met = f"{sum(targets.values())}/{len(targets)}" if targets else "-"
+        lines.append(f"{int(key):>9}  {entry['score']:.3f}  {met:>7}  {rates}")
+        misses = [name for name, ok in targets.items() if not ok]
+        if misses:
+            missed.append(f"model_{key} misses: " + "; ".join(misses))
+    return "\n".join(lines + missed)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -184,6 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override an experiment config field, as "
                         "agents.evaluate --set (repeatable)")
+    parser.add_argument("--rank", choices=RANKINGS, default="score",
+                        help="pick the best score, or the most targets met then the best score")
     parser.add_argument("--workers", type=int, default=None, help="default: all cores")
     parser.add_argument("--one-by-one", action="store_true",
                         help="step every episode alone (agents.evaluate --one-by-one)")
@@ -204,13 +240,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     limit_threads()
     try:  # a corrupt checkpoint or selection file
         selection = select(args.run_dir, out_dir, iterations, configs, workers=args.workers,
-                           batched=not args.one_by_one)
+                           batched=not args.one_by_one, rank=args.rank)
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"agents.select: {error}") from error
     print(format_table(selection))
     best = selection["best_iteration"]
     if best is not None:
-        print(f"best: model_{best} (score {selection['checkpoints'][str(best)]['score']:.3f}); "
+        entry = selection["checkpoints"][str(best)]
+        targets = entry.get("targets", {})
+        print(f"best by {selection['rank']}: model_{best} (score {entry['score']:.3f}, targets "
+              f"{sum(targets.values())} of {len(targets)} shown); "
               f"finalise it alone in a new directory with "
               f"`python -m agents.train ... --resume --iterations {best + 1}`")
     return 0

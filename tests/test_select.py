@@ -42,6 +42,26 @@ def test_score_is_the_mean_of_every_success_rate():
     assert math.isnan(select.validation_score({"noise": {"metrics": {"1x": {"hamming": 0.9}}}}))
 
 
+def test_ranking_by_targets_keeps_a_checkpoint_that_loses_none():
+    """The mean of rates can rise while a target is lost: `rank="targets"` counts targets
+    first (model 200 has the best score but misses the heightfield's 8 cm)."""
+    checkpoints = {
+        "100": {"score": 0.80, "success_rates": {}, "targets": {"a": True, "b": True}},
+        "200": {"score": 0.85, "success_rates": {}, "targets": {"a": True, "b": False}},
+        "300": {"score": float("nan"), "success_rates": {}, "targets": {"a": True, "b": True}},
+    }
+    assert select.best_iteration(checkpoints) == 200
+    assert select.best_iteration(checkpoints, "targets") == 100
+    checkpoints["250"] = {"score": 0.80, "success_rates": {}, "targets": {"a": True, "b": True}}
+    assert select.best_iteration(checkpoints, "targets") == 250  # a tie: the later one
+    assert select.best_iteration({}, "targets") is None
+    with pytest.raises(ValueError, match="valid: score, targets"):
+        select.best_iteration(checkpoints, "mean")
+    checkpoints["200"]["targets"] = {"largest heightfield height crossed": False}
+    table = select.format_table({"checkpoints": checkpoints})
+    assert "model_200 misses: largest heightfield height crossed" in table
+
+
 def test_validation_seeds_are_held_out_and_bad_names_listed():
     configs = select.validation_configs(["robustness"], seeds=3, first_seed=1000)
     assert list(configs["robustness"].seed_range()) == [1000, 1001, 1002]
@@ -70,6 +90,10 @@ def test_selects_scores_and_resumes_on_a_tiny_run(tmp_path, monkeypatch):
     selection = select.select(run_dir, out_dir, [0, 1], configs, workers=1)
     assert set(selection["checkpoints"]) == {"0", "1"}
     assert selection["best_iteration"] in (0, 1)
+    # Gait tracking shows the three stance-frequency targets, at 2.0 Hz only one of them.
+    assert list(selection["checkpoints"]["1"]["targets"]) == [
+        "flat 2.0 Hz / 0.6 m/s Hamming similarity",
+        "stance frequency error at 2.0 Hz (worst foot)"]
     with open(os.path.join(out_dir, "selection.json")) as handle:
         saved = json.load(handle)
     assert saved["checkpoints"] == selection["checkpoints"]

@@ -6,7 +6,13 @@ import json
 
 import pytest
 
-from agents.evaluation.targets import TARGETS, evaluation_of, lost_targets, render
+from agents.evaluation.targets import (
+    TARGETS,
+    evaluation_of,
+    lost_targets,
+    render,
+    targets_met,
+)
 
 SHIPPED_MANIFEST = "agents/pretrained/trot/manifest.json"
 
@@ -44,3 +50,16 @@ def test_bounds_and_the_replacement_rule(shipped):
 def test_a_manifest_without_an_evaluation_is_refused():
     with pytest.raises(ValueError, match="no evaluation"):
         evaluation_of({"evaluation": None})
+
+
+def test_targets_met_counts_only_what_the_experiments_show(shipped):
+    """A held-out selection runs some experiments: the targets of the others are left out."""
+    partial = {name: shipped[name] for name in ("robustness", "terrain_limits")}
+    met = targets_met(partial)
+    assert list(met) == [t.name for t in TARGETS
+                         if t.name.startswith(("success with thrown", "largest"))]
+    assert len(met) == 7
+    assert met == {name: ok for name, ok in targets_met(shipped).items() if name in met}
+    lowered = copy.deepcopy(partial)
+    lowered["terrain_limits"]["metrics"]["heightfield"]["limit_m"] = 0.075
+    assert targets_met(lowered)["largest heightfield height crossed"] is False

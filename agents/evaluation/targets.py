@@ -98,6 +98,12 @@ def evaluation_of(document: Mapping[str, Any]) -> Metrics:
     return evaluation
 
 
+def targets_met(metrics: Metrics, targets: Sequence[Target] = TARGETS) -> dict[str, bool]:
+    """Target name -> met, for the targets `metrics` can show (held-out selections run only
+    some experiments: the others are left out, not counted as missed)."""
+    return {t.name: bool(t.met(metrics)) for t in targets if t.value(metrics) is not None}
+
+
 def lost_targets(candidate: Metrics, incumbent: Metrics,
                  targets: Sequence[Target] = TARGETS) -> list[str]:
     """Names of the targets `incumbent` meets and `candidate` does not (or cannot show)."""
