@@ -94,9 +94,11 @@ LATE_STAGE_REWARD = "overshoot_penalty": 1.0, "c_alpha": 16.0, "w_heading": 0.5
 LATE_STAGE_COMMON = $(COMMANDS_KWARGS), $(THROWN_KWARGS), "initial_yaw_range_rad": 0.5, \
 	"terrain_configs": {"heightfield": {"elevation_m": 0.12}}
 LATE_STAGE_KWARGS = $(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD)}
-PER_TERRAIN_CURRICULUM = $(FOUR_TERRAINS), "levels_m": [0.02, 0.05, 0.07, 0.09, 0.11], \
-	"per_terrain": true, "terrain_weights": [1.0, 2.0, 1.0, 1.0], \
-	"demote_window": 20, "demote_below": 0.25
+CURRICULUM_LEVELS = $(FOUR_TERRAINS), "levels_m": [0.02, 0.05, 0.07, 0.09, 0.11], \
+	"per_terrain": true
+CURRICULUM_DEMOTION = "demote_window": 20, "demote_below": 0.25
+PER_TERRAIN_CURRICULUM = $(CURRICULUM_LEVELS), "terrain_weights": [1.0, 2.0, 1.0, 1.0], \
+	$(CURRICULUM_DEMOTION)
 STAGE4_KWARGS = {$(LATE_STAGE_KWARGS), "curriculum": {$(PER_TERRAIN_CURRICULUM)}}
 STAGE5_KWARGS = {$(LATE_STAGE_KWARGS), \
 	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
@@ -107,6 +109,11 @@ STAGE8_BODY = $(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD), "w_clearanc
 	$(WHOLE_COURSE_CURRICULUM)
 STAGE8_KWARGS = {$(STAGE8_BODY)}
 STAGE9_KWARGS = {$(STAGE8_BODY), "rear_heightmap": true}
+# Stage 10: stage 9 with hurdles and the heightfield drawn as often as the stairs.
+STAGE10_CURRICULUM = "curriculum": {$(CURRICULUM_LEVELS), \
+	"terrain_weights": [1.0, 2.0, 2.0, 2.0], $(CURRICULUM_DEMOTION), "obstacles_to_cross": [2, 2, 4, 2]}
+STAGE10_KWARGS = {$(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD), "w_clearance": 1.5}, \
+	$(STAGE10_CURRICULUM), "rear_heightmap": true}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
