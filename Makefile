@@ -38,7 +38,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum in eight stages and a ninth for the rear-heightmap policy (each resumable: run
+# curriculum in eight stages and two more for the rear-heightmap policy (each resumable: run
 # `make train` again after a kill; each stage continues the last checkpoint of the one before,
 # optimiser and curriculum level included),
 # evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
@@ -58,11 +58,12 @@ benchmark: $(VENV)/.package-installed
 # Stage 8: as stage 7 with a swing-foot clearance bonus before rises (reward w_clearance 1.5,
 #   not in the paper), from stage 7's last checkpoint; shipped at its 250th iteration, the
 #   one chosen on held-out seeds (agents.select).
-# Stage 9 (agents/pretrained/trot_rear, beside stage 8's policy): as stage 8 with the rear
-#   heightmap (rear_heightmap: 8 x 8 rays under the rear feet; not in the paper, its Sec. VI
-#   future work), from stage 8's last checkpoint widened with zero-weight inputs for the 64
-#   readings (agents.widen), a fresh Adam state; shipped at the iteration chosen on
-#   held-out seeds.
+# Stage 9: as stage 8 with the rear heightmap (rear_heightmap: 8 x 8 rays under the rear
+#   feet; not in the paper, its Sec. VI future work), from stage 8's last checkpoint widened
+#   with zero-weight inputs for the 64 readings (agents.widen), a fresh Adam state.
+# Stage 10 (agents/pretrained/trot_rear, beside stage 8's policy): as stage 9 with hurdles and
+#   the heightfield drawn as often as the stairs, from stage 9's last checkpoint (Adam kept);
+#   shipped at the iteration chosen on held-out seeds (agents.select --rank targets).
 TRAIN_DIR ?= runs/trot
 # PHYSICS_TIMESTEP_S=0.0025 trains every stage at 2.5 ms physics (10 substeps; evaluation
 # stays at 1 ms), e.g. `make train-policy PHYSICS_TIMESTEP_S=0.0025 TRAIN_DIR=runs/fast`.
@@ -78,6 +79,7 @@ STAGE6_ITERATIONS ?= 5351
 STAGE7_ITERATIONS ?= 7001
 STAGE8_ITERATIONS ?= 7251
 STAGE9_ITERATIONS ?= 8701
+STAGE10_ITERATIONS ?= 9001
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
@@ -143,12 +145,12 @@ train: $(VENV)/.package-installed
 		--out $(TRAIN_DIR)_stage8/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage9 \
-		--out $(TRAIN_DIR)_stage9/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage9 --out agents/pretrained/trot_rear \
-		--metrics $(TRAIN_DIR)_stage9/eval/metrics.json
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage10 \
+		--out $(TRAIN_DIR)_stage10/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage10 --out agents/pretrained/trot_rear \
+		--metrics $(TRAIN_DIR)_stage10/eval/metrics.json
 
-# The nine PPO stages alone, with the encoder already trained (agents/pretrained/).
+# The ten PPO stages alone, with the encoder already trained (agents/pretrained/).
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
@@ -161,6 +163,7 @@ train-policy: $(VENV)/.package-installed
 	$(call stage,$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),$(STAGE6_KWARGS),$(TRAIN_DIR)_stage6,$(STAGE6_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call stage,$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),$(STAGE8_KWARGS),$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call widened_stage,$(TRAIN_DIR)_stage9,$(STAGE9_ITERATIONS),$(STAGE9_KWARGS),$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),--mirror-loss-coef 5.0)
+	$(call stage,$(TRAIN_DIR)_stage10,$(STAGE10_ITERATIONS),$(STAGE10_KWARGS),$(TRAIN_DIR)_stage9,$(STAGE9_ITERATIONS),--mirror-loss-coef 5.0)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
