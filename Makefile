@@ -104,18 +104,18 @@ PER_TERRAIN_CURRICULUM = $(CURRICULUM_LEVELS), "terrain_weights": [1.0, 2.0, 1.0
 STAGE4_KWARGS = {$(LATE_STAGE_KWARGS), "curriculum": {$(PER_TERRAIN_CURRICULUM)}}
 STAGE5_KWARGS = {$(LATE_STAGE_KWARGS), \
 	"curriculum": {$(PER_TERRAIN_CURRICULUM), "obstacles_to_cross": 2}}
-WHOLE_COURSE_CURRICULUM = "curriculum": {$(PER_TERRAIN_CURRICULUM), \
-	"obstacles_to_cross": [2, 2, 4, 2]}
+WHOLE_COURSE = "obstacles_to_cross": [2, 2, 4, 2]
+WHOLE_COURSE_CURRICULUM = "curriculum": {$(PER_TERRAIN_CURRICULUM), $(WHOLE_COURSE)}
 STAGE6_KWARGS = {$(LATE_STAGE_KWARGS), $(WHOLE_COURSE_CURRICULUM)}
-STAGE8_BODY = $(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD), "w_clearance": 1.5}, \
-	$(WHOLE_COURSE_CURRICULUM)
+CLEARANCE_REWARD = "reward": {$(LATE_STAGE_REWARD), "w_clearance": 1.5}
+STAGE8_BODY = $(LATE_STAGE_COMMON), $(CLEARANCE_REWARD), $(WHOLE_COURSE_CURRICULUM)
 STAGE8_KWARGS = {$(STAGE8_BODY)}
 STAGE9_KWARGS = {$(STAGE8_BODY), "rear_heightmap": true}
 # Stage 10: stage 9 with hurdles and the heightfield drawn as often as the stairs.
 STAGE10_CURRICULUM = "curriculum": {$(CURRICULUM_LEVELS), \
-	"terrain_weights": [1.0, 2.0, 2.0, 2.0], $(CURRICULUM_DEMOTION), "obstacles_to_cross": [2, 2, 4, 2]}
-STAGE10_KWARGS = {$(LATE_STAGE_COMMON), "reward": {$(LATE_STAGE_REWARD), "w_clearance": 1.5}, \
-	$(STAGE10_CURRICULUM), "rear_heightmap": true}
+	"terrain_weights": [1.0, 2.0, 2.0, 2.0], $(CURRICULUM_DEMOTION), $(WHOLE_COURSE)}
+STAGE10_KWARGS = {$(LATE_STAGE_COMMON), $(CLEARANCE_REWARD), $(STAGE10_CURRICULUM), \
+	"rear_heightmap": true}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage

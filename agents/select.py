@@ -128,12 +128,16 @@ def _save_selection(path: str, selection: dict[str, Any]) -> None:
     os.replace(tmp, path)  # never a half-written file
 
 
+def _check_rank(rank: str) -> None:
+    if rank not in RANKINGS:
+        raise ValueError(f"unknown rank {rank!r}; valid: {', '.join(RANKINGS)}")
+
+
 def best_iteration(checkpoints: Mapping[str, Mapping[str, Any]], rank: str = "score"
                    ) -> int | None:
     """The iteration with the highest score, or with `rank="targets"` the most targets met
     and then the highest score; ties go to the later iteration. None if nothing is scored."""
-    if rank not in RANKINGS:
-        raise ValueError(f"unknown rank {rank!r}; valid: {', '.join(RANKINGS)}")
+    _check_rank(rank)
     scored = {int(k): v for k, v in checkpoints.items() if np.isfinite(v["score"])}
     if not scored:
         return None
@@ -151,8 +155,7 @@ def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mappi
            ) -> dict[str, Any]:
     """Scores each iteration's checkpoint (reusing saved scores of the same settings);
     ``batched`` as `Runner`'s (the same episodes either way); ``rank`` as `best_iteration`."""
-    if rank not in RANKINGS:
-        raise ValueError(f"unknown rank {rank!r}; valid: {', '.join(RANKINGS)}")
+    _check_rank(rank)
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, "selection.json")
     settings = json.loads(json.dumps(  # as saved: tuples become lists

@@ -3,7 +3,7 @@
     python -m benchmarks.batched [--task flat_trot] [--envs 8 32 128] [--workers 1 2]
                                  [--stepping batched alone] [--repeats 3]
     python -m benchmarks.batched --task curriculum_trot --policy agents/pretrained/trot \
-        --task-kwargs "$(cat runs/rear1/task_kwargs.json)"     # the training workload
+        --task-kwargs "$K"   # the training workload; K: the policy's manifest's task_kwargs
 
 For each (N sub-envs, W workers, stepping) it steps `BatchedEnv` with random actions (or a
 policy's, computed in this process and not counted: `--policy`) and the training's
