@@ -38,7 +38,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
-# curriculum in eight stages and two more for the rear-heightmap policy (each resumable: run
+# curriculum in eight stages and three more for the rear-heightmap policy (each resumable: run
 # `make train` again after a kill; each stage continues the last checkpoint of the one before,
 # optimiser and curriculum level included),
 # evaluation and shipping. All stages: the `fast` preset, rsl-rl's Beta action distribution
@@ -61,9 +61,14 @@ benchmark: $(VENV)/.package-installed
 # Stage 9: as stage 8 with the rear heightmap (rear_heightmap: 8 x 8 rays under the rear
 #   feet; not in the paper, its Sec. VI future work), from stage 8's last checkpoint widened
 #   with zero-weight inputs for the 64 readings (agents.widen), a fresh Adam state.
-# Stage 10 (agents/pretrained/trot_rear, beside stage 8's policy): as stage 9 with hurdles and
-#   the heightfield drawn as often as the stairs, from stage 9's last checkpoint (Adam kept);
-#   shipped at the iteration chosen on held-out seeds (agents.select --rank targets).
+# Stage 10: as stage 9 with hurdles and the heightfield drawn as often as the stairs, from
+#   stage 9's last checkpoint (Adam kept); shipped in session 26 at the iteration chosen on
+#   held-out seeds (agents.select --rank targets).
+# Stage 12 (agents/pretrained/trot_rear, beside stage 8's policy; session 27's stage 11 was not
+#   shipped): as stage 10 with the rear grid carried forward under the trunk (rear_heightmap
+#   "body", 14 x 8 rays; not in the paper), from stage 10's last checkpoint widened with
+#   zero-weight inputs for the 48 new cells (agents.widen --rear-grid body), a fresh Adam
+#   state; shipped at the iteration chosen on held-out seeds (agents.select --rank targets).
 TRAIN_DIR ?= runs/trot
 # PHYSICS_TIMESTEP_S=0.0025 trains every stage at 2.5 ms physics (10 substeps; evaluation
 # stays at 1 ms), e.g. `make train-policy PHYSICS_TIMESTEP_S=0.0025 TRAIN_DIR=runs/fast`.
@@ -80,6 +85,7 @@ STAGE7_ITERATIONS ?= 7001
 STAGE8_ITERATIONS ?= 7251
 STAGE9_ITERATIONS ?= 8701
 STAGE10_ITERATIONS ?= 9001
+STAGE12_ITERATIONS ?= 10001
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
@@ -116,6 +122,8 @@ STAGE10_CURRICULUM = "curriculum": {$(CURRICULUM_LEVELS), \
 	"terrain_weights": [1.0, 2.0, 2.0, 2.0], $(CURRICULUM_DEMOTION), $(WHOLE_COURSE)}
 STAGE10_KWARGS = {$(LATE_STAGE_COMMON), $(CLEARANCE_REWARD), $(STAGE10_CURRICULUM), \
 	"rear_heightmap": true}
+STAGE12_KWARGS = {$(LATE_STAGE_COMMON), $(CLEARANCE_REWARD), $(STAGE10_CURRICULUM), \
+	"rear_heightmap": "body"}
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
@@ -124,13 +132,14 @@ define stage
 		cp $(4)/model_$(shell echo $$(($(5) - 1))).pt $(4)/summary.json $(1)/
 	$(call resume_stage,$(1),$(2),$(3),$(6))
 endef
-# $(call widened_stage,...): as `stage`, seeded with the previous stage's last checkpoint
-# widened for the rear heightmap's inputs (agents.widen).
+# $(call widened_stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS,EXTRA_ARGS
+# [,WIDEN_ARGS]): as `stage`, seeded with the previous stage's last checkpoint widened for the
+# rear heightmap's inputs (agents.widen; WIDEN_ARGS e.g. `--rear-grid body`).
 define widened_stage
 	mkdir -p $(1)
 	test -n "$$(ls $(1)/model_*.pt 2>/dev/null)" || { \
 		$(BIN)/python -m agents.widen $(4)/model_$(shell echo $$(($(5) - 1))).pt \
-			$(1)/model_$(shell echo $$(($(5) - 1))).pt && cp $(4)/summary.json $(1)/; }
+			$(1)/model_$(shell echo $$(($(5) - 1))).pt $(7) && cp $(4)/summary.json $(1)/; }
 	$(call resume_stage,$(1),$(2),$(3),$(6))
 endef
 # $(call resume_stage,DIR,ITERATIONS,KWARGS[,EXTRA_ARGS]): train DIR on from its checkpoint.
@@ -145,12 +154,12 @@ train: $(VENV)/.package-installed
 		--out $(TRAIN_DIR)_stage8/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage10 \
-		--out $(TRAIN_DIR)_stage10/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage10 --out agents/pretrained/trot_rear \
-		--metrics $(TRAIN_DIR)_stage10/eval/metrics.json
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage12 \
+		--out $(TRAIN_DIR)_stage12/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage12 --out agents/pretrained/trot_rear \
+		--metrics $(TRAIN_DIR)_stage12/eval/metrics.json
 
-# The ten PPO stages alone, with the encoder already trained (agents/pretrained/).
+# The eleven PPO stages alone, with the encoder already trained (agents/pretrained/).
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
@@ -164,6 +173,7 @@ train-policy: $(VENV)/.package-installed
 	$(call stage,$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),$(STAGE8_KWARGS),$(TRAIN_DIR)_stage7,$(STAGE7_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call widened_stage,$(TRAIN_DIR)_stage9,$(STAGE9_ITERATIONS),$(STAGE9_KWARGS),$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call stage,$(TRAIN_DIR)_stage10,$(STAGE10_ITERATIONS),$(STAGE10_KWARGS),$(TRAIN_DIR)_stage9,$(STAGE9_ITERATIONS),--mirror-loss-coef 5.0)
+	$(call widened_stage,$(TRAIN_DIR)_stage12,$(STAGE12_ITERATIONS),$(STAGE12_KWARGS),$(TRAIN_DIR)_stage10,$(STAGE10_ITERATIONS),--mirror-loss-coef 5.0,--rear-grid body)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

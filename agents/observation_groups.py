@@ -2,7 +2,7 @@
 
 "policy": the paper's 268-vector (proprioception, IMU and joint history, reference
 contacts, target displacement, raw heightmap; the encoder lives in the model), then the rear
-heightmap's 64 readings where the task observes them (`policy_observation`).
+heightmap's 64 (or 112, "body") readings where the task observes them (`policy_observation`).
 "privileged": what the critic may add (paper: none); the measured foot contacts, the
 ground-contact fractions of the last step and the command, all known in simulation.
 """
@@ -25,7 +25,7 @@ POLICY_HEIGHTMAP_START = 76
 
 def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Environment
                           ) -> dict[str, np.ndarray]:
-    """{"policy": (268,) or (332,) with the rear heightmap, "privileged": (13,)}."""
+    """{"policy": (268,), or (332,) / (380,) with a rear heightmap, "privileged": (13,)}."""
     task = env.task
     privileged = np.concatenate([
         np.asarray(observation[keys.FOOT_CONTACTS], float),
@@ -36,8 +36,8 @@ def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Env
 
 
 def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
-    """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268 or 332) and
-    (n, 13)."""
+    """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268, 332 or 380)
+    and (n, 13)."""
     observation = batch.observation
     privileged = np.concatenate([observation[keys.FOOT_CONTACTS], batch.ground_fraction,
                                  observation[keys.COMMAND]], axis=1)

@@ -5,7 +5,8 @@
 
 The exported policy takes the paper's raw 268-float observation (heightmap in metres; the
 frozen encoder, the observation normaliser and the MLP are inside the file), followed by the
-rear heightmap's 64 readings for a policy trained with `rear_heightmap=True`.
+rear heightmap's readings for a policy trained with one (`rear_heightmap=True`: 64;
+`rear_heightmap="body"`: 112).
 """
 
 from __future__ import annotations
@@ -18,13 +19,18 @@ import numpy as np
 
 from agents.observation_groups import POLICY_HEIGHTMAP_START
 from loco_suite.tasks.observations import policy_observation
-from loco_suite.walkers.heightmap import REAR_RAY_GRID, RayGridConfig
+from loco_suite.walkers.heightmap import REAR_RAY_GRID, REAR_RAY_GRIDS, RayGridConfig
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
 PAPER_INPUT_SIZE = POLICY_HEIGHTMAP_START + RayGridConfig().num_rays
 """The paper's observation vector (`paper_observation`): 268 floats."""
 REAR_INPUT_SIZE = PAPER_INPUT_SIZE + REAR_RAY_GRID.num_rays
 """With the rear heightmap appended (`policy_observation`): 332 floats."""
+REAR_HEIGHTMAP_BY_INPUT_SIZE: dict[int, bool | str] = {
+    PAPER_INPUT_SIZE: False, REAR_INPUT_SIZE: True,
+    **{PAPER_INPUT_SIZE + grid.num_rays: name for name, grid in REAR_RAY_GRIDS.items()
+       if grid != REAR_RAY_GRID}}
+"""The task's `rear_heightmap` for each policy input size (268: off, 332: True, 380: "body")."""
 
 
 class Policy:
@@ -57,15 +63,20 @@ class Policy:
             self._run = self._run_torch
         else:
             raise ValueError(f"unknown policy file type {path!r}; expected one of {POLICY_FILES}")
-        if self.input_size not in (PAPER_INPUT_SIZE, REAR_INPUT_SIZE):
+        if self.input_size not in REAR_HEIGHTMAP_BY_INPUT_SIZE:
             raise ValueError(f"{path} takes {self.input_size} inputs; loco_suite policies take "
-                             f"{PAPER_INPUT_SIZE} (the paper's) or {REAR_INPUT_SIZE} (with "
-                             "the rear heightmap)")
+                             f"{PAPER_INPUT_SIZE} (the paper's) or, with a rear heightmap, "
+                             f"{sorted(REAR_HEIGHTMAP_BY_INPUT_SIZE)[1:]}")
+
+    @property
+    def rear_heightmap(self) -> bool | str:
+        """The `rear_heightmap` the policy was trained with (False, True or "body")."""
+        return REAR_HEIGHTMAP_BY_INPUT_SIZE[self.input_size]
 
     @property
     def observes_rear_heightmap(self) -> bool:
-        """Whether the policy was trained with the rear heightmap (`rear_heightmap=True`)."""
-        return self.input_size == REAR_INPUT_SIZE
+        """Whether the policy was trained with a rear heightmap (`rear_heightmap` not False)."""
+        return self.rear_heightmap is not False
 
     def _run_onnx(self, x: np.ndarray) -> np.ndarray:
         return self._session.run(None, {self._input: x[None].astype(np.float32)})[0][0]
@@ -79,8 +90,9 @@ class Policy:
         """Action for one observation vector (`input_size` floats)."""
         x = np.asarray(observation_vector, np.float32)
         if x.shape != (self.input_size,):
-            hint = (" (it was trained with the rear heightmap: load the task with "
-                    "rear_heightmap=True)" if self.observes_rear_heightmap else "")
+            hint = (f" (it was trained with the rear heightmap: load the task with "
+                    f"rear_heightmap={self.rear_heightmap!r})" if self.observes_rear_heightmap
+                    else "")
             raise ValueError(f"{self.path} takes {self.input_size} observation floats, got "
                              f"shape {x.shape}{hint}")
         return np.asarray(self._run(x), np.float64)

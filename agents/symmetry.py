@@ -19,7 +19,7 @@ from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS
 from loco_suite.tasks.observations import HISTORY_STEPS
 from loco_suite.walkers import LEG_NAMES
-from loco_suite.walkers.heightmap import REAR_RAY_GRID, RayGridConfig
+from loco_suite.walkers.heightmap import REAR_RAY_GRIDS, RayGridConfig
 
 MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for leg in LEG_NAMES)
 """For each leg (FR, FL, RR, RL) the index of its mirror image: (1, 0, 3, 2)."""
@@ -87,12 +87,18 @@ def _privileged_maps() -> tuple[np.ndarray, np.ndarray]:
 POLICY_INDEX, POLICY_SIGNS = _policy_maps(RayGridConfig())
 PRIVILEGED_INDEX, PRIVILEGED_SIGNS = _privileged_maps()
 ACTION_INDEX, ACTION_SIGNS = _joint_permutation_and_signs()
-POLICY_REAR_INDEX = np.concatenate([POLICY_INDEX,
-                                    POLICY_INDEX.size + _mirrored_cells(REAR_RAY_GRID)])
-POLICY_REAR_SIGNS = np.concatenate([POLICY_SIGNS, np.ones(REAR_RAY_GRID.num_rays)])
-"""The "policy" vector with the rear heightmap appended (`policy_observation`): 332 floats."""
+
+
+def _with_rear_grid(grid: RayGridConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The "policy" vector's maps with a rear heightmap `grid` appended (`policy_observation`:
+    332 floats for `REAR_RAY_GRID`, 380 for `BODY_RAY_GRID`)."""
+    return (np.concatenate([POLICY_INDEX, POLICY_INDEX.size + _mirrored_cells(grid)]),
+            np.concatenate([POLICY_SIGNS, np.ones(grid.num_rays)]))
+
+
 _MAPS = {"policy": {POLICY_INDEX.size: (POLICY_INDEX, POLICY_SIGNS),
-                    POLICY_REAR_INDEX.size: (POLICY_REAR_INDEX, POLICY_REAR_SIGNS)},
+                    **{POLICY_INDEX.size + grid.num_rays: _with_rear_grid(grid)
+                       for grid in REAR_RAY_GRIDS.values()}},
          "privileged": {PRIVILEGED_INDEX.size: (PRIVILEGED_INDEX, PRIVILEGED_SIGNS)}}
 """Per observation group, its (index, signs) maps by the group's vector size."""
 

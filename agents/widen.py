@@ -1,6 +1,8 @@
 """Give a trained checkpoint new observation inputs that it starts out ignoring.
 
     python -m agents.widen agents/pretrained/trot/checkpoint.pt runs/rear/model_7250.pt
+    python -m agents.widen runs/trot_stage10/model_9000.pt runs/trot_stage12/model_9000.pt \
+        --rear-grid body                               # the rear grid carried under the trunk
     python -m agents.train --resume --log-dir runs/rear --task curriculum_trot \
         --task-kwargs '{"rear_heightmap": true, ...}'   # fine-tune with the rear heightmap
 
@@ -21,10 +23,16 @@ import copy
 import json
 import os
 
+import numpy as np
 import torch
 
 from agents.observation_groups import POLICY_HEIGHTMAP_START
-from loco_suite.walkers.heightmap import REAR_RAY_GRID
+from loco_suite.walkers.heightmap import (
+    REAR_RAY_GRID,
+    REAR_RAY_GRIDS,
+    RayGridConfig,
+    grid_points_local,
+)
 
 MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
 NOMINAL_READING_M = 0.27
@@ -39,17 +47,32 @@ def widen_state_dict(state: dict[str, torch.Tensor], insert_at: int, count: int,
     """One model's state dict with `count` inputs inserted at `insert_at` (see module doc)."""
     if count < 1:
         raise ValueError(f"count must be >= 1, got {count}")
+    width = state["mlp.0.weight"].shape[1]
+    if not 0 <= insert_at <= width:
+        raise ValueError(f"insert_at must be in [0, {width}], got {insert_at}")
+    return widen_state_dict_at(state, np.arange(insert_at, insert_at + count), mean, std)
+
+
+def widen_state_dict_at(state: dict[str, torch.Tensor], new_positions: np.ndarray, mean: float,
+                        std: float) -> dict[str, torch.Tensor]:
+    """One model's state dict with new inputs at `new_positions` of the widened input (sorted,
+    distinct), the old inputs keeping their order in the others."""
     if not std > 0:
         raise ValueError(f"std must be > 0, got {std}")
     weight = state["mlp.0.weight"]
-    if not 0 <= insert_at <= weight.shape[1]:
-        raise ValueError(f"insert_at must be in [0, {weight.shape[1]}], got {insert_at}")
+    positions = np.asarray(new_positions, np.int64)
+    width = weight.shape[1] + positions.size
+    if (positions.size == 0 or np.any(np.diff(positions) <= 0) or positions[0] < 0
+            or positions[-1] >= width):
+        raise ValueError(f"new_positions must be distinct, sorted and in [0, {width}), "
+                         f"got {positions.tolist()}")
+    old = torch.as_tensor(np.setdiff1d(np.arange(width), positions))
     out = dict(state)
 
     def insert(tensor: torch.Tensor, value: float) -> torch.Tensor:
-        shape = (*tensor.shape[:-1], count)
-        new = torch.full(shape, value, dtype=tensor.dtype)
-        return torch.cat([tensor[..., :insert_at], new, tensor[..., insert_at:]], dim=-1)
+        new = torch.full((*tensor.shape[:-1], width), value, dtype=tensor.dtype)
+        new[..., old] = tensor
+        return new
 
     out["mlp.0.weight"] = insert(weight, 0.0)
     if "obs_normalizer._mean" in state:
@@ -60,6 +83,8 @@ def widen_state_dict(state: dict[str, torch.Tensor], insert_at: int, count: int,
 
 
 REAR_TASK_KWARGS = {"rear_heightmap": True}
+WIDER_REAR_GRIDS = tuple(name for name, grid in REAR_RAY_GRIDS.items() if grid != REAR_RAY_GRID)
+"""The `REAR_RAY_GRIDS` a `rear_heightmap=True` checkpoint can be carried over to."""
 
 
 def widen_checkpoint(checkpoint: dict, insert_at: int = POLICY_HEIGHTMAP_START,
@@ -88,6 +113,47 @@ def widen_checkpoint(checkpoint: dict, insert_at: int = POLICY_HEIGHTMAP_START,
     return widened
 
 
+def grid_new_positions(old: RayGridConfig, new: RayGridConfig) -> np.ndarray:
+    """Indices, in `new`'s reading order, of the grid points `old` lacks; every point of `old`
+    must be one of `new`'s, and in the same order (as `REAR_RAY_GRID`'s are `BODY_RAY_GRID`'s)."""
+    old_points = np.round(grid_points_local(old), 6)
+    new_points = np.round(grid_points_local(new), 6)
+    matches = [np.flatnonzero((new_points == point).all(axis=1)) for point in old_points]
+    if any(m.size != 1 for m in matches):
+        raise ValueError("the old grid's points are not all points of the new grid")
+    kept = np.array([m[0] for m in matches])
+    if np.any(np.diff(kept) <= 0):
+        raise ValueError("the old grid's points come in another order in the new grid")
+    return np.setdiff1d(np.arange(new.num_rays), kept)
+
+
+def widen_rear_grid(checkpoint: dict, grid_name: str, mean: float = NOMINAL_READING_M,
+                    std: float = READING_STD_M) -> dict:
+    """A checkpoint trained with `rear_heightmap=True` carried over to the larger rear grid
+    `grid_name` (`REAR_RAY_GRIDS`, e.g. "body"): its readings keep their weights, the new
+    cells start at zero; the saved run config's task gets `rear_heightmap=grid_name`."""
+    if grid_name not in WIDER_REAR_GRIDS:
+        raise ValueError(f"grid_name must be one of {list(WIDER_REAR_GRIDS)}, got {grid_name!r}")
+    missing = [key for key in MODEL_KEYS if key not in checkpoint]
+    if missing:
+        raise ValueError(f"not an rsl-rl actor-critic checkpoint: no {missing}")
+    run_config = checkpoint.get("infos", {}).get("run_config")
+    saved = (run_config or {}).get("task_kwargs") or {}
+    if run_config is not None and saved.get("rear_heightmap") is not True:
+        raise ValueError(f"the checkpoint was trained with rear_heightmap="
+                         f"{saved.get('rear_heightmap', False)!r}; widen one trained with True")
+    positions = POLICY_HEIGHTMAP_START + grid_new_positions(REAR_RAY_GRID,
+                                                            REAR_RAY_GRIDS[grid_name])
+    widened = {key: value for key, value in checkpoint.items()
+               if key != "optimizer_state_dict"}
+    for key in MODEL_KEYS:
+        widened[key] = widen_state_dict_at(checkpoint[key], positions, mean, std)
+    if run_config is not None:
+        widened["infos"] = copy.deepcopy(checkpoint["infos"])
+        widened["infos"]["run_config"]["task_kwargs"]["rear_heightmap"] = grid_name
+    return widened
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -99,18 +165,26 @@ def main() -> None:
     parser.add_argument("--std", type=float, default=READING_STD_M)
     parser.add_argument("--task-kwargs", type=json.loads, default=REAR_TASK_KWARGS,
                         help="merged into the saved run config's task_kwargs (JSON)")
+    parser.add_argument("--rear-grid", choices=WIDER_REAR_GRIDS,
+                        help="instead: carry a rear_heightmap=True checkpoint over to this "
+                             "larger rear grid (--insert-at, --count, --task-kwargs unused)")
     args = parser.parse_args()
     if os.path.exists(args.out):
         parser.error(f"{args.out} exists; not overwriting a checkpoint")
     checkpoint = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
     try:
-        widened = widen_checkpoint(checkpoint, args.insert_at, args.count, args.mean, args.std,
-                                   args.task_kwargs)
+        if args.rear_grid:
+            widened = widen_rear_grid(checkpoint, args.rear_grid, args.mean, args.std)
+            what = f"the rear grid carried over to {args.rear_grid!r}, new cells' weights zero"
+        else:
+            widened = widen_checkpoint(checkpoint, args.insert_at, args.count, args.mean,
+                                       args.std, args.task_kwargs)
+            what = f"{args.count} inputs at {args.insert_at}, weights zero"
     except (ValueError, KeyError) as error:
         parser.error(str(error))
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     torch.save(widened, args.out)
-    print(f"wrote {args.out}: {args.count} inputs at {args.insert_at}, weights zero")
+    print(f"wrote {args.out}: {what}")
 
 
 if __name__ == "__main__":

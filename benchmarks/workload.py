@@ -39,5 +39,5 @@ def workload_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace
     except (OSError, ValueError) as error:
         parser.error(f"--policy: {error}")
     if policy.observes_rear_heightmap:
-        task_kwargs.setdefault("rear_heightmap", True)
+        task_kwargs.setdefault("rear_heightmap", policy.rear_heightmap)
     return policy, task_kwargs

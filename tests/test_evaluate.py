@@ -15,6 +15,7 @@ from agents.evaluation.limits import TerrainLimitsConfig, bracket, terrain_limit
 from agents.evaluation.metrics import (
     approach_clearance,
     failure_mode,
+    front_foot_trapped,
     gait_summary,
     heading_summary,
     lateral_recovery,
@@ -177,6 +178,24 @@ def test_rear_lag_is_the_rear_feet_time_behind_the_front_at_each_obstacle():
     assert math.isnan(rear_lag_s(make_trace(**course)))
 
 
+def test_front_foot_trapped_behind_a_bar_the_base_passed():
+    course = dict(obstacle_intervals=((1.0, 1.06), (3.0, 3.06)), course_end_x_m=3.06)
+    walking = np.tile([1.2, 1.2, 0.84, 0.84], (10, 1))  # front feet past the first bar
+    caught = walking.copy()
+    caught[-1, 0] = 0.97  # FR behind the bar's near edge, the base 3 cm past it
+    assert not front_foot_trapped(make_trace(steps=10, x=np.full(10, 1.02), foot_x=walking,
+                                             **course))
+    assert front_foot_trapped(make_trace(steps=10, x=np.full(10, 1.03), foot_x=caught,
+                                         **course))
+    # rear feet behind a bar are normal; the base short of the bar: the foot is only behind it
+    rear_behind = np.tile([1.2, 1.2, 0.9, 0.9], (10, 1))
+    assert not front_foot_trapped(make_trace(steps=10, x=np.full(10, 1.03), foot_x=rear_behind,
+                                             **course))
+    assert not front_foot_trapped(make_trace(steps=10, x=np.full(10, 0.95), foot_x=caught,
+                                             **course))
+    assert not front_foot_trapped(make_trace(steps=0))
+
+
 class FakeRunner:
     """Crosses every course whose obstacles are at most ``limit_m`` high (no simulation)."""
 
@@ -205,6 +224,7 @@ def test_terrain_limits_grid_then_bisection_to_resolution():
     assert metrics["platforms"]["obstacles_crossed_by_height"]["0.075"] == 0.0
     assert metrics["platforms"]["obstacles_crossed_by_height"]["0.060"] == 1.0
     assert metrics["platforms"]["rear_lag_s_by_height"]["0.060"] is None  # feet never move
+    assert metrics["platforms"]["front_trapped_by_height"]["0.075"] == 0.0  # base at the edge
     assert "7.5 cm: too_slow 100 %; 0 % of the obstacles crossed" in "\n".join(
         SECTIONS["terrain_limits"][1]({"metrics": metrics}))
     assert terrain_limits(config, FakeRunner(1.0))["metrics"]["stairs"]["above_grid"]

@@ -98,6 +98,7 @@ def test_rear_heightmap_with_noise_cubes_and_resets_matches_composer():
               "thrown_objects": {"trigger_time_s": (0.5, 1.5), "lateral_distance_m": 0.6}}
     assert _compare("curriculum_trot", 120, **kwargs) >= 1
     _compare("hurdles_trot", 40, n=2, rear_heightmap=True, perception=False)
+    _compare("hurdles_trot", 40, n=2, rear_heightmap="body", height=0.1)
 
 
 def test_blind_stairs_match_composer():

@@ -1,6 +1,8 @@
 """The shipped rear-heightmap policy (agents/pretrained/trot_rear): it takes the paper's 268
-floats and the rear grid's 64, and it crosses 7.5 cm hurdles, where the paper-faithful
-policy's rear feet stall (session 24: ~1.9 s behind the front ones, 0 of 20 courses)."""
+floats and the under-body grid's 112 (`rear_heightmap="body"`), and it crosses 9 cm hurdles,
+where the paper-faithful policy's rear feet stall (session 24: ~1.9 s behind the front ones
+at 7.5 cm, 0 of 20 courses) and the 8 x 8 rear grid's policy caught a front foot behind a bar
+(session 28: 3 of 10 held-out courses at 9 cm)."""
 
 import json
 
@@ -8,26 +10,27 @@ import pytest
 
 pytest.importorskip("torch")
 
-from agents.evaluation.metrics import rear_lag_s, success  # noqa: E402
+from agents.evaluation.metrics import front_foot_trapped, rear_lag_s, success  # noqa: E402
 from agents.evaluation.rollout import EpisodeSpec, load_policy, run_episode  # noqa: E402
 
 REAR = "agents/pretrained/trot_rear"
 
 
-def test_the_rear_policy_observes_the_rear_grid_and_its_manifest_records_it():
+def test_the_rear_policy_observes_the_body_grid_and_its_manifest_records_it():
     policy = load_policy(REAR)
-    assert policy.observes_rear_heightmap and policy.input_size == 268 + 64
+    assert policy.rear_heightmap == "body" and policy.input_size == 268 + 112
     with open(f"{REAR}/manifest.json") as f:
         manifest = json.load(f)
-    assert manifest["config"]["task_kwargs"]["rear_heightmap"] is True
-    assert manifest["evaluation"]["terrain_limits"]["metrics"]["hurdles"]["limit_m"] >= 0.075
+    assert manifest["config"]["task_kwargs"]["rear_heightmap"] == "body"
+    assert manifest["evaluation"]["terrain_limits"]["metrics"]["hurdles"]["limit_m"] >= 0.09
 
 
-def test_it_finishes_the_75_mm_hurdle_course():
-    """Seed 0 of the terrain-limits protocol at 7.5 cm (eight bars, 2.0 Hz, 0.6 m/s, 1.25x
-    time slack): the rear policy finishes (the paper-faithful policy: 0 of 20 seeds), its rear
-    feet on average under 1.8 s behind the front ones at each bar (the other's: ~1.9 s)."""
-    trace = run_episode(EpisodeSpec(task="hurdles_trot", height_m=0.075, seed=0),
+def test_it_finishes_the_9_cm_hurdle_course():
+    """Seed 0 of the terrain-limits protocol at 9 cm (eight bars, 2.0 Hz, 0.6 m/s, 1.25x
+    time slack): the rear policy finishes, no front foot caught, its rear feet on average
+    under 1.6 s behind the front ones at each bar (20 seeds: median 1.14 s)."""
+    trace = run_episode(EpisodeSpec(task="hurdles_trot", height_m=0.09, seed=0),
                         load_policy(REAR))
-    assert trace.spec.rear_heightmap and success(trace)
-    assert rear_lag_s(trace) < 1.8
+    assert trace.spec.rear_heightmap == "body" and success(trace)
+    assert not front_foot_trapped(trace)
+    assert rear_lag_s(trace) < 1.6

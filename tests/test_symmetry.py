@@ -111,5 +111,12 @@ def test_mirror_of_the_policy_vector_with_the_rear_heightmap():
     torch.testing.assert_close(mirrored[:, :268], symmetry.mirror_observations(obs)["policy"])
     # the 8 x 8 rear grid, y-major with y ascending, flips over y
     torch.testing.assert_close(mirrored[:, 268:].reshape(-1, 8, 8), rear.reshape(-1, 8, 8).flip(1))
-    with pytest.raises(ValueError, match="268 or 332"):
+    body = torch.randn(3, 112)
+    wide = TensorDict({"policy": torch.cat([obs["policy"], body], dim=-1),
+                       "privileged": obs["privileged"]}, batch_size=[3])
+    mirrored = symmetry.mirror_observations(wide)["policy"]
+    # the 8 x 14 under-body grid flips over y too
+    torch.testing.assert_close(mirrored[:, 268:].reshape(-1, 8, 14),
+                               body.reshape(-1, 8, 14).flip(1))
+    with pytest.raises(ValueError, match="268 or 332 or 380"):
         symmetry.mirror_observations(TensorDict({"policy": torch.zeros(2, 300)}, batch_size=[2]))

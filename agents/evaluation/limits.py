@@ -19,7 +19,13 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
-from agents.evaluation.metrics import FAILURE_MODES, failure_mode, obstacles_crossed, rear_lag_s
+from agents.evaluation.metrics import (
+    FAILURE_MODES,
+    failure_mode,
+    front_foot_trapped,
+    obstacles_crossed,
+    rear_lag_s,
+)
 from agents.evaluation.rollout import EpisodeSpec
 from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
@@ -71,13 +77,16 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
     ``obstacles_crossed_by_height`` ({f"{h:.3f}": mean fraction of the course's obstacles
     passed}: how far the failures got) and ``rear_lag_s_by_height`` ({f"{h:.3f}": median
     over the seeds of :func:`rear_lag_s`, NaN-free; None if no episode had a whole obstacle
-    behind all four feet}: how long the blind rear feet took after the front ones).
+    behind all four feet}: how long the blind rear feet took after the front ones) and
+    ``front_trapped_by_height`` ({f"{h:.3f}": fraction of episodes that ended with a front
+    foot caught behind an obstacle the base had passed, :func:`front_foot_trapped`}).
     """
     limits: list[dict[str, bool | float]] = []
     rates: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
     failures: dict[str, dict[float, dict[str, float]]] = {name: {} for name in config.terrains}
     crossed: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
     rear_lag: dict[str, dict[float, float | None]] = {name: {} for name in config.terrains}
+    trapped: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
 
     def evaluate(jobs: list[tuple[str, float]], desc: str) -> None:
         specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, height_m=height,
@@ -95,6 +104,8 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
                                                          for t in group])), 6)
             lags = [lag for lag in map(rear_lag_s, group) if not np.isnan(lag)]
             rear_lag[name][height] = round(float(np.median(lags)), 6) if lags else None
+            trapped[name][height] = round(float(np.mean(list(map(front_foot_trapped, group)))),
+                                          6)
 
     evaluate([(name, h) for name in config.terrains for h in config.grid_m],
              "terrain_limits grid")
@@ -125,6 +136,8 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
                                             for h, c in sorted(crossed[name].items())},
             "rear_lag_s_by_height": {f"{h:.3f}": lag
                                      for h, lag in sorted(rear_lag[name].items())},
+            "front_trapped_by_height": {f"{h:.3f}": f
+                                        for h, f in sorted(trapped[name].items())},
         }
         for name in config.terrains
     }

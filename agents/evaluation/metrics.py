@@ -182,6 +182,18 @@ def rear_lag_s(trace: Trace) -> float:
     return float(np.mean(lags)) if lags else NAN
 
 
+def front_foot_trapped(trace: Trace) -> bool:
+    """Whether the episode ended with a front foot behind an obstacle's near edge that the
+    base had passed: the foot caught behind a bar between the legs, where neither the front
+    heightmap (from 0.205 m ahead of the base) nor the 8 x 8 rear grid (to 0.05 m behind it)
+    sees (`rear_heightmap="body"` does)."""
+    if trace.steps == 0:
+        return False
+    base_x, front_x = trace.x[-1], trace.foot_x[-1, list(FRONT_FEET)]
+    return any(base_x > start and bool(np.any(front_x < start))
+               for start, _ in trace.obstacle_intervals)
+
+
 def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 1.5) -> bool:
     """Crossed the whole course without falling or leaving it sideways (module doc)."""
     return failure_mode(trace, margin_m, max_lateral_m) is None

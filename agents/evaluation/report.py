@@ -120,6 +120,9 @@ def _first_failure(limits: dict[str, Any]) -> str:
                        for mode, rate in failures.get(key, {}).items() if rate > 0)
     crossed = limits.get("obstacles_crossed_by_height", {}).get(key)
     got = "" if crossed is None else f"; {100 * crossed:.0f} % of the obstacles crossed"
+    trapped = limits.get("front_trapped_by_height", {}).get(key)
+    if trapped:
+        got += f"; {100 * trapped:.0f} % ended with a front foot caught behind one"
     return f"{100 * float(key):.1f} cm: {shares or 'none'}{got}"
 
 

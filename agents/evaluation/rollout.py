@@ -80,8 +80,9 @@ class EpisodeSpec:
     settle_s: float = 2.0
     policy: str | None = None
     """Overrides the Runner's policy for this episode (e.g. a policy trained blind)."""
-    rear_heightmap: bool = False
-    """Observe the rear heightmap (`for_policy` sets it for a policy that takes it)."""
+    rear_heightmap: bool | str = False
+    """Observe a rear heightmap (`LocomotionConfig.rear_heightmap`; `for_policy` sets the
+    one a policy takes)."""
 
 
 @dataclass
@@ -150,7 +151,7 @@ def course_episode_steps(spec: EpisodeSpec, intervals: Sequence[tuple[float, flo
 def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
     kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception}
     if spec.rear_heightmap:
-        kwargs["rear_heightmap"] = True
+        kwargs["rear_heightmap"] = spec.rear_heightmap
     if spec.height_m is not None:
         kwargs["height"] = spec.height_m
     if spec.terrain_config is not None:
@@ -159,9 +160,10 @@ def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
 
 
 def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
-    """`spec` with the rear heightmap on if `policy` takes it (`Policy.observes_rear_heightmap`)."""
-    if getattr(policy, "observes_rear_heightmap", False) and not spec.rear_heightmap:
-        return dataclasses.replace(spec, rear_heightmap=True)
+    """`spec` with the rear heightmap `policy` takes (`Policy.rear_heightmap`), if any."""
+    wanted = getattr(policy, "rear_heightmap", False)
+    if wanted is not False and spec.rear_heightmap != wanted:
+        return dataclasses.replace(spec, rear_heightmap=wanted)
     return spec
 
 

@@ -39,6 +39,7 @@ from loco_suite.tasks.rewards import (
     tilt_components,
 )
 from loco_suite.walkers.a1 import A1
+from loco_suite.walkers.heightmap import rear_ray_grid
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,8 @@ class LocomotionConfig:
     `blind_heightmap_m`, what flat ground reads at the nominal height, so shapes are kept.
     initial_yaw_range_rad: each episode starts at a yaw drawn from U(-range, range) (0, the
     paper: facing the target), so a policy must learn to turn onto its course.
-    rear_heightmap: also observe the rear feet's terrain (`REAR_RAY_GRID`, 64 rays, with the
+    rear_heightmap: also observe the rear feet's terrain (True or "hips": `REAR_RAY_GRID`, 64
+    rays; "body": `BODY_RAY_GRID`, 112 rays on to the front heightmap's near edge; with the
     heightmap's noise; not in the paper, whose rear feet step blind: its Sec. VI future
     work). Off by default.
     """
@@ -74,7 +76,7 @@ class LocomotionConfig:
     cpg: CPGConfig = field(default_factory=CPGConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
     initial_yaw_range_rad: float = 0.0
-    rear_heightmap: bool = False
+    rear_heightmap: bool | str = False
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.initial_yaw_range_rad <= np.pi:
@@ -85,6 +87,7 @@ class LocomotionConfig:
         if self.noise_scale is not None and not (np.isfinite(self.noise_scale)
                                                  and self.noise_scale >= 0):
             raise ValueError(f"noise_scale must be finite and >= 0, got {self.noise_scale}")
+        rear_ray_grid(self.rear_heightmap)  # raises for a name that is not a grid's
         if abs(self.cpg.control_dt_s - self.timing.control_timestep_s) > 1e-12:
             raise ValueError("cpg.control_dt_s must equal timing.control_timestep_s")
         if abs(self.reward.control_dt_s - self.timing.control_timestep_s) > 1e-12:
@@ -156,6 +159,7 @@ class Locomotion(LocoTask):
         walker.blind_heightmap_m = None if config.perception else config.blind_heightmap_m
         walker_obs.heightmap.corruptor = gaussian_corruptor(scale * noise.heightmap_m, rng)
         if config.rear_heightmap:
+            walker.use_rear_ray_grid(rear_ray_grid(config.rear_heightmap))
             walker_obs.rear_heightmap.enabled = True
             walker_obs.rear_heightmap.corruptor = gaussian_corruptor(
                 scale * noise.heightmap_m, rng)

@@ -83,7 +83,7 @@ def paper_observation(
 
 def policy_observation(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`paper_observation` (268 floats), then the rear heightmap's readings (m) when the env
-    observes them (`LocomotionConfig.rear_heightmap`: 268 + 64 floats)."""
+    observes them (`LocomotionConfig.rear_heightmap`: 268 + 64 floats, or + 112 for "body")."""
     vector = paper_observation(observation)
     if REAR_HEIGHTMAP not in observation:
         return vector

@@ -276,8 +276,13 @@ class A1(base.Walker):
         """The 192 readings (m), or the constant `blind_heightmap_m` when blinded."""
         return self._observed(self.scanner, physics)
 
+    def use_rear_ray_grid(self, grid: RayGridConfig) -> None:
+        """Cast `grid` for the rear heightmap (default `REAR_RAY_GRID`); before compiling."""
+        self.rear_scanner = HeightmapScanner(grid)
+
     def rear_heightmap(self, physics: mjcf.Physics) -> np.ndarray:
-        """The rear grid's readings (m; `REAR_RAY_GRID`), cast at most once per control step."""
+        """The rear grid's readings (m; `REAR_RAY_GRID` unless `use_rear_ray_grid`), cast at
+        most once per control step."""
         return self._scan_once(self.rear_scanner, physics)
 
     def rear_heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:

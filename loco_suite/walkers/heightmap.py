@@ -65,6 +65,30 @@ base (the rear hips sit 0.19 m behind it), cast straight down from the rear hips
 4 cm rows never step over a 6 cm hurdle bar, which the front heightmap has left behind
 when the rear feet reach it."""
 
+BODY_RAY_GRID = RayGridConfig(num_x=14, num_y=8, spacing_m=0.04, grid_center_m=-0.07,
+                              head_offset_m=-0.07)
+"""The rear grid carried forward under the whole trunk (not in the paper): 14 x 8 rays 4 cm
+apart, x from -0.33 to +0.19 m, so from the rear feet to where the front heightmap begins
+(+0.205 m). `REAR_RAY_GRID` leaves -0.05 to +0.205 m unseen: a bar there, between the legs,
+is in neither heightmap, and a front foot caught behind it stays caught (session 28's trace:
+4 of 6 episodes on 10 cm hurdles ended so). Its first 8 columns lie on `REAR_RAY_GRID`'s
+points (`agents.widen` carries a policy over); cast from one origin above the grid's centre."""
+
+REAR_RAY_GRIDS: dict[str, RayGridConfig] = {"hips": REAR_RAY_GRID, "body": BODY_RAY_GRID}
+"""`LocomotionConfig.rear_heightmap` names: True means "hips"."""
+
+
+def rear_ray_grid(rear_heightmap: bool | str) -> RayGridConfig | None:
+    """The grid `LocomotionConfig.rear_heightmap` selects (None for False; True is "hips")."""
+    if rear_heightmap is False:
+        return None
+    if rear_heightmap is True:
+        return REAR_RAY_GRID
+    if isinstance(rear_heightmap, str) and rear_heightmap in REAR_RAY_GRIDS:
+        return REAR_RAY_GRIDS[rear_heightmap]
+    raise ValueError(f"rear_heightmap must be True, False or one of {tuple(REAR_RAY_GRIDS)}, "
+                     f"got {rear_heightmap!r}")
+
 
 def grid_points_local(config: RayGridConfig) -> np.ndarray:
     """Grid points (num_rays, 2) in the yaw frame relative to the base, y-major order.
