@@ -1,0 +1,118 @@
+"""Average the weights of neighbouring checkpoints of one run (a "model soup").
+
+    python -m agents.average runs/s13 --checkpoints 10900 10925 10950 10975 11000 \
+        --out runs/s13_avg
+    python -m agents.select runs/s13_avg --checkpoints 11000 ...   # then as any run
+
+Checkpoints 25 iterations apart of one PPO run trade held-out successes for one another
+(session 28: thrown-cube hurdles 60-90 % and the stairs limit 8.25-9 cm within 150
+iterations), while their weights stay close. Their mean (Izmailov et al. 2018, stochastic
+weight averaging) is one policy in the same basin that averages that drift out. The actor's
+and critic's parameters are averaged, and their observation normalisers' means and variances
+(the std recomputed from the mean variance, as rsl-rl's `EmpiricalNormalization` keeps it).
+The result is saved as `OUT/model_<newest iteration>.pt` with the newest checkpoint's
+iteration, run config and curriculum and no optimiser state, plus the list it averages, so
+`agents.select`, `agents.ship` and `agents.train --resume` take it as any checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+from collections.abc import Sequence
+
+import torch
+
+from agents.select import run_checkpoints
+
+MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
+_RECOMPUTED = ".obs_normalizer._std"
+"""Normaliser buffer derived from the averaged variance, not averaged itself."""
+
+
+def average_state_dicts(states: Sequence[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    """Element-wise mean of same-shaped state dicts; integer buffers (sample counts) are the
+    largest, and a normaliser's std is the square root of its mean variance."""
+    if not states:
+        raise ValueError("need at least one state dict to average")
+    keys = list(states[0])
+    for i, state in enumerate(states[1:], start=1):
+        if list(state) != keys:
+            raise ValueError(f"state dict {i} has other keys than state dict 0: "
+                             f"{sorted(set(state) ^ set(keys))}")
+        shapes = [k for k in keys if state[k].shape != states[0][k].shape]
+        if shapes:
+            raise ValueError(f"state dict {i} has other shapes than state dict 0 for {shapes}")
+    out = {}
+    for key in keys:
+        stacked = torch.stack([state[key] for state in states])
+        if stacked.is_floating_point():
+            out[key] = stacked.mean(dim=0)
+        else:
+            out[key] = stacked.max(dim=0).values
+    for key in keys:
+        if ("." + key).endswith(_RECOMPUTED):
+            out[key] = torch.sqrt(out[key[: -len("_std")] + "_var"])
+    return out
+
+
+def average_checkpoints(checkpoints: Sequence[dict]) -> dict:
+    """One checkpoint with the models' averaged weights and the newest (last) checkpoint's
+    iteration, infos and anything else but the optimiser state."""
+    if not checkpoints:
+        raise ValueError("need at least one checkpoint to average")
+    for i, checkpoint in enumerate(checkpoints):
+        missing = [key for key in MODEL_KEYS if key not in checkpoint]
+        if missing:
+            raise ValueError(f"checkpoint {i} is not an rsl-rl actor-critic checkpoint: "
+                             f"no {missing}")
+    newest = checkpoints[-1]
+    averaged = {key: value for key, value in newest.items() if key != "optimizer_state_dict"}
+    for key in MODEL_KEYS:
+        averaged[key] = average_state_dicts([c[key] for c in checkpoints])
+    return averaged
+
+
+def average_run(run_dir: str, iterations: Sequence[int], out_dir: str) -> str:
+    """Averages `run_dir`'s `model_<it>.pt` for `iterations` into `out_dir` (module doc);
+    returns the written path. The run's summary.json is copied along, for `agents.ship`."""
+    available = run_checkpoints(run_dir)
+    missing = [it for it in iterations if it not in available]
+    if missing:
+        raise ValueError(f"{run_dir} has no checkpoints {missing}; it has "
+                         f"{list(available)}")
+    if len(set(iterations)) != len(iterations):
+        raise ValueError(f"iterations must be distinct, got {list(iterations)}")
+    ordered = sorted(iterations)
+    checkpoints = [torch.load(available[it], map_location="cpu", weights_only=False)
+                   for it in ordered]
+    averaged = average_checkpoints(checkpoints)
+    averaged.setdefault("infos", {})
+    averaged["infos"] = {**averaged["infos"], "averaged_iterations": ordered}
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, f"model_{ordered[-1]}.pt")
+    temporary = path + ".tmp"
+    torch.save(averaged, temporary)
+    os.replace(temporary, path)
+    summary = os.path.join(run_dir, "summary.json")
+    if os.path.exists(summary) and os.path.abspath(run_dir) != os.path.abspath(out_dir):
+        shutil.copy2(summary, os.path.join(out_dir, "summary.json"))
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir")
+    parser.add_argument("--checkpoints", type=int, nargs="+", required=True,
+                        help="iterations of the run's model_<it>.pt to average")
+    parser.add_argument("--out", required=True, help="folder for the averaged model_<it>.pt")
+    args = parser.parse_args()
+    path = average_run(args.run_dir, args.checkpoints, args.out)
+    print(json.dumps({"averaged": sorted(args.checkpoints), "out": path}))
+
+
+if __name__ == "__main__":
+    main()
