@@ -69,6 +69,10 @@ benchmark: $(VENV)/.package-installed
 #   "body", 14 x 8 rays; not in the paper), from stage 10's last checkpoint widened with
 #   zero-weight inputs for the 48 new cells (agents.widen --rear-grid body), a fresh Adam
 #   state; shipped at the iteration chosen on held-out seeds (agents.select --rank targets).
+# Stage 13 (agents/pretrained/trot_rear since session 29): as stage 12 at half its PPO step
+#   (desired_kl 0.005 for the adaptive learning rate), from stage 12's shipped checkpoint with
+#   a fresh Adam state; shipped as the weight average of its checkpoints from
+#   STAGE13_AVERAGE_FIRST to the last, every 25 iterations (agents.average).
 TRAIN_DIR ?= runs/trot
 # PHYSICS_TIMESTEP_S=0.0025 trains every stage at 2.5 ms physics (10 substeps; evaluation
 # stays at 1 ms), e.g. `make train-policy PHYSICS_TIMESTEP_S=0.0025 TRAIN_DIR=runs/fast`.
@@ -86,6 +90,8 @@ STAGE8_ITERATIONS ?= 7251
 STAGE9_ITERATIONS ?= 8701
 STAGE10_ITERATIONS ?= 9001
 STAGE12_ITERATIONS ?= 10001
+STAGE13_ITERATIONS ?= 11151
+STAGE13_AVERAGE_FIRST ?= 10775
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
@@ -124,6 +130,8 @@ STAGE10_KWARGS = {$(LATE_STAGE_COMMON), $(CLEARANCE_REWARD), $(STAGE10_CURRICULU
 	"rear_heightmap": true}
 STAGE12_KWARGS = {$(LATE_STAGE_COMMON), $(CLEARANCE_REWARD), $(STAGE10_CURRICULUM), \
 	"rear_heightmap": "body"}
+STAGE13_PPO = --ppo '{"desired_kl": 0.005}'
+STAGE13_LAST = $(shell echo $$(($(STAGE13_ITERATIONS) - 1)))
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
@@ -154,12 +162,12 @@ train: $(VENV)/.package-installed
 		--out $(TRAIN_DIR)_stage8/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage12 \
-		--out $(TRAIN_DIR)_stage12/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage12 --out agents/pretrained/trot_rear \
-		--metrics $(TRAIN_DIR)_stage12/eval/metrics.json
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage13_average \
+		--out $(TRAIN_DIR)_stage13_average/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage13_average --out agents/pretrained/trot_rear \
+		--metrics $(TRAIN_DIR)_stage13_average/eval/metrics.json
 
-# The eleven PPO stages alone, with the encoder already trained (agents/pretrained/).
+# The twelve PPO stages alone, and stage 13's checkpoint average exported, with the encoder already trained (agents/pretrained/).
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
@@ -174,6 +182,10 @@ train-policy: $(VENV)/.package-installed
 	$(call widened_stage,$(TRAIN_DIR)_stage9,$(STAGE9_ITERATIONS),$(STAGE9_KWARGS),$(TRAIN_DIR)_stage8,$(STAGE8_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call stage,$(TRAIN_DIR)_stage10,$(STAGE10_ITERATIONS),$(STAGE10_KWARGS),$(TRAIN_DIR)_stage9,$(STAGE9_ITERATIONS),--mirror-loss-coef 5.0)
 	$(call widened_stage,$(TRAIN_DIR)_stage12,$(STAGE12_ITERATIONS),$(STAGE12_KWARGS),$(TRAIN_DIR)_stage10,$(STAGE10_ITERATIONS),--mirror-loss-coef 5.0,--rear-grid body)
+	$(call stage,$(TRAIN_DIR)_stage13,$(STAGE13_ITERATIONS),$(STAGE12_KWARGS),$(TRAIN_DIR)_stage12,$(STAGE12_ITERATIONS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
+	$(BIN)/python -m agents.average $(TRAIN_DIR)_stage13 --out $(TRAIN_DIR)_stage13_average \
+		--checkpoints $(shell seq $(STAGE13_AVERAGE_FIRST) 25 $(STAGE13_LAST))
+	$(call resume_stage,$(TRAIN_DIR)_stage13_average,$(STAGE13_ITERATIONS),$(STAGE12_KWARGS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
