@@ -26,10 +26,10 @@ from collections.abc import Sequence
 import torch
 
 from agents.select import run_checkpoints
+from agents.train import MODEL_KEYS, atomic_torch_save, models_without_optimiser
 
-MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
-_RECOMPUTED = ".obs_normalizer._std"
-"""Normaliser buffer derived from the averaged variance, not averaged itself."""
+NORMALISER_STD = "obs_normalizer._std"
+"""Normaliser buffer derived from the averaged variance (`..._var`), not averaged itself."""
 
 
 def average_state_dicts(states: Sequence[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
@@ -53,8 +53,8 @@ def average_state_dicts(states: Sequence[dict[str, torch.Tensor]]) -> dict[str, 
         else:
             out[key] = stacked.max(dim=0).values
     for key in keys:
-        if ("." + key).endswith(_RECOMPUTED):
-            out[key] = torch.sqrt(out[key[: -len("_std")] + "_var"])
+        if key.endswith(NORMALISER_STD):
+            out[key] = torch.sqrt(out[key.removesuffix("_std") + "_var"])
     return out
 
 
@@ -63,13 +63,8 @@ def average_checkpoints(checkpoints: Sequence[dict]) -> dict:
     iteration, infos and anything else but the optimiser state."""
     if not checkpoints:
         raise ValueError("need at least one checkpoint to average")
-    for i, checkpoint in enumerate(checkpoints):
-        missing = [key for key in MODEL_KEYS if key not in checkpoint]
-        if missing:
-            raise ValueError(f"checkpoint {i} is not an rsl-rl actor-critic checkpoint: "
-                             f"no {missing}")
-    newest = checkpoints[-1]
-    averaged = {key: value for key, value in newest.items() if key != "optimizer_state_dict"}
+    slim = [models_without_optimiser(c, f"checkpoint {i}") for i, c in enumerate(checkpoints)]
+    averaged = slim[-1]
     for key in MODEL_KEYS:
         averaged[key] = average_state_dicts([c[key] for c in checkpoints])
     return averaged
@@ -89,13 +84,10 @@ def average_run(run_dir: str, iterations: Sequence[int], out_dir: str) -> str:
     checkpoints = [torch.load(available[it], map_location="cpu", weights_only=False)
                    for it in ordered]
     averaged = average_checkpoints(checkpoints)
-    averaged.setdefault("infos", {})
-    averaged["infos"] = {**averaged["infos"], "averaged_iterations": ordered}
+    averaged["infos"] = {**(averaged.get("infos") or {}), "averaged_iterations": ordered}
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, f"model_{ordered[-1]}.pt")
-    temporary = path + ".tmp"
-    torch.save(averaged, temporary)
-    os.replace(temporary, path)
+    atomic_torch_save(averaged, path)
     summary = os.path.join(run_dir, "summary.json")
     if os.path.exists(summary) and os.path.abspath(run_dir) != os.path.abspath(out_dir):
         shutil.copy2(summary, os.path.join(out_dir, "summary.json"))

@@ -36,9 +36,22 @@ from loco_suite.registry import override_config  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
 
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
+MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
+"""The models of an rsl-rl actor-critic checkpoint."""
+OPTIMISER_KEY = "optimizer_state_dict"
 
 
-def _atomic_torch_save(obj, path: str) -> None:
+def models_without_optimiser(checkpoint: dict, name: str = "the checkpoint") -> dict:
+    """A shallow copy of `checkpoint` less its optimiser state (shaped for the models it was
+    saved with); ValueError unless it is an rsl-rl actor-critic checkpoint."""
+    missing = [key for key in MODEL_KEYS if key not in checkpoint]
+    if missing:
+        raise ValueError(f"{name} is not an rsl-rl actor-critic checkpoint: no {missing}")
+    return {key: value for key, value in checkpoint.items() if key != OPTIMISER_KEY}
+
+
+def atomic_torch_save(obj, path: str) -> None:
+    """`torch.save` to a temporary file, fsynced and renamed: `path` is never half written."""
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "wb") as f:
         torch.save(obj, f)
@@ -66,11 +79,11 @@ class CheckpointingRunner(OnPolicyRunner):
         curriculum = self.env.curriculum_state()
         saved["infos"] = {**(infos or {}), "run_config": dataclasses.asdict(self.run_config),
                           "curriculum": curriculum}
-        _atomic_torch_save(saved, path)
+        atomic_torch_save(saved, path)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None) -> dict:
-        if load_cfg is None and "optimizer_state_dict" not in torch.load(
+        if load_cfg is None and OPTIMISER_KEY not in torch.load(
                 path, map_location="cpu", weights_only=False):
             # A shipped checkpoint (agents.ship drops the optimiser): fine-tune it with a
             # fresh Adam state.

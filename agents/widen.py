@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from agents.observation_groups import POLICY_HEIGHTMAP_START
+from agents.train import MODEL_KEYS, models_without_optimiser
 from loco_suite.walkers.heightmap import (
     REAR_RAY_GRID,
     REAR_RAY_GRIDS,
@@ -34,7 +35,6 @@ from loco_suite.walkers.heightmap import (
     grid_points_local,
 )
 
-MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
 NOMINAL_READING_M = 0.27
 """Flat ground at the nominal standing height: the new readings' normaliser mean."""
 READING_STD_M = 0.03
@@ -93,17 +93,13 @@ def widen_checkpoint(checkpoint: dict, insert_at: int = POLICY_HEIGHTMAP_START,
                      task_kwargs: dict | None = REAR_TASK_KWARGS) -> dict:
     """An rsl-rl checkpoint whose actor and critic take `count` more inputs (module doc);
     `task_kwargs` are merged into its saved run config's (an agents.train checkpoint's)."""
-    missing = [key for key in MODEL_KEYS if key not in checkpoint]
-    if missing:
-        raise ValueError(f"not an rsl-rl actor-critic checkpoint: no {missing}")
+    widened = models_without_optimiser(checkpoint)
     run_config = checkpoint.get("infos", {}).get("run_config")
     saved = (run_config or {}).get("task_kwargs") or {}
     already = [key for key, value in (task_kwargs or {}).items() if value and saved.get(key)]
     if already:
         raise ValueError(f"the checkpoint's run config already has {already} set: its policy "
                          f"takes those inputs already")
-    widened = {key: value for key, value in checkpoint.items()
-               if key != "optimizer_state_dict"}
     for key in MODEL_KEYS:
         widened[key] = widen_state_dict(checkpoint[key], insert_at, count, mean, std)
     if task_kwargs and run_config is not None:
@@ -134,9 +130,7 @@ def widen_rear_grid(checkpoint: dict, grid_name: str, mean: float = NOMINAL_READ
     cells start at zero; the saved run config's task gets `rear_heightmap=grid_name`."""
     if grid_name not in WIDER_REAR_GRIDS:
         raise ValueError(f"grid_name must be one of {list(WIDER_REAR_GRIDS)}, got {grid_name!r}")
-    missing = [key for key in MODEL_KEYS if key not in checkpoint]
-    if missing:
-        raise ValueError(f"not an rsl-rl actor-critic checkpoint: no {missing}")
+    widened = models_without_optimiser(checkpoint)
     run_config = checkpoint.get("infos", {}).get("run_config")
     saved = (run_config or {}).get("task_kwargs") or {}
     if run_config is not None and saved.get("rear_heightmap") is not True:
@@ -144,8 +138,6 @@ def widen_rear_grid(checkpoint: dict, grid_name: str, mean: float = NOMINAL_READ
                          f"{saved.get('rear_heightmap', False)!r}; widen one trained with True")
     positions = POLICY_HEIGHTMAP_START + grid_new_positions(REAR_RAY_GRID,
                                                             REAR_RAY_GRIDS[grid_name])
-    widened = {key: value for key, value in checkpoint.items()
-               if key != "optimizer_state_dict"}
     for key in MODEL_KEYS:
         widened[key] = widen_state_dict_at(checkpoint[key], positions, mean, std)
     if run_config is not None:
