@@ -211,9 +211,9 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         runner = CheckpointingRunner(env, copy.deepcopy(cfg),
                                      log_dir if layout.is_main else None, config,
                                      device=config.device)
-        start_iteration = 0
+        start_iteration, loaded_infos = 0, {}
         if checkpoint is not None:
-            runner.load(checkpoint)
+            loaded_infos = runner.load(checkpoint)
             start_iteration = runner.current_learning_iteration + 1  # its iteration is complete
         remaining = config.iterations - start_iteration
         progress = _ProgressBar(runner, max(remaining, 0), verbose)
@@ -226,7 +226,9 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         if not layout.is_main:
             return {"rank": layout.rank, "iterations": runner.current_learning_iteration + 1}
         final = os.path.join(log_dir, f"model_{runner.current_learning_iteration}.pt")
-        runner.save(final)
+        # A finalised checkpoint (nothing left to train) keeps its own infos, e.g. an
+        # average's averaged_iterations; a trained one describes only itself.
+        runner.save(final, infos=loaded_infos if remaining <= 0 else None)
         export_error = export_and_verify(runner, env, log_dir)
     finally:
         env.close()

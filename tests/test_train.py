@@ -57,10 +57,17 @@ def test_resume_continues_the_iteration_count(trained_run):
 def test_resume_with_nothing_left_finalises_the_checkpoint(trained_run):
     # A stage stopped at a checkpoint is finalised (exports, summary) without training.
     log_dir, _ = trained_run
+    newest = os.path.join(log_dir, "model_2.pt")
+    checkpoint = torch.load(newest, weights_only=False)
+    checkpoint["infos"]["averaged_iterations"] = [1, 2]  # as agents.average writes
+    torch.save(checkpoint, newest)
     before = run_cli("--iterations", "3", "--log-dir", log_dir, "--resume")
     assert before["iterations"] == 3 and before["checkpoint"].endswith("model_2.pt")
     assert before["samples"] == 2 * 4 * 24 + 1 * 4 * 12  # no phantom iteration
     assert before["export_max_abs_error"] < 1e-4
+    infos = torch.load(newest, weights_only=False)["infos"]
+    assert infos["averaged_iterations"] == [1, 2]  # the finalised checkpoint keeps its infos
+    assert infos["run_config"]["task"] == "flat_trot"
 
 
 def test_exported_policy_drives_an_environment(trained_run):
