@@ -167,7 +167,8 @@ train: $(VENV)/.package-installed
 	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage13_average --out agents/pretrained/trot_rear \
 		--metrics $(TRAIN_DIR)_stage13_average/eval/metrics.json
 
-# The twelve PPO stages alone, and stage 13's checkpoint average exported, with the encoder already trained (agents/pretrained/).
+# The twelve PPO stages alone and stage 13's checkpoint average, exported, with the encoder
+# already trained (agents/pretrained/).
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \

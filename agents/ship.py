@@ -18,7 +18,7 @@ import subprocess
 
 import torch
 
-from agents.train import OPTIMISER_KEY, latest_checkpoint
+from agents.train import latest_checkpoint, models_without_optimiser
 
 POLICY_FILES = ("policy.pt", "policy.onnx", "policy.onnx.data")
 
@@ -70,7 +70,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         if os.path.exists(source):
             shutil.copy2(source, os.path.join(out_dir, name))
     checkpoint = torch.load(checkpoint_path, map_location="cpu", weights_only=False)
-    slim = {k: v for k, v in checkpoint.items() if k != OPTIMISER_KEY}
+    slim = models_without_optimiser(checkpoint, checkpoint_path)
     torch.save(slim, os.path.join(out_dir, "checkpoint.pt"))
     summary = _read_json(os.path.join(run_dir, "summary.json")) or {}
     infos = checkpoint.get("infos") or {}
