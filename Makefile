@@ -93,7 +93,11 @@ STAGE12_ITERATIONS ?= 10001
 STAGE13_ITERATIONS ?= 11151
 STAGE13_AVERAGE_FIRST ?= 10775
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
-COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0]$(TIMING_KWARGS)
+# The shipped stages steered back to the line y = 0 with the authors' one-step law (0.025 s,
+# one control step); the suite's default since session 31 is 0.5 s (loco_suite.tasks.commands).
+AUTHORS_STEERING_S = 0.025
+COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0], \
+	"steering_time_constant_s": $(AUTHORS_STEERING_S)$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
 THROWN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}
 TERRAIN_KWARGS = $(THROWN_KWARGS), \

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from loco_suite.tasks.commands import (
+    STEERING_TIME_CONSTANT_S,
     VALID_GAITS,
     Command,
     ConstantCommand,
@@ -122,15 +123,35 @@ def test_obstacle_schedule_overlap_step_and_errors():
         obstacle_slowdown_schedule([(1.0, 2.0)], ramp_m=-1.0)
 
 
-def test_target_displacement_world():
+def test_target_displacement_world_authors_one_step_law():
+    """time_constant_s = one control step: the whole offset in one step, clipped at dx / 2."""
     c = Command(speed_mps=0.6)
-    np.testing.assert_allclose(target_displacement_world([3.0, 0.0], c, DT), [0.015, 0.0])
-    np.testing.assert_allclose(target_displacement_world([0.0, 0.004], c, DT), [0.015, -0.004])
-    np.testing.assert_allclose(target_displacement_world([0.0, -1.0], c, DT), [0.015, 0.0075])
+    assert target_displacement_world([3.0, 0.0], c, DT, DT) == pytest.approx([0.015, 0.0])
+    np.testing.assert_allclose(target_displacement_world([0.0, 0.004], c, DT, DT),
+                               [0.015, -0.004])
+    np.testing.assert_allclose(target_displacement_world([0.0, -1.0], c, DT, DT), [0.015, 0.0075])
     shifted = Command(speed_mps=0.6, lateral_target_m=0.5)
-    np.testing.assert_allclose(target_displacement_world([0.0, 0.498], shifted, DT), [0.015, 0.002])
-    batch = target_displacement_world(np.array([[0.0, 0.0], [0.0, 1.0]]), c, DT)
+    np.testing.assert_allclose(target_displacement_world([0.0, 0.498], shifted, DT, DT),
+                               [0.015, 0.002])
+    batch = target_displacement_world(np.array([[0.0, 0.0], [0.0, 1.0]]), c, DT, DT)
     np.testing.assert_allclose(batch, [[0.015, 0.0], [0.015, -0.0075]])
+
+
+def test_target_displacement_world_default_steers_with_half_second_time_constant():
+    """0.5 s: a 4 cm offset asks for 4 cm x 0.025 / 0.5 = 2 mm per step (3.8 deg), not the
+    clipped 7.5 mm (26.6 deg); an offset followed exactly decays about as exp(-t / 0.5 s)."""
+    assert STEERING_TIME_CONSTANT_S == 0.5
+    c = Command(speed_mps=0.6)
+    np.testing.assert_allclose(target_displacement_world([0.0, 0.04], c, DT), [0.015, -0.002])
+    np.testing.assert_allclose(target_displacement_world([0.0, -1.0], c, DT), [0.015, 0.0075])
+    y = 0.04
+    for _ in range(20):  # 0.5 s of steps that move exactly as the target asks
+        y += target_displacement_world([0.0, y], c, DT)[1]
+    assert y == pytest.approx(0.04 * (1.0 - DT / 0.5) ** 20)
+    assert y == pytest.approx(0.04 * math.exp(-1.0), rel=0.03)
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(ValueError, match="time_constant_s"):
+            target_displacement_world([0.0, 0.0], c, DT, bad)
 
 
 def test_target_displacement_local_frame():

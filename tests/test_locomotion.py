@@ -6,7 +6,7 @@ import pytest
 
 import loco_suite
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.commands import Command, ScheduledCommand
+from loco_suite.tasks.commands import Command, ScheduledCommand, to_yaw_frame
 from loco_suite.tasks.cpg import CPGConfig, contacts_from_state, cpg_step, get_gait
 from loco_suite.tasks.observations import paper_observation
 from loco_suite.tasks.perturbations import (
@@ -250,6 +250,26 @@ def test_initial_yaw_is_drawn_within_the_range_and_scored_by_the_heading_term():
     assert facing.task.walker.base_roll_pitch_yaw(facing.physics)[2] == 0.0  # the paper's start
     with pytest.raises(ValueError, match=r"initial_yaw_range_rad must be in \[0, pi\]"):
         loco_suite.load("a1", "flat_trot", initial_yaw_range_rad=4.0)
+
+
+@pytest.mark.parametrize("time_constant_s, expected_dy_m", [(0.025, -0.0075), (0.5, -0.002)])
+def test_target_steers_back_to_the_line_with_the_configured_time_constant(time_constant_s,
+                                                                           expected_dy_m):
+    """A base 4 cm left of the line: the authors' one-step law (0.025 s) asks for the clipped
+    7.5 mm per step (26.6 deg), the default 0.5 s for 4 cm x 0.025 / 0.5 = 2 mm (3.8 deg)."""
+    env = loco_suite.load("a1", "flat_trot", seed=0, command=Command(2.0, 0.6),
+                          steering_time_constant_s=time_constant_s)
+    env.reset()
+    env.physics.data.qpos[1] = 0.04
+    timestep = env.step(np.zeros(12))
+    y = env.physics.data.qpos[1]
+    yaw = env.task.walker.base_roll_pitch_yaw(env.physics)[2]
+    target = np.asarray(timestep.observation["target_displacement"]).ravel()
+    dy = float(np.clip(-y * 0.025 / time_constant_s, -0.0075, 0.0075))
+    np.testing.assert_allclose(target, to_yaw_frame([0.015, dy], yaw), atol=1e-9)
+    assert dy == pytest.approx(expected_dy_m, abs=3e-4)
+    with pytest.raises(ValueError, match="steering_time_constant_s"):
+        loco_suite.load("a1", "flat_trot", steering_time_constant_s=0.0)
 
 
 def test_clearance_term_reads_the_feet_and_the_terrain_ahead():

@@ -83,6 +83,11 @@ def test_held_and_changing_commands_in_one_batch_match_composer():
                                                  {"command": ScheduledCommand(_pace_changes)}])
 
 
+def test_the_authors_one_step_steering_matches_composer():
+    """`steering_time_constant_s` reaches the batch's targets as the composer task's."""
+    _compare("flat_trot", steps=60, steering_time_constant_s=0.025)
+
+
 def test_flat_trot_matches_composer_with_noise_and_resets():
     assert _compare("flat_trot", 160, noise_scale=5.0) >= 2  # robots fall: resets covered
 

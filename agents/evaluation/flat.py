@@ -49,7 +49,8 @@ def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
     metrics["hamming"]: the mean over frequencies of the overall similarity.
     """
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=config.speed_mps,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+                         episode_steps=config.episode_steps, settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s)
              for f in config.frequencies_hz for s in config.seed_range()]
     traces = runner.run(specs, "gait_tracking")
     metrics: dict[str, Any] = {}
@@ -92,7 +93,8 @@ def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[st
     """
     cells = [(f, v) for f in config.frequencies_hz for v in config.speeds_mps]
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=v,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+                         episode_steps=config.episode_steps, settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s)
              for f, v in cells for s in config.seed_range()]
     traces = runner.run(specs, "velocity_tracking")
     metrics: dict[str, Any] = {}
@@ -131,7 +133,8 @@ def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
     """
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=config.frequency_hz,
                          speed_mps=config.speed_mps, noise_scale=scale,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+                         episode_steps=config.episode_steps, settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s)
              for scale in config.noise_scales for s in config.seed_range()]
     traces = runner.run(specs, "noise")
     metrics: dict[str, Any] = {}

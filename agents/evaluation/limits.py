@@ -91,7 +91,8 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
     def evaluate(jobs: list[tuple[str, float]], desc: str) -> None:
         specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, height_m=height,
                              frequency_hz=config.frequency_hz, speed_mps=config.speed_mps,
-                             episode_steps=config.episode_steps, settle_s=config.settle_s)
+                             episode_steps=config.episode_steps, settle_s=config.settle_s,
+                             steering_time_constant_s=config.steering_time_constant_s)
                  for name, height in jobs for s in config.seed_range()]
         results = runner.run(specs, desc)
         limits.extend(t.limits for t in results)

@@ -17,7 +17,12 @@ import loco_suite
 from loco_suite.environment import LocoEnvironment
 from loco_suite.metrics import within_limits
 from loco_suite.tasks.base import TimingConfig
-from loco_suite.tasks.commands import Command, ScheduledCommand, obstacle_slowdown_schedule
+from loco_suite.tasks.commands import (
+    STEERING_TIME_CONSTANT_S,
+    Command,
+    ScheduledCommand,
+    obstacle_slowdown_schedule,
+)
 from loco_suite.tasks.observations import FOOT_CONTACTS, REFERENCE_CONTACTS
 from loco_suite.tasks.perturbations import ThrownObjectConfig, obstacle_triggers_x
 from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
@@ -83,6 +88,8 @@ class EpisodeSpec:
     rear_heightmap: bool | str = False
     """Observe a rear heightmap (`LocomotionConfig.rear_heightmap`; `for_policy` sets the
     one a policy takes)."""
+    steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
+    """`LocomotionConfig.steering_time_constant_s`: how fast the target steers back to y = 0."""
 
 
 @dataclass
@@ -149,7 +156,8 @@ def course_episode_steps(spec: EpisodeSpec, intervals: Sequence[tuple[float, flo
 
 
 def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
-    kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception}
+    kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception,
+                              "steering_time_constant_s": spec.steering_time_constant_s}
     if spec.rear_heightmap:
         kwargs["rear_heightmap"] = spec.rear_heightmap
     if spec.height_m is not None:

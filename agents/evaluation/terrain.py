@@ -73,7 +73,8 @@ def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
     speed), ``hamming``, ``crossing_time_s`` (mean over successful episodes).
     """
     specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+                         episode_steps=config.episode_steps, settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s)
              for name in config.terrains for s in config.seed_range()]
     traces = runner.run(specs, "transitions")
     metrics: dict[str, Any] = {}
@@ -122,7 +123,8 @@ def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dic
     specs = [EpisodeSpec(task="platforms_trot", seed=s, frequency_hz=config.frequency_hz,
                          speed_mps=config.speed_mps, terrain_config=terrain,
                          perception=perception, policy=policy,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+                         episode_steps=config.episode_steps, settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s)
              for _, perception, policy in variants for s in config.seed_range()]
     traces = runner.run(specs, "perception_ablation")
     metrics: dict[str, Any] = {}
@@ -169,7 +171,8 @@ def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
     """
     specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
                          throw_before_m=config.throw_before_m,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s)
+                         episode_steps=config.episode_steps, settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s)
              for name in config.terrains for s in config.seed_range()]
     traces = runner.run(specs, "robustness")
     metrics: dict[str, Any] = {}

@@ -23,6 +23,13 @@ MAX_FREQUENCY_HZ = 5.0
 MAX_SPEED_MPS = 1.5
 # Lateral target component bound, as a fraction of the forward component (authors' code).
 LATERAL_FRACTION = 0.5
+# Time constant (s) of the steering back to the line y = lateral_target: the lateral target
+# asks for offset x control_dt / tau per step. The authors' code asks for the whole offset in
+# one step (tau = one control step), which saturates at |offset| > LATERAL_FRACTION x the
+# forward step (7.5 mm at 0.6 m/s): a bang-bang steering whose target direction flips between
+# +-26.6 deg as y crosses the line, and which drives the trained trunk's yaw through +-25 deg
+# (docs/experiments/session31_steering.md). 0.5 s keeps the line within a few cm.
+STEERING_TIME_CONSTANT_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -212,43 +219,52 @@ def obstacle_slowdown_schedule(
 
 
 def target_displacement_world(
-    base_xy: ArrayLike, command: Command, control_dt_s: float
+    base_xy: ArrayLike, command: Command, control_dt_s: float,
+    time_constant_s: float = STEERING_TIME_CONSTANT_S,
 ) -> NDArray[np.float64]:
     """Target base displacement over one control step (m), world frame, shape (..., 2).
 
     Per-step units throughout (authors' code): dx = speed * dt along world +x and
-    dy = clip(lateral_target - y_base, -LATERAL_FRACTION * dx, +LATERAL_FRACTION * dx), i.e.
-    the whole lateral offset is asked for in one step, bounded by half the forward step
-    (the reference's "dy = -y_base, clipped to +-speed/2" with speed in m per step). The
-    target direction thus turns by at most atan(0.5) = 26.6 deg towards the line
-    y = lateral_target. ``base_xy`` is (..., 2) in m.
+    dy = clip((lateral_target - y_base) * dt / time_constant_s, -LATERAL_FRACTION * dx,
+    +LATERAL_FRACTION * dx): the offset from the line y = lateral_target closes with time
+    constant ``time_constant_s`` while the target direction turns by at most
+    atan(0.5) = 26.6 deg. ``time_constant_s = control_dt_s`` is the authors' law (the whole
+    offset asked for in one step, "dy = -y_base, clipped to +-speed/2" with speed in m per
+    step). ``base_xy`` is (..., 2) in m.
     """
     return steering_displacement(base_xy, command.speed_mps, command.lateral_target_m,
-                                 control_dt_s)
+                                 control_dt_s, time_constant_s)
 
 
 def steering_displacement(base_xy: ArrayLike, speed_mps: ArrayLike, lateral_target_m: ArrayLike,
-                          control_dt_s: float) -> NDArray[np.float64]:
+                          control_dt_s: float,
+                          time_constant_s: float = STEERING_TIME_CONSTANT_S
+                          ) -> NDArray[np.float64]:
     """`target_displacement_world` with the command's speed and lateral line given as numbers
     or arrays broadcasting against ``base_xy[..., 0]`` (one per env of a batch)."""
+    if not (math.isfinite(time_constant_s) and time_constant_s > 0.0):
+        raise ValueError(f"time_constant_s must be finite and > 0, got {time_constant_s}")
     xy = np.asarray(base_xy, dtype=np.float64)
     dx = np.asarray(speed_mps, dtype=np.float64) * control_dt_s
     bound = LATERAL_FRACTION * dx
     out = np.empty(xy.shape)
     out[..., 0] = dx
-    out[..., 1] = np.clip(np.asarray(lateral_target_m) - xy[..., 1], -bound, bound)
+    offset = np.asarray(lateral_target_m) - xy[..., 1]
+    out[..., 1] = np.clip(offset * (control_dt_s / time_constant_s), -bound, bound)
     return out
 
 
 def target_displacement(
-    base_xy: ArrayLike, yaw_rad: ArrayLike, command: Command, control_dt_s: float
+    base_xy: ArrayLike, yaw_rad: ArrayLike, command: Command, control_dt_s: float,
+    time_constant_s: float = STEERING_TIME_CONSTANT_S,
 ) -> NDArray[np.float64]:
     """Target displacement per control step (m) in the local yaw frame, shape (..., 2).
 
     The world-frame vector of :func:`target_displacement_world` rotated by -yaw_rad (the
     policy's observation slice 74:76).
     """
-    return to_yaw_frame(target_displacement_world(base_xy, command, control_dt_s), yaw_rad)
+    return to_yaw_frame(target_displacement_world(base_xy, command, control_dt_s,
+                                                  time_constant_s), yaw_rad)
 
 
 def to_yaw_frame(vector_xy: ArrayLike, yaw_rad: ArrayLike) -> NDArray[np.float64]:

@@ -15,6 +15,7 @@ from loco_suite.tasks import observations as obs_keys
 from loco_suite.tasks.actions import ActionConfig, ActionPipeline
 from loco_suite.tasks.base import LocoTask, TimingConfig
 from loco_suite.tasks.commands import (
+    STEERING_TIME_CONSTANT_S,
     VALID_GAITS,
     Command,
     CommandSource,
@@ -53,6 +54,10 @@ class LocomotionConfig:
     `blind_heightmap_m`, what flat ground reads at the nominal height, so shapes are kept.
     initial_yaw_range_rad: each episode starts at a yaw drawn from U(-range, range) (0, the
     paper: facing the target), so a policy must learn to turn onto its course.
+    steering_time_constant_s: how fast the target steers back to the line y = 0 (s;
+    `target_displacement_world`). The authors' code asks for the whole lateral offset in one
+    control step (pass `timing.control_timestep_s` for it), a bang-bang steering that swings
+    the trunk through +-25 deg; the default 0.5 s is a documented deviation.
     rear_heightmap: also observe the rear feet's terrain (True or "hips": `REAR_RAY_GRID`, 64
     rays; "body": `BODY_RAY_GRID`, 112 rays on to the front heightmap's near edge; with the
     heightmap's noise; not in the paper, whose rear feet step blind: its Sec. VI future
@@ -77,11 +82,16 @@ class LocomotionConfig:
     timing: TimingConfig = field(default_factory=TimingConfig)
     initial_yaw_range_rad: float = 0.0
     rear_heightmap: bool | str = False
+    steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.initial_yaw_range_rad <= np.pi:
             raise ValueError(f"initial_yaw_range_rad must be in [0, pi], "
                              f"got {self.initial_yaw_range_rad}")
+        if not (np.isfinite(self.steering_time_constant_s)
+                and self.steering_time_constant_s > 0.0):
+            raise ValueError(f"steering_time_constant_s must be finite and > 0, "
+                             f"got {self.steering_time_constant_s}")
         if self.gait not in VALID_GAITS:
             raise ValueError(f"unknown gait {self.gait!r}; valid gaits: {VALID_GAITS}")
         if self.noise_scale is not None and not (np.isfinite(self.noise_scale)
@@ -252,7 +262,8 @@ class Locomotion(LocoTask):
         xy = self._walker.base_position(physics)[:2]
         self._command = self._commands(self._time_s(physics), xy)
         self._target_world = target_displacement_world(
-            xy, self._command, self._config.timing.control_timestep_s)
+            xy, self._command, self._config.timing.control_timestep_s,
+            self._config.steering_time_constant_s)
 
     # --- episode --------------------------------------------------------------------------
 

@@ -123,7 +123,8 @@ def _check_same(envs: Sequence[LocoEnvironment]) -> None:
     for env in envs:
         config = env.task.config
         for name in ("reward", "actions", "cpg", "timing", "lookaheads", "perception",
-                     "blind_heightmap_m", "effective_noise", "rear_heightmap"):
+                     "blind_heightmap_m", "effective_noise", "rear_heightmap",
+                     "steering_time_constant_s"):
             if getattr(config, name) != getattr(first, name):
                 raise ValueError(f"sub-envs differ in LocomotionConfig.{name}; a batch needs "
                                  f"them equal")
@@ -345,8 +346,9 @@ class LocomotionBatch:
         if asked.size:
             self._set_commands(asked, [self._sources[i](time_s[i], self._base_pos[i, :2])
                                        for i in asked])
-        self._target_world[:] = steering_displacement(self._base_pos[:, :2], self._speed,
-                                                      self._lateral, self._dt_s)
+        self._target_world[:] = steering_displacement(
+            self._base_pos[:, :2], self._speed, self._lateral, self._dt_s,
+            self._config.steering_time_constant_s)
         if asked.size:
             # The new last state of the look-ahead advances with the command of the step
             # before it, horizon - 1 steps from now (`ReferenceBuffer.step`).
