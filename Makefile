@@ -92,10 +92,14 @@ STAGE10_ITERATIONS ?= 9001
 STAGE12_ITERATIONS ?= 10001
 STAGE13_ITERATIONS ?= 11151
 STAGE13_AVERAGE_FIRST ?= 10775
+STAGE15_ITERATIONS ?= 11751
+STAGE15_AVERAGE_FIRST ?= 11375
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
-# The shipped stages steered back to the line y = 0 with the authors' one-step law (0.025 s,
-# one control step); the suite's default since session 31 is 0.5 s (loco_suite.tasks.commands).
+# Stages 1-13 steered back to the line y = 0 with the authors' one-step law (0.025 s, one
+# control step); stage 15 with the suite's default since session 31, 0.5 s
+# (loco_suite.tasks.commands.STEERING_TIME_CONSTANT_S).
 AUTHORS_STEERING_S = 0.025
+SUITE_STEERING_S = 0.5
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0], \
 	"steering_time_constant_s": $(AUTHORS_STEERING_S)$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
@@ -136,6 +140,12 @@ STAGE12_KWARGS = {$(LATE_STAGE_COMMON), $(CLEARANCE_REWARD), $(STAGE10_CURRICULU
 	"rear_heightmap": "body"}
 STAGE13_PPO = --ppo '{"desired_kl": 0.005}'
 STAGE13_LAST = $(shell echo $$(($(STAGE13_ITERATIONS) - 1)))
+# Stage 15 (agents/pretrained/trot_rear since session 31): stage 13's average trained on under
+# the suite's 0.5 s steering, at stage 13's PPO step, shipped as its last 16 checkpoints' average.
+AUTHORS_STEERING = "steering_time_constant_s": $(AUTHORS_STEERING_S)
+SUITE_STEERING = "steering_time_constant_s": $(SUITE_STEERING_S)
+STAGE15_KWARGS = $(subst $(AUTHORS_STEERING),$(SUITE_STEERING),$(STAGE12_KWARGS))
+STAGE15_LAST = $(shell echo $$(($(STAGE15_ITERATIONS) - 1)))
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
@@ -166,13 +176,13 @@ train: $(VENV)/.package-installed
 		--out $(TRAIN_DIR)_stage8/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage13_average \
-		--out $(TRAIN_DIR)_stage13_average/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage13_average --out agents/pretrained/trot_rear \
-		--metrics $(TRAIN_DIR)_stage13_average/eval/metrics.json
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage15_average \
+		--out $(TRAIN_DIR)_stage15_average/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage15_average --out agents/pretrained/trot_rear \
+		--metrics $(TRAIN_DIR)_stage15_average/eval/metrics.json
 
-# The twelve PPO stages alone and stage 13's checkpoint average, exported, with the encoder
-# already trained (agents/pretrained/).
+# The thirteen PPO stages alone and stages 13 and 15's checkpoint averages, exported, with the
+# encoder already trained (agents/pretrained/).
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
@@ -191,6 +201,10 @@ train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.average $(TRAIN_DIR)_stage13 --out $(TRAIN_DIR)_stage13_average \
 		--checkpoints $(shell seq $(STAGE13_AVERAGE_FIRST) 25 $(STAGE13_LAST))
 	$(call resume_stage,$(TRAIN_DIR)_stage13_average,$(STAGE13_ITERATIONS),$(STAGE12_KWARGS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
+	$(call stage,$(TRAIN_DIR)_stage15,$(STAGE15_ITERATIONS),$(STAGE15_KWARGS),$(TRAIN_DIR)_stage13_average,$(STAGE13_ITERATIONS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
+	$(BIN)/python -m agents.average $(TRAIN_DIR)_stage15 --out $(TRAIN_DIR)_stage15_average \
+		--checkpoints $(shell seq $(STAGE15_AVERAGE_FIRST) 25 $(STAGE15_LAST))
+	$(call resume_stage,$(TRAIN_DIR)_stage15_average,$(STAGE15_ITERATIONS),$(STAGE15_KWARGS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
