@@ -11,6 +11,7 @@ rear heightmap's readings for a policy trained with one (`rear_heightmap=True`: 
 
 from __future__ import annotations
 
+import json
 import os
 import warnings
 from collections.abc import Mapping
@@ -22,6 +23,7 @@ from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.heightmap import REAR_RAY_GRID, REAR_RAY_GRIDS, RayGridConfig
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
+MANIFEST_FILE = "manifest.json"
 PAPER_INPUT_SIZE = POLICY_HEIGHTMAP_START + RayGridConfig().num_rays
 """The paper's observation vector (`paper_observation`): 268 floats."""
 REAR_INPUT_SIZE = PAPER_INPUT_SIZE + REAR_RAY_GRID.num_rays
@@ -63,6 +65,9 @@ class Policy:
             self._run = self._run_torch
         else:
             raise ValueError(f"unknown policy file type {path!r}; expected one of {POLICY_FILES}")
+        self.steering_time_constant_s = manifest_steering_time_constant_s(path)
+        """The task's `steering_time_constant_s` the policy was trained with, from the
+        manifest.json beside its file (`agents.ship`), or None where no manifest names it."""
         if self.input_size not in REAR_HEIGHTMAP_BY_INPUT_SIZE:
             raise ValueError(f"{path} takes {self.input_size} inputs; loco_suite policies take "
                              f"{PAPER_INPUT_SIZE} (the paper's) or, with a rear heightmap, "
@@ -107,6 +112,18 @@ class Policy:
 
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         return self.vector(policy_observation(observation))
+
+
+def manifest_steering_time_constant_s(policy_path: str) -> float | None:
+    """`config.task_kwargs.steering_time_constant_s` of the manifest.json beside a policy file
+    (s), or None where there is no manifest or it does not name one."""
+    manifest = os.path.join(os.path.dirname(os.path.abspath(policy_path)), MANIFEST_FILE)
+    if not os.path.exists(manifest):
+        return None
+    with open(manifest) as f:
+        task_kwargs = (json.load(f).get("config") or {}).get("task_kwargs") or {}
+    value = task_kwargs.get("steering_time_constant_s")
+    return None if value is None else float(value)
 
 
 def load(path: str) -> Policy:

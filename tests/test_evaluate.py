@@ -333,3 +333,29 @@ def test_cli_video_writes_gif_or_skips(tmp_path, capsys):
     if "video skipped" in captured.err:
         pytest.skip(captured.err)
     assert path.read_bytes()[:3] == b"GIF"
+
+
+def test_each_policy_is_evaluated_under_the_steering_it_was_trained_with(tmp_path):
+    """`Policy.steering_time_constant_s` comes from the manifest beside the file: `trot` was
+    trained with the authors' one-step law (0.025 s), `trot_rear` (stage 15) with 0.5 s; a
+    file without a manifest names none. `for_policy` fills a spec that leaves it open."""
+    pytest.importorskip("torch")
+    import dataclasses
+    import shutil
+
+    from agents.evaluation.rollout import for_policy, load_policy
+    from loco_suite.tasks.commands import STEERING_TIME_CONSTANT_S
+
+    trot, rear = load_policy("agents/pretrained/trot"), load_policy("agents/pretrained/trot_rear")
+    assert (trot.steering_time_constant_s, rear.steering_time_constant_s) == (0.025, 0.5)
+    shutil.copy("agents/pretrained/trot/policy.pt", tmp_path / "policy.pt")
+    bare = load_policy(str(tmp_path))
+    assert bare.steering_time_constant_s is None
+    spec = EpisodeSpec(task="flat_trot")
+    assert spec.steering_time_constant_s is None
+    assert for_policy(spec, trot).steering_time_constant_s == 0.025
+    assert for_policy(spec, rear).steering_time_constant_s == 0.5
+    assert for_policy(spec, bare).steering_time_constant_s == STEERING_TIME_CONSTANT_S
+    assert for_policy(spec, ZeroPolicy()).steering_time_constant_s == STEERING_TIME_CONSTANT_S
+    forced = dataclasses.replace(spec, steering_time_constant_s=0.5)
+    assert for_policy(forced, trot).steering_time_constant_s == 0.5

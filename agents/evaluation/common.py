@@ -15,14 +15,14 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation.metrics import limits_summary
-from loco_suite.tasks.commands import STEERING_TIME_CONSTANT_S
 
 
 @dataclass(frozen=True)
 class ExperimentConfig:
     """Seeds first_seed, ..., first_seed + seeds - 1 per setting; settle_s (s) before metrics;
-    steering_time_constant_s the task's steering back to the line y = 0
-    (`LocomotionConfig.steering_time_constant_s`; 0.025, one control step, is the authors' law).
+    steering_time_constant_s the task's steering back to the line y = 0 (s,
+    `LocomotionConfig.steering_time_constant_s`; 0.025, one control step, is the authors' law;
+    None: each policy's own, from its manifest, else the suite's default 0.5 s).
 
     Subclasses' defaults are the paper's protocol; :meth:`quick` shrinks one to a smoke test.
     """
@@ -30,7 +30,7 @@ class ExperimentConfig:
     seeds: int = 20
     first_seed: int = 0
     settle_s: float = 2.0
-    steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
+    steering_time_constant_s: float | None = None
 
     def seed_range(self) -> range:
         return range(self.first_seed, self.first_seed + self.seeds)

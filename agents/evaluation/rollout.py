@@ -88,8 +88,10 @@ class EpisodeSpec:
     rear_heightmap: bool | str = False
     """Observe a rear heightmap (`LocomotionConfig.rear_heightmap`; `for_policy` sets the
     one a policy takes)."""
-    steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
-    """`LocomotionConfig.steering_time_constant_s`: how fast the target steers back to y = 0."""
+    steering_time_constant_s: float | None = None
+    """`LocomotionConfig.steering_time_constant_s`, how fast the target steers back to y = 0
+    (s); None: the policy's own (`Policy.steering_time_constant_s`, set by `for_policy`), else
+    the suite's default."""
 
 
 @dataclass
@@ -156,8 +158,9 @@ def course_episode_steps(spec: EpisodeSpec, intervals: Sequence[tuple[float, flo
 
 
 def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
-    kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception,
-                              "steering_time_constant_s": spec.steering_time_constant_s}
+    kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception}
+    if spec.steering_time_constant_s is not None:
+        kwargs["steering_time_constant_s"] = spec.steering_time_constant_s
     if spec.rear_heightmap:
         kwargs["rear_heightmap"] = spec.rear_heightmap
     if spec.height_m is not None:
@@ -168,11 +171,17 @@ def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
 
 
 def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
-    """`spec` with the rear heightmap `policy` takes (`Policy.rear_heightmap`), if any."""
+    """`spec` with the rear heightmap `policy` takes (`Policy.rear_heightmap`), if any, and,
+    where the spec leaves it open, the steering time constant it was trained with
+    (`Policy.steering_time_constant_s`), else the suite's default."""
+    changes: dict[str, Any] = {}
     wanted = getattr(policy, "rear_heightmap", False)
     if wanted is not False and spec.rear_heightmap != wanted:
-        return dataclasses.replace(spec, rear_heightmap=wanted)
-    return spec
+        changes["rear_heightmap"] = wanted
+    if spec.steering_time_constant_s is None:
+        own = getattr(policy, "steering_time_constant_s", None)
+        changes["steering_time_constant_s"] = STEERING_TIME_CONSTANT_S if own is None else own
+    return dataclasses.replace(spec, **changes) if changes else spec
 
 
 def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...]]:
