@@ -26,6 +26,7 @@ from agents.evaluation.common import ExperimentConfig
 from agents.evaluation.report import load_results, write_outputs
 from agents.evaluation.rollout import CONTROL_DT_S, load_policy
 from agents.evaluation.runner import Runner, limit_threads
+from loco_suite.tasks.commands import STEERING_TIME_CONSTANT_S
 
 DEFAULT_OUT = "runs/eval"
 
@@ -107,6 +108,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def steering_of_run(policy: str, overrides: dict[str, Any]) -> float:
+    """The steering time constant (s) the run's episodes use: an override's, else the one the
+    policy's manifest names (`for_policy`), else the suite's default."""
+    from agents.policy import manifest_steering_time_constant_s
+
+    forced = overrides.get("steering_time_constant_s")
+    own = None if policy == "zero" else manifest_steering_time_constant_s(policy)
+    chosen = forced if forced is not None else own
+    return float(STEERING_TIME_CONSTANT_S if chosen is None else chosen)
+
+
 def run_command(args: argparse.Namespace) -> int:
     names = list(EXPERIMENTS) if args.command == "all" else [args.command]
     configs = default_configs(names, quick=args.quick)
@@ -115,7 +127,8 @@ def run_command(args: argparse.Namespace) -> int:
         overrides["seeds"] = args.seeds
     configs = apply_overrides(configs, overrides)
     results = load_results(args.out)
-    meta = {"policy": args.policy, "quick": args.quick}
+    meta = {"policy": args.policy, "quick": args.quick,
+            "steering_time_constant_s": steering_of_run(args.policy, overrides)}
 
     def save(name: str, result: dict[str, Any]) -> None:
         results[name] = result

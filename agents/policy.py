@@ -115,9 +115,10 @@ class Policy:
 
 
 def manifest_steering_time_constant_s(policy_path: str) -> float | None:
-    """`config.task_kwargs.steering_time_constant_s` of the manifest.json beside a policy file
-    (s), or None where there is no manifest or it does not name one."""
-    manifest = os.path.join(os.path.dirname(os.path.abspath(policy_path)), MANIFEST_FILE)
+    """`config.task_kwargs.steering_time_constant_s` of the manifest.json in a policy directory
+    or beside a policy file (s), or None where there is no manifest or it does not name one."""
+    folder = policy_path if os.path.isdir(policy_path) else os.path.dirname(policy_path)
+    manifest = os.path.join(os.path.abspath(folder), MANIFEST_FILE)
     if not os.path.exists(manifest):
         return None
     with open(manifest) as f:

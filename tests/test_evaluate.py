@@ -359,3 +359,11 @@ def test_each_policy_is_evaluated_under_the_steering_it_was_trained_with(tmp_pat
     assert for_policy(spec, ZeroPolicy()).steering_time_constant_s == STEERING_TIME_CONSTANT_S
     forced = dataclasses.replace(spec, steering_time_constant_s=0.5)
     assert for_policy(forced, trot).steering_time_constant_s == 0.5
+    # What `agents.evaluate` records in each result's meta.
+    assert evaluate.steering_of_run("agents/pretrained/trot", {}) == 0.025
+    assert evaluate.steering_of_run("agents/pretrained/trot/policy.pt", {}) == 0.025
+    assert evaluate.steering_of_run("agents/pretrained/trot_rear", {}) == 0.5
+    assert evaluate.steering_of_run(str(tmp_path), {}) == STEERING_TIME_CONSTANT_S
+    assert evaluate.steering_of_run("zero", {}) == STEERING_TIME_CONSTANT_S
+    assert evaluate.steering_of_run("agents/pretrained/trot",
+                                    {"steering_time_constant_s": 0.5}) == 0.5
