@@ -98,10 +98,10 @@ TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribut
 # Stages 1-13 steered back to the line y = 0 with the authors' one-step law (0.025 s, one
 # control step); stage 15 with the suite's default since session 31, 0.5 s
 # (loco_suite.tasks.commands.STEERING_TIME_CONSTANT_S).
-AUTHORS_STEERING_S = 0.025
-SUITE_STEERING_S = 0.5
+AUTHORS_STEERING = "steering_time_constant_s": 0.025
+SUITE_STEERING = "steering_time_constant_s": 0.5
 COMMANDS_KWARGS = "frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0], \
-	"steering_time_constant_s": $(AUTHORS_STEERING_S)$(TIMING_KWARGS)
+	$(AUTHORS_STEERING)$(TIMING_KWARGS)
 FOUR_TERRAINS = "terrains": ["platforms", "stairs", "hurdles", "heightfield"]
 THROWN_KWARGS = "thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}
 TERRAIN_KWARGS = $(THROWN_KWARGS), \
@@ -142,8 +142,6 @@ STAGE13_PPO = --ppo '{"desired_kl": 0.005}'
 STAGE13_LAST = $(shell echo $$(($(STAGE13_ITERATIONS) - 1)))
 # Stage 15 (agents/pretrained/trot_rear since session 31): stage 13's average trained on under
 # the suite's 0.5 s steering, at stage 13's PPO step, shipped as its last 16 checkpoints' average.
-AUTHORS_STEERING = "steering_time_constant_s": $(AUTHORS_STEERING_S)
-SUITE_STEERING = "steering_time_constant_s": $(SUITE_STEERING_S)
 STAGE15_KWARGS = $(subst $(AUTHORS_STEERING),$(SUITE_STEERING),$(STAGE12_KWARGS))
 STAGE15_LAST = $(shell echo $$(($(STAGE15_ITERATIONS) - 1)))
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one

@@ -24,9 +24,8 @@ from typing import Any
 from agents.evaluation import EXPERIMENTS, EpisodeSpec, default_configs, run_experiments
 from agents.evaluation.common import ExperimentConfig
 from agents.evaluation.report import load_results, write_outputs
-from agents.evaluation.rollout import CONTROL_DT_S, load_policy
+from agents.evaluation.rollout import CONTROL_DT_S, chosen_steering_s, load_policy
 from agents.evaluation.runner import Runner, limit_threads
-from loco_suite.tasks.commands import STEERING_TIME_CONSTANT_S
 
 DEFAULT_OUT = "runs/eval"
 
@@ -113,10 +112,8 @@ def steering_of_run(policy: str, overrides: dict[str, Any]) -> float:
     policy's manifest names (`for_policy`), else the suite's default."""
     from agents.policy import manifest_steering_time_constant_s
 
-    forced = overrides.get("steering_time_constant_s")
     own = None if policy == "zero" else manifest_steering_time_constant_s(policy)
-    chosen = forced if forced is not None else own
-    return float(STEERING_TIME_CONSTANT_S if chosen is None else chosen)
+    return chosen_steering_s(overrides.get("steering_time_constant_s"), own)
 
 
 def run_command(args: argparse.Namespace) -> int:

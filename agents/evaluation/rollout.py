@@ -179,9 +179,16 @@ def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
     if wanted is not False and spec.rear_heightmap != wanted:
         changes["rear_heightmap"] = wanted
     if spec.steering_time_constant_s is None:
-        own = getattr(policy, "steering_time_constant_s", None)
-        changes["steering_time_constant_s"] = STEERING_TIME_CONSTANT_S if own is None else own
+        changes["steering_time_constant_s"] = chosen_steering_s(
+            None, getattr(policy, "steering_time_constant_s", None))
     return dataclasses.replace(spec, **changes) if changes else spec
+
+
+def chosen_steering_s(forced: float | None, own: float | None) -> float:
+    """The steering time constant (s) an episode runs under: ``forced`` (a spec's or a
+    config's), else ``own`` (the policy's, from its manifest), else the suite's default."""
+    chosen = forced if forced is not None else own
+    return float(STEERING_TIME_CONSTANT_S if chosen is None else chosen)
 
 
 def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...]]:
