@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 EXTRAS := gym,train,dev
 
-.PHONY: demo test lint pytest benchmark train train-policy clean
+.PHONY: demo test lint pytest benchmark train train-policy constraints clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -15,8 +15,10 @@ $(VENV)/.torch-installed: | $(BIN)/python
 	$(BIN)/pip install --quiet torch==2.13.0
 	touch $@
 
-$(VENV)/.package-installed: pyproject.toml setup.py loco_suite/walkers/_fan_rays.c loco_suite/walkers/ray_math.h $(VENV)/.torch-installed
-	$(BIN)/pip install --quiet -e ".[$(EXTRAS)]"
+# constraints.txt pins every library to the versions the shipped numbers were measured with
+# (contact-rich episodes are chaotic: another MuJoCo release moves 20-seed success rates).
+$(VENV)/.package-installed: pyproject.toml setup.py constraints.txt loco_suite/walkers/_fan_rays.c loco_suite/walkers/ray_math.h $(VENV)/.torch-installed
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[$(EXTRAS)]"
 	touch $@
 
 demo: $(VENV)/.package-installed
@@ -203,6 +205,12 @@ train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.average $(TRAIN_DIR)_stage15 --out $(TRAIN_DIR)_stage15_average \
 		--checkpoints $(shell seq $(STAGE15_AVERAGE_FIRST) 25 $(STAGE15_LAST))
 	$(call resume_stage,$(TRAIN_DIR)_stage15_average,$(STAGE15_ITERATIONS),$(STAGE15_KWARGS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
+
+# Rewrites constraints.txt from .venv (after a deliberate upgrade; re-measure the shipped
+# policies' numbers with it, README "Reproducibility").
+constraints: $(VENV)/.package-installed
+	{ sed -n '1,3p' constraints.txt; $(BIN)/pip freeze --exclude-editable | sed 's/+cpu$$//'; } \
+		> constraints.txt.new && mv constraints.txt.new constraints.txt
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

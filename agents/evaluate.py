@@ -26,6 +26,7 @@ from agents.evaluation.common import ExperimentConfig
 from agents.evaluation.report import load_results, write_outputs
 from agents.evaluation.rollout import CONTROL_DT_S, chosen_steering_s, load_policy
 from agents.evaluation.runner import Runner, limit_threads
+from loco_suite.provenance import provenance
 
 DEFAULT_OUT = "runs/eval"
 
@@ -125,7 +126,8 @@ def run_command(args: argparse.Namespace) -> int:
     configs = apply_overrides(configs, overrides)
     results = load_results(args.out)
     meta = {"policy": args.policy, "quick": args.quick,
-            "steering_time_constant_s": steering_of_run(args.policy, overrides)}
+            "steering_time_constant_s": steering_of_run(args.policy, overrides),
+            "provenance": provenance()}
 
     def save(name: str, result: dict[str, Any]) -> None:
         results[name] = result

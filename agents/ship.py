@@ -4,7 +4,8 @@
 
 Ships the TorchScript and ONNX policies (encoder included), the final checkpoint without the
 optimiser state (models, normalisers, iteration, run config, curriculum), and manifest.json:
-config, seed, code revision, samples, wall-clock, machine and evaluation metrics.
+config, seed, code revision, samples, wall-clock, machine, library versions
+(`loco_suite.provenance`) and evaluation metrics.
 """
 
 from __future__ import annotations
@@ -12,13 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import subprocess
 
 import torch
 
 from agents.train import latest_checkpoint, models_without_optimiser
+from loco_suite.provenance import describe_machine, provenance
 
 POLICY_FILES = ("policy.pt", "policy.onnx", "policy.onnx.data")
 
@@ -82,7 +83,8 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "code_revision": revision,
         "samples": summary.get("samples"),
         "wall_clock_s": summary.get("wall_clock_s_total", summary.get("wall_clock_s_this_session")),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
+        "machine": describe_machine(),
+        "provenance": provenance(),
         "export_max_abs_error": summary.get("export_max_abs_error"),
         "training_notes": summary.get("notes"),
         "evaluation": _read_json(metrics_path) if metrics_path else None,

@@ -32,6 +32,7 @@ from agents import observation_groups  # noqa: E402
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
 from agents.train_config import DISTRIBUTIONS, PRESETS, TrainConfig  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
+from loco_suite.provenance import provenance  # noqa: E402
 from loco_suite.registry import override_config  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
 
@@ -255,6 +256,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         "world_size": layout.world_size,
         "workers_per_rank": layout.num_workers,
         "export_max_abs_error": export_error,
+        "provenance": provenance(),
     }
     if "notes" in earlier:
         summary["notes"] = earlier["notes"]  # a person's record of earlier stages

@@ -26,7 +26,6 @@ import argparse
 import json
 import multiprocessing
 import os
-import platform
 import resource
 import time
 
@@ -37,6 +36,7 @@ import loco_suite
 from agents import observation_groups
 from benchmarks.throughput import StateBeforePhysics
 from benchmarks.workload import add_workload_arguments, workload_from_args
+from loco_suite.provenance import describe_machine, software_versions
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -218,7 +218,7 @@ def main() -> None:
         parser.error(f"--repeats must be >= 1 (got {args.repeats})")
     policy, task_kwargs = workload_from_args(parser, args)
     workload = {"policy": policy, "task_kwargs": task_kwargs}
-    machine = f"{platform.machine()}, {os.cpu_count()} cores"
+    machine = describe_machine()
     actions = "random actions" if policy is None else f"policy {args.policy}"
     # First: the resident set's peak is still one env's.
     extra = reset_and_memory(args.task, task_kwargs=task_kwargs)
@@ -251,7 +251,8 @@ def main() -> None:
               f"{s['raw_x']:.2f}x  {s['of_machine']:.2f}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
-        json.dump({"machine": machine, "task": args.task, "actions": actions,
+        json.dump({"machine": machine, "software": software_versions(),
+                   "task": args.task, "actions": actions,
                    "task_kwargs": task_kwargs, "single_env_samples_per_s": reference,
                    "rows": rows, "scaling": scaling, **extra}, f, indent=2)
 

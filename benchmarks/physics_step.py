@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 
 from agents.evaluation.flat import (
     GaitTrackingConfig,
@@ -27,6 +26,7 @@ from agents.evaluation.flat import (
 from agents.evaluation.runner import Runner
 from agents.train import train
 from agents.train_config import TrainConfig
+from loco_suite.provenance import describe_machine, software_versions
 
 HAMMING_LOSS_LIMIT = 0.02
 """The largest Hamming loss (absolute) at which a coarser training step is worth offering."""
@@ -72,7 +72,7 @@ def main() -> None:
         rows[step_ms] = {"train": summary, "eval_1ms": evaluate_at_1ms(summary["log_dir"],
                                                                       args.seeds)}
     reference = rows[1.0]["eval_1ms"]["hamming"]
-    machine = f"{platform.machine()}, {os.cpu_count()} cores"
+    machine = describe_machine()
     print(f"machine: {machine}; flat_trot, fast preset, {args.iterations} iterations per step; "
           f"evaluated at 1 ms over {args.seeds} seeds")
     print(f"{'step ms':>8}{'samples/s':>11}{'train s':>9}{'Hamming':>9}{'loss':>8}"
@@ -87,7 +87,8 @@ def main() -> None:
               f"{row['eval_1ms']['velocity_rmse_mps']:>8.3f}  {'yes' if row['offered'] else 'no'}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
-        json.dump({"machine": machine, "iterations": args.iterations, "seeds": args.seeds,
+        json.dump({"machine": machine, "software": software_versions(),
+                   "iterations": args.iterations, "seeds": args.seeds,
                    "rows": {f"{k:g}ms": v for k, v in rows.items()}}, f, indent=2)
 
 

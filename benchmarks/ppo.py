@@ -30,7 +30,6 @@ import io
 import itertools
 import json
 import os
-import platform
 import statistics
 import time
 from collections import defaultdict
@@ -40,6 +39,7 @@ import torch
 from agents.export import run_config_of
 from agents.train import CheckpointingRunner, json_tuples, layout_for, make_env
 from agents.train_config import TrainConfig
+from loco_suite.provenance import describe_machine, software_versions
 
 PARTS = ("stepping", "transfer", "inference", "bookkeeping", "learning")
 
@@ -156,7 +156,7 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--out", default=os.path.join("benchmarks", "results", "ppo.json"))
     args = parser.parse_args()
-    machine = f"{platform.machine()}, {os.cpu_count()} cores"
+    machine = describe_machine()
     workload = (f"checkpoint {args.checkpoint} with its run config" if args.checkpoint else
                 f"task {args.task} {args.task_kwargs or ''}; preset {args.preset}")
     print(f"machine: {machine}; {workload}; medians of {args.iterations} iterations after "
@@ -178,7 +178,8 @@ def main() -> None:
               f"{result['samples_per_s']:>11.0f}{cells}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
-        json.dump({"machine": machine, "task": args.task, "task_kwargs": args.task_kwargs,
+        json.dump({"machine": machine, "software": software_versions(),
+                   "task": args.task, "task_kwargs": args.task_kwargs,
                    "preset": args.preset, "checkpoint": args.checkpoint,
                    "results": results}, f, indent=2)
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import time
 
 import mujoco
@@ -36,6 +35,7 @@ import numpy as np
 
 import loco_suite
 from benchmarks.workload import add_workload_arguments, workload_from_args
+from loco_suite.provenance import describe_machine, software_versions
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -202,7 +202,7 @@ def main() -> None:
     policy, task_kwargs = workload_from_args(parser, args)
     name = "throughput" + ("" if policy is None else "_policy") + ("_batch" if args.batch else "")
     out = args.out or os.path.join("benchmarks", "results", f"{name}.json")
-    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
+    machine = describe_machine()
     actions = "random actions" if policy is None else f"policy {args.policy}"
     stepping = f"a LocomotionBatch of {args.batch} envs" if args.batch else "one env"
     print(f"machine: {machine}; one process, {stepping}, {actions}, {args.steps} control steps")
@@ -219,7 +219,8 @@ def main() -> None:
               f"{'yes' if row['same_trajectory'] else 'NO':>6}")
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as f:
-        json.dump({"machine": machine, "steps": args.steps, "actions": actions,
+        json.dump({"machine": machine, "software": software_versions(),
+                   "steps": args.steps, "actions": actions,
                    "batch": args.batch, "task_kwargs": task_kwargs,
                    "results": results}, f, indent=2)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -24,6 +25,7 @@ from agents.evaluation.metrics import (
     outcome_summary,
     rear_lag_s,
     success,
+    success_interval,
     velocity_summary,
 )
 from agents.evaluation.report import SECTIONS, json_ready, write_outputs
@@ -112,6 +114,7 @@ def test_success_needs_the_whole_course_no_fall_and_staying_on_it():
     assert success(make_trace())  # flat ground: no fall is enough
     summary = outcome_summary([make_trace(x=x, **course), make_trace(fell=True, **course)])
     assert summary["success_rate"] == 0.5 and summary["fall_rate"] == 0.5
+    assert summary["success_interval"] == list(success_interval(1, 2))
     assert failure_mode(make_trace(x=x, **course)) is None
     three = dict(obstacle_intervals=((1.0, 1.2), (2.0, 2.2), (3.0, 3.5)), course_end_x_m=3.5)
     assert obstacles_crossed(make_trace(x=np.linspace(0.0, 2.5, 50), **three)) == 2 / 3
@@ -120,6 +123,20 @@ def test_success_needs_the_whole_course_no_fall_and_staying_on_it():
     assert failure_mode(make_trace(x=x, y=np.full(200, 2.0), **course)) == "left_course"
     # a fall outranks the rest: it also ended short of the course, and sideways
     assert failure_mode(make_trace(x=x * 0.5, y=np.full(200, 2.0), fell=True, **course)) == "fell"
+
+
+def test_success_interval_is_wilsons_score_interval():
+    """19 of 20 seeds: 95 % with a 95 % interval of 76.4-99.1 %; 20 of 20 cannot tell 100 %
+    from 84 %. Wilson: (k + z^2/2 +- z sqrt(k (n - k) / n + z^2 / 4)) / (n + z^2)."""
+    z = 1.959964
+    for k, n in ((19, 20), (20, 20), (13, 20), (1, 2)):
+        centre, half = k + z * z / 2, z * math.sqrt(k * (n - k) / n + z * z / 4)
+        low, high = success_interval(k, n)
+        assert low == pytest.approx((centre - half) / (n + z * z), abs=1e-5)
+        assert high == pytest.approx((centre + half) / (n + z * z), abs=1e-5)
+    assert success_interval(19, 20) == pytest.approx((0.7639, 0.9911), abs=1e-4)
+    assert success_interval(20, 20)[1] == 1.0
+    assert all(math.isnan(v) for v in success_interval(0, 0))
 
 
 def test_lateral_recovery_known_push_and_return():
@@ -297,6 +314,10 @@ def test_cli_all_quick_then_report(tmp_path, capsys):
     assert list(metrics) == list(EXPERIMENTS)
     assert all(metrics[n]["config"]["seeds"] == 2 for n in EXPERIMENTS)
     assert all(metrics[n]["config"]["episode_steps"] == 50 for n in EXPERIMENTS)
+    # Each result records the libraries and CPU it was measured on; the report says them.
+    software = metrics["transitions"]["meta"]["provenance"]["software"]
+    assert software["mujoco"] == mujoco.__version__ and software["numpy"] == np.__version__
+    assert "Measured with python" in (tmp_path / "eval" / "report.md").read_text()
     for name in EXPERIMENTS:
         assert (tmp_path / "eval" / f"{name}.png").read_bytes()[:8] == PNG_MAGIC
     (tmp_path / "eval" / "report.md").unlink()

@@ -22,6 +22,10 @@ Definitions (the paper publishes none beyond the Hamming formula):
   never left the course sideways (|y| <= ``max_lateral_m``). On flat ground: no fall.
   A failed episode is put down to the first of these it missed (``FAILURE_MODES``): a fall,
   leaving the course, or too slow (still short of the end when its time was up).
+  A success rate comes with its Wilson score interval (95 %): over 20 seeds a rate of 95 %
+  spans 76-99 %, and episodes with contacts are chaotic (another MuJoCo release moved a
+  20-seed rate by 20 points, `loco_suite.provenance`), so rates closer than that are not
+  told apart.
 * Lateral recovery after a thrown cube (launched at step k): the peak |y - y[k-1]| over the
   next ``window_s``; recovered if afterwards |y| comes back within ``tol_m`` of |y[k-1]|
   (the reference path is the line y = 0, which the target steers back to).
@@ -36,6 +40,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from scipy import stats
 
 from agents.evaluation.rollout import Trace
 from loco_suite.metrics import (
@@ -199,13 +204,29 @@ def success(trace: Trace, margin_m: float | None = None, max_lateral_m: float = 
     return failure_mode(trace, margin_m, max_lateral_m) is None
 
 
+SUCCESS_CONFIDENCE = 0.95
+"""Confidence level of the success rates' intervals."""
+
+
+def success_interval(successes: int, episodes: int,
+                     confidence: float = SUCCESS_CONFIDENCE) -> tuple[float, float]:
+    """Wilson score interval (lower, upper) of a success rate of `successes` in `episodes`
+    (scipy's `binomtest`; NaN without episodes)."""
+    if episodes == 0:
+        return NAN, NAN
+    interval = stats.binomtest(successes, episodes).proportion_ci(confidence, method="wilson")
+    return round(float(interval.low), 6), round(float(interval.high), 6)
+
+
 def outcome_summary(traces: Sequence[Trace], max_lateral_m: float = 1.5) -> dict[str, object]:
-    """Success and fall rates, and the furthest base x reached (mean over episodes, m)."""
+    """Success and fall rates (the success rate with its 95 % interval), and the furthest
+    base x reached (mean over episodes, m)."""
     n = max(len(traces), 1)
+    successes = sum(success(t, max_lateral_m=max_lateral_m) for t in traces)
     return {
         "episodes": len(traces),
-        "success_rate": round(sum(success(t, max_lateral_m=max_lateral_m) for t in traces) / n,
-                              6),
+        "success_rate": round(successes / n, 6),
+        "success_interval": list(success_interval(successes, len(traces))),
         "fall_rate": round(sum(t.fell for t in traces) / n, 6),
         "progress_x_m": round(float(np.mean([np.max(t.x, initial=0.0) for t in traces]))
                               if traces else NAN, 6),

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from agents.evaluation.paper import PAPER, VELOCITY_CLAIM
@@ -79,18 +79,29 @@ def _noise(result: dict[str, Any]) -> list[str]:
                    "falls"], rows)
 
 
+def _success(m: Mapping[str, Any]) -> str:
+    """"95 % (76-99)": the success rate and its 95 % interval (results without one: the rate)."""
+    rate = _fmt(m["success_rate"], percent=True)
+    interval = m.get("success_interval")
+    if not interval or any(v is None or math.isnan(v) for v in interval):
+        return rate
+    low, high = (round(100 * v) for v in interval)
+    return f"{rate} ({low}-{high})"
+
+
 def _terrain(name: str, extra: list[tuple[str, str, int]]) -> Section:
-    """A per-terrain table: success (ours, paper), falls and the ``extra`` (title, key,
-    digits) columns."""
+    """A per-terrain table: success (ours with its 95 % interval, paper), falls and the
+    ``extra`` (title, key, digits) columns."""
 
     def section(result: dict[str, Any]) -> list[str]:
         rows = []
         for terrain, m in result["metrics"].items():
             paper = PAPER[name].get(terrain)
-            rows.append([terrain, _fmt(m["success_rate"], percent=True),
-                         _fmt(paper, percent=True), _fmt(m["fall_rate"], percent=True)]
+            rows.append([terrain, _success(m), _fmt(paper, percent=True),
+                         _fmt(m["fall_rate"], percent=True)]
                         + [_fmt(m[key], digits) for _, key, digits in extra])
-        return _table(["", "success", "paper", "falls"] + [t for t, _, _ in extra], rows)
+        return _table(["", "success (95 % interval)", "paper", "falls"]
+                      + [t for t, _, _ in extra], rows)
 
     return section
 
@@ -146,11 +157,31 @@ SECTIONS: dict[str, tuple[str, Section]] = {
 }
 
 
+def software_line(results: Mapping[str, Mapping[str, Any]]) -> str | None:
+    """"Measured with ..." from the results' recorded library versions and CPU (None if
+    no result records them; each distinct record is listed once)."""
+    seen = []
+    for result in results.values():
+        record = result.get("meta", {}).get("provenance")
+        if record and record not in seen:
+            seen.append(record)
+    if not seen:
+        return None
+    parts = []
+    for record in seen:
+        software = ", ".join(f"{name} {version}" for name, version in record["software"].items())
+        parts.append(f"{software} on {record['machine']['cpu']}")
+    return "Measured with " + "; and with ".join(parts) + " (`loco_suite.provenance`)."
+
+
 def render_report(results: dict[str, dict[str, Any]]) -> str:
     """report.md: one section per experiment (in suite order), then the hardware limits."""
     lines = ["# Evaluation report", "",
              "Metric definitions: `agents/evaluation/metrics.py`. Paper numbers from "
              "Sec. IV-V of the paper; n/a where it gives none.", ""]
+    software = software_line(results)
+    if software is not None:
+        lines += [software, ""]
     for name, (title, section) in SECTIONS.items():
         if name not in results:
             continue

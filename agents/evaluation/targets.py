@@ -17,6 +17,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from loco_suite.provenance import changed_software
+
 Metrics = Mapping[str, Any]
 """{experiment: result} with each result's "metrics", as `agents.evaluate` writes them."""
 
@@ -137,6 +139,33 @@ def render(metrics: Metrics, against: Metrics | None = None,
     return "\n".join(lines)
 
 
+def software_of(metrics: Metrics) -> dict[str, str] | None:
+    """The library versions an evaluation recorded (its first experiment's; None if none)."""
+    for result in metrics.values():
+        record = result.get("meta", {}).get("provenance") if isinstance(result, Mapping) else None
+        if record:
+            return dict(record["software"])
+    return None
+
+
+def software_note(metrics: Metrics, against: Metrics) -> str | None:
+    """A warning when the two evaluations ran on different library versions (episodes are
+    chaotic: success rates then move by a few seeds without any change to the policy)."""
+    ours, theirs = software_of(metrics), software_of(against)
+    if ours is None and theirs is None:
+        return None
+    if ours is None or theirs is None:
+        missing = "this evaluation" if ours is None else "`against`"
+        return (f"note: {missing} records no library versions; success rates can move by a "
+                f"few seeds on other software")
+    changed = changed_software(ours, theirs)
+    if not changed:
+        return None
+    listed = ", ".join(f"{name} {a} (against: {b})" for name, (a, b) in changed.items())
+    return (f"note: measured on other library versions than `against`: {listed}; "
+            f"success rates can move by a few seeds from that alone")
+
+
 def _load(path: str) -> Metrics:
     with open(path) as f:
         return evaluation_of(json.load(f))
@@ -148,7 +177,12 @@ def main() -> None:
     parser.add_argument("metrics", help="metrics.json of agents.evaluate, or a manifest.json")
     parser.add_argument("--against", default=None, help="a second one to compare with")
     args = parser.parse_args()
-    print(render(_load(args.metrics), None if args.against is None else _load(args.against)))
+    metrics = _load(args.metrics)
+    against = None if args.against is None else _load(args.against)
+    print(render(metrics, against))
+    note = None if against is None else software_note(metrics, against)
+    if note is not None:
+        print(note)
 
 
 if __name__ == "__main__":
