@@ -1,6 +1,8 @@
 """Copy a finished training run into agents/pretrained/ with a manifest.
 
     python -m agents.ship runs/trot --out agents/pretrained/trot [--metrics eval/metrics.json]
+    python -m agents.ship --refresh agents/pretrained/trot --metrics eval/metrics.json \
+        --note "why it was re-measured"
 
 Ships the TorchScript and ONNX policies (encoder included), the final checkpoint without the
 optimiser state (models, normalisers, iteration, run config, curriculum), and manifest.json:
@@ -94,13 +96,45 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
     return manifest
 
 
+def refresh_evaluation(policy_dir: str, metrics_path: str, note: str) -> dict:
+    """Replaces a shipped policy's manifest `evaluation` by a re-measured one (the policy
+    files untouched), with `evaluation_note` saying why; returns the manifest."""
+    if not note.strip():
+        raise ValueError("a re-measured evaluation needs a note saying why it was re-measured")
+    manifest_path = os.path.join(policy_dir, "manifest.json")
+    manifest = _read_json(manifest_path)
+    if manifest is None:
+        raise FileNotFoundError(f"{policy_dir} has no manifest.json (ship the run first)")
+    metrics = _read_json(metrics_path)
+    if metrics is None:
+        raise FileNotFoundError(f"no metrics.json at {metrics_path}")
+    manifest["evaluation"], manifest["evaluation_note"] = metrics, note
+    with open(manifest_path, "w") as f:
+        json.dump(manifest, f, indent=2, sort_keys=True)
+    return manifest
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("run_dir")
+    parser.add_argument("run_dir", nargs="?", help="the finished training run to ship")
     parser.add_argument("--out", default=os.path.join("agents", "pretrained", "trot"))
     parser.add_argument("--metrics", default=None, help="metrics.json of agents.evaluate")
+    parser.add_argument("--refresh", default=None, metavar="POLICY_DIR",
+                        help="replace this shipped policy's evaluation by --metrics")
+    parser.add_argument("--note", default="", help="with --refresh: why it was re-measured")
     args = parser.parse_args()
+    if args.refresh is not None:
+        if args.metrics is None or args.run_dir is not None:
+            parser.error("--refresh takes --metrics and --note, and no run_dir")
+        try:
+            refresh_evaluation(args.refresh, args.metrics, args.note)
+        except (OSError, ValueError) as error:
+            parser.error(str(error))
+        print(f"{args.refresh}/manifest.json: evaluation from {args.metrics}")
+        return
+    if args.run_dir is None:
+        parser.error("name the run_dir to ship (or --refresh POLICY_DIR)")
     manifest = ship(args.run_dir, args.out, args.metrics)
     print(json.dumps({k: manifest[k] for k in ("checkpoint_iteration", "samples",
                                                "wall_clock_s", "code_revision")}, indent=2))

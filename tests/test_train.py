@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -225,3 +226,22 @@ def test_ship_writes_a_portable_manifest_without_optimiser_state(trained_run, tm
     shipped = torch.load(tmp_path / "shipped" / "checkpoint.pt", weights_only=False)
     assert "optimizer_state_dict" not in shipped
     assert os.path.isfile(tmp_path / "shipped" / "policy.onnx")
+    # The training summary and the manifest record the libraries they ran on.
+    assert manifest["provenance"]["software"]["mujoco"] == mujoco.__version__
+    with open(os.path.join(log_dir, "summary.json")) as f:
+        assert json.load(f)["provenance"]["software"]["torch"] == torch.__version__
+
+
+def test_refresh_replaces_only_the_evaluation_and_says_why(tmp_path):
+    from agents.ship import refresh_evaluation
+
+    (tmp_path / "manifest.json").write_text(json.dumps({"samples": 7, "evaluation": {"old": 1}}))
+    (tmp_path / "metrics.json").write_text(json.dumps({"robustness": {"metrics": {}}}))
+    manifest = refresh_evaluation(str(tmp_path), str(tmp_path / "metrics.json"), "new libs")
+    assert manifest == {"samples": 7, "evaluation": {"robustness": {"metrics": {}}},
+                        "evaluation_note": "new libs"}
+    assert json.loads((tmp_path / "manifest.json").read_text()) == manifest
+    with pytest.raises(ValueError, match="needs a note"):
+        refresh_evaluation(str(tmp_path), str(tmp_path / "metrics.json"), " ")
+    with pytest.raises(FileNotFoundError, match="no metrics.json"):
+        refresh_evaluation(str(tmp_path), str(tmp_path / "missing.json"), "why")
