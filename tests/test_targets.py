@@ -63,3 +63,18 @@ def test_targets_met_counts_only_what_the_experiments_show(shipped):
     lowered = copy.deepcopy(partial)
     lowered["terrain_limits"]["metrics"]["heightfield"]["limit_m"] = 0.075
     assert targets_met(lowered)["largest heightfield height crossed"] is False
+
+
+def test_a_success_rate_shows_its_interval_and_a_miss_within_it(shipped):
+    """19 of 20 against a 100 % bound: missed, but 100 % lies in its 95 % interval; 13 of 20
+    against 100 % is a real miss."""
+    candidate = copy.deepcopy(shipped)
+    hurdles = candidate["robustness"]["metrics"]["hurdles"]
+    hurdles["success_rate"], hurdles["success_interval"] = 0.95, [0.763869, 0.991119]
+    target = next(t for t in TARGETS if t.name == "success with thrown objects: hurdles")
+    assert target.interval(candidate) == (0.763869, 0.991119)
+    assert target.interval({}) is None
+    assert "0.95 [0.76, 0.99] (missed)" in render(candidate)  # 1.0 is above the interval
+    hurdles["success_interval"] = [0.7639, 1.0]
+    assert "(missed; the bound is within the 95 % interval)" in render(candidate)
+    assert TARGETS[0].interval(candidate) is None  # not a rate

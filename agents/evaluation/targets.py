@@ -25,7 +25,9 @@ Metrics = Mapping[str, Any]
 
 @dataclass(frozen=True)
 class Target:
-    """One bound on one number of an evaluation: `read(metrics)` must be >= (or <=) `bound`."""
+    """One bound on one number of an evaluation: `read(metrics)` must be >= (or <=) `bound`.
+    A success rate also reads its 95 % interval (`read_interval`), which tells a miss by a
+    seed or two from a real one."""
 
     name: str
     paper: str
@@ -33,6 +35,17 @@ class Target:
     read: Callable[[Metrics], float]
     at_least: bool = True
     unit: str = ""
+    read_interval: Callable[[Metrics], Sequence[float]] | None = None
+
+    def interval(self, metrics: Metrics) -> tuple[float, float] | None:
+        """The value's (low, high) 95 % interval, or None where there is none."""
+        if self.read_interval is None:
+            return None
+        try:
+            low, high = (float(v) for v in self.read_interval(metrics))
+        except (KeyError, TypeError, ValueError):
+            return None
+        return low, high
 
     def value(self, metrics: Metrics) -> float | None:
         """The number this target reads, or None where the evaluation lacks it."""
@@ -75,10 +88,12 @@ TARGETS: tuple[Target, ...] = (
              _frequency_error(f"{hz}Hz", hz), at_least=False)
       for hz in (1.5, 2.0, 2.5)),
     *(Target(f"success, scheduled transitions: {terrain}", "100 %", 1.0,
-             _metric("transitions", terrain, "success_rate"))
+             _metric("transitions", terrain, "success_rate"),
+             read_interval=_metric("transitions", terrain, "success_interval"))
       for terrain in ("platforms", "hurdles", "heightfield", "stairs")),
     *(Target(f"success with thrown objects: {terrain}", f"{bound * 100:.0f} %", bound,
-             _metric("robustness", terrain, "success_rate"))
+             _metric("robustness", terrain, "success_rate"),
+             read_interval=_metric("robustness", terrain, "success_interval"))
       for terrain, bound in (("platforms", 0.85), ("hurdles", 1.0), ("heightfield", 0.9))),
     *(Target(f"largest {terrain} height crossed", f"{bound * 100:.0f} cm", bound,
              _metric("terrain_limits", terrain, "limit_m"), unit="m")
@@ -116,8 +131,15 @@ def _cell(target: Target, metrics: Metrics) -> str:
     value = target.value(metrics)
     if value is None:
         return "-"
-    mark = "" if target.met(metrics) else " (missed)"
-    return f"{value:.4g}{mark}"
+    interval = target.interval(metrics)
+    shown = f"{value:.4g}"
+    if interval is not None:
+        shown += f" [{interval[0]:.2f}, {interval[1]:.2f}]"
+    if target.met(metrics):
+        return shown
+    if interval is not None and interval[0] <= target.bound <= interval[1]:
+        return f"{shown} (missed; the bound is within the 95 % interval)"
+    return f"{shown} (missed)"
 
 
 def render(metrics: Metrics, against: Metrics | None = None,
