@@ -52,16 +52,17 @@ def machine() -> dict[str, object]:
             "system": platform.system(), "numpy_simd": numpy_simd()}
 
 
-def numpy_simd() -> list[str]:
-    """numpy's CPU features found at run time (a private table: [] where numpy lacks it)."""
+def numpy_simd() -> str:
+    """numpy's CPU features found at run time, space-separated (a private table: "" where
+    numpy lacks it)."""
     import numpy as np
 
     for module in ("_core", "core"):  # numpy 2, numpy 1
         umath = getattr(getattr(np, module, None), "_multiarray_umath", None)
         features = getattr(umath, "__cpu_features__", None)
         if isinstance(features, dict):
-            return sorted(name for name, found in features.items() if found)
-    return []
+            return " ".join(sorted(name for name, found in features.items() if found))
+    return ""
 
 
 def describe_machine() -> str:

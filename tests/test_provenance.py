@@ -29,7 +29,8 @@ def test_cpu_model_from_cpuinfo_else_the_platform(tmp_path):
 def test_machine_record_and_line():
     record = provenance.provenance()
     assert record["machine"]["cores"] >= 1
-    assert isinstance(record["machine"]["numpy_simd"], list)
+    assert "SSE2" in record["machine"]["numpy_simd"].split() or record["machine"][
+        "architecture"] != "x86_64"
     assert provenance.describe_machine().endswith(f"{record['machine']['cores']} cores")
 
 
