@@ -91,9 +91,13 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "training_notes": summary.get("notes"),
         "evaluation": _read_json(metrics_path) if metrics_path else None,
     }
-    with open(os.path.join(out_dir, "manifest.json"), "w") as f:
-        json.dump(manifest, f, indent=2, sort_keys=True)
+    _write_manifest(os.path.join(out_dir, "manifest.json"), manifest)
     return manifest
+
+
+def _write_manifest(path: str, manifest: dict) -> None:
+    with open(path, "w") as f:
+        json.dump(manifest, f, indent=2, sort_keys=True)
 
 
 def refresh_evaluation(policy_dir: str, metrics_path: str, note: str) -> dict:
@@ -109,8 +113,7 @@ def refresh_evaluation(policy_dir: str, metrics_path: str, note: str) -> dict:
     if metrics is None:
         raise FileNotFoundError(f"no metrics.json at {metrics_path}")
     manifest["evaluation"], manifest["evaluation_note"] = metrics, note
-    with open(manifest_path, "w") as f:
-        json.dump(manifest, f, indent=2, sort_keys=True)
+    _write_manifest(manifest_path, manifest)
     return manifest
 
 

@@ -157,14 +157,20 @@ SECTIONS: dict[str, tuple[str, Section]] = {
 }
 
 
-def software_line(results: Mapping[str, Mapping[str, Any]]) -> str | None:
-    """"Measured with ..." from the results' recorded library versions and CPU (None if
-    no result records them; each distinct record is listed once)."""
-    seen = []
+def provenance_records(results: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The distinct `loco_suite.provenance` records of the results' meta, in result order."""
+    seen: list[dict[str, Any]] = []
     for result in results.values():
         record = result.get("meta", {}).get("provenance")
         if record and record not in seen:
             seen.append(record)
+    return seen
+
+
+def software_line(results: Mapping[str, Mapping[str, Any]]) -> str | None:
+    """"Measured with ..." from the results' recorded library versions and CPU (None if
+    no result records them; each distinct record is listed once)."""
+    seen = provenance_records(results)
     if not seen:
         return None
     parts = []

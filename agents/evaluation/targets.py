@@ -17,6 +17,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from agents.evaluation.report import provenance_records
 from loco_suite.provenance import changed_software
 
 Metrics = Mapping[str, Any]
@@ -163,11 +164,8 @@ def render(metrics: Metrics, against: Metrics | None = None,
 
 def software_of(metrics: Metrics) -> dict[str, str] | None:
     """The library versions an evaluation recorded (its first experiment's; None if none)."""
-    for result in metrics.values():
-        record = result.get("meta", {}).get("provenance") if isinstance(result, Mapping) else None
-        if record:
-            return dict(record["software"])
-    return None
+    records = provenance_records(metrics)
+    return dict(records[0]["software"]) if records else None
 
 
 def software_note(metrics: Metrics, against: Metrics) -> str | None:
