@@ -115,15 +115,19 @@ class Policy:
 
 
 def manifest_steering_time_constant_s(policy_path: str) -> float | None:
-    """`config.task_kwargs.steering_time_constant_s` of the manifest.json in a policy directory
-    or beside a policy file (s), or None where there is no manifest or it does not name one."""
+    """The steering time constant (s) named by the manifest.json in a policy directory or
+    beside a policy file: its `steering_time_constant_s` (`agents.ship` records the one trained
+    with), else its `config.task_kwargs`'; None where there is no manifest or it names none."""
     folder = policy_path if os.path.isdir(policy_path) else os.path.dirname(policy_path)
-    manifest = os.path.join(os.path.abspath(folder), MANIFEST_FILE)
-    if not os.path.exists(manifest):
+    manifest_path = os.path.join(os.path.abspath(folder), MANIFEST_FILE)
+    if not os.path.exists(manifest_path):
         return None
-    with open(manifest) as f:
-        task_kwargs = (json.load(f).get("config") or {}).get("task_kwargs") or {}
-    value = task_kwargs.get("steering_time_constant_s")
+    with open(manifest_path) as f:
+        manifest = json.load(f)
+    value = manifest.get("steering_time_constant_s")
+    if value is None:
+        task_kwargs = (manifest.get("config") or {}).get("task_kwargs") or {}
+        value = task_kwargs.get("steering_time_constant_s")
     return None if value is None else float(value)
 
 

@@ -6,7 +6,8 @@
 
 Ships the TorchScript and ONNX policies (encoder included), the final checkpoint without the
 optimiser state (models, normalisers, iteration, run config, curriculum), and manifest.json:
-config, seed, code revision, samples, wall-clock, machine, library versions
+config, seed, the steering law trained with (`steering_time_constant_s`, which the evaluation
+runs the policy under), code revision, samples, wall-clock, machine, library versions
 (`loco_suite.provenance`) and evaluation metrics.
 """
 
@@ -20,6 +21,7 @@ import subprocess
 
 import torch
 
+import loco_suite
 from agents.train import latest_checkpoint, models_without_optimiser
 from loco_suite.provenance import describe_machine, provenance
 
@@ -59,6 +61,24 @@ def _read_json(path: str) -> dict | None:
         return json.load(f)
 
 
+def trained_steering_s(run_config: dict | None) -> float | None:
+    """The steering time constant (s) the run's task steered back to y = 0 with: its task
+    kwargs' where they name it, else the task's default then (read from the built task, so
+    that a later change of the default cannot change the law the policy is evaluated under);
+    None for a task that does not steer or a run without a config."""
+    if not run_config or "task" not in run_config:
+        return None
+    task_kwargs = dict(run_config.get("task_kwargs") or {})
+    if "steering_time_constant_s" in task_kwargs:
+        return float(task_kwargs["steering_time_constant_s"])
+    env = loco_suite.load("a1", run_config["task"], **task_kwargs)
+    try:
+        value = getattr(env.task.config, "steering_time_constant_s", None)
+    finally:
+        env.close()
+    return None if value is None else float(value)
+
+
 def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
     checkpoint_path = latest_checkpoint(run_dir)
     if checkpoint_path is None:
@@ -81,6 +101,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "run_dir": run_dir,
         "checkpoint_iteration": checkpoint.get("iter"),
         "config": portable_config(infos.get("run_config")),
+        "steering_time_constant_s": trained_steering_s(infos.get("run_config")),
         "curriculum": infos.get("curriculum"),
         "code_revision": revision,
         "samples": summary.get("samples"),

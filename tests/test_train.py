@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -15,6 +16,7 @@ import loco_suite  # noqa: E402
 from agents import policy as policy_module  # noqa: E402
 from agents.train import CheckpointingRunner, latest_checkpoint, train  # noqa: E402
 from agents.train_config import PRESETS, TrainConfig  # noqa: E402
+from loco_suite.tasks.commands import STEERING_TIME_CONSTANT_S  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -226,10 +228,37 @@ def test_ship_writes_a_portable_manifest_without_optimiser_state(trained_run, tm
     shipped = torch.load(tmp_path / "shipped" / "checkpoint.pt", weights_only=False)
     assert "optimizer_state_dict" not in shipped
     assert os.path.isfile(tmp_path / "shipped" / "policy.onnx")
+    # The steering law trained with is recorded even where the run took the task's default.
+    assert manifest["steering_time_constant_s"] == STEERING_TIME_CONSTANT_S
+    assert "steering_time_constant_s" not in manifest["config"]["task_kwargs"]
     # The training summary and the manifest record the libraries they ran on.
     assert manifest["provenance"]["software"]["mujoco"] == mujoco.__version__
     with open(os.path.join(log_dir, "summary.json")) as f:
         assert json.load(f)["provenance"]["software"]["torch"] == torch.__version__
+
+
+def test_trained_steering_is_the_runs_own_or_its_tasks_default():
+    from agents.ship import trained_steering_s
+
+    assert trained_steering_s({"task": "flat_trot",
+                               "task_kwargs": {"steering_time_constant_s": 0.025}}) == 0.025
+    assert trained_steering_s({"task": "stairs_trot", "task_kwargs": {}}) == \
+        STEERING_TIME_CONSTANT_S
+    assert trained_steering_s({"task": "flat_stand"}) is None  # standing does not steer
+    assert trained_steering_s(None) is None
+
+
+def test_a_manifests_recorded_steering_comes_before_its_task_kwargs(tmp_path):
+    from agents.policy import load, manifest_steering_time_constant_s
+
+    shutil.copy("agents/pretrained/trot/policy.pt", tmp_path / "policy.pt")
+    manifest = {"steering_time_constant_s": 0.5,
+                "config": {"task_kwargs": {"steering_time_constant_s": 0.025}}}
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    assert load(str(tmp_path)).steering_time_constant_s == 0.5
+    (tmp_path / "manifest.json").write_text(json.dumps({"steering_time_constant_s": None,
+                                                        "config": manifest["config"]}))
+    assert manifest_steering_time_constant_s(str(tmp_path / "policy.pt")) == 0.025
 
 
 def test_refresh_replaces_only_the_evaluation_and_says_why(tmp_path):
