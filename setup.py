@@ -12,6 +12,6 @@ setup(ext_modules=[Extension(
     "loco_suite.walkers._fan_rays",
     sources=["loco_suite/walkers/_fan_rays.c"],
     depends=["loco_suite/walkers/ray_math.h"],
-    extra_compile_args=["-O2", "-ffp-contract=off"],  # no fused multiply-adds: MuJoCo's bits
+    extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: MuJoCo's bits
     optional=True,
 )])
