@@ -62,16 +62,13 @@ def _read_json(path: str) -> dict | None:
 
 
 def trained_steering_s(run_config: dict | None) -> float | None:
-    """The steering time constant (s) the run's task steered back to y = 0 with: its task
-    kwargs' where they name it, else the task's default then (read from the built task, so
-    that a later change of the default cannot change the law the policy is evaluated under);
-    None for a task that does not steer or a run without a config."""
+    """The steering time constant (s) the run's task steered back to y = 0 with, read from the
+    task built as the run built it (its kwargs, else the default then), so that a later change
+    of the default cannot change the law the policy is evaluated under; None for a task that
+    does not steer or a run without a config."""
     if not run_config or "task" not in run_config:
         return None
-    task_kwargs = dict(run_config.get("task_kwargs") or {})
-    if "steering_time_constant_s" in task_kwargs:
-        return float(task_kwargs["steering_time_constant_s"])
-    env = loco_suite.load("a1", run_config["task"], **task_kwargs)
+    env = loco_suite.load("a1", run_config["task"], **(run_config.get("task_kwargs") or {}))
     try:
         value = getattr(env.task.config, "steering_time_constant_s", None)
     finally:
