@@ -87,6 +87,47 @@ def test_hfield_equals_mj_ray_hfield_bit_for_bit(nrow, ncol, size, pos, euler):
     assert hits > 1000
 
 
+@pytest.mark.parametrize("nrow, ncol, size, pos, euler, levels", [
+    (80, 120, "2.975 1.975 0.1 0.05", "4.475 0 0", "0 0 0", 0),  # the heightfield course's
+    (13, 6, "0.4 0.7 0.15 0.1", "0 0 0.2", "10 -20 35", 0),      # rotated
+    (9, 9, "0.2 0.2 0.1 0.05", "0 0 0", "0 0 0", 3),             # plateaus: 4 heights
+])
+def test_descending_rays_on_grid_lines_equal_mj_ray_hfield(nrow, ncol, size, pos, euler, levels):
+    """The descending rays' short path (`descending_hit`) at its edge cases: heads over grid
+    lines and vertices or beside the field, straight-down rays and ones 1e-9 off, rays along
+    the squares' diagonals (both triangles tie), plateaus of equal heights. Every distance is
+    MuJoCo's."""
+    model, data = field_model(nrow, ncol, size, pos, euler, seed=nrow)
+    rng = np.random.default_rng(1)
+    if levels:
+        model.hfield_data[:] = np.round(rng.uniform(0, 1, nrow * ncol) * levels) / levels
+    half = model.hfield_size[0]
+    dx, dy = 2 * half[0] / (ncol - 1), 2 * half[1] / (nrow - 1)
+    mat = data.geom_xmat[0].reshape(3, 3)
+    for trial in range(100):
+        head = np.array([rng.uniform(-half[0], half[0]), rng.uniform(-half[1], half[1]),
+                         half[2] + rng.uniform(1e-7, 0.5)])
+        if trial % 3 == 0:
+            head[0] = -half[0] + dx * rng.integers(0, ncol)
+        if trial % 4 == 0:
+            head[1] = -half[1] + dy * rng.integers(0, nrow)
+        if trial % 7 == 0:  # beside the field: rays that miss it, pass its edge or reach it
+            head[trial % 2] = rng.choice([-1, 1]) * half[trial % 2] * rng.uniform(1.0, 1.5)
+        down = -rng.uniform(0.01, 1.0, 32)
+        local = [np.tile([0.0, 0.0, -1.0], (32, 1)),
+                 np.column_stack([rng.uniform(-1e-9, 1e-9, (32, 2)), -np.ones(32)]),
+                 np.column_stack([np.full(32, dx), np.full(32, dy), down]),
+                 np.column_stack([rng.choice([-dx, 0, dx], 32), rng.choice([-dy, 0, dy], 32),
+                                  down]),
+                 np.column_stack([rng.uniform(-1, 1, (32, 2)), down])][trial % 5]
+        dirs = local @ mat.T
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        origin = data.geom_xpos[0] + mat @ head
+        expected = np.array([mujoco.mj_rayHfield(model, data, 0, origin, v) for v in dirs])
+        _, dist = cast_field(model, data, origin, dirs)
+        np.testing.assert_array_equal(dist, expected)
+
+
 def test_hfield_keeps_the_nearer_hit():
     """Merging into earlier hits: a nearer one stays, a farther one is replaced, and at an
     equal distance the lower geom id wins."""

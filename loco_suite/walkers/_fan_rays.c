@@ -6,11 +6,14 @@
  * height field. mj_rayHfield tests both triangles of every grid square in the rectangle that a ray's
  * segment inside the field's box spans, padded by one square on each side: ~40 triangle
  * tests per heightmap ray on loco_suite's patch (0.05 m samples). Only the squares the ray
- * passes over at a height within their corners' range can be hit, ~2-3 of them. This module
+ * passes over at a height within their corners' range can be hit, ~1.2 of them. This module
  * tests only those (a slab test with a 1 um margin), with MuJoCo's own arithmetic in its order
  * for everything that reaches the result (the field's top and base boxes, the ray's map into
  * the geom frame, the basis of the ray's normal plane, the triangle test, the side walls), so
- * the distances are the same bit for bit (tested against mujoco.mj_rayHfield). Build with
+ * the distances are the same bit for bit (tested against mujoco.mj_rayHfield). A ray that
+ * descends from above the field and stays over it (~90 % of the heightmap's on the patch)
+ * skips the boxes, the padded rectangle and the side walls, which cannot change its result
+ * (`descending_hit`); the others take MuJoCo's whole path (`field_hit`). Build with
  * -ffp-contract=off: fused multiply-adds would change the last bits.
  */
 #define PY_SSIZE_T_CLEAN
@@ -29,19 +32,12 @@ typedef struct {
   int nrow, ncol;
   double size[4], xpos[3], xmat[9];
   double base_pos[3], base_size[3], top_pos[3], top_size[3];
+  double dx, dy, inv_dx, inv_dy;  /* the squares' sides (MuJoCo's arithmetic) and inverses */
 } Field;
 
-/* One ray: mj_rayHfield's distance (-1: a miss). */
-static double field_hit(const Field* f, const double pnt[3], const double vec[3]) {
-  const double* size = f->size;
-  const int nrow = f->nrow, ncol = f->ncol;
-  double faces[6];
-  double top = box_hit(f->top_pos, f->xmat, f->top_size, pnt, vec, faces);
-  if (top < 0) return box_hit(f->base_pos, f->xmat, f->base_size, pnt, vec, NULL);
-
-  double lpnt[3], lvec[3];
-  to_frame(f->xpos, f->xmat, pnt, vec, lpnt, lvec);
-  double b0[3] = {1, 1, 1}, b1[3];
+/* The basis (b0, b1) of the plane normal to lvec, as mj_rayHfield builds it. */
+static inline void normal_basis(const double lvec[3], double b0[3], double b1[3]) {
+  b0[0] = b0[1] = b0[2] = 1;
   if (fabs(lvec[0]) >= fabs(lvec[1]) && fabs(lvec[0]) >= fabs(lvec[2])) {
     b0[0] = 0;
   } else if (fabs(lvec[1]) >= fabs(lvec[2])) {
@@ -54,6 +50,119 @@ static double field_hit(const Field* f, const double pnt[3], const double vec[3]
   normalize3(b1);
   cross3(b0, b1, lvec);
   normalize3(b0);
+}
+
+/* The nearer of x (-1: none) and the ray's hits on the square [x0, x1] x [y0, y1]'s two
+ * triangles (corner heights h00 at (x0, y0), h01 at (x1, y0), h10 at (x0, y1), h11), in
+ * mj_rayHfield's order. */
+static inline double square_hit(double x0, double x1, double y0, double y1, double h00,
+                                double h01, double h10, double h11, const double lpnt[3],
+                                const double lvec[3], const double b0[3], const double b1[3],
+                                double x) {
+  double va[3][3] = {{x0, y0, h00}, {x1, y0, h01}, {x1, y1, h11}};
+  double sol = triangle_hit(va, lpnt, lvec, b0, b1);
+  if (sol >= 0 && (x < 0 || sol < x)) x = sol;
+  double vb[3][3] = {{x0, y0, h00}, {x1, y1, h11}, {x0, y1, h10}};
+  sol = triangle_hit(vb, lpnt, lvec, b0, b1);
+  if (sol >= 0 && (x < 0 || sol < x)) x = sol;
+  return x;
+}
+
+#define UNDECIDED (-2.0)  /* descending_hit: leave the ray to field_hit */
+
+/* The heightmap's common ray, decided without MuJoCo's boxes and its padded rectangle: one
+ * that descends from above the field's top box and stays inside the field's extent (with a
+ * margin) while its height is within the box's. MuJoCo's top box is then entered through its
+ * top face and left through its bottom one, no side wall is crossed, and the base box (below
+ * the zero level) lies beyond every triangle hit above SLACK_M; mj_rayHfield's answer is the
+ * nearest triangle hit over the squares this segment spans. Those are all tested (a slab test
+ * with a margin, then MuJoCo's triangle test); for a ray over one square that square alone.
+ * A ray that passes beside the field down to the base box's bottom misses (-1). UNDECIDED
+ * where none of these holds or the hit is within SLACK_M of the zero level. */
+static double descending_hit(const Field* f, const double lpnt[3], const double lvec[3]) {
+  const double* size = f->size;
+  if (!(lvec[2] < -MIN_VAL) || !(lpnt[2] > size[2] + SLACK_M)) return UNDECIDED;
+  double inv_z = 1/lvec[2];
+  double t_in = (size[2] + SLACK_M - lpnt[2]) * inv_z, t_out = (-SLACK_M - lpnt[2]) * inv_z;
+  double xa = lpnt[0] + t_in*lvec[0], xb = lpnt[0] + t_out*lvec[0];
+  double ya = lpnt[1] + t_in*lvec[1], yb = lpnt[1] + t_out*lvec[1];
+  double x_lo = MIN2(xa, xb) - SLACK_M, x_hi = MAX2(xa, xb) + SLACK_M;
+  double y_lo = MIN2(ya, yb) - SLACK_M, y_hi = MAX2(ya, yb) + SLACK_M;
+  if (!(x_lo > -size[0] && x_hi < size[0] && y_lo > -size[1] && y_hi < size[1])) {
+    /* Beside the field down to the base box's bottom: both of MuJoCo's boxes are missed. */
+    double t_base = (-size[3] - SLACK_M - lpnt[2]) * inv_z;
+    double xc = lpnt[0] + t_base*lvec[0], yc = lpnt[1] + t_base*lvec[1];
+    if (MAX2(xa, xc) < -size[0] - SLACK_M || MIN2(xa, xc) > size[0] + SLACK_M ||
+        MAX2(ya, yc) < -size[1] - SLACK_M || MIN2(ya, yc) > size[1] + SLACK_M) {
+      return -1;
+    }
+    return UNDECIDED;
+  }
+  const int ncol = f->ncol;
+  int c_lo = (int)((x_lo + size[0]) * f->inv_dx), c_hi = (int)((x_hi + size[0]) * f->inv_dx);
+  int r_lo = (int)((y_lo + size[1]) * f->inv_dy), r_hi = (int)((y_hi + size[1]) * f->inv_dy);
+  if (c_hi > ncol-2) c_hi = ncol-2;
+  if (r_hi > f->nrow-2) r_hi = f->nrow-2;
+  double b0[3], b1[3];
+  normal_basis(lvec, b0, b1);
+  const float* data = f->data;
+  const double dx = f->dx, dy = f->dy, hz = size[2];
+  double x = -1;
+  if (c_lo == c_hi && r_lo == r_hi) {
+    int k = r_lo*ncol + c_lo;
+    x = square_hit(dx*c_lo - size[0], dx*(c_lo+1) - size[0], dy*r_lo - size[1],
+                   dy*(r_lo+1) - size[1], data[k]*hz, data[k+1]*hz, data[k+ncol]*hz,
+                   data[k+ncol+1]*hz, lpnt, lvec, b0, b1, x);
+  } else {
+    double inv[3];
+    for (int j = 0; j < 3; j++) inv[j] = fabs(lvec[j]) <= MIN_VAL ? 0 : 1/lvec[j];
+    for (int r = r_lo; r <= r_hi; r++) {
+      double y0 = dy*r - size[1], y1 = dy*(r+1) - size[1];
+      double row_lo = t_in, row_hi = t_out;
+      if (r_lo < r_hi) {
+        double lo, hi;
+        if (!slab(lpnt[1], lvec[1], inv[1], y0, y1, &lo, &hi)) continue;
+        row_lo = MAX2(row_lo, lo);
+        row_hi = MIN2(row_hi, hi);
+        if (row_lo > row_hi) continue;
+      }
+      for (int c = c_lo; c <= c_hi; c++) {
+        double x0 = dx*c - size[0], x1 = dx*(c+1) - size[0];
+        double lo = row_lo, hi = row_hi;
+        if (c_lo < c_hi) {
+          double a, b;
+          if (!slab(lpnt[0], lvec[0], inv[0], x0, x1, &a, &b)) continue;
+          lo = MAX2(lo, a);
+          hi = MIN2(hi, b);
+          if (lo > hi) continue;
+        }
+        int k = r*ncol + c;
+        double h00 = data[k]*hz, h01 = data[k+1]*hz;
+        double h10 = data[k+ncol]*hz, h11 = data[k+ncol+1]*hz;
+        double z_lo, z_hi;
+        slab(lpnt[2], lvec[2], inv[2], MIN2(MIN2(h00, h01), MIN2(h10, h11)),
+             MAX2(MAX2(h00, h01), MAX2(h10, h11)), &z_lo, &z_hi);
+        if (MAX2(lo, z_lo) > MIN2(hi, z_hi)) continue;
+        x = square_hit(x0, x1, y0, y1, h00, h01, h10, h11, lpnt, lvec, b0, b1, x);
+      }
+    }
+  }
+  if (x < 0 || lpnt[2] + x*lvec[2] < SLACK_M) return UNDECIDED;
+  return x;
+}
+
+/* One ray: mj_rayHfield's distance (-1: a miss). */
+static double field_hit(const Field* f, const double pnt[3], const double vec[3]) {
+  const double* size = f->size;
+  const int nrow = f->nrow, ncol = f->ncol;
+  double faces[6];
+  double top = box_hit(f->top_pos, f->xmat, f->top_size, pnt, vec, faces);
+  if (top < 0) return box_hit(f->base_pos, f->xmat, f->base_size, pnt, vec, NULL);
+
+  double lpnt[3], lvec[3];
+  to_frame(f->xpos, f->xmat, pnt, vec, lpnt, lvec);
+  double b0[3], b1[3];
+  normal_basis(lvec, b0, b1);
 
   /* The segment inside the top box, and MuJoCo's padded rectangle of squares. */
   double seg[2] = {0, top};
@@ -111,12 +220,7 @@ static double field_hit(const Field* f, const double pnt[3], const double vec[3]
       lo = MAX2(lo, z_lo);
       hi = MIN2(hi, z_hi);
       if (lo > hi || hi < 0) continue;
-      double va[3][3] = {{x0, y0, h00}, {x1, y0, h01}, {x1, y1, h11}};
-      double sol = triangle_hit(va, lpnt, lvec, b0, b1);
-      if (sol >= 0 && (x < 0 || sol < x)) x = sol;
-      double vb[3][3] = {{x0, y0, h00}, {x1, y1, h11}, {x0, y1, h10}};
-      sol = triangle_hit(vb, lpnt, lvec, b0, b1);
-      if (sol >= 0 && (x < 0 || sol < x)) x = sol;
+      x = square_hit(x0, x1, y0, y1, h00, h01, h10, h11, lpnt, lvec, b0, b1, x);
     }
   }
 
@@ -204,13 +308,21 @@ static PyObject* hfield(PyObject* self, PyObject* args) {
     f.base_pos[j] = f.xpos[j] - f.xmat[3*j+2]*f.size[3]*0.5;
     f.top_pos[j] = f.xpos[j] + f.xmat[3*j+2]*f.size[2]*0.5;
   }
+  f.dx = (2.0*f.size[0]) / (ncol-1);
+  f.dy = (2.0*f.size[1]) / (nrow-1);
+  f.inv_dx = 1/f.dx;
+  f.inv_dy = 1/f.dy;
   const double* pnt = (const double*)origin.buf;
   const double* vec = (const double*)dirs.buf;
   double* dist = (double*)out.buf;
   int* geom_id = (int*)ids.buf;
   Py_BEGIN_ALLOW_THREADS
   for (Py_ssize_t k = 0; k < nray; k++) {
-    keep_nearest(field_hit(&f, pnt, vec + 3*k), geom, dist + k, geom_id + k);
+    double lpnt[3], lvec[3];
+    to_frame(f.xpos, f.xmat, pnt, vec + 3*k, lpnt, lvec);
+    double hit = descending_hit(&f, lpnt, lvec);
+    if (hit == UNDECIDED) hit = field_hit(&f, pnt, vec + 3*k);
+    keep_nearest(hit, geom, dist + k, geom_id + k);
   }
   Py_END_ALLOW_THREADS
   result = Py_None;

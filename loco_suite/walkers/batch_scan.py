@@ -2,19 +2,19 @@
 
 A training worker scans every sub-env each control step. `HeightmapScanner.cast` makes one
 `mj_multiRay` call per sub-env, and on stairs that call and its Python cost ~115 us of the
-~700 us a sub-env's step takes. `BatchRayCaster` casts all sub-envs' fans at once: into
-planes and boxes (flat, platforms, hurdles, stairs, the box curriculum, thrown cubes) with one
-call of the compiled `_fan_rays.primitives`, and into each height field in reach with
-`_fan_rays.hfield` (the distances of `mj_rayHfield`, ~2.5x faster on our patch). Built
-without a C compiler, it casts planes and axis-aligned boxes with numpy (`ray_casting`, the
-same arithmetic) and leaves height fields and rotated static boxes to the scanner. A sub-env
-whose fan can reach another kind of static geom calls its scanner for that step, and one with
-a moving geom other than a box always does. The hits, geoms and distances, equal the
-scanner's bit for bit, including `mj_multiRay`'s own rules: which geoms it sees (planes,
-height fields and the scan's group; no transparent geom) and the lowest geom id at equal
-distances. (Its cutoff, the longest ray that can still read ``max_range_m``, ~13 m, never
-drops the ground plane, and the fan's rays meet the ground within a metre, so no box is ever
-cut off.)
+~700 us a sub-env's step takes. `BatchRayCaster` casts all sub-envs' fans at once: into planes
+and boxes (flat, platforms, hurdles, stairs, the box curriculum, thrown cubes) with one call
+of the compiled `_fan_rays.primitives`, and into each height field in reach with
+`_fan_rays.hfield` (the distances of `mj_rayHfield`, ~1.7x faster than `mj_multiRay` on our
+patch). Built without a C compiler, it casts planes and axis-aligned boxes with numpy
+(`ray_casting`, the same arithmetic) and leaves height fields and rotated static boxes to the
+scanner. A sub-env whose fan can reach another kind of static geom calls its scanner for that
+step, and one with a moving geom other than a box always does. The hits, geoms and distances,
+equal the scanner's bit for bit, including `mj_multiRay`'s own rules: which geoms it sees
+(planes, height fields and the scan's group; no transparent geom) and the lowest geom id at
+equal distances. (Its cutoff, the longest ray that can still read ``max_range_m``, ~13 m,
+never drops the ground plane, and the fan's rays meet the ground within a metre, so no box is
+ever cut off.)
 
 The static terrain of sub-env i is read at `reset(i)`; call it after every episode reset.
 """
