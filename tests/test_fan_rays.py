@@ -217,3 +217,43 @@ def test_bad_buffers_are_named():
         _fan_rays.primitives(np.zeros((1, 3)), np.zeros((1, 4, 3)), np.zeros((1, 2)),
                              np.zeros(4), np.zeros((1, 2), np.int32), np.zeros((1, 2), np.int32),
                              one, one, one, one, one, np.zeros((1, 4), np.int32), np.zeros((1, 4)))
+
+
+def test_hfields_casts_each_pair_as_hfield():
+    """The batch's one call for (fan, field) pairs: three fans, two fields (one rotated), the
+    middle fan in none and the last in both: the same geoms and distances as `hfield` pair
+    by pair, merged into earlier hits."""
+    fields = [field_model(80, 120, "2.975 1.975 0.1 0.05", "4.475 0 0", "0 0 0", seed=3),
+              field_model(13, 6, "0.4 0.7 0.15 0.1", "4.0 0 0.05", "10 -20 35", seed=4)]
+    rng = np.random.default_rng(2)
+    origins = np.array([[3.0, 0.2, 0.4], [9.0, 0.0, 0.4], [4.1, -0.1, 0.5]])
+    dirs = np.stack([random_rays(rng, origins[i], np.array([0.0, 0.0]), 0)[1]
+                     for i in range(3)])
+    fans, which = np.array([0, 2, 2], np.int32), [0, 0, 1]
+    start_ids = np.where(rng.uniform(size=(3, 64)) < 0.3, 5, -1).astype(np.int32)
+    start = np.where(start_ids >= 0, rng.uniform(0.2, 0.6, (3, 64)), -1.0)
+    expected_ids, expected = start_ids.copy(), start.copy()
+    for fan, k in zip(fans, which, strict=True):
+        model, data = fields[k]
+        _fan_rays.hfield(model.hfield_data, int(model.hfield_nrow[0]), int(model.hfield_ncol[0]),
+                         model.hfield_size[0].copy(), data.geom_xpos[0].copy(),
+                         data.geom_xmat[0].copy(), 7 + k, origins[fan], dirs[fan],
+                         expected_ids[fan], expected[fan])
+    grids = np.array([[fields[k][0].hfield_nrow[0], fields[k][0].hfield_ncol[0], 7 + k]
+                      for k in which], np.int32)
+    poses = np.array([np.concatenate([fields[k][0].hfield_size[0], fields[k][1].geom_xpos[0],
+                                      fields[k][1].geom_xmat[0]]) for k in which])
+    ids, dist = start_ids.copy(), start.copy()
+    _fan_rays.hfields([fields[k][0].hfield_data for k in which], grids, poses, fans, origins,
+                      dirs, ids, dist)
+    np.testing.assert_array_equal(dist, expected)
+    np.testing.assert_array_equal(ids, expected_ids)
+    assert np.any(ids[0] == 7) and np.any(ids[2] == 8) and np.all(ids[1] == start_ids[1])
+    with pytest.raises(ValueError, match="expected 3 buffers"):
+        _fan_rays.hfields([], grids, poses, fans, origins, dirs, ids, dist)
+    with pytest.raises(ValueError, match="not one of the 3 fans"):
+        _fan_rays.hfields([fields[k][0].hfield_data for k in which], grids, poses,
+                          np.array([0, 2, 3], np.int32), origins, dirs, ids, dist)
+    with pytest.raises(ValueError, match="samples"):
+        _fan_rays.hfields([fields[1][0].hfield_data] * 3, grids, poses, fans, origins, dirs,
+                          ids, dist)

@@ -140,9 +140,11 @@ static double descending_hit(const Field* f, const double lpnt[3], const double 
         double h00 = data[k]*hz, h01 = data[k+1]*hz;
         double h10 = data[k+ncol]*hz, h11 = data[k+ncol+1]*hz;
         double z_lo, z_hi;
-        slab(lpnt[2], lvec[2], inv[2], MIN2(MIN2(h00, h01), MIN2(h10, h11)),
-             MAX2(MAX2(h00, h01), MAX2(h10, h11)), &z_lo, &z_hi);
-        if (MAX2(lo, z_lo) > MIN2(hi, z_hi)) continue;
+        if (!slab(lpnt[2], lvec[2], inv[2], MIN2(MIN2(h00, h01), MIN2(h10, h11)),
+                  MAX2(MAX2(h00, h01), MAX2(h10, h11)), &z_lo, &z_hi) ||
+            MAX2(lo, z_lo) > MIN2(hi, z_hi)) {
+          continue;
+        }
         x = square_hit(x0, x1, y0, y1, h00, h01, h10, h11, lpnt, lvec, b0, b1, x);
       }
     }
@@ -270,6 +272,49 @@ PyDoc_STRVAR(hfield_doc,
 "in geom_id (int32, (R,)) and dist (float64, (R,)) the nearer hit of each ray (the lower\n"
 "geom id at equal distances; -1 and -1 for none yet).");
 
+/* The field's derived boxes and square sides, as MuJoCo builds them. */
+static void field_setup(Field* f, const float* data, int nrow, int ncol, const double size[4],
+                        const double xpos[3], const double xmat[9]) {
+  f->data = data;
+  f->nrow = nrow;
+  f->ncol = ncol;
+  memcpy(f->size, size, sizeof(f->size));
+  memcpy(f->xpos, xpos, sizeof(f->xpos));
+  memcpy(f->xmat, xmat, sizeof(f->xmat));
+  /* The base box below the field and the top box holding its surface. */
+  f->base_size[0] = f->size[0]; f->base_size[1] = f->size[1]; f->base_size[2] = f->size[3]*0.5;
+  f->top_size[0] = f->size[0]; f->top_size[1] = f->size[1]; f->top_size[2] = f->size[2]*0.5;
+  for (int j = 0; j < 3; j++) {
+    f->base_pos[j] = f->xpos[j] - f->xmat[3*j+2]*f->size[3]*0.5;
+    f->top_pos[j] = f->xpos[j] + f->xmat[3*j+2]*f->size[2]*0.5;
+  }
+  f->dx = (2.0*f->size[0]) / (ncol-1);
+  f->dy = (2.0*f->size[1]) / (nrow-1);
+  f->inv_dx = 1/f->dx;
+  f->inv_dy = 1/f->dy;
+}
+
+/* Casts nray rays vec (nray x 3) from pnt into the field, keeping each ray's nearer hit. */
+static void cast_fan(const Field* f, int geom, const double pnt[3], const double* vec,
+                     Py_ssize_t nray, int* geom_id, double* dist) {
+  for (Py_ssize_t k = 0; k < nray; k++) {
+    double lpnt[3], lvec[3];
+    to_frame(f->xpos, f->xmat, pnt, vec + 3*k, lpnt, lvec);
+    double hit = descending_hit(f, lpnt, lvec);
+    if (hit == UNDECIDED) hit = field_hit(f, pnt, vec + 3*k);
+    keep_nearest(hit, geom, dist + k, geom_id + k);
+  }
+}
+
+static int check_grid(int nrow, int ncol) {
+  if (nrow < 2 || ncol < 2) {
+    PyErr_Format(PyExc_ValueError, "a height field needs 2 x 2 samples or more, got %d x %d",
+                 nrow, ncol);
+    return 0;
+  }
+  return 1;
+}
+
 static PyObject* hfield(PyObject* self, PyObject* args) {
   Py_buffer data, size, xpos, xmat, origin, dirs, ids, out;
   int nrow, ncol, geom;
@@ -279,12 +324,8 @@ static PyObject* hfield(PyObject* self, PyObject* args) {
   }
   PyObject* result = NULL;
   Py_ssize_t nray = out.len / (Py_ssize_t)sizeof(double);
-  if (nrow < 2 || ncol < 2) {
-    PyErr_Format(PyExc_ValueError, "a height field needs 2 x 2 samples or more, got %d x %d",
-                 nrow, ncol);
-    goto done;
-  }
-  if (!(check_len(&data, (Py_ssize_t)nrow*ncol*(Py_ssize_t)sizeof(float), "samples") &&
+  if (!(check_grid(nrow, ncol) &&
+        check_len(&data, (Py_ssize_t)nrow*ncol*(Py_ssize_t)sizeof(float), "samples") &&
         check_len(&size, 4*sizeof(double), "size") &&
         check_len(&xpos, 3*sizeof(double), "xpos") &&
         check_len(&xmat, 9*sizeof(double), "xmat") &&
@@ -295,35 +336,11 @@ static PyObject* hfield(PyObject* self, PyObject* args) {
     goto done;
   }
   Field f;
-  f.data = (const float*)data.buf;
-  f.nrow = nrow;
-  f.ncol = ncol;
-  memcpy(f.size, size.buf, sizeof(f.size));
-  memcpy(f.xpos, xpos.buf, sizeof(f.xpos));
-  memcpy(f.xmat, xmat.buf, sizeof(f.xmat));
-  /* The base box below the field and the top box holding its surface, as MuJoCo builds them. */
-  f.base_size[0] = f.size[0]; f.base_size[1] = f.size[1]; f.base_size[2] = f.size[3]*0.5;
-  f.top_size[0] = f.size[0]; f.top_size[1] = f.size[1]; f.top_size[2] = f.size[2]*0.5;
-  for (int j = 0; j < 3; j++) {
-    f.base_pos[j] = f.xpos[j] - f.xmat[3*j+2]*f.size[3]*0.5;
-    f.top_pos[j] = f.xpos[j] + f.xmat[3*j+2]*f.size[2]*0.5;
-  }
-  f.dx = (2.0*f.size[0]) / (ncol-1);
-  f.dy = (2.0*f.size[1]) / (nrow-1);
-  f.inv_dx = 1/f.dx;
-  f.inv_dy = 1/f.dy;
-  const double* pnt = (const double*)origin.buf;
-  const double* vec = (const double*)dirs.buf;
-  double* dist = (double*)out.buf;
-  int* geom_id = (int*)ids.buf;
+  field_setup(&f, (const float*)data.buf, nrow, ncol, (const double*)size.buf,
+              (const double*)xpos.buf, (const double*)xmat.buf);
   Py_BEGIN_ALLOW_THREADS
-  for (Py_ssize_t k = 0; k < nray; k++) {
-    double lpnt[3], lvec[3];
-    to_frame(f.xpos, f.xmat, pnt, vec + 3*k, lpnt, lvec);
-    double hit = descending_hit(&f, lpnt, lvec);
-    if (hit == UNDECIDED) hit = field_hit(&f, pnt, vec + 3*k);
-    keep_nearest(hit, geom, dist + k, geom_id + k);
-  }
+  cast_fan(&f, geom, (const double*)origin.buf, (const double*)dirs.buf, nray, (int*)ids.buf,
+           (double*)out.buf);
   Py_END_ALLOW_THREADS
   result = Py_None;
   Py_INCREF(result);
@@ -333,6 +350,94 @@ done:
   PyBuffer_Release(&xpos);
   PyBuffer_Release(&xmat);
   PyBuffer_Release(&origin);
+  PyBuffer_Release(&dirs);
+  PyBuffer_Release(&ids);
+  PyBuffer_Release(&out);
+  return result;
+}
+
+PyDoc_STRVAR(hfields_doc,
+"hfields(samples, grids, poses, fans, origins, dirs, geom_id, dist) -> None\n\n"
+"`hfield` for m (fan, height field) pairs of a batch in one call: pair p casts the fan\n"
+"fans[p] (int32, (m,)), its rays dirs[fans[p]] (float64, (n, R, 3)) from origins[fans[p]]\n"
+"(n, 3), into the field with samples[p] (a sequence of m float32 buffers), grids[p] =\n"
+"(nrow, ncol, geom) (int32, (m, 3)) and poses[p] = hfield_size, xpos, xmat (float64,\n"
+"(m, 16)), keeping each ray's nearer hit in geom_id (int32, (n, R)) and dist (float64,\n"
+"(n, R)).");
+
+static PyObject* hfields(PyObject* self, PyObject* args) {
+  PyObject* samples;
+  Py_buffer grids, poses, fans, origins, dirs, ids, out;
+  if (!PyArg_ParseTuple(args, "Oy*y*y*y*y*w*w*", &samples, &grids, &poses, &fans, &origins,
+                        &dirs, &ids, &out)) {
+    return NULL;
+  }
+  PyObject* result = NULL;
+  PyObject* seq = PySequence_Fast(samples, "samples must be a sequence of buffers");
+  Py_buffer* views = NULL;
+  Py_ssize_t m = fans.len / (Py_ssize_t)sizeof(int), got = 0;
+  Py_ssize_t n = origins.len / (3*(Py_ssize_t)sizeof(double));
+  Py_ssize_t nray = n ? out.len / (n*(Py_ssize_t)sizeof(double)) : 0;
+  if (!seq) goto done;
+  if (PySequence_Fast_GET_SIZE(seq) != m) {
+    PyErr_Format(PyExc_ValueError, "samples: expected %zd buffers, got %zd", m,
+                 PySequence_Fast_GET_SIZE(seq));
+    goto done;
+  }
+  if (!(check_len(&grids, 3*m*(Py_ssize_t)sizeof(int), "grids") &&
+        check_len(&poses, 16*m*(Py_ssize_t)sizeof(double), "poses") &&
+        check_len(&origins, 3*n*(Py_ssize_t)sizeof(double), "origins") &&
+        check_len(&out, n*nray*(Py_ssize_t)sizeof(double), "dist") &&
+        check_len(&ids, n*nray*(Py_ssize_t)sizeof(int), "geom_id") &&
+        check_len(&dirs, 3*n*nray*(Py_ssize_t)sizeof(double), "dirs"))) {
+    goto done;
+  }
+  const int* grid = (const int*)grids.buf;
+  const int* fan = (const int*)fans.buf;
+  views = PyMem_Calloc(m ? m : 1, sizeof(Py_buffer));
+  if (!views) {
+    PyErr_NoMemory();
+    goto done;
+  }
+  for (; got < m; got++) {
+    if (PyObject_GetBuffer(PySequence_Fast_GET_ITEM(seq, got), views + got, PyBUF_SIMPLE)) {
+      goto done;
+    }
+    int nrow = grid[3*got], ncol = grid[3*got+1];
+    if (!check_grid(nrow, ncol) ||
+        !check_len(views + got, (Py_ssize_t)nrow*ncol*(Py_ssize_t)sizeof(float), "samples")) {
+      got++;
+      goto done;
+    }
+    if (fan[got] < 0 || fan[got] >= n) {
+      PyErr_Format(PyExc_ValueError, "fans[%zd] = %d is not one of the %zd fans", got,
+                   fan[got], n);
+      got++;
+      goto done;
+    }
+  }
+  const double* pose = (const double*)poses.buf;
+  Py_BEGIN_ALLOW_THREADS
+  for (Py_ssize_t p = 0; p < m; p++) {
+    Field f;
+    const double* q = pose + 16*p;
+    field_setup(&f, (const float*)views[p].buf, grid[3*p], grid[3*p+1], q, q + 4, q + 7);
+    Py_ssize_t i = fan[p];
+    cast_fan(&f, grid[3*p+2], (const double*)origins.buf + 3*i,
+             (const double*)dirs.buf + 3*nray*i, nray, (int*)ids.buf + nray*i,
+             (double*)out.buf + nray*i);
+  }
+  Py_END_ALLOW_THREADS
+  result = Py_None;
+  Py_INCREF(result);
+done:
+  for (Py_ssize_t p = 0; p < got; p++) PyBuffer_Release(views + p);
+  PyMem_Free(views);
+  Py_XDECREF(seq);
+  PyBuffer_Release(&grids);
+  PyBuffer_Release(&poses);
+  PyBuffer_Release(&fans);
+  PyBuffer_Release(&origins);
   PyBuffer_Release(&dirs);
   PyBuffer_Release(&ids);
   PyBuffer_Release(&out);
@@ -441,6 +546,7 @@ done:
 
 static PyMethodDef methods[] = {
   {"hfield", hfield, METH_VARARGS, hfield_doc},
+  {"hfields", hfields, METH_VARARGS, hfields_doc},
   {"primitives", primitives, METH_VARARGS, primitives_doc},
   {NULL, NULL, 0, NULL},
 };

@@ -5,7 +5,7 @@ A training worker scans every sub-env each control step. `HeightmapScanner.cast`
 ~700 us a sub-env's step takes. `BatchRayCaster` casts all sub-envs' fans at once: into planes
 and boxes (flat, platforms, hurdles, stairs, the box curriculum, thrown cubes) with one call
 of the compiled `_fan_rays.primitives`, and into each height field in reach with
-`_fan_rays.hfield` (the distances of `mj_rayHfield`, ~1.7x faster than `mj_multiRay` on our
+`_fan_rays.hfields` (the distances of `mj_rayHfield`, ~1.7x faster than `mj_multiRay` on our
 patch). Built without a C compiler, it casts planes and axis-aligned boxes with numpy
 (`ray_casting`, the same arithmetic) and leaves height fields and rotated static boxes to the
 scanner. A sub-env whose fan can reach another kind of static geom calls its scanner for that
@@ -120,7 +120,9 @@ class BatchRayCaster:
         self._field_low = np.zeros((n, num_fields, 3))
         self._field_high = np.zeros((n, num_fields, 3))
         self._field_valid = np.zeros((n, num_fields), bool)
-        self._field_args: list[list[tuple]] = [[] for _ in range(n)]
+        self._field_samples: list[list[np.ndarray]] = [[] for _ in range(n)]
+        self._field_grid = np.zeros((n, num_fields, 3), np.int32)  # nrow, ncol, geom
+        self._field_pose = np.zeros((n, num_fields, 16))  # hfield_size, xpos, xmat
         if self._compiled:
             self._slopes = np.array(self._slope_box)
             # Every sub-env's planes, static boxes and moving boxes as slots for the C cast.
@@ -174,7 +176,11 @@ class BatchRayCaster:
             k = ids.size
             low[index, :k], high[index, :k] = _world_aabb(model, data, ids)
             valid[index] = np.arange(valid.shape[1]) < k
-        self._field_args[index] = [_field_args(model, data, g) for g in scene.fields]
+        self._field_samples[index] = []
+        for k, geom in enumerate(scene.fields):
+            samples, self._field_grid[index, k], self._field_pose[index, k] = _field_args(
+                model, data, geom)
+            self._field_samples[index].append(samples)
 
     def cast(self, base_pos: np.ndarray, yaw_rad: np.ndarray, active: np.ndarray,
              geom_id: np.ndarray, dist: np.ndarray) -> None:
@@ -274,9 +280,14 @@ class BatchRayCaster:
         if self._field_valid.shape[1]:
             reach = self._reachable(origin, cos_yaw, sin_yaw, self._field_low[rows],
                                     self._field_high[rows]) & self._field_valid[rows]
-            for j, k in zip(*np.nonzero(reach), strict=True):
-                geom, args = self._field_args[rows[j]][k]
-                _fan_rays.hfield(*args, geom, origin[j], dirs[j], geom_id[j], dist[j])
+            fans, fields = np.nonzero(reach)
+            if fans.size:
+                env = rows[fans]
+                samples = [self._field_samples[i][k]
+                           for i, k in zip(env.tolist(), fields.tolist(), strict=True)]
+                _fan_rays.hfields(samples, self._field_grid[env, fields],
+                                  self._field_pose[env, fields], fans.astype(np.int32), origin,
+                                  dirs, geom_id, dist)
         return geom_id, dist
 
     def _cast_planes(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
@@ -395,13 +406,15 @@ def _world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
     return centre - half, centre + half
 
 
-def _field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[int, tuple]:
-    """(geom, the leading arguments of `_fan_rays.hfield` for it): its samples (a view of
-    ``hfield_data``, so a new episode's heights are seen), grid and pose."""
+def _field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int
+                ) -> tuple[np.ndarray, tuple[int, int, int], np.ndarray]:
+    """The height field `geom` as `_fan_rays.hfields` takes it: its samples (a view of
+    ``hfield_data``, so a new episode's heights are seen), (nrow, ncol, geom), and its size
+    and pose (16,)."""
     field = int(model.geom_dataid[geom])
     nrow, ncol = int(model.hfield_nrow[field]), int(model.hfield_ncol[field])
     start = int(model.hfield_adr[field])
     samples = model.hfield_data[start:start + nrow * ncol]
-    return geom, (samples, nrow, ncol, model.hfield_size[field].copy(),
-                  data.geom_xpos[geom].copy(), data.geom_xmat[geom].copy())
+    pose = np.concatenate([model.hfield_size[field], data.geom_xpos[geom], data.geom_xmat[geom]])
+    return samples, (nrow, ncol, int(geom)), pose
 
