@@ -36,6 +36,7 @@ import loco_suite
 from agents import observation_groups
 from benchmarks.throughput import StateBeforePhysics
 from benchmarks.workload import add_workload_arguments, workload_from_args
+from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.provenance import describe_machine, software_versions
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory
@@ -128,6 +129,7 @@ def _replay_share(recorded: RecordedPhysics, share: np.ndarray, seconds: float, 
                   results) -> None:
     """Replays sub-envs `share` of `recorded` with raw `mj_step`, cycling through the steps,
     for `seconds` once every process is ready; puts the control steps per second done."""
+    disable_mujoco_timer()  # as in BatchedEnv's workers
     datas = [mujoco.MjData(recorded.models[i]) for i in share]
     state = mujoco.mjtState.mjSTATE_INTEGRATION
     num_steps = recorded.states[0].shape[0]

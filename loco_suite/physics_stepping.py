@@ -8,12 +8,18 @@ per-substep foot contacts the paper's contact reward needs, at no cost over raw 
 
 from __future__ import annotations
 
+import ctypes
+import glob
+import os
+
 import mujoco
 import numpy as np
 from dm_control.rl import control
 
 _DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
                         mujoco.mjtWarning.mjWARN_BADQPOS)
+_MUJOCO_LIBRARIES = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+"""The MuJoCo library the bindings load, beside their package, by platform."""
 _HISTORY_HEADER = 2
 """Each sensor's history block: 2 header slots, then n sample times, then n x dim values."""
 
@@ -70,3 +76,34 @@ def check_divergence(data: mujoco.MjData) -> None:
     bad = [w.name for w in _DIVERGENCE_WARNINGS if data.warning[w].number > 0]
     if bad or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
         raise control.PhysicsError(f"physics diverged at t={data.time:.3f} s: {bad or 'NaN'}")
+
+
+def disable_mujoco_timer() -> bool:
+    """Stops MuJoCo's per-stage clock (``data.timer`` durations) in this process.
+
+    MuJoCo 4.2's Python bindings install a clock as ``mjcb_time`` (MuJoCo 3's default was
+    none); it is read ~150 times per A1 substep, 4-7 % of `mj_step` on this machine
+    (benchmarks/NOTES.md, session 34). The physics is the same bit for bit. For processes
+    that never read the timers (the training workers). `mujoco.set_mjcb_time(None)` restores
+    the bindings' clock. Returns whether the clock is off (False where the library was not
+    found beside the bindings).
+    """
+    folder = os.path.dirname(mujoco.__file__)
+    for pattern in _MUJOCO_LIBRARIES:
+        for path in glob.glob(os.path.join(folder, pattern)):
+            try:
+                ctypes.c_void_p.in_dll(ctypes.CDLL(path), "mjcb_time").value = None
+            except (OSError, ValueError):
+                continue
+            if _timer_is_off():
+                return True
+    return False
+
+
+def _timer_is_off() -> bool:
+    """Whether `mj_step` leaves the step timer's duration at zero (the library set was the
+    bindings' own)."""
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data)
+    return data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration == 0.0

@@ -31,6 +31,7 @@ from typing import Any
 import dm_env
 import numpy as np
 
+from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.registry import load
 from loco_suite.wrappers.env_groups import (
     BatchFunctions,
@@ -114,6 +115,7 @@ def _worker_main(conn: connection.Connection, env_fn: EnvFn, start: int, stop: i
                  batch_fns: BatchFunctions | None) -> None:
     """Worker loop: build the share, report its spec, attach the shared block, serve commands."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and shuts us down
+    disable_mujoco_timer()  # nobody reads a worker's data.timer
     block, views = None, {}
     try:
         group = make_group(env_fn, start, stop, seed, observation_fn, info_fn, batch_fns)
