@@ -70,6 +70,17 @@ static inline double square_hit(double x0, double x1, double y0, double y1, doub
 
 #define UNDECIDED (-2.0)  /* descending_hit: leave the ray to field_hit */
 
+/* Narrows the ray parameters [*lo, *hi] to where p + t v lies in [a, b] (slab's margin);
+ * 0 if none is left. Only culls. */
+static inline int narrow(double p, double v, double inv_v, double a, double b, double* lo,
+                         double* hi) {
+  double ta, tb;
+  if (!slab(p, v, inv_v, a, b, &ta, &tb)) return 0;
+  *lo = MAX2(*lo, ta);
+  *hi = MIN2(*hi, tb);
+  return *lo <= *hi;
+}
+
 /* The heightmap's common ray, decided without MuJoCo's boxes and its padded rectangle: one
  * that descends from above the field's top box and stays inside the field's extent (with a
  * margin) while its height is within the box's. MuJoCo's top box is then entered through its
@@ -119,30 +130,16 @@ static double descending_hit(const Field* f, const double lpnt[3], const double 
     for (int r = r_lo; r <= r_hi; r++) {
       double y0 = dy*r - size[1], y1 = dy*(r+1) - size[1];
       double row_lo = t_in, row_hi = t_out;
-      if (r_lo < r_hi) {
-        double lo, hi;
-        if (!slab(lpnt[1], lvec[1], inv[1], y0, y1, &lo, &hi)) continue;
-        row_lo = MAX2(row_lo, lo);
-        row_hi = MIN2(row_hi, hi);
-        if (row_lo > row_hi) continue;
-      }
+      if (r_lo < r_hi && !narrow(lpnt[1], lvec[1], inv[1], y0, y1, &row_lo, &row_hi)) continue;
       for (int c = c_lo; c <= c_hi; c++) {
         double x0 = dx*c - size[0], x1 = dx*(c+1) - size[0];
         double lo = row_lo, hi = row_hi;
-        if (c_lo < c_hi) {
-          double a, b;
-          if (!slab(lpnt[0], lvec[0], inv[0], x0, x1, &a, &b)) continue;
-          lo = MAX2(lo, a);
-          hi = MIN2(hi, b);
-          if (lo > hi) continue;
-        }
+        if (c_lo < c_hi && !narrow(lpnt[0], lvec[0], inv[0], x0, x1, &lo, &hi)) continue;
         int k = r*ncol + c;
         double h00 = data[k]*hz, h01 = data[k+1]*hz;
         double h10 = data[k+ncol]*hz, h11 = data[k+ncol+1]*hz;
-        double z_lo, z_hi;
-        if (!slab(lpnt[2], lvec[2], inv[2], MIN2(MIN2(h00, h01), MIN2(h10, h11)),
-                  MAX2(MAX2(h00, h01), MAX2(h10, h11)), &z_lo, &z_hi) ||
-            MAX2(lo, z_lo) > MIN2(hi, z_hi)) {
+        if (!narrow(lpnt[2], lvec[2], inv[2], MIN2(MIN2(h00, h01), MIN2(h10, h11)),
+                    MAX2(MAX2(h00, h01), MAX2(h10, h11)), &lo, &hi)) {
           continue;
         }
         x = square_hit(x0, x1, y0, y1, h00, h01, h10, h11, lpnt, lvec, b0, b1, x);
@@ -208,20 +205,13 @@ static double field_hit(const Field* f, const double pnt[3], const double vec[3]
     }
     for (int c = c_lo; c < c_hi; c++) {
       double x0 = dx*c - size[0], x1 = dx*(c+1) - size[0];
-      double lo, hi;
-      if (!slab(lpnt[0], lvec[0], inv[0], x0, x1, &lo, &hi)) continue;
-      lo = MAX2(lo, ry_lo);
-      hi = MIN2(hi, ry_hi);
-      if (lo > hi) continue;
+      double lo = ry_lo, hi = ry_hi;
+      if (!narrow(lpnt[0], lvec[0], inv[0], x0, x1, &lo, &hi)) continue;
       double h00 = data[r*ncol+c]*size[2], h01 = data[r*ncol+c+1]*size[2];
       double h10 = data[(r+1)*ncol+c]*size[2], h11 = data[(r+1)*ncol+c+1]*size[2];
       double h_lo = MIN2(MIN2(h00, h01), MIN2(h10, h11));
       double h_hi = MAX2(MAX2(h00, h01), MAX2(h10, h11));
-      double z_lo, z_hi;
-      if (!slab(lpnt[2], lvec[2], inv[2], h_lo, h_hi, &z_lo, &z_hi)) continue;
-      lo = MAX2(lo, z_lo);
-      hi = MIN2(hi, z_hi);
-      if (lo > hi || hi < 0) continue;
+      if (!narrow(lpnt[2], lvec[2], inv[2], h_lo, h_hi, &lo, &hi) || hi < 0) continue;
       x = square_hit(x0, x1, y0, y1, h00, h01, h10, h11, lpnt, lvec, b0, b1, x);
     }
   }
