@@ -1,17 +1,26 @@
-"""Builds loco_suite's one C extension (the package metadata is in pyproject.toml).
+"""Builds loco_suite's two C extensions (the package metadata is in pyproject.toml).
 
 `loco_suite.walkers._fan_rays` casts the heightmap's fans of rays for a whole batch of
-sub-envs, with the same distances as `mj_multiRay`. It is optional: without a C compiler the
-install goes on, and the batch casts planes and boxes with numpy and height fields with
-`mj_multiRay`.
+sub-envs, with the same distances as `mj_multiRay`. `loco_suite._data_rows` reads
+and writes the same elements of every sub-env's MjData arrays in one call. Both are
+optional: without a C compiler the install goes on, and the batch casts planes and boxes with
+numpy, height fields with `mj_multiRay`, and indexes each sub-env's arrays with numpy.
 """
 
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension(
-    "loco_suite.walkers._fan_rays",
-    sources=["loco_suite/walkers/_fan_rays.c"],
-    depends=["loco_suite/walkers/ray_math.h"],
-    extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: MuJoCo's bits
-    optional=True,
-)])
+setup(ext_modules=[
+    Extension(
+        "loco_suite.walkers._fan_rays",
+        sources=["loco_suite/walkers/_fan_rays.c"],
+        depends=["loco_suite/walkers/ray_math.h"],
+        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: MuJoCo's bits
+        optional=True,
+    ),
+    Extension(
+        "loco_suite._data_rows",
+        sources=["loco_suite/_data_rows.c"],
+        extra_compile_args=["-O3"],
+        optional=True,
+    ),
+])

@@ -53,15 +53,15 @@ class StateBeforePhysics:
         model, data = env.physics.model.ptr, env.physics.data.ptr
         self.state = np.empty(mujoco.mj_stateSize(model, _STATE))
         self.seconds = 0.0
-        step = runner.step
+        advance = runner.advance
 
-        def recorded_step() -> np.ndarray:
+        def recorded_step() -> bool:
             t0 = time.perf_counter()
             mujoco.mj_getState(model, data, self.state, _STATE)
             self.seconds += time.perf_counter() - t0
-            return step()
+            return advance()
 
-        runner.step = recorded_step  # the instance's: what the env and the batch call
+        runner.advance = recorded_step  # the instance's: what the env and the batch call
 
 
 def measure(task: str, steps: int, seed: int = 0, policy=None,

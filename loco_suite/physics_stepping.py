@@ -56,19 +56,35 @@ class SubstepRunner:
         self._history = data.history  # a view, read at every step
         self._min_advance_s = (n_substeps - 0.5) * model.opt.timestep
 
+    @property
+    def history_indices(self) -> np.ndarray:
+        """Indices into `data.history` of the readings `step` returns, (n_substeps, sensors)."""
+        return self._history_indices
+
     def step(self) -> np.ndarray:
-        """Runs the substeps; raises `control.PhysicsError` if the physics diverged.
+        """Runs the substeps; raises `control.PhysicsError` if the physics diverged."""
+        if not self.advance():
+            raise self.divergence()
+        return self._history[self._history_indices]
+
+    def advance(self) -> bool:
+        """Runs the substeps; False if the physics diverged (see `divergence`).
 
         On a bad qpos/qvel/qacc MuJoCo warns and resets the data inside `mj_step`, which
-        sets the time back; that cheap test runs first, the full check only then.
+        sets the time back: the cheap test here.
         """
         data = self._data
         expected_time = data.time + self._min_advance_s
         mujoco.mj_step(self._model, data, self.n_substeps)
-        if data.time < expected_time:
+        return data.time >= expected_time
+
+    def divergence(self) -> control.PhysicsError:
+        """The error of an `advance` that returned False: MuJoCo's warnings, or its reset."""
+        try:
             check_divergence(self._data)
-            raise control.PhysicsError(f"physics was reset by MuJoCo at t={self._data.time}")
-        return self._history[self._history_indices]
+        except control.PhysicsError as error:
+            return error
+        return control.PhysicsError(f"physics was reset by MuJoCo at t={self._data.time}")
 
 
 def check_divergence(data: mujoco.MjData) -> None:

@@ -124,6 +124,33 @@ def test_mixed_configs_are_refused():
     assert result.num_sanitised_actions[0] == 12 and np.isfinite(result.reward[0])
 
 
+def test_a_diverged_sub_env_ends_alone_and_the_others_go_on(caplog):
+    """A sub-env whose physics MuJoCo resets (a NaN state) ends with a warning, zero reward
+    and discount; the others step as in a batch where nothing diverged; it resets cleanly."""
+    def batch() -> LocomotionBatch:
+        return LocomotionBatch([loco_suite.load("a1", "flat_trot", seed=i) for i in range(3)])
+
+    hurt, calm = batch(), batch()
+    actions = np.zeros((3, 12))
+    hurt.step(actions)
+    calm.step(actions)
+    hurt.envs[1].physics.data.qpos[0] = np.nan
+    result = hurt.step(actions)
+    expected = calm.step(actions)
+    assert result.diverged.tolist() == [False, True, False]
+    assert result.last.tolist() == [False, True, False]
+    assert result.reward[1] == 0.0 and result.discount[1] == 0.0
+    assert all(values[1] == 0.0 for values in result.reward_terms.values())
+    assert hurt.envs[1].task.diverged and "diverged" in caplog.text
+    for key, values in result.observation.items():
+        np.testing.assert_array_equal(values[[0, 2]], expected.observation[key][[0, 2]], key)
+    np.testing.assert_array_equal(result.reward[[0, 2]], expected.reward[[0, 2]])
+    hurt.reset(1)
+    result = hurt.step(actions)
+    assert not result.diverged.any() and not hurt.envs[1].task.diverged
+    assert all(np.isfinite(values).all() for values in result.observation.values())
+
+
 def test_batched_env_with_batch_functions_matches_stepping_alone():
     """BatchedEnv's LocomotionGroup: observation groups, rewards, dones and episode logs as
     the per-env functions give them; a task the batch cannot step falls back to them."""

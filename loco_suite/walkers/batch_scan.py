@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
+from loco_suite.data_rows import DataRows
 from loco_suite.walkers.heightmap import CULL_MARGIN_M, HeightmapScanner, as_slice
 from loco_suite.walkers.ray_casting import (
     box_distances,
@@ -145,9 +146,17 @@ class BatchRayCaster:
         # and views of its geom poses, read at every cast.
         self._moving_index = [as_slice(scene.moving) for scene in self._scenes]
         self._geom_xpos = [data.geom_xpos for data in self._datas]
-        self._geom_xmat = [data.geom_xmat for data in self._datas]
         if self._compiled:
             self._cube_radius = np.zeros((n, num_moving, 1))
+            # Every sub-env's moving geom poses in one read per cast (padded by geom 0: a
+            # padding slot is skipped).
+            moving = np.zeros((n, num_moving), np.intp)
+            for i, scene in enumerate(self._scenes):
+                moving[i, :scene.moving.size] = scene.moving
+            self._moving_xpos = DataRows(self._geom_xpos,
+                                         (3 * moving[..., None] + np.arange(3)).reshape(n, -1))
+            self._moving_xmat = DataRows([data.geom_xmat for data in self._datas],
+                                         (9 * moving[..., None] + np.arange(9)).reshape(n, -1))
         for index in range(n):
             self.reset(index)
 
@@ -263,12 +272,9 @@ class BatchRayCaster:
         kinds = self._slot_kinds[index]
         cubes = self._cube_slots
         if cubes.stop > cubes.start:
-            for j in np.flatnonzero(self._num_moving[rows] > 0):
-                i = rows[j]
-                end = cubes.start + self._num_moving[i]
-                geoms = self._moving_index[i]
-                pos[j, cubes.start:end] = self._geom_xpos[i][geoms]
-                mat[j, cubes.start:end] = self._geom_xmat[i][geoms]
+            n, num_cubes = self._slot_ids.shape[0], cubes.stop - cubes.start
+            pos[:, cubes] = self._moving_xpos.read().reshape(n, num_cubes, 3)[index]
+            mat[:, cubes] = self._moving_xmat.read().reshape(n, num_cubes, 9)[index]
             radius = self._cube_radius[index]
             np.subtract(pos[:, cubes], radius, out=low[:, cubes])
             np.add(pos[:, cubes], radius, out=high[:, cubes])

@@ -19,8 +19,8 @@ import logging
 from collections.abc import Sequence
 
 import numpy as np
-from dm_control.rl import control
 
+from loco_suite.data_rows import DataRows
 from loco_suite.environment import LocoEnvironment
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import ActionPipeline
@@ -84,12 +84,6 @@ class _SubEnv:
         self.touch, self.feet, self.foot_radius_m = addr.touch, addr.feet, addr.foot_radius_m
         self.free_qpos, self.free_dof = addr.free_qpos, addr.free_dof
         self.damped = walker.damped_joints
-        # Views of the arrays read or written every step (each MjData attribute access
-        # builds a new numpy view: ~0.5 us, a few per sub-env and step).
-        data = self.data
-        self.ctrl, self.qpos_all, self.qvel_all = data.ctrl, data.qpos, data.qvel
-        self.actuator_force, self.sensordata = data.actuator_force, data.sensordata
-        self.qfrc_damper, self.geom_xpos = data.qfrc_damper, data.geom_xpos
 
     def layout(self) -> tuple:
         """What the batch reads by the first sub-env's indices: equal across its sub-envs."""
@@ -97,7 +91,30 @@ class _SubEnv:
         return (data.qpos.size, data.qvel.size, data.actuator_force.size, data.sensordata.size,
                 self.free_qpos, self.free_dof, self.damped, self.qpos.tobytes(),
                 self.dof.tobytes(), self.actuators.tobytes(), self.touch.tobytes(),
-                self.feet.tobytes(), self.foot_radius_m.tobytes())
+                self.feet.tobytes(), self.foot_radius_m.tobytes(), self.runner.n_substeps)
+
+
+class _StateRows:
+    """What the batch reads from every sub-env's MjData after its physics, one call per
+    array (`DataRows`), and writes before it (the controls)."""
+
+    def __init__(self, subs: Sequence[_SubEnv]) -> None:
+        first, datas = subs[0], [sub.data for sub in subs]
+        fq, fd = first.free_qpos, first.free_dof
+        self.ctrl = DataRows([data.ctrl for data in datas], first.actuators)
+        # (base position, quaternion, joint angles), (linear, angular, joint velocities).
+        self.qpos = DataRows([data.qpos for data in datas],
+                             np.concatenate([np.arange(fq, fq + 7), first.qpos]))
+        self.qvel = DataRows([data.qvel for data in datas],
+                             np.concatenate([np.arange(fd, fd + 6), first.dof]))
+        self.torque = DataRows([data.actuator_force for data in datas], first.actuators)
+        self.damper = (DataRows([data.qfrc_damper for data in datas], first.dof)
+                       if first.damped else None)
+        self.touch = DataRows([data.sensordata for data in datas], first.touch)
+        self.touch_force = DataRows([data.history for data in datas],
+                                    [sub.runner.history_indices.ravel() for sub in subs])
+        self.feet = DataRows([data.geom_xpos for data in datas],
+                             (3 * first.feet[:, None] + np.arange(3)).ravel())
 
 
 def batch_incompatibility(env: object) -> str | None:
@@ -152,6 +169,7 @@ class LocomotionBatch:
         layout = self._subs[0].layout()
         if any(sub.layout() != layout for sub in self._subs):
             raise ValueError("sub-envs differ in their models' layout; a batch needs them alike")
+        self._rows = _StateRows(self._subs)
         config = envs[0].task.config
         self._config = config
         n = self.num_envs = len(envs)
@@ -254,45 +272,34 @@ class LocomotionBatch:
         xy_before = self._base_pos[:, :2].copy()
         diverged = np.zeros(n, bool)
         time_s = np.zeros(n)
-        first = self._subs[0]
-        data0 = first.data
-        qpos, qvel = np.zeros((n, data0.qpos.size)), np.zeros((n, data0.qvel.size))
-        force, damper = np.zeros((n, data0.actuator_force.size)), np.zeros((n, data0.qvel.size))
-        sensors = np.zeros((n, data0.sensordata.size))
-        feet = np.zeros((n, 4, 3))
-        touch_force = np.zeros((n, first.runner.n_substeps, 4))
+        rows = self._rows
         if self._throws:
             self._throw_due()
+        rows.ctrl.write(targets)
         for i, sub in enumerate(self._subs):
-            sub.ctrl[first.actuators] = targets[i]
-            try:
-                touch_force[i] = sub.runner.step()
-            except control.PhysicsError as error:  # as composer: end the episode, warn
-                logging.warning(error)
+            if sub.runner.advance():
+                time_s[i] = sub.data.time
+            else:  # as composer: end the episode, warn
+                logging.warning(sub.runner.divergence())
                 sub.task.diverged = diverged[i] = True
-                continue
-            qpos[i], qvel[i], force[i], sensors[i] = (sub.qpos_all, sub.qvel_all,
-                                                      sub.actuator_force, sub.sensordata)
-            if first.damped:
-                damper[i] = sub.qfrc_damper
-            if self._clearance:
-                feet[i] = sub.geom_xpos[first.feet]
-            time_s[i] = sub.data.time
         self._time_s[:] = time_s
+        qpos, qvel, torque, touch = (rows.qpos.read(), rows.qvel.read(), rows.torque.read(),
+                                     rows.touch.read())
+        touch_force = rows.touch_force.read().reshape(n, -1, 4)
+        if rows.damper is not None:
+            torque += rows.damper.read()
+        feet = rows.feet.read().reshape(n, 4, 3) if self._clearance else np.zeros((n, 4, 3))
         ok = ~diverged
-        fq, fd = first.free_qpos, first.free_dof
-        self._base_pos[ok] = qpos[ok, fq:fq + 3]
-        self._quat[ok] = qpos[ok, fq + 3:fq + 7]
-        self._q[ok] = qpos[ok][:, first.qpos]
+        if diverged.any():  # MuJoCo reset their data: read as zeros, kept out of the state
+            for values in (qvel, torque, touch, touch_force, feet):
+                values[diverged] = 0.0
+        self._base_pos[ok] = qpos[ok, :3]
+        self._quat[ok] = qpos[ok, 3:7]
+        self._q[ok] = qpos[ok, 7:]
         for sub, base_pos in zip(self._subs, self._base_pos, strict=True):
             sub.task.note_base_position(base_pos)
-        lin_vel, ang_vel = qvel[:, fd:fd + 3], qvel[:, fd + 3:fd + 6]
-        qdot = qvel[:, first.dof]
-        torque = force[:, first.actuators]
-        if first.damped:
-            torque += damper[:, first.dof]
-        touch = sensors[:, first.touch]
-        feet[..., 2] -= first.foot_radius_m
+        lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
+        feet[..., 2] -= self._subs[0].foot_radius_m
         self._ground[ok] = (touch_force[ok] > 0.0).mean(axis=1)
         w, x, y, z = self._quat.T
         roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)

@@ -1,0 +1,73 @@
+"""`DataRows`: the same elements of one array of each of n MjData, read or written at once.
+
+A `LocomotionBatch` keeps one MjData per sub-env, so numpy indexes each sub-env's arrays in
+turn (~10 operations of 1-3 us per sub-env and control step). `DataRows` copies them for all
+sub-envs in one call of the compiled `_data_rows` (numpy, row by row, without a compiler).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+try:
+    from loco_suite import _data_rows
+except ImportError:  # built without a C compiler: numpy, row by row
+    _data_rows = None
+
+
+class DataRows:
+    """Elements `indices` of n float64 arrays (e.g. each sub-env's `data.qpos`).
+
+    `indices` is (k,), the same elements of every array, or (n, k), one set per array; they
+    are checked against each array's size here, once. The arrays must stay alive and in place
+    (MjData's are for its lifetime); the instance keeps them referenced.
+    """
+
+    def __init__(self, arrays: Sequence[np.ndarray], indices: np.ndarray) -> None:
+        self._arrays = [np.asarray(array) for array in arrays]
+        for array in self._arrays:
+            if array.dtype != np.float64 or not array.flags.c_contiguous:
+                raise ValueError(f"DataRows reads C-contiguous float64 arrays, got "
+                                 f"{array.dtype} with strides {array.strides}")
+        n = len(self._arrays)
+        indices = np.array(indices, dtype=np.intp)
+        if indices.ndim not in (1, 2) or (indices.ndim == 2 and indices.shape[0] != n):
+            raise ValueError(f"indices must be (k,) or ({n}, k), got {indices.shape}")
+        rows = np.broadcast_to(indices, (n, indices.shape[-1]))
+        for array, row in zip(self._arrays, rows, strict=True):
+            if row.size and (row.min() < 0 or row.max() >= array.size):
+                raise IndexError(f"indices {row.min()}..{row.max()} outside an array of "
+                                 f"size {array.size}")
+        self._flat = [array.reshape(-1) for array in self._arrays]  # views
+        self._rows = rows
+        self._indices = np.ascontiguousarray(indices)
+        self._indices.flags.writeable = False
+        self._addresses = np.array([array.ctypes.data for array in self._arrays], np.uint64)
+        self.shape = (n, indices.shape[-1])
+
+    def read(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The elements, (n, k) float64 (into `out` when given, C-contiguous)."""
+        if out is None:
+            out = np.empty(self.shape)
+        elif out.shape != self.shape or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError(f"out must be C-contiguous float64 {self.shape}, got "
+                             f"{out.dtype} {out.shape}")
+        if _data_rows is not None:
+            _data_rows.gather(self._addresses, self._indices, out)
+        else:
+            for i, (flat, row) in enumerate(zip(self._flat, self._rows, strict=True)):
+                out[i] = flat[row]
+        return out
+
+    def write(self, values: np.ndarray) -> None:
+        """Sets the elements to `values` (n, k)."""
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        if values.shape != self.shape:
+            raise ValueError(f"values must be {self.shape}, got {values.shape}")
+        if _data_rows is not None:
+            _data_rows.scatter(self._addresses, self._indices, values)
+        else:
+            for flat, row, value in zip(self._flat, self._rows, values, strict=True):
+                flat[row] = value
