@@ -19,7 +19,9 @@ environment's overhead over raw physics. `--batch N` steps N envs as one `Locomo
 steps/s" then counts the steps of all N, and "rays us" is the batch's own scan
 (`BatchRayCaster`, all N fans at once) per env-step. `--task-kwargs` sets the task config
 as `agents.train` does (the training recipe adds the clearance reward's terrain queries,
-thrown cubes and the curriculum's courses). Prints a table and writes JSON to
+thrown cubes and the curriculum's courses). `--no-mujoco-timer` switches off the clock that
+MuJoCo 4.2's bindings install, as the training workers do: the physics is then faster and the
+same overhead a larger share. Prints a table and writes JSON to
 benchmarks/results/throughput[_policy][_batch].json.
 """
 
@@ -35,6 +37,7 @@ import numpy as np
 
 import loco_suite
 from benchmarks.workload import add_workload_arguments, workload_from_args
+from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.provenance import describe_machine, software_versions
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
@@ -195,17 +198,24 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=0,
                         help="step this many envs as one LocomotionBatch (0: one env alone)")
     add_workload_arguments(parser)
+    parser.add_argument("--no-mujoco-timer", action="store_true",
+                        help="switch off MuJoCo's per-stage clock first, for both sides, as the "
+                             "training workers do (physics_stepping.disable_mujoco_timer)")
     parser.add_argument("--out", default=None,
                         help="JSON output (default benchmarks/results/"
                              "throughput[_policy][_batch].json)")
     args = parser.parse_args()
     policy, task_kwargs = workload_from_args(parser, args)
+    if args.no_mujoco_timer and not disable_mujoco_timer():
+        parser.error("MuJoCo's library was not found beside its bindings: the clock stays on")
     name = "throughput" + ("" if policy is None else "_policy") + ("_batch" if args.batch else "")
     out = args.out or os.path.join("benchmarks", "results", f"{name}.json")
     machine = describe_machine()
     actions = "random actions" if policy is None else f"policy {args.policy}"
     stepping = f"a LocomotionBatch of {args.batch} envs" if args.batch else "one env"
-    print(f"machine: {machine}; one process, {stepping}, {actions}, {args.steps} control steps")
+    clock = "; MuJoCo's clock off" if args.no_mujoco_timer else ""
+    print(f"machine: {machine}; one process, {stepping}, {actions}, {args.steps} control "
+          f"steps{clock}")
     print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}"
           f"{'rays us':>9}{'episodes':>9}{'same':>6}")
     results = {}
@@ -222,6 +232,7 @@ def main() -> None:
         json.dump({"machine": machine, "software": software_versions(),
                    "steps": args.steps, "actions": actions,
                    "batch": args.batch, "task_kwargs": task_kwargs,
+                   "mujoco_timer": not args.no_mujoco_timer,
                    "results": results}, f, indent=2)
 
 

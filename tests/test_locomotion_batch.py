@@ -151,6 +151,14 @@ def test_a_diverged_sub_env_ends_alone_and_the_others_go_on(caplog):
     assert all(np.isfinite(values).all() for values in result.observation.values())
 
 
+def test_a_sub_env_that_compiles_a_new_physics_at_reset_is_refused():
+    env = loco_suite.load("a1", "flat_trot", seed=0)
+    batch = LocomotionBatch([env])
+    env._recompile_mjcf_every_episode = True  # composer's switch, off in LocoEnvironment
+    with pytest.raises(RuntimeError, match="recompile_mjcf_every_episode"):
+        batch.reset(0)
+
+
 def test_batched_env_with_batch_functions_matches_stepping_alone():
     """BatchedEnv's LocomotionGroup: observation groups, rewards, dones and episode logs as
     the per-env functions give them; a task the batch cannot step falls back to them."""

@@ -113,8 +113,9 @@ class BatchObservables:
             return value if part is None else value + self._noise_std[key] * noise[:, part]
 
         roll, pitch, yaw = roll_pitch_yaw.T
-        keep = ~diverged
-        heights = self._front.heights(base_pos, yaw, keep, self._blind_m)
+        cast = ~diverged
+        keep = slice(None) if cast.all() else cast  # no masked copies when every row is kept
+        heights = self._front.heights(base_pos, yaw, cast, self._blind_m)
         imu = noisy(keys.IMU, np.column_stack([roll, pitch, ang_vel]))
         joints = noisy(keys.JOINT_ANGLES, joint_angles)
         for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
@@ -123,7 +124,7 @@ class BatchObservables:
             history[keep, -1] = new[keep]
         obs[keys.HEIGHTMAP][keep] = noisy(keys.HEIGHTMAP, heights)[keep]
         if self._rear is not None:
-            rear = self._rear.heights(base_pos, yaw, keep, self._blind_m)
+            rear = self._rear.heights(base_pos, yaw, cast, self._blind_m)
             obs[keys.REAR_HEIGHTMAP][keep] = noisy(keys.REAR_HEIGHTMAP, rear)[keep]
         velocity = np.column_stack([to_yaw_frame(lin_vel[:, :2], yaw), lin_vel[:, 2]])
         obs[keys.BASE_LINEAR_VELOCITY][keep] = velocity[keep]

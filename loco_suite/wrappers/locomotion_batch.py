@@ -233,6 +233,10 @@ class LocomotionBatch:
         """Copy sub-env `index`'s freshly reset task state and first observation into the
         batch's rows."""
         sub = self._subs[index]
+        if sub.env.physics.data.ptr is not sub.data:
+            raise RuntimeError(f"sub-env {index} compiled a new physics at its reset; a batch "
+                               f"keeps each sub-env's MjData (recompile_mjcf_every_episode "
+                               f"must stay False)")
         task = sub.task
         self._observables.load(index, observation, task.noise_rng)
         self._pipeline.set_row(index, task.action_pipeline.state)
@@ -289,8 +293,9 @@ class LocomotionBatch:
         if rows.damper is not None:
             torque += rows.damper.read()
         feet = rows.feet.read().reshape(n, 4, 3) if self._clearance else np.zeros((n, 4, 3))
-        ok = ~diverged
+        ok = slice(None)  # the rows whose state is read: all, unless some diverged
         if diverged.any():  # MuJoCo reset their data: read as zeros, kept out of the state
+            ok = ~diverged
             for values in (qvel, torque, touch, touch_force, feet):
                 values[diverged] = 0.0
         self._base_pos[ok] = qpos[ok, :3]
