@@ -47,46 +47,43 @@ static int parse(PyObject* args, const char* format, Rows* r) {
   return 1;
 }
 
+/* Copies between values[i, j] and element indices[j] (or indices[i, j]) of array i. */
+static PyObject* copy_rows(PyObject* args, const char* format, int to_arrays) {
+  Rows r;
+  if (!parse(args, format, &r)) return NULL;
+  const uint64_t* addresses = r.addresses.buf;
+  const Py_ssize_t* indices = r.indices.buf;
+  double* values = r.values.buf;  /* written only when gathering (parsed writable then) */
+  for (Py_ssize_t i = 0; i < r.n; i++) {
+    double* array = (double*)(uintptr_t)addresses[i];
+    const Py_ssize_t* row = indices + (r.per_row ? i * r.k : 0);
+    double* value = values + i * r.k;
+    for (Py_ssize_t j = 0; j < r.k; j++) {
+      if (to_arrays) {
+        array[row[j]] = value[j];
+      } else {
+        value[j] = array[row[j]];
+      }
+    }
+  }
+  release(&r);
+  Py_RETURN_NONE;
+}
+
 PyDoc_STRVAR(gather_doc,
 "gather(addresses, indices, out) -> None\n\n"
 "out[i, j] = array_i[indices[j]] (or indices[i, j]) for the float64 arrays at addresses[i]\n"
 "(uint64, (n,)); out is float64 (n, k). The indices are not checked: data_rows.DataRows\n"
 "checks them against each array once.");
 
-static PyObject* gather(PyObject* self, PyObject* args) {
-  Rows r;
-  if (!parse(args, "y*y*w*", &r)) return NULL;
-  const uint64_t* addresses = r.addresses.buf;
-  const Py_ssize_t* indices = r.indices.buf;
-  double* out = r.values.buf;
-  for (Py_ssize_t i = 0; i < r.n; i++) {
-    const double* source = (const double*)(uintptr_t)addresses[i];
-    const Py_ssize_t* row = indices + (r.per_row ? i * r.k : 0);
-    for (Py_ssize_t j = 0; j < r.k; j++) out[i * r.k + j] = source[row[j]];
-  }
-  release(&r);
-  Py_RETURN_NONE;
-}
+static PyObject* gather(PyObject* self, PyObject* args) { return copy_rows(args, "y*y*w*", 0); }
 
 PyDoc_STRVAR(scatter_doc,
 "scatter(addresses, indices, values) -> None\n\n"
 "array_i[indices[j]] (or indices[i, j]) = values[i, j] for the float64 arrays at\n"
 "addresses[i] (uint64, (n,)); values is float64 (n, k). The indices are not checked.");
 
-static PyObject* scatter(PyObject* self, PyObject* args) {
-  Rows r;
-  if (!parse(args, "y*y*y*", &r)) return NULL;
-  const uint64_t* addresses = r.addresses.buf;
-  const Py_ssize_t* indices = r.indices.buf;
-  const double* values = r.values.buf;
-  for (Py_ssize_t i = 0; i < r.n; i++) {
-    double* target = (double*)(uintptr_t)addresses[i];
-    const Py_ssize_t* row = indices + (r.per_row ? i * r.k : 0);
-    for (Py_ssize_t j = 0; j < r.k; j++) target[row[j]] = values[i * r.k + j];
-  }
-  release(&r);
-  Py_RETURN_NONE;
-}
+static PyObject* scatter(PyObject* self, PyObject* args) { return copy_rows(args, "y*y*y*", 1); }
 
 static PyMethodDef methods[] = {
   {"gather", gather, METH_VARARGS, gather_doc},

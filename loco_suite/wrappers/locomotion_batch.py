@@ -2,10 +2,11 @@
 
 composer steps one environment at a time, and the paper's task spends more Python per control
 step (hooks, observables, action pipeline, CPG, rewards: ~400-600 us) than MuJoCo spends on its
-25 substeps. Here each sub-env still makes its own calls into C (one `mj_step` of all substeps,
-one `mj_multiRay` for its heightmap) and reads its state into shared arrays; the action
+25 substeps. Here each sub-env still makes its own `mj_step` call of all substeps; the
+controls are written and the state read for all N at once (`loco_suite.data_rows`, one call
+per MjData array), the heightmaps cast in C for all N (`walkers.batch_scan`), and the action
 pipeline, the CPG reference, the commands' targets, the rewards, the observations and their
-noise (`batch_observation`) then run as numpy over all N at once. Resets go through each
+noise (`batch_observation`) run as numpy over all N. Resets go through each
 sub-env's own composer `reset()` (terrain, curriculum, pose, command, CPG phase), after
 which its state is loaded into the batch. The MDP is the composer task's:
 `tests/test_locomotion_batch.py` steps both side by side (noise, thrown cubes, clearance
