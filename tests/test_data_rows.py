@@ -101,3 +101,25 @@ def test_compiled_calls_check_their_shapes():
         data_rows._data_rows.gather(addresses, np.zeros(3, np.intp), np.zeros(2))
     with pytest.raises(TypeError):
         data_rows._data_rows.gather(addresses, np.zeros(1, np.intp), np.zeros(2).tobytes())
+
+
+@pytest.mark.skipif(data_rows._data_rows is None, reason="loco_suite._data_rows was not built")
+def test_a_batch_steps_the_same_without_the_compiled_copies(monkeypatch):
+    import loco_suite
+    from loco_suite.wrappers.locomotion_batch import LocomotionBatch
+
+    def rollout() -> list[dict[str, np.ndarray]]:
+        batch = LocomotionBatch([loco_suite.load("a1", "stairs_trot", seed=i) for i in range(2)])
+        rng = np.random.default_rng(0)
+        steps = []
+        for _ in range(5):
+            result = batch.step(0.3 * rng.standard_normal((2, 12)))
+            steps.append({"reward": result.reward.copy(), "ground": result.ground_fraction.copy(),
+                          **{key: value.copy() for key, value in result.observation.items()}})
+        return steps
+
+    compiled = rollout()
+    monkeypatch.setattr(data_rows, "_data_rows", None)
+    for got, expected in zip(rollout(), compiled, strict=True):
+        for key, value in expected.items():
+            np.testing.assert_array_equal(got[key], value, key)
