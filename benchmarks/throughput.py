@@ -38,7 +38,7 @@ import numpy as np
 import loco_suite
 from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.physics_stepping import disable_mujoco_timer
-from loco_suite.provenance import describe_machine, software_versions
+from loco_suite.provenance import compiled_extensions, describe_machine, software_versions
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -214,6 +214,10 @@ def main() -> None:
     actions = "random actions" if policy is None else f"policy {args.policy}"
     stepping = f"a LocomotionBatch of {args.batch} envs" if args.batch else "one env"
     clock = "; MuJoCo's clock off" if args.no_mujoco_timer else ""
+    extensions = compiled_extensions()
+    missing = [name for name, built in extensions.items() if not built]
+    if missing:
+        print(f"note: loco_suite's C extensions {missing} were not built (numpy stands in)")
     print(f"machine: {machine}; one process, {stepping}, {actions}, {args.steps} control "
           f"steps{clock}")
     print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}"
@@ -232,7 +236,7 @@ def main() -> None:
         json.dump({"machine": machine, "software": software_versions(),
                    "steps": args.steps, "actions": actions,
                    "batch": args.batch, "task_kwargs": task_kwargs,
-                   "mujoco_timer": not args.no_mujoco_timer,
+                   "mujoco_timer": not args.no_mujoco_timer, "extensions": extensions,
                    "results": results}, f, indent=2)
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from loco_suite.data_rows import DataRows
 from loco_suite.environment import LocoEnvironment
+from loco_suite.provenance import compiled_extensions
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import ActionPipeline
 from loco_suite.tasks.base import MIN_UPRIGHT_Z
@@ -165,6 +166,10 @@ class LocomotionBatch:
             raise ValueError("LocomotionBatch needs at least one env")
         envs = list(envs)
         _check_same(envs)
+        missing = [name for name, built in compiled_extensions().items() if not built]
+        if missing:
+            logging.warning("loco_suite was installed without its C extensions %s: the batch "
+                            "steps the same, slower (reinstall with a C compiler)", missing)
         first = [env.reset().observation for env in envs]
         self._subs = [_SubEnv(env) for env in envs]
         layout = self._subs[0].layout()
