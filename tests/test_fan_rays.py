@@ -257,3 +257,47 @@ def test_hfields_casts_each_pair_as_hfield():
     with pytest.raises(ValueError, match="samples"):
         _fan_rays.hfields([fields[1][0].hfield_data] * 3, grids, poses, fans, origins, dirs,
                           ids, dist)
+
+
+def test_hfields_culls_pairs_out_of_reach_and_skips_fans_of_minus_one():
+    """With the fans' yaw, the ray grid's slopes and each field's world box, a pair out of
+    the fan's reach is not cast (here: its box moved beyond the fan); in reach, the same
+    bits as without culling; fan -1 skips a pair."""
+    from loco_suite.walkers.heightmap import HeightmapScanner
+
+    scanner = HeightmapScanner()
+    model, data = field_model(80, 120, "2.975 1.975 0.1 0.05", "4.475 0 0", "0 0 0", seed=3)
+    origins = np.array([[3.0, 0.2, 0.4], [3.2, -0.1, 0.45]])
+    yaw = np.array([0.1, -0.2])
+    cos_sin = np.column_stack([np.cos(yaw), np.sin(yaw)])
+    local = scanner._dirs_local_xy  # the fans' rays, turned by each yaw
+    dirs = np.empty((2, local.shape[0], 3))
+    dirs[..., 0] = local[:, 0] * cos_sin[:, :1] - local[:, 1] * cos_sin[:, 1:]
+    dirs[..., 1] = local[:, 0] * cos_sin[:, 1:] + local[:, 1] * cos_sin[:, :1]
+    dirs[..., 2] = scanner._dirs_world[:, 2]
+    grid = np.array([[model.hfield_nrow[0], model.hfield_ncol[0], 7]], np.int32)
+    pose = np.concatenate([model.hfield_size[0], data.geom_xpos[0], data.geom_xmat[0]])[None]
+    size, centre = model.hfield_size[0], data.geom_xpos[0]  # an unrotated field's world box
+    low, high = centre - [size[0], size[1], size[3]], centre + [size[0], size[1], size[2]]
+    slopes = np.array(scanner._slope_box)
+
+    def cast(fans, bounds=None):
+        ids, dist = np.full((2, dirs.shape[1]), -1, np.int32), np.full((2, dirs.shape[1]), -1.0)
+        extra = () if bounds is None else (cos_sin, slopes, np.repeat(bounds[None], len(fans), 0))
+        _fan_rays.hfields([model.hfield_data] * len(fans), np.repeat(grid, len(fans), 0),
+                          np.repeat(pose, len(fans), 0), np.array(fans, np.int32), origins,
+                          dirs, ids, dist, *extra)
+        return ids, dist
+
+    plain = cast([0, 1])
+    assert np.any(plain[0] == 7)
+    culled = cast([0, 1], np.concatenate([low, high]))
+    np.testing.assert_array_equal(culled[1], plain[1])
+    np.testing.assert_array_equal(culled[0], plain[0])
+    far = cast([0, 1], np.concatenate([low + [20.0, 0, 0], high + [20.0, 0, 0]]))
+    assert np.all(far[0] == -1) and np.all(far[1] == -1)
+    skipped = cast([-1, 1])
+    assert np.all(skipped[0][0] == -1)
+    np.testing.assert_array_equal(skipped[0][1], plain[0][1])
+    with pytest.raises(ValueError, match="bounds"):
+        cast([0, 1], np.zeros(3))

@@ -347,21 +347,26 @@ done:
 }
 
 PyDoc_STRVAR(hfields_doc,
-"hfields(samples, grids, poses, fans, origins, dirs, geom_id, dist) -> None\n\n"
+"hfields(samples, grids, poses, fans, origins, dirs, geom_id, dist[, yaw_cos_sin, slopes,\n"
+"bounds]) -> None\n\n"
 "`hfield` for m (fan, height field) pairs of a batch in one call: pair p casts the fan\n"
-"fans[p] (int32, (m,)), its rays dirs[fans[p]] (float64, (n, R, 3)) from origins[fans[p]]\n"
-"(n, 3), into the field with samples[p] (a sequence of m float32 buffers), grids[p] =\n"
-"(nrow, ncol, geom) (int32, (m, 3)) and poses[p] = hfield_size, xpos, xmat (float64,\n"
-"(m, 16)), keeping each ray's nearer hit in geom_id (int32, (n, R)) and dist (float64,\n"
-"(n, R)).");
+"fans[p] (int32, (m,); -1 skips the pair), its rays dirs[fans[p]] (float64, (n, R, 3)) from\n"
+"origins[fans[p]] (n, 3), into the field with samples[p] (a sequence of m float32 buffers),\n"
+"grids[p] = (nrow, ncol, geom) (int32, (m, 3)) and poses[p] = hfield_size, xpos, xmat\n"
+"(float64, (m, 16)), keeping each ray's nearer hit in geom_id (int32, (n, R)) and dist\n"
+"(float64, (n, R)). With yaw_cos_sin (n, 2), slopes (4,) and bounds (m, 6) = the field's\n"
+"world bounding box (low, high), a pair is cast only when the fan can reach its box (as\n"
+"`primitives` culls boxes).");
 
 static PyObject* hfields(PyObject* self, PyObject* args) {
   PyObject* samples;
   Py_buffer grids, poses, fans, origins, dirs, ids, out;
-  if (!PyArg_ParseTuple(args, "Oy*y*y*y*y*w*w*", &samples, &grids, &poses, &fans, &origins,
-                        &dirs, &ids, &out)) {
+  Py_buffer yaw = {0}, slopes = {0}, bounds = {0};  /* the optional culling */
+  if (!PyArg_ParseTuple(args, "Oy*y*y*y*y*w*w*|y*y*y*", &samples, &grids, &poses, &fans,
+                        &origins, &dirs, &ids, &out, &yaw, &slopes, &bounds)) {
     return NULL;
   }
+  int culled = bounds.obj != NULL;
   PyObject* result = NULL;
   PyObject* seq = PySequence_Fast(samples, "samples must be a sequence of buffers");
   Py_buffer* views = NULL;
@@ -382,6 +387,11 @@ static PyObject* hfields(PyObject* self, PyObject* args) {
         check_len(&dirs, 3*n*nray*(Py_ssize_t)sizeof(double), "dirs"))) {
     goto done;
   }
+  if (culled && !(check_len(&yaw, 2*n*(Py_ssize_t)sizeof(double), "yaw_cos_sin") &&
+                  check_len(&slopes, 4*sizeof(double), "slopes") &&
+                  check_len(&bounds, 6*m*(Py_ssize_t)sizeof(double), "bounds"))) {
+    goto done;
+  }
   const int* grid = (const int*)grids.buf;
   const int* fan = (const int*)fans.buf;
   views = PyMem_Calloc(m ? m : 1, sizeof(Py_buffer));
@@ -399,8 +409,8 @@ static PyObject* hfields(PyObject* self, PyObject* args) {
       got++;
       goto done;
     }
-    if (fan[got] < 0 || fan[got] >= n) {
-      PyErr_Format(PyExc_ValueError, "fans[%zd] = %d is not one of the %zd fans", got,
+    if (fan[got] < -1 || fan[got] >= n) {
+      PyErr_Format(PyExc_ValueError, "fans[%zd] = %d is not one of the %zd fans (or -1)", got,
                    fan[got], n);
       got++;
       goto done;
@@ -409,13 +419,21 @@ static PyObject* hfields(PyObject* self, PyObject* args) {
   const double* pose = (const double*)poses.buf;
   Py_BEGIN_ALLOW_THREADS
   for (Py_ssize_t p = 0; p < m; p++) {
+    Py_ssize_t i = fan[p];
+    if (i < 0) continue;
+    const double* pnt = (const double*)origins.buf + 3*i;
+    if (culled) {
+      const double* cos_sin = (const double*)yaw.buf + 2*i;
+      const double* box = (const double*)bounds.buf + 6*p;
+      if (!fan_reaches(pnt, cos_sin[0], cos_sin[1], (const double*)slopes.buf, box, box + 3)) {
+        continue;
+      }
+    }
     Field f;
     const double* q = pose + 16*p;
     field_setup(&f, (const float*)views[p].buf, grid[3*p], grid[3*p+1], q, q + 4, q + 7);
-    Py_ssize_t i = fan[p];
-    cast_fan(&f, grid[3*p+2], (const double*)origins.buf + 3*i,
-             (const double*)dirs.buf + 3*nray*i, nray, (int*)ids.buf + nray*i,
-             (double*)out.buf + nray*i);
+    cast_fan(&f, grid[3*p+2], pnt, (const double*)dirs.buf + 3*nray*i, nray,
+             (int*)ids.buf + nray*i, (double*)out.buf + nray*i);
   }
   Py_END_ALLOW_THREADS
   result = Py_None;
@@ -431,6 +449,9 @@ done:
   PyBuffer_Release(&dirs);
   PyBuffer_Release(&ids);
   PyBuffer_Release(&out);
+  PyBuffer_Release(&yaw);
+  PyBuffer_Release(&slopes);
+  PyBuffer_Release(&bounds);
   return result;
 }
 

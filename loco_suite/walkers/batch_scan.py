@@ -190,6 +190,22 @@ class BatchRayCaster:
             samples, self._field_grid[index, k], self._field_pose[index, k] = _field_args(
                 model, data, geom)
             self._field_samples[index].append(samples)
+        self._reset_field_pairs()
+
+    def _reset_field_pairs(self) -> None:
+        """Every sub-env's (fan, height field) pairs as `_fan_rays.hfields` takes them (the
+        fields move only at resets; the C cast culls the pairs out of a fan's reach)."""
+        num_fields = self._field_valid.shape[1]
+        pairs = np.flatnonzero(self._field_valid.ravel())
+        env, field = pairs // max(num_fields, 1), pairs % max(num_fields, 1)
+        self._pair_env = env
+        self._pair_fan = env.astype(np.int32)
+        self._pair_samples = [self._field_samples[i][k]
+                              for i, k in zip(env.tolist(), field.tolist(), strict=True)]
+        self._pair_grid = self._field_grid.reshape(-1, 3)[pairs]
+        self._pair_pose = self._field_pose.reshape(-1, 16)[pairs]
+        self._pair_bounds = np.concatenate([self._field_low.reshape(-1, 3)[pairs],
+                                            self._field_high.reshape(-1, 3)[pairs]], axis=1)
 
     def cast(self, base_pos: np.ndarray, yaw_rad: np.ndarray, active: np.ndarray,
              geom_id: np.ndarray, dist: np.ndarray) -> None:
@@ -263,8 +279,8 @@ class BatchRayCaster:
     def _cast_compiled(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
                        cos_yaw: np.ndarray, sin_yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(geom ids, distances) (m, R) of the fans of `rows` by `_fan_rays`: boxes out of a
-        fan's reach (culled in C: static boxes by their bounding boxes, thrown cubes by their
-        bounding spheres now) are skipped, height fields in reach cast in turn."""
+        fan's reach (culled in C: static boxes and height fields by their bounding boxes,
+        thrown cubes by their bounding spheres now) are skipped."""
         every = rows.size == self._slot_ids.shape[0]
         index = slice(None) if every else rows
         ids, pos, mat = self._slot_ids[index], self._slot_pos[index], self._slot_mat[index]
@@ -283,17 +299,15 @@ class BatchRayCaster:
         yaw = np.column_stack([cos_yaw, sin_yaw])
         _fan_rays.primitives(origin, dirs, yaw, self._slopes, ids, kinds, pos, mat, size, low,
                              high, geom_id, dist)
-        if self._field_valid.shape[1]:
-            reach = self._reachable(origin, cos_yaw, sin_yaw, self._field_low[rows],
-                                    self._field_high[rows]) & self._field_valid[rows]
-            fans, fields = np.nonzero(reach)
-            if fans.size:
-                env = rows[fans]
-                samples = [self._field_samples[i][k]
-                           for i, k in zip(env.tolist(), fields.tolist(), strict=True)]
-                _fan_rays.hfields(samples, self._field_grid[env, fields],
-                                  self._field_pose[env, fields], fans.astype(np.int32), origin,
-                                  dirs, geom_id, dist)
+        if self._pair_env.size:
+            if every:
+                fans = self._pair_fan
+            else:  # each pair's row in `rows` (-1: its sub-env is not cast)
+                fan_of = np.full(self._slot_ids.shape[0], -1, np.int32)
+                fan_of[rows] = np.arange(rows.size)
+                fans = fan_of[self._pair_env]
+            _fan_rays.hfields(self._pair_samples, self._pair_grid, self._pair_pose, fans, origin,
+                              dirs, geom_id, dist, yaw, self._slopes, self._pair_bounds)
         return geom_id, dist
 
     def _cast_planes(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
