@@ -26,25 +26,25 @@ class DataRows:
     """
 
     def __init__(self, arrays: Sequence[np.ndarray], indices: np.ndarray) -> None:
-        self._arrays = [np.asarray(array) for array in arrays]
-        for array in self._arrays:
+        arrays = [np.asarray(array) for array in arrays]
+        for array in arrays:
             if array.dtype != np.float64 or not array.flags.c_contiguous:
                 raise ValueError(f"DataRows reads C-contiguous float64 arrays, got "
                                  f"{array.dtype} with strides {array.strides}")
-        n = len(self._arrays)
+        n = len(arrays)
         indices = np.array(indices, dtype=np.intp)
         if indices.ndim not in (1, 2) or (indices.ndim == 2 and indices.shape[0] != n):
             raise ValueError(f"indices must be (k,) or ({n}, k), got {indices.shape}")
         rows = np.broadcast_to(indices, (n, indices.shape[-1]))
-        for array, row in zip(self._arrays, rows, strict=True):
+        for array, row in zip(arrays, rows, strict=True):
             if row.size and (row.min() < 0 or row.max() >= array.size):
                 raise IndexError(f"indices {row.min()}..{row.max()} outside an array of "
                                  f"size {array.size}")
-        self._flat = [array.reshape(-1) for array in self._arrays]  # views
+        self._flat = [array.reshape(-1) for array in arrays]  # views: they keep the arrays
         self._rows = rows
         self._indices = np.ascontiguousarray(indices)
         self._indices.flags.writeable = False
-        self._addresses = np.array([array.ctypes.data for array in self._arrays], np.uint64)
+        self._addresses = np.array([array.ctypes.data for array in arrays], np.uint64)
         self.shape = (n, indices.shape[-1])
 
     def read(self, out: np.ndarray | None = None) -> np.ndarray:

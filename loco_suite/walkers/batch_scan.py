@@ -198,8 +198,7 @@ class BatchRayCaster:
         num_fields = self._field_valid.shape[1]
         pairs = np.flatnonzero(self._field_valid.ravel())
         env, field = pairs // max(num_fields, 1), pairs % max(num_fields, 1)
-        self._pair_env = env
-        self._pair_fan = env.astype(np.int32)
+        self._pair_fan = env.astype(np.int32)  # each pair's sub-env: its fan when all are cast
         self._pair_samples = [self._field_samples[i][k]
                               for i, k in zip(env.tolist(), field.tolist(), strict=True)]
         self._pair_grid = self._field_grid.reshape(-1, 3)[pairs]
@@ -299,13 +298,13 @@ class BatchRayCaster:
         yaw = np.column_stack([cos_yaw, sin_yaw])
         _fan_rays.primitives(origin, dirs, yaw, self._slopes, ids, kinds, pos, mat, size, low,
                              high, geom_id, dist)
-        if self._pair_env.size:
+        if self._pair_fan.size:
             if every:
                 fans = self._pair_fan
             else:  # each pair's row in `rows` (-1: its sub-env is not cast)
                 fan_of = np.full(self._slot_ids.shape[0], -1, np.int32)
                 fan_of[rows] = np.arange(rows.size)
-                fans = fan_of[self._pair_env]
+                fans = fan_of[self._pair_fan]
             _fan_rays.hfields(self._pair_samples, self._pair_grid, self._pair_pose, fans, origin,
                               dirs, geom_id, dist, yaw, self._slopes, self._pair_bounds)
         return geom_id, dist
