@@ -2,6 +2,7 @@
 
     python -m benchmarks.batched [--task flat_trot] [--envs 8 32 128] [--workers 1 2]
                                  [--stepping batched alone] [--repeats 3]
+                                 [--worker-spin-s 0 0.005]
     python -m benchmarks.batched --task curriculum_trot --policy agents/pretrained/trot \
         --task-kwargs "$K"   # the training workload; K: the policy's manifest's task_kwargs
 
@@ -9,8 +10,10 @@ For each (N sub-envs, W workers, stepping) it steps `BatchedEnv` with random act
 policy's, computed in this process and not counted: `--policy`) and the training's
 observation groups for a fixed time, and reports samples/s of `BatchedEnv.step` next to one
 in-process environment stepped alone (the 1-core reference), so the ratios are measured in
-one run. Random actions make the robots fall within ~100 steps: cheap physics, a reset every
-few batch steps; a trotting policy gives the training's long episodes and full contacts.
+one run; "loop /s" counts the actions' computation too (what the polling workers of
+`--worker-spin-s` could slow; several values alternate every few steps of one env). Random
+actions make the robots fall within ~100 steps: cheap physics, a reset every few batch steps;
+a trotting policy gives the training's long episodes and full contacts.
 The workers' scaling (W workers against the fewest) is set beside the machine's own for the
 same physics: the sub-envs' states right before each physics call are recorded once, and W
 processes replay their shares of them with raw `mj_step` (`raw_physics_rate`), no Python task,
@@ -23,11 +26,13 @@ set of one process building 16 environments. Writes benchmarks/results/batched.j
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import multiprocessing
 import os
 import resource
 import time
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -39,9 +44,11 @@ from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.provenance import describe_machine, software_versions
 from loco_suite.tasks.observations import policy_observation_batch
-from loco_suite.wrappers.batched import BatchedEnv, TaskFactory
+from loco_suite.wrappers.batched import WORKER_SPIN_S, BatchedEnv, TaskFactory
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
+SPIN_BLOCK_STEPS = 10
+"""Steps of one `worker_spin_s` before the next is tried (`batched_rate`)."""
 RANDOM_ACTION_SCALE = 0.3
 """Random actions are uniform over this fraction of the action range (the robots stay up
 longer than with the full range)."""
@@ -77,27 +84,42 @@ def _batch_actions(policy, observations: np.ndarray, rng: np.random.Generator,
 
 
 def batched_rate(task: str, num_envs: int, workers: int, seconds: float, stepping: str,
-                 policy=None, task_kwargs: dict | None = None) -> float:
-    """Samples/s of `BatchedEnv.step` with the training's observation groups; "batched"
-    steps each worker's share as one `LocomotionBatch`, "alone" each sub-env by itself."""
+                 policy=None, task_kwargs: dict | None = None,
+                 worker_spins_s: Sequence[float] = (WORKER_SPIN_S,)
+                 ) -> dict[float, tuple[float, float]]:
+    """Per `worker_spin_s`: samples/s of `BatchedEnv.step` with the training's observation
+    groups, and of the whole loop (the actions' computation in this process included).
+    "batched" steps each worker's share as one `LocomotionBatch`, "alone" each sub-env by
+    itself. Several spins alternate every `SPIN_BLOCK_STEPS` steps of one env, so the VM's
+    drifting speed slows them alike."""
     functions = {"observation_fn": observation_groups.policy_and_privileged,
                  "info_fn": observation_groups.step_log}
     if stepping == "batched":
         functions["batch_fns"] = observation_groups.BATCH_FUNCTIONS
+    steps = dict.fromkeys(worker_spins_s, 0)
+    stepping_s, loop_s = dict.fromkeys(worker_spins_s, 0.0), dict.fromkeys(worker_spins_s, 0.0)
     with BatchedEnv(TaskFactory("a1", task, task_kwargs or {}), num_envs, seed=0,
                     num_workers=workers, **functions) as env:
         rng = np.random.default_rng(0)
         low, high = env.action_low, env.action_high
         observations = env.step(_batch_actions(policy, env.observations["policy"], rng,
                                                low, high))[0]  # warm up
-        steps, stepping_s, start = 0, 0.0, time.perf_counter()
-        while time.perf_counter() - start < seconds:
-            actions = _batch_actions(policy, observations["policy"], rng, low, high)
-            t0 = time.perf_counter()
-            observations = env.step(actions)[0]
-            stepping_s += time.perf_counter() - t0
-            steps += 1
-        return steps * num_envs / stepping_s
+        start = time.perf_counter()
+        for block in itertools.count():
+            if time.perf_counter() - start >= seconds * len(worker_spins_s):
+                break
+            spin_s = worker_spins_s[block % len(worker_spins_s)]
+            env.worker_spin_s = spin_s
+            block_start = time.perf_counter()
+            for _ in range(SPIN_BLOCK_STEPS):
+                actions = _batch_actions(policy, observations["policy"], rng, low, high)
+                t0 = time.perf_counter()
+                observations = env.step(actions)[0]
+                stepping_s[spin_s] += time.perf_counter() - t0
+            loop_s[spin_s] += time.perf_counter() - block_start
+            steps[spin_s] += SPIN_BLOCK_STEPS
+    return {spin_s: (steps[spin_s] * num_envs / stepping_s[spin_s],
+                     steps[spin_s] * num_envs / loop_s[spin_s]) for spin_s in worker_spins_s}
 
 
 class RecordedPhysics:
@@ -168,10 +190,10 @@ def scaling_table(rows: list[dict], base_workers: int) -> list[dict]:
     and their quotient (1.0: our workers scale as the machine does)."""
     by_key: dict[tuple, dict[int, list[dict]]] = {}
     for row in rows:
-        key = (row["envs"], row["stepping"])
+        key = (row["envs"], row["stepping"], row["worker_spin_s"])
         by_key.setdefault(key, {}).setdefault(row["repeat"], []).append(row)
     table = []
-    for (envs, stepping), repeats in by_key.items():
+    for (envs, stepping, spin_s), repeats in by_key.items():
         workers = sorted({r["workers"] for rs in repeats.values() for r in rs} - {base_workers})
         for w in workers:
             ours, raw = [], []
@@ -180,7 +202,8 @@ def scaling_table(rows: list[dict], base_workers: int) -> list[dict]:
                 ours.append(at[w]["samples_per_s"] / at[base_workers]["samples_per_s"])
                 raw.append(at[w]["raw_steps_per_s"] / at[base_workers]["raw_steps_per_s"])
             quotient = [o / r for o, r in zip(ours, raw, strict=True)]
-            table.append({"envs": envs, "stepping": stepping, "workers": w,
+            table.append({"envs": envs, "stepping": stepping, "worker_spin_s": spin_s,
+                          "workers": w,
                           "base_workers": base_workers, "ours_x": float(np.median(ours)),
                           "raw_x": float(np.median(raw)),
                           "of_machine": float(np.median(quotient))})
@@ -211,6 +234,9 @@ def main() -> None:
     parser.add_argument("--stepping", nargs="+", default=["batched", "alone"],
                         choices=["batched", "alone"])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--worker-spin-s", type=float, nargs="+", default=[WORKER_SPIN_S],
+                        help="BatchedEnv(worker_spin_s=...) values to compare (s; 0: workers "
+                             "block at once between steps)")
     parser.add_argument("--record-steps", type=int, default=100,
                         help="batch steps of recorded physics for the raw replay")
     add_workload_arguments(parser)
@@ -228,28 +254,31 @@ def main() -> None:
     print(f"machine: {machine}; task {args.task}, {actions}; one env in-process: "
           f"{reference:.0f} samples/s")
     print(f"reset {extra['reset_ms']:.2f} ms, memory {extra['memory_mb_per_env']:.1f} MB/env")
-    print(f"{'repeat':>6}{'stepping':>9}{'envs':>6}{'workers':>9}{'samples/s':>11}"
-          f"{'vs 1 env':>10}{'raw steps/s':>13}")
+    print(f"{'repeat':>6}{'stepping':>9}{'spin ms':>8}{'envs':>6}{'workers':>9}{'samples/s':>11}"
+          f"{'vs 1 env':>10}{'loop /s':>9}{'raw steps/s':>13}")
     rows = []
     for num_envs in args.envs:
         recorded = RecordedPhysics(args.task, num_envs, args.record_steps, **workload)
         for repeat in range(args.repeats):
-            for stepping in args.stepping:
-                for workers in args.workers:
-                    rate = batched_rate(args.task, num_envs, workers, args.seconds, stepping,
-                                        **workload)
-                    raw = raw_physics_rate(recorded, workers, args.seconds)
-                    rows.append({"repeat": repeat, "stepping": stepping, "envs": num_envs,
-                                 "workers": workers, "samples_per_s": rate,
+            for stepping, workers in itertools.product(args.stepping, args.workers):
+                rates = batched_rate(args.task, num_envs, workers, args.seconds, stepping,
+                                     worker_spins_s=args.worker_spin_s, **workload)
+                raw = raw_physics_rate(recorded, workers, args.seconds)
+                for spin_s, (rate, loop_rate) in rates.items():
+                    rows.append({"repeat": repeat, "stepping": stepping,
+                                 "worker_spin_s": spin_s, "envs": num_envs, "workers": workers,
+                                 "samples_per_s": rate, "loop_samples_per_s": loop_rate,
                                  "ratio_to_single_env": rate / reference,
                                  "raw_steps_per_s": raw})
-                    print(f"{repeat:>6}{stepping:>9}{num_envs:>6}{workers:>9}{rate:>11.0f}"
-                          f"{rate / reference:>10.2f}{raw:>13.0f}")
+                    print(f"{repeat:>6}{stepping:>9}{1e3 * spin_s:>8.1f}{num_envs:>6}"
+                          f"{workers:>9}{rate:>11.0f}{rate / reference:>10.2f}{loop_rate:>9.0f}"
+                          f"{raw:>13.0f}")
     scaling = scaling_table(rows, min(args.workers))
     print(f"scaling against {min(args.workers)} worker(s), medians of {args.repeats} repeats: "
           "ours, raw physics, ours / raw")
     for s in scaling:
-        print(f"{s['stepping']:>9}{s['envs']:>6}{s['workers']:>9}   {s['ours_x']:.2f}x  "
+        print(f"{s['stepping']:>9}{1e3 * s['worker_spin_s']:>8.1f}{s['envs']:>6}{s['workers']:>9}"
+              f"   {s['ours_x']:.2f}x  "
               f"{s['raw_x']:.2f}x  {s['of_machine']:.2f}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:

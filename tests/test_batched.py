@@ -123,12 +123,13 @@ def test_fall_is_done_but_not_time_out():
         assert not infos["time_outs"].any()
 
 
-def run(num_workers, seed=0, steps=2 * EPISODE + 2):
+def run(num_workers, seed=0, steps=2 * EPISODE + 2, pause_s=0.0, **kwargs):
     with BatchedEnv(STAND, 4, seed=seed, num_workers=num_workers,
-                    observation_fn=seed_probe_observation_fn) as env:
+                    observation_fn=seed_probe_observation_fn, **kwargs) as env:
         trace = [env.observations]
         for actions in random_actions(steps, 4):
             trace.append(env.step(actions)[:3])
+            time.sleep(pause_s)
         return trace
 
 
@@ -139,6 +140,38 @@ def test_results_depend_on_the_seed_not_on_the_worker_count():
     probes = one[0]["probe"][:, 0]
     assert len(set(probes)) == 4  # sub-env i has seed + i
     assert probes[1] == run(0, seed=1, steps=0)[0]["probe"][0, 0]
+
+
+def test_results_do_not_depend_on_how_long_the_workers_poll():
+    """Workers that block at once, and workers whose 10 ms of polling runs out between steps
+    (40 ms apart) before they block, step the same as the default."""
+    default = run(2, steps=EPISODE + 1)
+    np.testing.assert_equal(run(2, steps=EPISODE + 1, worker_spin_s=0.0), default)
+    np.testing.assert_equal(run(2, steps=EPISODE + 1, pause_s=0.04, worker_spin_s=0.01),
+                            default)
+
+
+@pytest.mark.parametrize("spin_s", [-0.001, 2.0, float("nan")])
+def test_worker_spin_out_of_range_is_refused(spin_s):
+    with pytest.raises(ValueError, match=r"worker_spin_s must be in \[0, 1\] s"):
+        BatchedEnv(STAND, 2, num_workers=1, worker_spin_s=spin_s)
+
+
+def test_await_command_returns_on_a_message_or_after_its_spin():
+    import loco_suite.wrappers.batched as batched
+
+    parent, child = mp.Pipe()
+    start = time.monotonic()
+    batched._await_command(child, 0.05)  # nothing comes: returns after its 50 ms
+    assert 0.05 <= time.monotonic() - start < 1.0 and not child.poll()
+    parent.send(("step", None))
+    start = time.monotonic()
+    batched._await_command(child, 10.0)  # a message is waiting: returns at once
+    assert time.monotonic() - start < 0.5 and child.recv() == ("step", None)
+    parent.close()
+    batched._await_command(child, 10.0)  # the parent is gone: EOF is readable, no spin
+    with pytest.raises(EOFError):
+        child.recv()
 
 
 def test_worker_exception_is_reported_with_its_traceback():

@@ -50,6 +50,13 @@ WAIT_SLICE_S = 1.0
 process was suspended: Ctrl-Z, SIGSTOP, a paused container) counts as asked, so a suspension
 of the whole job does not read as a hung worker when it resumes."""
 _clock = time.monotonic
+WORKER_SPIN_S = 0.02
+"""After each step a worker polls its pipe this long (s), yielding its core between polls,
+before it blocks on the next command. Waking a blocked process costs 0.3-1 ms per exchange
+on this VM (its idle vCPU halts; `benchmarks/NOTES.md`, session 36), 2-5 % of a step of 32
+sub-envs. The wait it covers: the slower worker's remaining step and the trainer's work
+between two steps (~1-3 ms). 0 blocks at once."""
+_yield_core = getattr(os, "sched_yield", lambda: None)
 
 
 class WorkerError(RuntimeError):
@@ -110,6 +117,14 @@ def _views(buffer: Any, layout: _Layout) -> dict[str, np.ndarray]:
             for name, offset, shape, dtype in layout}
 
 
+def _await_command(conn: connection.Connection, spin_s: float) -> None:
+    """Returns once `conn` has a message or `spin_s` passed, yielding the core between polls
+    (the blocking `recv` that follows then finds the message without a wake-up)."""
+    deadline = _clock() + spin_s
+    while not conn.poll() and _clock() < deadline:
+        _yield_core()
+
+
 def _worker_main(conn: connection.Connection, env_fn: EnvFn, start: int, stop: int, seed: int,
                  observation_fn: ObservationFn, info_fn: InfoFn | None,
                  batch_fns: BatchFunctions | None) -> None:
@@ -117,12 +132,15 @@ def _worker_main(conn: connection.Connection, env_fn: EnvFn, start: int, stop: i
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and shuts us down
     disable_mujoco_timer()  # nobody reads a worker's data.timer
     block, views = None, {}
+    spin_s = 0.0  # each step command brings the parent's worker_spin_s
     try:
         group = make_group(env_fn, start, stop, seed, observation_fn, info_fn, batch_fns)
         conn.send(("ok", group.spec))
         while True:
+            _await_command(conn, spin_s)
             command, argument = conn.recv()
             if command == "step":
+                spin_s = argument
                 conn.send(("ok", group.step(views)))
             elif command == "call_task":
                 conn.send(("ok", group.call_task(*argument)))
@@ -203,6 +221,8 @@ class BatchedEnv:
             runs a `Locomotion` task, the worker steps its share as one `LocomotionBatch`
             (same MDP, ~1.7x faster) and these replace `observation_fn` and `info_fn`.
         step_timeout_s, start_timeout_s: a worker silent this long (stepping, building) is hung.
+        worker_spin_s: how long (s) a worker polls for the next step before it blocks
+            (`WORKER_SPIN_S`); 0 when the workers share their cores with other busy work.
 
     A worker that raises, dies or hangs makes the call raise `WorkerError` after shutting down
     every worker and freeing the shared memory. `close()` is idempotent; also a context manager.
@@ -212,7 +232,7 @@ class BatchedEnv:
                  num_workers: int | None = None, observation_fn: ObservationFn | None = None,
                  info_fn: InfoFn | None = None, batch_fns: BatchFunctions | None = None,
                  start_method: str = START_METHOD, step_timeout_s: float = 30.0,
-                 start_timeout_s: float = 300.0) -> None:
+                 start_timeout_s: float = 300.0, worker_spin_s: float = WORKER_SPIN_S) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         workers = (os.cpu_count() or 1) if num_workers is None else num_workers
@@ -220,6 +240,7 @@ class BatchedEnv:
             raise ValueError(f"num_workers must be >= 0, got {num_workers}")
         self.num_envs = num_envs
         self.num_workers = min(workers, num_envs)
+        self.worker_spin_s = worker_spin_s
         self._step_timeout_s = step_timeout_s
         self._res = _Resources()
         self._finalizer = weakref.finalize(self, self._res.release)
@@ -268,6 +289,18 @@ class BatchedEnv:
             self._gather(start_timeout_s)
 
     @property
+    def worker_spin_s(self) -> float:
+        """How long (s) each worker polls for the next step before it blocks; settable
+        between steps (`WORKER_SPIN_S`)."""
+        return self._worker_spin_s
+
+    @worker_spin_s.setter
+    def worker_spin_s(self, value: float) -> None:
+        if not 0.0 <= value <= 1.0:
+            raise ValueError(f"worker_spin_s must be in [0, 1] s, got {value}")
+        self._worker_spin_s = float(value)
+
+    @property
     def observations(self) -> dict[str, np.ndarray]:
         """Current observation of every sub-env, per group (copies)."""
         self._check_open()
@@ -288,7 +321,7 @@ class BatchedEnv:
         if self._res.group is not None:
             replies = [self._res.group.step(views)]
         else:
-            self._broadcast(("step", None))
+            self._broadcast(("step", self._worker_spin_s))
             replies = self._gather(self._step_timeout_s)
         keys = dict.fromkeys(key for reply in replies for key in reply)
         log = {key: float(np.mean([m for reply in replies for m in reply.get(key, [])]))
