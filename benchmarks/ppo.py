@@ -33,6 +33,7 @@ import os
 import statistics
 import time
 from collections import defaultdict
+from collections.abc import Sequence
 
 import torch
 
@@ -40,6 +41,7 @@ from agents.export import run_config_of
 from agents.train import CheckpointingRunner, json_tuples, layout_for, make_env
 from agents.train_config import TrainConfig
 from loco_suite.provenance import describe_machine, software_versions
+from loco_suite.wrappers.batched import WORKER_SPIN_S
 
 PARTS = ("stepping", "transfer", "inference", "bookkeeping", "learning")
 
@@ -69,12 +71,16 @@ class PartTimer:
         return values
 
 
-def measure(config: TrainConfig, iterations: int, warmup: int, checkpoint: str | None = None
-            ) -> dict[str, object]:
-    """Median per-iteration seconds of each part, and samples/s, for one worker count;
-    the policy starts from `checkpoint` when given."""
+def measure(config: TrainConfig, iterations: int, warmup: int, checkpoint: str | None = None,
+            worker_spins_s: Sequence[float] = (WORKER_SPIN_S,)) -> list[dict[str, object]]:
+    """Per `worker_spin_s`: median per-iteration seconds of each part, and samples/s, for one
+    worker count; the policy starts from `checkpoint` when given. Several spins take turns,
+    one iteration each, so the VM's drifting speed slows them alike (`iterations` each)."""
     _, config = layout_for(config)
     env = make_env(config)
+    turn = itertools.cycle(worker_spins_s)
+    if config.num_workers:
+        env.env.worker_spin_s = next(turn)
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the model
             runner = CheckpointingRunner(env, config.rsl_rl_cfg(run_name="benchmark"), None,
@@ -104,20 +110,28 @@ def measure(config: TrainConfig, iterations: int, warmup: int, checkpoint: str |
                 "total": total,
             }
             row["other"] = total - sum(row[p] for p in PARTS)
+            row["worker_spin_s"] = env.env.worker_spin_s
             rows.append(row)
+            if config.num_workers:
+                env.env.worker_spin_s = next(turn)
             with contextlib.redirect_stdout(io.StringIO()):  # and a block per iteration
                 log(*args, **kwargs)
 
         runner.logger.log = log_iteration
-        runner.learn(warmup + iterations, init_at_random_ep_len=True)
+        spins = len(worker_spins_s) if config.num_workers else 1
+        runner.learn(spins * (warmup + iterations), init_at_random_ep_len=True)
     finally:
         env.close()
-    kept = rows[warmup:]
-    median = {key: statistics.median(r[key] for r in kept) for key in kept[0]}
     samples = config.num_envs * config.num_steps_per_env
-    return {"workers": config.num_workers, "num_envs": config.num_envs,
-            "samples_per_iteration": samples, "samples_per_s": samples / median["total"],
-            "median_seconds": median}
+    results = []
+    for spin_s in dict.fromkeys(row["worker_spin_s"] for row in rows):
+        kept = [row for row in rows if row["worker_spin_s"] == spin_s][warmup:]
+        median = {key: statistics.median(r[key] for r in kept) for key in PARTS + ("other",
+                                                                                   "total")}
+        results.append({"workers": config.num_workers, "num_envs": config.num_envs,
+                        "worker_spin_s": spin_s, "samples_per_iteration": samples,
+                        "samples_per_s": samples / median["total"], "median_seconds": median})
+    return results
 
 
 def make_config(args: argparse.Namespace, workers: int, batched: bool) -> TrainConfig:
@@ -152,6 +166,9 @@ def main() -> None:
     parser.add_argument("--checkpoint", default=None,
                         help="continue this agents.train checkpoint with its saved run config "
                              "(--task, --preset and --task-kwargs are then ignored)")
+    parser.add_argument("--worker-spin-s", type=float, nargs="+", default=[WORKER_SPIN_S],
+                        help="BatchedEnv.worker_spin_s values (s) that take turns, one "
+                             "iteration each")
     parser.add_argument("--iterations", type=int, default=12)
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--out", default=os.path.join("benchmarks", "results", "ppo.json"))
@@ -162,20 +179,21 @@ def main() -> None:
     print(f"machine: {machine}; {workload}; medians of {args.iterations} iterations after "
           f"{args.warmup} warm-up")
     header = "".join(f"{p:>12}" for p in (*PARTS, "other", "total"))
-    print(f"{'stepping':>9}{'workers':>8}{'threads':>8}{'envs':>6}{'samples/s':>11}{header}"
-          "   (seconds per iteration)")
+    print(f"{'stepping':>9}{'workers':>8}{'threads':>8}{'spin ms':>8}{'envs':>6}"
+          f"{'samples/s':>11}{header}   (seconds per iteration)")
     results = []
     for threads, workers, stepping in itertools.product(args.torch_threads, args.workers,
                                                         args.stepping):
         torch.set_num_threads(threads)
         config = make_config(args, workers, stepping == "batched")
-        result = {"stepping": stepping, "torch_threads": threads,
-                  **measure(config, args.iterations, args.warmup, args.checkpoint)}
-        results.append(result)
-        seconds = result["median_seconds"]
-        cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
-        print(f"{stepping:>9}{workers:>8}{threads:>8}{result['num_envs']:>6}"
-              f"{result['samples_per_s']:>11.0f}{cells}")
+        for measured in measure(config, args.iterations, args.warmup, args.checkpoint,
+                                args.worker_spin_s):
+            result = {"stepping": stepping, "torch_threads": threads, **measured}
+            results.append(result)
+            seconds = result["median_seconds"]
+            cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
+            print(f"{stepping:>9}{workers:>8}{threads:>8}{1e3 * result['worker_spin_s']:>8.1f}"
+                  f"{result['num_envs']:>6}{result['samples_per_s']:>11.0f}{cells}")
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"machine": machine, "software": software_versions(),
