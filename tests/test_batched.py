@@ -151,9 +151,9 @@ def test_results_do_not_depend_on_how_long_the_workers_poll():
                             default)
 
 
-@pytest.mark.parametrize("spin_s", [-0.001, 2.0, float("nan")])
+@pytest.mark.parametrize("spin_s", [-0.001, 2.0, float("nan"), "0.01", None])
 def test_worker_spin_out_of_range_is_refused(spin_s):
-    with pytest.raises(ValueError, match=r"worker_spin_s must be in \[0, 1\] s"):
+    with pytest.raises(ValueError, match=r"worker_spin_s must be a number of seconds in \[0, 1\]"):
         BatchedEnv(STAND, 2, num_workers=1, worker_spin_s=spin_s)
 
 

@@ -296,8 +296,8 @@ class BatchedEnv:
 
     @worker_spin_s.setter
     def worker_spin_s(self, value: float) -> None:
-        if not 0.0 <= value <= 1.0:
-            raise ValueError(f"worker_spin_s must be in [0, 1] s, got {value}")
+        if not isinstance(value, int | float | np.floating | np.integer) or not 0.0 <= value <= 1.0:
+            raise ValueError(f"worker_spin_s must be a number of seconds in [0, 1], got {value!r}")
         self._worker_spin_s = float(value)
 
     @property
