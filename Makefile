@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 EXTRAS := gym,train,dev
 
-.PHONY: demo test lint pytest benchmark train train-policy constraints clean
+.PHONY: demo test test-floors lint pytest benchmark train train-policy constraints clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -212,5 +212,20 @@ constraints: $(VENV)/.package-installed
 	{ sed -n '1,3p' constraints.txt; $(BIN)/pip freeze --exclude-editable | sed 's/+cpu$$//'; } \
 		> constraints.txt.new && mv constraints.txt.new constraints.txt
 
+# The test suite at the oldest supported libraries (constraints-floors.txt, pyproject's floors),
+# in its own venv; not one of the two set-up commands (~8 min here, most of it pip).
+FLOORS_VENV := .venv-floors
+
+$(FLOORS_VENV)/.package-installed: pyproject.toml setup.py constraints-floors.txt
+	$(PYTHON) -m venv $(FLOORS_VENV)
+	$(FLOORS_VENV)/bin/pip install --quiet --upgrade pip
+	$(FLOORS_VENV)/bin/pip install --quiet torch==2.13.0
+	$(FLOORS_VENV)/bin/pip install --quiet -c constraints-floors.txt -e ".[$(EXTRAS)]"
+	touch $@
+
+test-floors: $(FLOORS_VENV)/.package-installed
+	$(FLOORS_VENV)/bin/pip freeze --exclude-editable | grep -iE '^(mujoco|dm.control|numpy|scipy|torch|rsl-rl-lib|onnxruntime)=='
+	$(FLOORS_VENV)/bin/python -m pytest tests
+
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) $(FLOORS_VENV) .pytest_cache .ruff_cache

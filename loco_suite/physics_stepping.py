@@ -1,9 +1,10 @@
 """Advance one control step of physics in a single call into C, keeping per-substep sensors.
 
 Sensors declared with ``nsample = n_substeps`` keep the last ``n_substeps`` readings in
-MuJoCo's history buffer (MuJoCo >= 3.4), written in C at every physics step. So one
-``mj_step(model, data, n_substeps)`` call runs the whole control step and still yields the
-per-substep foot contacts the paper's contact reward needs, at no cost over raw physics.
+MuJoCo's history buffer (loco_suite needs MuJoCo >= 4.0.1: `requirements.py`), written in C
+at every physics step. So one ``mj_step(model, data, n_substeps)`` call runs the whole
+control step and still yields the per-substep foot contacts the paper's contact reward
+needs, at no cost over raw physics.
 """
 
 from __future__ import annotations
