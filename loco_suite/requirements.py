@@ -11,9 +11,10 @@ differs from composer's. Both were measured in session 37
 
 from __future__ import annotations
 
-import importlib.metadata
 import re
 from collections.abc import Mapping
+
+from loco_suite.provenance import software_versions
 
 MIN_VERSIONS: dict[str, str] = {"mujoco": "4.0.1", "dm-control": "1.0.52"}
 """Distribution -> the oldest release the test suite passes with (pyproject.toml's floors)."""
@@ -34,22 +35,11 @@ def version_tuple(version: str) -> tuple[int, ...]:
     return tuple(numbers)
 
 
-def installed_versions(names: tuple[str, ...] = tuple(MIN_VERSIONS)) -> dict[str, str]:
-    """{distribution: version} for each of `names` that has package metadata."""
-    versions = {}
-    for name in names:
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:  # e.g. built from source, unregistered
-            continue
-    return versions
-
-
 def check_versions(installed: Mapping[str, str] | None = None,
                    minimum: Mapping[str, str] = MIN_VERSIONS) -> None:
     """Raises ImportError naming each library in `installed` (default: what is installed)
     older than its floor in `minimum`, and the upgrade that fixes it."""
-    installed = installed_versions(tuple(minimum)) if installed is None else installed
+    installed = software_versions(tuple(minimum)) if installed is None else installed
     old = {name: version for name, version in installed.items()
            if name in minimum and version_tuple(version) < version_tuple(minimum[name])}
     if old:

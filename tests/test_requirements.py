@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from loco_suite import requirements
+from loco_suite import provenance, requirements
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -20,7 +20,8 @@ def test_version_tuple_reads_the_release_numbers(version, numbers):
 
 def test_the_installed_libraries_pass():
     requirements.check_versions()  # what this test suite runs on
-    assert set(requirements.installed_versions()) == set(requirements.MIN_VERSIONS)
+    installed = provenance.software_versions(tuple(requirements.MIN_VERSIONS))
+    assert set(requirements.MIN_VERSIONS) <= set(installed)  # both have package metadata
 
 
 def test_the_floors_themselves_pass_and_newer_releases_too():
