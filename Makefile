@@ -3,6 +3,7 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+CONSTRAINTS := constraints.txt
 EXTRAS := gym,train,dev
 
 .PHONY: demo test test-floors lint pytest benchmark train train-policy constraints clean
@@ -17,8 +18,8 @@ $(VENV)/.torch-installed: | $(BIN)/python
 
 # constraints.txt pins every library to the versions the shipped numbers were measured with
 # (contact-rich episodes are chaotic: another MuJoCo release moves 20-seed success rates).
-$(VENV)/.package-installed: pyproject.toml setup.py constraints.txt loco_suite/walkers/_fan_rays.c loco_suite/walkers/ray_math.h loco_suite/_data_rows.c $(VENV)/.torch-installed
-	$(BIN)/pip install --quiet -c constraints.txt -e ".[$(EXTRAS)]"
+$(VENV)/.package-installed: pyproject.toml setup.py $(CONSTRAINTS) loco_suite/walkers/_fan_rays.c loco_suite/walkers/ray_math.h loco_suite/_data_rows.c $(VENV)/.torch-installed
+	$(BIN)/pip install --quiet -c $(CONSTRAINTS) -e ".[$(EXTRAS)]"
 	touch $@
 
 demo: $(VENV)/.package-installed
@@ -212,20 +213,15 @@ constraints: $(VENV)/.package-installed
 	{ sed -n '1,3p' constraints.txt; $(BIN)/pip freeze --exclude-editable | sed 's/+cpu$$//'; } \
 		> constraints.txt.new && mv constraints.txt.new constraints.txt
 
-# The test suite at the oldest supported libraries (constraints-floors.txt, pyproject's floors),
-# in its own venv; not one of the two set-up commands (~8 min here, most of it pip).
+# The test suite at the oldest supported libraries (constraints-floors.txt, pyproject's floors):
+# the same set-up in its own venv; not one of the two set-up commands (~8 min here).
 FLOORS_VENV := .venv-floors
+FLOORS := VENV=$(FLOORS_VENV) CONSTRAINTS=constraints-floors.txt
 
-$(FLOORS_VENV)/.package-installed: pyproject.toml setup.py constraints-floors.txt
-	$(PYTHON) -m venv $(FLOORS_VENV)
-	$(FLOORS_VENV)/bin/pip install --quiet --upgrade pip
-	$(FLOORS_VENV)/bin/pip install --quiet torch==2.13.0
-	$(FLOORS_VENV)/bin/pip install --quiet -c constraints-floors.txt -e ".[$(EXTRAS)]"
-	touch $@
-
-test-floors: $(FLOORS_VENV)/.package-installed
+test-floors:
+	$(MAKE) --no-print-directory $(FLOORS_VENV)/.package-installed $(FLOORS)
 	$(FLOORS_VENV)/bin/pip freeze --exclude-editable | grep -iE '^(mujoco|dm.control|numpy|scipy|torch|rsl-rl-lib|onnxruntime)=='
-	$(FLOORS_VENV)/bin/python -m pytest tests
+	$(MAKE) --no-print-directory pytest $(FLOORS)
 
 clean:
 	rm -rf $(VENV) $(FLOORS_VENV) .pytest_cache .ruff_cache
