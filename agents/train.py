@@ -66,20 +66,31 @@ def atomic_torch_save(obj, path: str) -> None:
         os.close(directory)
 
 
+WALL_CLOCK_KEY = "wall_clock_s_total"
+"""Checkpoint infos: the run's wall-clock up to the save, earlier stages and killed sessions
+included (a killed session writes no summary; its checkpoints keep its time)."""
+
+
 class CheckpointingRunner(OnPolicyRunner):
-    """OnPolicyRunner that saves atomically, with the curriculum and the run config."""
+    """OnPolicyRunner that saves atomically, with the curriculum, the run config and the
+    run's wall-clock so far."""
 
     def __init__(self, env: RslRlVecEnv, train_cfg: dict, log_dir: str | None,
                  run_config: TrainConfig, device: str = "cpu") -> None:
         super().__init__(env, train_cfg, log_dir, device=device)
         self.run_config = run_config
+        self.wall_clock_s_before = 0.0  # of the sessions before this one
+        self.session_start_s = time.perf_counter()
+
+    def wall_clock_s_total(self) -> float:
+        return self.wall_clock_s_before + time.perf_counter() - self.session_start_s
 
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         curriculum = self.env.curriculum_state()
         saved["infos"] = {**(infos or {}), "run_config": dataclasses.asdict(self.run_config),
-                          "curriculum": curriculum}
+                          "curriculum": curriculum, WALL_CLOCK_KEY: self.wall_clock_s_total()}
         atomic_torch_save(saved, path)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
@@ -205,6 +216,11 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     checkpoint = latest_checkpoint(log_dir) if resume else None
     if resume and checkpoint is None:
         raise FileNotFoundError(f"--resume: no checkpoint model_<it>.pt in {log_dir}")
+    summary_path = os.path.join(log_dir, "summary.json")
+    earlier: dict = {}
+    if checkpoint is not None and os.path.exists(summary_path):
+        with open(summary_path) as f:
+            earlier = json.load(f)
     env = make_env(config)
     start = time.perf_counter()
     try:
@@ -216,6 +232,11 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         if checkpoint is not None:
             loaded_infos = runner.load(checkpoint)
             start_iteration = runner.current_learning_iteration + 1  # its iteration is complete
+            # The later of the checkpoint's clock (it outlives a killed session) and the
+            # summary's (which adds the export after the checkpoint).
+            runner.wall_clock_s_before = max(loaded_infos.get(WALL_CLOCK_KEY, 0.0),
+                                             earlier.get(WALL_CLOCK_KEY, 0.0))
+        runner.session_start_s = start
         remaining = config.iterations - start_iteration
         progress = _ProgressBar(runner, max(remaining, 0), verbose)
         try:
@@ -233,17 +254,11 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         export_error = export_and_verify(runner, env, log_dir)
     finally:
         env.close()
-    summary_path = os.path.join(log_dir, "summary.json")
     iteration_samples = config.num_envs * config.num_steps_per_env * layout.world_size
-    earlier: dict = {}
-    earlier_s, earlier_samples = 0.0, start_iteration * iteration_samples
-    if checkpoint is not None and os.path.exists(summary_path):
-        with open(summary_path) as f:
-            earlier = json.load(f)
-        earlier_s = earlier.get("wall_clock_s_total", 0.0)
-        if "samples" in earlier and "iterations" in earlier:  # iterations of a killed session
-            earlier_samples = earlier["samples"] + (  # count at this session's rollout size
-                start_iteration - earlier["iterations"]) * iteration_samples
+    earlier_samples = start_iteration * iteration_samples
+    if "samples" in earlier and "iterations" in earlier:  # iterations of a killed session
+        earlier_samples = earlier["samples"] + (  # count at this session's rollout size
+            start_iteration - earlier["iterations"]) * iteration_samples
     session_s = time.perf_counter() - start
     session_iterations = runner.current_learning_iteration + 1 - start_iteration
     summary = {
@@ -251,7 +266,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         "iterations": runner.current_learning_iteration + 1,
         "samples": earlier_samples + session_iterations * iteration_samples,
         "wall_clock_s_this_session": session_s,
-        "wall_clock_s_total": earlier_s + session_s,
+        WALL_CLOCK_KEY: runner.wall_clock_s_before + session_s,
         "resumed_from": checkpoint,
         "world_size": layout.world_size,
         "workers_per_rank": layout.num_workers,

@@ -44,6 +44,7 @@ def test_cli_trains_checkpoints_and_exports(trained_run):
     checkpoint = torch.load(latest_checkpoint(log_dir), weights_only=False)
     assert checkpoint["iter"] == 1
     assert checkpoint["infos"]["run_config"]["task"] == "flat_trot"
+    assert 0 < checkpoint["infos"]["wall_clock_s_total"] <= summary["wall_clock_s_total"]
 
 
 def test_resume_continues_the_iteration_count(trained_run):
@@ -187,11 +188,15 @@ def test_sigkill_mid_run_resumes_from_newest_complete_checkpoint(tmp_path):
     finally:
         process.wait(timeout=30)
     killed_at = latest_checkpoint(log_dir)
-    torch.load(killed_at, weights_only=False)  # complete: atomic writes leave no torn file
+    # Complete (atomic writes leave no torn file), with the killed session's time on its clock.
+    killed_s = torch.load(killed_at, weights_only=False)["infos"]["wall_clock_s_total"]
+    assert killed_s > 0
     iteration = int(killed_at.rsplit("_", 1)[1].split(".")[0])
     summary = run_cli("--iterations", str(iteration + 2), "--log-dir", log_dir, "--resume")
     assert summary["resumed_from"] == killed_at
     assert summary["iterations"] == iteration + 2
+    assert summary["wall_clock_s_total"] == pytest.approx(
+        killed_s + summary["wall_clock_s_this_session"])
 
 
 def test_vec_env_shares_per_terrain_levels_with_every_sub_env():
