@@ -19,7 +19,8 @@ from agents.heightmap_autoencoder import ENCODER_PATH, LATENT_DIM, NUM_RAYS, loa
 
 
 class _EncodeHeightmap(nn.Module):
-    """x (..., D) whose last 192 entries are the heightmap -> (..., D - 192 + 32)."""
+    """x (..., D) with the 192-ray heightmap at heightmap_start -> (..., D - 192 + 32), the
+    latent last."""
 
     def __init__(self, encoder: nn.Module, heightmap_start: int) -> None:
         super().__init__()
@@ -29,9 +30,7 @@ class _EncodeHeightmap(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         start, end = self.heightmap_start, self.heightmap_end
-        heightmap = x[..., start:end]
-        rest = torch.cat([x[..., :start], x[..., end:]], dim=-1)
-        return torch.cat([rest, self.encoder(heightmap)], dim=-1)
+        return torch.cat([x[..., :start], x[..., end:], self.encoder(x[..., start:end])], dim=-1)
 
 
 class EncodedMLPModel(MLPModel):

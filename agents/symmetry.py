@@ -12,7 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from rsl_rl.algorithms import PPO
+from rsl_rl.extensions import Symmetry
+from rsl_rl.models import MLPModel
+from rsl_rl.storage import RolloutStorage
 from tensordict import TensorDict
+from torch import nn
 
 from agents import observation_groups
 from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS
@@ -118,7 +123,8 @@ def _mirror(values: torch.Tensor, index: np.ndarray, signs: np.ndarray) -> torch
         raise ValueError(f"expected {index.size} entries in the last axis, got {values.shape[-1]}")
     index_t = torch.as_tensor(index, device=values.device)
     signs_t = torch.as_tensor(signs, dtype=values.dtype, device=values.device)
-    return values[..., index_t] * signs_t
+    # index_select: 5-6x faster than values[..., index_t] on a mini-batch (session 40)
+    return torch.index_select(values, -1, index_t) * signs_t
 
 
 def mirror_observations(obs: TensorDict) -> TensorDict:
@@ -147,3 +153,40 @@ def mirror_augment(env=None, obs: TensorDict | None = None, actions: torch.Tenso
     actions_out = None if actions is None else torch.cat([actions, mirror_actions(actions)],
                                                          dim=0)
     return obs_out, actions_out
+
+
+class MirrorSymmetry(Symmetry):
+    """rsl-rl's `Symmetry` whose mirror loss reuses PPO's forward pass of the mini-batch.
+
+    rsl-rl's loss runs the actor again over [originals; mirror images], though the originals'
+    action means are those PPO's forward pass just computed with the same parameters, and
+    they enter the loss detached. Here the actor runs over the mirror images alone, or not at
+    all when the batch is augmented already: the same loss and gradient, one actor pass fewer
+    per mini-batch (`benchmarks/NOTES.md`, session 40).
+    """
+
+    def compute_loss(self, actor: MLPModel, batch: RolloutStorage.Batch,
+                     original_batch_size: int) -> torch.Tensor:
+        """|pi(mirror(o)) - mirror(pi(o))|^2 over the mini-batch's originals o; `actor` has
+        just run PPO's forward pass on `batch.observations`."""
+        n = original_batch_size
+        means = actor.distribution.mean
+        _, targets = self.data_augmentation_func(env=self.env, obs=None,
+                                                 actions=means[:n].detach())
+        if self.use_data_augmentation:  # PPO's forward pass covered the mirror images too
+            mirrored_means = means[n:]
+        else:
+            observations, _ = self.data_augmentation_func(env=self.env, obs=batch.observations,
+                                                          actions=None)
+            mirrored_means = actor(observations[n:])
+        loss = nn.functional.mse_loss(mirrored_means, targets[n:])
+        return loss if self.use_mirror_loss else loss.detach()
+
+
+class MirrorPPO(PPO):
+    """rsl-rl's PPO with `MirrorSymmetry` in place of its `Symmetry`: the same updates."""
+
+    def __init__(self, *args, symmetry_cfg: dict | None = None, **kwargs) -> None:
+        super().__init__(*args, symmetry_cfg=symmetry_cfg, **kwargs)
+        if symmetry_cfg:
+            self.symmetry = MirrorSymmetry(**symmetry_cfg)

@@ -153,6 +153,7 @@ class TrainConfig:
         actor = dict(model, distribution_cfg=distribution)
         algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
         if self.symmetry_augmentation or self.mirror_loss_coef > 0.0:
+            algorithm["class_name"] = "agents.symmetry:MirrorPPO"
             algorithm["symmetry_cfg"] = {
                 "data_augmentation_func": "agents.symmetry:mirror_augment",
                 "use_data_augmentation": self.symmetry_augmentation,

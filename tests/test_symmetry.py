@@ -120,3 +120,44 @@ def test_mirror_of_the_policy_vector_with_the_rear_heightmap():
                                body.reshape(-1, 8, 14).flip(1))
     with pytest.raises(ValueError, match="268 or 332 or 380"):
         symmetry.mirror_observations(TensorDict({"policy": torch.zeros(2, 300)}, batch_size=[2]))
+
+
+@pytest.mark.parametrize("distribution", [
+    {"class_name": "BetaDistribution", "action_range": (-0.5, 0.5)},
+    {"class_name": "GaussianDistribution", "init_std": 0.3},
+    {"class_name": "agents.exploration:BoundedGaussianDistribution", "mean_bound": 0.5}])
+@pytest.mark.parametrize("augmented", [False, True])
+def test_mirror_symmetry_gives_rsl_rl_s_mirror_loss_and_gradient(distribution, augmented):
+    from types import SimpleNamespace
+
+    from rsl_rl.extensions import Symmetry
+    from rsl_rl.models import MLPModel
+
+    obs = batch(64, seed=2)
+    torch.manual_seed(0)
+    actor = MLPModel(obs, {"actor": ["policy"]}, "actor", 12, hidden_dims=(32, 32),
+                     distribution_cfg=distribution)
+    cfg = {"env": None, "data_augmentation_func": symmetry.mirror_augment,
+           "use_data_augmentation": augmented, "use_mirror_loss": True, "mirror_loss_coeff": 5.0}
+    losses, gradients = [], []
+    for extension in (Symmetry(**cfg), symmetry.MirrorSymmetry(**cfg)):
+        column = torch.zeros(64, 1)
+        mini_batch = SimpleNamespace(observations=obs.clone(), actions=torch.zeros(64, 12),
+                                     old_actions_log_prob=column, values=column,
+                                     advantages=column, returns=column)
+        extension.augment_batch(mini_batch, 64)
+        actor.zero_grad()
+        actor(mini_batch.observations, stochastic_output=True)  # PPO's forward pass
+        loss = extension.compute_loss(actor, mini_batch, 64)
+        loss.backward()
+        losses.append(loss.detach())
+        gradients.append(torch.cat([p.grad.ravel() for p in actor.mlp.parameters()]))
+    assert losses[0] > 1e-4  # an untrained actor is lopsided: the check is not vacuous
+    torch.testing.assert_close(losses[1], losses[0])
+    torch.testing.assert_close(gradients[1], gradients[0])
+
+
+def test_the_mirror_loss_trains_with_mirror_ppo():
+    algorithm = TrainConfig(mirror_loss_coef=5.0).rsl_rl_cfg("t")["algorithm"]
+    assert algorithm["class_name"] == "agents.symmetry:MirrorPPO"
+    assert TrainConfig().rsl_rl_cfg("t")["algorithm"]["class_name"] == "PPO"
