@@ -5,7 +5,8 @@ mirror swaps FR with FL and RR with RL, a valid CPG state half a period on. A po
 such constraint may settle on a lopsided gait; the shipped trot walks with its trunk yawed
 20-30 deg off its path. rsl-rl's `Symmetry` extension (Mittal et al., ICRA 2024) appends
 mirrored samples to every PPO mini-batch and/or penalises pi(mirror(o)) != mirror(pi(o));
-:func:`mirror_augment` is the function it calls.
+:func:`mirror_augment` is the function it calls, and :class:`MirrorPPO` the PPO that trains
+with it (rsl-rl's, with a mirror loss that skips a second pass over the originals).
 """
 
 from __future__ import annotations
