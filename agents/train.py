@@ -2,6 +2,7 @@
 
     python -m agents.train --task curriculum_trot --iterations 1500 --log-dir runs/trot
     python -m agents.train --log-dir runs/trot --resume          # continue a killed run
+    python -m agents.train ... --wall-clock-budget-s 7200        # stop when the run's 2 h are up
     tensorboard --logdir runs
 
 Checkpoints are written atomically (temporary file, fsync, rename) every `save_interval`
@@ -19,6 +20,7 @@ import dataclasses
 import glob
 import io
 import json
+import math
 import os
 import re
 import time
@@ -69,6 +71,23 @@ def atomic_torch_save(obj, path: str) -> None:
 WALL_CLOCK_KEY = "wall_clock_s_total"
 """Checkpoint infos: the run's wall-clock up to the save, earlier stages and killed sessions
 included (a killed session writes no summary; its checkpoints keep its time)."""
+
+
+class WallClockBudgetReached(Exception):
+    """Ends `learn` after the iteration that brought the run's wall-clock to its budget."""
+
+
+def stop_at_wall_clock_budget(runner: CheckpointingRunner, budget_s: float) -> None:
+    """After each iteration's log, raise WallClockBudgetReached once the run's total clock
+    (earlier sessions included) reaches `budget_s`; that iteration is complete."""
+    log = runner.logger.log
+
+    def log_then_check(*args, **kwargs) -> None:
+        log(*args, **kwargs)
+        if runner.wall_clock_s_total() >= budget_s:
+            raise WallClockBudgetReached(f"the run's wall-clock reached {budget_s:g} s")
+
+    runner.logger.log = log_then_check
 
 
 class CheckpointingRunner(OnPolicyRunner):
@@ -203,13 +222,24 @@ class _ProgressBar:
         self._bar.close()
 
 
-def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool = False
-          ) -> dict:
+def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool = False,
+          wall_clock_budget_s: float | None = None) -> dict:
     """Runs (or resumes) training; returns a summary with samples and wall-clock.
 
-    Under torchrun every rank trains on its own envs; only rank 0 writes files.
+    `wall_clock_budget_s` ends training early, after the first iteration at which the run's
+    total wall-clock (all its sessions, as `summary.json` counts it) reaches it; the run is
+    then saved and exported as at its last iteration. Under torchrun every rank trains on its
+    own envs; only rank 0 writes files.
     """
+    if wall_clock_budget_s is not None and not (math.isfinite(wall_clock_budget_s)
+                                                and wall_clock_budget_s > 0.0):
+        raise ValueError(f"wall_clock_budget_s must be finite and > 0 (or None), "
+                         f"got {wall_clock_budget_s}")
     layout, config = layout_for(config)
+    if wall_clock_budget_s is not None and layout.world_size > 1:
+        raise ValueError("a wall-clock budget stops each rank by its own clock, and ranks "
+                         "that stop at different iterations hang the gradient all-reduce; "
+                         "under torchrun set --iterations instead")
     torch.manual_seed(config.seed)
     if layout.is_main:
         os.makedirs(log_dir, exist_ok=True)
@@ -238,11 +268,17 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
                                              earlier.get(WALL_CLOCK_KEY, 0.0))
         runner.session_start_s = start
         remaining = config.iterations - start_iteration
+        if wall_clock_budget_s is not None and runner.wall_clock_s_before >= wall_clock_budget_s:
+            remaining = 0  # spent in earlier sessions: finalise the checkpoint
         progress = _ProgressBar(runner, max(remaining, 0), verbose)
+        if wall_clock_budget_s is not None:
+            stop_at_wall_clock_budget(runner, wall_clock_budget_s)
         try:
             if remaining > 0:  # else the checkpoint is the final model
                 runner.current_learning_iteration = start_iteration
                 runner.learn(remaining, init_at_random_ep_len=checkpoint is None)
+        except WallClockBudgetReached:
+            pass  # its iteration is complete; saved and exported below
         finally:
             progress.close()
         if not layout.is_main:
@@ -273,6 +309,8 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         "export_max_abs_error": export_error,
         "provenance": provenance(),
     }
+    if wall_clock_budget_s is not None:
+        summary["wall_clock_budget_s"] = wall_clock_budget_s
     if "notes" in earlier:
         summary["notes"] = earlier["notes"]  # a person's record of earlier stages
     with open(summary_path, "w") as f:
@@ -332,6 +370,10 @@ def main() -> None:
     parser.add_argument("--step-envs-alone", action="store_true",
                         help="step every sub-env through composer, not as a LocomotionBatch")
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--wall-clock-budget-s", type=float, default=None,
+                        help="stop after the iteration at which the run's total wall-clock "
+                             "(earlier sessions included) reaches this many seconds, then "
+                             "save and export (default: none; not under torchrun)")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args()
     config = TrainConfig.from_preset(args.preset, task=args.task, iterations=args.iterations,
@@ -348,7 +390,8 @@ def main() -> None:
                                      task_kwargs=json_tuples(args.task_kwargs))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
-    print(json.dumps(train(config, args.log_dir, args.resume, args.verbose), indent=2))
+    print(json.dumps(train(config, args.log_dir, args.resume, args.verbose,
+                           args.wall_clock_budget_s), indent=2))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """The training CLI: a 2-iteration run checkpoints, resumes, exports; the policy loader."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -115,6 +116,31 @@ def test_bad_inputs_give_clear_errors(tmp_path):
         policy_module.load(str(broken))
     assert set(PRESETS) == {"paper", "fast"}
     assert PRESETS["paper"].ppo.learning_rate == 3e-5 and PRESETS["paper"].ppo.clip_param == 0.4
+
+
+def test_a_wall_clock_budget_stops_after_its_iteration_and_exports(tmp_path, monkeypatch):
+    config = TrainConfig(task="flat_trot", num_envs=4, num_workers=0, iterations=50,
+                         save_interval=10)
+    log_dir = str(tmp_path / "budget")
+    summary = train(config, log_dir, wall_clock_budget_s=1e-6)  # spent in the first iteration
+    assert summary["iterations"] == 1 and summary["samples"] == 4 * 24
+    assert latest_checkpoint(log_dir).endswith("model_0.pt")
+    assert summary["export_max_abs_error"] < 1e-4 and summary["wall_clock_budget_s"] == 1e-6
+    assert os.path.exists(os.path.join(log_dir, "policy.onnx"))
+    again = train(config, log_dir, resume=True, wall_clock_budget_s=1e-6)  # nothing left
+    assert again["iterations"] == 1 and again["samples"] == summary["samples"]
+    more = train(dataclasses.replace(config, iterations=2), log_dir, resume=True,
+                 wall_clock_budget_s=3600.0)  # the iterations end it first
+    assert more["iterations"] == 2
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="wall_clock_budget_s"):
+            train(config, log_dir, wall_clock_budget_s=bad)
+    from agents import train as train_module
+    from agents.distributed import RankLayout
+    monkeypatch.setattr(train_module, "layout_for", lambda c: (
+        RankLayout(2, 0, 0, 2, "cpu", 0, 0), c))
+    with pytest.raises(ValueError, match="torchrun"):
+        train(config, log_dir, wall_clock_budget_s=60.0)
 
 
 def test_a_checkpoint_without_optimiser_state_fine_tunes(trained_run, tmp_path):
