@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import multiprocessing
 import os
 import resource
@@ -39,10 +38,11 @@ import numpy as np
 
 import loco_suite
 from agents import observation_groups
+from benchmarks import write_results
 from benchmarks.throughput import StateBeforePhysics
 from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.physics_stepping import disable_mujoco_timer
-from loco_suite.provenance import describe_machine, software_versions
+from loco_suite.provenance import describe_machine
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.wrappers.batched import WORKER_SPIN_S, BatchedEnv, TaskFactory
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -280,12 +280,8 @@ def main() -> None:
         print(f"{s['stepping']:>9}{1e3 * s['worker_spin_s']:>8.1f}{s['envs']:>6}{s['workers']:>9}"
               f"   {s['ours_x']:.2f}x  "
               f"{s['raw_x']:.2f}x  {s['of_machine']:.2f}")
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump({"machine": machine, "software": software_versions(),
-                   "task": args.task, "actions": actions,
-                   "task_kwargs": task_kwargs, "single_env_samples_per_s": reference,
-                   "rows": rows, "scaling": scaling, **extra}, f, indent=2)
+    write_results(args.out, machine, task=args.task, actions=actions, task_kwargs=task_kwargs,
+                  single_env_samples_per_s=reference, rows=rows, scaling=scaling, **extra)
 
 
 if __name__ == "__main__":

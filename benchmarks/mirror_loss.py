@@ -20,7 +20,6 @@ import contextlib
 import copy
 import dataclasses
 import io
-import json
 import os
 import statistics
 import time
@@ -31,7 +30,8 @@ from rsl_rl.extensions import Symmetry
 from agents.export import run_config_of
 from agents.symmetry import MirrorSymmetry
 from agents.train import CheckpointingRunner, layout_for, make_env
-from loco_suite.provenance import describe_machine, software_versions
+from benchmarks import write_results
+from loco_suite.provenance import describe_machine
 
 DEFAULT_CHECKPOINT = os.path.join("agents", "pretrained", "trot_rear", "checkpoint.pt")
 
@@ -105,14 +105,9 @@ def main() -> None:
         print(f"{name:>8}: {median:.3f} s per update")
     print(f"ours / rsl-rl: {medians['ours'] / medians['rsl_rl']:.3f}; updated actors differ "
           f"by at most {difference:.2e} (Adam's step at the start: {start['learning_rate']:.1e})")
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump({"machine": machine, "software": software_versions(),
-                   "checkpoint": args.checkpoint, "samples_per_update": samples,
-                   "seconds": seconds, "median_seconds": medians,
-                   "max_actor_difference": difference,
-                   "run_config": dataclasses.asdict(run_config_of(args.checkpoint))}, f,
-                  indent=2, default=str)
+    write_results(args.out, machine, checkpoint=args.checkpoint, samples_per_update=samples,
+                  seconds=seconds, median_seconds=medians, max_actor_difference=difference,
+                  run_config=dataclasses.asdict(run_config_of(args.checkpoint)))
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ benchmarks/results/physics_step.json; run directories go to runs/physics_step/.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 
 from agents.evaluation.flat import (
@@ -26,7 +25,8 @@ from agents.evaluation.flat import (
 from agents.evaluation.runner import Runner
 from agents.train import train
 from agents.train_config import TrainConfig
-from loco_suite.provenance import describe_machine, software_versions
+from benchmarks import write_results
+from loco_suite.provenance import describe_machine
 
 HAMMING_LOSS_LIMIT = 0.02
 """The largest Hamming loss (absolute) at which a coarser training step is worth offering."""
@@ -85,11 +85,8 @@ def main() -> None:
               f"{row['train']['wall_clock_s_this_session']:>9.0f}"
               f"{row['eval_1ms']['hamming']:>9.3f}{loss:>8.3f}"
               f"{row['eval_1ms']['velocity_rmse_mps']:>8.3f}  {'yes' if row['offered'] else 'no'}")
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump({"machine": machine, "software": software_versions(),
-                   "iterations": args.iterations, "seeds": args.seeds,
-                   "rows": {f"{k:g}ms": v for k, v in rows.items()}}, f, indent=2)
+    write_results(args.out, machine, iterations=args.iterations, seeds=args.seeds,
+                  rows={f"{k:g}ms": v for k, v in rows.items()})
 
 
 if __name__ == "__main__":

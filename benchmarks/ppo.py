@@ -40,7 +40,8 @@ import torch
 from agents.export import run_config_of
 from agents.train import CheckpointingRunner, json_tuples, layout_for, make_env
 from agents.train_config import TrainConfig
-from loco_suite.provenance import describe_machine, software_versions
+from benchmarks import write_results
+from loco_suite.provenance import describe_machine
 from loco_suite.wrappers.batched import WORKER_SPIN_S
 
 PARTS = ("stepping", "transfer", "inference", "bookkeeping", "learning")
@@ -194,12 +195,8 @@ def main() -> None:
             cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
             print(f"{stepping:>9}{workers:>8}{threads:>8}{1e3 * result['worker_spin_s']:>8.1f}"
                   f"{result['num_envs']:>6}{result['samples_per_s']:>11.0f}{cells}")
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump({"machine": machine, "software": software_versions(),
-                   "task": args.task, "task_kwargs": args.task_kwargs,
-                   "preset": args.preset, "checkpoint": args.checkpoint,
-                   "results": results}, f, indent=2)
+    write_results(args.out, machine, task=args.task, task_kwargs=args.task_kwargs,
+                  preset=args.preset, checkpoint=args.checkpoint, results=results)
 
 
 if __name__ == "__main__":

@@ -28,7 +28,6 @@ benchmarks/results/throughput[_policy][_batch].json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
@@ -36,9 +35,10 @@ import mujoco
 import numpy as np
 
 import loco_suite
+from benchmarks import write_results
 from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.physics_stepping import disable_mujoco_timer
-from loco_suite.provenance import compiled_extensions, describe_machine, software_versions
+from loco_suite.provenance import compiled_extensions, describe_machine
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -231,13 +231,9 @@ def main() -> None:
               f"{row['ratio']:>8.2f}{row['reset_ms']:>10.2f}{row['rays_us_per_step']:>9.0f}"
               f"{row['episodes']:>9}"
               f"{'yes' if row['same_trajectory'] else 'NO':>6}")
-    os.makedirs(os.path.dirname(out), exist_ok=True)
-    with open(out, "w") as f:
-        json.dump({"machine": machine, "software": software_versions(),
-                   "steps": args.steps, "actions": actions,
-                   "batch": args.batch, "task_kwargs": task_kwargs,
-                   "mujoco_timer": not args.no_mujoco_timer, "extensions": extensions,
-                   "results": results}, f, indent=2)
+    write_results(out, machine, steps=args.steps, actions=actions, batch=args.batch,
+                  task_kwargs=task_kwargs, mujoco_timer=not args.no_mujoco_timer,
+                  extensions=extensions, results=results)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,28 @@
+"""The benchmarks' command lines run and write what they measured (numbers are not tested:
+they depend on the machine; `benchmarks/NOTES.md` records them)."""
+
+import json
+import os
+import subprocess
+import sys
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run_benchmark(module: str, out: str, *args: str) -> dict:
+    command = [sys.executable, "-m", f"benchmarks.{module}", *args, "--out", out]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    with open(out) as f:
+        return json.load(f)
+
+
+def test_throughput_replays_the_env_with_raw_physics_and_writes_its_provenance(tmp_path):
+    for batch in ("0", "2"):
+        written = run_benchmark("throughput", str(tmp_path / f"t{batch}.json"), "--tasks",
+                                "stairs_trot", "--steps", "60", "--batch", batch)
+        row = written["results"]["stairs_trot"]
+        assert row["same_trajectory"]  # the raw replay reached the env's states
+        assert 0.0 < row["ratio"] < 1.5 and row["env_steps_per_s"] > 0
+        assert written["batch"] == int(batch) and written["software"]["mujoco"]
+        assert "cores" in written["machine"]
