@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 CONSTRAINTS := constraints.txt
 EXTRAS := gym,train,dev
 
-.PHONY: demo test test-floors lint pytest benchmark train train-policy constraints clean
+.PHONY: demo test test-floors lint pytest benchmark train train-policy train-fast constraints clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -206,6 +206,22 @@ train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.average $(TRAIN_DIR)_stage15 --out $(TRAIN_DIR)_stage15_average \
 		--checkpoints $(shell seq $(STAGE15_AVERAGE_FIRST) 25 $(STAGE15_LAST))
 	$(call resume_stage,$(TRAIN_DIR)_stage15_average,$(STAGE15_ITERATIONS),$(STAGE15_KWARGS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
+
+# The compressed recipe (docs/experiments/session40_three_hours.md), from a random policy in
+# two stages: (A) stage 1 with the under-body grid and the 0.5 s steering from the first
+# step; (B) stage 15's task config with the mirror loss at rsl-rl's default PPO step, to
+# FAST_ITERATIONS. 17.05 M samples, 3 h 00 min on this 2-core VM: 17 of the 18 targets (the
+# same count as trot_rear's 10 h 3 min); not shipped.
+FAST_A_KWARGS = $(subst $(AUTHORS_STEERING),$(SUITE_STEERING),{$(COMMANDS_KWARGS), \
+	"rear_heightmap": "body", "reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}})
+FAST_ITERATIONS ?= 5551
+train-fast: $(VENV)/.package-installed
+	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
+		--log-dir $(TRAIN_DIR)_fast_A --task-kwargs '$(FAST_A_KWARGS)' \
+		$(if $(wildcard $(TRAIN_DIR)_fast_A/model_*.pt),--resume,)
+	$(call stage,$(TRAIN_DIR)_fast_B,$(FAST_ITERATIONS),$(STAGE15_KWARGS),$(TRAIN_DIR)_fast_A,$(STAGE1_ITERATIONS),--mirror-loss-coef 5.0)
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_fast_B \
+		--out $(TRAIN_DIR)_fast_B/eval --seeds 20
 
 # Rewrites constraints.txt from .venv (after a deliberate upgrade; re-measure the shipped
 # policies' numbers with it, README "Reproducibility").
