@@ -39,6 +39,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot --batch 32 --steps 3200
 	$(BIN)/python -m benchmarks.batched
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
+	$(BIN)/python -m benchmarks.mirror_loss
 
 # Reproduces agents/pretrained/ from scratch: heightmap dataset and encoder, PPO on the
 # curriculum in eight stages and three more for the rear-heightmap policy (each resumable: run
