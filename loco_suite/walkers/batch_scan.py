@@ -27,7 +27,6 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
 from loco_suite.data_rows import DataRows
 from loco_suite.walkers.heightmap import CULL_MARGIN_M, HeightmapScanner, as_slice
 from loco_suite.walkers.ray_casting import (
@@ -37,6 +36,7 @@ from loco_suite.walkers.ray_casting import (
     to_local_points,
     to_local_vectors,
 )
+from loco_suite.walkers.ray_scene import RayScene, field_args, world_aabb
 
 try:
     from loco_suite.walkers import _fan_rays
@@ -51,37 +51,6 @@ _NO_GEOM = np.iinfo(np.int32).max
 _IDENTITY = np.eye(3).ravel()
 
 
-def visible_geoms(model: mujoco.MjModel) -> np.ndarray:
-    """Geoms the scan's `mj_multiRay` call can hit (its ``ray_eliminate``): planes and height
-    fields always, other geoms in the terrain group; none that is fully transparent."""
-    group = model.geom_group == TERRAIN_GEOM_GROUP
-    always = np.isin(model.geom_type, (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD))
-    matid = model.geom_matid
-    alpha = np.where(matid >= 0, model.mat_rgba[np.maximum(matid, 0), 3], model.geom_rgba[:, 3])
-    return np.flatnonzero((group | always) & (alpha != 0))
-
-
-class _Scene:
-    """What one sub-env's rays can hit, sorted into the kinds the batch treats apart."""
-
-    def __init__(self, model: mujoco.MjModel) -> None:
-        visible = visible_geoms(model)
-        kinds = model.geom_type[visible]
-        planes = kinds == mujoco.mjtGeom.mjGEOM_PLANE
-        boxes = kinds == mujoco.mjtGeom.mjGEOM_BOX
-        fields = kinds == mujoco.mjtGeom.mjGEOM_HFIELD
-        if _fan_rays is None:
-            fields[:] = False
-        static = model.body_weldid[model.geom_bodyid[visible]] == 0
-        # A moving geom other than a box (or a moving plane) is never cast by the batch.
-        self.castable = bool(np.all(static | boxes) and np.all(static[planes]))
-        self.planes = visible[planes]
-        self.static_boxes = visible[boxes & static]
-        self.moving = visible[boxes & ~static]
-        self.fields = visible[fields & static]
-        self.others = visible[static & ~planes & ~boxes & ~fields]  # mj_multiRay's
-
-
 class BatchRayCaster:
     """Casts the fans of `scanners` (one per sub-env, same ray grid) into their own models."""
 
@@ -92,14 +61,14 @@ class BatchRayCaster:
         if any(s.config != first.config for s in self._scanners):
             raise ValueError("BatchRayCaster needs one ray grid for all sub-envs")
         n = len(self._scanners)
-        self._scenes = [_Scene(model) for model in self._models]
+        self._compiled = _fan_rays is not None
+        self._scenes = [RayScene(model, cast_fields=self._compiled) for model in self._models]
         self._local_xy = first._dirs_local_xy
         self._dirs_z = first._dirs_world[:, 2].copy()
         self._slope_box = first._slope_box
         self._head_offset_m = first.config.head_offset_m
         num_planes = max(len(s.planes) for s in self._scenes)
         num_boxes = max(len(s.static_boxes) for s in self._scenes)
-        self._compiled = _fan_rays is not None
         # Without the extension, rotated static boxes go to the scanner with the others.
         num_others = max(len(s.others) + (0 if self._compiled else len(s.static_boxes))
                          for s in self._scenes)
@@ -183,11 +152,11 @@ class BatchRayCaster:
                                       (scene.fields, self._field_low, self._field_high,
                                        self._field_valid)):
             k = ids.size
-            low[index, :k], high[index, :k] = _world_aabb(model, data, ids)
+            low[index, :k], high[index, :k] = world_aabb(model, data, ids)
             valid[index] = np.arange(valid.shape[1]) < k
         self._field_samples[index] = []
         for k, geom in enumerate(scene.fields):
-            samples, self._field_grid[index, k], self._field_pose[index, k] = _field_args(
+            samples, self._field_grid[index, k], self._field_pose[index, k] = field_args(
                 model, data, geom)
             self._field_samples[index].append(samples)
         self._reset_field_pairs()
@@ -268,7 +237,7 @@ class BatchRayCaster:
             self._slot_pos[index, part] = data.geom_xpos[ids]
             self._slot_mat[index, part] = data.geom_xmat[ids]
             self._slot_size[index, part] = model.geom_size[ids]
-            self._slot_low[index, part], self._slot_high[index, part] = _world_aabb(model, data,
+            self._slot_low[index, part], self._slot_high[index, part] = world_aabb(model, data,
                                                                                    ids)
         cubes = slice(self._cube_slots.start, self._cube_slots.start + scene.moving.size)
         self._slot_ids[index, cubes], self._slot_kinds[index, cubes] = scene.moving, _KIND_BOX
@@ -413,27 +382,3 @@ class BatchRayCaster:
         new = np.take_along_axis(hits, first[:, None], 1)[:, 0]
         new_geom = np.take_along_axis(ids, first, 1)
         nearest(best, best_geom, new, new_geom)
-
-
-def _world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
-                ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World axis-aligned bounding boxes (low, high) (len(ids), 3) of the geoms `ids`."""
-    rotation = data.geom_xmat[ids].reshape(-1, 3, 3)
-    aabb = model.geom_aabb[ids]
-    centre = data.geom_xpos[ids] + np.einsum("gij,gj->gi", rotation, aabb[:, :3])
-    half = np.einsum("gij,gj->gi", np.abs(rotation), aabb[:, 3:])
-    return centre - half, centre + half
-
-
-def _field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int
-                ) -> tuple[np.ndarray, tuple[int, int, int], np.ndarray]:
-    """The height field `geom` as `_fan_rays.hfields` takes it: its samples (a view of
-    ``hfield_data``, so a new episode's heights are seen), (nrow, ncol, geom), and its size
-    and pose (16,)."""
-    field = int(model.geom_dataid[geom])
-    nrow, ncol = int(model.hfield_nrow[field]), int(model.hfield_ncol[field])
-    start = int(model.hfield_adr[field])
-    samples = model.hfield_data[start:start + nrow * ncol]
-    pose = np.concatenate([model.hfield_size[field], data.geom_xpos[geom], data.geom_xmat[geom]])
-    return samples, (nrow, ncol, int(geom)), pose
-
