@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import warnings
 from collections.abc import Mapping
 
@@ -23,6 +24,8 @@ from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.heightmap import REAR_RAY_GRID, REAR_RAY_GRIDS, RayGridConfig
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
+TRAINING_CHECKPOINT = re.compile(r"^model_\d+\.pt$")
+"""A training checkpoint's file name (`agents.train`), not a policy."""
 MANIFEST_FILE = "manifest.json"
 PAPER_INPUT_SIZE = POLICY_HEIGHTMAP_START + RayGridConfig().num_rays
 """The paper's observation vector (`paper_observation`): 268 floats."""
@@ -33,6 +36,16 @@ REAR_HEIGHTMAP_BY_INPUT_SIZE: dict[int, bool | str] = {
     **{PAPER_INPUT_SIZE + grid.num_rays: name for name, grid in REAR_RAY_GRIDS.items()
        if grid != REAR_RAY_GRID}}
 """The task's `rear_heightmap` for each policy input size (268: off, 332: True, 380: "body")."""
+
+
+def _export_hint(path: str) -> str:
+    """What to do with a .pt file that is not an export: a training checkpoint (model_<it>.pt)
+    exports with `agents.export`; the run's directory holds the export of its last one."""
+    if TRAINING_CHECKPOINT.search(os.path.basename(path)):
+        return (f"it looks like a training checkpoint; export it with `python -m agents.export "
+                f"{path} --out DIR` and pass DIR, or pass its run directory "
+                f"{os.path.dirname(path) or '.'!r}, whose policy.pt is the run's final export")
+    return "pass a policy.pt or policy.onnx that agents.train or agents.export wrote"
 
 
 class Policy:
@@ -58,8 +71,8 @@ class Policy:
                     warnings.simplefilter("ignore", DeprecationWarning)  # CPU-only format
                     self._module = torch.jit.load(path, map_location="cpu").eval()
             except RuntimeError as error:
-                raise ValueError(f"{path} is not an exported TorchScript policy (export one with "
-                                 f"agents.train): {error}") from error
+                raise ValueError(f"{path} is not an exported TorchScript policy: "
+                                 f"{_export_hint(path)} ({error})") from error
             self._torch = torch
             self.input_size = int(self._module.input_size)
             self._run = self._run_torch

@@ -118,6 +118,12 @@ def test_bad_inputs_give_clear_errors(tmp_path):
     assert PRESETS["paper"].ppo.learning_rate == 3e-5 and PRESETS["paper"].ppo.clip_param == 0.4
 
 
+def test_a_training_checkpoint_passed_as_a_policy_names_the_export(trained_run):
+    log_dir, _ = trained_run
+    with pytest.raises(ValueError, match="training checkpoint.*agents.export"):
+        policy_module.load(latest_checkpoint(log_dir))
+
+
 def test_a_wall_clock_budget_stops_after_its_iteration_and_exports(tmp_path, monkeypatch):
     config = TrainConfig(task="flat_trot", num_envs=4, num_workers=0, iterations=50,
                          save_interval=10)
