@@ -69,7 +69,14 @@ class StateBeforePhysics:
 
 def measure(task: str, steps: int, seed: int = 0, policy=None,
             task_kwargs: dict | None = None) -> dict[str, float]:
-    """Times `steps` control steps of ('a1', task) against the raw physics, interleaved.
+    """Times `steps` control steps of ('a1', task) against the raw physics (`measure_env`)."""
+    env = loco_suite.load("a1", task, seed=seed, **(task_kwargs or {}))
+    return measure_env(env, steps, seed=seed, policy=policy)
+
+
+def measure_env(env, steps: int, seed: int = 0, policy=None) -> dict[str, float]:
+    """Times `steps` control steps of a loco_suite environment against the raw physics,
+    interleaved.
 
     After each environment step, the step is replayed from the state right before its physics
     (`StateBeforePhysics`: after the controls and any cube thrown) with raw
@@ -78,7 +85,6 @@ def measure(task: str, steps: int, seed: int = 0, policy=None,
     sides alike. The heightmap scan alone is timed at each replayed state too.
     Actions are uniform random, or `policy(observation)` when a policy is given.
     """
-    env = loco_suite.load("a1", task, seed=seed, **(task_kwargs or {}))
     spec = env.action_spec()
     rng = np.random.default_rng(seed)
     random_actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))

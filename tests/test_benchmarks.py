@@ -26,3 +26,11 @@ def test_throughput_replays_the_env_with_raw_physics_and_writes_its_provenance(t
         assert 0.0 < row["ratio"] < 1.5 and row["env_steps_per_s"] > 0
         assert written["batch"] == int(batch) and written["software"]["mujoco"]
         assert "cores" in written["machine"]
+
+
+def test_composer_floor_steps_a_task_that_does_nothing_but_the_physics(tmp_path):
+    written = run_benchmark("composer_floor", str(tmp_path / "floor.json"), "--terrains",
+                            "hurdles", "--steps", "60")
+    rows = written["results"]["hurdles"]
+    assert set(rows) == {"none", "heightmap"}
+    assert all(row["same_trajectory"] and 0.0 < row["ratio"] < 1.5 for row in rows.values())
