@@ -99,6 +99,8 @@ STAGE13_ITERATIONS ?= 11151
 STAGE13_AVERAGE_FIRST ?= 10775
 STAGE15_ITERATIONS ?= 11751
 STAGE15_AVERAGE_FIRST ?= 11375
+STAGE17_ITERATIONS ?= 12951
+STAGE17_AVERAGE_FIRST ?= 12575
 TRAIN_ARGS = --task curriculum_trot --preset fast --steps-per-env 48 --distribution beta
 # Stages 1-13 steered back to the line y = 0 with the authors' one-step law (0.025 s, one
 # control step); stage 15 with the suite's default since session 31, 0.5 s
@@ -149,6 +151,13 @@ STAGE13_LAST = $(shell echo $$(($(STAGE13_ITERATIONS) - 1)))
 # the suite's 0.5 s steering, at stage 13's PPO step, shipped as its last 16 checkpoints' average.
 STAGE15_KWARGS = $(subst $(AUTHORS_STEERING),$(SUITE_STEERING),$(STAGE12_KWARGS))
 STAGE15_LAST = $(shell echo $$(($(STAGE15_ITERATIONS) - 1)))
+# Stage 17 (agents/pretrained/trot_rear since session 41; docs/experiments/
+# session41_harder_throws.md, its "stage 17b"): stage 15's average with the cube thrown every
+# 2.5 s (ten triggers, not four), shipped as its last 16 checkpoints' average.
+FREQUENT_THROWS = "thrown_objects": {"trigger_time_s": [2.5, 5.0, 7.5, 10.0, 12.5, 15.0, \
+	17.5, 20.0, 22.5, 25.0]}
+STAGE17_KWARGS = $(subst $(THROWN_KWARGS),$(FREQUENT_THROWS),$(STAGE15_KWARGS))
+STAGE17_LAST = $(shell echo $$(($(STAGE17_ITERATIONS) - 1)))
 # $(call stage,DIR,ITERATIONS,KWARGS,PREVIOUS_DIR,PREVIOUS_ITERATIONS[,EXTRA_ARGS]): train one
 # stage, seeded (once) with the previous stage's last checkpoint and its summary (budget so far).
 define stage
@@ -179,13 +188,13 @@ train: $(VENV)/.package-installed
 		--out $(TRAIN_DIR)_stage8/eval --seeds 20
 	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage8 --out agents/pretrained/trot \
 		--metrics $(TRAIN_DIR)_stage8/eval/metrics.json
-	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage15_average \
-		--out $(TRAIN_DIR)_stage15_average/eval --seeds 20
-	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage15_average --out agents/pretrained/trot_rear \
-		--metrics $(TRAIN_DIR)_stage15_average/eval/metrics.json
+	$(BIN)/python -m agents.evaluate all --policy $(TRAIN_DIR)_stage17_average \
+		--out $(TRAIN_DIR)_stage17_average/eval --seeds 20
+	$(BIN)/python -m agents.ship $(TRAIN_DIR)_stage17_average --out agents/pretrained/trot_rear \
+		--metrics $(TRAIN_DIR)_stage17_average/eval/metrics.json
 
-# The thirteen PPO stages alone and stages 13 and 15's checkpoint averages, exported, with the
-# encoder already trained (agents/pretrained/).
+# The fourteen PPO stages alone and stages 13, 15 and 17's checkpoint averages, exported,
+# with the encoder already trained (agents/pretrained/).
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train $(TRAIN_ARGS) --iterations $(STAGE1_ITERATIONS) \
 		--log-dir $(TRAIN_DIR)_stage1 --task-kwargs '$(STAGE1_KWARGS)' \
@@ -208,6 +217,10 @@ train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.average $(TRAIN_DIR)_stage15 --out $(TRAIN_DIR)_stage15_average \
 		--checkpoints $(shell seq $(STAGE15_AVERAGE_FIRST) 25 $(STAGE15_LAST))
 	$(call resume_stage,$(TRAIN_DIR)_stage15_average,$(STAGE15_ITERATIONS),$(STAGE15_KWARGS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
+	$(call stage,$(TRAIN_DIR)_stage17,$(STAGE17_ITERATIONS),$(STAGE17_KWARGS),$(TRAIN_DIR)_stage15_average,$(STAGE15_ITERATIONS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
+	$(BIN)/python -m agents.average $(TRAIN_DIR)_stage17 --out $(TRAIN_DIR)_stage17_average \
+		--checkpoints $(shell seq $(STAGE17_AVERAGE_FIRST) 25 $(STAGE17_LAST))
+	$(call resume_stage,$(TRAIN_DIR)_stage17_average,$(STAGE17_ITERATIONS),$(STAGE17_KWARGS),--mirror-loss-coef 5.0 $(STAGE13_PPO))
 
 # The compressed recipe (docs/experiments/session40_three_hours.md), from a random policy in
 # two stages: (A) stage 1 with the under-body grid and the 0.5 s steering from the first
