@@ -24,8 +24,8 @@ from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.heightmap import REAR_RAY_GRID, REAR_RAY_GRIDS, RayGridConfig
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
-TRAINING_CHECKPOINT = re.compile(r"^model_\d+\.pt$")
-"""A training checkpoint's file name (`agents.train`), not a policy."""
+CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
+"""A training checkpoint's file name (`agents.train` writes them), its iteration the group."""
 MANIFEST_FILE = "manifest.json"
 PAPER_INPUT_SIZE = POLICY_HEIGHTMAP_START + RayGridConfig().num_rays
 """The paper's observation vector (`paper_observation`): 268 floats."""
@@ -41,7 +41,7 @@ REAR_HEIGHTMAP_BY_INPUT_SIZE: dict[int, bool | str] = {
 def _export_hint(path: str) -> str:
     """What to do with a .pt file that is not an export: a training checkpoint (model_<it>.pt)
     exports with `agents.export`; the run's directory holds the export of its last one."""
-    if TRAINING_CHECKPOINT.search(os.path.basename(path)):
+    if CHECKPOINT_PATTERN.fullmatch(os.path.basename(path)):
         return (f"it looks like a training checkpoint; export it with `python -m agents.export "
                 f"{path} --out DIR` and pass DIR, or pass its run directory "
                 f"{os.path.dirname(path) or '.'!r}, whose policy.pt is the run's final export")

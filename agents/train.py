@@ -22,7 +22,6 @@ import io
 import json
 import math
 import os
-import re
 import time
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
@@ -32,13 +31,13 @@ from rsl_rl.runners import OnPolicyRunner  # noqa: E402
 
 from agents import observation_groups  # noqa: E402
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
+from agents.policy import CHECKPOINT_PATTERN  # noqa: E402
 from agents.train_config import DISTRIBUTIONS, PRESETS, TrainConfig  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
 from loco_suite.provenance import provenance  # noqa: E402
 from loco_suite.registry import override_config  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
 
-CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
 MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
 """The models of an rsl-rl actor-critic checkpoint."""
 OPTIMISER_KEY = "optimizer_state_dict"

@@ -30,7 +30,7 @@ from loco_suite.tasks.base import LocoTask
 from loco_suite.walkers import A1
 from loco_suite.walkers.a1 import STAND_POSE_RAD
 
-TERRAIN_NAMES = ("flat", *TERRAINS)
+FLOOR_TERRAINS = ("flat", *TERRAINS)
 
 
 class PhysicsOnly(LocoTask):
@@ -55,8 +55,8 @@ class PhysicsOnly(LocoTask):
 def floor_env(terrain: str, heightmap: bool, seed: int = 0) -> LocoEnvironment:
     """A `PhysicsOnly` env on `terrain` ("flat" or a `TERRAINS` name, default config), with
     the locomotion tasks' action bound and time limit."""
-    if terrain not in TERRAIN_NAMES:
-        raise ValueError(f"unknown terrain {terrain!r}; valid: {TERRAIN_NAMES}")
+    if terrain not in FLOOR_TERRAINS:
+        raise ValueError(f"unknown terrain {terrain!r}; valid: {FLOOR_TERRAINS}")
     if terrain == "flat":
         arena = Flat()
     else:
@@ -70,8 +70,8 @@ def floor_env(terrain: str, heightmap: bool, seed: int = 0) -> LocoEnvironment:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--terrains", nargs="+", default=list(TERRAIN_NAMES),
-                        choices=TERRAIN_NAMES)
+    parser.add_argument("--terrains", nargs="+", default=list(FLOOR_TERRAINS),
+                        choices=FLOOR_TERRAINS)
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--out", default=os.path.join("benchmarks", "results",
                                                       "composer_floor.json"))

@@ -238,7 +238,7 @@ class BatchRayCaster:
             self._slot_mat[index, part] = data.geom_xmat[ids]
             self._slot_size[index, part] = model.geom_size[ids]
             self._slot_low[index, part], self._slot_high[index, part] = world_aabb(model, data,
-                                                                                   ids)
+                                                                                  ids)
         cubes = slice(self._cube_slots.start, self._cube_slots.start + scene.moving.size)
         self._slot_ids[index, cubes], self._slot_kinds[index, cubes] = scene.moving, _KIND_BOX
         self._slot_size[index, cubes] = model.geom_size[scene.moving]

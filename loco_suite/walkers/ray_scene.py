@@ -46,7 +46,7 @@ class RayScene:
 
 
 def world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
-                ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+               ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World axis-aligned bounding boxes (low, high) (len(ids), 3) of the geoms `ids`."""
     rotation = data.geom_xmat[ids].reshape(-1, 3, 3)
     aabb = model.geom_aabb[ids]
@@ -56,7 +56,7 @@ def world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
 
 
 def field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int
-                ) -> tuple[np.ndarray, tuple[int, int, int], np.ndarray]:
+               ) -> tuple[np.ndarray, tuple[int, int, int], np.ndarray]:
     """The height field `geom` as `_fan_rays.hfields` takes it: its samples (a view of
     ``hfield_data``, so a new episode's heights are seen), (nrow, ncol, geom), and its size
     and pose (16,)."""
@@ -66,4 +66,3 @@ def field_args(model: mujoco.MjModel, data: mujoco.MjData, geom: int
     samples = model.hfield_data[start:start + nrow * ncol]
     pose = np.concatenate([model.hfield_size[field], data.geom_xpos[geom], data.geom_xmat[geom]])
     return samples, (nrow, ncol, int(geom)), pose
-
