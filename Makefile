@@ -39,6 +39,7 @@ benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot
 	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot --batch 32 --steps 3200
 	$(BIN)/python -m benchmarks.batched
+	$(BIN)/python -m benchmarks.gym_vector
 	$(BIN)/python -m benchmarks.ppo --torch-threads 1 2
 	$(BIN)/python -m benchmarks.mirror_loss
 

@@ -3,11 +3,14 @@
     import loco_suite.gym
     env = gymnasium.make("loco_suite/A1-FlatStand-v0", flatten=True)
     env = loco_suite.gym.make("a1", "flat_stand", render_mode="rgb_array")
+    envs = gymnasium.make_vec("loco_suite/A1-StairsTrot-v0", num_envs=64)  # worker processes
 
 Keyword arguments go to `loco_suite.wrappers.gym_env.make_gym_env`: the wrapper's options
 (`flatten`, `render_mode`, ...), `seed`, and the task's config overrides (e.g. `timing=...`).
 The episode's time limit is the task's own (reported as `truncated`), so no `TimeLimit` wrapper
-is added.
+is added. `gymnasium.make_vec` builds a `loco_suite.wrappers.gym_vector.GymVectorEnv` (flat
+observations, same-step autoreset, `num_workers` processes; keyword arguments as above plus
+`observation`, `num_workers` and `seed`) unless given `vectorization_mode="sync"` or "async".
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from loco_suite import ALL_TASKS
 
 NAMESPACE = "loco_suite"
 _ENTRY_POINT = "loco_suite.wrappers.gym_env:make_gym_env"
+_VECTOR_ENTRY_POINT = "loco_suite.wrappers.gym_vector:make_gym_vector_env"
 
 
 def _camel_case(name: str) -> str:
@@ -37,6 +41,7 @@ def _register_all() -> tuple[str, ...]:
         gym_id = env_id(robot, task)
         if gym_id not in gymnasium.registry:
             gymnasium.register(gym_id, entry_point=_ENTRY_POINT,
+                               vector_entry_point=_VECTOR_ENTRY_POINT,
                                kwargs={"robot": robot, "task": task})
         ids.append(gym_id)
     return tuple(ids)
@@ -49,3 +54,9 @@ ENV_IDS = _register_all()
 def make(robot: str, task: str, **kwargs: Any) -> gymnasium.Env:
     """`gymnasium.make(env_id(robot, task), **kwargs)`."""
     return gymnasium.make(env_id(robot, task), **kwargs)
+
+
+def make_vec(robot: str, task: str, num_envs: int, **kwargs: Any) -> gymnasium.vector.VectorEnv:
+    """`gymnasium.make_vec(env_id(robot, task), num_envs, **kwargs)`: a `GymVectorEnv`
+    unless `vectorization_mode` says otherwise."""
+    return gymnasium.make_vec(env_id(robot, task), num_envs, **kwargs)

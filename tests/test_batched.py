@@ -158,18 +158,18 @@ def test_worker_spin_out_of_range_is_refused(spin_s):
 
 
 def test_await_command_returns_on_a_message_or_after_its_spin():
-    import loco_suite.wrappers.batched as batched
+    import loco_suite.wrappers.batch_worker as batch_worker
 
     parent, child = mp.Pipe()
     start = time.monotonic()
-    batched._await_command(child, 0.05)  # nothing comes: returns after its 50 ms
+    batch_worker.await_command(child, 0.05)  # nothing comes: returns after its 50 ms
     assert 0.05 <= time.monotonic() - start < 1.0 and not child.poll()
     parent.send(("step", None))
     start = time.monotonic()
-    batched._await_command(child, 10.0)  # a message is waiting: returns at once
+    batch_worker.await_command(child, 10.0)  # a message is waiting: returns at once
     assert time.monotonic() - start < 0.5 and child.recv() == ("step", None)
     parent.close()
-    batched._await_command(child, 10.0)  # the parent is gone: EOF is readable, no spin
+    batch_worker.await_command(child, 10.0)  # the parent is gone: EOF is readable, no spin
     with pytest.raises(EOFError):
         child.recv()
 

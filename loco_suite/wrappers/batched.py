@@ -20,9 +20,7 @@ import dataclasses
 import multiprocessing as mp
 import os
 import secrets
-import signal
 import time
-import traceback
 import weakref
 from collections.abc import Mapping
 from multiprocessing import connection, resource_tracker, shared_memory
@@ -31,9 +29,10 @@ from typing import Any
 import dm_env
 import numpy as np
 
-from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.registry import load
+from loco_suite.wrappers.batch_worker import block_layout, block_views, worker_main
 from loco_suite.wrappers.env_groups import (
+    FINAL_PREFIX,
     BatchFunctions,
     EnvFn,
     EnvGroup,
@@ -56,7 +55,6 @@ before it blocks on the next command. Waking a blocked process costs 0.3-1 ms pe
 on this VM (its idle vCPU halts; `benchmarks/NOTES.md`, session 36), 2-5 % of a step of 32
 sub-envs. The wait it covers: the slower worker's remaining step and the trainer's work
 between two steps (~1-3 ms). 0 blocks at once."""
-_yield_core = getattr(os, "sched_yield", lambda: None)
 
 
 class WorkerError(RuntimeError):
@@ -92,76 +90,6 @@ def default_observation_fn(observation: Mapping[str, Any], env: dm_env.Environme
                            ) -> dict[str, np.ndarray]:
     """One group, "policy": `flatten_observation` of the whole observation."""
     return {"policy": flatten_observation(observation)}
-
-
-_Layout = tuple[tuple[str, int, tuple[int, ...], str], ...]
-"""Each shared array's (name, byte offset, shape, dtype)."""
-
-
-def _layout(num_envs: int, num_actions: int, groups: tuple[tuple[str, int], ...]
-            ) -> tuple[_Layout, int]:
-    """The shared block's layout (arrays 64-byte aligned) and its size in bytes."""
-    arrays = [("actions", (num_envs, num_actions), "float64"), ("truncate", (num_envs,), "bool"),
-              ("rewards", (num_envs,), "float32"), ("dones", (num_envs,), "bool"),
-              ("time_outs", (num_envs,), "bool")]
-    arrays += [(f"obs/{group}", (num_envs, size), "float32") for group, size in groups]
-    fields, offset = [], 0
-    for name, shape, dtype in arrays:
-        fields.append((name, offset, shape, dtype))
-        offset += -(-int(np.prod(shape)) * np.dtype(dtype).itemsize // 64) * 64
-    return tuple(fields), max(offset, 1)
-
-
-def _views(buffer: Any, layout: _Layout) -> dict[str, np.ndarray]:
-    return {name: np.ndarray(shape, dtype, buffer=buffer, offset=offset)
-            for name, offset, shape, dtype in layout}
-
-
-def _await_command(conn: connection.Connection, spin_s: float) -> None:
-    """Returns once `conn` has a message or `spin_s` passed, yielding the core between polls
-    (the blocking `recv` that follows then finds the message without a wake-up)."""
-    deadline = _clock() + spin_s
-    while not conn.poll() and _clock() < deadline:
-        _yield_core()
-
-
-def _worker_main(conn: connection.Connection, env_fn: EnvFn, start: int, stop: int, seed: int,
-                 observation_fn: ObservationFn, info_fn: InfoFn | None,
-                 batch_fns: BatchFunctions | None) -> None:
-    """Worker loop: build the share, report its spec, attach the shared block, serve commands."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and shuts us down
-    disable_mujoco_timer()  # nobody reads a worker's data.timer
-    block, views = None, {}
-    spin_s = 0.0  # each step command brings the parent's worker_spin_s
-    try:
-        group = make_group(env_fn, start, stop, seed, observation_fn, info_fn, batch_fns)
-        conn.send(("ok", group.spec))
-        while True:
-            _await_command(conn, spin_s)
-            command, argument = conn.recv()
-            if command == "step":
-                spin_s = argument
-                conn.send(("ok", group.step(views)))
-            elif command == "call_task":
-                conn.send(("ok", group.call_task(*argument)))
-            elif command == "attach":
-                name, layout = argument
-                block = shared_memory.SharedMemory(name=name)
-                views = _views(block.buf, layout)
-                group.write_initial(views)
-                conn.send(("ok", None))
-            else:  # "close"
-                group.close()
-                return
-    except EOFError:  # the parent is gone
-        return
-    except BaseException:  # anything else, SystemExit included, goes back to the parent
-        with contextlib.suppress(OSError):
-            conn.send(("error", traceback.format_exc()))
-    finally:
-        views.clear()
-        if block is not None:
-            block.close()
 
 
 @dataclasses.dataclass
@@ -223,6 +151,10 @@ class BatchedEnv:
         step_timeout_s, start_timeout_s: a worker silent this long (stepping, building) is hung.
         worker_spin_s: how long (s) a worker polls for the next step before it blocks
             (`WORKER_SPIN_S`); 0 when the workers share their cores with other busy work.
+        final_observations: keep each finished sub-env's last observation (before its
+            reset) for `step`'s infos["final_observations"] (Gymnasium's same-step autoreset
+            needs it to bootstrap time-outs); costs one more observation read on steps where
+            a sub-env finishes.
 
     A worker that raises, dies or hangs makes the call raise `WorkerError` after shutting down
     every worker and freeing the shared memory. `close()` is idempotent; also a context manager.
@@ -232,7 +164,8 @@ class BatchedEnv:
                  num_workers: int | None = None, observation_fn: ObservationFn | None = None,
                  info_fn: InfoFn | None = None, batch_fns: BatchFunctions | None = None,
                  start_method: str = START_METHOD, step_timeout_s: float = 30.0,
-                 start_timeout_s: float = 300.0, worker_spin_s: float = WORKER_SPIN_S) -> None:
+                 start_timeout_s: float = 300.0, worker_spin_s: float = WORKER_SPIN_S,
+                 final_observations: bool = False) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         workers = (os.cpu_count() or 1) if num_workers is None else num_workers
@@ -257,7 +190,7 @@ class BatchedEnv:
                     parent_end, child_end = context.Pipe()
                     args = (child_end, env_fn, bounds[w], bounds[w + 1], seed, observation_fn,
                             info_fn, batch_fns)
-                    process = context.Process(target=_worker_main, args=args, daemon=True,
+                    process = context.Process(target=worker_main, args=args, daemon=True,
                                               name=f"BatchedEnv-worker-{w}")
                     process.start()
                     child_end.close()
@@ -277,14 +210,15 @@ class BatchedEnv:
         """`env.task.timing.episode_steps` of the sub-envs (None if they have none)."""
         self.control_timestep_s = spec.control_timestep_s
         """`env.task.timing.control_timestep_s` (s) of the sub-envs (None if they have none)."""
-        layout, size = _layout(num_envs, self.num_actions, spec.groups)
+        self.final_observations = final_observations
+        layout, size = block_layout(num_envs, self.num_actions, spec.groups, final_observations)
         if self.num_workers == 0:
-            self._res.views.update(_views(bytearray(size), layout))
+            self._res.views.update(block_views(bytearray(size), layout))
             self._res.group.write_initial(self._res.views)
         else:
             name = f"loco_{os.getpid()}_{secrets.token_hex(6)}"
             self._res.block = shared_memory.SharedMemory(name=name, create=True, size=size)
-            self._res.views.update(_views(self._res.block.buf, layout))
+            self._res.views.update(block_views(self._res.block.buf, layout))
             self._broadcast(("attach", (name, layout)))
             self._gather(start_timeout_s)
 
@@ -312,7 +246,9 @@ class BatchedEnv:
 
         `truncate` (N,) bool ends those sub-envs' episodes after this step, as time-outs.
         Returns (observations, rewards (N,) float32, dones (N,) bool, infos): infos["time_outs"]
-        (N,) bool, ended by the time limit, not a terminal state; infos["log"], see `info_fn`.
+        (N,) bool, ended by the time limit, not a terminal state; infos["log"], see `info_fn`;
+        with `final_observations`, infos["final_observations"] {group: (N, size)}, the last
+        observation of the episodes that ended (rows where `dones`; other rows are stale).
         """
         self._check_open()
         views = self._res.views
@@ -327,7 +263,29 @@ class BatchedEnv:
         log = {key: float(np.mean([m for reply in replies for m in reply.get(key, [])]))
                for key in keys}
         infos = {"time_outs": views["time_outs"].copy(), "log": log}
+        if self.final_observations:
+            infos["final_observations"] = {
+                group: views[f"{FINAL_PREFIX}{group}"].copy() for group in self.observation_sizes}
         return self.observations, views["rewards"].copy(), views["dones"].copy(), infos
+
+    def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
+        """Starts a new episode in every sub-env and returns the first observations.
+
+        With `seed`, sub-env i's random state is re-seeded with `seed + i` first, so its
+        episodes are those of `env_fn(i, seed + i)`; without, each continues its stream.
+        """
+        self._check_open()
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+                                 or not 0 <= seed <= 2**32 - self.num_envs):
+            raise ValueError(f"seed must be None or an integer in [0, 2**32 - num_envs], "
+                             f"got {seed!r}")
+        seed = None if seed is None else int(seed)
+        if self._res.group is not None:
+            self._res.group.reset(self._res.views, seed)
+        else:
+            self._broadcast(("reset", seed))
+            self._gather(self._step_timeout_s * self.num_envs)
+        return self.observations
 
     def call_task(self, method: str, *args: Any) -> list[Any]:
         """Calls `env.task.<method>(*args)` in every sub-env; results in sub-env order.

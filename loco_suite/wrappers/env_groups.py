@@ -22,6 +22,16 @@ ObservationFn = Callable[[Mapping[str, Any], dm_env.Environment], Mapping[str, n
 InfoFn = Callable[[dm_env.Environment, dm_env.TimeStep], Mapping[str, float]]
 EpisodeMeans = dict[str, list[float]]
 """Per info key: the per-step means of the episodes that just ended."""
+FINAL_PREFIX = "final/"
+"""Shared arrays named `final/<group>` (present when `BatchedEnv(final_observations=True)`)
+receive each finished sub-env's last observation before its reset."""
+
+
+def _reseed(env: dm_env.Environment, seed: int | None) -> None:
+    """Re-seeds a composer env's random state (episodes then are `load(seed=seed)`'s); None
+    keeps its stream."""
+    if seed is not None:
+        env.random_state.seed(seed)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,12 +95,12 @@ class EnvGroup:
         self.spec = _spec(self._envs[0], self._initial[0], batched=False)
 
     def _write(self, views: dict[str, np.ndarray], index: int,
-               groups: Mapping[str, np.ndarray]) -> None:
+               groups: Mapping[str, np.ndarray], prefix: str = "obs/") -> None:
         if groups.keys() != self._group_names:
             raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
                              f"{sorted(self._group_names)}")
         for group, vec in groups.items():
-            views[f"obs/{group}"][index] = np.ravel(vec)
+            views[f"{prefix}{group}"][index] = np.ravel(vec)
 
     def write_initial(self, views: dict[str, np.ndarray]) -> None:
         for local, groups in enumerate(self._initial):
@@ -100,6 +110,7 @@ class EnvGroup:
     def step(self, views: dict[str, np.ndarray]) -> EpisodeMeans:
         """Steps every sub-env with its action row; resets the finished ones."""
         actions, truncate = views["actions"], views["truncate"]
+        keep_final = any(name.startswith(FINAL_PREFIX) for name in views)
         finished: EpisodeMeans = {}
         for local, env in enumerate(self._envs):
             index = self._start + local
@@ -117,9 +128,20 @@ class EnvGroup:
                 for key, values in infos.items():
                     finished.setdefault(key, []).append(float(np.mean(values)))
                 self._episode_infos[local] = {}
+                if keep_final:
+                    self._write(views, index, self._observation_fn(timestep.observation, env),
+                                FINAL_PREFIX)
                 timestep = env.reset()
             self._write(views, index, self._observation_fn(timestep.observation, env))
         return finished
+
+    def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
+        """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None)."""
+        for local, env in enumerate(self._envs):
+            index = self._start + local
+            _reseed(env, None if seed is None else seed + index)
+            self._episode_infos[local] = {}
+            self._write(views, index, self._observation_fn(env.reset().observation, env))
 
     def call_task(self, method: str, args: tuple) -> list[Any]:
         return _call_task(self._envs, method, args)
@@ -142,13 +164,15 @@ class LocomotionGroup:
         self._sums: dict[str, np.ndarray] = {}
         self._steps = np.zeros(len(envs), np.int64)
 
-    def _write(self, views: dict[str, np.ndarray]) -> None:
+    def _write(self, views: dict[str, np.ndarray], rows: np.ndarray | slice = slice(None),
+               prefix: str = "obs/") -> None:
+        """The batch's observation groups into `views` (only the share's `rows`, local)."""
         groups = self._fns.observation_fn(self._batch)
         if groups.keys() != self._group_names:
             raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
                              f"{sorted(self._group_names)}")
         for group, values in groups.items():
-            views[f"obs/{group}"][self._start:self._stop] = values
+            views[f"{prefix}{group}"][self._start:self._stop][rows] = values[rows]
 
     def write_initial(self, views: dict[str, np.ndarray]) -> None:
         self._write(views)
@@ -167,6 +191,8 @@ class LocomotionGroup:
         views["dones"][rows] = done
         views["time_outs"][rows] = np.where(result.last, result.discount > 0.0, done)
         finished: EpisodeMeans = {key: [] for key in self._sums}
+        if done.any() and any(name.startswith(FINAL_PREFIX) for name in views):
+            self._write(views, done, FINAL_PREFIX)
         for local in np.flatnonzero(done):
             for key, sums in self._sums.items():
                 finished[key].append(float(sums[local] / self._steps[local]))
@@ -175,6 +201,16 @@ class LocomotionGroup:
             self._batch.reset(int(local))
         self._write(views)
         return {key: means for key, means in finished.items() if means}
+
+    def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
+        """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None)."""
+        for local, env in enumerate(self._batch.envs):
+            _reseed(env, None if seed is None else seed + self._start + local)
+            self._batch.reset(local)
+        for sums in self._sums.values():
+            sums[:] = 0.0
+        self._steps[:] = 0
+        self._write(views)
 
     def call_task(self, method: str, args: tuple) -> list[Any]:
         return _call_task(self._batch.envs, method, args)

@@ -1,0 +1,165 @@
+"""`GymVectorEnv`: N sub-envs of one task behind Gymnasium's `VectorEnv`, stepped by `BatchedEnv`.
+
+    envs = gymnasium.make_vec("loco_suite/A1-StairsTrot-v0", num_envs=64)  # this class
+    obs, info = envs.reset(seed=0)                                      # (64, D) float32
+    obs, rewards, terminations, truncations, info = envs.step(actions)  # actions (64, 12)
+
+Worker processes (default one per core) each step their share of the sub-envs; a share of a
+locomotion task is stepped as one `LocomotionBatch` (the same MDP as stepping each composer
+env alone, ~2x the throughput: `python -m benchmarks.gym_vector`). Autoreset is Gymnasium's
+same-step mode: a finished sub-env is reset within the step that ended it, its returned
+observation is the new episode's first, and info["final_obs"] (an object array, None where
+`info["_final_obs"]` is False) holds the episode's last observation, to bootstrap time-outs.
+
+Observations are flat float32 vectors: "flat" is `GymEnv(flatten=True)`'s (every entry in
+sorted key order), "policy" the paper's 268 floats (plus the rear heightmap where the task has
+one), the input of the suite's pretrained policies.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import dm_env
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from loco_suite.tasks import observations as keys
+from loco_suite.tasks.observations import policy_observation, policy_observation_batch
+from loco_suite.wrappers.batched import BatchedEnv, TaskFactory, flatten_observation
+from loco_suite.wrappers.env_groups import BatchFunctions
+from loco_suite.wrappers.locomotion_batch import LocomotionBatch
+
+GROUP = "obs"
+"""The one observation group the vector env's `BatchedEnv` carries."""
+
+
+def flat_observation(observation: Mapping[str, Any], env: dm_env.Environment
+                     ) -> dict[str, np.ndarray]:
+    """{GROUP: `flatten_observation`}: `GymEnv(flatten=True)`'s vector of one sub-env."""
+    return {GROUP: flatten_observation(observation)}
+
+
+def flat_observation_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
+    """`flat_observation` of every sub-env of a `LocomotionBatch`: {GROUP: (n, D)}."""
+    observation = batch.observation
+    return {GROUP: np.concatenate([np.asarray(observation[key], np.float32).reshape(
+        batch.num_envs, -1) for key in sorted(observation)], axis=1)}
+
+
+def _check_policy_keys(observation: Mapping[str, Any]) -> None:
+    missing = [key for key in keys.PAPER_OBSERVATION_KEYS if key not in observation]
+    if missing:
+        raise ValueError(f'observation="policy" needs a locomotion task\'s observables; this '
+                         f'task lacks {missing} (use observation="flat")')
+
+
+def policy_observation_vector(observation: Mapping[str, Any], env: dm_env.Environment
+                              ) -> dict[str, np.ndarray]:
+    """{GROUP: `policy_observation`} of one sub-env (268 floats, or 332 / 380)."""
+    _check_policy_keys(observation)
+    return {GROUP: policy_observation(observation).astype(np.float32)}
+
+
+def policy_observation_vector_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
+    """`policy_observation_vector` of every sub-env of a `LocomotionBatch`."""
+    return {GROUP: policy_observation_batch(batch.observation).astype(np.float32)}
+
+
+OBSERVATION_LAYOUTS = {
+    "flat": (flat_observation, flat_observation_batch),
+    "policy": (policy_observation_vector, policy_observation_vector_batch),
+}
+"""Layout name -> (per-env, per-batch) observation functions."""
+
+
+class GymVectorEnv(VectorEnv):
+    """`num_envs` sub-envs of `loco_suite.load(robot, task, **task_kwargs)` as a Gymnasium
+    vector env (same-step autoreset; see the module docstring).
+
+    Sub-env i is built with seed `seed + i` (`seed` None: drawn from the OS). `num_workers`
+    processes step them (default one per core, 0 steps them in this process).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(self, robot: str, task: str, num_envs: int, *, observation: str = "flat",
+                 num_workers: int | None = None, seed: int | None = None,
+                 **task_kwargs: Any) -> None:
+        if observation not in OBSERVATION_LAYOUTS:
+            raise ValueError(f"observation must be one of {sorted(OBSERVATION_LAYOUTS)}, "
+                             f"got {observation!r}")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        per_env, per_batch = OBSERVATION_LAYOUTS[observation]
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1)[0] >> 1)
+        self._batched = BatchedEnv(
+            TaskFactory(robot, task, task_kwargs), int(num_envs), seed=seed,
+            num_workers=num_workers, observation_fn=per_env,
+            batch_fns=BatchFunctions(per_batch), final_observations=True)
+        self.num_envs = self._batched.num_envs
+        size = self._batched.observation_sizes[GROUP]
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        self.single_action_space = spaces.Box(
+            self._batched.action_low.astype(np.float32),
+            self._batched.action_high.astype(np.float32), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self.metadata = {**self.metadata, "render_fps": round(
+            1.0 / (self._batched.control_timestep_s or 1.0))}
+
+    @property
+    def batched(self) -> BatchedEnv:
+        """The `BatchedEnv` underneath (e.g. its `call_task` for curriculum state)."""
+        return self._batched
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """New episodes in every sub-env; with `seed`, sub-env i's are those of
+        `loco_suite.load(..., seed=seed + i)` (as `GymEnv.reset(seed=seed + i)`)."""
+        if options:
+            raise ValueError(f"reset takes no options, got {options!r}")
+        observations = self._batched.reset(seed)  # checks the seed first
+        super().reset(seed=None if seed is None else int(seed))
+        return observations[GROUP], {}
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray, dict[str, Any]]:
+        """One control step of every sub-env; `actions` (num_envs, 12) rad (NaN is counted
+        and replaced by the task's action pipeline)."""
+        actions = np.asarray(actions, np.float64)
+        if actions.shape != self.action_space.shape:
+            raise ValueError(f"actions must have shape {self.action_space.shape}, "
+                             f"got {actions.shape}")
+        observations, rewards, dones, infos = self._batched.step(actions)
+        time_outs = infos["time_outs"]
+        info: dict[str, Any] = {}
+        if dones.any():
+            final = np.full(self.num_envs, None, dtype=object)
+            for index in np.flatnonzero(dones):
+                final[index] = infos["final_observations"][GROUP][index]
+            info["final_obs"], info["_final_obs"] = final, dones.copy()
+        return (observations[GROUP], rewards.astype(np.float64), dones & ~time_outs,
+                dones & time_outs, info)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._batched.close()
+
+
+def make_gym_vector_env(robot: str, task: str, num_envs: int = 1, *, flatten: bool = True,
+                        render_mode: str | None = None, **kwargs: Any) -> GymVectorEnv:
+    """`gymnasium.make_vec`'s entry point: `GymVectorEnv(robot, task, num_envs, **kwargs)`.
+
+    Its observations are flat and it does not render; for `Dict` observations or frames use
+    `vectorization_mode="sync"` (or "async"), which steps `GymEnv`s one by one.
+    """
+    if not flatten or render_mode is not None:
+        raise ValueError('the loco_suite vector env has flat observations and no render mode; '
+                         'pass vectorization_mode="sync" or "async" for flatten=False or '
+                         'render_mode')
+    return GymVectorEnv(robot, task, num_envs, **kwargs)
