@@ -37,15 +37,20 @@ def tasks_with_tag(tag: str) -> tuple[tuple[str, str], ...]:
     return tuple(key for key in sorted(_FACTORIES) if tag in _TAGS[key])
 
 
-def load(robot: str, task: str, *, seed: int | None = None, **task_kwargs: Any
-         ) -> composer.Environment:
-    """Builds the environment of (robot, task); task_kwargs override its default config."""
+def check_task(robot: str, task: str) -> None:
+    """Raises ValueError naming the valid choices unless (robot, task) is registered."""
     robots = sorted({r for r, _ in _FACTORIES})
     if robot not in robots:
         raise ValueError(f"unknown robot {robot!r}; valid robots: {robots}")
     if (robot, task) not in _FACTORIES:
         valid = sorted(t for r, t in _FACTORIES if r == robot)
         raise ValueError(f"unknown task {task!r} for robot {robot!r}; valid tasks: {valid}")
+
+
+def load(robot: str, task: str, *, seed: int | None = None, **task_kwargs: Any
+         ) -> composer.Environment:
+    """Builds the environment of (robot, task); task_kwargs override its default config."""
+    check_task(robot, task)
     return _FACTORIES[(robot, task)](seed=seed, **task_kwargs)
 
 

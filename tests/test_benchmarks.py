@@ -38,7 +38,7 @@ def test_composer_floor_steps_a_task_that_does_nothing_but_the_physics(tmp_path)
 
 def test_gym_vector_compares_ours_with_gymnasium_s_vectorisers(tmp_path):
     written = run_benchmark("gym_vector", str(tmp_path / "gv.json"), "--envs", "2",
-                            "--workers", "1", "--seconds", "0.2")
+                            "--workers", "1", "--steps", "10", "--repeats", "1")
     row = written["results"]["2"]
     assert {"sync", "async", "ours 1w", "ours 1w / sync", "ours 1w / async"} <= set(row)
     assert all(value > 0 for value in row.values())

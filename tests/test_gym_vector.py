@@ -94,6 +94,8 @@ def test_make_vec_builds_it_with_same_step_autoreset():
 def test_bad_input_names_the_choices():
     with pytest.raises(ValueError, match=r"observation must be one of \['flat', 'policy'\]"):
         GymVectorEnv("a1", "flat_trot", 2, observation="pixels", num_workers=0)
+    with pytest.raises(ValueError, match=r"unknown task 'stair_trot' .* valid tasks: \['curr"):
+        GymVectorEnv("a1", "stair_trot", 2)
     with pytest.raises(ValueError, match="num_envs must be a positive integer"):
         GymVectorEnv("a1", "flat_trot", 2.0, num_workers=0)
     with pytest.raises(ValueError, match='vectorization_mode="sync"'):

@@ -27,6 +27,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from loco_suite.registry import check_task
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.observations import policy_observation, policy_observation_batch
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory, flatten_observation
@@ -89,6 +90,7 @@ class GymVectorEnv(VectorEnv):
     def __init__(self, robot: str, task: str, num_envs: int, *, observation: str = "flat",
                  num_workers: int | None = None, seed: int | None = None,
                  **task_kwargs: Any) -> None:
+        check_task(robot, task)  # here, not in a worker's traceback
         if observation not in OBSERVATION_LAYOUTS:
             raise ValueError(f"observation must be one of {sorted(OBSERVATION_LAYOUTS)}, "
                              f"got {observation!r}")
