@@ -36,6 +36,7 @@ test: lint pytest
 benchmark: $(VENV)/.package-installed
 	$(BIN)/python -m benchmarks.throughput
 	$(BIN)/python -m benchmarks.composer_floor
+	$(BIN)/python -m benchmarks.env_phases
 	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot
 	$(BIN)/python -m benchmarks.throughput --policy agents/pretrained/trot --batch 32 --steps 3200
 	$(BIN)/python -m benchmarks.batched

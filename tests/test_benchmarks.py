@@ -42,3 +42,14 @@ def test_gym_vector_compares_ours_with_gymnasium_s_vectorisers(tmp_path):
     row = written["results"]["2"]
     assert {"sync", "async", "ours 1w", "ours 1w / sync", "ours 1w / async"} <= set(row)
     assert all(value > 0 for value in row.values())
+
+
+def test_env_phases_split_one_env_s_step(tmp_path):
+    written = run_benchmark("env_phases", str(tmp_path / "phases.json"), "--tasks",
+                            "hurdles_trot", "--steps", "40", "--warmup", "5")
+    row = written["results"]["hurdles_trot"]
+    phases = ("before_step", "mj_step", "step_physics", "after_step", "observation update",
+              "should_terminate_episode", "get_discount", "get_reward")
+    assert all(row[phase] > 0 for phase in phases)
+    assert sum(row[phase] for phase in phases) < row["env.step"]
+    assert 0.0 < row["mj_step / env.step"] < 1.0
