@@ -4,6 +4,7 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
+from gymnasium.wrappers.vector import RecordEpisodeStatistics
 
 import loco_suite.gym as loco_gym
 from loco_suite.tasks.base import TimingConfig
@@ -73,7 +74,7 @@ def test_vector_env_steps_as_gym_envs_one_by_one(task, observation, workers):
     assert np.sum(truncations) == 2 * num_envs  # two time limits each, ended same step
 
 
-def test_make_vec_builds_it_with_same_step_autoreset():
+def test_make_vec_builds_it_with_same_step_autoreset_and_gymnasium_s_episode_statistics():
     envs = gymnasium.make_vec(loco_gym.env_id("a1", "flat_trot"), num_envs=2, num_workers=0,
                               timing=SHORT)
     assert isinstance(envs.unwrapped, GymVectorEnv)
@@ -86,6 +87,16 @@ def test_make_vec_builds_it_with_same_step_autoreset():
         _, _, terminated, truncated, info = envs.step(np.zeros((2, 12), np.float32))
     assert truncated.all() and not terminated.any() and info["_final_obs"].all()
     envs.close()
+    recorded = RecordEpisodeStatistics(loco_gym.make_vec("a1", "flat_trot", 2, num_workers=0,
+                                                         timing=SHORT))
+    recorded.reset(seed=0)
+    returns = np.zeros(2)
+    for _ in range(EPISODE_STEPS):
+        _, rewards, _, _, info = recorded.step(np.zeros((2, 12), np.float32))
+        returns += rewards
+    assert info["_episode"].all() and (info["episode"]["l"] == EPISODE_STEPS).all()
+    np.testing.assert_allclose(info["episode"]["r"], returns, rtol=1e-5)
+    recorded.close()
     sync = loco_gym.make_vec("a1", "flat_stand", 2, vectorization_mode="sync")
     assert not isinstance(sync.unwrapped, GymVectorEnv)
     sync.close()

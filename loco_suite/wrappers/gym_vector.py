@@ -10,6 +10,8 @@ env alone, ~2x the throughput: `python -m benchmarks.gym_vector`). Autoreset is 
 same-step mode: a finished sub-env is reset within the step that ended it, its returned
 observation is the new episode's first, and info["final_obs"] (an object array, None where
 `info["_final_obs"]` is False) holds the episode's last observation, to bootstrap time-outs.
+Gymnasium's `RecordEpisodeStatistics` works on it; its observation wrappers require next-step
+autoreset and refuse it.
 
 Observations are flat float32 vectors: "flat" is `GymEnv(flatten=True)`'s (every entry in
 sorted key order), "policy" the paper's 268 floats (plus the rear heightmap where the task has
