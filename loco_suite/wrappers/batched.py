@@ -148,7 +148,8 @@ class BatchedEnv:
         batch_fns: `BatchFunctions` of a whole batch; where given and every sub-env of a worker
             runs a `Locomotion` task, the worker steps its share as one `LocomotionBatch`
             (same MDP, ~1.7x faster) and these replace `observation_fn` and `info_fn`.
-        step_timeout_s, start_timeout_s: a worker silent this long (stepping, building) is hung.
+        step_timeout_s, start_timeout_s: a worker silent this long (stepping; building or
+            `reset`) is hung.
         worker_spin_s: how long (s) a worker polls for the next step before it blocks
             (`WORKER_SPIN_S`); 0 when the workers share their cores with other busy work.
         final_observations: keep each finished sub-env's last observation (before its
@@ -175,6 +176,7 @@ class BatchedEnv:
         self.num_workers = min(workers, num_envs)
         self.worker_spin_s = worker_spin_s
         self._step_timeout_s = step_timeout_s
+        self._start_timeout_s = start_timeout_s
         self._res = _Resources()
         self._finalizer = weakref.finalize(self, self._res.release)
         observation_fn = observation_fn or default_observation_fn
@@ -284,7 +286,7 @@ class BatchedEnv:
             self._res.group.reset(self._res.views, seed)
         else:
             self._broadcast(("reset", seed))
-            self._gather(self._step_timeout_s * self.num_envs)
+            self._gather(self._start_timeout_s)  # resets, like the build, scale with the share
         return self.observations
 
     def call_task(self, method: str, *args: Any) -> list[Any]:
