@@ -4,12 +4,12 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
-from gymnasium.wrappers.vector import RecordEpisodeStatistics
+from gymnasium.wrappers.vector import NormalizeObservation, RecordEpisodeStatistics
 
 import loco_suite.gym as loco_gym
 from loco_suite.tasks.base import TimingConfig
 from loco_suite.tasks.observations import policy_observation
-from loco_suite.wrappers.batched import WorkerError
+from loco_suite.wrappers.batched import BatchedEnv, TaskFactory, WorkerError
 from loco_suite.wrappers.gym_vector import GymVectorEnv
 
 EPISODE_STEPS = 6
@@ -17,66 +17,67 @@ SHORT = TimingConfig(episode_steps=EPISODE_STEPS)
 pytestmark = pytest.mark.filterwarnings("ignore:.*infinity:UserWarning")
 
 
-def single_rollout(task, seed, actions, observation):
-    """What one `GymEnv` gives for `actions` (steps, 12) from `reset(seed=seed)`, with the
-    same-step autoreset done by hand: (obs, reward, terminated, truncated, final obs | None)."""
-    env = loco_gym.make("a1", task, flatten=observation == "flat", timing=SHORT)
+def gymnasium_s_own(task, num_envs, observation, mode):
+    """Gymnasium's `SyncVectorEnv` over one `GymEnv` per sub-env: the reference."""
+    def make():
+        env = loco_gym.make("a1", task, flatten=observation == "flat", timing=SHORT)
+        if observation == "flat":
+            return env
+        size = policy_observation(env.unwrapped.dm_env.reset().observation).size
+        return gymnasium.wrappers.TransformObservation(
+            env, lambda obs: policy_observation(obs).astype(np.float32),
+            gymnasium.spaces.Box(-np.inf, np.inf, (size,), np.float32))
+    return gymnasium.vector.SyncVectorEnv([make] * num_envs, autoreset_mode=mode)
 
-    def vector(obs):
-        return obs if observation == "flat" else policy_observation(obs).astype(np.float32)
 
-    first, _ = env.reset(seed=seed)
-    trace = [vector(first)]
+def rollout(envs, seed, actions):
+    """(obs, rewards, terminations, truncations, final obs or None per sub-env) per step."""
+    first, info = envs.reset(seed=seed)
+    assert info == {}
+    trace = [(first, None, None, None, None)]
     for action in actions:
-        obs, reward, terminated, truncated, _ = env.step(action)
-        final = None
-        if terminated or truncated:
-            final = vector(obs)
-            obs, _ = env.reset()
-        trace.append((vector(obs), reward, terminated, truncated, final))
-    env.close()
+        obs, rewards, terminations, truncations, info = envs.step(action)
+        finals = info.get("final_obs", np.full(envs.num_envs, None, dtype=object))
+        trace.append((obs, rewards, terminations, truncations, finals))
+    envs.close()
     return trace
 
 
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 @pytest.mark.parametrize(("task", "observation", "workers"), [
     ("flat_trot", "flat", 0), ("stairs_trot", "policy", 2), ("flat_stand", "flat", 0)])
-def test_vector_env_steps_as_gym_envs_one_by_one(task, observation, workers):
+def test_vector_env_steps_as_gymnasium_s_sync_vector_env(task, observation, workers, mode):
     """Observations, rewards, terminations, truncations and final observations equal those
-    of one `GymEnv` per sub-env (batched for the trot tasks, one by one for flat_stand),
-    across two autoresets."""
-    num_envs, steps, seed = 3, 2 * EPISODE_STEPS + 2, 40
+    of Gymnasium's `SyncVectorEnv` over `GymEnv`s in either autoreset mode, across two
+    autoresets (batched for the trot tasks, one by one for flat_stand)."""
+    num_envs, steps, seed = 3, 2 * EPISODE_STEPS + 3, 40
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.4, 0.4, (steps, num_envs, 12)).astype(np.float32)
     envs = GymVectorEnv("a1", task, num_envs, observation=observation, num_workers=workers,
-                        seed=7, timing=SHORT)
+                        seed=7, autoreset_mode=mode, timing=SHORT)
+    assert envs.metadata["autoreset_mode"] == mode
     assert envs.observation_space.shape == (num_envs, envs.single_observation_space.shape[0])
-    first, info = envs.reset(seed=seed)
-    assert info == {} and first.dtype == np.float32
-    got = [first]
-    for action in actions:
-        obs, reward, terminated, truncated, info = envs.step(action)
-        finals = info.get("final_obs", np.full(num_envs, None, dtype=object))
-        got.append((obs, reward, terminated, truncated, finals))
-    envs.close()
-    for i in range(num_envs):
-        expected = single_rollout(task, seed + i, actions[:, i], observation)
-        np.testing.assert_allclose(got[0][i], expected[0], rtol=1e-5, atol=1e-6)
-        for step, (vector, single) in enumerate(zip(got[1:], expected[1:], strict=True)):
-            obs, reward, terminated, truncated, finals = vector
-            np.testing.assert_allclose(obs[i], single[0], rtol=1e-5, atol=1e-6)
-            np.testing.assert_allclose(reward[i], single[1], rtol=1e-5, atol=1e-7)
-            assert (terminated[i], truncated[i]) == (single[2], single[3]), step
-            if single[4] is None:
-                assert finals[i] is None
-            else:
-                np.testing.assert_allclose(finals[i], single[4], rtol=1e-5, atol=1e-6)
-    truncations = [step[3] for step in got[1:]]
-    assert np.sum(truncations) == 2 * num_envs  # two time limits each, ended same step
+    got = rollout(envs, seed, actions)
+    expected = rollout(gymnasium_s_own(task, num_envs, observation, mode), seed, actions)
+    for step, (ours, theirs) in enumerate(zip(got, expected, strict=True)):
+        np.testing.assert_allclose(ours[0], theirs[0], rtol=1e-5, atol=1e-6, err_msg=step)
+        assert ours[0].dtype == np.float32
+        if step == 0:
+            continue
+        np.testing.assert_allclose(ours[1], theirs[1], rtol=1e-5, atol=1e-7, err_msg=step)
+        np.testing.assert_array_equal(ours[2], theirs[2], err_msg=step)
+        np.testing.assert_array_equal(ours[3], theirs[3], err_msg=step)
+        for final, their_final in zip(ours[4], theirs[4], strict=True):
+            assert (final is None) == (their_final is None), step
+            if final is not None:
+                np.testing.assert_allclose(final, their_final, rtol=1e-5, atol=1e-6)
+    truncations = np.array([step[3] for step in got[1:]])
+    assert truncations.sum() == 2 * num_envs  # two time limits each
 
 
-def test_make_vec_builds_it_with_same_step_autoreset_and_gymnasium_s_episode_statistics():
+def test_make_vec_builds_it_and_gymnasium_s_vector_wrappers_take_it():
     envs = gymnasium.make_vec(loco_gym.env_id("a1", "flat_trot"), num_envs=2, num_workers=0,
-                              timing=SHORT)
+                              autoreset_mode="SameStep", timing=SHORT)
     assert isinstance(envs.unwrapped, GymVectorEnv)
     assert envs.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     assert envs.action_space.shape == (2, 12) and envs.single_observation_space.shape == (277,)
@@ -87,8 +88,8 @@ def test_make_vec_builds_it_with_same_step_autoreset_and_gymnasium_s_episode_sta
         _, _, terminated, truncated, info = envs.step(np.zeros((2, 12), np.float32))
     assert truncated.all() and not terminated.any() and info["_final_obs"].all()
     envs.close()
-    recorded = RecordEpisodeStatistics(loco_gym.make_vec("a1", "flat_trot", 2, num_workers=0,
-                                                         timing=SHORT))
+    recorded = RecordEpisodeStatistics(NormalizeObservation(loco_gym.make_vec(
+        "a1", "flat_trot", 2, num_workers=0, timing=SHORT)))  # next-step autoreset
     recorded.reset(seed=0)
     returns = np.zeros(2)
     for _ in range(EPISODE_STEPS):
@@ -107,6 +108,13 @@ def test_bad_input_names_the_choices():
         GymVectorEnv("a1", "flat_trot", 2, observation="pixels", num_workers=0)
     with pytest.raises(ValueError, match=r"unknown task 'stair_trot' .* valid tasks: \['curr"):
         GymVectorEnv("a1", "stair_trot", 2)
+    with pytest.raises(ValueError, match=r"autoreset_mode must be one of \['NextStep', 'Same"):
+        GymVectorEnv("a1", "flat_trot", 2, autoreset_mode=AutoresetMode.DISABLED)
+    stand = TaskFactory("a1", "flat_stand")
+    with pytest.raises(ValueError, match=r"autoreset must be one of \('same_step', 'next_st"):
+        BatchedEnv(stand, 2, num_workers=0, autoreset="never")
+    with pytest.raises(ValueError, match='final_observations is for autoreset="same_step"'):
+        BatchedEnv(stand, 2, num_workers=0, autoreset="next_step", final_observations=True)
     with pytest.raises(ValueError, match="num_envs must be a positive integer"):
         GymVectorEnv("a1", "flat_trot", 2.0, num_workers=0)
     with pytest.raises(ValueError, match='vectorization_mode="sync"'):

@@ -216,3 +216,22 @@ def test_clearance_heights_of_the_batch_equal_each_arenas():
     assert terrains == {"platforms", "stairs", "hurdles", "heightfield"}
     flat = LocomotionBatch(envs[6:])
     np.testing.assert_array_equal(flat._terrain_heights(np.ones((1, 4, 5, 2))), 0.0)
+
+
+def test_ended_sub_envs_step_but_their_task_hears_nothing(monkeypatch):
+    """`step(actions, ended)`: an ended sub-env (next-step autoreset) is stepped with the
+    others, but its task is told neither its base position (the curriculum's report reads the
+    episode's last) nor asked to throw its cube."""
+    kwargs = {"thrown_objects": {"trigger_time_s": [0.0]}}
+    envs = [loco_suite.load("a1", "curriculum_trot", seed=i, **kwargs) for i in range(2)]
+    batch = LocomotionBatch(envs)
+    told, throws = [], []
+    for index, env in enumerate(envs):
+        monkeypatch.setattr(env.task, "note_base_position",
+                            lambda pos, index=index: told.append(index))
+        monkeypatch.setattr(env.task, "throw_if_due",
+                            lambda physics, pos, index=index: throws.append(index))
+    before = [env.physics.data.time for env in envs]
+    batch.step(np.zeros((2, 12)), ended=np.array([True, False]))
+    assert told == [1] and throws == [1]
+    assert all(env.physics.data.time > t for env, t in zip(envs, before, strict=True))

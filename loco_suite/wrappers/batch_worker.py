@@ -2,7 +2,8 @@
 
 The block holds the actions, truncation requests, rewards, done and time-out flags, one
 float32 array per observation group and, when asked, one per group for the finished
-sub-envs' last observations (`env_groups.FINAL_PREFIX`). Pipes carry only commands and small
+sub-envs' last observations (`env_groups.FINAL_PREFIX`) or the flags of next-step autoreset
+(`env_groups.PENDING`). Pipes carry only commands and small
 replies: "step", "reset", "call_task", "attach" and "close".
 """
 
@@ -21,6 +22,7 @@ import numpy as np
 from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.wrappers.env_groups import (
     FINAL_PREFIX,
+    PENDING,
     BatchFunctions,
     EnvFn,
     InfoFn,
@@ -35,11 +37,14 @@ _yield_core = getattr(os, "sched_yield", lambda: None)
 
 
 def block_layout(num_envs: int, num_actions: int, groups: tuple[tuple[str, int], ...],
-                 final_observations: bool = False) -> tuple[Layout, int]:
+                 final_observations: bool = False, next_step_autoreset: bool = False
+                 ) -> tuple[Layout, int]:
     """The shared block's layout (arrays 64-byte aligned) and its size in bytes."""
     arrays = [("actions", (num_envs, num_actions), "float64"), ("truncate", (num_envs,), "bool"),
               ("rewards", (num_envs,), "float32"), ("dones", (num_envs,), "bool"),
               ("time_outs", (num_envs,), "bool")]
+    if next_step_autoreset:
+        arrays.append((PENDING, (num_envs,), "bool"))
     prefixes = ("obs/", FINAL_PREFIX) if final_observations else ("obs/",)
     arrays += [(f"{prefix}{group}", (num_envs, size), "float32")
                for prefix in prefixes for group, size in groups]

@@ -44,6 +44,7 @@ from loco_suite.wrappers.env_groups import (
 )
 
 START_METHOD = "forkserver"
+AUTORESET_MODES = ("same_step", "next_step")
 WAIT_SLICE_S = 1.0
 """Workers are awaited in slices of at most this (s); a slice that took longer than asked (this
 process was suspended: Ctrl-Z, SIGSTOP, a paused container) counts as asked, so a suspension
@@ -156,6 +157,10 @@ class BatchedEnv:
             reset) for `step`'s infos["final_observations"] (Gymnasium's same-step autoreset
             needs it to bootstrap time-outs); costs one more observation read on steps where
             a sub-env finishes.
+        autoreset: "same_step" (default) resets a finished sub-env within the step that ended
+            it, which returns its new first observation; "next_step" (Gymnasium's default)
+            returns the episode's last observation and resets it at the next step instead of
+            stepping it (reward 0, not done; its action is ignored).
 
     A worker that raises, dies or hangs makes the call raise `WorkerError` after shutting down
     every worker and freeing the shared memory. `close()` is idempotent; also a context manager.
@@ -166,9 +171,14 @@ class BatchedEnv:
                  info_fn: InfoFn | None = None, batch_fns: BatchFunctions | None = None,
                  start_method: str = START_METHOD, step_timeout_s: float = 30.0,
                  start_timeout_s: float = 300.0, worker_spin_s: float = WORKER_SPIN_S,
-                 final_observations: bool = False) -> None:
+                 final_observations: bool = False, autoreset: str = "same_step") -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if autoreset not in AUTORESET_MODES:
+            raise ValueError(f"autoreset must be one of {AUTORESET_MODES}, got {autoreset!r}")
+        if final_observations and autoreset == "next_step":
+            raise ValueError('final_observations is for autoreset="same_step" (next-step '
+                             'autoreset returns the last observation itself)')
         workers = (os.cpu_count() or 1) if num_workers is None else num_workers
         if workers < 0:
             raise ValueError(f"num_workers must be >= 0, got {num_workers}")
@@ -213,7 +223,9 @@ class BatchedEnv:
         self.control_timestep_s = spec.control_timestep_s
         """`env.task.timing.control_timestep_s` (s) of the sub-envs (None if they have none)."""
         self.final_observations = final_observations
-        layout, size = block_layout(num_envs, self.num_actions, spec.groups, final_observations)
+        self.autoreset = autoreset
+        layout, size = block_layout(num_envs, self.num_actions, spec.groups, final_observations,
+                                    next_step_autoreset=autoreset == "next_step")
         if self.num_workers == 0:
             self._res.views.update(block_views(bytearray(size), layout))
             self._res.group.write_initial(self._res.views)
@@ -244,7 +256,8 @@ class BatchedEnv:
 
     def step(self, actions: np.ndarray, truncate: np.ndarray | None = None
              ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, dict[str, Any]]:
-        """Steps all sub-envs; finished ones are reset and report their new first observation.
+        """Steps all sub-envs; finished ones are reset and report their new first observation
+        (with `autoreset="next_step"`: report their last, and are reset at the next step).
 
         `truncate` (N,) bool ends those sub-envs' episodes after this step, as time-outs.
         Returns (observations, rewards (N,) float32, dones (N,) bool, infos): infos["time_outs"]

@@ -25,6 +25,9 @@ EpisodeMeans = dict[str, list[float]]
 FINAL_PREFIX = "final/"
 """Shared arrays named `final/<group>` (present when `BatchedEnv(final_observations=True)`)
 receive each finished sub-env's last observation before its reset."""
+PENDING = "pending"
+"""The shared (N,) bool array of next-step autoreset (`BatchedEnv(autoreset="next_step")`):
+sub-envs whose episode ended at the last step, to be reset (not stepped) at the next."""
 
 
 def _reseed(env: dm_env.Environment, seed: int | None) -> None:
@@ -111,9 +114,16 @@ class EnvGroup:
         """Steps every sub-env with its action row; resets the finished ones."""
         actions, truncate = views["actions"], views["truncate"]
         keep_final = any(name.startswith(FINAL_PREFIX) for name in views)
+        pending = views.get(PENDING)
         finished: EpisodeMeans = {}
         for local, env in enumerate(self._envs):
             index = self._start + local
+            if pending is not None and pending[index]:  # next-step autoreset: reset only
+                pending[index] = False
+                views["rewards"][index] = 0.0
+                views["dones"][index] = views["time_outs"][index] = False
+                self._write(views, index, self._observation_fn(env.reset().observation, env))
+                continue
             timestep = env.step(actions[index].reshape(self._action_shape))
             infos = self._episode_infos[local]
             if self._info_fn is not None:
@@ -131,7 +141,10 @@ class EnvGroup:
                 if keep_final:
                     self._write(views, index, self._observation_fn(timestep.observation, env),
                                 FINAL_PREFIX)
-                timestep = env.reset()
+                if pending is not None:
+                    pending[index] = True
+                else:
+                    timestep = env.reset()
             self._write(views, index, self._observation_fn(timestep.observation, env))
         return finished
 
@@ -142,6 +155,8 @@ class EnvGroup:
             _reseed(env, None if seed is None else seed + index)
             self._episode_infos[local] = {}
             self._write(views, index, self._observation_fn(env.reset().observation, env))
+        if PENDING in views:
+            views[PENDING][self._start:self._start + len(self._envs)] = False
 
     def call_task(self, method: str, args: tuple) -> list[Any]:
         return _call_task(self._envs, method, args)
@@ -180,36 +195,53 @@ class LocomotionGroup:
     def step(self, views: dict[str, np.ndarray]) -> EpisodeMeans:
         """Steps the batch; resets the finished sub-envs, then writes every observation."""
         rows = slice(self._start, self._stop)
-        result = self._batch.step(views["actions"][rows])
+        pending = views[PENDING][rows] if PENDING in views else None
+        held = None if pending is None else pending.copy()  # reset after stepping, results dropped
+        result = self._batch.step(views["actions"][rows], ended=held)
         self._steps += 1
         if self._fns.info_fn is not None:
             for key, values in self._fns.info_fn(result).items():
                 self._sums.setdefault(key, np.zeros(self._batch.num_envs))
                 self._sums[key] += values
         done = result.last | views["truncate"][rows]
-        views["rewards"][rows] = result.reward
+        time_outs = np.where(result.last, result.discount > 0.0, done)
+        reward = result.reward
+        if held is not None:
+            done &= ~held
+            time_outs &= ~held
+            reward = np.where(held, 0.0, reward)
+        views["rewards"][rows] = reward
         views["dones"][rows] = done
-        views["time_outs"][rows] = np.where(result.last, result.discount > 0.0, done)
+        views["time_outs"][rows] = time_outs
         finished: EpisodeMeans = {key: [] for key in self._sums}
         if done.any() and any(name.startswith(FINAL_PREFIX) for name in views):
             self._write(views, done, FINAL_PREFIX)
         for local in np.flatnonzero(done):
             for key, sums in self._sums.items():
                 finished[key].append(float(sums[local] / self._steps[local]))
-                sums[local] = 0.0
-            self._steps[local] = 0
-            self._batch.reset(int(local))
+            if pending is None:
+                self._restart(int(local))
+        if pending is not None:
+            for local in np.flatnonzero(held):
+                self._restart(int(local))
+            pending[:] = done
         self._write(views)
         return {key: means for key, means in finished.items() if means}
+
+    def _restart(self, local: int) -> None:
+        """A new episode for sub-env `local`, its log sums cleared."""
+        for sums in self._sums.values():
+            sums[local] = 0.0
+        self._steps[local] = 0
+        self._batch.reset(local)
 
     def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
         """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None)."""
         for local, env in enumerate(self._batch.envs):
             _reseed(env, None if seed is None else seed + self._start + local)
-            self._batch.reset(local)
-        for sums in self._sums.values():
-            sums[:] = 0.0
-        self._steps[:] = 0
+            self._restart(local)
+        if PENDING in views:
+            views[PENDING][self._start:self._stop] = False
         self._write(views)
 
     def call_task(self, method: str, args: tuple) -> list[Any]:

@@ -7,11 +7,13 @@
 Worker processes (default one per core) each step their share of the sub-envs; a share of a
 locomotion task is stepped as one `LocomotionBatch` (the same MDP as stepping each composer
 env alone, ~2x the throughput: `python -m benchmarks.gym_vector`). Autoreset is Gymnasium's
-same-step mode: a finished sub-env is reset within the step that ended it, its returned
-observation is the new episode's first, and info["final_obs"] (an object array, None where
-`info["_final_obs"]` is False) holds the episode's last observation, to bootstrap time-outs.
-Gymnasium's `RecordEpisodeStatistics` works on it; its observation wrappers require next-step
-autoreset and refuse it.
+default, next-step (`SyncVectorEnv`'s): a finished sub-env returns its episode's last
+observation, and the next step resets it instead of stepping it (reward 0, its action
+ignored); Gymnasium's vector wrappers all accept it. `autoreset_mode=AutoresetMode.SAME_STEP`
+resets it within the step that ended it, as Isaac Lab and MuJoCo Playground do: the returned
+observation is the new episode's first and info["final_obs"] (an object array, None where
+`info["_final_obs"]` is False) the last, to bootstrap time-outs; no step is spent on resets
+(Gymnasium's observation wrappers refuse this mode, `RecordEpisodeStatistics` takes it).
 
 Observations are flat float32 vectors: "flat" is `GymEnv(flatten=True)`'s (every entry in
 sorted key order), "policy" the paper's 268 floats (plus the rear heightmap where the task has
@@ -72,6 +74,8 @@ def policy_observation_vector_batch(batch: LocomotionBatch) -> dict[str, np.ndar
     return {GROUP: policy_observation_batch(batch.observation).astype(np.float32)}
 
 
+_AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
+"""Gymnasium's autoreset modes -> `BatchedEnv`'s."""
 OBSERVATION_LAYOUTS = {
     "flat": (flat_observation, flat_observation_batch),
     "policy": (policy_observation_vector, policy_observation_vector_batch),
@@ -81,21 +85,29 @@ OBSERVATION_LAYOUTS = {
 
 class GymVectorEnv(VectorEnv):
     """`num_envs` sub-envs of `loco_suite.load(robot, task, **task_kwargs)` as a Gymnasium
-    vector env (same-step autoreset; see the module docstring).
+    vector env (next-step autoreset, or same-step: see the module docstring).
 
     Sub-env i is built with seed `seed + i` (`seed` None: drawn from the OS). `num_workers`
     processes step them (default one per core, 0 steps them in this process).
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, robot: str, task: str, num_envs: int, *, observation: str = "flat",
                  num_workers: int | None = None, seed: int | None = None,
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
                  **task_kwargs: Any) -> None:
         check_task(robot, task)  # here, not in a worker's traceback
         if observation not in OBSERVATION_LAYOUTS:
             raise ValueError(f"observation must be one of {sorted(OBSERVATION_LAYOUTS)}, "
                              f"got {observation!r}")
+        modes = {mode.value: mode for mode in _AUTORESET}
+        mode = modes.get(autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode)
+                         else autoreset_mode)
+        if mode is None:
+            raise ValueError(f"autoreset_mode must be one of {sorted(modes)} (or their "
+                             f"AutoresetMode), got {autoreset_mode!r}")
+        self._same_step = mode == AutoresetMode.SAME_STEP
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         per_env, per_batch = OBSERVATION_LAYOUTS[observation]
@@ -104,7 +116,8 @@ class GymVectorEnv(VectorEnv):
         self._batched = BatchedEnv(
             TaskFactory(robot, task, task_kwargs), int(num_envs), seed=seed,
             num_workers=num_workers, observation_fn=per_env,
-            batch_fns=BatchFunctions(per_batch), final_observations=True)
+            batch_fns=BatchFunctions(per_batch), final_observations=self._same_step,
+            autoreset=_AUTORESET[mode])
         self.num_envs = self._batched.num_envs
         size = self._batched.observation_sizes[GROUP]
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
@@ -114,7 +127,7 @@ class GymVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
-        self.metadata = {**self.metadata, "render_fps": round(
+        self.metadata = {**self.metadata, "autoreset_mode": mode, "render_fps": round(
             1.0 / (self._batched.control_timestep_s or 1.0))}
 
     @property
@@ -143,7 +156,7 @@ class GymVectorEnv(VectorEnv):
         observations, rewards, dones, infos = self._batched.step(actions)
         time_outs = infos["time_outs"]
         info: dict[str, Any] = {}
-        if dones.any():
+        if self._same_step and dones.any():
             final = np.full(self.num_envs, None, dtype=object)
             for index in np.flatnonzero(dones):
                 final[index] = infos["final_observations"][GROUP][index]

@@ -267,10 +267,14 @@ class LocomotionBatch:
         self._quat[index] = qpos[sub.free_qpos + 3: sub.free_qpos + 7]
         self._q[index] = qpos[sub.qpos]
 
-    def step(self, actions: np.ndarray) -> BatchStep:
+    def step(self, actions: np.ndarray, ended: np.ndarray | None = None) -> BatchStep:
         """Applies `actions` (n, 12) rad and advances every sub-env one control step.
 
-        Finished sub-envs (`last`) are not reset here: call `reset(i)` for each.
+        Finished sub-envs (`last`) are not reset here: call `reset(i)` for each. `ended`
+        (n,) bool marks sub-envs whose episode ended at an earlier step and that are reset
+        after this one (next-step autoreset): they step with the others, their results are
+        to be discarded, and their task hears neither their position (its curriculum reports
+        the episode's last) nor a cube trigger.
         """
         n = self.num_envs
         actions = np.asarray(actions, np.float64)
@@ -284,7 +288,7 @@ class LocomotionBatch:
         time_s = np.zeros(n)
         rows = self._rows
         if self._throws:
-            self._throw_due()
+            self._throw_due(ended)
         rows.ctrl.write(targets)
         for i, sub in enumerate(self._subs):
             if sub.runner.advance():
@@ -307,8 +311,9 @@ class LocomotionBatch:
         self._base_pos[ok] = qpos[ok, :3]
         self._quat[ok] = qpos[ok, 3:7]
         self._q[ok] = qpos[ok, 7:]
-        for sub, base_pos in zip(self._subs, self._base_pos, strict=True):
-            sub.task.note_base_position(base_pos)
+        for i, (sub, base_pos) in enumerate(zip(self._subs, self._base_pos, strict=True)):
+            if ended is None or not ended[i]:
+                sub.task.note_base_position(base_pos)
         lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
         feet[..., 2] -= self._subs[0].foot_radius_m
         self._ground[ok] = (touch_force[ok] > 0.0).mean(axis=1)
@@ -348,10 +353,12 @@ class LocomotionBatch:
             speed_mps=self._speed.copy(), num_sanitised_actions=self._num_sanitised.copy(),
             diverged=diverged, episode_level=None if self._levels is None else self._levels.copy())
 
-    def _throw_due(self) -> None:
+    def _throw_due(self, ended: np.ndarray | None) -> None:
         """`Locomotion.throw_if_due` for the sub-envs whose base x or time reaches their next
-        trigger (the others would not launch), before their physics."""
+        trigger (the others would not launch), before their physics; none for `ended`."""
         reached = (self._base_pos[:, 0] >= self._throw_x) | (self._time_s >= self._throw_t)
+        if ended is not None:
+            reached &= ~ended
         for i in np.flatnonzero(reached):
             sub = self._subs[i]
             sub.task.throw_if_due(sub.physics, self._base_pos[i])
