@@ -46,7 +46,7 @@ def measure(task: str, num_envs: int, workers: list[int], steps: int, repeats: i
             ) -> dict[str, float]:
     """Median samples/s of each vectoriser for `num_envs` sub-envs of ("a1", task), the
     vectorisers taken in turn in each of `repeats` rounds (the VM's speed drifts)."""
-    makers = {"sync": dict(vectorization_mode="sync", vector_kwargs={}),
+    makers = {"sync": dict(vectorization_mode="sync"),
               "async": dict(vectorization_mode="async", vector_kwargs={"context": "forkserver"})}
     makers.update({f"ours {w}w": dict(vectorization_mode="vector_entry_point", num_workers=w)
                    for w in workers})

@@ -9,8 +9,9 @@ Keyword arguments go to `loco_suite.wrappers.gym_env.make_gym_env`: the wrapper'
 (`flatten`, `render_mode`, ...), `seed`, and the task's config overrides (e.g. `timing=...`).
 The episode's time limit is the task's own (reported as `truncated`), so no `TimeLimit` wrapper
 is added. `gymnasium.make_vec` builds a `loco_suite.wrappers.gym_vector.GymVectorEnv` (flat
-observations, same-step autoreset, `num_workers` processes; keyword arguments as above plus
-`observation`, `num_workers` and `seed`) unless given `vectorization_mode="sync"` or "async".
+observations, next-step or same-step autoreset, `num_workers` processes; keyword arguments as
+above plus `observation`, `num_workers`, `seed` and `autoreset_mode`) unless given
+`vectorization_mode="sync"` or "async".
 """
 
 from __future__ import annotations

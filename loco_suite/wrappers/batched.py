@@ -262,8 +262,9 @@ class BatchedEnv:
         `truncate` (N,) bool ends those sub-envs' episodes after this step, as time-outs.
         Returns (observations, rewards (N,) float32, dones (N,) bool, infos): infos["time_outs"]
         (N,) bool, ended by the time limit, not a terminal state; infos["log"], see `info_fn`;
-        with `final_observations`, infos["final_observations"] {group: (N, size)}, the last
-        observation of the episodes that ended (rows where `dones`; other rows are stale).
+        with `final_observations`, on steps where a sub-env finished,
+        infos["final_observations"] {group: (N, size)}, the last observation of the episodes
+        that ended (rows where `dones`; other rows are stale).
         """
         self._check_open()
         views = self._res.views
@@ -278,10 +279,11 @@ class BatchedEnv:
         log = {key: float(np.mean([m for reply in replies for m in reply.get(key, [])]))
                for key in keys}
         infos = {"time_outs": views["time_outs"].copy(), "log": log}
-        if self.final_observations:
+        dones = views["dones"].copy()
+        if self.final_observations and dones.any():
             infos["final_observations"] = {
                 group: views[f"{FINAL_PREFIX}{group}"].copy() for group in self.observation_sizes}
-        return self.observations, views["rewards"].copy(), views["dones"].copy(), infos
+        return self.observations, views["rewards"].copy(), dones, infos
 
     def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
         """Starts a new episode in every sub-env and returns the first observations.

@@ -30,6 +30,12 @@ PENDING = "pending"
 sub-envs whose episode ended at the last step, to be reset (not stepped) at the next."""
 
 
+def _autoreset_arrays(views: dict[str, np.ndarray]) -> tuple[bool, np.ndarray | None]:
+    """What the shared block asks of a group's resets: (keep final observations, the
+    next-step autoreset flags or None); read once, when the group attaches."""
+    return any(name.startswith(FINAL_PREFIX) for name in views), views.get(PENDING)
+
+
 def _reseed(env: dm_env.Environment, seed: int | None) -> None:
     """Re-seeds a composer env's random state (episodes then are `load(seed=seed)`'s); None
     keeps its stream."""
@@ -96,6 +102,7 @@ class EnvGroup:
         self._group_names = set(self._initial[0])
         self._action_shape = tuple(self._envs[0].action_spec().shape)
         self.spec = _spec(self._envs[0], self._initial[0], batched=False)
+        self._keep_final, self._pending = False, None  # set by `write_initial`
 
     def _write(self, views: dict[str, np.ndarray], index: int,
                groups: Mapping[str, np.ndarray], prefix: str = "obs/") -> None:
@@ -106,6 +113,7 @@ class EnvGroup:
             views[f"{prefix}{group}"][index] = np.ravel(vec)
 
     def write_initial(self, views: dict[str, np.ndarray]) -> None:
+        self._keep_final, self._pending = _autoreset_arrays(views)
         for local, groups in enumerate(self._initial):
             self._write(views, self._start + local, groups)
         self._initial = []
@@ -113,8 +121,7 @@ class EnvGroup:
     def step(self, views: dict[str, np.ndarray]) -> EpisodeMeans:
         """Steps every sub-env with its action row; resets the finished ones."""
         actions, truncate = views["actions"], views["truncate"]
-        keep_final = any(name.startswith(FINAL_PREFIX) for name in views)
-        pending = views.get(PENDING)
+        pending = self._pending
         finished: EpisodeMeans = {}
         for local, env in enumerate(self._envs):
             index = self._start + local
@@ -138,7 +145,7 @@ class EnvGroup:
                 for key, values in infos.items():
                     finished.setdefault(key, []).append(float(np.mean(values)))
                 self._episode_infos[local] = {}
-                if keep_final:
+                if self._keep_final:
                     self._write(views, index, self._observation_fn(timestep.observation, env),
                                 FINAL_PREFIX)
                 if pending is not None:
@@ -155,8 +162,8 @@ class EnvGroup:
             _reseed(env, None if seed is None else seed + index)
             self._episode_infos[local] = {}
             self._write(views, index, self._observation_fn(env.reset().observation, env))
-        if PENDING in views:
-            views[PENDING][self._start:self._start + len(self._envs)] = False
+        if self._pending is not None:
+            self._pending[self._start:self._start + len(self._envs)] = False
 
     def call_task(self, method: str, args: tuple) -> list[Any]:
         return _call_task(self._envs, method, args)
@@ -178,6 +185,7 @@ class LocomotionGroup:
         self.spec = _spec(envs[0], groups, batched=True)
         self._sums: dict[str, np.ndarray] = {}
         self._steps = np.zeros(len(envs), np.int64)
+        self._keep_final, self._pending = False, None  # set by `write_initial`
 
     def _write(self, views: dict[str, np.ndarray], rows: np.ndarray | slice = slice(None),
                prefix: str = "obs/") -> None:
@@ -190,12 +198,13 @@ class LocomotionGroup:
             views[f"{prefix}{group}"][self._start:self._stop][rows] = values[rows]
 
     def write_initial(self, views: dict[str, np.ndarray]) -> None:
+        self._keep_final, self._pending = _autoreset_arrays(views)
         self._write(views)
 
     def step(self, views: dict[str, np.ndarray]) -> EpisodeMeans:
         """Steps the batch; resets the finished sub-envs, then writes every observation."""
         rows = slice(self._start, self._stop)
-        pending = views[PENDING][rows] if PENDING in views else None
+        pending = None if self._pending is None else self._pending[rows]
         held = None if pending is None else pending.copy()  # reset after stepping, results dropped
         result = self._batch.step(views["actions"][rows], ended=held)
         self._steps += 1
@@ -214,7 +223,7 @@ class LocomotionGroup:
         views["dones"][rows] = done
         views["time_outs"][rows] = time_outs
         finished: EpisodeMeans = {key: [] for key in self._sums}
-        if done.any() and any(name.startswith(FINAL_PREFIX) for name in views):
+        if self._keep_final and done.any():
             self._write(views, done, FINAL_PREFIX)
         for local in np.flatnonzero(done):
             for key, sums in self._sums.items():
@@ -240,8 +249,8 @@ class LocomotionGroup:
         for local, env in enumerate(self._batch.envs):
             _reseed(env, None if seed is None else seed + self._start + local)
             self._restart(local)
-        if PENDING in views:
-            views[PENDING][self._start:self._stop] = False
+        if self._pending is not None:
+            self._pending[self._start:self._stop] = False
         self._write(views)
 
     def call_task(self, method: str, args: tuple) -> list[Any]:
