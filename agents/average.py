@@ -5,11 +5,12 @@
     python -m agents.select runs/s13_avg --checkpoints 11000 ...   # then as any run
 
 Checkpoints 25 iterations apart of one PPO run trade held-out successes for one another
-(session 28: thrown-cube hurdles 60-90 % and the stairs limit 8.25-9 cm within 150
-iterations), while their weights stay close. Their mean (Izmailov et al. 2018, stochastic
-weight averaging) is one policy in the same basin that averages that drift out. The actor's
-and critic's parameters are averaged, and their observation normalisers' means and variances
-(the std recomputed from the mean variance, as rsl-rl's `EmpiricalNormalization` keeps it).
+(thrown-cube hurdles 60-90 % and the stairs limit 8.25-9 cm within 150 iterations:
+docs/experiments/2026-12-21-body-grid.md), while their weights stay close. Their mean
+(Izmailov et al. 2018, stochastic weight averaging) is one policy in the same basin that
+averages that drift out. The actor's and critic's parameters are averaged, and their
+observation normalisers' means and variances (the std recomputed from the mean variance, as
+rsl-rl's `EmpiricalNormalization` keeps it).
 The result is saved as `OUT/model_<newest iteration>.pt` with the newest checkpoint's
 iteration, run config and curriculum and no optimiser state, plus the list it averages, so
 `agents.select`, `agents.ship` and `agents.train --resume` take it as any checkpoint.
@@ -25,8 +26,12 @@ from collections.abc import Sequence
 
 import torch
 
-from agents.select import run_checkpoints
-from agents.train import MODEL_KEYS, atomic_torch_save, models_without_optimiser
+from agents.checkpoints import (
+    MODEL_KEYS,
+    atomic_torch_save,
+    models_without_optimiser,
+    run_checkpoints,
+)
 
 NORMALISER_STD = "obs_normalizer._std"
 """Normaliser buffer derived from the averaged variance (`..._var`), not averaged itself."""

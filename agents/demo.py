@@ -2,8 +2,9 @@
 
 3.0 Hz / 0.8 m/s on flat ground, linearly down to 2.0 Hz / 0.4 m/s over each flight of
 stairs (paper Sec. IV "Terrain-Adaptive Gait with Natural Transitions"). Prints the metrics
-and writes the velocity/contact plot, metrics.json and a video (GIF, or MP4 with ffmpeg) to
-the output folder. Without a shipped policy it falls back to the `flat_stand` rollout.
+and writes the velocity/contact plot, metrics.json and a video (MP4 through imageio-ffmpeg,
+or GIF without it) to the output folder. Without a shipped policy it falls back to the
+`flat_stand` rollout.
 
     python -m agents.demo [--policy agents/pretrained/trot] [--out demo_output] [--seeds 3]
 """

@@ -1,9 +1,9 @@
 """Exploration for rsl-rl's Gaussian policy: a bounded mean and temporally correlated noise.
 
 Bounded mean: the environment clips actions to +-0.5 rad (the paper's action clip). An
-unbounded Gaussian mean drifts far past it (the shipped session-2 policy had 82 % of its outputs
-beyond the clip), where the applied action no longer depends on the mean or on the noise, so the
-gait becomes bang-bang and its stride, and so its speed, cannot be modulated. With
+unbounded Gaussian mean drifts far past it (the first shipped policy, 2026-12-14, had 82 % of
+its outputs beyond the clip), where the applied action no longer depends on the mean or on the
+noise, so the gait becomes bang-bang and its stride, and so its speed, cannot be modulated. With
 `mean_bound` B the mean is B tanh(mlp_output / B): linear near 0, never beyond +-B.
 
 Correlated noise:

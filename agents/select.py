@@ -31,30 +31,18 @@ from typing import Any
 
 import numpy as np
 
+from agents.checkpoints import run_checkpoints
 from agents.evaluate import apply_overrides, parse_overrides
 from agents.evaluation import EXPERIMENTS, run_experiments
 from agents.evaluation.runner import Runner, limit_threads
 from agents.evaluation.targets import targets_met
 from agents.export import export_checkpoint
-from agents.train import CHECKPOINT_PATTERN
 
 DEFAULT_EXPERIMENTS = ("transitions", "robustness", "gait_tracking")
 RANKINGS = ("score", "targets")
 """How the best checkpoint is chosen: the highest score, or the most targets met (then score)."""
 VALIDATION_FIRST_SEED = 1000
 """First held-out seed: the evaluation suite uses seeds 0-19."""
-
-
-def run_checkpoints(run_dir: str) -> dict[int, str]:
-    """Iteration -> path of every `model_<iteration>.pt` in `run_dir`."""
-    if not os.path.isdir(run_dir):
-        raise FileNotFoundError(f"no run directory {run_dir}")
-    found = {}
-    for name in os.listdir(run_dir):
-        match = CHECKPOINT_PATTERN.fullmatch(name)
-        if match:
-            found[int(match.group(1))] = os.path.join(run_dir, name)
-    return dict(sorted(found.items()))
 
 
 def choose_iterations(available: Sequence[int], every: int | None,

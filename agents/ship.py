@@ -22,7 +22,7 @@ import subprocess
 import torch
 
 import loco_suite
-from agents.train import latest_checkpoint, models_without_optimiser
+from agents.checkpoints import latest_checkpoint, models_without_optimiser
 from loco_suite.provenance import describe_machine, provenance
 
 POLICY_FILES = ("policy.pt", "policy.onnx", "policy.onnx.data")
@@ -106,7 +106,8 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "machine": describe_machine(),
         "provenance": provenance(),
         "export_max_abs_error": summary.get("export_max_abs_error"),
-        "training_notes": summary.get("notes"),
+        "recipe": summary.get("recipe"),
+        "training_stages": summary.get("stages"),
         "evaluation": _read_json(metrics_path) if metrics_path else None,
     }
     _write_manifest(os.path.join(out_dir, "manifest.json"), manifest)

@@ -124,7 +124,8 @@ def _mirror(values: torch.Tensor, index: np.ndarray, signs: np.ndarray) -> torch
         raise ValueError(f"expected {index.size} entries in the last axis, got {values.shape[-1]}")
     index_t = torch.as_tensor(index, device=values.device)
     signs_t = torch.as_tensor(signs, dtype=values.dtype, device=values.device)
-    # index_select: 5-6x faster than values[..., index_t] on a mini-batch (session 40)
+    # index_select: 5-6x faster than values[..., index_t] on a mini-batch
+    # (benchmarks/NOTES.md, 2026-12-22)
     return torch.index_select(values, -1, index_t) * signs_t
 
 
@@ -163,7 +164,7 @@ class MirrorSymmetry(Symmetry):
     action means are those PPO's forward pass just computed with the same parameters, and
     they enter the loss detached. Here the actor runs over the mirror images alone, or not at
     all when the batch is augmented already: the same loss and gradient, one actor pass fewer
-    per mini-batch (`benchmarks/NOTES.md`, session 40).
+    per mini-batch (`benchmarks/NOTES.md`, 2026-12-22).
     """
 
     def compute_loss(self, actor: MLPModel, batch: RolloutStorage.Batch,

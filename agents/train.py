@@ -3,22 +3,22 @@
     python -m agents.train --task curriculum_trot --iterations 1500 --log-dir runs/trot
     python -m agents.train --log-dir runs/trot --resume          # continue a killed run
     python -m agents.train ... --wall-clock-budget-s 7200        # stop when the run's 2 h are up
+    python -m agents.train --recipe trot_rear --log-dir runs/trot # a shipped policy's stages
+    python -m agents.train --list-recipes
     tensorboard --logdir runs
 
 Checkpoints are written atomically (temporary file, fsync, rename) every `save_interval`
 iterations with the optimiser, normalisers, iteration count and curriculum state; `--resume`
-continues from the newest complete one. The final policy is exported to ONNX (encoder
-included: it takes the raw 268-float observation).
+continues from the newest complete one (newer damaged files are skipped with a warning). The
+final policy is exported to ONNX (encoder included: it takes the raw 268-float observation).
+`--recipe` runs the stages of `agents.recipes` one after another (`agents.recipes.run`).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import copy
 import dataclasses
-import glob
-import io
 import json
 import math
 import os
@@ -30,46 +30,19 @@ import torch  # noqa: E402
 from rsl_rl.runners import OnPolicyRunner  # noqa: E402
 
 from agents import observation_groups  # noqa: E402
+from agents.checkpoints import (  # noqa: E402
+    OPTIMISER_KEY,
+    WALL_CLOCK_KEY,
+    atomic_torch_save,
+    latest_checkpoint,
+)
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
-from agents.policy import CHECKPOINT_PATTERN  # noqa: E402
+from agents.progress import ProgressBar  # noqa: E402
 from agents.train_config import DISTRIBUTIONS, PRESETS, TrainConfig  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
 from loco_suite.provenance import provenance  # noqa: E402
 from loco_suite.registry import override_config  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
-
-MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
-"""The models of an rsl-rl actor-critic checkpoint."""
-OPTIMISER_KEY = "optimizer_state_dict"
-
-
-def models_without_optimiser(checkpoint: dict, name: str = "the checkpoint") -> dict:
-    """A shallow copy of `checkpoint` less its optimiser state (shaped for the models it was
-    saved with); ValueError unless it is an rsl-rl actor-critic checkpoint."""
-    missing = [key for key in MODEL_KEYS if key not in checkpoint]
-    if missing:
-        raise ValueError(f"{name} is not an rsl-rl actor-critic checkpoint: no {missing}")
-    return {key: value for key, value in checkpoint.items() if key != OPTIMISER_KEY}
-
-
-def atomic_torch_save(obj, path: str) -> None:
-    """`torch.save` to a temporary file, fsynced and renamed: `path` is never half written."""
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "wb") as f:
-        torch.save(obj, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    directory = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
-    try:
-        os.fsync(directory)
-    finally:
-        os.close(directory)
-
-
-WALL_CLOCK_KEY = "wall_clock_s_total"
-"""Checkpoint infos: the run's wall-clock up to the save, earlier stages and killed sessions
-included (a killed session writes no summary; its checkpoints keep its time)."""
 
 
 class WallClockBudgetReached(Exception):
@@ -128,13 +101,6 @@ class CheckpointingRunner(OnPolicyRunner):
         return infos or {}
 
 
-def latest_checkpoint(log_dir: str) -> str | None:
-    """The newest complete checkpoint model_<iteration>.pt in log_dir (None if none)."""
-    found = [(int(m.group(1)), p) for p in glob.glob(os.path.join(log_dir, "model_*.pt"))
-             if (m := CHECKPOINT_PATTERN.search(p))]
-    return max(found)[1] if found else None
-
-
 def export_and_verify(runner: CheckpointingRunner, env: RslRlVecEnv, log_dir: str,
                       steps: int = 8) -> float:
     """Exports policy.pt (TorchScript) and policy.onnx and checks both reproduce the policy's
@@ -182,43 +148,6 @@ def layout_for(config: TrainConfig) -> tuple[RankLayout, TrainConfig]:
                          cuda_device_count=torch.cuda.device_count())
     return layout, dataclasses.replace(config, seed=layout.seed, device=layout.device,
                                        num_workers=layout.num_workers)
-
-
-class _ProgressBar:
-    """Replaces rsl-rl's per-iteration console block with one tqdm line (unless verbose):
-    iteration, ETA, samples/s, mean episode reward, Hamming similarity, curriculum level."""
-
-    def __init__(self, runner: CheckpointingRunner, total: int, verbose: bool) -> None:
-        from tqdm import tqdm
-        self._bar = tqdm(total=total, desc="PPO", unit="it")
-        self._runner = runner
-        self._log = runner.logger.log
-        self._verbose = verbose
-        runner.logger.log = self
-
-    def __call__(self, *args, **kwargs) -> None:
-        logger = self._runner.logger
-        hamming = [float(e["Metrics/hamming_similarity"]) for e in logger.ep_extras
-                   if "Metrics/hamming_similarity" in e]
-        with contextlib.redirect_stdout(io.StringIO()) if not self._verbose else \
-                contextlib.nullcontext():
-            self._log(*args, **kwargs)
-        iteration_s = kwargs.get("collect_time", 0.0) + kwargs.get("learn_time", 0.0)
-        samples = self._runner.cfg["num_steps_per_env"] * self._runner.env.num_envs
-        postfix = {"samples": logger.tot_timesteps,
-                   "samples/s": f"{samples / iteration_s:.0f}" if iteration_s else "-"}
-        if hamming:
-            postfix["hamming"] = f"{sum(hamming) / len(hamming):.3f}"
-        if len(logger.rewbuffer):
-            postfix["reward"] = f"{sum(logger.rewbuffer) / len(logger.rewbuffer):.2f}"
-        level = self._runner.env.curriculum_state()
-        if level:
-            postfix["level"] = level["level"]
-        self._bar.set_postfix(postfix)
-        self._bar.update(1)
-
-    def close(self) -> None:
-        self._bar.close()
 
 
 def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool = False,
@@ -269,7 +198,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         remaining = config.iterations - start_iteration
         if wall_clock_budget_s is not None and runner.wall_clock_s_before >= wall_clock_budget_s:
             remaining = 0  # spent in earlier sessions: finalise the checkpoint
-        progress = _ProgressBar(runner, max(remaining, 0), verbose)
+        progress = ProgressBar(runner, max(remaining, 0), verbose)
         if wall_clock_budget_s is not None:
             stop_at_wall_clock_budget(runner, wall_clock_budget_s)
         try:
@@ -310,8 +239,9 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     }
     if wall_clock_budget_s is not None:
         summary["wall_clock_budget_s"] = wall_clock_budget_s
-    if "notes" in earlier:
-        summary["notes"] = earlier["notes"]  # a person's record of earlier stages
+    for key in ("recipe", "stages"):  # agents.recipes.run's record of the stages so far
+        if key in earlier:
+            summary[key] = earlier[key]
     with open(summary_path, "w") as f:
         json.dump(summary, f, indent=2)
     return summary
@@ -332,34 +262,53 @@ def json_tuples(kwargs: dict | None) -> dict | None:
     return convert(kwargs)
 
 
-def main() -> None:
+RECIPE_SETS = ("task", "preset", "iterations", "num_envs", "seed", "save_interval", "ppo",
+               "steps_per_env", "noise_correlation", "mean_bound", "distribution",
+               "action_bound_penalty", "symmetry_augmentation", "mirror_loss_coef",
+               "wall_clock_budget_s")
+"""Options a recipe sets for each of its stages, so `--recipe` refuses them."""
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line; unset options stay None, so `--recipe` can tell what was passed."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     defaults = TrainConfig()
-    parser.add_argument("--task", default=defaults.task)
-    parser.add_argument("--preset", default=defaults.preset, choices=sorted(PRESETS))
-    parser.add_argument("--iterations", type=int, default=defaults.iterations)
+    parser.add_argument("--recipe", default=None,
+                        help="run a whole recipe (agents.recipes), resumable; see --list-recipes")
+    parser.add_argument("--list-recipes", action="store_true", help="name the recipes and exit")
+    parser.add_argument("--task", default=None, help=f"default {defaults.task}")
+    parser.add_argument("--preset", default=None, choices=sorted(PRESETS),
+                        help=f"default {defaults.preset}")
+    parser.add_argument("--iterations", type=int, default=None,
+                        help=f"default {defaults.iterations}")
     parser.add_argument("--num-envs", type=int, default=None,
                         help="sub-envs (default: the preset's)")
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes (default: one per core)")
-    parser.add_argument("--seed", type=int, default=defaults.seed)
-    parser.add_argument("--device", default=defaults.device,
-                        help="torch device for learning (under torchrun: cuda:LOCAL_RANK)")
-    parser.add_argument("--save-interval", type=int, default=defaults.save_interval)
-    parser.add_argument("--log-dir", default=os.path.join("runs", defaults.task))
+    parser.add_argument("--seed", type=int, default=None, help=f"default {defaults.seed}")
+    parser.add_argument("--device", default=None,
+                        help="torch device for learning (default cpu; under torchrun: "
+                             "cuda:LOCAL_RANK)")
+    parser.add_argument("--save-interval", type=int, default=None,
+                        help=f"default {defaults.save_interval}")
+    parser.add_argument("--log-dir", default=None,
+                        help="default runs/<task>, or runs/<recipe> with --recipe")
     parser.add_argument("--task-kwargs", type=json.loads, default=None,
-                        help='task config overrides as JSON, e.g. {"speed_range_mps": [0.4, 1]}')
+                        help='task config overrides as JSON, e.g. {"speed_range_mps": [0.4, 1]} '
+                             "(with --recipe: merged into every stage's)")
     parser.add_argument("--ppo", type=json.loads, default=None,
                         help='PPO overrides of the preset as JSON, e.g. {"entropy_coef": 0}')
     parser.add_argument("--steps-per-env", type=int, default=None,
                         help="rollout length per iteration (default: the preset's)")
     parser.add_argument("--noise-correlation", type=float, default=None,
-                        help="AR(1) correlation of the exploration noise per step (default 0)")
+                        help="AR(1) correlation of the exploration noise per step (default 0; "
+                             "with --distribution gaussian)")
     parser.add_argument("--mean-bound", type=float, default=None,
-                        help="soft bound B on the mean (rad), B tanh(x / B) (default: none)")
+                        help="soft bound B on the mean (rad), B tanh(x / B) (default: none; "
+                             "with --distribution gaussian)")
     parser.add_argument("--distribution", default=None, choices=DISTRIBUTIONS,
-                        help="action distribution (default gaussian)")
+                        help="action distribution (default: the preset's; fast: beta)")
     parser.add_argument("--action-bound-penalty", type=float, default=None,
                         help="reward penalty on policy outputs beyond the action clip (default 0)")
     parser.add_argument("--symmetry-augmentation", action="store_true", default=None,
@@ -368,17 +317,48 @@ def main() -> None:
                         help="weight of the left-right mirror loss (default 0: none)")
     parser.add_argument("--step-envs-alone", action="store_true",
                         help="step every sub-env through composer, not as a LocomotionBatch")
-    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the newest complete checkpoint in --log-dir")
     parser.add_argument("--wall-clock-budget-s", type=float, default=None,
                         help="stop after the iteration at which the run's total wall-clock "
                              "(earlier sessions included) reaches this many seconds, then "
                              "save and export (default: none; not under torchrun)")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
-    args = parser.parse_args()
-    config = TrainConfig.from_preset(args.preset, task=args.task, iterations=args.iterations,
-                                     num_envs=args.num_envs, num_workers=args.workers,
-                                     seed=args.seed, save_interval=args.save_interval,
-                                     device=args.device, num_steps_per_env=args.steps_per_env,
+    args = parser.parse_args(argv)
+    if args.recipe is not None:
+        passed = [f"--{name.replace('_', '-')}" for name in RECIPE_SETS
+                  if getattr(args, name) is not None]
+        if passed:
+            parser.error(f"--recipe sets {passed} for each of its stages; drop them (a "
+                         f"recipe takes --log-dir, --workers, --device, --task-kwargs, "
+                         f"--step-envs-alone and --verbose)")
+    return args
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    if args.list_recipes or args.recipe is not None:
+        from agents.recipes import get_recipe, recipes
+        from agents.recipes.run import describe, run_recipe
+
+        if args.list_recipes:
+            print(describe(recipes()))
+            return
+        try:
+            recipe = get_recipe(args.recipe)
+        except ValueError as error:
+            raise SystemExit(f"agents.train: error: {error}") from None
+        stages = run_recipe(recipe, args.log_dir or os.path.join("runs", recipe.name),
+                            task_overrides=args.task_kwargs, verbose=args.verbose,
+                            num_workers=args.workers, device=args.device,
+                            batched_stepping=False if args.step_envs_alone else None)
+        print(json.dumps({"recipe": recipe.name, "stages": stages}, indent=2))
+        return
+    config = TrainConfig.from_preset(args.preset or TrainConfig.preset, task=args.task,
+                                     iterations=args.iterations, num_envs=args.num_envs,
+                                     num_workers=args.workers, seed=args.seed,
+                                     save_interval=args.save_interval, device=args.device,
+                                     num_steps_per_env=args.steps_per_env,
                                      noise_correlation=args.noise_correlation,
                                      mean_bound=args.mean_bound,
                                      distribution=args.distribution,
@@ -389,7 +369,8 @@ def main() -> None:
                                      task_kwargs=json_tuples(args.task_kwargs))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
-    print(json.dumps(train(config, args.log_dir, args.resume, args.verbose,
+    log_dir = args.log_dir or os.path.join("runs", config.task)
+    print(json.dumps(train(config, log_dir, args.resume, args.verbose,
                            args.wall_clock_budget_s), indent=2))
 
 

@@ -35,11 +35,12 @@ class PPOConfig:
 
 @dataclass(frozen=True)
 class Preset:
-    """PPO settings plus the rollout length they were tuned with."""
+    """PPO settings plus the rollout length and action distribution they were tuned with."""
 
     ppo: PPOConfig
     num_envs: int
     num_steps_per_env: int
+    distribution: str
 
 
 PRESETS = {
@@ -49,9 +50,11 @@ PRESETS = {
     "paper": Preset(PPOConfig(learning_rate=3e-5, num_learning_epochs=20, num_mini_batches=32,
                               clip_param=0.4, gamma=0.95, lam=0.9, value_loss_coef=0.5,
                               entropy_coef=0.0, max_grad_norm=0.5, schedule="fixed"),
-                    num_envs=64, num_steps_per_env=512),
-    # Short rollouts, few epochs, adaptive learning rate: many more updates per sample.
-    "fast": Preset(PPOConfig(), num_envs=64, num_steps_per_env=24),
+                    num_envs=64, num_steps_per_env=512, distribution="gaussian"),
+    # Short rollouts, few epochs, adaptive learning rate: many more updates per sample. The
+    # shipped recipes' rollout length (48 steps: legged_gym's 24 halves the samples per value
+    # estimate) and action distribution (Beta; docs/training.md).
+    "fast": Preset(PPOConfig(), num_envs=64, num_steps_per_env=48, distribution="beta"),
 }
 
 
@@ -66,7 +69,7 @@ class TrainConfig:
     num_workers: int | None = None
     seed: int = 0
     iterations: int = 1500
-    num_steps_per_env: int = 24
+    num_steps_per_env: int = 48
     save_interval: int = 25
     hidden_dims: tuple[int, ...] = (256, 256)
     activation: str = "elu"
@@ -83,10 +86,11 @@ class TrainConfig:
     mean_bound: float = 0.0
     """Soft bound B on the policy's mean, B tanh(x / B) (rad; agents.exploration); 0 is rsl-rl's
     unbounded mean."""
-    distribution: str = "gaussian"
-    """Action distribution, one of DISTRIBUTIONS: rsl-rl's Gaussian (its samples are clipped by
-    the task), or rsl-rl's Beta scaled to the task's +-clip_rad, whose samples never leave the
-    clip, so no mean can sit in the clipped region where PPO has no gradient (Chou et al. 2017)."""
+    distribution: str = "beta"
+    """Action distribution, one of DISTRIBUTIONS: rsl-rl's Beta scaled to the task's +-clip_rad
+    (the `fast` preset's and every shipped recipe's), whose samples never leave the clip, so no
+    mean can sit in the clipped region where PPO has no gradient (Chou et al. 2017); or rsl-rl's
+    Gaussian, whose samples the task clips (the `paper` preset's: SB3's Gaussian)."""
     symmetry_augmentation: bool = False
     """Append left-right mirrored samples to every PPO mini-batch (agents.symmetry); the paper
     has none."""
@@ -108,8 +112,9 @@ class TrainConfig:
             raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, "
                              f"got {self.distribution!r}")
         if self.distribution == "beta" and (self.noise_correlation > 0.0 or self.mean_bound > 0.0):
-            raise ValueError("distribution 'beta' is bounded by itself and has no AR(1) noise: "
-                             "leave noise_correlation and mean_bound at 0")
+            raise ValueError("distribution 'beta' (the default) is bounded by itself and has no "
+                             "AR(1) noise: leave noise_correlation and mean_bound at 0, or "
+                             "choose distribution 'gaussian' (--distribution gaussian)")
         if not (math.isfinite(self.mirror_loss_coef) and self.mirror_loss_coef >= 0.0):
             raise ValueError(f"mirror_loss_coef must be finite and >= 0 (0: none), "
                              f"got {self.mirror_loss_coef}")
@@ -127,7 +132,8 @@ class TrainConfig:
             raise ValueError(f"unknown preset {preset!r}; valid presets: {sorted(PRESETS)}")
         chosen = PRESETS[preset]
         values = {"preset": preset, "ppo": chosen.ppo, "num_envs": chosen.num_envs,
-                  "num_steps_per_env": chosen.num_steps_per_env}
+                  "num_steps_per_env": chosen.num_steps_per_env,
+                  "distribution": chosen.distribution}
         values.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**values)
 

@@ -26,8 +26,8 @@ import os
 import numpy as np
 import torch
 
+from agents.checkpoints import MODEL_KEYS, models_without_optimiser
 from agents.observation_groups import POLICY_HEIGHTMAP_START
-from agents.train import MODEL_KEYS, models_without_optimiser
 from loco_suite.walkers.heightmap import (
     REAR_RAY_GRID,
     REAR_RAY_GRIDS,

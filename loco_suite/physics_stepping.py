@@ -100,7 +100,7 @@ def disable_mujoco_timer() -> bool:
 
     MuJoCo 4.2's Python bindings install a clock as ``mjcb_time`` (MuJoCo 3's default was
     none); it is read ~150 times per A1 substep, 5-18 % of `mj_step` on this machine
-    (benchmarks/NOTES.md, session 34). The physics is the same bit for bit. For processes
+    (benchmarks/NOTES.md, 2026-12-21). The physics is the same bit for bit. For processes
     that never read the timers (the training workers). `mujoco.set_mjcb_time(None)` restores
     the bindings' clock. Returns whether the clock is off (False where the library was not
     found beside the bindings).

@@ -9,8 +9,8 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from agents.average import average_checkpoints, average_run, average_state_dicts  # noqa: E402
+from agents.checkpoints import run_checkpoints  # noqa: E402
 from agents.export import export_checkpoint  # noqa: E402
-from agents.select import run_checkpoints  # noqa: E402
 
 SHIPPED_CHECKPOINT = "agents/pretrained/trot_rear/checkpoint.pt"
 

@@ -43,8 +43,11 @@ def test_ar1_step_has_unit_variance_and_rejects_bad_correlations():
 
 def test_train_config_selects_the_distribution():
     default = TrainConfig().rsl_rl_cfg("r")["actor"]["distribution_cfg"]
-    assert default["class_name"] == "GaussianDistribution"
-    correlated = TrainConfig(noise_correlation=0.9).rsl_rl_cfg("r")["actor"]["distribution_cfg"]
+    assert default["class_name"] == "BetaDistribution"  # the fast preset's
+    gaussian = TrainConfig.from_preset("paper").rsl_rl_cfg("r")["actor"]["distribution_cfg"]
+    assert gaussian["class_name"] == "GaussianDistribution"
+    correlated = TrainConfig(distribution="gaussian", noise_correlation=0.9).rsl_rl_cfg(
+        "r")["actor"]["distribution_cfg"]
     assert correlated["class_name"].endswith(":CorrelatedGaussianDistribution")
     assert correlated["correlation"] == 0.9
 
@@ -77,16 +80,18 @@ def test_unbounded_mean_is_rsl_rl_s_and_bad_bounds_are_refused():
         with pytest.raises(ValueError, match="mean_bound"):
             BoundedGaussianDistribution(3, mean_bound=bad)
     with pytest.raises(ValueError, match="mean_bound"):
-        TrainConfig(mean_bound=-1.0)
+        TrainConfig(distribution="gaussian", mean_bound=-1.0)
     with pytest.raises(ValueError, match="noise_correlation"):
-        TrainConfig(noise_correlation=1.0)
+        TrainConfig(distribution="gaussian", noise_correlation=1.0)
 
 
 def test_train_config_passes_the_mean_bound_to_either_distribution():
-    bounded = TrainConfig(mean_bound=0.6).rsl_rl_cfg("r")["actor"]["distribution_cfg"]
+    bounded = TrainConfig(distribution="gaussian", mean_bound=0.6).rsl_rl_cfg(
+        "r")["actor"]["distribution_cfg"]
     assert bounded["class_name"].endswith(":BoundedGaussianDistribution")
     assert bounded["mean_bound"] == 0.6
-    both = TrainConfig(mean_bound=0.6, noise_correlation=0.9).rsl_rl_cfg("r")["actor"]
+    both = TrainConfig(distribution="gaussian", mean_bound=0.6,
+                       noise_correlation=0.9).rsl_rl_cfg("r")["actor"]
     assert both["distribution_cfg"]["class_name"].endswith(":CorrelatedGaussianDistribution")
     assert both["distribution_cfg"]["mean_bound"] == 0.6
     correlated = CorrelatedGaussianDistribution(2, correlation=0.5, mean_bound=0.5)

@@ -1,8 +1,9 @@
 """The shipped rear-heightmap policy (agents/pretrained/trot_rear): it takes the paper's 268
 floats and the under-body grid's 112 (`rear_heightmap="body"`), and it crosses the target's
-11 cm hurdles, where the paper-faithful policy's rear feet stall (session 24: ~1.9 s behind
-the front ones at 7.5 cm, 0 of 20 courses) and the 8 x 8 rear grid's policy caught a front
-foot behind a bar (session 28: 3 of 10 held-out courses at 9 cm)."""
+11 cm hurdles, where the paper-faithful policy's rear feet stall (~1.9 s behind the front ones
+at 7.5 cm, 0 of 20 courses: docs/experiments/2026-12-20-rear-heightmap.md) and the 8 x 8 rear
+grid's policy caught a front foot behind a bar (3 of 10 held-out courses at 9 cm:
+docs/experiments/2026-12-21-body-grid.md)."""
 
 import json
 

@@ -80,6 +80,7 @@ def test_augment_stacks_originals_then_mirrors_and_rejects_unknown_groups():
 
 def test_mirror_loss_makes_the_policy_more_symmetric(tmp_path):
     config = TrainConfig(task="flat_trot", num_envs=4, num_workers=0, iterations=6,
+                         num_steps_per_env=24, distribution="gaussian",
                          symmetry_augmentation=True, mirror_loss_coef=10.0, save_interval=1)
     assert config.rsl_rl_cfg("t")["algorithm"]["symmetry_cfg"]["mirror_loss_coeff"] == 10.0
     assert "symmetry_cfg" not in TrainConfig().rsl_rl_cfg("t")["algorithm"]

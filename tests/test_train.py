@@ -39,7 +39,8 @@ def trained_run(tmp_path_factory):
 
 def test_cli_trains_checkpoints_and_exports(trained_run):
     log_dir, summary = trained_run
-    assert summary["iterations"] == 2 and summary["samples"] == 2 * 4 * 24
+    rollout = PRESETS["fast"].num_steps_per_env
+    assert summary["iterations"] == 2 and summary["samples"] == 2 * 4 * rollout
     assert latest_checkpoint(log_dir).endswith("model_1.pt")
     assert summary["export_max_abs_error"] < 1e-4
     checkpoint = torch.load(latest_checkpoint(log_dir), weights_only=False)
@@ -55,7 +56,7 @@ def test_resume_continues_the_iteration_count(trained_run):
                       "--steps-per-env", "12", "--ppo", '{"entropy_coef": 0.0}')
     assert summary["resumed_from"].endswith("model_1.pt")
     assert summary["iterations"] == 3
-    assert summary["samples"] == 2 * 4 * 24 + 1 * 4 * 12
+    assert summary["samples"] == 2 * 4 * PRESETS["fast"].num_steps_per_env + 1 * 4 * 12
     assert latest_checkpoint(log_dir).endswith("model_2.pt")
 
 
@@ -68,7 +69,8 @@ def test_resume_with_nothing_left_finalises_the_checkpoint(trained_run):
     torch.save(checkpoint, newest)
     before = run_cli("--iterations", "3", "--log-dir", log_dir, "--resume")
     assert before["iterations"] == 3 and before["checkpoint"].endswith("model_2.pt")
-    assert before["samples"] == 2 * 4 * 24 + 1 * 4 * 12  # no phantom iteration
+    rollout = PRESETS["fast"].num_steps_per_env
+    assert before["samples"] == 2 * 4 * rollout + 1 * 4 * 12  # no phantom iteration
     assert before["export_max_abs_error"] < 1e-4
     infos = torch.load(newest, weights_only=False)["infos"]
     assert infos["averaged_iterations"] == [1, 2]  # the finalised checkpoint keeps its infos
@@ -129,7 +131,7 @@ def test_a_wall_clock_budget_stops_after_its_iteration_and_exports(tmp_path, mon
                          save_interval=10)
     log_dir = str(tmp_path / "budget")
     summary = train(config, log_dir, wall_clock_budget_s=1e-6)  # spent in the first iteration
-    assert summary["iterations"] == 1 and summary["samples"] == 4 * 24
+    assert summary["iterations"] == 1 and summary["samples"] == 4 * config.num_steps_per_env
     assert latest_checkpoint(log_dir).endswith("model_0.pt")
     assert summary["export_max_abs_error"] < 1e-4 and summary["wall_clock_budget_s"] == 1e-6
     assert os.path.exists(os.path.join(log_dir, "policy.onnx"))
@@ -311,3 +313,23 @@ def test_refresh_replaces_only_the_evaluation_and_says_why(tmp_path):
         refresh_evaluation(str(tmp_path), str(tmp_path / "metrics.json"), " ")
     with pytest.raises(FileNotFoundError, match="no metrics.json"):
         refresh_evaluation(str(tmp_path), str(tmp_path / "missing.json"), "why")
+
+
+def test_resume_skips_a_damaged_newest_checkpoint_with_a_warning(trained_run, tmp_path):
+    log_dir, _ = trained_run
+    damaged_run = tmp_path / "damaged"
+    shutil.copytree(log_dir, damaged_run)
+    newest = damaged_run / "model_1.pt"
+    newest.write_bytes(newest.read_bytes()[:1000])  # truncated: torch's zip reader fails
+    (damaged_run / "model_2.pt").write_bytes(b"")  # empty: EOFError
+    with pytest.warns(UserWarning, match=r"skipping damaged checkpoint .*model_2\.pt"):
+        assert latest_checkpoint(str(damaged_run)).endswith("model_0.pt")
+    command = [sys.executable, "-m", "agents.train", "--task", "flat_trot", "--num-envs", "4",
+               "--workers", "1", "--save-interval", "1", "--iterations", "2",
+               "--log-dir", str(damaged_run), "--resume"]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "skipping damaged checkpoint" in result.stderr and "model_1.pt" in result.stderr
+    summary = json.loads(result.stdout[result.stdout.index("{"):])
+    assert summary["resumed_from"].endswith("model_0.pt") and summary["iterations"] == 2
+    assert torch.load(newest, weights_only=False)["iter"] == 1  # rewritten whole

@@ -1,7 +1,8 @@
 """Render one rollout offscreen, with the reference and measured contacts drawn underneath.
 
-MP4 needs an ``ffmpeg`` executable on PATH (none is a dependency); without it, or for a
-``.gif`` path, the frames go to an animated GIF through Pillow (matplotlib's dependency).
+MP4 (H.264) goes through the ffmpeg binary that imageio-ffmpeg ships (the ``train`` extra),
+or an ``ffmpeg`` on PATH; without either, or for a ``.gif`` path, the frames go to an animated
+GIF through Pillow (matplotlib's dependency), several times larger.
 Rendering needs an OpenGL backend (MUJOCO_GL=egl, set by loco_suite, or osmesa).
 """
 
@@ -95,19 +96,37 @@ def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height:
     return frames
 
 
+def ffmpeg_executable() -> str | None:
+    """The ffmpeg to encode MP4 with: imageio-ffmpeg's (its own binary, or the one it finds),
+    else ``ffmpeg`` on PATH; None if there is none."""
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return shutil.which("ffmpeg")
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:  # its binary does not run here and no other ffmpeg was found
+        return None
+
+
 def write_video(frames: Sequence[np.ndarray], path: str, fps: float) -> str:
-    """Write MP4 through ffmpeg if asked and available, else a GIF; returns the path written."""
+    """Write an H.264 MP4 through ffmpeg if asked and available, else a GIF; returns the path
+    written (``.gif`` in place of ``.mp4`` when it fell back)."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     if path.endswith(".mp4"):
-        ffmpeg = shutil.which("ffmpeg")
+        ffmpeg = ffmpeg_executable()
         if ffmpeg is not None:
             h, w = frames[0].shape[:2]
+            # yuv420p (what players decode) needs even sizes: pad odd ones by a pixel
             subprocess.run([ffmpeg, "-y", "-loglevel", "error", "-f", "rawvideo",
                             "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-",
-                            "-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                            path], input=b"".join(f.tobytes() for f in frames), check=True)
+                            "-c:v", "libx264", "-pix_fmt", "yuv420p",
+                            "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", path],
+                           input=b"".join(f.tobytes() for f in frames),
+                           check=True)
             return path
-        print("ffmpeg not found on PATH: writing an animated GIF instead of MP4")
+        print("no ffmpeg found (pip install imageio-ffmpeg): writing an animated GIF instead "
+              "of MP4")
         path = path[:-4] + ".gif"
     images = [Image.fromarray(f) for f in frames]
     images[0].save(path, save_all=True, append_images=images[1:],

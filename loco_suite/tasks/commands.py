@@ -28,7 +28,7 @@ LATERAL_FRACTION = 0.5
 # one step (tau = one control step), which saturates at |offset| > LATERAL_FRACTION x the
 # forward step (7.5 mm at 0.6 m/s): a bang-bang steering whose target direction flips between
 # +-26.6 deg as y crosses the line, and which drives the trained trunk's yaw through +-25 deg
-# (docs/experiments/session31_steering.md). 0.5 s keeps the line within a few cm.
+# (docs/experiments/2026-12-21-steering.md). 0.5 s keeps the line within a few cm.
 STEERING_TIME_CONSTANT_S = 0.5
 
 

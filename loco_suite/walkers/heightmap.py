@@ -70,9 +70,10 @@ BODY_RAY_GRID = RayGridConfig(num_x=14, num_y=8, spacing_m=0.04, grid_center_m=-
 """The rear grid carried forward under the whole trunk (not in the paper): 14 x 8 rays 4 cm
 apart, x from -0.33 to +0.19 m, so from the rear feet to where the front heightmap begins
 (+0.205 m). `REAR_RAY_GRID` leaves -0.05 to +0.205 m unseen: a bar there, between the legs,
-is in neither heightmap, and a front foot caught behind it stays caught (session 28's trace:
-4 of 6 episodes on 10 cm hurdles ended so). Its first 8 columns lie on `REAR_RAY_GRID`'s
-points (`agents.widen` carries a policy over); cast from one origin above the grid's centre."""
+is in neither heightmap, and a front foot caught behind it stays caught (4 of 6 episodes on
+10 cm hurdles ended so in docs/experiments/2026-12-21-body-grid.md's trace). Its first 8
+columns lie on `REAR_RAY_GRID`'s points (`agents.widen` carries a policy over); cast from one
+origin above the grid's centre."""
 
 REAR_RAY_GRIDS: dict[str, RayGridConfig] = {"hips": REAR_RAY_GRID, "body": BODY_RAY_GRID}
 """`LocomotionConfig.rear_heightmap` names: True means "hips"."""

@@ -10,8 +10,10 @@ replies: "step", "reset", "call_task", "attach" and "close".
 from __future__ import annotations
 
 import contextlib
+import multiprocessing as mp
 import os
 import signal
+import sys
 import time
 import traceback
 from multiprocessing import connection, shared_memory
@@ -34,6 +36,28 @@ Layout = tuple[tuple[str, int, tuple[int, ...], str], ...]
 """Each shared array's (name, byte offset, shape, dtype)."""
 _clock = time.monotonic
 _yield_core = getattr(os, "sched_yield", lambda: None)
+MAIN_GUARD_EXIT_CODE = 78
+"""Exit status of a worker that, while starting, re-ran a main module that builds a
+`BatchedEnv` at its top level; tells the parent to name the missing main guard (78 is
+sysexits' EX_CONFIG)."""
+
+
+def exit_if_importing_main() -> None:
+    """Ends this process with `MAIN_GUARD_EXIT_CODE` if it is a worker still importing the
+    main module ("spawn" and "forkserver" workers start that way).
+
+    A main module without an `if __name__ == "__main__":` guard creates a `BatchedEnv` again
+    there, whose workers multiprocessing refuses to start ("...before the current process has
+    finished its bootstrapping phase"), with an exit status of 1 that the parent cannot tell
+    from other failures. `os._exit`, not `SystemExit`: the forkserver's child turns every
+    exception into status 1.
+    """
+    if not getattr(mp.current_process(), "_inheriting", False):  # multiprocessing's own flag
+        return
+    print(f"loco_suite ({mp.current_process().name}): the main module creates a BatchedEnv at "
+          f'its top level; put that code under `if __name__ == "__main__":`', file=sys.stderr,
+          flush=True)
+    os._exit(MAIN_GUARD_EXIT_CODE)
 
 
 def block_layout(num_envs: int, num_actions: int, groups: tuple[tuple[str, int], ...],

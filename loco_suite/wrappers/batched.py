@@ -20,6 +20,7 @@ import dataclasses
 import multiprocessing as mp
 import os
 import secrets
+import sys
 import time
 import weakref
 from collections.abc import Mapping
@@ -30,7 +31,13 @@ import dm_env
 import numpy as np
 
 from loco_suite.registry import load
-from loco_suite.wrappers.batch_worker import block_layout, block_views, worker_main
+from loco_suite.wrappers.batch_worker import (
+    MAIN_GUARD_EXIT_CODE,
+    block_layout,
+    block_views,
+    exit_if_importing_main,
+    worker_main,
+)
 from loco_suite.wrappers.env_groups import (
     FINAL_PREFIX,
     BatchFunctions,
@@ -53,7 +60,7 @@ _clock = time.monotonic
 WORKER_SPIN_S = 0.02
 """After each step a worker polls its pipe this long (s), yielding its core between polls,
 before it blocks on the next command. Waking a blocked process costs 0.3-1 ms per exchange
-on this VM (its idle vCPU halts; `benchmarks/NOTES.md`, session 36), 2-5 % of a step of 32
+on this VM (its idle vCPU halts; measured 2026-12-22, benchmarks/NOTES.md), 2-5 % of a step of 32
 sub-envs. The wait it covers: the slower worker's remaining step and the trainer's work
 between two steps (~1-3 ms). 0 blocks at once."""
 
@@ -187,6 +194,7 @@ class BatchedEnv:
         self.worker_spin_s = worker_spin_s
         self._step_timeout_s = step_timeout_s
         self._start_timeout_s = start_timeout_s
+        self._start_method = start_method
         self._res = _Resources()
         self._finalizer = weakref.finalize(self, self._res.release)
         observation_fn = observation_fn or default_observation_fn
@@ -195,6 +203,7 @@ class BatchedEnv:
                                          batch_fns)
             specs = [self._res.group.spec]
         else:
+            exit_if_importing_main()  # in a worker re-running an unguarded main module
             context = _context(start_method)
             bounds = [w * num_envs // self.num_workers for w in range(self.num_workers + 1)]
             try:  # e.g. an env_fn that does not pickle
@@ -335,6 +344,19 @@ class BatchedEnv:
             with contextlib.suppress(OSError):  # a dead worker: `_gather` reports it
                 conn.send(message)
 
+    def _death(self, worker: int) -> str:
+        """Why `worker` died: its exit code, or the missing main guard that killed it."""
+        process = self._res.processes[worker]
+        process.join(1.0)
+        if process.exitcode != MAIN_GUARD_EXIT_CODE:
+            return f"died (exit code {process.exitcode})"
+        script = getattr(sys.modules["__main__"], "__file__", "your main module")
+        return (f'died while starting: the script that created the BatchedEnv ({script}) has '
+                f'no `if __name__ == "__main__":` guard. Worker processes start by importing '
+                f"your main module (multiprocessing's {self._start_method!r} start method), so "
+                f"the module's top level must not create environments; put that code under "
+                f'`if __name__ == "__main__":`.')
+
     def _fail(self, worker: int, message: str, traceback_text: str = "") -> None:
         self.close()
         raise WorkerError(worker, message, traceback_text)
@@ -362,14 +384,13 @@ class BatchedEnv:
         return replies
 
     def _receive(self, worker: int) -> Any:
-        conn, process = self._res.conns[worker], self._res.processes[worker]
+        conn = self._res.conns[worker]
         try:
             status, payload = conn.recv() if conn.poll() else ("died", None)
         except (EOFError, OSError):
             status, payload = "died", None
         if status == "died":
-            process.join(1.0)
-            self._fail(worker, f"died (exit code {process.exitcode})")
+            self._fail(worker, self._death(worker))
         if status == "error":
             self._fail(worker, "raised", payload)
         return payload

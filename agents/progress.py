@@ -1,0 +1,45 @@
+"""One tqdm line per PPO iteration in place of rsl-rl's console block (agents.train)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+
+from rsl_rl.runners import OnPolicyRunner
+
+
+class ProgressBar:
+    """Replaces rsl-rl's per-iteration console block with one tqdm line (unless verbose):
+    iteration, ETA, samples/s, mean episode reward, Hamming similarity, curriculum level."""
+
+    def __init__(self, runner: OnPolicyRunner, total: int, verbose: bool) -> None:
+        from tqdm import tqdm
+        self._bar = tqdm(total=total, desc="PPO", unit="it")
+        self._runner = runner
+        self._log = runner.logger.log
+        self._verbose = verbose
+        runner.logger.log = self
+
+    def __call__(self, *args, **kwargs) -> None:
+        logger = self._runner.logger
+        hamming = [float(e["Metrics/hamming_similarity"]) for e in logger.ep_extras
+                   if "Metrics/hamming_similarity" in e]
+        with contextlib.redirect_stdout(io.StringIO()) if not self._verbose else \
+                contextlib.nullcontext():
+            self._log(*args, **kwargs)
+        iteration_s = kwargs.get("collect_time", 0.0) + kwargs.get("learn_time", 0.0)
+        samples = self._runner.cfg["num_steps_per_env"] * self._runner.env.num_envs
+        postfix = {"samples": logger.tot_timesteps,
+                   "samples/s": f"{samples / iteration_s:.0f}" if iteration_s else "-"}
+        if hamming:
+            postfix["hamming"] = f"{sum(hamming) / len(hamming):.3f}"
+        if len(logger.rewbuffer):
+            postfix["reward"] = f"{sum(logger.rewbuffer) / len(logger.rewbuffer):.2f}"
+        level = self._runner.env.curriculum_state()
+        if level:
+            postfix["level"] = level["level"]
+        self._bar.set_postfix(postfix)
+        self._bar.update(1)
+
+    def close(self) -> None:
+        self._bar.close()

@@ -1,0 +1,119 @@
+"""The recipes of the shipped policies (`agents/pretrained/trot`, `trot_rear`) and `fast`.
+
+Every stage trains `curriculum_trot` with the `fast` PPO preset, 48-step rollouts and rsl-rl's
+Beta action distribution. Stage numbers follow the training history: stages 11, 14 and 16
+were tried and not kept (docs/training.md).
+"""
+
+from __future__ import annotations
+
+import copy
+
+from agents.recipes import Average, Recipe, Stage, frozen
+
+SHARED_TRAINING = {"task": "curriculum_trot", "preset": "fast", "num_steps_per_env": 48,
+                   "distribution": "beta", "seed": 0}
+"""`TrainConfig` fields of every stage."""
+
+FOUR_TERRAINS = ["platforms", "stairs", "hurdles", "heightfield"]
+AUTHORS_STEERING_S = 0.025
+"""The authors' one-step steering law, which stages 1-13 trained with."""
+SUITE_STEERING_S = 0.5
+"""The suite's default steering time constant (loco_suite.tasks.commands)."""
+MIRROR_LOSS = {"mirror_loss_coef": 5.0}
+HALF_PPO_STEP = {"desired_kl": 0.005}
+
+
+def merged(base: dict, changes: dict) -> dict:
+    """`base` with `changes` applied, nested dicts merged key by key (neither is modified)."""
+    result = copy.deepcopy(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(result.get(key), dict):
+            result[key] = merged(result[key], value)
+        else:
+            result[key] = copy.deepcopy(value)
+    return result
+
+
+COMMANDS = {"frequency_range_hz": [1.5, 3.0], "speed_range_mps": [0.4, 1.0],
+            "steering_time_constant_s": AUTHORS_STEERING_S}
+FOUR_THROWS = {"thrown_objects": {"trigger_time_s": [4.0, 10.0, 16.0, 22.0]}}
+STAGE1 = merged(COMMANDS, {"reward": {"overshoot_penalty": 1.0, "c_alpha": 2.0}})
+STAGE2 = merged(STAGE1, {**FOUR_THROWS, "curriculum": {"terrains": FOUR_TERRAINS,
+                                                       "levels_m": [0.02, 0.05, 0.07, 0.09]}})
+STAGE3 = merged(STAGE2, {"reward": {"c_alpha": 16.0}})
+STAGE4 = merged(COMMANDS, {
+    **FOUR_THROWS, "initial_yaw_range_rad": 0.5,
+    "terrain_configs": {"heightfield": {"elevation_m": 0.12}},
+    "reward": {"overshoot_penalty": 1.0, "c_alpha": 16.0, "w_heading": 0.5},
+    "curriculum": {"terrains": FOUR_TERRAINS, "levels_m": [0.02, 0.05, 0.07, 0.09, 0.11],
+                   "per_terrain": True, "terrain_weights": [1.0, 2.0, 1.0, 1.0],
+                   "demote_window": 20, "demote_below": 0.25}})
+STAGE5 = merged(STAGE4, {"curriculum": {"obstacles_to_cross": 2}})
+STAGE6 = merged(STAGE4, {"curriculum": {"obstacles_to_cross": [2, 2, 4, 2]}})
+STAGE8 = merged(STAGE6, {"reward": {"w_clearance": 1.5}})
+STAGE9 = merged(STAGE8, {"rear_heightmap": True})
+STAGE10 = merged(STAGE9, {"curriculum": {"terrain_weights": [1.0, 2.0, 2.0, 2.0]}})
+STAGE12 = merged(STAGE10, {"rear_heightmap": "body"})
+STAGE15 = merged(STAGE12, {"steering_time_constant_s": SUITE_STEERING_S})
+STAGE17 = merged(STAGE15, {"thrown_objects": {
+    "trigger_time_s": [2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0]}})
+FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
+                         "rear_heightmap": "body"})
+
+
+def _stage(name: str, iterations: int, task_kwargs: dict, summary: str, **options) -> Stage:
+    frozen_options = {key: frozen(options[key]) for key in ("train_kwargs", "ppo")
+                      if key in options}
+    return Stage(name, iterations, frozen(task_kwargs), summary, **{**options, **frozen_options})
+
+
+TROT_REAR_STAGES = (
+    _stage("stage1", 851, STAGE1, "the paper's curriculum (platforms and stairs of 2/5/7 cm), "
+           "a wide under-speed kernel (c_alpha 2), an overshoot penalty"),
+    _stage("stage2", 1576, STAGE2, "all four terrains up to 9 cm, a 3 kg cube thrown at 4, "
+           "10, 16 and 22 s"),
+    _stage("stage3", 2776, STAGE3, "the paper's under-speed kernel (c_alpha 16)"),
+    _stage("stage4", 3351, STAGE4, "a curriculum level per terrain up to 11 cm (stairs drawn "
+           "twice as often, demotion), a heading penalty, a random start yaw"),
+    _stage("stage5", 4051, STAGE5, "a crossing counts past the first two obstacles"),
+    _stage("stage6", 5351, STAGE6, "past the first four hurdles", selection="held_out"),
+    _stage("stage7", 7001, STAGE6, "rsl-rl's left-right mirror loss (weight 5)",
+           train_kwargs=MIRROR_LOSS, selection="held_out"),
+    _stage("stage8", 7251, STAGE8, "a swing-foot clearance bonus before rises "
+           "(w_clearance 1.5); shipped as agents/pretrained/trot", train_kwargs=MIRROR_LOSS,
+           selection="held_out"),
+    _stage("stage9", 8701, STAGE9, "the 8 x 8 rear heightmap, zero-weight inputs",
+           train_kwargs=MIRROR_LOSS, widen="rear", selection="held_out"),
+    _stage("stage10", 9001, STAGE10, "hurdles and the heightfield drawn as often as the "
+           "stairs", train_kwargs=MIRROR_LOSS, selection="held_out"),
+    _stage("stage12", 10001, STAGE12, "the rear grid carried under the trunk "
+           "(rear_heightmap 'body', 14 x 8 rays)", train_kwargs=MIRROR_LOSS, widen="body",
+           selection="held_out"),
+    _stage("stage13", 11151, STAGE12, "half the PPO step (desired_kl 0.005), averaged",
+           train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP, selection="average",
+           average=Average(10775)),
+    _stage("stage15", 11751, STAGE15, "the suite's 0.5 s steering time constant, averaged",
+           train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP, selection="average",
+           average=Average(11375)),
+    _stage("stage17", 12951, STAGE17, "the cube thrown every 2.5 s, averaged; shipped as "
+           "agents/pretrained/trot_rear", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP,
+           selection="average", average=Average(12575)),
+)
+
+TROT_REAR = Recipe(
+    "trot_rear", "stage 8 plus a rear heightmap under the trunk, half the PPO step, the 0.5 s "
+    "steering and frequent throws (17 PPO stages' worth, 39.79 M samples; all 18 targets)",
+    TROT_REAR_STAGES, frozen(SHARED_TRAINING), ships="trot_rear")
+TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
+                       "samples)", ships="trot")
+FAST = Recipe(
+    "fast", "trot_rear's final task from a random policy in two stages (17.05 M samples, "
+    "3 h on 2 cores; 17 of 18 targets)",
+    (_stage("stage_a", 851, FAST_A, "stage 1 with the under-body grid and the 0.5 s "
+            "steering"),
+     _stage("stage_b", 5551, STAGE15, "stage 15's task with the mirror loss at the preset's "
+            "PPO step", train_kwargs=MIRROR_LOSS)),
+    frozen(SHARED_TRAINING))
+
+RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST)}

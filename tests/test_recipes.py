@@ -1,0 +1,114 @@
+"""Recipes as code: the shipped policies' stages, `--recipe` end to end, resume after a stop."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from agents.recipes import Average, Recipe, Stage, frozen, get_recipe, recipes, thawed  # noqa: E402
+from agents.recipes.run import read_summary, run_recipe, stage_config  # noqa: E402
+from agents.train import parse_args  # noqa: E402
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def manifest(policy):
+    with open(os.path.join(REPO, "agents", "pretrained", policy, "manifest.json")) as f:
+        return json.load(f)
+
+
+@pytest.mark.parametrize("policy", ["trot", "trot_rear"])
+def test_a_recipes_last_stage_is_the_shipped_policys_training_config(policy):
+    recipe = get_recipe(policy)
+    shipped = manifest(policy)
+    assert recipe.ships == policy and shipped["recipe"] == policy
+    config = stage_config(recipe, recipe.stages[-1])
+    trained = shipped["config"]
+    assert thawed(recipe.stages[-1].task_kwargs) == trained["task_kwargs"]
+    assert config.iterations == trained["iterations"]
+    for field in ("task", "preset", "num_steps_per_env", "distribution", "mirror_loss_coef",
+                  "num_envs", "seed"):
+        assert getattr(config, field) == trained[field], field
+    assert config.ppo.desired_kl == trained["ppo"]["desired_kl"]
+    # The manifest's structured stage list is the recipe's, stage by stage.
+    assert [s["stage"] for s in shipped["training_stages"]] == [s.name for s in recipe.stages]
+    assert [s["iterations"] for s in shipped["training_stages"]] == [
+        s.iterations for s in recipe.stages]
+
+
+def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
+    trot, trot_rear, fast = (get_recipe(n) for n in ("trot", "trot_rear", "fast"))
+    assert trot.stages == trot_rear.stages[:8]
+    assert [s.name for s in trot_rear.stages if s.widen] == ["stage9", "stage12"]
+    assert [s.average.iterations(s.iterations - 1)[0] for s in trot_rear.stages if s.average] == [
+        10775, 11375, 12575]
+    assert len(trot_rear.stages[-1].average.iterations(12950)) == 16
+    assert [s.iterations for s in fast.stages] == [851, 5551]
+    assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage15").task_kwargs)
+    assert set(recipes()) == {"trot", "trot_rear", "fast"}
+
+
+def test_bad_recipes_and_options_are_refused_with_the_valid_choices(capsys):
+    with pytest.raises(ValueError, match=r"valid recipes: \['fast', 'trot', 'trot_rear'\]"):
+        get_recipe("walk")
+    with pytest.raises(SystemExit):
+        parse_args(["--recipe", "trot", "--iterations", "10"])
+    assert "--recipe sets ['--iterations']" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="cumulative iterations must rise"):
+        Recipe("r", "", (Stage("a", 5, frozen({}), ""), Stage("b", 3, frozen({}), "")),
+               frozen({}))
+    with pytest.raises(ValueError, match="selection 'average'"):
+        Stage("a", 5, frozen({}), "", selection="average")
+    with pytest.raises(ValueError, match="within the stage's checkpoints"):
+        Average(10).iterations(4)
+    with pytest.raises(ValueError, match="has no stage 'stage11'.*stage10"):
+        get_recipe("trot_rear").stage("stage11")
+    assert isinstance(get_recipe("trot").stages[0].task_kwargs["reward"], type(frozen({})))
+
+
+def test_list_recipes_names_each_recipe_and_its_stages():
+    result = subprocess.run([sys.executable, "-m", "agents.train", "--list-recipes"], cwd=REPO,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    for name in ("trot ->", "trot_rear ->", "fast:", "stage17", "stage_b"):
+        assert name in result.stdout
+    unknown = subprocess.run([sys.executable, "-m", "agents.train", "--recipe", "walk"],
+                             cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert unknown.returncode != 0 and "valid recipes" in unknown.stderr
+
+
+TINY_TRAINING = frozen({"task": "flat_trot", "preset": "fast", "num_envs": 2,
+                        "num_steps_per_env": 4, "num_workers": 0, "save_interval": 1})
+TINY = Recipe("tiny", "three stages of a few iterations", (
+    Stage("first", 2, frozen({}), "from scratch"),
+    Stage("second", 4, frozen({"rear_heightmap": True}), "widened, averaged", widen="rear",
+          ppo=frozen({"desired_kl": 0.005}), selection="average", average=Average(2, 1)),
+    Stage("third", 5, frozen({"rear_heightmap": True}), "from the average"),
+), TINY_TRAINING)
+
+
+def test_a_recipe_runs_its_stages_in_order_and_resumes_after_a_stop(tmp_path):
+    log_dir = str(tmp_path / "tiny")
+    stopped = TINY.until("second", "tiny", TINY.description)  # as if killed after stage 2
+    run_recipe(stopped, log_dir)
+    first_checkpoint = os.path.join(log_dir, "first", "model_1.pt")
+    first_mtime = os.path.getmtime(first_checkpoint)
+    records = run_recipe(TINY, log_dir)
+    assert os.path.getmtime(first_checkpoint) == first_mtime  # finished stages are skipped
+    assert [r["stage"] for r in records] == ["first", "second", "third"]
+    assert [r["samples"] for r in records] == [2 * 2 * 4, 4 * 2 * 4, 5 * 2 * 4]
+    assert records[1]["averaged_iterations"] == [2, 3] and records[1]["widened"] == "rear"
+    widened = torch.load(os.path.join(log_dir, "second", "model_1.pt"), weights_only=False)
+    assert widened["infos"]["run_config"]["task_kwargs"]["rear_heightmap"] is True
+    averaged = torch.load(os.path.join(log_dir, "second_average", "model_3.pt"),
+                          weights_only=False)
+    assert averaged["infos"]["averaged_iterations"] == [2, 3]
+    third = torch.load(os.path.join(log_dir, "third", "model_4.pt"), weights_only=False)
+    assert third["infos"]["run_config"]["ppo"]["desired_kl"] == 0.01  # its own PPO settings
+    assert read_summary(os.path.join(log_dir, "third"))["recipe"] == "tiny"
+    assert os.path.exists(os.path.join(log_dir, "third", "policy.onnx"))
+    assert run_recipe(TINY, log_dir) == records  # everything finished: nothing re-runs
