@@ -1,7 +1,7 @@
 """Give a trained checkpoint new observation inputs that it starts out ignoring.
 
     python -m agents.widen agents/pretrained/trot/checkpoint.pt runs/rear/model_7250.pt
-    python -m agents.widen runs/trot_stage10/model_9000.pt runs/trot_stage12/model_9000.pt \
+    python -m agents.widen runs/trot/stage10/model_9000.pt runs/trot/stage12/model_9000.pt \
         --rear-grid body                               # the rear grid carried under the trunk
     python -m agents.train --resume --log-dir runs/rear --task curriculum_trot \
         --task-kwargs '{"rear_heightmap": true, ...}'   # fine-tune with the rear heightmap
