@@ -80,7 +80,8 @@ def _experiment_parser(parent: argparse.ArgumentParser) -> None:
 def _video_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", required=True, help="policy path, or 'zero'")
     parser.add_argument("--out", default=os.path.join(DEFAULT_OUT, "video.mp4"),
-                        help="output .mp4 (needs ffmpeg, else a .gif is written) or .gif")
+                        help="output .mp4 (through imageio-ffmpeg or an ffmpeg on PATH, else "
+                             "a .gif is written) or .gif")
     parser.add_argument("--task", default="flat_trot", help="registered A1 task")
     parser.add_argument("--frequency", type=float, default=2.0, help="gait frequency (Hz)")
     parser.add_argument("--speed", type=float, default=0.6, help="reference speed (m/s)")
