@@ -1,7 +1,7 @@
 """Builds loco_suite's two C extensions (the package metadata is in pyproject.toml).
 
 `loco_suite.walkers._fan_rays` casts the heightmap's fans of rays for a whole batch of
-sub-envs, with the same distances as `mj_multiRay`. `loco_suite._data_rows` reads
+sub-envs, with the same distances as `mj_multiRay`. `loco_suite.simulation._data_rows` reads
 and writes the same elements of every sub-env's MjData arrays in one call. Both are
 optional: without a C compiler the install goes on, and the batch casts planes and boxes with
 numpy, height fields with `mj_multiRay`, and indexes each sub-env's arrays with numpy.
@@ -18,8 +18,8 @@ setup(ext_modules=[
         optional=True,
     ),
     Extension(
-        "loco_suite._data_rows",
-        sources=["loco_suite/_data_rows.c"],
+        "loco_suite.simulation._data_rows",
+        sources=["loco_suite/simulation/_data_rows.c"],
         extra_compile_args=["-O3"],
         optional=True,
     ),

@@ -22,14 +22,18 @@ import torch
 
 from agents.heightmap_autoencoder import ENCODER_PATH
 from agents.train import CheckpointingRunner, export_and_verify, make_env
-from agents.train_config import PPOConfig, TrainConfig
+from agents.train_config import REMOVED_OPTIONS, PPOConfig, TrainConfig
 
 EXPORT_ENVS = 2
 """Sub-envs stepped (in-process) to record the observations the exports are checked on."""
 
 
 def run_config_of(checkpoint_path: str) -> TrainConfig:
-    """The TrainConfig a checkpoint was trained with (saved by CheckpointingRunner)."""
+    """The TrainConfig a checkpoint was trained with (saved by CheckpointingRunner).
+
+    Fields this TrainConfig no longer has are dropped, except a removed option
+    (REMOVED_OPTIONS) saved at other than its "off" value: that run trained otherwise than
+    this code can, so it is refused."""
     if not os.path.isfile(checkpoint_path):
         raise FileNotFoundError(f"no checkpoint file {checkpoint_path}")
     try:
@@ -38,6 +42,11 @@ def run_config_of(checkpoint_path: str) -> TrainConfig:
     except (OSError, RuntimeError, KeyError, TypeError, EOFError, pickle.UnpicklingError) as error:
         raise ValueError(f"{checkpoint_path} is not an agents.train checkpoint: "
                          f"{type(error).__name__}: {error}") from error
+    used = {k: values[k] for k, off in REMOVED_OPTIONS.items() if k in values and values[k] != off}
+    if used:
+        raise ValueError(f"{checkpoint_path} was trained with {used}: options since removed "
+                         f"(AR(1) exploration noise, a bounded mean, an action-bound penalty, "
+                         f"symmetry augmentation), so this code cannot load it as trained")
     known = {f.name for f in dataclasses.fields(TrainConfig)}
     values = {k: v for k, v in values.items() if k in known}
     values["ppo"] = PPOConfig(**values.get("ppo", {}))

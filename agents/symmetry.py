@@ -3,10 +3,10 @@
 The A1 and every terrain of the suite are symmetric under y -> -y, and so is the trot: the
 mirror swaps FR with FL and RR with RL, a valid CPG state half a period on. A policy with no
 such constraint may settle on a lopsided gait; the shipped trot walks with its trunk yawed
-20-30 deg off its path. rsl-rl's `Symmetry` extension (Mittal et al., ICRA 2024) appends
-mirrored samples to every PPO mini-batch and/or penalises pi(mirror(o)) != mirror(pi(o));
-:func:`mirror_augment` is the function it calls, and :class:`MirrorPPO` the PPO that trains
-with it (rsl-rl's, with a mirror loss that skips a second pass over the originals).
+20-30 deg off its path. rsl-rl's `Symmetry` extension (Mittal et al., ICRA 2024) can penalise
+pi(mirror(o)) != mirror(pi(o)), its mirror loss (the suite uses no mirrored-sample
+augmentation); :func:`mirror_augment` is the function it calls, and :class:`MirrorPPO` the PPO
+that trains with it (rsl-rl's, with a mirror loss that skips a second pass over the originals).
 """
 
 from __future__ import annotations
@@ -147,7 +147,8 @@ def mirror_actions(actions: torch.Tensor) -> torch.Tensor:
 
 def mirror_augment(env=None, obs: TensorDict | None = None, actions: torch.Tensor | None = None
                    ) -> tuple[TensorDict | None, torch.Tensor | None]:
-    """rsl-rl's `data_augmentation_func`: [originals; mirror images] of what is given.
+    """rsl-rl's `data_augmentation_func`, which its mirror loss calls: [originals; mirror
+    images] of what is given.
 
     Either argument may be None (rsl-rl asks for one at a time); `env` is unused.
     """
@@ -162,10 +163,16 @@ class MirrorSymmetry(Symmetry):
 
     rsl-rl's loss runs the actor again over [originals; mirror images], though the originals'
     action means are those PPO's forward pass just computed with the same parameters, and
-    they enter the loss detached. Here the actor runs over the mirror images alone, or not at
-    all when the batch is augmented already: the same loss and gradient, one actor pass fewer
-    per mini-batch (`benchmarks/NOTES.md`, 2026-12-22).
+    they enter the loss detached. Here the actor runs over the mirror images alone: the same
+    loss and gradient, one actor pass fewer per mini-batch (`benchmarks/NOTES.md`,
+    2026-12-22). Mini-batches are not augmented with mirrored samples.
     """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        if self.use_data_augmentation:
+            raise ValueError("MirrorSymmetry has the mirror loss only: mirrored-sample "
+                             "augmentation was removed (use_data_augmentation must be False)")
 
     def compute_loss(self, actor: MLPModel, batch: RolloutStorage.Batch,
                      original_batch_size: int) -> torch.Tensor:
@@ -175,12 +182,9 @@ class MirrorSymmetry(Symmetry):
         means = actor.distribution.mean
         _, targets = self.data_augmentation_func(env=self.env, obs=None,
                                                  actions=means[:n].detach())
-        if self.use_data_augmentation:  # PPO's forward pass covered the mirror images too
-            mirrored_means = means[n:]
-        else:
-            observations, _ = self.data_augmentation_func(env=self.env, obs=batch.observations,
-                                                          actions=None)
-            mirrored_means = actor(observations[n:])
+        observations, _ = self.data_augmentation_func(env=self.env, obs=batch.observations,
+                                                      actions=None)
+        mirrored_means = actor(observations[n:])
         loss = nn.functional.mse_loss(mirrored_means, targets[n:])
         return loss if self.use_mirror_loss else loss.detach()
 

@@ -137,8 +137,7 @@ def make_env(config: TrainConfig) -> RslRlVecEnv:
         info_fn=observation_groups.step_log,
         batch_fns=observation_groups.BATCH_FUNCTIONS if config.batched_stepping else None,
     )
-    return RslRlVecEnv(batched, device=config.device,
-                       action_bound_penalty=config.action_bound_penalty)
+    return RslRlVecEnv(batched, device=config.device)
 
 
 def layout_for(config: TrainConfig) -> tuple[RankLayout, TrainConfig]:
@@ -263,9 +262,7 @@ def json_tuples(kwargs: dict | None) -> dict | None:
 
 
 RECIPE_SETS = ("task", "preset", "iterations", "num_envs", "seed", "save_interval", "ppo",
-               "steps_per_env", "noise_correlation", "mean_bound", "distribution",
-               "action_bound_penalty", "symmetry_augmentation", "mirror_loss_coef",
-               "wall_clock_budget_s")
+               "steps_per_env", "distribution", "mirror_loss_coef", "wall_clock_budget_s")
 """Options a recipe sets for each of its stages, so `--recipe` refuses them."""
 
 
@@ -301,18 +298,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help='PPO overrides of the preset as JSON, e.g. {"entropy_coef": 0}')
     parser.add_argument("--steps-per-env", type=int, default=None,
                         help="rollout length per iteration (default: the preset's)")
-    parser.add_argument("--noise-correlation", type=float, default=None,
-                        help="AR(1) correlation of the exploration noise per step (default 0; "
-                             "with --distribution gaussian)")
-    parser.add_argument("--mean-bound", type=float, default=None,
-                        help="soft bound B on the mean (rad), B tanh(x / B) (default: none; "
-                             "with --distribution gaussian)")
     parser.add_argument("--distribution", default=None, choices=DISTRIBUTIONS,
                         help="action distribution (default: the preset's; fast: beta)")
-    parser.add_argument("--action-bound-penalty", type=float, default=None,
-                        help="reward penalty on policy outputs beyond the action clip (default 0)")
-    parser.add_argument("--symmetry-augmentation", action="store_true", default=None,
-                        help="append left-right mirrored samples to every mini-batch")
     parser.add_argument("--mirror-loss-coef", type=float, default=None,
                         help="weight of the left-right mirror loss (default 0: none)")
     parser.add_argument("--step-envs-alone", action="store_true",
@@ -359,11 +346,7 @@ def main(argv: list[str] | None = None) -> None:
                                      num_workers=args.workers, seed=args.seed,
                                      save_interval=args.save_interval, device=args.device,
                                      num_steps_per_env=args.steps_per_env,
-                                     noise_correlation=args.noise_correlation,
-                                     mean_bound=args.mean_bound,
                                      distribution=args.distribution,
-                                     action_bound_penalty=args.action_bound_penalty,
-                                     symmetry_augmentation=args.symmetry_augmentation,
                                      mirror_loss_coef=args.mirror_loss_coef,
                                      batched_stepping=False if args.step_envs_alone else None,
                                      task_kwargs=json_tuples(args.task_kwargs))

@@ -14,6 +14,10 @@ from agents.heightmap_autoencoder import ENCODER_PATH
 from loco_suite.tasks.actions import ActionConfig
 
 DISTRIBUTIONS = ("gaussian", "beta")
+REMOVED_OPTIONS = {"noise_correlation": 0.0, "mean_bound": 0.0, "action_bound_penalty": 0.0,
+                   "symmetry_augmentation": False}
+"""Run-config fields of abandoned experiments, since removed, with the value that meant
+"off": a saved run config may hold them at that value, never at another (agents.export)."""
 
 
 @dataclass(frozen=True)
@@ -77,23 +81,11 @@ class TrainConfig:
     batched_stepping: bool = True
     """Step each worker's `Locomotion` sub-envs as one `LocomotionBatch` (same MDP, ~1.7x
     faster); False steps them one by one through composer (other tasks always are)."""
-    action_bound_penalty: float = 0.0
-    """Reward penalty per squared radian of policy output beyond the action clip
-    (agents.vec_env.RslRlVecEnv); 0 is the paper."""
-    noise_correlation: float = 0.0
-    """AR(1) correlation of the exploration noise per control step (agents.exploration);
-    0 is rsl-rl's white Gaussian noise."""
-    mean_bound: float = 0.0
-    """Soft bound B on the policy's mean, B tanh(x / B) (rad; agents.exploration); 0 is rsl-rl's
-    unbounded mean."""
     distribution: str = "beta"
     """Action distribution, one of DISTRIBUTIONS: rsl-rl's Beta scaled to the task's +-clip_rad
     (the `fast` preset's and every shipped recipe's), whose samples never leave the clip, so no
     mean can sit in the clipped region where PPO has no gradient (Chou et al. 2017); or rsl-rl's
     Gaussian, whose samples the task clips (the `paper` preset's: SB3's Gaussian)."""
-    symmetry_augmentation: bool = False
-    """Append left-right mirrored samples to every PPO mini-batch (agents.symmetry); the paper
-    has none."""
     mirror_loss_coef: float = 0.0
     """Weight of rsl-rl's mirror loss, |pi(mirror(o)) - mirror(pi(o))|^2 (agents.symmetry); 0
     is none, the paper."""
@@ -102,19 +94,10 @@ class TrainConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
     def __post_init__(self) -> None:
-        """Rejects bad exploration settings before any worker starts."""
-        if not 0.0 <= self.noise_correlation < 1.0:
-            raise ValueError(f"noise_correlation must be in [0, 1), got {self.noise_correlation}")
-        if not (math.isfinite(self.mean_bound) and self.mean_bound >= 0.0):
-            raise ValueError(f"mean_bound must be finite and >= 0 (0: unbounded), "
-                             f"got {self.mean_bound}")
+        """Rejects bad settings before any worker starts."""
         if self.distribution not in DISTRIBUTIONS:
             raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, "
                              f"got {self.distribution!r}")
-        if self.distribution == "beta" and (self.noise_correlation > 0.0 or self.mean_bound > 0.0):
-            raise ValueError("distribution 'beta' (the default) is bounded by itself and has no "
-                             "AR(1) noise: leave noise_correlation and mean_bound at 0, or "
-                             "choose distribution 'gaussian' (--distribution gaussian)")
         if not (math.isfinite(self.mirror_loss_coef) and self.mirror_loss_coef >= 0.0):
             raise ValueError(f"mirror_loss_coef must be finite and >= 0 (0: none), "
                              f"got {self.mirror_loss_coef}")
@@ -149,21 +132,13 @@ class TrainConfig:
         if self.distribution == "beta":
             clip = self.action_clip_rad
             distribution = {"class_name": "BetaDistribution", "action_range": (-clip, clip)}
-        elif self.noise_correlation > 0.0:
-            distribution.update(class_name="agents.exploration:CorrelatedGaussianDistribution",
-                                correlation=self.noise_correlation)
-        elif self.mean_bound > 0.0:
-            distribution.update(class_name="agents.exploration:BoundedGaussianDistribution")
-        if self.mean_bound > 0.0:
-            distribution.update(mean_bound=self.mean_bound)
         actor = dict(model, distribution_cfg=distribution)
         algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
-        if self.symmetry_augmentation or self.mirror_loss_coef > 0.0:
+        if self.mirror_loss_coef > 0.0:
             algorithm["class_name"] = "agents.symmetry:MirrorPPO"
-            algorithm["symmetry_cfg"] = {
+            algorithm["symmetry_cfg"] = {  # rsl-rl's Symmetry needs the function for its loss
                 "data_augmentation_func": "agents.symmetry:mirror_augment",
-                "use_data_augmentation": self.symmetry_augmentation,
-                "use_mirror_loss": self.mirror_loss_coef > 0.0,
+                "use_data_augmentation": False, "use_mirror_loss": True,
                 "mirror_loss_coeff": self.mirror_loss_coef}
         return {
             "num_steps_per_env": self.num_steps_per_env, "save_interval": self.save_interval,

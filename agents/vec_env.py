@@ -14,7 +14,6 @@ time limit still applies: lowering a count cannot lengthen an episode already un
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -22,25 +21,21 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from loco_suite.arenas.curriculum import Curriculum
+from loco_suite.tasks.curriculum import Curriculum
 from loco_suite.wrappers.batched import BatchedEnv
 
 
 class RslRlVecEnv(VecEnv):
     """rsl-rl view of a `BatchedEnv` whose task has a fixed episode length.
 
-    Actions are clipped to the action spec's bounds (NaN becomes 0); with
-    `action_bound_penalty` k > 0 the reward also loses k * dt * sum(relu(|a| - bound)^2) of
-    the unclipped action (not in the paper): without it PPO's Gaussian mean drifts far past the
-    clip, where the applied action no longer depends on it (a bang-bang gait whose stride, and
-    so speed, cannot be modulated), at no cost. Non-finite observations
+    Actions are clipped to the action spec's bounds (NaN becomes 0). Non-finite observations
     and rewards become 0 so that a diverged sub-env cannot poison the batch. Every step
     reassigns its tensors (none is written in place), as `learn()` steps under
     `torch.inference_mode()`.
     """
 
     def __init__(self, env: BatchedEnv, *, device: str | torch.device = "cpu",
-                 cfg: dict[str, Any] | None = None, action_bound_penalty: float = 0.0) -> None:
+                 cfg: dict[str, Any] | None = None) -> None:
         if env.max_episode_steps is None:
             raise ValueError("the task has no fixed episode length (env.task.timing)")
         self.env = env
@@ -52,11 +47,6 @@ class RslRlVecEnv(VecEnv):
             "num_envs": env.num_envs, "num_workers": env.num_workers,
             "max_episode_length": env.max_episode_steps,
         }
-        if not (action_bound_penalty >= 0.0 and math.isfinite(action_bound_penalty)):
-            raise ValueError(f"action_bound_penalty must be finite and >= 0, "
-                             f"got {action_bound_penalty}")
-        # Per control step, like the task's reward terms (weight * dt).
-        self._bound_penalty = action_bound_penalty * env.control_timestep_s
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
         self._action_low = torch.as_tensor(env.action_low, dtype=torch.float32, device=self.device)
         self._action_high = torch.as_tensor(env.action_high, dtype=torch.float32,
@@ -84,8 +74,8 @@ class RslRlVecEnv(VecEnv):
         extras: "time_outs" (num_envs,) bool, truncations to bootstrap; "log", per `info_fn` key
         the mean over the episodes that ended in this step.
         """
-        raw = torch.nan_to_num(actions.detach().to(self.device, torch.float32), nan=0.0)
-        actions = torch.clamp(raw, self._action_low, self._action_high)
+        actions = torch.clamp(torch.nan_to_num(actions.detach().to(self.device, torch.float32),
+                                               nan=0.0), self._action_low, self._action_high)
         lengths = self.episode_length_buf + 1
         truncate = (lengths >= self.max_episode_length).cpu().numpy()
         observations, rewards, dones, infos = self.env.step(actions.cpu().numpy(), truncate)
@@ -94,11 +84,6 @@ class RslRlVecEnv(VecEnv):
         self._observations = self._to_tensordict(observations)
         rewards_t = torch.nan_to_num(self._tensor(rewards), nan=0.0, posinf=0.0, neginf=0.0)
         log = dict(infos["log"])
-        if self._bound_penalty > 0.0:
-            excess = torch.clamp(torch.abs(raw) - self._action_high, min=0.0, max=1e3)
-            penalty = self._bound_penalty * excess.square().sum(dim=-1)
-            rewards_t = rewards_t - penalty.to(rewards_t.dtype)
-            log["Reward/action_bound"] = -float(penalty.mean())
         if self._curriculum is not None:
             self._update_curriculum(done_any=bool(dones.any()))
             log.update(self._curriculum.log_dict())

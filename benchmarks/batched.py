@@ -41,8 +41,8 @@ from agents import observation_groups
 from benchmarks import write_results
 from benchmarks.throughput import StateBeforePhysics
 from benchmarks.workload import add_workload_arguments, workload_from_args
-from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.provenance import describe_machine
+from loco_suite.simulation.physics_stepping import disable_mujoco_timer
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.wrappers.batched import WORKER_SPIN_S, BatchedEnv, TaskFactory
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch

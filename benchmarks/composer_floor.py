@@ -24,8 +24,8 @@ from benchmarks import write_results
 from benchmarks.throughput import measure_env
 from loco_suite.a1_tasks import TERRAINS, default_locomotion_config
 from loco_suite.arenas import Flat
-from loco_suite.environment import LocoEnvironment
 from loco_suite.provenance import describe_machine
+from loco_suite.simulation.environment import LocoEnvironment
 from loco_suite.tasks.base import LocoTask
 from loco_suite.walkers import A1
 from loco_suite.walkers.a1 import STAND_POSE_RAD

@@ -23,8 +23,8 @@ import numpy as np
 
 import loco_suite
 from benchmarks import write_results
-from loco_suite import physics_stepping
 from loco_suite.provenance import describe_machine
+from loco_suite.simulation import physics_stepping
 
 TASK_PHASES = ("before_step", "step_physics", "after_step", "should_terminate_episode",
                "get_discount", "get_reward")

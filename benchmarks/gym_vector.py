@@ -24,7 +24,7 @@ import time
 import gymnasium
 import numpy as np
 
-import loco_suite.gym as loco_gym
+import loco_suite.wrappers.gym_registration as loco_gym
 from benchmarks import write_results
 from loco_suite.provenance import describe_machine
 

@@ -39,8 +39,8 @@ DEFAULT_CHECKPOINT = os.path.join("agents", "pretrained", "trot_rear", "checkpoi
 def collected_runner(checkpoint: str) -> CheckpointingRunner:
     """A runner of the checkpoint's run config whose storage holds one fresh rollout."""
     _, config = layout_for(run_config_of(checkpoint))
-    if config.mirror_loss_coef <= 0.0 and not config.symmetry_augmentation:
-        raise ValueError(f"{checkpoint} was trained without the mirror loss or augmentation")
+    if config.mirror_loss_coef <= 0.0:
+        raise ValueError(f"{checkpoint} was trained without the mirror loss")
     env = make_env(config)
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the models, the log

@@ -37,8 +37,8 @@ import numpy as np
 import loco_suite
 from benchmarks import write_results
 from benchmarks.workload import add_workload_arguments, workload_from_args
-from loco_suite.physics_stepping import disable_mujoco_timer
 from loco_suite.provenance import compiled_extensions, describe_machine
+from loco_suite.simulation.physics_stepping import disable_mujoco_timer
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch

@@ -5,23 +5,18 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from loco_suite.arenas import (
-    Curriculum,
-    CurriculumConfig,
-    Flat,
-    Heightfield,
+from loco_suite.arenas import Flat, Heightfield, Hurdles, Platforms, Stairs
+from loco_suite.arenas.mixed import MixedTerrain
+from loco_suite.arenas.terrain_configs import (
     HeightfieldConfig,
-    Hurdles,
     HurdlesConfig,
-    Platforms,
     PlatformsConfig,
-    Stairs,
     StairsConfig,
 )
-from loco_suite.arenas.mixed import MixedTerrain
 from loco_suite.arenas.terrain_kinds import CONFIG_TYPES
-from loco_suite.environment import LocoEnvironment
 from loco_suite.registry import override_config, register
+from loco_suite.simulation.environment import LocoEnvironment
+from loco_suite.tasks.curriculum import Curriculum, CurriculumConfig
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
 from loco_suite.tasks.stand import Stand, StandConfig
 from loco_suite.tasks.terrain_curriculum import CurriculumLocomotion

@@ -19,7 +19,7 @@ PACKAGES = ("mujoco", "dm-control", "numpy", "scipy", "torch", "rsl-rl-lib", "on
             "gymnasium")
 """Distributions whose versions a measurement records (those installed)."""
 CPUINFO_PATH = "/proc/cpuinfo"
-EXTENSIONS = ("loco_suite.walkers._fan_rays", "loco_suite._data_rows")
+EXTENSIONS = ("loco_suite.walkers._fan_rays", "loco_suite.simulation._data_rows")
 """loco_suite's optional C extensions (setup.py): the batch's fast paths."""
 
 

@@ -279,26 +279,3 @@ def test_rsl_rl_adapter_trains_two_iterations():
         runner.learn(2, init_at_random_ep_len=True)
         assert runner.current_learning_iteration == 1
         assert ((env.episode_length_buf >= 0) & (env.episode_length_buf < EPISODE)).all()
-
-
-def test_action_bound_penalty_charges_only_outputs_beyond_the_clip():
-    torch = pytest.importorskip("torch")
-    from agents.vec_env import RslRlVecEnv
-
-    with BatchedEnv(STAND, 2, seed=0, num_workers=0) as plain_batched, \
-            BatchedEnv(STAND, 2, seed=0, num_workers=0) as penalised_batched:
-        plain = RslRlVecEnv(plain_batched)
-        penalised = RslRlVecEnv(penalised_batched, action_bound_penalty=2.0)
-        high = float(plain_batched.action_high.max())
-        # Row 0 inside the bounds; row 1 one radian beyond them on three joints (the applied,
-        # clipped action is the same as at the bound).
-        actions = torch.zeros(2, 12)
-        actions[1, :3] = high + 1.0
-        _, r_plain, *_ = plain.step(actions)
-        _, r_penalised, _, extras = penalised.step(actions)
-        assert r_penalised[0].item() == pytest.approx(r_plain[0].item(), abs=1e-6)
-        assert r_plain[1].item() - r_penalised[1].item() == pytest.approx(2.0 * 0.025 * 3,
-                                                                          rel=1e-5)
-        assert extras["log"]["Reward/action_bound"] == pytest.approx(-2.0 * 0.025 * 3 / 2)
-        with pytest.raises(ValueError, match="action_bound_penalty"):
-            RslRlVecEnv(plain_batched, action_bound_penalty=-1.0)

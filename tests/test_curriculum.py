@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from loco_suite.arenas.curriculum import (
+from loco_suite.tasks.curriculum import (
     Curriculum,
     CurriculumConfig,
     crossed_obstacle,

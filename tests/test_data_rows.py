@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from loco_suite import data_rows
-from loco_suite.data_rows import DataRows
+from loco_suite.simulation import data_rows
+from loco_suite.simulation.data_rows import DataRows
 
 _XML = """
 <mujoco>
@@ -35,7 +35,7 @@ def _datas(n: int) -> tuple[mujoco.MjModel, list[mujoco.MjData]]:
 def backend(request, monkeypatch):
     if request.param == "compiled":
         if data_rows._data_rows is None:
-            pytest.skip("loco_suite._data_rows was not built")
+            pytest.skip("loco_suite.simulation._data_rows was not built")
     else:
         monkeypatch.setattr(data_rows, "_data_rows", None)
     return request.param
@@ -92,7 +92,7 @@ def test_bad_input_is_refused_with_the_reason():
         rows.write(np.zeros(4))
 
 
-@pytest.mark.skipif(data_rows._data_rows is None, reason="loco_suite._data_rows was not built")
+@pytest.mark.skipif(data_rows._data_rows is None, reason="simulation._data_rows was not built")
 def test_compiled_calls_check_their_shapes():
     addresses = np.zeros(2, np.uint64)
     with pytest.raises(ValueError, match="n x k values"):
@@ -103,7 +103,7 @@ def test_compiled_calls_check_their_shapes():
         data_rows._data_rows.gather(addresses, np.zeros(1, np.intp), np.zeros(2).tobytes())
 
 
-@pytest.mark.skipif(data_rows._data_rows is None, reason="loco_suite._data_rows was not built")
+@pytest.mark.skipif(data_rows._data_rows is None, reason="simulation._data_rows was not built")
 def test_a_batch_steps_the_same_without_the_compiled_copies(monkeypatch):
     import loco_suite
     from loco_suite.wrappers.locomotion_batch import LocomotionBatch

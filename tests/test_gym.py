@@ -6,7 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import loco_suite
-import loco_suite.gym as loco_gym
+import loco_suite.wrappers.gym_registration as loco_gym
 from loco_suite.tasks.base import TimingConfig
 from loco_suite.wrappers.batched import default_observation_fn
 from loco_suite.wrappers.gym_env import GymEnv

@@ -6,7 +6,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 from gymnasium.wrappers.vector import NormalizeObservation, RecordEpisodeStatistics
 
-import loco_suite.gym as loco_gym
+import loco_suite.wrappers.gym_registration as loco_gym
 from loco_suite.tasks.base import TimingConfig
 from loco_suite.tasks.observations import policy_observation
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory, WorkerError

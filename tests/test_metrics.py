@@ -1,9 +1,9 @@
-"""Tests of loco_suite.metrics on synthetic signals."""
+"""Tests of agents.evaluation.trajectory_metrics on synthetic signals."""
 
 import numpy as np
 import pytest
 
-from loco_suite.metrics import (
+from agents.evaluation.trajectory_metrics import (
     duty_factor,
     fractional_contact,
     gait_frequency_hz,
@@ -102,7 +102,7 @@ def test_within_limits():
 
 
 def test_gait_frequency_ignores_contact_chatter():
-    from loco_suite.metrics import gait_frequency_hz
+    from agents.evaluation.trajectory_metrics import gait_frequency_hz
 
     dt = 0.025
     t = np.arange(400) * dt

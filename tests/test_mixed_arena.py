@@ -6,14 +6,20 @@ from dm_control import composer
 from terrain_probes import compile_arena, ray_heights
 
 from loco_suite.arenas import mixed
-from loco_suite.arenas.curriculum import Curriculum
-from loco_suite.arenas.heightfield import Heightfield, HeightfieldConfig
-from loco_suite.arenas.hurdles import Hurdles, HurdlesConfig
+from loco_suite.arenas.heightfield import Heightfield
+from loco_suite.arenas.hurdles import Hurdles
 from loco_suite.arenas.layouts import stairs_flight_rises_m
 from loco_suite.arenas.mixed import MixedTerrain
-from loco_suite.arenas.platforms import Platforms, PlatformsConfig
-from loco_suite.arenas.stairs import Stairs, StairsConfig
+from loco_suite.arenas.platforms import Platforms
+from loco_suite.arenas.stairs import Stairs
+from loco_suite.arenas.terrain_configs import (
+    HeightfieldConfig,
+    HurdlesConfig,
+    PlatformsConfig,
+    StairsConfig,
+)
 from loco_suite.arenas.terrain_kinds import TERRAIN_NAMES
+from loco_suite.tasks.curriculum import Curriculum
 
 RAY_TOLERANCE_M = 1e-3
 EDGE_MARGIN_M = 2e-3

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 
 import loco_suite
-from loco_suite.physics_stepping import disable_mujoco_timer
+from loco_suite.simulation.physics_stepping import disable_mujoco_timer
 
 
 def test_disabled_timer_leaves_the_physics_unchanged():

@@ -44,9 +44,9 @@ def test_compiled_extensions_are_recorded_and_a_batch_without_them_warns(monkeyp
     assert provenance.compiled_extensions(("loco_suite.no_such_module",)) == {
         "loco_suite.no_such_module": False}
     monkeypatch.setattr(locomotion_batch, "compiled_extensions",
-                        lambda: {"loco_suite._data_rows": False})
+                        lambda: {"loco_suite.simulation._data_rows": False})
     locomotion_batch.LocomotionBatch([loco_suite.load("a1", "flat_trot", seed=0)])
-    assert "without its C extensions ['loco_suite._data_rows']" in caplog.text
+    assert "without its C extensions ['loco_suite.simulation._data_rows']" in caplog.text
 
 
 def test_changed_software_names_only_shared_packages_that_differ():

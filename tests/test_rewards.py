@@ -1,14 +1,20 @@
 """Tests of loco_suite.tasks.rewards against hand-computed values."""
 
+import dataclasses
+import importlib
 import math
+import sys
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import loco_suite
 from loco_suite.tasks.rewards import (
+    REWARD_TERMS,
     RewardConfig,
+    RewardInputs,
     clearance_points,
     clearance_reward,
     contact_reward,
@@ -20,6 +26,7 @@ from loco_suite.tasks.rewards import (
     total,
     velocity_reward,
 )
+from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
 TARGET = np.array([0.015, 0.0])
 
@@ -138,7 +145,8 @@ def test_reward_terms_weighted_by_dt():
     cfg = RewardConfig()
     tau = np.array([1.0, -2.0] + [0.0] * 10)
     qdot = np.array([3.0, 4.0] + [0.0] * 10)
-    terms = reward_terms(TARGET, TARGET, [0.3, -0.4], np.ones(4), np.ones(4), tau, qdot, config=cfg)
+    terms = reward_terms(
+        RewardInputs(TARGET, TARGET, [0.3, -0.4], np.ones(4), np.ones(4), tau, qdot), cfg)
     dt = 0.025
     assert terms["velocity"] == pytest.approx(1.0 * 1.0 * dt)
     assert terms["stability"] == pytest.approx(1.5 * -0.5 * dt)
@@ -146,21 +154,15 @@ def test_reward_terms_weighted_by_dt():
     assert terms["energy"] == pytest.approx(1e-4 * -5.0 * dt)
     assert total(terms) == pytest.approx(dt * (1.0 - 0.75 + 2.0 - 5e-4))
     signed = reward_terms(
-        TARGET,
-        TARGET,
-        [0.3, -0.4],
-        np.ones(4),
-        np.ones(4),
-        tau,
-        qdot,
-        config=RewardConfig(stability_mode="signed_sum"),
+        RewardInputs(TARGET, TARGET, [0.3, -0.4], np.ones(4), np.ones(4), tau, qdot),
+        RewardConfig(stability_mode="signed_sum"),
     )
     assert signed["stability"] == pytest.approx(1.5 * -0.1 * dt)
 
 
 def test_reward_terms_batched():
     n = 3
-    terms = reward_terms(
+    terms = reward_terms(RewardInputs(
         np.tile(TARGET, (n, 1)),
         np.tile(TARGET, (n, 1)),
         np.zeros((n, 2)),
@@ -168,7 +170,7 @@ def test_reward_terms_batched():
         np.ones((n, 4)),
         np.zeros((n, 12)),
         np.zeros((n, 12)),
-    )
+    ))
     np.testing.assert_allclose(total(terms), np.full(n, 0.025 * 3.0))
 
 
@@ -187,12 +189,12 @@ def test_heading_reward_is_minus_the_angle_to_the_target():
 def test_heading_term_only_when_weighted():
     tau, qdot = np.zeros(12), np.zeros(12)
     args = (TARGET, TARGET, [0.0, 0.0], np.ones(4), np.ones(4), tau, qdot)
-    assert "heading" not in reward_terms(*args)
+    assert "heading" not in reward_terms(RewardInputs(*args))
     cfg = RewardConfig(w_heading=0.5)
-    terms = reward_terms(*args, config=cfg, heading_xy=[0.0, 1.0])
+    terms = reward_terms(RewardInputs(*args, heading_xy=[0.0, 1.0]), cfg)
     assert terms["heading"] == pytest.approx(-0.5 * math.pi / 2 * cfg.control_dt_s)
     with pytest.raises(ValueError, match="needs heading_xy"):
-        reward_terms(*args, config=cfg)
+        reward_terms(RewardInputs(*args), cfg)
     with pytest.raises(ValueError, match="w_heading must be finite and >= 0"):
         RewardConfig(w_heading=-1.0)
 
@@ -246,15 +248,153 @@ def test_clearance_reward_batched_and_checked():
 def test_clearance_term_only_when_weighted():
     tau, qdot = np.zeros(12), np.zeros(12)
     args = (TARGET, TARGET, [0.0, 0.0], np.ones(4), SWING_FR_STANCE_REST, tau, qdot)
-    assert "clearance" not in reward_terms(*args)
+    assert "clearance" not in reward_terms(RewardInputs(*args))
     cfg = RewardConfig(w_clearance=4.0)
     hurdle = np.zeros((4, 4))
     hurdle[0, 2] = 0.09
-    terms = reward_terms(*args, config=cfg, clearance=([0.2, 0.0, 0.0, 0.0], hurdle))
+    terms = reward_terms(
+        RewardInputs(*args, foot_z=[0.2, 0.0, 0.0, 0.0], terrain_z=hurdle), cfg)
     assert terms["clearance"] == pytest.approx(4.0 * 0.25 * cfg.control_dt_s)
     with pytest.raises(ValueError, match="needs clearance"):
-        reward_terms(*args, config=cfg)
+        reward_terms(RewardInputs(*args), cfg)
     for bad in ({"w_clearance": -1.0}, {"clearance_margin_m": 0.0},
                 {"clearance_lookahead_m": float("nan")}, {"clearance_samples": 0}):
         with pytest.raises(ValueError, match="must be"):
             RewardConfig(**bad)
+
+
+# --- user-defined terms: one function and one RewardConfig.extra_terms entry -----------------
+
+TERM_MODULE = '''
+import numpy as np
+
+seen = []  # the values returned (the batch reuses its input buffers)
+
+
+def lateral_drift(inputs, config):
+    """Minus the step across the target direction (m), as in the rewards module's docstring."""
+    d, t = np.asarray(inputs.displacement_xy), np.asarray(inputs.target_xy)
+    cross = d[..., 1] * t[..., 0] - d[..., 0] * t[..., 1]
+    seen.append(-np.abs(cross) / np.linalg.norm(t, axis=-1))
+    return seen[-1]
+'''
+
+
+@pytest.fixture
+def term_module(tmp_path, monkeypatch):
+    """A user's module `my_reward_terms` on sys.path, for the "module:function" form."""
+    (tmp_path / "my_reward_terms.py").write_text(TERM_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "my_reward_terms", raising=False)
+    yield importlib.import_module("my_reward_terms")
+    sys.modules.pop("my_reward_terms", None)
+
+
+def _recording_term(seen):
+    """The callable form: minus the trunk's tilt, squared (records the values returned)."""
+    def tilt_squared(inputs, config):
+        seen.append(-np.sum(np.square(inputs.up_xy), axis=-1))
+        return seen[-1]
+    return tilt_squared
+
+
+def _extra_forms(term_module):
+    """(function as configured, the values it returned) of both forms."""
+    seen = []
+    return [("my_reward_terms:lateral_drift", term_module.seen), (_recording_term(seen), seen)]
+
+
+def test_extra_term_follows_the_built_in_ones():
+    seen = []
+    cfg = RewardConfig(w_heading=0.5, extra_terms={"tilt2": (_recording_term(seen), 3.0)})
+    inputs = RewardInputs(TARGET, TARGET, [0.3, -0.4], np.ones(4), np.ones(4), np.zeros(12),
+                          np.zeros(12), heading_xy=[1.0, 0.0])
+    terms = reward_terms(inputs, cfg)
+    assert list(terms) == [*list(REWARD_TERMS)[:5], "tilt2"]
+    assert seen == [-0.25]
+    assert terms["tilt2"] == 3.0 * -0.25 * cfg.control_dt_s
+    base = reward_terms(inputs, RewardConfig(w_heading=0.5))
+    assert {k: v for k, v in terms.items() if k != "tilt2"} == base
+    assert "tilt2" not in reward_terms(inputs, RewardConfig(
+        extra_terms={"tilt2": (_recording_term([]), 0.0)}))  # weight 0: skipped
+    batched = reward_terms(RewardInputs(*(np.stack([np.asarray(a, float)] * 3) for a in (
+        TARGET, TARGET, [0.3, -0.4], np.ones(4), np.ones(4), np.zeros(12), np.zeros(12)))),
+        RewardConfig(extra_terms={"const": (lambda inputs, config: 2.0, 1.0)}))
+    np.testing.assert_array_equal(batched["const"], np.full(3, 2.0 * 0.025))  # a float: (n,)
+
+
+def test_extra_term_changes_the_env_reward_by_weight_value_dt(term_module):
+    weight = 0.5
+    for function, seen in _extra_forms(term_module):
+        base = loco_suite.load("a1", "flat_trot", seed=3)
+        extra = loco_suite.load("a1", "flat_trot", seed=3,
+                                reward={"extra_terms": {"user": (function, weight)}})
+        base.reset()
+        extra.reset()
+        rng = np.random.default_rng(0)
+        for step in range(5):
+            action = rng.uniform(-0.3, 0.3, 12)
+            a, b = base.step(action), extra.step(action)
+            config = extra.task.config.reward
+            term = extra.task.reward_terms["user"]
+            assert len(seen) == step + 1
+            assert term == weight * seen[-1] * config.control_dt_s
+            assert term != 0.0
+            assert b.reward == a.reward + term
+            assert list(extra.task.reward_terms)[:-1] == list(base.task.reward_terms)
+
+
+def test_extra_term_changes_the_batch_reward_by_weight_value_dt(term_module):
+    weight = -2.0
+    for function, seen in _extra_forms(term_module):
+        def batch(**kwargs):
+            return LocomotionBatch(
+                [loco_suite.load("a1", "flat_trot", seed=10 + i, **kwargs) for i in range(2)])
+        base = batch()
+        extra = batch(reward={"extra_terms": [["user", [function, weight]]]})  # JSON-like
+        rng = np.random.default_rng(0)
+        for step in range(5):
+            actions = rng.uniform(-0.3, 0.3, (2, 12))
+            a, b = base.step(actions), extra.step(actions)
+            term = b.reward_terms["user"]
+            assert term.shape == (2,) and np.all(term != 0.0)
+            assert len(seen) == step + 1 and seen[-1].shape == (2,)
+            np.testing.assert_array_equal(term, weight * seen[-1] * 0.025)
+            np.testing.assert_array_equal(b.reward, a.reward + term)
+            assert list(b.reward_terms)[:-1] == list(a.reward_terms)
+
+
+def _valid(inputs, config):
+    return 0.0
+
+
+@pytest.mark.parametrize(("extra", "problem"), [
+    ({"drift": ("no_such_module_xyz:f", 1.0)}, "cannot import 'no_such_module_xyz:f'"),
+    ({"drift": ("loco_suite.tasks.rewards:no_such_term", 1.0)}, "cannot import"),
+    ({"drift": ("loco_suite.tasks.rewards", 1.0)}, "not of the form 'module:function'"),
+    ({"drift": ("loco_suite.tasks.rewards:MIN_TARGET_NORM", 1.0)}, "is not callable"),
+    ({"drift": (42, 1.0)}, "neither callable nor 'module:function'"),
+    ({"velocity": (_valid, 1.0)}, "clashes with a built-in term"),
+    ({"": (_valid, 1.0)}, "non-empty string"),
+    ({"drift": (_valid, float("nan"))}, "weight must be finite"),
+    ({"drift": (_valid, math.inf)}, "weight must be finite"),
+    ({"drift": (_valid, "heavy")}, r"expected \(function, weight\)"),
+    ({"drift": _valid}, r"expected \(function, weight\)"),
+    ("drift", "expected a mapping"),
+])
+def test_bad_extra_terms_name_the_problem_and_the_built_in_terms(extra, problem):
+    with pytest.raises(ValueError, match=problem) as error:
+        RewardConfig(extra_terms=extra)
+    for name, term in REWARD_TERMS.items():
+        assert f"{name} ({term.weight_field})" in str(error.value)
+    with pytest.raises(ValueError, match=problem):
+        loco_suite.load("a1", "flat_trot", reward={"extra_terms": extra})
+
+
+def test_extra_terms_round_trip_and_compare_equal(term_module):
+    spec = {"user": ("my_reward_terms:lateral_drift", 0.5)}
+    cfg = RewardConfig(extra_terms=spec)
+    assert cfg.extra_terms == (("user", ("my_reward_terms:lateral_drift", 0.5)),)
+    assert dataclasses.replace(cfg, w_heading=0.5).extra_terms == cfg.extra_terms
+    assert RewardConfig(extra_terms=spec) == cfg
+    assert hash(RewardConfig(extra_terms=spec)) == hash(cfg)

@@ -79,10 +79,12 @@ def test_augment_stacks_originals_then_mirrors_and_rejects_unknown_groups():
 
 
 def test_mirror_loss_makes_the_policy_more_symmetric(tmp_path):
-    config = TrainConfig(task="flat_trot", num_envs=4, num_workers=0, iterations=6,
+    config = TrainConfig(task="flat_trot", num_envs=4, num_workers=0, iterations=8,
                          num_steps_per_env=24, distribution="gaussian",
-                         symmetry_augmentation=True, mirror_loss_coef=10.0, save_interval=1)
-    assert config.rsl_rl_cfg("t")["algorithm"]["symmetry_cfg"]["mirror_loss_coeff"] == 10.0
+                         mirror_loss_coef=10.0, save_interval=1)
+    symmetry_cfg = config.rsl_rl_cfg("t")["algorithm"]["symmetry_cfg"]
+    assert symmetry_cfg["mirror_loss_coeff"] == 10.0
+    assert not symmetry_cfg["use_data_augmentation"]  # the mirror loss alone
     assert "symmetry_cfg" not in TrainConfig().rsl_rl_cfg("t")["algorithm"]
     train(config, str(tmp_path))
     obs = batch(256, seed=1)["policy"].numpy() * 0.1
@@ -97,8 +99,8 @@ def test_mirror_loss_makes_the_policy_more_symmetric(tmp_path):
         theirs = np.stack([act(o) for o in mirrored.numpy()])
         return float(np.sqrt(np.mean((ours.numpy() - theirs) ** 2)))
 
-    first, last = asymmetry(0), asymmetry(5)
-    assert last < 0.8 * first, (first, last)  # measured: 1.03 -> 0.62 rad
+    first, last = asymmetry(0), asymmetry(7)
+    assert last < 0.8 * first, (first, last)  # measured: 1.21 -> 0.87 rad
     with pytest.raises(ValueError, match="mirror_loss_coef"):
         TrainConfig(mirror_loss_coef=-1.0)
 
@@ -125,10 +127,8 @@ def test_mirror_of_the_policy_vector_with_the_rear_heightmap():
 
 @pytest.mark.parametrize("distribution", [
     {"class_name": "BetaDistribution", "action_range": (-0.5, 0.5)},
-    {"class_name": "GaussianDistribution", "init_std": 0.3},
-    {"class_name": "agents.exploration:BoundedGaussianDistribution", "mean_bound": 0.5}])
-@pytest.mark.parametrize("augmented", [False, True])
-def test_mirror_symmetry_gives_rsl_rl_s_mirror_loss_and_gradient(distribution, augmented):
+    {"class_name": "GaussianDistribution", "init_std": 0.3}])
+def test_mirror_symmetry_gives_rsl_rl_s_mirror_loss_and_gradient(distribution):
     from types import SimpleNamespace
 
     from rsl_rl.extensions import Symmetry
@@ -139,7 +139,7 @@ def test_mirror_symmetry_gives_rsl_rl_s_mirror_loss_and_gradient(distribution, a
     actor = MLPModel(obs, {"actor": ["policy"]}, "actor", 12, hidden_dims=(32, 32),
                      distribution_cfg=distribution)
     cfg = {"env": None, "data_augmentation_func": symmetry.mirror_augment,
-           "use_data_augmentation": augmented, "use_mirror_loss": True, "mirror_loss_coeff": 5.0}
+           "use_data_augmentation": False, "use_mirror_loss": True, "mirror_loss_coeff": 5.0}
     losses, gradients = [], []
     for extension in (Symmetry(**cfg), symmetry.MirrorSymmetry(**cfg)):
         column = torch.zeros(64, 1)
@@ -156,6 +156,8 @@ def test_mirror_symmetry_gives_rsl_rl_s_mirror_loss_and_gradient(distribution, a
     assert losses[0] > 1e-4  # an untrained actor is lopsided: the check is not vacuous
     torch.testing.assert_close(losses[1], losses[0])
     torch.testing.assert_close(gradients[1], gradients[0])
+    with pytest.raises(ValueError, match="augmentation was removed"):
+        symmetry.MirrorSymmetry(**{**cfg, "use_data_augmentation": True})
 
 
 def test_the_mirror_loss_trains_with_mirror_ppo():

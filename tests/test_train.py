@@ -180,8 +180,36 @@ def test_beta_distribution_keeps_actions_inside_the_clip(tmp_path):
     assert np.all(np.abs(actions) < 0.4)  # the deterministic output too: the Beta's mean
     with pytest.raises(ValueError, match="valid|one of"):
         TrainConfig(distribution="cauchy")
-    with pytest.raises(ValueError, match="noise_correlation"):
+    with pytest.raises(TypeError, match="noise_correlation"):  # a removed option
         TrainConfig(distribution="beta", noise_correlation=0.9)
+
+
+def test_train_config_selects_the_distribution():
+    default = TrainConfig().rsl_rl_cfg("r")["actor"]["distribution_cfg"]
+    assert default["class_name"] == "BetaDistribution"  # the fast preset's
+    gaussian = TrainConfig.from_preset("paper").rsl_rl_cfg("r")["actor"]["distribution_cfg"]
+    assert gaussian["class_name"] == "GaussianDistribution"
+
+
+def test_old_run_configs_load_unless_they_used_a_removed_option(trained_run, tmp_path):
+    from agents.export import run_config_of
+    from agents.train_config import REMOVED_OPTIONS
+
+    shipped = run_config_of(os.path.join(REPO, "agents", "pretrained", "trot_rear",
+                                         "checkpoint.pt"))  # saved every removed option, off
+    assert shipped.mirror_loss_coef == 5.0 and shipped.distribution == "beta"
+    log_dir, _ = trained_run
+    state = torch.load(latest_checkpoint(log_dir), weights_only=False)
+    state["infos"]["run_config"].update(REMOVED_OPTIONS)
+    old = tmp_path / "model_old.pt"
+    torch.save(state, old)
+    assert run_config_of(str(old)).task == "flat_trot"
+    for option, value in {"noise_correlation": 0.9, "mean_bound": 0.6,
+                          "action_bound_penalty": 2.0, "symmetry_augmentation": True}.items():
+        state["infos"]["run_config"].update(REMOVED_OPTIONS, **{option: value})
+        torch.save(state, old)
+        with pytest.raises(ValueError, match=f"model_old.pt was trained with .*{option}.*removed"):
+            run_config_of(str(old))
 
 
 def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):

@@ -1,4 +1,5 @@
-"""Episode-level metrics of the evaluation suite, on top of the pure :mod:`loco_suite.metrics`.
+"""Episode-level metrics of the evaluation suite, on the pure maths of
+:mod:`agents.evaluation.trajectory_metrics`.
 
 Definitions (the paper publishes none beyond the Hamming formula):
 
@@ -43,7 +44,7 @@ import numpy as np
 from scipy import stats
 
 from agents.evaluation.rollout import Trace
-from loco_suite.metrics import (
+from agents.evaluation.trajectory_metrics import (
     duty_factor,
     fractional_contact,
     gait_frequency_hz,

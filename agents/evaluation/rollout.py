@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 import loco_suite
-from loco_suite.environment import LocoEnvironment
-from loco_suite.metrics import within_limits
+from agents.evaluation.trajectory_metrics import within_limits
+from loco_suite.simulation.environment import LocoEnvironment
 from loco_suite.tasks.base import TimingConfig
 from loco_suite.tasks.commands import (
     STEERING_TIME_CONSTANT_S,

@@ -20,7 +20,7 @@ from agents.evaluation.metrics import (
 )
 from agents.evaluation.rollout import EpisodeSpec, Trace
 from agents.evaluation.runner import Runner
-from loco_suite.arenas import PlatformsConfig
+from loco_suite.arenas.terrain_configs import PlatformsConfig
 
 TERRAIN_TASKS = {
     "platforms": "platforms_trot",

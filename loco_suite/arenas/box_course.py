@@ -102,18 +102,6 @@ def as_random_state(seed: int | np.random.RandomState) -> np.random.RandomState:
     return np.random.RandomState(seed)
 
 
-def check_positive(name: str, value: float) -> None:
-    """Raise ValueError unless value > 0."""
-    if not value > 0:
-        raise ValueError(f"{name} must be > 0 (got {value!r})")
-
-
-def check_height_range(name: str, low_high: tuple[float, float]) -> None:
-    """Raise ValueError unless low_high is (low, high) with 0 < low <= high."""
-    if len(low_high) != 2 or not 0 < low_high[0] <= low_high[1]:
-        raise ValueError(f"{name} must be (low, high) with 0 < low <= high (got {low_high!r})")
-
-
 class BoxCourseArena(LocoArena, abc.ABC):
     """Flat ground plus boxes on fixed x intervals whose heights are redrawn every episode.
 

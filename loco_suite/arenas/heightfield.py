@@ -19,13 +19,12 @@ evaluates MuJoCo's own triangulation, so it matches what feet and rays hit.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 
 import numpy as np
 from dm_control import mjcf
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP, GroundConfig, LocoArena
-from loco_suite.arenas.box_course import OBSTACLE_MATERIAL, check_positive
+from loco_suite.arenas.box_course import OBSTACLE_MATERIAL
 from loco_suite.arenas.layouts import (
     HFIELD_BASE_DEPTH_M,
     HeightfieldGrid,
@@ -34,59 +33,7 @@ from loco_suite.arenas.layouts import (
     heightfield_samples_m,
     upload_hfield_if_rendering,
 )
-
-_CELL_COUNT_TOLERANCE = 1e-6
-"""How far (in cells) length_m / cell_m and width_m / cell_m may be from whole numbers."""
-
-
-@dataclass(frozen=True)
-class HeightfieldConfig:
-    """Random cell terrain (paper, "Terrain Descriptions").
-
-    Defaults: 0.1 m x 0.1 m cells, each U(0, max_height_m) = U(0, 0.05) m high (the paper's
-    figures; it tests up to 0.08 m), on a length_m x width_m = 6 m x 4 m patch from
-    first_x_m = 1.5 m; flat ground elsewhere. Samples sit on the patch's edges, so it spans
-    one sample spacing less each way (x from 1.5 to 7.45 m, |y| <= 1.975 m), where the last
-    cells' flat tops end.
-    elevation_m is the MuJoCo hfield's vertical scale, fixed at compile time: the largest
-    max_height_m that set_difficulty may ask for. friction 0.5 as the paper code's terrain.
-    """
-
-    max_height_m: float = 0.05
-    cell_m: float = 0.1
-    samples_per_cell: int = 2
-    first_x_m: float = 1.5
-    length_m: float = 6.0
-    width_m: float = 4.0
-    elevation_m: float = 0.1
-    friction: float = 0.5
-
-    def __post_init__(self) -> None:
-        for name in ("cell_m", "length_m", "width_m", "elevation_m", "friction"):
-            check_positive(name, getattr(self, name))
-        if not 0 <= self.max_height_m <= self.elevation_m:
-            raise ValueError(f"max_height_m must be in [0, elevation_m = {self.elevation_m}] "
-                             f"(got {self.max_height_m})")
-        if self.samples_per_cell < 1:
-            raise ValueError(f"samples_per_cell must be >= 1 (got {self.samples_per_cell})")
-        for name in ("length_m", "width_m"):
-            cells = getattr(self, name) / self.cell_m
-            if round(cells) < 1 or abs(cells - round(cells)) > _CELL_COUNT_TOLERANCE:
-                raise ValueError(f"{name} must be a whole number >= 1 of cell_m = {self.cell_m}"
-                                 f" (got {getattr(self, name)})")
-        if self.samples_per_cell * round(self.width_m / self.cell_m) < 2:
-            raise ValueError("width_m must hold at least 2 samples (raise samples_per_cell)")
-        if self.first_x_m < 0:
-            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
-
-    @property
-    def cells_xy(self) -> tuple[int, int]:
-        """Number of cells along x and along y."""
-        return round(self.length_m / self.cell_m), round(self.width_m / self.cell_m)
-
-    @property
-    def sample_spacing_m(self) -> float:
-        return self.cell_m / self.samples_per_cell
+from loco_suite.arenas.terrain_configs import HeightfieldConfig
 
 
 class Heightfield(LocoArena):

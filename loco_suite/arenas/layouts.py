@@ -4,7 +4,7 @@ Functions of a terrain config and a random state: where the boxes of platforms, 
 stairs stand and how high (``BoxLayout``), the heightfield's sample grid and samples
 (``HeightfieldGrid``), and the ground height of each. ``Platforms``, ``Hurdles``, ``Stairs``,
 ``Heightfield`` and ``MixedTerrain`` all call them, so they draw the same terrain from the same
-random stream. The config classes appear only in annotations (no import cycle).
+random stream. The configs come from ``terrain_configs``, below every arena module.
 """
 
 from __future__ import annotations
@@ -15,13 +15,15 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from loco_suite.arenas.terrain_configs import (
+    HeightfieldConfig,
+    HurdlesConfig,
+    PlatformsConfig,
+    StairsConfig,
+)
+
 if TYPE_CHECKING:
     from dm_control import mjcf
-
-    from loco_suite.arenas.heightfield import HeightfieldConfig
-    from loco_suite.arenas.hurdles import HurdlesConfig
-    from loco_suite.arenas.platforms import PlatformsConfig
-    from loco_suite.arenas.stairs import StairsConfig
 
 HFIELD_BASE_DEPTH_M = 0.05
 """Depth of a heightfield's solid base below the ground plane (never reached by feet)."""

@@ -32,11 +32,13 @@ from loco_suite.arenas.box_course import (
     refresh_body_bvh,
     refresh_box_bounds,
 )
-from loco_suite.arenas.heightfield import HeightfieldConfig
-from loco_suite.arenas.hurdles import HurdlesConfig
 from loco_suite.arenas.layouts import BoxLayout, HeightfieldGrid
-from loco_suite.arenas.platforms import PlatformsConfig
-from loco_suite.arenas.stairs import StairsConfig
+from loco_suite.arenas.terrain_configs import (
+    HeightfieldConfig,
+    HurdlesConfig,
+    PlatformsConfig,
+    StairsConfig,
+)
 from loco_suite.arenas.terrain_kinds import (
     BOX_LAYOUTS,
     CONFIG_TYPES,

@@ -15,10 +15,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from loco_suite.arenas import layouts
-from loco_suite.arenas.heightfield import HeightfieldConfig
-from loco_suite.arenas.hurdles import HurdlesConfig
-from loco_suite.arenas.platforms import PlatformsConfig
-from loco_suite.arenas.stairs import StairsConfig
+from loco_suite.arenas.terrain_configs import (
+    HeightfieldConfig,
+    HurdlesConfig,
+    PlatformsConfig,
+    StairsConfig,
+)
 
 TERRAIN_NAMES = ("platforms", "hurdles", "heightfield", "stairs")
 """Terrains a MixedTerrain can become."""

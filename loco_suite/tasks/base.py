@@ -9,7 +9,7 @@ from dm_control import composer, mjcf
 from dm_env import specs
 
 from loco_suite.arenas.base import LocoArena
-from loco_suite.physics_stepping import SubstepRunner
+from loco_suite.simulation.physics_stepping import SubstepRunner
 from loco_suite.walkers.a1 import A1, RESET_HEIGHT_M, STAND_POSE_RAD
 
 

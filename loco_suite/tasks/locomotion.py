@@ -35,6 +35,7 @@ from loco_suite.tasks.perturbations import (
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.tasks.rewards import (
     RewardConfig,
+    RewardInputs,
     clearance_points,
     reward_terms,
     tilt_components,
@@ -327,7 +328,8 @@ class Locomotion(LocoTask):
         xy = base[:2]
         reference_now = self._reference.reference_contacts()[0]
         rotation = self._walker.base_rotation(physics)
-        self.reward_terms = reward_terms(
+        foot_z, terrain_z = self._clearance_inputs(physics, rotation) or (None, None)
+        self.reward_terms = reward_terms(RewardInputs(
             displacement_xy=xy - self._xy_before,
             target_xy=self._target_world,
             up_xy=tilt_components(rotation),
@@ -335,10 +337,10 @@ class Locomotion(LocoTask):
             ref_contacts=reference_now,
             torque=self._walker.joint_torques(physics),
             joint_vel=self._walker.joint_velocities(physics),
-            config=self._config.reward,
             heading_xy=rotation[:2, 0],
-            clearance=self._clearance_inputs(physics, rotation),
-        )
+            foot_z=foot_z,
+            terrain_z=terrain_z,
+        ), self._config.reward)
         self._update_command(physics)
         self._reference.step(lambda k: self._command_at(physics, k))
         self.note_base_position(base)

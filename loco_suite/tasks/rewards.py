@@ -4,16 +4,28 @@ The total reward is ``r_t = (w_v r_v + w_s r_s + w_f r_f + w_e r_e) * dt_control
 weighted sum (Eq. reward), multiplied by the control period as the authors' code does.
 
 Every function is pure and accepts leading batch dimensions; the last axis holds the
-per-sample vector (xy components, four feet or twelve joints).
+per-sample vector (xy components, four feet or twelve joints). A term is a function
+``(inputs: RewardInputs, config: RewardConfig) -> value``; :data:`REWARD_TERMS` holds the
+built-in ones; `RewardConfig.extra_terms` adds one, name -> (function, weight)
+(loco_suite.tasks.reward_extras; an example in the README).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from loco_suite.tasks.reward_extras import (
+    ExtraTerms,
+    TermFunction,
+    import_term,
+    normalise_extra_terms,
+)
 
 StabilityMode = Literal["norm", "signed_sum"]
 STABILITY_MODES: tuple[str, ...] = ("norm", "signed_sum")
@@ -23,8 +35,6 @@ NUM_LEGS = 4
 MIN_TARGET_NORM = 1e-9
 
 Value = float | NDArray[np.float64]
-
-
 @dataclass(frozen=True)
 class RewardConfig:
     """Reward weights and shape parameters; defaults are the paper's training values.
@@ -62,6 +72,10 @@ class RewardConfig:
         clearance_rise_m: a rise ahead counts when it is at least this much above the ground
             under the foot (so flat ground and small bumps give no bonus).
         clearance_margin_m: height above the rise's top at which the bonus saturates.
+        extra_terms: user-defined terms after the built-in ones, name -> (function, weight):
+            a function ``(RewardInputs, RewardConfig) -> value`` or its "module:function" path
+            (for JSON task kwargs) and a finite weight; weight 0 skips the term. Given as a
+            mapping (or pairs); stored as (name, (function, weight)) pairs, in order.
     """
 
     w_velocity: float = 1.0
@@ -80,8 +94,14 @@ class RewardConfig:
     clearance_samples: int = 3
     clearance_rise_m: float = 0.02
     clearance_margin_m: float = 0.03
+    extra_terms: ExtraTerms = ()
 
     def __post_init__(self) -> None:
+        extra = ()
+        if self.extra_terms:  # REWARD_TERMS, below, exists by the time any user config is made
+            builtin = {name: term.weight_field for name, term in REWARD_TERMS.items()}
+            extra = normalise_extra_terms(self.extra_terms, builtin)
+        object.__setattr__(self, "extra_terms", extra)
         if self.stability_mode not in STABILITY_MODES:
             raise ValueError(
                 f"stability_mode must be one of {STABILITY_MODES}, got {self.stability_mode!r}"
@@ -267,43 +287,110 @@ def clearance_reward(foot_z: ArrayLike, terrain_z: ArrayLike, ref_contacts: Arra
     return _as_value(np.sum(np.where(swing & rise, above, 0.0), axis=-1) / NUM_LEGS)
 
 
-def reward_terms(
-    displacement_xy: ArrayLike,
-    target_xy: ArrayLike,
-    up_xy: ArrayLike,
-    ground_fraction: ArrayLike,
-    ref_contacts: ArrayLike,
-    torque: ArrayLike,
-    joint_vel: ArrayLike,
-    config: RewardConfig = DEFAULT_REWARD_CONFIG,
-    heading_xy: ArrayLike | None = None,
-    clearance: tuple[ArrayLike, ArrayLike] | None = None,
-) -> dict[str, Value]:
-    """Weighted reward terms of paper Eq. reward, each already multiplied by weight * dt.
+@dataclass(frozen=True)
+class RewardInputs:
+    """What every reward term may read at one control step (world frame), with optional
+    leading batch dimensions (a LocomotionBatch passes a leading N axis).
 
-    Returns {"velocity", "stability", "contact", "energy"}, "heading" when ``config.w_heading``
-    > 0 (then ``heading_xy`` is required) and "clearance" when ``config.w_clearance`` > 0 (then
-    ``clearance`` = (foot_z, terrain_z) of :func:`clearance_reward` is required); values are
-    floats for unbatched inputs and arrays of the batch shape otherwise. See the per-term
-    functions for inputs.
+    displacement_xy (..., 2): base displacement over the step, m; target_xy (..., 2): the
+    target displacement, m; up_xy (..., 2): the tilt (R20, R21), see :func:`tilt_components`;
+    ground_fraction (..., 4): fraction of the step each foot touched ground, in [0, 1];
+    ref_contacts (..., 4): CPG reference, +1 stance / -1 swing; torque (..., 12): N m;
+    joint_vel (..., 12): rad/s; heading_xy (..., 2): the trunk's x axis in world xy (R00, R10);
+    foot_z (..., 4): each foot's lowest point, m, and terrain_z (..., 4, 1 + samples): terrain
+    height at :func:`clearance_points`, m; these two are None unless ``w_clearance`` > 0.
+    """
+
+    displacement_xy: ArrayLike
+    target_xy: ArrayLike
+    up_xy: ArrayLike
+    ground_fraction: ArrayLike
+    ref_contacts: ArrayLike
+    torque: ArrayLike
+    joint_vel: ArrayLike
+    heading_xy: ArrayLike | None = None
+    foot_z: ArrayLike | None = None
+    terrain_z: ArrayLike | None = None
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """The leading batch dimensions (() for one env)."""
+        return np.shape(self.target_xy)[:-1]
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """A built-in term: its function and the RewardConfig field of its weight. ``optional``
+    terms (those not in the paper) are left out while their weight is 0."""
+
+    function: TermFunction
+    weight_field: str
+    optional: bool = False
+
+
+def _velocity_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return velocity_reward(inputs.displacement_xy, inputs.target_xy, config)
+
+
+def _stability_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return stability_reward(inputs.up_xy, config.stability_mode)
+
+
+def _contact_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return contact_reward(inputs.ground_fraction, inputs.ref_contacts)
+
+
+def _energy_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return energy_reward(inputs.torque, inputs.joint_vel)
+
+
+def _heading_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    if inputs.heading_xy is None:
+        raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
+    return heading_reward(inputs.heading_xy, inputs.target_xy)
+
+
+def _clearance_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    if inputs.foot_z is None or inputs.terrain_z is None:
+        raise ValueError("w_clearance > 0 needs clearance inputs foot_z and terrain_z")
+    return clearance_reward(inputs.foot_z, inputs.terrain_z, inputs.ref_contacts, config)
+
+
+# The built-in terms of Eq. reward (then the two not in the paper), in the order reported.
+REWARD_TERMS: Mapping[str, RewardTerm] = MappingProxyType({
+    "velocity": RewardTerm(_velocity_term, "w_velocity"),
+    "stability": RewardTerm(_stability_term, "w_stability"),
+    "contact": RewardTerm(_contact_term, "w_contact"),
+    "energy": RewardTerm(_energy_term, "w_energy"),
+    "heading": RewardTerm(_heading_term, "w_heading", optional=True),
+    "clearance": RewardTerm(_clearance_term, "w_clearance", optional=True),
+})
+
+
+def reward_terms(inputs: RewardInputs,
+                 config: RewardConfig = DEFAULT_REWARD_CONFIG) -> dict[str, Value]:
+    """Weighted reward terms of paper Eq. reward, each ``weight * value * control_dt_s``.
+
+    Returns the terms of :data:`REWARD_TERMS` in order ("velocity", "stability", "contact",
+    "energy"; "heading" and "clearance" only while their weight is > 0, and then they need
+    ``inputs.heading_xy`` and ``inputs.foot_z``/``terrain_z``), then ``config.extra_terms``
+    with a non-zero weight, in their order. Values are floats for unbatched inputs and arrays
+    of ``inputs.batch_shape`` otherwise; their sum in this order is the reward (:func:`total`).
     """
     scale = config.control_dt_s
-    raw = {
-        "velocity": (config.w_velocity, velocity_reward(displacement_xy, target_xy, config)),
-        "stability": (config.w_stability, stability_reward(up_xy, config.stability_mode)),
-        "contact": (config.w_contact, contact_reward(ground_fraction, ref_contacts)),
-        "energy": (config.w_energy, energy_reward(torque, joint_vel)),
-    }
-    if config.w_heading > 0.0:
-        if heading_xy is None:
-            raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
-        raw["heading"] = (config.w_heading, heading_reward(heading_xy, target_xy))
-    if config.w_clearance > 0.0:
-        if clearance is None:
-            raise ValueError("w_clearance > 0 needs clearance=(foot_z, terrain_z)")
-        raw["clearance"] = (config.w_clearance,
-                            clearance_reward(*clearance, ref_contacts, config))
-    return {name: weight * value * scale for name, (weight, value) in raw.items()}
+    terms: dict[str, Value] = {}
+    for name, term in REWARD_TERMS.items():
+        weight = getattr(config, term.weight_field)
+        if not (term.optional and weight == 0.0):
+            terms[name] = weight * term.function(inputs, config) * scale
+    for name, (function, weight) in config.extra_terms:
+        if weight == 0.0:
+            continue
+        if isinstance(function, str):
+            function = import_term(function)
+        value = np.asarray(function(inputs, config), dtype=np.float64)  # floats: (n,) too
+        terms[name] = _as_value(weight * np.broadcast_to(value, inputs.batch_shape) * scale)
+    return terms
 
 
 def total(terms: dict[str, Value]) -> Value:

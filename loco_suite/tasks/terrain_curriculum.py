@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from dm_control import mjcf
 
-from loco_suite.arenas.curriculum import Curriculum, crossed_obstacle
 from loco_suite.arenas.mixed import MixedTerrain
+from loco_suite.tasks.curriculum import Curriculum, crossed_obstacle
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
 from loco_suite.walkers.a1 import A1
 

@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from loco_suite.data_rows import DataRows
+from loco_suite.simulation.data_rows import DataRows
 from loco_suite.walkers.heightmap import CULL_MARGIN_M, HeightmapScanner, as_slice
 from loco_suite.walkers.ray_casting import (
     box_distances,

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from loco_suite.physics_stepping import disable_mujoco_timer
+from loco_suite.simulation.physics_stepping import disable_mujoco_timer
 from loco_suite.wrappers.env_groups import (
     FINAL_PREFIX,
     PENDING,

@@ -3,7 +3,7 @@
 composer steps one environment at a time, and the paper's task spends more Python per control
 step (hooks, observables, action pipeline, CPG, rewards: ~400-600 us) than MuJoCo spends on its
 25 substeps. Here each sub-env still makes its own `mj_step` call of all substeps; the
-controls are written and the state read for all N at once (`loco_suite.data_rows`, one call
+controls are written and the state read for all N at once (`simulation.data_rows`, one call
 per MjData array), the heightmaps cast in C for all N (`walkers.batch_scan`), and the action
 pipeline, the CPG reference, the commands' targets, the rewards, the observations and their
 noise (`batch_observation`) run as numpy over all N. Resets go through each
@@ -21,9 +21,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from loco_suite.data_rows import DataRows
-from loco_suite.environment import LocoEnvironment
 from loco_suite.provenance import compiled_extensions
+from loco_suite.simulation.data_rows import DataRows
+from loco_suite.simulation.environment import LocoEnvironment
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import ActionPipeline
 from loco_suite.tasks.base import MIN_UPRIGHT_Z
@@ -35,7 +35,7 @@ from loco_suite.tasks.commands import (
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.locomotion import Locomotion
 from loco_suite.tasks.reference import ReferenceBatch
-from loco_suite.tasks.rewards import clearance_points, reward_terms
+from loco_suite.tasks.rewards import RewardInputs, clearance_points, reward_terms
 from loco_suite.walkers.a1 import quaternions_to_roll_pitch_yaw
 from loco_suite.wrappers.batch_observation import (
     OBSERVATION_KEYS,
@@ -323,16 +323,16 @@ class LocomotionBatch:
         heading_xy = np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)], axis=-1)
 
         reward_config = self._config.reward
-        clearance = None
+        foot_z = terrain_z = None
         if self._clearance:
             points = clearance_points(feet[..., :2], heading_xy, reward_config)
-            terrain = self._terrain_heights(points)
-            clearance = (feet[..., 2], terrain)
-        terms = reward_terms(
+            foot_z, terrain_z = feet[..., 2], self._terrain_heights(points)
+        terms = reward_terms(RewardInputs(
             displacement_xy=self._base_pos[:, :2] - xy_before, target_xy=self._target_world,
             up_xy=up_xy, ground_fraction=self._ground,
             ref_contacts=self._reference.reference_contacts()[:, 0], torque=torque,
-            joint_vel=qdot, config=reward_config, heading_xy=heading_xy, clearance=clearance)
+            joint_vel=qdot, heading_xy=heading_xy, foot_z=foot_z, terrain_z=terrain_z),
+            reward_config)
         reward = sum(terms.values(), np.zeros(n))
         fell = (1.0 - 2.0 * (x * x + y * y)) < MIN_UPRIGHT_Z
         terminal = fell | diverged

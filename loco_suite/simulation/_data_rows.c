@@ -3,7 +3,7 @@
  * A batch of sub-envs keeps one MjData each, so numpy needs one indexing operation per
  * sub-env and array (~1-3 us each, ~10 per sub-env and control step). `gather` and `scatter`
  * copy the elements of all sub-envs at once from the arrays' base addresses, which
- * loco_suite.data_rows takes from live numpy views and checks the indices against.
+ * loco_suite.simulation.data_rows takes from live numpy views and checks the indices against.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

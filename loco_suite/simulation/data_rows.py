@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 try:
-    from loco_suite import _data_rows
+    from loco_suite.simulation import _data_rows
 except ImportError:  # built without a C compiler: numpy, row by row
     _data_rows = None
 

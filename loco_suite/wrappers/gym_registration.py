@@ -1,8 +1,8 @@
 """Gymnasium ids for every task in `loco_suite.ALL_TASKS`, registered on import.
 
-    import loco_suite.gym
+    from loco_suite.wrappers import gym_registration
     env = gymnasium.make("loco_suite/A1-FlatStand-v0", flatten=True)
-    env = loco_suite.gym.make("a1", "flat_stand", render_mode="rgb_array")
+    env = gym_registration.make("a1", "flat_stand", render_mode="rgb_array")
     envs = gymnasium.make_vec("loco_suite/A1-StairsTrot-v0", num_envs=64)  # worker processes
 
 Keyword arguments go to `loco_suite.wrappers.gym_env.make_gym_env`: the wrapper's options

@@ -1,4 +1,5 @@
-"""Evaluation metrics: contact similarity, velocity error, gait statistics, hardware limits.
+"""Metrics of trajectory arrays (numpy only): contact similarity, velocity error, gait
+statistics, hardware limits. :mod:`agents.evaluation.metrics` pools them over episodes.
 
 Contacts use the CPG convention +1 = stance (foot on the ground), -1 = swing. Time is axis 0
 of every trajectory array; the remaining axes (typically 4 feet, FR, FL, RR, RL) are kept.

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dm_control import composer
 
-from loco_suite.observation_updater import ControlStepUpdater
+from loco_suite.simulation.observation_updater import ControlStepUpdater
 
 
 class LocoEnvironment(composer.Environment):

@@ -1,0 +1,194 @@
+"""The terrain arenas' configs: plain frozen dataclasses, checked on construction.
+
+``PlatformsConfig``, ``HurdlesConfig``, ``StairsConfig`` and ``HeightfieldConfig`` fix a
+terrain's geometry and difficulty; ``layouts`` computes their boxes and samples, and
+``Platforms``, ``Hurdles``, ``Stairs``, ``Heightfield`` and ``MixedTerrain`` build them. This
+module imports no other arena module, so every one of them may import it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def check_positive(name: str, value: float) -> None:
+    """Raise ValueError unless value > 0."""
+    if not value > 0:
+        raise ValueError(f"{name} must be > 0 (got {value!r})")
+
+
+def check_height_range(name: str, low_high: tuple[float, float]) -> None:
+    """Raise ValueError unless low_high is (low, high) with 0 < low <= high."""
+    if len(low_high) != 2 or not 0 < low_high[0] <= low_high[1]:
+        raise ValueError(f"{name} must be (low, high) with 0 < low <= high (got {low_high!r})")
+
+
+_CELL_COUNT_TOLERANCE = 1e-6
+"""How far (in cells) length_m / cell_m and width_m / cell_m may be from whole numbers."""
+
+
+@dataclass(frozen=True)
+class PlatformsConfig:
+    """Raised platforms (paper's training terrain; defaults from the paper's code).
+
+    Platform i spans x in [first_x_m + i spacing_m, first_x_m + i spacing_m + length_m) and
+    rises rises_m[i] above the ground: by default 0.02, 0.05, 0.07 m (curriculum levels 1-3),
+    at x = 1.5-3.5, 5.5-7.5, 9.5-11.5 m, after a flat 1.5 m run-up from the start at x = 0.
+    The paper tests up to 0.11 m. friction 0.5 is the paper code's terrain friction.
+    """
+
+    rises_m: tuple[float, ...] = (0.02, 0.05, 0.07)
+    length_m: float = 2.0
+    spacing_m: float = 4.0
+    first_x_m: float = 1.5
+    width_m: float = 20.0
+    friction: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not self.rises_m:
+            raise ValueError("rises_m must be a non-empty tuple of heights > 0")
+        for rise in self.rises_m:
+            check_positive("every rise in rises_m", rise)
+        for name in ("length_m", "width_m", "friction"):
+            check_positive(name, getattr(self, name))
+        if not self.spacing_m > self.length_m:
+            raise ValueError(f"spacing_m must be > length_m = {self.length_m} "
+                             f"(got {self.spacing_m})")
+        if self.first_x_m < 0:
+            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
+
+
+@dataclass(frozen=True)
+class HurdlesConfig:
+    """Hurdles (paper, "Terrain Descriptions").
+
+    Hurdle i spans x in [first_x_m + i spacing_m, ... + run_m): by default 8 bars 0.06 m deep
+    (the paper; its code used 0.12 m) every 2 m from x = 1.5 m to 15.56 m, each
+    U(height_range_m) = U(0.03, 0.06) m high, drawn independently per hurdle and episode
+    (the paper's figures; the code went to 0.08 m, the paper's tests to 0.11 m).
+    height_m, when set, fixes every hurdle's height instead (evaluation, curriculum).
+    """
+
+    height_range_m: tuple[float, float] = (0.03, 0.06)
+    height_m: float | None = None
+    run_m: float = 0.06
+    spacing_m: float = 2.0
+    n_hurdles: int = 8
+    first_x_m: float = 1.5
+    width_m: float = 20.0
+    friction: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_height_range("height_range_m", self.height_range_m)
+        if self.height_m is not None:
+            check_positive("height_m", self.height_m)
+        for name in ("run_m", "width_m", "friction"):
+            check_positive(name, getattr(self, name))
+        if not self.spacing_m > self.run_m:
+            raise ValueError(f"spacing_m must be > run_m = {self.run_m} (got {self.spacing_m})")
+        if self.n_hurdles < 1:
+            raise ValueError(f"n_hurdles must be >= 1 (got {self.n_hurdles})")
+        if self.first_x_m < 0:
+            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
+
+
+@dataclass(frozen=True)
+class StairsConfig:
+    """Up-and-down staircases (paper, "Terrain Descriptions").
+
+    A flight climbs n_steps rises of one common height (treads run_m deep at 1, 2, ...,
+    n_steps - 1 rises), crosses a landing landing_m long at n_steps rises, and descends the
+    same way. Defaults: 5 steps (the paper; its code used 10) with 0.3 m runs, a 1 m landing,
+    so a flight is 2 * 4 * 0.3 + 1 = 3.4 m long; 3 flights with 2 m of flat ground between,
+    the first at x = 1.5 m (flights at 1.5-4.9, 6.9-10.3, 12.3-15.7 m). Each flight's rise is
+    drawn from U(rise_range_m) = U(0.03, 0.07) m every episode (the paper trains up to
+    0.07 m and tests up to 0.09 m); rise_m, when set, fixes every flight's rise instead.
+    """
+
+    n_steps: int = 5
+    run_m: float = 0.3
+    rise_range_m: tuple[float, float] = (0.03, 0.07)
+    rise_m: float | None = None
+    landing_m: float = 1.0
+    n_flights: int = 3
+    gap_m: float = 2.0
+    first_x_m: float = 1.5
+    width_m: float = 20.0
+    friction: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_height_range("rise_range_m", self.rise_range_m)
+        if self.rise_m is not None:
+            check_positive("rise_m", self.rise_m)
+        for name in ("run_m", "landing_m", "width_m", "friction"):
+            check_positive(name, getattr(self, name))
+        for name in ("n_steps", "n_flights"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1 (got {getattr(self, name)})")
+        if self.gap_m < 0:
+            raise ValueError(f"gap_m must be >= 0 (got {self.gap_m})")
+        if self.first_x_m < 0:
+            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
+
+    @property
+    def flight_length_m(self) -> float:
+        """Length (m) of one flight along x, from its first riser to its last."""
+        return 2 * (self.n_steps - 1) * self.run_m + self.landing_m
+
+    @property
+    def rises_per_box(self) -> np.ndarray:
+        """Top of each box of one flight, in rises: 1, ..., n, ..., 1."""
+        up = np.arange(1, self.n_steps + 1)
+        return np.concatenate([up, up[-2::-1]]).astype(float)
+
+
+@dataclass(frozen=True)
+class HeightfieldConfig:
+    """Random cell terrain (paper, "Terrain Descriptions").
+
+    Defaults: 0.1 m x 0.1 m cells, each U(0, max_height_m) = U(0, 0.05) m high (the paper's
+    figures; it tests up to 0.08 m), on a length_m x width_m = 6 m x 4 m patch from
+    first_x_m = 1.5 m; flat ground elsewhere. Samples sit on the patch's edges, so it spans
+    one sample spacing less each way (x from 1.5 to 7.45 m, |y| <= 1.975 m), where the last
+    cells' flat tops end.
+    elevation_m is the MuJoCo hfield's vertical scale, fixed at compile time: the largest
+    max_height_m that set_difficulty may ask for. friction 0.5 as the paper code's terrain.
+    """
+
+    max_height_m: float = 0.05
+    cell_m: float = 0.1
+    samples_per_cell: int = 2
+    first_x_m: float = 1.5
+    length_m: float = 6.0
+    width_m: float = 4.0
+    elevation_m: float = 0.1
+    friction: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("cell_m", "length_m", "width_m", "elevation_m", "friction"):
+            check_positive(name, getattr(self, name))
+        if not 0 <= self.max_height_m <= self.elevation_m:
+            raise ValueError(f"max_height_m must be in [0, elevation_m = {self.elevation_m}] "
+                             f"(got {self.max_height_m})")
+        if self.samples_per_cell < 1:
+            raise ValueError(f"samples_per_cell must be >= 1 (got {self.samples_per_cell})")
+        for name in ("length_m", "width_m"):
+            cells = getattr(self, name) / self.cell_m
+            if round(cells) < 1 or abs(cells - round(cells)) > _CELL_COUNT_TOLERANCE:
+                raise ValueError(f"{name} must be a whole number >= 1 of cell_m = {self.cell_m}"
+                                 f" (got {getattr(self, name)})")
+        if self.samples_per_cell * round(self.width_m / self.cell_m) < 2:
+            raise ValueError("width_m must hold at least 2 samples (raise samples_per_cell)")
+        if self.first_x_m < 0:
+            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
+
+    @property
+    def cells_xy(self) -> tuple[int, int]:
+        """Number of cells along x and along y."""
+        return round(self.length_m / self.cell_m), round(self.width_m / self.cell_m)
+
+    @property
+    def sample_spacing_m(self) -> float:
+        return self.cell_m / self.samples_per_cell
