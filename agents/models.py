@@ -1,9 +1,10 @@
 """rsl-rl models whose input passes the raw heightmap through the frozen encoder first.
 
 The policy's observation is the paper's 268-vector: 76 proprioceptive/reference/target
-floats, then the raw 192-ray heightmap (m). `EncodedMLPModel` replaces the heightmap with the
-frozen autoencoder's 32-float latent (paper: 108 floats into the MLP), so an exported policy
-(ONNX or TorchScript) takes raw observations, encoder included.
+floats, then the raw 192-ray heightmap (m), then the rear heightmap's readings if any (the
+split from `loco_suite.tasks.observation_layout`). `EncodedMLPModel` replaces the front
+heightmap with the frozen autoencoder's 32-float latent (paper: 108 floats into the MLP), so
+an exported policy (ONNX or TorchScript) takes raw observations, encoder included.
 """
 
 from __future__ import annotations
@@ -16,6 +17,15 @@ from tensordict import TensorDict
 from torch import nn
 
 from agents.heightmap_autoencoder import ENCODER_PATH, LATENT_DIM, NUM_RAYS, load_encoder
+from loco_suite.tasks import observation_layout as layout
+
+HEIGHTMAP_START = layout.proprioceptive_size()
+"""The front heightmap's first entry in the policy vector (76): what comes before it."""
+HEIGHTMAP_SIZE = layout.field(layout.HEIGHTMAP).size
+"""Its readings (192), the encoder's input."""
+if HEIGHTMAP_SIZE != NUM_RAYS:
+    raise ImportError(f"the policy's heightmap has {HEIGHTMAP_SIZE} rays, the encoder takes "
+                      f"{NUM_RAYS}")
 
 
 class _EncodeHeightmap(nn.Module):
@@ -26,7 +36,7 @@ class _EncodeHeightmap(nn.Module):
         super().__init__()
         self.encoder = encoder
         self.heightmap_start = heightmap_start
-        self.heightmap_end = heightmap_start + NUM_RAYS  # attributes, for TorchScript
+        self.heightmap_end = heightmap_start + HEIGHTMAP_SIZE  # attributes, for TorchScript
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         start, end = self.heightmap_start, self.heightmap_end
@@ -41,20 +51,20 @@ class EncodedMLPModel(MLPModel):
     """
 
     def __init__(self, obs: TensorDict, obs_groups: dict[str, list[str]], obs_set: str,
-                 output_dim: int, *, heightmap_start: int = 76,
+                 output_dim: int, *, heightmap_start: int = HEIGHTMAP_START,
                  encoder_path: str = ENCODER_PATH, **kwargs) -> None:
         self._heightmap_start = heightmap_start
         self._encoder_path = encoder_path
         super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
-        if self.obs_dim < heightmap_start + NUM_RAYS:
-            raise ValueError(f"observation of size {self.obs_dim} has no 192-ray heightmap at "
-                             f"index {heightmap_start}")
+        if self.obs_dim < heightmap_start + HEIGHTMAP_SIZE:
+            raise ValueError(f"observation of size {self.obs_dim} has no {HEIGHTMAP_SIZE}-ray "
+                             f"heightmap at index {heightmap_start}")
         self.encode = _EncodeHeightmap(load_encoder(encoder_path), heightmap_start)
         if self.obs_normalization:  # the normaliser sees the encoded input
             self.obs_normalizer = type(self.obs_normalizer)(self._get_latent_dim())
 
     def _get_latent_dim(self) -> int:
-        return self.obs_dim - NUM_RAYS + LATENT_DIM
+        return self.obs_dim - HEIGHTMAP_SIZE + LATENT_DIM
 
     def _encoded(self, obs: TensorDict) -> torch.Tensor:
         with torch.no_grad():

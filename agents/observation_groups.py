@@ -14,24 +14,23 @@ from collections.abc import Mapping
 import dm_env
 import numpy as np
 
+from loco_suite.tasks import observation_layout as layout
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.observations import policy_observation, policy_observation_batch
 from loco_suite.wrappers.env_groups import BatchFunctions
 from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch
 
-POLICY_HEIGHTMAP_START = 76
-"""Index of the raw heightmap's first entry in the "policy" vector."""
+POLICY_HEIGHTMAP_START = layout.proprioceptive_size()
+"""Index of the raw heightmap's first entry in the "policy" vector (76, from
+`loco_suite.tasks.observation_layout`): the encoder's split."""
 
 
 def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Environment
                           ) -> dict[str, np.ndarray]:
     """{"policy": (268,), or (332,) / (380,) with a rear heightmap, "privileged": (13,)}."""
-    task = env.task
-    privileged = np.concatenate([
-        np.asarray(observation[keys.FOOT_CONTACTS], float),
-        np.asarray(task.ground_fraction, float),
-        np.asarray(observation[keys.COMMAND], float),
-    ])
+    sources = {**observation, keys.GROUND_FRACTION: env.task.ground_fraction}
+    privileged = np.concatenate([np.asarray(sources[f.key], float)
+                                 for f in layout.PRIVILEGED_OBSERVATION])
     return {"policy": policy_observation(observation), "privileged": privileged}
 
 
@@ -39,8 +38,8 @@ def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]
     """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268, 332 or 380)
     and (n, 13)."""
     observation = batch.observation
-    privileged = np.concatenate([observation[keys.FOOT_CONTACTS], batch.ground_fraction,
-                                 observation[keys.COMMAND]], axis=1)
+    privileged = layout.flatten_batch({**observation, keys.GROUND_FRACTION: batch.ground_fraction},
+                                      layout.PRIVILEGED_OBSERVATION)
     return {"policy": policy_observation_batch(observation), "privileged": privileged}
 
 

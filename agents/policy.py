@@ -19,22 +19,21 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from agents.observation_groups import POLICY_HEIGHTMAP_START
+from loco_suite.tasks.observation_layout import policy_size
 from loco_suite.tasks.observations import policy_observation
-from loco_suite.walkers.heightmap import REAR_RAY_GRID, REAR_RAY_GRIDS, RayGridConfig
+from loco_suite.walkers.heightmap import REAR_RAY_GRIDS
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
 """A training checkpoint's file name (`agents.train` writes them), its iteration the group."""
 MANIFEST_FILE = "manifest.json"
-PAPER_INPUT_SIZE = POLICY_HEIGHTMAP_START + RayGridConfig().num_rays
+PAPER_INPUT_SIZE = policy_size(False)
 """The paper's observation vector (`paper_observation`): 268 floats."""
-REAR_INPUT_SIZE = PAPER_INPUT_SIZE + REAR_RAY_GRID.num_rays
+REAR_INPUT_SIZE = policy_size(True)
 """With the rear heightmap appended (`policy_observation`): 332 floats."""
 REAR_HEIGHTMAP_BY_INPUT_SIZE: dict[int, bool | str] = {
     PAPER_INPUT_SIZE: False, REAR_INPUT_SIZE: True,
-    **{PAPER_INPUT_SIZE + grid.num_rays: name for name, grid in REAR_RAY_GRIDS.items()
-       if grid != REAR_RAY_GRID}}
+    **{policy_size(name): name for name in REAR_RAY_GRIDS if policy_size(name) != REAR_INPUT_SIZE}}
 """The task's `rear_heightmap` for each policy input size (268: off, 332: True, 380: "body")."""
 
 

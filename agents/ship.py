@@ -7,8 +7,8 @@
 Ships the TorchScript and ONNX policies (encoder included), the final checkpoint without the
 optimiser state (models, normalisers, iteration, run config, curriculum), and manifest.json:
 config, seed, the steering law trained with (`steering_time_constant_s`, which the evaluation
-runs the policy under), code revision, samples, wall-clock, machine, library versions
-(`loco_suite.provenance`) and evaluation metrics.
+runs the policy under), the policy input's layout (`input_schema`), code revision, samples,
+wall-clock, machine, library versions (`loco_suite.provenance`) and evaluation metrics.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import torch
 import loco_suite
 from agents.checkpoints import latest_checkpoint, models_without_optimiser
 from loco_suite.provenance import describe_machine, provenance
+from loco_suite.tasks.observation_layout import input_schema
 
 POLICY_FILES = ("policy.pt", "policy.onnx", "policy.onnx.data")
 
@@ -61,19 +62,34 @@ def _read_json(path: str) -> dict | None:
         return json.load(f)
 
 
+def _trained_task_config(run_config: dict | None):
+    """The config of the run's task, built as the run built it; None without a config."""
+    if not run_config or "task" not in run_config:
+        return None
+    env = loco_suite.load("a1", run_config["task"], **(run_config.get("task_kwargs") or {}))
+    try:
+        return env.task.config
+    finally:
+        env.close()
+
+
 def trained_steering_s(run_config: dict | None) -> float | None:
     """The steering time constant (s) the run's task steered back to y = 0 with, read from the
     task built as the run built it (its kwargs, else the default then), so that a later change
     of the default cannot change the law the policy is evaluated under; None for a task that
     does not steer or a run without a config."""
-    if not run_config or "task" not in run_config:
-        return None
-    env = loco_suite.load("a1", run_config["task"], **(run_config.get("task_kwargs") or {}))
-    try:
-        value = getattr(env.task.config, "steering_time_constant_s", None)
-    finally:
-        env.close()
+    value = getattr(_trained_task_config(run_config), "steering_time_constant_s", None)
     return None if value is None else float(value)
+
+
+def trained_input_schema(run_config: dict | None) -> list[dict] | None:
+    """The policy input's layout (`loco_suite.tasks.observation_layout.input_schema`: key,
+    shape, offset, size and units of each field) for the run's task, its rear heightmap read
+    from the task built as the run built it; None for a run without a config."""
+    config = _trained_task_config(run_config)
+    if config is None:
+        return None
+    return input_schema(getattr(config, "rear_heightmap", False))
 
 
 def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
@@ -99,6 +115,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "checkpoint_iteration": checkpoint.get("iter"),
         "config": portable_config(infos.get("run_config")),
         "steering_time_constant_s": trained_steering_s(infos.get("run_config")),
+        "input_schema": trained_input_schema(infos.get("run_config")),
         "curriculum": infos.get("curriculum"),
         "code_revision": revision,
         "samples": summary.get("samples"),

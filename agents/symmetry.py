@@ -20,93 +20,25 @@ from rsl_rl.storage import RolloutStorage
 from tensordict import TensorDict
 from torch import nn
 
-from agents import observation_groups
-from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS
-from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS
-from loco_suite.tasks.observations import HISTORY_STEPS
-from loco_suite.walkers import LEG_NAMES
-from loco_suite.walkers.heightmap import REAR_RAY_GRIDS, RayGridConfig
+from loco_suite.tasks import observation_layout as layout
+from loco_suite.tasks.observation_layout import MIRROR_LEG  # noqa: F401 (FR, FL, RR, RL: 1, 0, 3, 2)
+from loco_suite.walkers.heightmap import REAR_RAY_GRIDS
 
-MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for leg in LEG_NAMES)
-"""For each leg (FR, FL, RR, RL) the index of its mirror image: (1, 0, 3, 2)."""
-JOINTS_PER_LEG = NUM_JOINTS // NUM_LEGS
-IMU_SIGNS = (-1.0, 1.0, -1.0, 1.0, -1.0)
-"""Roll, pitch, roll rate, pitch rate, yaw rate: a rotation about x or z changes sign."""
-
-
-def _joint_permutation_and_signs() -> tuple[np.ndarray, np.ndarray]:
-    """Index and sign maps of the 12 joints (hip, thigh, calf per leg): legs swap, hips negate."""
-    index = np.array([MIRROR_LEG[leg] * JOINTS_PER_LEG + joint
-                      for leg in range(NUM_LEGS) for joint in range(JOINTS_PER_LEG)])
-    signs = np.tile([-1.0, 1.0, 1.0], NUM_LEGS)  # hip abduction turns about x
-    return index, signs
+# The index and sign maps come from the observation table's per-field mirror descriptions
+# (`loco_suite.tasks.observation_layout`): legs swap FR <-> FL and RR <-> RL, hip abduction,
+# roll, the roll and yaw rates and lateral quantities change sign, ray-grid rows reverse.
+POLICY_INDEX, POLICY_SIGNS = layout.mirror_maps(layout.PAPER_OBSERVATION)
+"""The 268-float "policy" vector's mirror image: image = vector[POLICY_INDEX] * POLICY_SIGNS."""
+PRIVILEGED_INDEX, PRIVILEGED_SIGNS = layout.mirror_maps(layout.PRIVILEGED_OBSERVATION)
+ACTION_INDEX, ACTION_SIGNS = layout.step_mirror_maps(layout.field(layout.JOINT_ANGLES))
+"""The 12 joint actions: in the joint angles' order, mirrored as one step of them."""
 
 
-def _policy_maps(grid: RayGridConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(source index, sign) for each entry of the 268-float "policy" vector's mirror image.
-
-    Layout (loco_suite.tasks.observations.paper_observation): base linear velocity (3), IMU
-    history (3 x 5), joint-angle history (3 x 12), reference contacts (5 x 4 legs), target
-    displacement in the yaw frame (2), raw heightmap (num_y x num_x, y-major, y ascending).
-    """
-    joint_index, joint_signs = _joint_permutation_and_signs()
-    index: list[np.ndarray] = [np.arange(3)]
-    signs: list[np.ndarray] = [np.array([1.0, -1.0, 1.0])]
-    start = 3
-    for _ in range(HISTORY_STEPS):
-        index.append(start + np.arange(len(IMU_SIGNS)))
-        signs.append(np.array(IMU_SIGNS))
-        start += len(IMU_SIGNS)
-    for _ in range(HISTORY_STEPS):
-        index.append(start + joint_index)
-        signs.append(joint_signs)
-        start += NUM_JOINTS
-    rows = len(DEFAULT_LOOKAHEADS)
-    index.append(start + (np.arange(rows)[:, None] * NUM_LEGS + np.array(MIRROR_LEG)).ravel())
-    signs.append(np.ones(rows * NUM_LEGS))
-    start += rows * NUM_LEGS
-    index.append(start + np.arange(2))
-    signs.append(np.array([1.0, -1.0]))
-    start += 2
-    if start != observation_groups.POLICY_HEIGHTMAP_START:
-        raise AssertionError("the policy layout changed; update agents.symmetry")
-    index.append(start + _mirrored_cells(grid))
-    signs.append(np.ones(grid.num_rays))
-    return np.concatenate(index), np.concatenate(signs)
-
-
-def _mirrored_cells(grid: RayGridConfig) -> np.ndarray:
-    """Source cell of each cell of a y-major, y-ascending ray grid's mirror image (y -> -y)."""
-    return np.arange(grid.num_rays).reshape(grid.num_y, grid.num_x)[::-1].ravel()
-
-
-def _privileged_maps() -> tuple[np.ndarray, np.ndarray]:
-    """Foot contacts (4), ground fractions (4), command (frequency, speed, lateral target,
-    duty factor, gait index): legs swap, the lateral target changes sign."""
-    legs = np.array(MIRROR_LEG)
-    index = np.concatenate([legs, NUM_LEGS + legs, 2 * NUM_LEGS + np.arange(5)])
-    signs = np.ones(index.size)
-    signs[2 * NUM_LEGS + 2] = -1.0
-    return index, signs
-
-
-POLICY_INDEX, POLICY_SIGNS = _policy_maps(RayGridConfig())
-PRIVILEGED_INDEX, PRIVILEGED_SIGNS = _privileged_maps()
-ACTION_INDEX, ACTION_SIGNS = _joint_permutation_and_signs()
-
-
-def _with_rear_grid(grid: RayGridConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The "policy" vector's maps with a rear heightmap `grid` appended (`policy_observation`:
-    332 floats for `REAR_RAY_GRID`, 380 for `BODY_RAY_GRID`)."""
-    return (np.concatenate([POLICY_INDEX, POLICY_INDEX.size + _mirrored_cells(grid)]),
-            np.concatenate([POLICY_SIGNS, np.ones(grid.num_rays)]))
-
-
-_MAPS = {"policy": {POLICY_INDEX.size: (POLICY_INDEX, POLICY_SIGNS),
-                    **{POLICY_INDEX.size + grid.num_rays: _with_rear_grid(grid)
-                       for grid in REAR_RAY_GRIDS.values()}},
+_MAPS = {"policy": {layout.policy_size(grid): layout.mirror_maps(layout.policy_fields(grid))
+                    for grid in (False, *REAR_RAY_GRIDS.values())},
          "privileged": {PRIVILEGED_INDEX.size: (PRIVILEGED_INDEX, PRIVILEGED_SIGNS)}}
-"""Per observation group, its (index, signs) maps by the group's vector size."""
+"""Per observation group, its (index, signs) maps by the group's vector size (policy: 268,
+or 332 / 380 with the rear heightmap)."""
 
 
 def _group_maps(key: str, size: int) -> tuple[np.ndarray, np.ndarray]:

@@ -298,6 +298,10 @@ def test_ship_writes_a_portable_manifest_without_optimiser_state(trained_run, tm
     # The steering law trained with is recorded even where the run took the task's default.
     assert manifest["steering_time_constant_s"] == STEERING_TIME_CONSTANT_S
     assert "steering_time_constant_s" not in manifest["config"]["task_kwargs"]
+    # The policy input's layout, from the observation table (no rear heightmap: 268 floats).
+    from loco_suite.tasks.observation_layout import input_schema
+    assert manifest["input_schema"] == input_schema(False)
+    assert json.loads(json.dumps(manifest["input_schema"])) == manifest["input_schema"]
     # The training summary and the manifest record the libraries they ran on.
     assert manifest["provenance"]["software"]["mujoco"] == mujoco.__version__
     with open(os.path.join(log_dir, "summary.json")) as f:

@@ -11,6 +11,7 @@ from dm_control.composer.observation import observable
 from dm_control.rl import control
 
 from loco_suite.arenas.base import LocoArena
+from loco_suite.tasks import observation_layout as layout
 from loco_suite.tasks import observations as obs_keys
 from loco_suite.tasks.actions import ActionConfig, ActionPipeline
 from loco_suite.tasks.base import LocoTask, TimingConfig
@@ -162,23 +163,25 @@ class Locomotion(LocoTask):
         walker_obs.base_linear_velocity.enabled = True
         walker_obs.foot_contacts.enabled = True
         walker_obs.joints_pos.enabled = True
-        walker_obs.joints_pos.buffer_size = obs_keys.HISTORY_STEPS
-        walker_obs.joints_pos.corruptor = gaussian_corruptor(scale * noise.joint_angle_rad, rng)
+        # History and noise std per key from the policy observation's table.
+        walker_obs.joints_pos.buffer_size = layout.field(obs_keys.JOINT_ANGLES).history
+        walker_obs.joints_pos.corruptor = gaussian_corruptor(
+            layout.noise_std(obs_keys.JOINT_ANGLES, noise), rng)
         walker_obs.joints_vel.corruptor = gaussian_corruptor(
             scale * noise.joint_velocity_radps, rng)
         walker_obs.heightmap.enabled = True
         walker.blind_heightmap_m = None if config.perception else config.blind_heightmap_m
-        walker_obs.heightmap.corruptor = gaussian_corruptor(scale * noise.heightmap_m, rng)
+        walker_obs.heightmap.corruptor = gaussian_corruptor(
+            layout.noise_std(obs_keys.HEIGHTMAP, noise), rng)
         if config.rear_heightmap:
             walker.use_rear_ray_grid(rear_ray_grid(config.rear_heightmap))
             walker_obs.rear_heightmap.enabled = True
             walker_obs.rear_heightmap.corruptor = gaussian_corruptor(
-                scale * noise.heightmap_m, rng)
-        imu_std = scale * np.array([noise.roll_pitch_rad] * 2 + [noise.angular_velocity_radps] * 3)
+                layout.noise_std(obs_keys.REAR_HEIGHTMAP, noise), rng)
         self._task_observables = {
             obs_keys.IMU: observable.Generic(
-                self._imu, buffer_size=obs_keys.HISTORY_STEPS,
-                corruptor=gaussian_corruptor(imu_std, rng)),
+                self._imu, buffer_size=layout.field(obs_keys.IMU).history,
+                corruptor=gaussian_corruptor(layout.noise_std(obs_keys.IMU, noise), rng)),
             obs_keys.REFERENCE_CONTACTS: observable.Generic(
                 lambda physics: self._reference.reference_contacts()),
             obs_keys.TARGET_DISPLACEMENT: observable.Generic(self._target_local),

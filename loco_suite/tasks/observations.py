@@ -1,4 +1,5 @@
-"""Observation noise and the paper's flat observation layout (108 or 268 floats)."""
+"""Observation noise and the flat policy observation (108 or 268 floats, or 332 / 380 with the
+rear heightmap), laid out by `loco_suite.tasks.observation_layout`'s table."""
 
 from __future__ import annotations
 
@@ -7,19 +8,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-WALKER_PREFIX = "a1/"
-HISTORY_STEPS = 3
-
-# Keys of the dm_env observation dict (composer prefixes walker observables with "a1/").
-BASE_LINEAR_VELOCITY = WALKER_PREFIX + "base_linear_velocity"
-JOINT_ANGLES = WALKER_PREFIX + "joints_pos"
-HEIGHTMAP = WALKER_PREFIX + "heightmap"
-REAR_HEIGHTMAP = WALKER_PREFIX + "rear_heightmap"
-FOOT_CONTACTS = WALKER_PREFIX + "foot_contacts"
-IMU = "imu"
-REFERENCE_CONTACTS = "reference_contacts"
-TARGET_DISPLACEMENT = "target_displacement"
-COMMAND = "command"
+from loco_suite.tasks import observation_layout as layout
+from loco_suite.tasks.observation_layout import (  # noqa: F401 (the observation keys, re-exported)
+    BASE_LINEAR_VELOCITY,
+    COMMAND,
+    FOOT_CONTACTS,
+    GROUND_FRACTION,
+    HEIGHTMAP,
+    HISTORY_STEPS,
+    IMU,
+    JOINT_ANGLES,
+    REAR_HEIGHTMAP,
+    REFERENCE_CONTACTS,
+    TARGET_DISPLACEMENT,
+    WALKER_PREFIX,
+)
 
 
 @dataclass(frozen=True)
@@ -68,51 +71,38 @@ def paper_observation(
 ) -> np.ndarray:
     """The paper's flat policy input from a dm_env observation dict.
 
-    Order (paper code): base linear velocity (3), IMU history newest first (15), joint-angle
-    history newest first (36), reference contacts (20), target displacement (2), then the
-    heightmap latent (32) if an encoder is given (108 floats) or the raw heightmap (192;
-    268 floats). Composer buffers keep the newest entry last, hence the reversal.
+    Order (paper code; `observation_layout.PAPER_OBSERVATION`): base linear velocity (3), IMU
+    history newest first (15), joint-angle history newest first (36), reference contacts
+    (20), target displacement (2), then the heightmap latent (32) if an encoder is given (108
+    floats) or the raw heightmap (192; 268 floats). Composer buffers keep the newest entry
+    last, hence the reversal.
     """
     vector = paper_observation_batch({key: np.asarray(observation[key])[None]
                                       for key in PAPER_OBSERVATION_KEYS})[0]
     if heightmap_encoder is None:
         return vector
-    latent = np.asarray(heightmap_encoder(vector[-np.size(observation[HEIGHTMAP]):]), np.float64)
-    return np.concatenate([vector[:-np.size(observation[HEIGHTMAP])], latent.ravel()])
+    heightmap = layout.field_slices(layout.PAPER_OBSERVATION)[HEIGHTMAP]
+    latent = np.asarray(heightmap_encoder(vector[heightmap]), np.float64)
+    return np.concatenate([vector[:heightmap.start], vector[heightmap.stop:], latent.ravel()])
 
 
 def policy_observation(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`paper_observation` (268 floats), then the rear heightmap's readings (m) when the env
     observes them (`LocomotionConfig.rear_heightmap`: 268 + 64 floats, or + 112 for "body")."""
-    vector = paper_observation(observation)
-    if REAR_HEIGHTMAP not in observation:
-        return vector
-    return np.concatenate([vector, np.asarray(observation[REAR_HEIGHTMAP], np.float64)])
+    return policy_observation_batch({f.key: np.asarray(observation[f.key])[None]
+                                     for f in layout.POLICY_OBSERVATION
+                                     if not (f.optional and f.key not in observation)})[0]
 
 
 def policy_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`policy_observation` of n envs at once (e.g. `LocomotionBatch.observation`)."""
-    vectors = paper_observation_batch(observation)
-    if REAR_HEIGHTMAP not in observation:
-        return vectors
-    return np.concatenate([vectors, np.asarray(observation[REAR_HEIGHTMAP], np.float64)],
-                          axis=1)
+    return layout.flatten_batch(observation, layout.POLICY_OBSERVATION)
 
 
-PAPER_OBSERVATION_KEYS = (BASE_LINEAR_VELOCITY, IMU, JOINT_ANGLES, REFERENCE_CONTACTS,
-                          TARGET_DISPLACEMENT, HEIGHTMAP)
+PAPER_OBSERVATION_KEYS = tuple(f.key for f in layout.PAPER_OBSERVATION)
 
 
 def paper_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`paper_observation` (raw heightmap, 268 floats) of n envs at once: every entry has a
     leading axis of n (e.g. `LocomotionBatch.observation`); returns (n, 268) float64."""
-    n = len(observation[HEIGHTMAP])
-    parts = [
-        observation[BASE_LINEAR_VELOCITY],
-        np.asarray(observation[IMU])[:, ::-1],
-        np.asarray(observation[JOINT_ANGLES])[:, ::-1],
-        observation[REFERENCE_CONTACTS],
-        observation[TARGET_DISPLACEMENT],
-        observation[HEIGHTMAP],
-    ]
-    return np.concatenate([np.asarray(p, np.float64).reshape(n, -1) for p in parts], axis=1)
+    return layout.flatten_batch(observation, layout.PAPER_OBSERVATION)

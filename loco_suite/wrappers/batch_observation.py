@@ -14,6 +14,7 @@ import numpy as np
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import to_yaw_frame
 from loco_suite.tasks.locomotion import LocomotionConfig
+from loco_suite.tasks.observation_layout import noise_std
 from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.walkers.heightmap import HeightmapScanner
@@ -26,7 +27,8 @@ imu, heightmap, joint angles)."""
 REAR_OBSERVATION_KEYS = OBSERVATION_KEYS + (keys.REAR_HEIGHTMAP,)
 """The same with `LocomotionConfig.rear_heightmap` (its noise drawn last)."""
 NOISY_KEYS = (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES, keys.REAR_HEIGHTMAP)
-"""The observables with sensor noise, in composer's draw order."""
+"""The observables with sensor noise (`observation_layout`'s fields with a `noise`), in
+composer's draw order (its update order, not the policy vector's)."""
 
 
 class _RayGrid:
@@ -60,14 +62,7 @@ class BatchObservables:
         self.buffers = {key: np.zeros((n, *spec[key].shape)) for key in self.keys}
         self._blind_m = walkers[0].blind_heightmap_m  # None unless the task is blind
         noise = config.effective_noise
-        scale = noise.noise_scale
-        self._noise_std = {
-            keys.IMU: scale * np.array([noise.roll_pitch_rad] * 2
-                                       + [noise.angular_velocity_radps] * 3),
-            keys.HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
-            keys.JOINT_ANGLES: np.full(1, scale * noise.joint_angle_rad),
-            keys.REAR_HEIGHTMAP: np.full(1, scale * noise.heightmap_m),
-        }
+        self._noise_std = {key: noise_std(key, noise) for key in NOISY_KEYS}  # the layout's
         self._noise_slices: dict[str, slice] = {}
         start = 0
         for key in NOISY_KEYS:  # composer's draw order
