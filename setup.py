@@ -1,8 +1,9 @@
-"""Builds loco_suite's two C extensions (the package metadata is in pyproject.toml).
+"""Builds loco_suite's C extensions (the package metadata is in pyproject.toml).
 
-`loco_suite.walkers._fan_rays` casts the heightmap's fans of rays for a whole batch of
-sub-envs, with the same distances as `mj_multiRay`. `loco_suite.simulation._data_rows` reads
-and writes the same elements of every sub-env's MjData arrays in one call. Both are
+`loco_suite.tasks._hopf` steps the CPG's oscillators of one env or a batch; it is required
+(one implementation, fast at both). `loco_suite.walkers._fan_rays` casts the heightmap's fans
+of rays for a whole batch of sub-envs, with the same distances as `mj_multiRay`. `loco_suite.simulation._data_rows` reads
+and writes the same elements of every sub-env's MjData arrays in one call. These two are
 optional: without a C compiler the install goes on, and the batch casts planes and boxes with
 numpy, height fields with `mj_multiRay`, and indexes each sub-env's arrays with numpy.
 """
@@ -10,6 +11,11 @@ numpy, height fields with `mj_multiRay`, and indexes each sub-env's arrays with 
 from setuptools import Extension, setup
 
 setup(ext_modules=[
+    Extension(
+        "loco_suite.tasks._hopf",
+        sources=["loco_suite/tasks/_hopf.c"],
+        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: libm's bits
+    ),
     Extension(
         "loco_suite.walkers._fan_rays",
         sources=["loco_suite/walkers/_fan_rays.c"],

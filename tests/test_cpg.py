@@ -1,4 +1,7 @@
-"""Tests for the coupled Hopf-oscillator CPG (loco_suite.tasks.cpg)."""
+"""Tests for the coupled Hopf-oscillator CPG (loco_suite.tasks.cpg, .reference, ._hopf)."""
+
+import cmath
+import math
 
 import numpy as np
 import pytest
@@ -7,15 +10,13 @@ from loco_suite.tasks.cpg import (
     DEFAULT_LOOKAHEADS,
     GAITS,
     INTEGRATORS,
-    CentralPatternGenerator,
     CPGConfig,
-    advance_oscillators,
-    advance_rotated,
     contacts_from_state,
     cpg_step,
     get_gait,
-    reference_contacts,
+    initial_state,
 )
+from loco_suite.tasks.reference import ReferenceBuffer
 
 DT = 0.025
 FREQUENCIES = np.array([1.5, 2.0, 2.5, 3.0])
@@ -23,9 +24,31 @@ TROT = np.array(GAITS["trot"].phase_offsets_rad)
 PACE = np.array(GAITS["pace"].phase_offsets_rad)
 
 
-def run(cpg: CentralPatternGenerator, frequency_hz, steps: int, **kwargs) -> np.ndarray:
-    """Contacts (steps, n, 4) of ``steps`` control steps."""
-    return np.array([cpg.step(frequency_hz, **kwargs) for _ in range(steps)])
+def oscillators(n: int, gait: str = "trot", config: CPGConfig = CPGConfig(),
+                rng: np.random.Generator | None = None, random_state: bool = False
+                ) -> ReferenceBuffer:
+    """n CPGs without look-ahead (lookaheads (0,): the buffer's horizon end is now), each
+    phase-locked at a uniform phase, or at uniform (x, y) in [-1, 1]^2 with `random_state`."""
+    rng = np.random.default_rng(0) if rng is None else rng
+    cpg = ReferenceBuffer(n, (0,), config)
+    for i in range(n):
+        state = rng.uniform(-1.0, 1.0, (4, 2)) if random_state else None
+        cpg.reset(i, rng.uniform(-np.pi, np.pi), lambda k: (2.0, 0.5, gait), state)
+    return cpg
+
+
+def run(cpg: ReferenceBuffer, frequency_hz, steps: int, duty_factor=None,
+        gait: str = "trot") -> np.ndarray:
+    """Contacts (steps, n, 4) of ``steps`` control steps at the given command."""
+    n = cpg.num_envs
+    frequency = np.broadcast_to(np.asarray(frequency_hz, np.float64), (n,)).copy()
+    duty = np.full(n, GAITS[gait].duty_factor if duty_factor is None else duty_factor)
+    offsets = np.tile(GAITS[gait].phase_offsets_rad, (n, 1))
+    out = []
+    for _ in range(steps):
+        cpg.step(frequency, duty, offsets)
+        out.append(cpg.reference_contacts()[:, 0])
+    return np.array(out)
 
 
 def onset_frequency(contacts: np.ndarray) -> np.ndarray:
@@ -54,8 +77,7 @@ def trot_relation_holds(contacts: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def trot_run() -> np.ndarray:
     """20 s of trot at 1.5, 2.0, 2.5, 3.0 Hz (one env each) after 2 s of settling."""
-    cpg = CentralPatternGenerator(4, "trot", frequency_hz=FREQUENCIES)
-    cpg.reset(np.random.default_rng(0))
+    cpg = oscillators(4)
     run(cpg, FREQUENCIES, 80)
     return run(cpg, FREQUENCIES, 800)
 
@@ -75,8 +97,7 @@ def test_trot_diagonals_in_phase_laterals_anti_phase(trot_run):
 
 def test_paper_single_euler_step_runs_fast_by_asin():
     """One Euler step per control step turns by asin(w dt), not w dt (w = 2 pi f at duty 0.5)."""
-    paper_scheme = CPGConfig(integration_substeps=1, integrator="euler")
-    cpg = CentralPatternGenerator(4, "trot", paper_scheme, FREQUENCIES)
+    cpg = oscillators(4, config=CPGConfig(integration_substeps=1, integrator="euler"))
     run(cpg, FREQUENCIES, 80)
     error = onset_frequency(run(cpg, FREQUENCIES, 800)) / FREQUENCIES[:, None] - 1.0
     w_dt = 2.0 * np.pi * FREQUENCIES * DT
@@ -86,7 +107,7 @@ def test_paper_single_euler_step_runs_fast_by_asin():
 
 
 def test_duty_factor_sets_stance_fraction():
-    cpg = CentralPatternGenerator(4, "trot", frequency_hz=FREQUENCIES)
+    cpg = oscillators(4)
     run(cpg, FREQUENCIES, 80, duty_factor=0.7)
     contacts = run(cpg, FREQUENCIES, 800, duty_factor=0.7)
     # The coupled oscillators themselves (not the integrator: 8 Euler substeps give 0.681)
@@ -98,9 +119,8 @@ def test_duty_factor_sets_stance_fraction():
 
 @pytest.mark.parametrize("seed", range(5))
 def test_converges_from_random_state_within_2_s(seed):
-    cpg = CentralPatternGenerator(1, "trot", random_initial_state=True)
-    cpg.reset(np.random.default_rng(seed))
-    assert np.abs(cpg.state).max() <= 1.0
+    cpg = oscillators(1, rng=np.random.default_rng(seed), random_state=True)
+    assert np.abs(cpg.horizon_state).max() <= 1.0
     run(cpg, 2.0, 80)
     assert trot_relation_holds(run(cpg, 2.0, 40)).all()
 
@@ -108,75 +128,80 @@ def test_converges_from_random_state_within_2_s(seed):
 def test_convergence_statistics_from_random_states():
     """Coupling strength 1 converges at rate ~4 / s; starts near the unstable split take
     longer: over 1000 random states ~92 % lock within 2 s, all within 4 s."""
-    cpg = CentralPatternGenerator(1000, "trot", random_initial_state=True)
-    cpg.reset(np.random.default_rng(0))
+    cpg = oscillators(1000, random_state=True)
     run(cpg, 2.0, 80)
-    assert np.mean(phase_error(cpg.state, TROT) < 0.02) > 0.9
+    assert np.mean(phase_error(cpg.horizon_state, TROT) < 0.02) > 0.9
     run(cpg, 2.0, 80)
-    assert phase_error(cpg.state, TROT).max() < 0.02
+    assert phase_error(cpg.horizon_state, TROT).max() < 0.02
 
 
 def test_offset_sign_convention_walk_lags():
     """Larger offsets lag: walk onsets RL, FL, RR, FR a quarter cycle apart."""
-    cpg = CentralPatternGenerator(1, "walk", frequency_hz=2.0)
-    contacts = run(cpg, 2.0, 400, duty_factor=0.5)[200:, 0]
+    cpg = oscillators(1, "walk")
+    contacts = run(cpg, 2.0, 400, duty_factor=0.5, gait="walk")[200:, 0]
     starts = (contacts[1:] > 0) & (contacts[:-1] < 0)
     onsets = [np.flatnonzero(starts[:, leg]) for leg in range(4)]
     first_rl = onsets[3][0]
     lag = [(leg_onsets[leg_onsets >= first_rl][0] - first_rl) * DT * 2.0 for leg_onsets in onsets]
     np.testing.assert_allclose(lag, [0.75, 0.25, 0.5, 0.0], atol=0.03)
-    assert phase_error(cpg.state, np.array(GAITS["walk"].phase_offsets_rad))[0] < 1e-3
+    walk = np.array(GAITS["walk"].phase_offsets_rad)
+    assert phase_error(cpg.horizon_state, walk)[0] < 1e-3
 
 
 def test_lookahead_rows_equal_stepped_copies():
-    cpg = CentralPatternGenerator(3, "trot")
-    cpg.reset(np.random.default_rng(1))
-    state = cpg.state
-    freq, duty = np.array([1.5, 2.2, 3.0]), np.array([0.5, 0.6, 0.7])
-    rows = reference_contacts(state, freq, duty, TROT)
+    """After a reset, row k of the look-aheads is the state stepped k times (constant
+    command), the look-ahead's command schedule applied step by step."""
+    freq, duty = [1.5, 2.2, 3.0], [0.5, 0.6, 0.7]
+    buffer = ReferenceBuffer(3, DEFAULT_LOOKAHEADS)
+    state = np.empty((3, 4, 2))
+    for i, phase in enumerate((0.3, -1.0, 2.0)):
+        buffer.reset(i, phase, lambda k, i=i: (freq[i], duty[i], "trot"))
+        state[i] = [[z.real, z.imag] for z in initial_state(phase, "trot")]
+    rows = buffer.reference_contacts()
     assert rows.shape == (3, 5, 4)
-    np.testing.assert_array_equal(cpg.state, state)  # input untouched
-    copy = state.copy()
     for k in range(51):
-        if k in (0, 1, 2, 10, 50):
-            np.testing.assert_array_equal(rows[:, (0, 1, 2, 10, 50).index(k)],
-                                          contacts_from_state(copy))
-        copy = cpg_step(copy, freq, duty, TROT)
+        if k in DEFAULT_LOOKAHEADS:
+            np.testing.assert_array_equal(rows[:, DEFAULT_LOOKAHEADS.index(k)],
+                                          contacts_from_state(state))
+        state = cpg_step(state, freq, duty, TROT)
 
 
 def test_schedule_shapes_future_rows():
-    state = CentralPatternGenerator(2, "trot").state
-
+    """A known schedule of commands is reflected in the look-aheads."""
     def schedule(k):
-        return 3.0, 0.5, TROT if k < 5 else PACE
+        return (3.0 if k < 5 else 1.5), 0.5, "trot"
 
-    plain = reference_contacts(state, 1.5, 0.5, TROT)
-    scheduled = reference_contacts(state, 1.5, 0.5, TROT, schedule=schedule)
-    np.testing.assert_array_equal(scheduled[:, :2], plain[:, :2])  # steps 0 uses the command
-    assert not np.array_equal(scheduled[:, 3:], plain[:, 3:])
-    copy = cpg_step(state, 1.5, 0.5, TROT)
-    for k in range(1, 50):
-        copy = cpg_step(copy, *schedule(k))
-    np.testing.assert_array_equal(scheduled[:, 4], contacts_from_state(copy))
+    plain, scheduled = ReferenceBuffer(1), ReferenceBuffer(1)
+    plain.reset(0, 0.3, lambda k: (3.0, 0.5, "trot"))
+    scheduled.reset(0, 0.3, schedule)
+    np.testing.assert_array_equal(scheduled.reference_contacts()[:, :3],
+                                  plain.reference_contacts()[:, :3])
+    assert not np.array_equal(scheduled.reference_contacts()[:, 4],
+                              plain.reference_contacts()[:, 4])
+    state = np.array([[[z.real, z.imag] for z in initial_state(0.3, "trot")]])
+    for k in range(50):
+        state = cpg_step(state, schedule(k)[0], 0.5, TROT)
+    np.testing.assert_array_equal(scheduled.reference_contacts()[:, 4],
+                                  contacts_from_state(state))
 
 
-def test_class_lookahead_cache_matches_pure_function():
-    cpg = CentralPatternGenerator(2, "trot", frequency_hz=2.5)
-    cached = CentralPatternGenerator(2, "trot", frequency_hz=2.5)
-    for step in range(60):
-        frequency = 2.5 if step < 30 else 2.0
-        cpg.step(frequency)
-        cached.step(frequency)
-        rows = cached.reference_contacts()
-        np.testing.assert_allclose(cached.state, cpg.state, atol=1e-12)
-        np.testing.assert_array_equal(rows, reference_contacts(cpg.state, frequency, 0.5, TROT))
-    command = np.array([2.7, 2.7])
-    cached.step(command)
-    cached.reference_contacts()
-    command[:] = 3.0  # edited in place: the cache must notice
-    cached.step(command)
-    expected = cpg_step(cpg_step(cpg.state, 2.7, 0.5, TROT), 3.0, 0.5, TROT)
-    np.testing.assert_allclose(cached.state, expected, atol=1e-12)
+def test_rolling_lookahead_equals_stepping_ahead():
+    """Row 50 at time t is the contacts a buffer without look-ahead reaches at t + 50 under
+    the same schedule, while the command changes (2.5 Hz, then 2.0 Hz)."""
+    def frequency(t):
+        return 2.5 if t < 60 else 2.0
+
+    ahead = ReferenceBuffer(1, (0, 50))
+    ahead.reset(0, 0.3, lambda k: (frequency(k), 0.5, "trot"))
+    now = ReferenceBuffer(1, (0,))
+    now.reset(0, 0.3, lambda k: (frequency(k), 0.5, "trot"))
+    late = []
+    for t in range(1, 120):
+        ahead.step(np.array([frequency(t + 49)]), np.array([0.5]), TROT[None])
+        now.step(np.array([frequency(t - 1)]), np.array([0.5]), TROT[None])
+        late.append(ahead.reference_contacts()[0, 1])
+        if t > 50:
+            np.testing.assert_array_equal(now.reference_contacts()[0, 0], late[t - 51])
 
 
 def test_batch_equals_single_envs():
@@ -189,16 +214,16 @@ def test_batch_equals_single_envs():
     for _ in range(100):
         batch = cpg_step(batch, freq, duty, offsets)
         single = [cpg_step(s, freq[i], duty[i], offsets[i]) for i, s in enumerate(single)]
-    np.testing.assert_allclose(batch, np.concatenate(single), atol=1e-12)
+    np.testing.assert_array_equal(batch, np.concatenate(single))
 
 
 def test_frequency_switch_is_continuous():
-    cpg = CentralPatternGenerator(1, "trot", frequency_hz=2.0)
+    cpg = oscillators(1)
     run(cpg, 2.0, 80)
-    states = [cpg.state]
+    states = [cpg.horizon_state]
     for step in range(160):
-        cpg.step(2.0 if step < 40 else 3.0)
-        states.append(cpg.state)
+        run(cpg, 2.0 if step < 40 else 3.0, 1)
+        states.append(cpg.horizon_state)
     states = np.array(states)[:, 0]
     theta = np.unwrap(np.arctan2(states[..., 1], states[..., 0]), axis=0)
     turn = -np.diff(theta, axis=0)
@@ -209,37 +234,45 @@ def test_frequency_switch_is_continuous():
 
 
 def test_trot_to_pace_converges_within_2_s():
-    cpg = CentralPatternGenerator(4, "trot", frequency_hz=FREQUENCIES)
+    """The offsets ramp in over 1 s; a tie (RR 0 -> pi, RL pi -> 0) moves the shorter way by
+    IEEE remainder (round half to even), so RR and RL turn opposite ways: within 0.025 rad of
+    pace after 2 s, within 1e-3 after 3 s, the contacts in the pace relation after 4 s."""
+    cpg = oscillators(4)
     run(cpg, FREQUENCIES, 80)
-    before = cpg.state
-    cpg.step(FREQUENCIES, gait="pace")
-    assert np.linalg.norm(cpg.state - before, axis=-1).max() < 0.6
-    run(cpg, FREQUENCIES, 79)
+    before = cpg.horizon_state
+    run(cpg, FREQUENCIES, 1, gait="pace")
+    assert np.linalg.norm(cpg.horizon_state - before, axis=-1).max() < 0.6
+    run(cpg, FREQUENCIES, 79, gait="pace")
     np.testing.assert_array_equal(cpg.phase_offsets_rad, np.tile(PACE, (4, 1)))
-    assert phase_error(cpg.state, PACE).max() < 0.02
-    contacts = run(cpg, FREQUENCIES, 40)
+    assert phase_error(cpg.horizon_state, PACE).max() < 0.025
+    run(cpg, FREQUENCIES, 40, gait="pace")
+    assert phase_error(cpg.horizon_state, PACE).max() < 1e-3  # 3 s
+    run(cpg, FREQUENCIES, 40, gait="pace")  # 4 s: within 1e-5 rad
+    contacts = run(cpg, FREQUENCIES, 40, gait="pace")
     np.testing.assert_array_equal(contacts[..., 0], contacts[..., 2])  # FR & RR
     np.testing.assert_array_equal(contacts[..., 1], contacts[..., 3])  # FL & RL
     np.testing.assert_array_equal(contacts[..., 0], -contacts[..., 1])
 
 
 def test_abrupt_offset_jump_sits_on_unstable_equilibrium():
-    """Why the class ramps: jumping trot -> pace leaves the pairs exactly pi off."""
-    state = CentralPatternGenerator(1, "trot").state
+    """Why the buffer ramps: jumping trot -> pace leaves the pairs exactly pi off."""
+    state = np.array([[[z.real, z.imag] for z in initial_state(0.0, "trot")]])
     for _ in range(80):
         state = cpg_step(state, 2.0, 0.5, PACE)
     assert phase_error(state, PACE)[0] > 3.0
 
 
-def test_reset_subset_and_initial_phase():
-    cpg = CentralPatternGenerator(4, "trot")
+def test_reset_one_env_and_initial_phase():
+    cpg = oscillators(4)
     run(cpg, 2.0, 10)
-    before = cpg.state
-    cpg.reset(np.random.default_rng(3), env_ids=[1, 2])
-    after = cpg.state
+    before = cpg.horizon_state
+    for i in (1, 2):
+        cpg.reset(i, 0.7 * i, lambda k: (2.0, 0.5, "trot"))
+    after = cpg.horizon_state
     np.testing.assert_array_equal(after[[0, 3]], before[[0, 3]])
     np.testing.assert_allclose(np.linalg.norm(after[[1, 2]], axis=-1), 1.0)
     assert phase_error(after[[1, 2]], TROT).max() < 1e-9
+    np.testing.assert_allclose(np.arctan2(after[[1, 2], 0, 1], after[[1, 2], 0, 0]), [0.7, 1.4])
 
 
 def test_contacts_sign():
@@ -248,26 +281,19 @@ def test_contacts_sign():
 
 
 def test_no_overflow_for_large_states():
-    with np.errstate(all="raise"):
-        cpg_step(np.full((1, 4, 2), 3.0), 2.0, 0.5, TROT)
+    assert np.isfinite(cpg_step(np.full((1, 4, 2), 3.0), 2.0, 0.5, TROT)).all()
 
 
 @pytest.mark.parametrize("frequency", [0.0, -1.0, np.nan, np.inf])
 def test_invalid_frequency(frequency):
     with pytest.raises(ValueError, match=r"\(0, inf\)"):
         cpg_step(np.ones((1, 4, 2)), frequency, 0.5, TROT)
-    with pytest.raises(ValueError, match=r"\(0, inf\)"):
-        CentralPatternGenerator(1).step(frequency)
 
 
 @pytest.mark.parametrize("duty", [0.0, 1.0, 1.5, -0.2, np.nan])
 def test_invalid_duty_factor(duty):
     with pytest.raises(ValueError, match=r"\(0, 1\)"):
         cpg_step(np.ones((1, 4, 2)), 2.0, duty, TROT)
-    cpg = CentralPatternGenerator(1)
-    with pytest.raises(ValueError, match=r"\(0, 1\)"):
-        cpg.step(2.0, duty, gait="pace")
-    assert cpg.gait.name == "trot"  # a rejected call changes nothing
 
 
 def test_invalid_shapes_and_gait():
@@ -280,54 +306,65 @@ def test_invalid_shapes_and_gait():
     with pytest.raises(ValueError, match="shape"):
         cpg_step(np.ones((2, 4, 2)), [2.0, 2.0, 2.0], 0.5, TROT)
     with pytest.raises(ValueError, match="lookaheads"):
-        reference_contacts(np.ones((1, 4, 2)), 2.0, 0.5, TROT, lookaheads=(-1,))
+        ReferenceBuffer(1, lookaheads=(-1,))
+    with pytest.raises(ValueError, match="target_offsets: expected 4 float64"):
+        ReferenceBuffer(1).step(np.array([2.0]), np.array([0.5]), np.zeros((1, 3)))
+
+
+def _scalar_step(z: list[complex], frequency_hz: float, duty_factor: float,
+                 offsets_rad: np.ndarray, config: CPGConfig) -> list[complex]:
+    """Paper Eqs. (3)-(4) re-derived in CPython complex arithmetic, one control step."""
+    h = config.control_dt_s / config.integration_substeps
+    stance = math.pi * frequency_hz / duty_factor
+    swing = math.pi * frequency_hz / (1.0 - duty_factor)
+    rotors = [cmath.exp(1j * phi) for phi in offsets_rad]
+    for _ in range(config.integration_substeps):
+        pooled = sum((zj * r.conjugate() for zj, r in zip(z[1:], rotors[1:], strict=True)),
+                     z[0] * rotors[0].conjugate())
+        new = []
+        for zi, rotor in zip(z, rotors, strict=True):
+            e = math.exp(-min(max(config.b * zi.imag, -60.0), 60.0))
+            w = (stance + swing * e) / (1.0 + e)
+            growth = config.alpha * (config.mu**2 - (zi.real * zi.real + zi.imag * zi.imag))
+            coupling = config.coupling * (rotor * pooled - zi)
+            if config.integrator == "exponential":
+                new.append((zi + h * (growth * zi + coupling)) * cmath.exp(complex(0.0, -w * h)))
+            else:
+                new.append(zi + h * (complex(growth, -w) * zi + coupling))
+        z = new
+    return z
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
-def test_numpy_step_equals_the_tasks_scalar_step(integrator):
-    """`cpg_step` (numpy, batched) and `reference.advance_single` (the task's scalar path)
-    integrate alike for either integrator, at any frequency, duty and offsets."""
-    from loco_suite.tasks.reference import advance_single
-
+def test_kernel_is_the_equations_bit_for_bit(integrator):
+    """The compiled step is Eqs. (3)-(4) as CPython complex arithmetic, to the last bit, for
+    either integrator, at any frequency, duty and offsets."""
     config = CPGConfig(integrator=integrator)
     rng = np.random.default_rng(3)
-    for _ in range(20):
+    for _ in range(200):
         offsets = rng.uniform(-np.pi, np.pi, 4)
         frequency, duty = rng.uniform(1.0, 3.0), rng.uniform(0.3, 0.8)
         z = [complex(*rng.normal(size=2)) for _ in range(4)]
-        scalar = advance_single(z, frequency, duty, list(offsets), config)
+        scalar = _scalar_step(z, frequency, duty, offsets, config)
         state = np.array([[[v.real, v.imag] for v in z]])
-        batched = cpg_step(state, frequency, duty, offsets, config)[0]
-        np.testing.assert_allclose(batched, [[v.real, v.imag] for v in scalar], atol=1e-14)
+        np.testing.assert_array_equal(cpg_step(state, frequency, duty, offsets, config)[0],
+                                      [[v.real, v.imag] for v in scalar])
 
 
-def test_advance_with_rotors_equals_advance_oscillators_bit_for_bit():
-    """The batch's unchecked step, offsets given as rotors, is the checked one's arithmetic."""
-    rng = np.random.default_rng(4)
-    z = rng.normal(size=(5, 4)) + 1j * rng.normal(size=(5, 4))
-    frequency, duty = rng.uniform(1.5, 3.0, 5), rng.uniform(0.4, 0.7, 5)
-    offsets = rng.uniform(-np.pi, np.pi, (5, 4))
-    for integrator in INTEGRATORS:
-        config = CPGConfig(integrator=integrator)
-        np.testing.assert_array_equal(
-            advance_rotated(z, frequency, duty, np.exp(1j * offsets), config),
-            advance_oscillators(z, frequency, duty, offsets, config))
-
-
-def test_reference_batch_follows_each_buffer_through_a_gait_change():
-    from loco_suite.tasks.reference import ReferenceBatch, ReferenceBuffer
-
-    buffers = [ReferenceBuffer(DEFAULT_LOOKAHEADS) for _ in range(3)]
-    for phase, buffer in zip((0.3, -1.0, 2.0), buffers, strict=True):
-        buffer.reset(phase, lambda k: (2.0, 0.5, "trot"))
-    batch = ReferenceBatch(3, DEFAULT_LOOKAHEADS)
-    for index, buffer in enumerate(buffers):
-        batch.load(index, buffer)
+def test_batch_buffer_follows_each_single_buffer_through_a_gait_change():
+    singles = [ReferenceBuffer(1) for _ in range(3)]
+    batch = ReferenceBuffer(3)
+    for index, (phase, single) in enumerate(zip((0.3, -1.0, 2.0), singles, strict=True)):
+        single.reset(0, phase, lambda k: (2.0, 0.5, "trot"))
+        batch.load(index, single)
     commands = [(2.0, 0.5, "pace"), (2.5, 0.6, "trot"), (1.5, 0.5, "bound")]
     for _ in range(120):  # 3 s: the pace and bound offsets ramp in over 1 s
-        for buffer, command in zip(buffers, commands, strict=True):
-            buffer.step(lambda k, c=command: c)
+        for single, (frequency, duty, gait) in zip(singles, commands, strict=True):
+            single.step(np.array([frequency]), np.array([duty]),
+                        np.array([get_gait(gait).phase_offsets_rad]))
         batch.step(np.array([c[0] for c in commands]), np.array([c[1] for c in commands]),
                    np.array([get_gait(c[2]).phase_offsets_rad for c in commands]))
         np.testing.assert_array_equal(batch.reference_contacts(),
-                                      [b.reference_contacts() for b in buffers])
+                                      np.concatenate([s.reference_contacts() for s in singles]))
+    np.testing.assert_array_equal(batch.horizon_state,
+                                  np.concatenate([s.horizon_state for s in singles]))

@@ -7,8 +7,9 @@ import pytest
 import loco_suite
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import Command, ScheduledCommand, to_yaw_frame
-from loco_suite.tasks.cpg import CPGConfig, contacts_from_state, cpg_step, get_gait
+from loco_suite.tasks.cpg import CPGConfig, contacts_from_state, cpg_step, get_gait, initial_state
 from loco_suite.tasks.observations import paper_observation
+from loco_suite.tasks.orientation import heading_components
 from loco_suite.tasks.perturbations import (
     ThrownObjectConfig,
     ThrowSchedule,
@@ -171,14 +172,15 @@ def test_reference_buffer_follows_a_known_schedule():
     def schedule(k):
         return (2.0 if k < 20 else 3.0), 0.5, "trot"
 
-    buffer = ReferenceBuffer((0, 1, 2, 10, 50), config)
-    buffer.reset(0.3, schedule)
-    state = buffer.state[None]
+    buffer = ReferenceBuffer(1, (0, 1, 2, 10, 50), config)
+    buffer.reset(0, 0.3, schedule)
+    state = np.array([[[z.real, z.imag] for z in initial_state(0.3, "trot")]])
     rows = [contacts_from_state(state)[0]]
     for k in range(50):
         state = cpg_step(state, schedule(k)[0], 0.5, trot, config)
         rows.append(contacts_from_state(state)[0])
-    np.testing.assert_array_equal(buffer.reference_contacts(), np.array(rows)[[0, 1, 2, 10, 50]])
+    np.testing.assert_array_equal(buffer.reference_contacts()[0],
+                                  np.array(rows)[[0, 1, 2, 10, 50]])
 
 
 def test_scheduled_command_is_applied():
@@ -196,15 +198,17 @@ def test_reference_switches_gait_smoothly_trot_to_pace():
     def schedule(k):
         return 2.0, 0.5, "pace"  # pace from now on
 
-    buffer = ReferenceBuffer((0,), CPGConfig())
-    buffer.reset(0.3, lambda k: (2.0, 0.5, "trot"))
-    previous = buffer.state
+    buffer = ReferenceBuffer(1, (0,), CPGConfig())  # no look-ahead: the horizon's end is now
+    buffer.reset(0, 0.3, lambda k: (2.0, 0.5, "trot"))
+    previous = buffer.horizon_state
     rows = []
     for _ in range(160):  # 4 s
-        buffer.step(schedule)
-        assert np.abs(buffer.state - previous).max() < 0.5  # no jump in the oscillator state
-        previous = buffer.state
-        rows.append(buffer.reference_contacts()[0])
+        frequency_hz, duty, gait = schedule(-1)
+        buffer.step(np.array([frequency_hz]), np.array([duty]),
+                    np.array([get_gait(gait).phase_offsets_rad]))
+        assert np.abs(buffer.horizon_state - previous).max() < 0.5  # no jump in the state
+        previous = buffer.horizon_state
+        rows.append(buffer.reference_contacts()[0, 0])
     late = np.array(rows[-40:])  # last second: the pace relation holds
     np.testing.assert_array_equal(late[:, 0], late[:, 2])  # FR with RR
     np.testing.assert_array_equal(late[:, 1], late[:, 3])  # FL with RL
@@ -287,7 +291,8 @@ def test_clearance_term_reads_the_feet_and_the_terrain_ahead():
     free_x = walker._addresses(physics).free_qpos
     physics.data.qpos[free_x] += start_x - 0.08 - feet[:2, 0].max()
     mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
-    foot_z, terrain_z = task._clearance_inputs(physics, walker.base_rotation(physics))
+    foot_z, terrain_z = task._clearance_inputs(
+        physics, heading_components(walker.base_quaternion(physics)))
     assert terrain_z.shape == (4, 4)
     np.testing.assert_allclose(terrain_z[:2].max(axis=1), 0.09)  # the bar, seen ahead
     np.testing.assert_allclose(terrain_z[:, 0], 0.0)  # the ground under every foot

@@ -5,12 +5,14 @@ import importlib
 import math
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 import loco_suite
+from loco_suite.tasks.orientation import heading_components, tilt_components, upright_z
 from loco_suite.tasks.rewards import (
     REWARD_TERMS,
     RewardConfig,
@@ -22,7 +24,6 @@ from loco_suite.tasks.rewards import (
     heading_reward,
     reward_terms,
     stability_reward,
-    tilt_components,
     total,
     velocity_reward,
 )
@@ -118,11 +119,25 @@ def test_stability_modes():
 
 def test_tilt_components_of_pitched_body():
     pitch = 0.3
-    c, s = np.cos(pitch), np.sin(pitch)
-    rot_y = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-    np.testing.assert_allclose(tilt_components(rot_y), [-s, 0.0])
-    assert stability_reward(tilt_components(rot_y)) == pytest.approx(-s)
-    np.testing.assert_allclose(tilt_components(np.stack([np.eye(3), rot_y])), [[0, 0], [-s, 0]])
+    s = np.sin(pitch)
+    pitched = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])  # about body y
+    np.testing.assert_allclose(tilt_components(pitched), [-s, 0.0])
+    assert stability_reward(tilt_components(pitched)) == pytest.approx(-s)
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(tilt_components(np.stack([level, pitched])), [[0, 0], [-s, 0]])
+
+
+def test_orientation_components_are_mujocos_rotation_matrix():
+    """Tilt (R20, R21), heading (R00, R10) and upright R22 of random unit quaternions."""
+    quats = np.random.default_rng(0).normal(size=(50, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    matrices = np.empty((50, 9))
+    for quat, matrix in zip(quats, matrices, strict=True):
+        mujoco.mju_quat2Mat(matrix, quat)
+    matrices = matrices.reshape(50, 3, 3)
+    np.testing.assert_allclose(tilt_components(quats), matrices[:, 2, :2], atol=1e-14)
+    np.testing.assert_allclose(heading_components(quats), matrices[:, :2, 0], atol=1e-14)
+    np.testing.assert_allclose(upright_z(quats), matrices[:, 2, 2], atol=1e-14)
 
 
 def test_contact_reward():

@@ -10,6 +10,7 @@ from dm_env import specs
 
 from loco_suite.arenas.base import LocoArena
 from loco_suite.simulation.physics_stepping import SubstepRunner
+from loco_suite.tasks.orientation import upright_z
 from loco_suite.walkers.a1 import A1, RESET_HEIGHT_M, STAND_POSE_RAD
 
 
@@ -125,8 +126,7 @@ class LocoTask(composer.Task):
 
     def upright_z(self, physics: mjcf.Physics) -> float:
         """z component of the trunk's up-vector in the world frame (1 when level)."""
-        _, x, y, _ = self._walker.base_quaternion(physics)
-        return float(1.0 - 2.0 * (x * x + y * y))
+        return float(upright_z(self._walker.base_quaternion(physics)))
 
     def fell(self, physics: mjcf.Physics) -> bool:
         return self.upright_z(physics) < MIN_UPRIGHT_Z

@@ -25,8 +25,9 @@ from loco_suite.tasks.commands import (
     target_displacement_world,
     to_yaw_frame,
 )
-from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig
+from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, get_gait
 from loco_suite.tasks.observations import NoiseConfig, gaussian_corruptor
+from loco_suite.tasks.orientation import heading_components, tilt_components
 from loco_suite.tasks.perturbations import (
     ThrownCube,
     ThrownObjectConfig,
@@ -39,7 +40,6 @@ from loco_suite.tasks.rewards import (
     RewardInputs,
     clearance_points,
     reward_terms,
-    tilt_components,
 )
 from loco_suite.walkers.a1 import A1
 from loco_suite.walkers.heightmap import rear_ray_grid
@@ -130,7 +130,10 @@ class Locomotion(LocoTask):
         super().__init__(walker, arena, timing=config.timing)
         self._config = config
         self._commands = config.command_source()
-        self._reference = ReferenceBuffer(config.lookaheads, config.cpg)
+        self._reference = ReferenceBuffer(1, config.lookaheads, config.cpg)
+        # The command at the horizon's end, as the reference's step takes it.
+        self._ahead_frequency_hz, self._ahead_duty = np.zeros(1), np.zeros(1)
+        self._ahead_offsets_rad = np.zeros((1, 4))
         self._pipeline = ActionPipeline(config.actions)
         actions = config.actions
         if actions.enable_rate_limit and actions.rate_limit_mode == "physics_step":
@@ -183,7 +186,7 @@ class Locomotion(LocoTask):
                 self._imu, buffer_size=layout.field(obs_keys.IMU).history,
                 corruptor=gaussian_corruptor(layout.noise_std(obs_keys.IMU, noise), rng)),
             obs_keys.REFERENCE_CONTACTS: observable.Generic(
-                lambda physics: self._reference.reference_contacts()),
+                lambda physics: self._reference.reference_contacts()[0]),
             obs_keys.TARGET_DISPLACEMENT: observable.Generic(self._target_local),
             obs_keys.COMMAND: observable.Generic(lambda physics: self._command_vector()),
         }
@@ -218,6 +221,7 @@ class Locomotion(LocoTask):
 
     @property
     def reference(self) -> ReferenceBuffer:
+        """The CPG reference (one env's)."""
         return self._reference
 
     @property
@@ -279,7 +283,7 @@ class Locomotion(LocoTask):
         self._commands.reset(self._rng)
         self._update_command(physics)
         phase0 = float(self._rng.uniform(-np.pi, np.pi))
-        self._reference.reset(phase0, lambda k: self._command_at(physics, k))
+        self._reference.reset(0, phase0, lambda k: self._command_at(physics, k))
         self._pipeline.reset(self._walker.joint_angles(physics))
         if self._cube is not None:
             self._cube.park(physics)
@@ -329,29 +333,39 @@ class Locomotion(LocoTask):
             return
         base = self._walker.base_position(physics)
         xy = base[:2]
-        reference_now = self._reference.reference_contacts()[0]
-        rotation = self._walker.base_rotation(physics)
-        foot_z, terrain_z = self._clearance_inputs(physics, rotation) or (None, None)
+        reference_now = self._reference.reference_contacts()[0, 0]
+        quat = self._walker.base_quaternion(physics)
+        heading_xy = heading_components(quat)
+        foot_z, terrain_z = self._clearance_inputs(physics, heading_xy) or (None, None)
         self.reward_terms = reward_terms(RewardInputs(
             displacement_xy=xy - self._xy_before,
             target_xy=self._target_world,
-            up_xy=tilt_components(rotation),
+            up_xy=tilt_components(quat),
             ground_fraction=self.ground_fraction,
             ref_contacts=reference_now,
             torque=self._walker.joint_torques(physics),
             joint_vel=self._walker.joint_velocities(physics),
-            heading_xy=rotation[:2, 0],
+            heading_xy=heading_xy,
             foot_z=foot_z,
             terrain_z=terrain_z,
         ), self._config.reward)
         self._update_command(physics)
-        self._reference.step(lambda k: self._command_at(physics, k))
+        self._step_reference(physics)
         self.note_base_position(base)
+
+    def _step_reference(self, physics: mjcf.Physics) -> None:
+        """One reference step: its new last state advances with the command of the step
+        before it, horizon - 1 steps from the new time."""
+        frequency_hz, duty, gait = self._command_at(physics, self._reference.horizon - 1)
+        self._ahead_frequency_hz[0], self._ahead_duty[0] = frequency_hz, duty
+        self._ahead_offsets_rad[0] = get_gait(gait).phase_offsets_rad
+        self._reference.step(self._ahead_frequency_hz, self._ahead_duty,
+                             self._ahead_offsets_rad)
 
     def note_base_position(self, base_pos: np.ndarray) -> None:
         """Told the base position (m) after every control step; terrain tasks track progress."""
 
-    def _clearance_inputs(self, physics: mjcf.Physics, rotation: np.ndarray
+    def _clearance_inputs(self, physics: mjcf.Physics, heading_xy: np.ndarray
                           ) -> tuple[np.ndarray, np.ndarray] | None:
         """(foot_z, terrain_z) of the clearance reward, from the arena's exact terrain height;
         None when the term is off (no terrain lookups then)."""
@@ -359,7 +373,7 @@ class Locomotion(LocoTask):
         if config.w_clearance <= 0.0:
             return None
         feet = self._walker.foot_bottoms(physics)
-        points = clearance_points(feet[:, :2], rotation[:2, 0], config)
+        points = clearance_points(feet[:, :2], heading_xy, config)
         return feet[:, 2], self._arena.terrain_height(points[..., 0], points[..., 1])
 
     def get_reward(self, physics: mjcf.Physics) -> float:

@@ -178,20 +178,10 @@ def velocity_reward(
     return _as_value(np.where(valid, reward, 0.0))
 
 
-def tilt_components(rotation: ArrayLike) -> NDArray[np.float64]:
-    """Return (R20, R21) of a body-to-world rotation matrix (..., 3, 3).
-
-    Row 2 of R is the world up axis expressed in the body frame, so (R20, R21) are its body-x
-    and body-y components (equivalently, the world-z components of the body's x and y axes);
-    both vanish when the trunk is level. MuJoCo's ``data.xmat[body].reshape(3, 3)`` is R.
-    """
-    return np.asarray(rotation, dtype=np.float64)[..., 2, :2]
-
-
 def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm") -> Value:
     """Orientation penalty r_s (paper Eq. for r^t_s), <= 0.
 
-    ``up_xy`` (..., 2) holds (R20, R21), see :func:`tilt_components`. The paper's selection
+    ``up_xy`` (..., 2) holds (R20, R21), see `orientation.tilt_components`. The paper's selection
     matrix is read as picking row 2, columns 0 and 1 of R (as the authors' code does);
     ||(R20, R21)|| = sin(tilt) is also the norm of the body z axis's world x, y components.
 
@@ -293,7 +283,7 @@ class RewardInputs:
     leading batch dimensions (a LocomotionBatch passes a leading N axis).
 
     displacement_xy (..., 2): base displacement over the step, m; target_xy (..., 2): the
-    target displacement, m; up_xy (..., 2): the tilt (R20, R21), see :func:`tilt_components`;
+    target displacement, m; up_xy (..., 2): the tilt (R20, R21), see `orientation.tilt_components`;
     ground_fraction (..., 4): fraction of the step each foot touched ground, in [0, 1];
     ref_contacts (..., 4): CPG reference, +1 stance / -1 swing; torque (..., 12): N m;
     joint_vel (..., 12): rad/s; heading_xy (..., 2): the trunk's x axis in world xy (R00, R10);

@@ -187,12 +187,6 @@ class A1(base.Walker):
             return physics.bind(self._trunk).xpos.copy()
         return physics.data.ptr.qpos[addr.free_qpos: addr.free_qpos + 3].copy()
 
-    def base_rotation(self, physics: mjcf.Physics) -> np.ndarray:
-        """Body-to-world rotation matrix (3, 3) of the trunk."""
-        rotation = np.empty(9)
-        mujoco.mju_quat2Mat(rotation, self.base_quaternion(physics))
-        return rotation.reshape(3, 3)
-
     def base_roll_pitch_yaw(self, physics: mjcf.Physics) -> np.ndarray:
         """Intrinsic z-y-x Euler angles (roll, pitch, yaw) of the trunk, rad."""
         quat = self.base_quaternion(physics)

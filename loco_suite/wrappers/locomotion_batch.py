@@ -34,7 +34,8 @@ from loco_suite.tasks.commands import (
 )
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.locomotion import Locomotion
-from loco_suite.tasks.reference import ReferenceBatch
+from loco_suite.tasks.orientation import heading_components, tilt_components, upright_z
+from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.tasks.rewards import RewardInputs, clearance_points, reward_terms
 from loco_suite.walkers.a1 import quaternions_to_roll_pitch_yaw
 from loco_suite.wrappers.batch_observation import (
@@ -183,7 +184,7 @@ class LocomotionBatch:
         self._time_limit_s = np.array([env.time_limit_s for env in envs])
         self._pipeline = ActionPipeline(config.actions)
         self._pipeline.reset(np.zeros((n, NUM_JOINTS)))
-        self._reference = ReferenceBatch(n, config.lookaheads, config.cpg)
+        self._reference = ReferenceBuffer(n, config.lookaheads, config.cpg)
         self._horizon = max(config.lookaheads)
         self._clearance = config.reward.w_clearance > 0.0
         self._terrain_heights = BatchTerrainHeights([sub.arena for sub in self._subs])
@@ -317,10 +318,8 @@ class LocomotionBatch:
         lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
         feet[..., 2] -= self._subs[0].foot_radius_m
         self._ground[ok] = (touch_force[ok] > 0.0).mean(axis=1)
-        w, x, y, z = self._quat.T
         roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
-        up_xy = np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x)], axis=-1)  # R20, R21
-        heading_xy = np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)], axis=-1)
+        up_xy, heading_xy = tilt_components(self._quat), heading_components(self._quat)
 
         reward_config = self._config.reward
         foot_z = terrain_z = None
@@ -334,7 +333,7 @@ class LocomotionBatch:
             joint_vel=qdot, heading_xy=heading_xy, foot_z=foot_z, terrain_z=terrain_z),
             reward_config)
         reward = sum(terms.values(), np.zeros(n))
-        fell = (1.0 - 2.0 * (x * x + y * y)) < MIN_UPRIGHT_Z
+        fell = upright_z(self._quat) < MIN_UPRIGHT_Z
         terminal = fell | diverged
         last = terminal | (time_s >= self._time_limit_s)
         reward[diverged] = 0.0
@@ -376,7 +375,7 @@ class LocomotionBatch:
             self._config.steering_time_constant_s)
         if asked.size:
             # The new last state of the look-ahead advances with the command of the step
-            # before it, horizon - 1 steps from now (`ReferenceBuffer.step`).
+            # before it, horizon - 1 steps from now (`Locomotion._step_reference`).
             steps_ahead = self._horizon - 1
             ahead_time = time_s[asked] + steps_ahead * self._dt_s
             ahead_xy = self._base_pos[asked, :2] + steps_ahead * self._target_world[asked]

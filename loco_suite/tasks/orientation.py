@@ -1,0 +1,36 @@
+"""The trunk's orientation as the task reads it, from unit quaternions (w, x, y, z) (..., 4).
+
+Pure functions of a free joint's qpos[3:7], for one env (4,) or a batch (n, 4): the tilt the
+stability reward penalises, the heading the clearance reward looks along, and the fall test's
+upright component. Each is an element of the body-to-world rotation matrix R.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def _components(quat: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+    q = np.asarray(quat, dtype=np.float64)
+    return q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+
+
+def tilt_components(quat: ArrayLike) -> NDArray[np.float64]:
+    """(R20, R21) (..., 2). Row 2 of R is the world up axis in the body frame, so these are
+    its body-x and body-y components (the world-z components of the body's x and y axes);
+    both vanish when the trunk is level."""
+    w, x, y, z = _components(quat)
+    return np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x)], axis=-1)
+
+
+def heading_components(quat: ArrayLike) -> NDArray[np.float64]:
+    """(R00, R10) (..., 2): the world-xy components of the body's x axis (forward)."""
+    w, x, y, z = _components(quat)
+    return np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)], axis=-1)
+
+
+def upright_z(quat: ArrayLike) -> NDArray[np.float64] | float:
+    """R22 (...): the world-z component of the body's up axis, 1 when level."""
+    _, x, y, _ = _components(quat)
+    return 1.0 - 2.0 * (x * x + y * y)
