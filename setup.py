@@ -1,11 +1,10 @@
-"""Builds loco_suite's C extensions (the package metadata is in pyproject.toml).
+"""Builds loco_suite's three C extensions (the package metadata is in pyproject.toml).
 
-`loco_suite.tasks._hopf` steps the CPG's oscillators of one env or a batch; it is required
-(one implementation, fast at both). `loco_suite.walkers._fan_rays` casts the heightmap's fans
-of rays for a whole batch of sub-envs, with the same distances as `mj_multiRay`. `loco_suite.simulation._data_rows` reads
-and writes the same elements of every sub-env's MjData arrays in one call. These two are
-optional: without a C compiler the install goes on, and the batch casts planes and boxes with
-numpy, height fields with `mj_multiRay`, and indexes each sub-env's arrays with numpy.
+`loco_suite.tasks._hopf` steps the CPG's oscillators of one env or a batch.
+`loco_suite.walkers._fan_rays` casts the heightmap's fans of rays for a whole batch of
+sub-envs, with the same distances as `mj_multiRay`. `loco_suite.simulation._data_rows` reads
+and writes the same elements of every sub-env's MjData arrays in one call. Each is the one
+implementation of its step, so the install needs a C compiler.
 """
 
 from setuptools import Extension, setup
@@ -21,12 +20,10 @@ setup(ext_modules=[
         sources=["loco_suite/walkers/_fan_rays.c"],
         depends=["loco_suite/walkers/ray_math.h"],
         extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: MuJoCo's bits
-        optional=True,
     ),
     Extension(
         "loco_suite.simulation._data_rows",
         sources=["loco_suite/simulation/_data_rows.c"],
         extra_compile_args=["-O3"],
-        optional=True,
     ),
 ])

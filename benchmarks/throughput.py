@@ -37,7 +37,7 @@ import numpy as np
 import loco_suite
 from benchmarks import write_results
 from benchmarks.workload import add_workload_arguments, workload_from_args
-from loco_suite.provenance import compiled_extensions, describe_machine
+from loco_suite.provenance import describe_machine
 from loco_suite.simulation.physics_stepping import disable_mujoco_timer
 from loco_suite.tasks.observations import policy_observation_batch
 from loco_suite.walkers.batch_scan import BatchRayCaster
@@ -220,10 +220,6 @@ def main() -> None:
     actions = "random actions" if policy is None else f"policy {args.policy}"
     stepping = f"a LocomotionBatch of {args.batch} envs" if args.batch else "one env"
     clock = "; MuJoCo's clock off" if args.no_mujoco_timer else ""
-    extensions = compiled_extensions()
-    missing = [name for name, built in extensions.items() if not built]
-    if missing:
-        print(f"note: loco_suite's C extensions {missing} were not built (numpy stands in)")
     print(f"machine: {machine}; one process, {stepping}, {actions}, {args.steps} control "
           f"steps{clock}")
     print(f"{'task':<18}{'env steps/s':>12}{'raw steps/s':>12}{'ratio':>8}{'reset ms':>10}"
@@ -239,7 +235,7 @@ def main() -> None:
               f"{'yes' if row['same_trajectory'] else 'NO':>6}")
     write_results(out, machine, steps=args.steps, actions=actions, batch=args.batch,
                   task_kwargs=task_kwargs, mujoco_timer=not args.no_mujoco_timer,
-                  extensions=extensions, results=results)
+                  results=results)
 
 
 if __name__ == "__main__":

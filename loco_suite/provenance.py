@@ -10,7 +10,6 @@ manifests, training summaries and benchmarks record it with `provenance()`, and
 from __future__ import annotations
 
 import importlib.metadata
-import importlib.util
 import os
 import platform
 from collections.abc import Mapping
@@ -19,8 +18,6 @@ PACKAGES = ("mujoco", "dm-control", "numpy", "scipy", "torch", "rsl-rl-lib", "on
             "gymnasium")
 """Distributions whose versions a measurement records (those installed)."""
 CPUINFO_PATH = "/proc/cpuinfo"
-EXTENSIONS = ("loco_suite.walkers._fan_rays", "loco_suite.simulation._data_rows")
-"""loco_suite's optional C extensions (setup.py): the batch's fast paths."""
 
 
 def software_versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str]:
@@ -32,12 +29,6 @@ def software_versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str]:
         except importlib.metadata.PackageNotFoundError:
             continue
     return versions
-
-
-def compiled_extensions(names: tuple[str, ...] = EXTENSIONS) -> dict[str, bool]:
-    """{module: whether it was built} for loco_suite's optional C extensions. Without them
-    the results are the same and slower (numpy and `mj_multiRay` stand in)."""
-    return {name: importlib.util.find_spec(name) is not None for name in names}
 
 
 def cpu_model(cpuinfo_path: str = CPUINFO_PATH) -> str:
@@ -81,10 +72,8 @@ def describe_machine() -> str:
 
 
 def provenance() -> dict[str, object]:
-    """{"software": software_versions(), "machine": machine(), "extensions":
-    compiled_extensions()}."""
-    return {"software": software_versions(), "machine": machine(),
-            "extensions": compiled_extensions()}
+    """{"software": software_versions(), "machine": machine()}."""
+    return {"software": software_versions(), "machine": machine()}
 
 
 def changed_software(ours: Mapping[str, str], theirs: Mapping[str, str]) -> dict[str, tuple]:

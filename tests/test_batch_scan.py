@@ -1,25 +1,13 @@
-"""The batch's numpy ray caster against each sub-env's own `mj_multiRay` scan: bit for bit."""
+"""The batch's compiled ray caster against each sub-env's own `mj_multiRay` scan: bit for bit."""
 
 import mujoco
 import numpy as np
 import pytest
 
 import loco_suite
-from loco_suite.walkers import batch_scan
 from loco_suite.walkers.batch_scan import BatchRayCaster
-from loco_suite.walkers.ray_casting import box_distances, plane_distances
 
 NUM_ENVS = 4
-
-
-@pytest.fixture(params=["compiled", "numpy"])
-def backend(request, monkeypatch):
-    """Each test of the batch's scan runs with the C extension and with its numpy fallback."""
-    if request.param == "compiled" and batch_scan._fan_rays is None:
-        pytest.skip("loco_suite.walkers._fan_rays is not built")
-    if request.param == "numpy":
-        monkeypatch.setattr(batch_scan, "_fan_rays", None)
-    return request.param
 
 
 def envs_with_flying_cubes(task: str) -> list:
@@ -71,7 +59,7 @@ def assert_same_as_scanners(envs: list, caster: BatchRayCaster, base: np.ndarray
 
 @pytest.mark.parametrize("task", ["flat_trot", "stairs_trot", "hurdles_trot", "platforms_trot",
                                   "curriculum_trot", "heightfield_trot", "mixed_trot"])
-def test_batch_equals_each_scanner_bit_for_bit(task, backend):
+def test_batch_equals_each_scanner_bit_for_bit(task):
     """Over random poses, yaws and heights (on the course and off it), and 13.5 m from the
     ground plane's centre (past the scan's cutoff, which `mj_multiRay` does not apply to the
     plane), every ray's geom and distance equal the sub-env's own scan."""
@@ -99,8 +87,6 @@ def test_batch_equals_each_scanner_bit_for_bit(task, backend):
 def test_height_fields_are_cast_in_c_without_the_scanner():
     """On the heightfield course the batch casts the field with `_fan_rays` (the scanner is
     never called), bit for bit as the scanner, on the course and on its run-up."""
-    if batch_scan._fan_rays is None:
-        pytest.skip("loco_suite.walkers._fan_rays is not built")
     envs = envs_with_flying_cubes("heightfield_trot")
     scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
     caster = caster_of(envs, scanners)
@@ -110,38 +96,7 @@ def test_height_fields_are_cast_in_c_without_the_scanner():
     assert sum(s.calls for s in scanners) == 0
 
 
-def test_without_the_extension_only_a_field_in_reach_falls_back_to_the_scanner(monkeypatch):
-    """Without `_fan_rays` the batch calls each sub-env's scanner while the fan can reach
-    the field, and casts with numpy on the run-up before it; the training curriculum, whose
-    field is parked far away while a box course is drawn, calls it only for drawn fields."""
-    monkeypatch.setattr(batch_scan, "_fan_rays", None)
-    envs = envs_with_flying_cubes("heightfield_trot")
-    scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
-    caster = caster_of(envs, scanners)
-    yaw = np.zeros(NUM_ENVS)
-    for x_m, calls in ((-1.0, 0), (3.0, NUM_ENVS)):
-        base = np.tile([x_m, 0.0, 0.3], (NUM_ENVS, 1))
-        before = sum(s.calls for s in scanners)
-        assert_same_as_scanners(envs, caster, base, yaw)
-        assert sum(s.calls for s in scanners) - before == calls
-    kwargs = {"curriculum": {"terrains": ["platforms", "stairs", "hurdles", "heightfield"]}}
-    envs = [loco_suite.load("a1", "curriculum_trot", seed=seed, **kwargs)
-            for seed in range(NUM_ENVS)]
-    for env in envs:
-        env.reset()
-    scanners = [CountingScanner(env.task.walker.scanner) for env in envs]
-    caster = caster_of(envs, scanners)
-    base = np.tile([3.0, 0.0, 0.3], (NUM_ENVS, 1))
-    geom_id, dist = np.zeros((NUM_ENVS, 192), np.int32), np.zeros((NUM_ENVS, 192))
-    caster.cast(base, yaw, np.ones(NUM_ENVS, bool), geom_id, dist)
-    field_y_m = [env.physics.data.ptr.geom_xpos[
-        np.flatnonzero(env.physics.model.ptr.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD)[0], 1]
-        for env in envs]
-    drawn = sum(abs(y) < 100.0 for y in field_y_m)  # the others parked far away
-    assert sum(s.calls for s in scanners) == drawn < NUM_ENVS
-
-
-def test_thrown_cube_under_the_fan_is_seen_as_mujoco_sees_it(backend):
+def test_thrown_cube_under_the_fan_is_seen_as_mujoco_sees_it():
     """With the head above each flying cube, rays hit the (rotated, moving) cube, with the
     same geom and distance as `mj_multiRay`."""
     envs = envs_with_flying_cubes("flat_trot")
@@ -168,7 +123,7 @@ def test_thrown_cube_under_the_fan_is_seen_as_mujoco_sees_it(backend):
     assert hits > 500
 
 
-def test_reset_rereads_the_terrain(backend):
+def test_reset_rereads_the_terrain():
     """After new episodes move the curriculum's boxes, `reset(i)` makes the batch see them."""
     envs = envs_with_flying_cubes("curriculum_trot")
     caster = caster_of(envs)
@@ -180,19 +135,3 @@ def test_reset_rereads_the_terrain(backend):
         base = np.column_stack([rng.uniform(0.5, 6.0, NUM_ENVS), rng.uniform(-0.3, 0.3, NUM_ENVS),
                                 np.full(NUM_ENVS, 0.3)])
         assert_same_as_scanners(envs, caster, base, rng.uniform(-0.3, 0.3, NUM_ENVS))
-
-
-def test_box_and_plane_distances():
-    """A ray straight down onto a 5 cm box top 0.3 m below reads 0.25 m; from inside the box
-    it reads the way out; a finite plane is missed beyond its half-size."""
-    down = np.array([[0.0, 0.0, -1.0], [0.6, 0.0, -0.8]])
-    size = np.array([0.1, 0.1, 0.025])
-    above = np.array([0.0, 0.0, 0.3 - 0.025])  # 0.3 m above the box's bottom
-    np.testing.assert_allclose(box_distances(above, down, size)[0], 0.25)
-    assert np.isinf(box_distances(above, down, size)[1])  # passes beside the box
-    inside = np.zeros(3)
-    np.testing.assert_allclose(box_distances(inside, down, size), [0.025, 0.025 / 0.8])
-    plane = np.array([0.5, 0.5, 0.0])
-    head = np.array([0.0, 0.0, 1.0])
-    np.testing.assert_allclose(plane_distances(head, down, plane), [1.0, np.inf])
-    assert np.isinf(plane_distances(head, -down, plane)).all()  # from behind

@@ -31,17 +31,7 @@ def _datas(n: int) -> tuple[mujoco.MjModel, list[mujoco.MjData]]:
     return model, datas
 
 
-@pytest.fixture(params=["compiled", "numpy"])
-def backend(request, monkeypatch):
-    if request.param == "compiled":
-        if data_rows._data_rows is None:
-            pytest.skip("loco_suite.simulation._data_rows was not built")
-    else:
-        monkeypatch.setattr(data_rows, "_data_rows", None)
-    return request.param
-
-
-def test_read_shared_and_per_row_indices_as_numpy(backend):
+def test_read_shared_and_per_row_indices_as_numpy():
     _, datas = _datas(3)
     shared = np.array([7, 0, 3, 3])
     rows = DataRows([data.qpos for data in datas], shared)
@@ -54,7 +44,7 @@ def test_read_shared_and_per_row_indices_as_numpy(backend):
     np.testing.assert_array_equal(out, expected)
 
 
-def test_write_sets_only_the_indexed_elements(backend):
+def test_write_sets_only_the_indexed_elements():
     _, datas = _datas(2)
     before = [data.qvel.copy() for data in datas]
     DataRows([data.qvel for data in datas], [6, 0]).write(np.array([[1.5, -2.0], [3.0, 4.0]]))
@@ -92,7 +82,6 @@ def test_bad_input_is_refused_with_the_reason():
         rows.write(np.zeros(4))
 
 
-@pytest.mark.skipif(data_rows._data_rows is None, reason="simulation._data_rows was not built")
 def test_compiled_calls_check_their_shapes():
     addresses = np.zeros(2, np.uint64)
     with pytest.raises(ValueError, match="n x k values"):
@@ -101,25 +90,3 @@ def test_compiled_calls_check_their_shapes():
         data_rows._data_rows.gather(addresses, np.zeros(3, np.intp), np.zeros(2))
     with pytest.raises(TypeError):
         data_rows._data_rows.gather(addresses, np.zeros(1, np.intp), np.zeros(2).tobytes())
-
-
-@pytest.mark.skipif(data_rows._data_rows is None, reason="simulation._data_rows was not built")
-def test_a_batch_steps_the_same_without_the_compiled_copies(monkeypatch):
-    import loco_suite
-    from loco_suite.wrappers.locomotion_batch import LocomotionBatch
-
-    def rollout() -> list[dict[str, np.ndarray]]:
-        batch = LocomotionBatch([loco_suite.load("a1", "stairs_trot", seed=i) for i in range(2)])
-        rng = np.random.default_rng(0)
-        steps = []
-        for _ in range(5):
-            result = batch.step(0.3 * rng.standard_normal((2, 12)))
-            steps.append({"reward": result.reward.copy(), "ground": result.ground_fraction.copy(),
-                          **{key: value.copy() for key, value in result.observation.items()}})
-        return steps
-
-    compiled = rollout()
-    monkeypatch.setattr(data_rows, "_data_rows", None)
-    for got, expected in zip(rollout(), compiled, strict=True):
-        for key, value in expected.items():
-            np.testing.assert_array_equal(got[key], value, key)

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-_fan_rays = pytest.importorskip("loco_suite.walkers._fan_rays")
+from loco_suite.walkers import _fan_rays
 
 FIELD_XML = """
 <mujoco>

@@ -34,21 +34,6 @@ def test_machine_record_and_line():
     assert provenance.describe_machine().endswith(f"{record['machine']['cores']} cores")
 
 
-def test_compiled_extensions_are_recorded_and_a_batch_without_them_warns(monkeypatch, caplog):
-    import loco_suite
-    from loco_suite.wrappers import locomotion_batch
-
-    built = provenance.compiled_extensions()
-    assert set(built) == set(provenance.EXTENSIONS)
-    assert provenance.provenance()["extensions"] == built
-    assert provenance.compiled_extensions(("loco_suite.no_such_module",)) == {
-        "loco_suite.no_such_module": False}
-    monkeypatch.setattr(locomotion_batch, "compiled_extensions",
-                        lambda: {"loco_suite.simulation._data_rows": False})
-    locomotion_batch.LocomotionBatch([loco_suite.load("a1", "flat_trot", seed=0)])
-    assert "without its C extensions ['loco_suite.simulation._data_rows']" in caplog.text
-
-
 def test_changed_software_names_only_shared_packages_that_differ():
     ours = {"mujoco": "4.2.0", "numpy": "2.4.6", "torch": "2.13.0"}
     theirs = {"mujoco": "4.1.0", "numpy": "2.4.6", "scipy": "1.17.1"}

@@ -2,7 +2,7 @@
 
 A `LocomotionBatch` keeps one MjData per sub-env, so numpy indexes each sub-env's arrays in
 turn (~10 operations of 1-3 us per sub-env and control step). `DataRows` copies them for all
-sub-envs in one call of the compiled `_data_rows` (numpy, row by row, without a compiler).
+sub-envs in one call of the compiled `_data_rows`.
 """
 
 from __future__ import annotations
@@ -11,10 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-try:
-    from loco_suite.simulation import _data_rows
-except ImportError:  # built without a C compiler: numpy, row by row
-    _data_rows = None
+from loco_suite.simulation import _data_rows
 
 
 class DataRows:
@@ -40,8 +37,7 @@ class DataRows:
             if row.size and (row.min() < 0 or row.max() >= array.size):
                 raise IndexError(f"indices {row.min()}..{row.max()} outside an array of "
                                  f"size {array.size}")
-        self._flat = [array.reshape(-1) for array in arrays]  # views: they keep the arrays
-        self._rows = rows
+        self._arrays = arrays  # referenced: the addresses stay valid
         self._indices = np.ascontiguousarray(indices)
         self._indices.flags.writeable = False
         self._addresses = np.array([array.ctypes.data for array in arrays], np.uint64)
@@ -54,11 +50,7 @@ class DataRows:
         elif out.shape != self.shape or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise ValueError(f"out must be C-contiguous float64 {self.shape}, got "
                              f"{out.dtype} {out.shape}")
-        if _data_rows is not None:
-            _data_rows.gather(self._addresses, self._indices, out)
-        else:
-            for i, (flat, row) in enumerate(zip(self._flat, self._rows, strict=True)):
-                out[i] = flat[row]
+        _data_rows.gather(self._addresses, self._indices, out)
         return out
 
     def write(self, values: np.ndarray) -> None:
@@ -66,8 +58,4 @@ class DataRows:
         values = np.ascontiguousarray(values, dtype=np.float64)
         if values.shape != self.shape:
             raise ValueError(f"values must be {self.shape}, got {values.shape}")
-        if _data_rows is not None:
-            _data_rows.scatter(self._addresses, self._indices, values)
-        else:
-            for flat, row, value in zip(self._flat, self._rows, values, strict=True):
-                flat[row] = value
+        _data_rows.scatter(self._addresses, self._indices, values)

@@ -27,14 +27,12 @@ def visible_geoms(model: mujoco.MjModel) -> np.ndarray:
 class RayScene:
     """What one sub-env's rays can hit, sorted into the kinds the batch treats apart."""
 
-    def __init__(self, model: mujoco.MjModel, cast_fields: bool = True) -> None:
+    def __init__(self, model: mujoco.MjModel) -> None:
         visible = visible_geoms(model)
         kinds = model.geom_type[visible]
         planes = kinds == mujoco.mjtGeom.mjGEOM_PLANE
         boxes = kinds == mujoco.mjtGeom.mjGEOM_BOX
         fields = kinds == mujoco.mjtGeom.mjGEOM_HFIELD
-        if not cast_fields:  # height fields then go to the scanner with the others
-            fields[:] = False
         static = model.body_weldid[model.geom_bodyid[visible]] == 0
         # A moving geom other than a box (or a moving plane) is never cast by the batch.
         self.castable = bool(np.all(static | boxes) and np.all(static[planes]))

@@ -21,7 +21,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from loco_suite.provenance import compiled_extensions
 from loco_suite.simulation.data_rows import DataRows
 from loco_suite.simulation.environment import LocoEnvironment
 from loco_suite.tasks import observations as keys
@@ -167,10 +166,6 @@ class LocomotionBatch:
             raise ValueError("LocomotionBatch needs at least one env")
         envs = list(envs)
         _check_same(envs)
-        missing = [name for name, built in compiled_extensions().items() if not built]
-        if missing:
-            logging.warning("loco_suite was installed without its C extensions %s: the batch "
-                            "steps the same, slower (reinstall with a C compiler)", missing)
         first = [env.reset().observation for env in envs]
         self._subs = [_SubEnv(env) for env in envs]
         layout = self._subs[0].layout()
