@@ -25,7 +25,7 @@ from loco_suite.tasks.commands import (
     target_displacement_world,
     to_yaw_frame,
 )
-from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, get_gait
+from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig
 from loco_suite.tasks.observations import NoiseConfig, gaussian_corruptor
 from loco_suite.tasks.orientation import heading_components, tilt_components
 from loco_suite.tasks.perturbations import (
@@ -131,9 +131,6 @@ class Locomotion(LocoTask):
         self._config = config
         self._commands = config.command_source()
         self._reference = ReferenceBuffer(1, config.lookaheads, config.cpg)
-        # The command at the horizon's end, as the reference's step takes it.
-        self._ahead_frequency_hz, self._ahead_duty = np.zeros(1), np.zeros(1)
-        self._ahead_offsets_rad = np.zeros((1, 4))
         self._pipeline = ActionPipeline(config.actions)
         actions = config.actions
         if actions.enable_rate_limit and actions.rate_limit_mode == "physics_step":
@@ -350,17 +347,10 @@ class Locomotion(LocoTask):
             terrain_z=terrain_z,
         ), self._config.reward)
         self._update_command(physics)
-        self._step_reference(physics)
+        # The reference's new last state advances with the command of the step before it,
+        # horizon - 1 steps from the new time.
+        self._reference.step_env(0, *self._command_at(physics, self._reference.horizon - 1))
         self.note_base_position(base)
-
-    def _step_reference(self, physics: mjcf.Physics) -> None:
-        """One reference step: its new last state advances with the command of the step
-        before it, horizon - 1 steps from the new time."""
-        frequency_hz, duty, gait = self._command_at(physics, self._reference.horizon - 1)
-        self._ahead_frequency_hz[0], self._ahead_duty[0] = frequency_hz, duty
-        self._ahead_offsets_rad[0] = get_gait(gait).phase_offsets_rad
-        self._reference.step(self._ahead_frequency_hz, self._ahead_duty,
-                             self._ahead_offsets_rad)
 
     def note_base_position(self, base_pos: np.ndarray) -> None:
         """Told the base position (m) after every control step; terrain tasks track progress."""

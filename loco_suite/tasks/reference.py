@@ -51,7 +51,7 @@ class ReferenceBuffer:
         self._contacts = np.zeros((num_envs, self.horizon + 1, 4))
         self._max_offset_step_rad = math.pi * config.control_dt_s / config.gait_transition_s
         self._params = config.kernel_params()
-        # One env's command at the horizon's end, as `_hopf.step` takes it (`reset`).
+        # One env's command at the horizon's end, as `_hopf.step` takes it (`step_env`).
         self._one_frequency, self._one_duty = np.zeros(1), np.zeros(1)
         self._one_offsets = np.zeros((1, 4))
 
@@ -72,10 +72,7 @@ class ReferenceBuffer:
         rows = slice(index, index + 1)
         self._contacts[rows] = contacts_from_state(self.horizon_state[rows])[:, None]
         for k in range(self.horizon):
-            frequency_hz, duty, gait = command_at(k)
-            self._one_frequency[0], self._one_duty[0] = frequency_hz, duty
-            self._one_offsets[0] = get_gait(gait).phase_offsets_rad
-            self._step(rows, self._one_frequency, self._one_duty, self._one_offsets)
+            self.step_env(index, *command_at(k))
 
     def load(self, index: int, other: ReferenceBuffer, row: int = 0) -> None:
         """Continue `other`'s env `row` (e.g. a task's, just reset) as env `index`."""
@@ -89,6 +86,14 @@ class ReferenceBuffer:
         """Moves every env one control step on; the float64 arguments, (n,), (n,) and (n, 4),
         are the commands expected at the horizon's end, horizon - 1 steps from the new time."""
         self._step(slice(None), frequency_hz, duty_factor, target_offsets_rad)
+
+    def step_env(self, index: int, frequency_hz: float, duty_factor: float, gait: str) -> None:
+        """Moves env `index` alone one control step on, with the command (frequency, duty
+        factor, gait name) expected at its horizon's end (a composer task's step)."""
+        self._one_frequency[0], self._one_duty[0] = frequency_hz, duty_factor
+        self._one_offsets[0] = get_gait(gait).phase_offsets_rad
+        self._step(slice(index, index + 1), self._one_frequency, self._one_duty,
+                   self._one_offsets)
 
     def _step(self, rows: slice, frequency_hz: np.ndarray, duty_factor: np.ndarray,
               target_offsets_rad: np.ndarray) -> None:

@@ -370,7 +370,7 @@ class LocomotionBatch:
             self._config.steering_time_constant_s)
         if asked.size:
             # The new last state of the look-ahead advances with the command of the step
-            # before it, horizon - 1 steps from now (`Locomotion._step_reference`).
+            # before it, horizon - 1 steps from now (as `Locomotion.after_step`).
             steps_ahead = self._horizon - 1
             ahead_time = time_s[asked] + steps_ahead * self._dt_s
             ahead_xy = self._base_pos[asked, :2] + steps_ahead * self._target_world[asked]
