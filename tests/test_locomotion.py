@@ -16,6 +16,7 @@ from loco_suite.tasks.perturbations import (
     obstacle_triggers_x,
 )
 from loco_suite.tasks.reference import ReferenceBuffer
+from loco_suite.tasks.rewards import clearance_points
 
 EXPECTED_SHAPES = {
     keys.BASE_LINEAR_VELOCITY: (3,),
@@ -291,8 +292,10 @@ def test_clearance_term_reads_the_feet_and_the_terrain_ahead():
     free_x = walker._addresses(physics).free_qpos
     physics.data.qpos[free_x] += start_x - 0.08 - feet[:2, 0].max()
     mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
-    foot_z, terrain_z = task._clearance_inputs(
-        physics, heading_components(walker.base_quaternion(physics)))
+    feet = walker.foot_bottoms(physics)
+    points = clearance_points(feet[:, :2], heading_components(walker.base_quaternion(physics)),
+                              task.config.reward)
+    foot_z, terrain_z = feet[:, 2], task.step._terrain_heights(points[None])[0]
     assert terrain_z.shape == (4, 4)
     np.testing.assert_allclose(terrain_z[:2].max(axis=1), 0.09)  # the bar, seen ahead
     np.testing.assert_allclose(terrain_z[:, 0], 0.0)  # the ground under every foot

@@ -211,11 +211,11 @@ def test_clearance_heights_of_the_batch_equal_each_arenas():
                           axis=-1)
         expected = np.stack([env.task.arena.terrain_height(p[..., 0], p[..., 1])
                              for env, p in zip(envs[:6], points, strict=True)])
-        np.testing.assert_array_equal(batch._terrain_heights(points), expected)
+        np.testing.assert_array_equal(batch._step._terrain_heights(points), expected)
         assert np.any(expected > 0.0)
     assert terrains == {"platforms", "stairs", "hurdles", "heightfield"}
     flat = LocomotionBatch(envs[6:])
-    np.testing.assert_array_equal(flat._terrain_heights(np.ones((1, 4, 5, 2))), 0.0)
+    np.testing.assert_array_equal(flat._step._terrain_heights(np.ones((1, 4, 5, 2))), 0.0)
 
 
 def test_ended_sub_envs_step_but_their_task_hears_nothing(monkeypatch):

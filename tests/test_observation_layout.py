@@ -86,7 +86,7 @@ def test_noise_std_per_key_is_the_noise_configs():
         for key in (keys.BASE_LINEAR_VELOCITY, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT):
             assert not np.any(layout.noise_std(key, noise))
     # The batch draws noise for the table's noisy fields (in composer's draw order).
-    from loco_suite.wrappers.batch_observation import NOISY_KEYS
+    from loco_suite.tasks.observation_buffers import NOISY_KEYS
     assert set(NOISY_KEYS) == {f.key for f in layout.POLICY_OBSERVATION if f.noise}
 
 

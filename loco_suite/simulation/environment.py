@@ -28,6 +28,9 @@ class LocoEnvironment(composer.Environment):
         kwargs.setdefault("raise_exception_on_physics_error", False)
         kwargs.setdefault("strip_singleton_obs_buffer_dim", True)
         super().__init__(task, time_limit=time_limit, random_state=random_state, **kwargs)
+        # The constructor compiled the model; composer would compile it again at the first
+        # reset (after `initialize_episode_mjcf`, which no loco_suite entity uses).
+        self._mjcf_never_compiled = self._recompile_mjcf_every_episode
         self.time_limit_s = time_limit
         """Episodes end once the physics time reaches this (s)."""
 

@@ -133,19 +133,13 @@ class ActionPipeline:
         self._prev_target = q
         self.last_num_sanitised = 0
 
-    @property
-    def state(self) -> tuple[NDArray, NDArray]:
-        """(filter state (order, *batch, num_joints), previous target (*batch, num_joints))."""
-        if self._state is None:
-            raise RuntimeError("ActionPipeline.reset(current_q) must be called first")
-        return self._state.copy(), self._prev_target.copy()
-
-    def set_row(self, index: int, state: tuple[NDArray, NDArray]) -> None:
-        """Robot `index` of a batch continues from one robot's `state` (as another pipeline's
-        `state` of the same config)."""
+    def reset_row(self, index: int, current_q: ArrayLike) -> None:
+        """Robot `index` of a batch restarts as `reset` starts one, at `current_q` (rad)."""
         if self._state is None or self._prev_target.ndim != 2:
-            raise RuntimeError("set_row needs a batch: reset with current_q of shape (n, 12)")
-        self._state[:, index], self._prev_target[index] = state
+            raise RuntimeError("reset_row needs a batch: reset with current_q of shape (n, 12)")
+        q = np.array(current_q, dtype=np.float64)
+        self._state[:, index] = self._zi_unit.reshape(-1, 1) * q
+        self._prev_target[index] = q
 
     def _filter(self, x: NDArray, hold: NDArray) -> NDArray:
         """One transposed direct-form II step per joint; ``hold`` joints keep their state."""

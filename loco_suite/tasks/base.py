@@ -65,8 +65,6 @@ class LocoTask(composer.Task):
         self.set_timesteps(control_timestep=timing.control_timestep_s,
                            physics_timestep=timing.physics_timestep_s)
         self._runner: SubstepRunner | None = None
-        self.ground_fraction = np.zeros(4)
-        """Fraction of the last control step's substeps each foot touched the ground."""
 
     @property
     def root_entity(self) -> LocoArena:
@@ -117,12 +115,10 @@ class LocoTask(composer.Task):
         physics.bind(self._walker.joints).qpos = STAND_POSE_RAD
         physics.bind(self._walker.joints).qvel = 0.0
         physics.bind(self._walker.actuators).ctrl = STAND_POSE_RAD
-        self.ground_fraction = np.zeros(4)
 
     def step_physics(self, physics: mjcf.Physics) -> None:
-        """One control step of physics in C; records per-foot ground contact fractions."""
-        touch_force = self._runner.step()
-        self.ground_fraction = (touch_force > 0.0).mean(axis=0)
+        """One control step of physics in C."""
+        self._runner.step()
 
     def upright_z(self, physics: mjcf.Physics) -> float:
         """z component of the trunk's up-vector in the world frame (1 when level)."""

@@ -46,25 +46,6 @@ class NoiseConfig:
                 raise ValueError(f"{name} must be finite and >= 0, got {value}")
 
 
-def gaussian_corruptor(
-    std: np.ndarray | float, noise_rng: Callable[[], np.random.Generator]
-) -> Callable | None:
-    """A composer corruptor adding N(0, std) drawn from `noise_rng()`, the task's noise stream.
-
-    A stream of its own (not the environment's random state) keeps the terrain, commands
-    and CPG phases of a seed the same whatever the noise scale, so noise studies compare
-    like with like.
-    """
-    std = np.asarray(std, dtype=float)
-    if not np.any(std > 0):
-        return None
-
-    def corrupt(value, random_state):
-        return value + std * noise_rng().standard_normal(np.shape(value))
-
-    return corrupt
-
-
 def paper_observation(
     observation: Mapping[str, np.ndarray],
     heightmap_encoder: Callable[[np.ndarray], np.ndarray] | None = None,

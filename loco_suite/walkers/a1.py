@@ -65,8 +65,6 @@ class A1(base.Walker):
         self._addr: StateAddresses | None = None
         self._rpy_quat: np.ndarray | None = None  # roll-pitch-yaw memo, keyed by quaternion
         self._rpy = np.zeros(3)
-        self.blind_heightmap_m: float | None = None
-        """When set, the heightmap observables read this everywhere (perception ablation)."""
         self._damped_joints = False  # Kd as joint damping (see limit_position_error)
 
     def _build_observables(self) -> A1Observables:
@@ -251,12 +249,6 @@ class A1(base.Walker):
                 physics.model.ptr, physics.data.ptr, self.base_position(physics), yaw)
         return scan
 
-    def _observed(self, scanner: HeightmapScanner, physics: mjcf.Physics) -> np.ndarray:
-        """`scanner`'s readings, or the constant `blind_heightmap_m` when blinded."""
-        if self.blind_heightmap_m is not None:
-            return np.full(scanner.config.num_rays, self.blind_heightmap_m)
-        return self._scan_once(scanner, physics)
-
     def heightmap(self, physics: mjcf.Physics) -> np.ndarray:
         """The 192 ray readings (m), cast at most once per control step."""
         return self._scan_once(self.scanner, physics)
@@ -266,10 +258,6 @@ class A1(base.Walker):
         self.heightmap(physics)
         return self.scanner.hit_points()
 
-    def heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:
-        """The 192 readings (m), or the constant `blind_heightmap_m` when blinded."""
-        return self._observed(self.scanner, physics)
-
     def use_rear_ray_grid(self, grid: RayGridConfig) -> None:
         """Cast `grid` for the rear heightmap (default `REAR_RAY_GRID`); before compiling."""
         self.rear_scanner = HeightmapScanner(grid)
@@ -278,10 +266,6 @@ class A1(base.Walker):
         """The rear grid's readings (m; `REAR_RAY_GRID` unless `use_rear_ray_grid`), cast at
         most once per control step."""
         return self._scan_once(self.rear_scanner, physics)
-
-    def rear_heightmap_observation(self, physics: mjcf.Physics) -> np.ndarray:
-        """The rear readings (m), or the constant `blind_heightmap_m` when blinded."""
-        return self._observed(self.rear_scanner, physics)
 
 
 def _roll_pitch_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
@@ -353,11 +337,11 @@ class A1Observables(base.WalkerObservables):
 
     @composer.observable
     def heightmap(self):
-        return observable.Generic(self._entity.heightmap_observation)
+        return observable.Generic(self._entity.heightmap)
 
     @composer.observable
     def rear_heightmap(self):
-        return observable.Generic(self._entity.rear_heightmap_observation)
+        return observable.Generic(self._entity.rear_heightmap)
 
     @property
     def proprioception(self):

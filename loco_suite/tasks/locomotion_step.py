@@ -1,0 +1,359 @@
+"""`LocomotionStep`: the per-step MDP of `Locomotion` over N worlds, written once.
+
+The composer task holds one of N = 1 (its hooks call `apply_actions` and `after_physics`, its
+observables read `observations`); `LocomotionBatch` holds one of N for the sub-envs it steps
+together. Per control step: the action pipeline and the controls of all worlds, then (after each
+world's physics) the state read in one call per MjData array (`simulation.data_rows`), the
+rewards, termination, the commands and their targets, one CPG reference step and the
+observations with their history and noise, as numpy over N. What stays per world is asked of
+its task: the command source, thrown-cube triggers and the curriculum's progress reports.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+from dm_control import mjcf
+
+from loco_suite.arenas.terrain_heights import BatchTerrainHeights
+from loco_suite.simulation.data_rows import DataRows
+from loco_suite.tasks import observations as keys
+from loco_suite.tasks.actions import NUM_JOINTS, ActionPipeline
+from loco_suite.tasks.base import MIN_UPRIGHT_Z, LocoTask
+from loco_suite.tasks.commands import VALID_GAITS, Command, steering_displacement
+from loco_suite.tasks.cpg import get_gait
+from loco_suite.tasks.observation_buffers import ObservationBuffers
+from loco_suite.tasks.orientation import heading_components, tilt_components, upright_z
+from loco_suite.tasks.reference import CommandAt, ReferenceBuffer
+from loco_suite.tasks.rewards import RewardInputs, clearance_points, reward_terms
+from loco_suite.walkers.a1 import quaternions_to_roll_pitch_yaw
+
+
+@dataclasses.dataclass
+class BatchStep:
+    """One control step of every world; arrays have a leading axis of n worlds.
+
+    `observation` holds composer's keys and per-env shapes; its arrays are the step's own
+    buffers, valid until the next step or reset.
+    """
+
+    observation: dict[str, np.ndarray]
+    reward: np.ndarray
+    discount: np.ndarray
+    last: np.ndarray
+    reward_terms: dict[str, np.ndarray]
+    ground_fraction: np.ndarray
+    speed_mps: np.ndarray
+    num_sanitised_actions: np.ndarray
+    diverged: np.ndarray
+    episode_level: np.ndarray | None
+
+
+class _World:
+    """One world's task, raw MuJoCo handles and index arrays."""
+
+    def __init__(self, task: LocoTask, physics: mjcf.Physics) -> None:
+        walker = task.walker
+        addr = walker.addresses(physics)
+        if addr.free_qpos is None:
+            raise ValueError("the walker must be attached by a free joint")
+        self.task, self.physics = task, physics
+        self.model, self.data = physics.model.ptr, physics.data.ptr
+        self.runner = task.substep_runner
+        self.walker, self.arena = walker, task.arena
+        self.qpos, self.dof, self.actuators = addr.qpos, addr.dof, addr.actuators
+        self.touch, self.feet, self.foot_radius_m = addr.touch, addr.feet, addr.foot_radius_m
+        self.free_qpos, self.free_dof = addr.free_qpos, addr.free_dof
+        self.damped = walker.damped_joints
+
+    def layout(self) -> tuple:
+        """What the step reads by the first world's indices: equal across its worlds."""
+        data = self.data
+        return (data.qpos.size, data.qvel.size, data.actuator_force.size, data.sensordata.size,
+                self.free_qpos, self.free_dof, self.damped, self.qpos.tobytes(),
+                self.dof.tobytes(), self.actuators.tobytes(), self.touch.tobytes(),
+                self.feet.tobytes(), self.foot_radius_m.tobytes(), self.runner.n_substeps)
+
+
+class _StateRows:
+    """What the step reads from every world's MjData after its physics, one call per array
+    (`DataRows`), and writes before it (the controls)."""
+
+    def __init__(self, worlds: Sequence[_World]) -> None:
+        first, datas = worlds[0], [world.data for world in worlds]
+        fq, fd = first.free_qpos, first.free_dof
+        self.ctrl = DataRows([data.ctrl for data in datas], first.actuators)
+        # (base position, quaternion, joint angles), (linear, angular, joint velocities).
+        self.qpos = DataRows([data.qpos for data in datas],
+                             np.concatenate([np.arange(fq, fq + 7), first.qpos]))
+        self.qvel = DataRows([data.qvel for data in datas],
+                             np.concatenate([np.arange(fd, fd + 6), first.dof]))
+        self.torque = DataRows([data.actuator_force for data in datas], first.actuators)
+        self.damper = (DataRows([data.qfrc_damper for data in datas], first.dof)
+                       if first.damped else None)
+        self.touch = DataRows([data.sensordata for data in datas], first.touch)
+        self.touch_force = DataRows([data.history for data in datas],
+                                    [world.runner.history_indices.ravel() for world in worlds])
+        self.feet = DataRows([data.geom_xpos for data in datas],
+                             (3 * first.feet[:, None] + np.arange(3)).ravel())
+
+
+class LocomotionStep:
+    """The MDP step of `tasks` (one `Locomotion` per world, configs alike) on `physics`."""
+
+    def __init__(self, tasks: Sequence[LocoTask], physics: Sequence[mjcf.Physics]) -> None:
+        self._worlds = [_World(task, p) for task, p in zip(tasks, physics, strict=True)]
+        if any(world.layout() != self._worlds[0].layout() for world in self._worlds):
+            raise ValueError("worlds differ in their models' layout; a batch needs them alike")
+        self._rows = _StateRows(self._worlds)
+        config = self.config = tasks[0].config
+        n = self.num_envs = len(tasks)
+        self._dt_s = config.timing.control_timestep_s
+        self.time_limit_s = np.full(n, config.timing.time_limit_s)
+        """Each world's episodes end once its physics time reaches this (s)."""
+        self.pipeline = ActionPipeline(config.actions)
+        self.pipeline.reset(np.zeros((n, NUM_JOINTS)))
+        self.reference = ReferenceBuffer(n, config.lookaheads, config.cpg)
+        self._horizon = max(config.lookaheads)
+        self._clearance = config.reward.w_clearance > 0.0
+        self._terrain_heights = BatchTerrainHeights([world.arena for world in self._worlds])
+        self._throws = config.thrown_objects is not None
+        # Each world's next cube triggers (base x m, time s) and its time at the step's start.
+        self._throw_x = np.full(n, np.inf)
+        self._throw_t = np.full(n, np.inf)
+        self._time_s = np.zeros(n)
+        walkers = [world.walker for world in self._worlds]
+        self._observations = ObservationBuffers(
+            config.effective_noise, None if config.perception else config.blind_heightmap_m,
+            [w.scanner for w in walkers], [w.rear_scanner for w in walkers]
+            if config.rear_heightmap else None, [world.model for world in self._worlds],
+            [world.data for world in self._worlds], len(config.lookaheads))
+        self.observations = self._observations.buffers
+        """The current observation of every world (the step's buffers, not copies)."""
+        self._base_pos = np.zeros((n, 3))
+        self._quat = np.zeros((n, 4))
+        self._q = np.zeros((n, NUM_JOINTS))
+        self._sources = [task.command_source for task in tasks]
+        # Sources asked every step; a held one's command is read once per episode.
+        self._asked = np.array([i for i, source in enumerate(self._sources)
+                                if not getattr(source, "held", False)], int)
+        self.commands: list[Command] = [Command()] * n
+        """Each world's command in force now."""
+        self._command = self.observations[keys.COMMAND]  # the observation's vectors
+        self._speed, self._lateral = self._command[:, 1], self._command[:, 2]  # views
+        # The command at the horizon's end, for the reference step.
+        self._ahead_frequency_hz = np.zeros(n)
+        self._ahead_duty = np.zeros(n)
+        self._ahead_offsets_rad = np.zeros((n, 4))
+        self.target_world = np.zeros((n, 2))
+        """Each world's target displacement (m) over this control step, world frame."""
+        self.ground_fraction = np.zeros((n, 4))
+        """Fraction of the last step's substeps each foot touched the ground."""
+        self.num_sanitised = np.zeros(n, np.int64)
+        """Non-finite action entries of each world's episode so far."""
+        self.diverged = np.zeros(n, bool)
+        """Whether each world's physics diverged at its last step."""
+        self.reward_terms: dict[str, np.ndarray] = {}
+        """The last step's weighted reward terms, (n,) each."""
+        self._levels = np.zeros(n) if hasattr(tasks[0], "episode_level") else None
+        self._gait_offsets = {g: np.array(get_gait(g).phase_offsets_rad) for g in VALID_GAITS}
+        self._pending = np.zeros(n, bool)  # worlds reset whose first observation is not read
+        self._last: BatchStep | None = None
+
+    @property
+    def noise_rngs(self) -> list[np.random.Generator]:
+        """Each world's observation-noise stream (its task re-seeds it at every episode)."""
+        return self._observations.noise_rngs
+
+    @property
+    def last_step(self) -> BatchStep:
+        """What the last `after_physics` returned."""
+        if self._last is None:
+            raise RuntimeError("no control step has run yet")
+        return self._last
+
+    # --- episodes -------------------------------------------------------------------------
+
+    def begin_episode(self, index: int, command: Command, target_world: np.ndarray,
+                      initial_phase_rad: float, command_at: CommandAt,
+                      joint_angles: np.ndarray) -> None:
+        """World `index` starts an episode (its task's `initialize_episode`): the command
+        now and its target, the CPG reference rolled over the horizon, the action filter at
+        rest at `joint_angles`. The rest is read once the physics is forwarded, when the
+        first observation is (`observe_reset`)."""
+        self.target_world[index] = target_world
+        self._set_commands([index], [command])
+        self.reference.reset(index, initial_phase_rad, command_at)
+        self._set_ahead([index], [command])
+        self.pipeline.reset_row(index, joint_angles)
+        self.ground_fraction[index] = 0.0
+        self.num_sanitised[index] = 0
+        self.diverged[index] = False
+        self._pending[index] = True
+
+    def observe_reset(self, index: int) -> None:
+        """World `index`'s first observation, once its reset state is forwarded (called by
+        its observables' first read); a no-op when it is read already."""
+        if not self._pending[index]:
+            return
+        self._pending[index] = False
+        world = self._worlds[index]
+        task = world.task
+        self._read_state(index)
+        self._time_s[index] = world.data.time
+        self._throw_x[index], self._throw_t[index] = task.next_throw_trigger()
+        if self._clearance:
+            self._terrain_heights.load(index)
+        if self._levels is not None:
+            self._levels[index] = task.episode_level
+        self._observations.reset_terrain(index)
+        qvel = self._rows.qvel.read()
+        self._observations.update(
+            base_pos=self._base_pos, roll_pitch_yaw=quaternions_to_roll_pitch_yaw(self._quat),
+            joint_angles=self._q, lin_vel=qvel[:, :3], ang_vel=qvel[:, 3:6],
+            touch=self._rows.touch.read(), reference_contacts=self.reference.reference_contacts(),
+            target_world=self.target_world, diverged=self.diverged, reset=index)
+
+    def _read_positions(self, qpos: np.ndarray, rows: slice | np.ndarray = slice(None)) -> None:
+        """Base position, quaternion and joint angles of `rows` from their qpos rows."""
+        self._base_pos[rows] = qpos[rows, :3]
+        self._quat[rows] = qpos[rows, 3:7]
+        self._q[rows] = qpos[rows, 7:]
+
+    def _read_state(self, index: int) -> None:
+        world = self._worlds[index]
+        qpos = world.data.qpos
+        self._base_pos[index] = qpos[world.free_qpos: world.free_qpos + 3]
+        self._quat[index] = qpos[world.free_qpos + 3: world.free_qpos + 7]
+        self._q[index] = qpos[world.qpos]
+
+    # --- control steps --------------------------------------------------------------------
+
+    def apply_actions(self, actions: np.ndarray, ended: np.ndarray | None = None) -> None:
+        """Joint targets from `actions` (n, 12) rad written to every world's controls, and
+        the cubes due thrown (none for `ended` worlds, see `after_physics`)."""
+        n = self.num_envs
+        actions = np.asarray(actions, np.float64)
+        if actions.size != n * NUM_JOINTS:
+            raise ValueError(f"actions must have shape ({n}, {NUM_JOINTS}), got {actions.shape}")
+        actions = actions.reshape(n, NUM_JOINTS)
+        self.num_sanitised += np.count_nonzero(~np.isfinite(actions), axis=1)
+        self._read_positions(self._rows.qpos.read())  # as the physics is now (moved or not)
+        self._xy_before = self._base_pos[:, :2].copy()
+        self._rows.ctrl.write(self.pipeline(actions, self._q))
+        if self._throws:
+            self._throw_due(ended)
+
+    def _throw_due(self, ended: np.ndarray | None) -> None:
+        """`Locomotion.throw_if_due` for the worlds whose base x or time reaches their next
+        trigger (the others would not launch), before their physics; none for `ended`."""
+        reached = (self._base_pos[:, 0] >= self._throw_x) | (self._time_s >= self._throw_t)
+        if ended is not None:
+            reached &= ~ended
+        for i in np.flatnonzero(reached):
+            world = self._worlds[i]
+            world.task.throw_if_due(world.physics, self._base_pos[i])
+            self._throw_x[i], self._throw_t[i] = world.task.next_throw_trigger()
+
+    def after_physics(self, diverged: np.ndarray, ended: np.ndarray | None = None
+                      ) -> BatchStep:
+        """Everything after the worlds' physics (`diverged` (n,) bool: whose diverged, their
+        MjData reset by MuJoCo): rewards, termination, commands, the reference and the
+        observations. `ended` (n,) bool marks worlds whose episode ended at an earlier step
+        and that are reset after this one (next-step autoreset): their results are to be
+        discarded, and their task hears neither their position (its curriculum reports the
+        episode's last) nor a cube trigger."""
+        n = self.num_envs
+        rows = self._rows
+        self.diverged[:] = diverged
+        time_s = np.where(diverged, 0.0, [world.data.time for world in self._worlds])
+        self._time_s[:] = time_s
+        qpos, qvel, torque, touch = (rows.qpos.read(), rows.qvel.read(), rows.torque.read(),
+                                     rows.touch.read())
+        touch_force = rows.touch_force.read().reshape(n, -1, 4)
+        if rows.damper is not None:
+            torque += rows.damper.read()
+        feet = rows.feet.read().reshape(n, 4, 3) if self._clearance else np.zeros((n, 4, 3))
+        ok = slice(None)  # the rows whose state is read: all, unless some diverged
+        if diverged.any():  # MuJoCo reset their data: read as zeros, kept out of the state
+            ok = ~diverged
+            for values in (qvel, torque, touch, touch_force, feet):
+                values[diverged] = 0.0
+        self._read_positions(qpos, ok)
+        for i, (world, base_pos) in enumerate(zip(self._worlds, self._base_pos, strict=True)):
+            if ended is None or not ended[i]:
+                world.task.note_base_position(base_pos)
+        lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
+        feet[..., 2] -= self._worlds[0].foot_radius_m
+        self.ground_fraction[ok] = (touch_force[ok] > 0.0).mean(axis=1)
+        roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
+        up_xy, heading_xy = tilt_components(self._quat), heading_components(self._quat)
+
+        reward_config = self.config.reward
+        foot_z = terrain_z = None
+        if self._clearance:
+            points = clearance_points(feet[..., :2], heading_xy, reward_config)
+            foot_z, terrain_z = feet[..., 2], self._terrain_heights(points)
+        terms = reward_terms(RewardInputs(
+            displacement_xy=self._base_pos[:, :2] - self._xy_before,
+            target_xy=self.target_world, up_xy=up_xy, ground_fraction=self.ground_fraction,
+            ref_contacts=self.reference.reference_contacts()[:, 0], torque=torque,
+            joint_vel=qdot, heading_xy=heading_xy, foot_z=foot_z, terrain_z=terrain_z),
+            reward_config)
+        reward = sum(terms.values(), np.zeros(n))
+        fell = upright_z(self._quat) < MIN_UPRIGHT_Z
+        terminal = fell | diverged
+        last = terminal | (time_s >= self.time_limit_s)
+        reward[diverged] = 0.0
+        for values in terms.values():
+            values[diverged] = 0.0
+        self.reward_terms = terms
+
+        self._update_commands(time_s)
+        self._observations.update(
+            base_pos=self._base_pos, roll_pitch_yaw=roll_pitch_yaw, joint_angles=self._q,
+            lin_vel=lin_vel, ang_vel=ang_vel, touch=touch,
+            reference_contacts=self.reference.reference_contacts(),
+            target_world=self.target_world, diverged=diverged)
+        self._last = BatchStep(
+            observation=self.observations, reward=reward,
+            discount=np.where(terminal, 0.0, 1.0), last=last | diverged, reward_terms=terms,
+            ground_fraction=self.ground_fraction, speed_mps=self._speed.copy(),
+            num_sanitised_actions=self.num_sanitised.copy(), diverged=diverged.copy(),
+            episode_level=None if self._levels is None else self._levels.copy())
+        return self._last
+
+    def _update_commands(self, time_s: np.ndarray) -> None:
+        """Each world's command now and at the horizon's end (its source asked, unless it is
+        held), the targets, then one reference step for all."""
+        asked = self._asked
+        if asked.size:
+            self._set_commands(asked, [self._sources[i](time_s[i], self._base_pos[i, :2])
+                                       for i in asked])
+        self.target_world[:] = steering_displacement(
+            self._base_pos[:, :2], self._speed, self._lateral, self._dt_s,
+            self.config.steering_time_constant_s)
+        if asked.size:
+            # The new last state of the look-ahead advances with the command of the step
+            # before it, horizon - 1 steps from now.
+            steps_ahead = self._horizon - 1
+            ahead_time = time_s[asked] + steps_ahead * self._dt_s
+            ahead_xy = self._base_pos[asked, :2] + steps_ahead * self.target_world[asked]
+            self._set_ahead(asked, [self._sources[i](t, xy) for i, t, xy
+                                    in zip(asked, ahead_time, ahead_xy, strict=True)])
+        self.reference.step(self._ahead_frequency_hz, self._ahead_duty, self._ahead_offsets_rad)
+
+    def _set_commands(self, rows: Sequence[int], commands: Sequence[Command]) -> None:
+        """The current commands of worlds `rows`, and the observation's command vectors."""
+        for i, c in zip(rows, commands, strict=True):
+            self.commands[i] = c
+        self._command[rows] = [(c.frequency_hz, c.speed_mps, c.lateral_target_m, c.duty_factor,
+                                VALID_GAITS.index(c.gait)) for c in commands]
+
+    def _set_ahead(self, rows: Sequence[int], commands: Sequence[Command]) -> None:
+        """The commands of worlds `rows` at the horizon's end."""
+        self._ahead_frequency_hz[rows] = [c.frequency_hz for c in commands]
+        self._ahead_duty[rows] = [c.duty_factor for c in commands]
+        self._ahead_offsets_rad[rows] = [self._gait_offsets[c.gait] for c in commands]

@@ -1,0 +1,155 @@
+"""`ObservationBuffers`: the policy observables of N worlds, histories, noise and rays included.
+
+One set of arrays (composer's keys and per-env shapes, leading axis N) serves the composer
+task (N = 1, its observables read row 0) and a batch. Histories shift in place, newest last
+and zero-padded at a reset (composer's padding); each ray grid is cast for all worlds in one
+call (`BatchRayCaster`); the sensor noise of each world comes from its own generator, one draw
+per step in `NOISY_KEYS` order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from loco_suite.tasks import observations as keys
+from loco_suite.tasks.commands import to_yaw_frame
+from loco_suite.tasks.observation_layout import HISTORY_STEPS, noise_std
+from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N
+from loco_suite.walkers.batch_scan import BatchRayCaster
+from loco_suite.walkers.heightmap import HeightmapScanner
+
+OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
+                    keys.BASE_LINEAR_VELOCITY, keys.FOOT_CONTACTS, keys.HEIGHTMAP,
+                    keys.JOINT_ANGLES)
+"""The task's observables, in the observation dict's order."""
+REAR_OBSERVATION_KEYS = OBSERVATION_KEYS + (keys.REAR_HEIGHTMAP,)
+"""The same with `LocomotionConfig.rear_heightmap`."""
+NOISY_KEYS = (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES, keys.REAR_HEIGHTMAP)
+"""The observables with sensor noise (`observation_layout`'s fields with a `noise`), in the
+order of each step's draw."""
+COMMAND_SIZE = 5
+"""(frequency_hz, speed_mps, lateral_target_m, duty_factor, gait index)."""
+
+
+def observation_shapes(num_rays: int, rear_rays: int | None,
+                       num_lookaheads: int) -> dict[str, tuple[int, ...]]:
+    """Per-env shape of each observable (rear heightmap only when `rear_rays` is given)."""
+    shapes = {keys.IMU: (HISTORY_STEPS, 5), keys.REFERENCE_CONTACTS: (num_lookaheads, 4),
+              keys.TARGET_DISPLACEMENT: (2,), keys.COMMAND: (COMMAND_SIZE,),
+              keys.BASE_LINEAR_VELOCITY: (3,), keys.FOOT_CONTACTS: (4,),
+              keys.HEIGHTMAP: (num_rays,), keys.JOINT_ANGLES: (HISTORY_STEPS, 12)}
+    if rear_rays is not None:
+        shapes[keys.REAR_HEIGHTMAP] = (rear_rays,)
+    return shapes
+
+
+class _RayGrid:
+    """One ray grid of every world: its scanner (all worlds' alike) and batched caster."""
+
+    def __init__(self, scanners: Sequence[HeightmapScanner], models: Sequence,
+                 datas: Sequence) -> None:
+        self.scanner = scanners[0]
+        self.caster = BatchRayCaster(scanners, models, datas)
+
+    def heights(self, base_pos: np.ndarray, yaw: np.ndarray, cast: np.ndarray,
+                blind_m: float | None) -> np.ndarray:
+        """Readings (n, rays) m of the worlds; rows not `cast` read as missing; all
+        `blind_m` if set (`LocomotionConfig.blind_heightmap_m`)."""
+        n, num_rays = base_pos.shape[0], self.scanner.config.num_rays
+        if blind_m is not None:
+            return np.full((n, num_rays), blind_m)
+        geom_id, dist = np.full((n, num_rays), -1, np.int32), np.zeros((n, num_rays))
+        self.caster.cast(base_pos, yaw, cast, geom_id, dist)
+        return self.scanner.heights(dist, geom_id)
+
+
+class ObservationBuffers:
+    """Observation buffers of n worlds (`buffers`, composer's keys, leading axis n) and their
+    update after each control step (`update`) or reset (`update(..., reset=index)`)."""
+
+    def __init__(self, noise, blind_m: float | None, scanners: Sequence[HeightmapScanner],
+                 rear_scanners: Sequence[HeightmapScanner] | None, models: Sequence,
+                 datas: Sequence, num_lookaheads: int) -> None:
+        n = len(scanners)
+        rear_rays = None if rear_scanners is None else rear_scanners[0].config.num_rays
+        shapes = observation_shapes(scanners[0].config.num_rays, rear_rays, num_lookaheads)
+        self.keys = tuple(shapes)
+        self.buffers = {key: np.zeros((n, *shape)) for key, shape in shapes.items()}
+        self._blind_m = blind_m
+        self._noise_std = {key: noise_std(key, noise) for key in NOISY_KEYS}  # the layout's
+        self._noise_slices: dict[str, slice] = {}
+        start = 0
+        for key in NOISY_KEYS:
+            if key in shapes and np.any(self._noise_std[key] > 0):
+                self._noise_slices[key] = slice(start, start + shapes[key][-1])
+                start += shapes[key][-1]
+        self._noise_size = start
+        self.noise_rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
+        """Each world's noise stream (its task re-seeds it at every episode)."""
+        self._front = _RayGrid(scanners, models, datas)
+        self._rear = (None if rear_scanners is None
+                      else _RayGrid(rear_scanners, models, datas))
+
+    def _noise(self, rows: np.ndarray | range) -> np.ndarray:
+        """(len(rows), draws) standard normals, each row from its world's generator."""
+        noise = np.zeros((len(rows), self._noise_size))
+        if self._noise_size:
+            for k, i in enumerate(rows):
+                self.noise_rngs[i].standard_normal(out=noise[k])
+        return noise
+
+    def update(self, *, base_pos: np.ndarray, roll_pitch_yaw: np.ndarray,
+               joint_angles: np.ndarray, lin_vel: np.ndarray, ang_vel: np.ndarray,
+               touch: np.ndarray, reference_contacts: np.ndarray, target_world: np.ndarray,
+               diverged: np.ndarray, reset: int | None = None) -> None:
+        """The observables after a step; a `diverged` row keeps its last values (its state
+        may be non-finite; it is reset next). With `reset` only that row is written, as an
+        episode's first observation: its histories restart from zeros, and its noise is the
+        second of two draws (composer's reset reads every observable twice, and keeping its
+        draws keeps each seed's noise stream)."""
+        obs = self.buffers
+        n = base_pos.shape[0]
+        if reset is None:
+            keep = ~diverged
+            rows = slice(None) if keep.all() else keep  # no masked copies when all are kept
+            noise = self._noise(range(n))
+        else:
+            keep = np.zeros(n, bool)
+            keep[reset] = True
+            rows = slice(reset, reset + 1)
+            self._noise(range(reset, reset + 1))
+            noise = np.zeros((n, self._noise_size))
+            noise[rows] = self._noise(range(reset, reset + 1))
+            for key in (keys.IMU, keys.JOINT_ANGLES):
+                obs[key][rows] = 0.0
+
+        def noisy(key: str, value: np.ndarray) -> np.ndarray:
+            part = self._noise_slices.get(key)
+            return value if part is None else value + self._noise_std[key] * noise[:, part]
+
+        roll, pitch, yaw = roll_pitch_yaw.T
+        heights = self._front.heights(base_pos, yaw, keep, self._blind_m)
+        imu = noisy(keys.IMU, np.column_stack([roll, pitch, ang_vel]))
+        joints = noisy(keys.JOINT_ANGLES, joint_angles)
+        for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
+            history = obs[key]
+            history[rows, :-1] = history[rows, 1:]
+            history[rows, -1] = new[rows]
+        obs[keys.HEIGHTMAP][rows] = noisy(keys.HEIGHTMAP, heights)[rows]
+        if self._rear is not None:
+            rear = self._rear.heights(base_pos, yaw, keep, self._blind_m)
+            obs[keys.REAR_HEIGHTMAP][rows] = noisy(keys.REAR_HEIGHTMAP, rear)[rows]
+        velocity = np.column_stack([to_yaw_frame(lin_vel[:, :2], yaw), lin_vel[:, 2]])
+        obs[keys.BASE_LINEAR_VELOCITY][rows] = velocity[rows]
+        obs[keys.FOOT_CONTACTS][rows] = np.where(touch > FOOT_CONTACT_FORCE_N, 1.0, -1.0)[rows]
+        every = slice(None) if reset is None else rows  # the reference steps for every row
+        obs[keys.REFERENCE_CONTACTS][every] = reference_contacts[every]
+        obs[keys.TARGET_DISPLACEMENT][rows] = to_yaw_frame(target_world, yaw)[rows]
+
+    def reset_terrain(self, index: int) -> None:
+        """Re-read world `index`'s static terrain for the ray casts (after its reset)."""
+        self._front.caster.reset(index)
+        if self._rear is not None:
+            self._rear.caster.reset(index)
