@@ -13,8 +13,8 @@ varying speed slows both alike). The ratio
 ours/raw is the share of time spent in physics (1.0 = no overhead). Random actions make the
 robot fall (cheap physics, frequent resets); `--policy` drives it with a trained policy
 instead, the training workload (the policy's own time is not counted). The replay also
-times the 192-ray heightmap scan alone at every visited state ("rays us"): part of the
-environment's overhead over raw physics. `--batch N` steps N envs as one `LocomotionBatch`
+times the 192-ray heightmap scan alone (the env's own `BatchRayCaster`, N = 1) at every
+visited state ("rays us"): part of the environment's overhead over raw physics. `--batch N` steps N envs as one `LocomotionBatch`
 (how a training worker steps its share) and replays each env's steps the same way; "env
 steps/s" then counts the steps of all N, and "rays us" is the batch's own scan
 (`BatchRayCaster`, all N fans at once) per env-step. `--task-kwargs` sets the task config
@@ -99,6 +99,9 @@ def measure_env(env, steps: int, seed: int = 0, policy=None) -> dict[str, float]
     t0 = time.perf_counter()
     timestep = env.reset()
     reset_s += time.perf_counter() - t0
+    rays = BatchRayCaster([walker.scanner], [model], [data])  # the env's own caster, N = 1
+    geom_id = np.zeros((1, walker.scanner.config.num_rays), np.int32)
+    dist = np.zeros(geom_id.shape)
     for random_action in random_actions:
         action = random_action if policy is None else policy(timestep.observation)
         t0, copy_s = time.perf_counter(), before.seconds
@@ -110,15 +113,16 @@ def measure_env(env, steps: int, seed: int = 0, policy=None) -> dict[str, float]
         mujoco.mj_step(model, twin, n_substeps)
         raw_s += time.perf_counter() - t0
         same = same and bool(np.allclose(twin.qpos, data.qpos))
-        base_pos = walker.base_position(env.physics)
-        yaw = float(walker.base_roll_pitch_yaw(env.physics)[2])
+        base_pos = walker.base_position(env.physics)[None]
+        yaw = walker.base_roll_pitch_yaw(env.physics)[2:]
         t0 = time.perf_counter()
-        walker.scanner.scan(model, twin, base_pos, yaw)
+        rays.cast(base_pos, yaw, np.ones(1, bool), geom_id, dist)
         rays_s += time.perf_counter() - t0
         if timestep.last():
             t0 = time.perf_counter()
             timestep = env.reset()
             reset_s += time.perf_counter() - t0
+            rays.reset(0)
             episodes += 1
     return {
         "env_steps_per_s": steps / env_s,

@@ -141,8 +141,9 @@ class ActionPipeline:
         self._state[:, index] = self._zi_unit.reshape(-1, 1) * q
         self._prev_target[index] = q
 
-    def _filter(self, x: NDArray, hold: NDArray) -> NDArray:
-        """One transposed direct-form II step per joint; ``hold`` joints keep their state."""
+    def _filter(self, x: NDArray, hold: NDArray | None) -> NDArray:
+        """One transposed direct-form II step per joint; ``hold`` joints (if any) keep their
+        state."""
         state = self._state
         y = self.b[0] * x + state[0]
         new_state = np.empty_like(state)
@@ -150,7 +151,7 @@ class ActionPipeline:
         for i in range(order):
             carry = state[i + 1] if i + 1 < order else 0.0
             new_state[i] = self.b[i + 1] * x - self.a[i + 1] * y + carry
-        self._state = np.where(hold, state, new_state)
+        self._state = new_state if hold is None else np.where(hold, state, new_state)
         return y
 
     def __call__(self, action: ArrayLike, current_q: ArrayLike) -> NDArray:
@@ -165,12 +166,14 @@ class ActionPipeline:
         if act.shape != self._prev_target.shape:
             raise ValueError(f"action shape {act.shape} != state shape {self._prev_target.shape}")
         is_nan = np.isnan(act)
+        any_nan = bool(is_nan.any())
         self.last_num_sanitised = int(np.count_nonzero(~np.isfinite(act)))
-        clipped = np.clip(np.where(is_nan, 0.0, act), -cfg.clip_rad, cfg.clip_rad)
-        command = clipped + self.offset_pose_rad
+        command = np.clip(np.where(is_nan, 0.0, act) if any_nan else act,
+                          -cfg.clip_rad, cfg.clip_rad)
+        command += self.offset_pose_rad
         if cfg.enable_filter:
-            command = self._filter(command, is_nan)
-        target = np.where(is_nan, self._prev_target, command)
+            command = self._filter(command, is_nan if any_nan else None)
+        target = np.where(is_nan, self._prev_target, command) if any_nan else command
         if cfg.enable_rate_limit and cfg.rate_limit_mode == "control_step":
             target = rate_limit(target, current_q, cfg.rate_limit_rad)
         self._prev_target = target

@@ -268,32 +268,36 @@ class LocomotionStep:
         n = self.num_envs
         rows = self._rows
         self.diverged[:] = diverged
-        time_s = np.where(diverged, 0.0, [world.data.time for world in self._worlds])
+        time_s = np.array([world.data.time for world in self._worlds])
+        time_s[diverged] = 0.0
         self._time_s[:] = time_s
         qpos, qvel, torque, touch = (rows.qpos.read(), rows.qvel.read(), rows.torque.read(),
                                      rows.touch.read())
         touch_force = rows.touch_force.read().reshape(n, -1, 4)
         if rows.damper is not None:
             torque += rows.damper.read()
-        feet = rows.feet.read().reshape(n, 4, 3) if self._clearance else np.zeros((n, 4, 3))
+        feet = rows.feet.read().reshape(n, 4, 3) if self._clearance else None
         ok = slice(None)  # the rows whose state is read: all, unless some diverged
-        if diverged.any():  # MuJoCo reset their data: read as zeros, kept out of the state
+        any_diverged = bool(diverged.any())
+        if any_diverged:  # MuJoCo reset their data: read as zeros, kept out of the state
             ok = ~diverged
             for values in (qvel, torque, touch, touch_force, feet):
-                values[diverged] = 0.0
+                if values is not None:
+                    values[diverged] = 0.0
         self._read_positions(qpos, ok)
         for i, (world, base_pos) in enumerate(zip(self._worlds, self._base_pos, strict=True)):
             if ended is None or not ended[i]:
                 world.task.note_base_position(base_pos)
         lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
-        feet[..., 2] -= self._worlds[0].foot_radius_m
-        self.ground_fraction[ok] = (touch_force[ok] > 0.0).mean(axis=1)
+        self.ground_fraction[ok] = (np.count_nonzero(touch_force[ok] > 0.0, axis=1)
+                                    / touch_force.shape[1])
         roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
         up_xy, heading_xy = tilt_components(self._quat), heading_components(self._quat)
 
         reward_config = self.config.reward
         foot_z = terrain_z = None
         if self._clearance:
+            feet[..., 2] -= self._worlds[0].foot_radius_m
             points = clearance_points(feet[..., :2], heading_xy, reward_config)
             foot_z, terrain_z = feet[..., 2], self._terrain_heights(points)
         terms = reward_terms(RewardInputs(
@@ -306,9 +310,10 @@ class LocomotionStep:
         fell = upright_z(self._quat) < MIN_UPRIGHT_Z
         terminal = fell | diverged
         last = terminal | (time_s >= self.time_limit_s)
-        reward[diverged] = 0.0
-        for values in terms.values():
-            values[diverged] = 0.0
+        if any_diverged:
+            reward[diverged] = 0.0
+            for values in terms.values():
+                values[diverged] = 0.0
         self.reward_terms = terms
 
         self._update_commands(time_s)

@@ -129,9 +129,11 @@ class ObservationBuffers:
             part = self._noise_slices.get(key)
             return value if part is None else value + self._noise_std[key] * noise[:, part]
 
-        roll, pitch, yaw = roll_pitch_yaw.T
+        yaw = roll_pitch_yaw[:, 2]
         heights = self._front.heights(base_pos, yaw, keep, self._blind_m)
-        imu = noisy(keys.IMU, np.column_stack([roll, pitch, ang_vel]))
+        imu = np.empty((n, 5))
+        imu[:, :2], imu[:, 2:] = roll_pitch_yaw[:, :2], ang_vel
+        imu = noisy(keys.IMU, imu)
         joints = noisy(keys.JOINT_ANGLES, joint_angles)
         for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
             history = obs[key]
@@ -141,12 +143,15 @@ class ObservationBuffers:
         if self._rear is not None:
             rear = self._rear.heights(base_pos, yaw, keep, self._blind_m)
             obs[keys.REAR_HEIGHTMAP][rows] = noisy(keys.REAR_HEIGHTMAP, rear)[rows]
-        velocity = np.column_stack([to_yaw_frame(lin_vel[:, :2], yaw), lin_vel[:, 2]])
-        obs[keys.BASE_LINEAR_VELOCITY][rows] = velocity[rows]
+        planar = np.empty((n, 2, 2))  # (velocity, target) rotated into the yaw frame at once
+        planar[:, 0], planar[:, 1] = lin_vel[:, :2], target_world
+        planar = to_yaw_frame(planar, yaw[:, None])
+        velocity = obs[keys.BASE_LINEAR_VELOCITY]
+        velocity[rows, :2], velocity[rows, 2] = planar[rows, 0], lin_vel[rows, 2]
         obs[keys.FOOT_CONTACTS][rows] = np.where(touch > FOOT_CONTACT_FORCE_N, 1.0, -1.0)[rows]
         every = slice(None) if reset is None else rows  # the reference steps for every row
         obs[keys.REFERENCE_CONTACTS][every] = reference_contacts[every]
-        obs[keys.TARGET_DISPLACEMENT][rows] = to_yaw_frame(target_world, yaw)[rows]
+        obs[keys.TARGET_DISPLACEMENT][rows] = planar[rows, 1]
 
     def reset_terrain(self, index: int) -> None:
         """Re-read world `index`'s static terrain for the ray casts (after its reset)."""

@@ -21,13 +21,17 @@ def tilt_components(quat: ArrayLike) -> NDArray[np.float64]:
     its body-x and body-y components (the world-z components of the body's x and y axes);
     both vanish when the trunk is level."""
     w, x, y, z = _components(quat)
-    return np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x)], axis=-1)
+    out = np.empty(w.shape + (2,))
+    out[..., 0], out[..., 1] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x)
+    return out
 
 
 def heading_components(quat: ArrayLike) -> NDArray[np.float64]:
     """(R00, R10) (..., 2): the world-xy components of the body's x axis (forward)."""
     w, x, y, z = _components(quat)
-    return np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)], axis=-1)
+    out = np.empty(w.shape + (2,))
+    out[..., 0], out[..., 1] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)
+    return out
 
 
 def upright_z(quat: ArrayLike) -> NDArray[np.float64] | float:

@@ -45,6 +45,7 @@ class ReferenceBuffer:
         self.config = config
         self.num_envs = int(num_envs)
         self.horizon = max(self.lookaheads)
+        self._lookahead_rows = np.array(self.lookaheads, np.intp)
         self._z = np.zeros((num_envs, 4), np.complex128)
         self._offsets_rad = np.zeros((num_envs, 4))
         self._rotors = np.ones((num_envs, 4), np.complex128)  # exp(i offsets)
@@ -113,5 +114,5 @@ class ReferenceBuffer:
 
     def reference_contacts(self) -> np.ndarray:
         """(n, len(lookaheads), 4) contacts, +1 stance / -1 swing; rows t + lookaheads."""
-        return self._contacts[:, self.lookaheads]
+        return self._contacts[:, self._lookahead_rows]
 

@@ -83,6 +83,8 @@ class BatchRayCaster:
         self._slot_low = np.zeros((n, slots, 3))
         self._slot_high = np.zeros((n, slots, 3))
         self._castable = np.array([scene.castable for scene in self._scenes])
+        self._all_castable = bool(self._castable.all() and num_others == 0)
+        self._every_row = np.arange(n)
         self._cube_radius = np.zeros((n, num_moving, 1))
         for i, (scene, model) in enumerate(zip(self._scenes, self._models, strict=True)):
             self._cube_radius[i, :scene.moving.size, 0] = model.geom_rbound[scene.moving]
@@ -136,26 +138,29 @@ class BatchRayCaster:
         scanner's `cast` would (-1 and -1 for a miss); inactive rows are left alone. Sub-envs
         whose fan can reach a static geom the C cast does not know (neither a plane, a box
         nor a height field) call their scanner instead."""
-        rows = np.flatnonzero(active & self._castable)
+        every = bool(self._all_castable and active.all())
+        rows = self._every_row if every else np.flatnonzero(active & self._castable)
         # math.cos / math.sin as the scanner's cast, so the directions match it bit for bit.
-        yaws = yaw_rad[rows].tolist()
+        yaws = (yaw_rad if every else yaw_rad[rows]).tolist()
         cos_yaw = np.array([math.cos(yaw) for yaw in yaws])
         sin_yaw = np.array([math.sin(yaw) for yaw in yaws])
+        base = base_pos if every else base_pos[rows]
         origin = np.empty((rows.size, 3))
-        origin[:, 0] = base_pos[rows, 0] + cos_yaw * self._head_offset_m
-        origin[:, 1] = base_pos[rows, 1] + sin_yaw * self._head_offset_m
-        origin[:, 2] = base_pos[rows, 2]
+        origin[:, 0] = base[:, 0] + cos_yaw * self._head_offset_m
+        origin[:, 1] = base[:, 1] + sin_yaw * self._head_offset_m
+        origin[:, 2] = base[:, 2]
         if self._other_valid.shape[1]:
             near_other = (self._reachable(origin, cos_yaw, sin_yaw, self._other_low[rows],
                                           self._other_high[rows])
                           & self._other_valid[rows]).any(axis=1)
             keep = ~near_other
             rows, origin, cos_yaw, sin_yaw = rows[keep], origin[keep], cos_yaw[keep], sin_yaw[keep]
-        alone = np.ones(active.size, bool)
-        alone[rows] = False
-        for i in np.flatnonzero(active & alone):
-            self._scanners[i].cast(self._models[i], self._datas[i], base_pos[i],
-                                   float(yaw_rad[i]), geom_id[i], dist[i])
+        if rows.size < np.count_nonzero(active):
+            alone = np.ones(active.size, bool)
+            alone[rows] = False
+            for i in np.flatnonzero(active & alone):
+                self._scanners[i].cast(self._models[i], self._datas[i], base_pos[i],
+                                       float(yaw_rad[i]), geom_id[i], dist[i])
         if rows.size == 0:
             return
         rotation_t = np.empty((rows.size, 2, 2))
