@@ -17,11 +17,11 @@ times the 192-ray heightmap scan alone (the env's own `BatchRayCaster`, N = 1) a
 visited state ("rays us"): part of the environment's overhead over raw physics. `--batch N`
 steps N envs as one `LocomotionBatch` (how a training worker steps its share) and replays
 each env's steps the same way; "env steps/s" then counts the steps of all N, and "rays us" is
-the batch's own scan (`BatchRayCaster`, all N fans at once) per env-step. `--task-kwargs` sets the task config
-as `agents.train` does (the training recipe adds the clearance reward's terrain queries,
-thrown cubes and the curriculum's courses). `--no-mujoco-timer` switches off the clock that
-MuJoCo 4.2's bindings install, as the training workers do: the physics is then faster and the
-same overhead a larger share. Prints a table and writes JSON to
+the batch's own scan (`BatchRayCaster`, all N fans at once) per env-step. `--task-kwargs`
+sets the task config as `agents.train` does (the training recipe adds the clearance reward's
+terrain queries, thrown cubes and the curriculum's courses). `--no-mujoco-timer` switches off
+the clock that MuJoCo 4.2's bindings install, as the training workers do: the physics is then
+faster and the same overhead a larger share. Prints a table and writes JSON to
 benchmarks/results/throughput[_policy][_batch].json.
 """
 
