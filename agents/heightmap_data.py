@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import loco_suite
+from loco_suite.walkers.batch_scan import BatchRayCaster
 
 try:  # the progress bar is optional
     from tqdm import tqdm
@@ -56,11 +57,15 @@ def _sweep(env, config: SweepConfig, rng: np.random.Generator) -> np.ndarray:
     ground = arena.terrain_height(xs, ys)
     zs = ground + config.base_height_m + rng.uniform(-1, 1, xs.size) * config.height_jitter_m
     yaws = rng.uniform(-config.yaw_range_rad, config.yaw_range_rad, xs.size)
-    model, data = physics.model.ptr, physics.data.ptr
-    return np.array([
-        walker.scanner.scan(model, data, np.array([x, y, z]), yaw)
-        for x, y, z, yaw in zip(xs, ys, zs, yaws, strict=True)
-    ])
+    scanner = walker.scanner
+    caster = BatchRayCaster([scanner], [physics.model.ptr], [physics.data.ptr])  # as the task
+    geom_id = np.empty((1, scanner.config.num_rays), np.int32)
+    dist = np.empty(geom_id.shape)
+    heights = []
+    for x, y, z, yaw in zip(xs, ys, zs, yaws, strict=True):
+        caster.cast(np.array([[x, y, z]]), np.array([yaw]), np.ones(1, bool), geom_id, dist)
+        heights.append(scanner.heights(dist, geom_id)[0])
+    return np.array(heights)
 
 
 def collect(config: SweepConfig = SweepConfig(), seed: int = 0) -> dict[str, np.ndarray]:

@@ -82,46 +82,11 @@ def env_with_a_flying_cube(task: str, seed: int):
     return env
 
 
-@pytest.mark.parametrize("task", ["stairs_trot", "hurdles_trot", "curriculum_trot"])
-def test_culling_unreachable_geoms_leaves_readings_identical(task):
-    """The scanner hides terrain geoms out of the fan's reach for its mj_multiRay call: over
-    random poses, yaws and heights (on the course and off it, a thrown cube flying), every
-    reading equals the uncut scan's, the geom groups are restored, and on stairs most of the
-    27 boxes are culled."""
-    import mujoco
-
-    from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
-
-    env = env_with_a_flying_cube(task, seed=0)
-    model, data = env.physics.model.ptr, env.physics.data.ptr
-    scanner, groups = env.task.walker.scanner, model.geom_group.copy()
-    uncut = HeightmapScanner(scanner.config)
-    uncut._unreachable_geoms = lambda *args: np.empty(0, np.intp)
-    rng = np.random.default_rng(0)
-    culled = []
-    for _ in range(60):
-        base = np.array([rng.uniform(-1.0, 12.0), rng.uniform(-2.0, 2.0),
-                         rng.uniform(0.02, 0.6)])
-        yaw = rng.uniform(-np.pi, np.pi)
-        culled.append(scanner._unreachable_geoms(model, data, base, np.cos(yaw),
-                                                 np.sin(yaw)).size)
-        np.testing.assert_array_equal(scanner.scan(model, data, base, yaw),
-                                      uncut.scan(model, data, base, yaw))
-        np.testing.assert_array_equal(scanner.last_geom_ids, uncut.last_geom_ids)
-    np.testing.assert_array_equal(model.geom_group, groups)
-    terrain = np.flatnonzero(groups == TERRAIN_GEOM_GROUP)
-    boxes = int(np.sum(model.geom_type[terrain] == mujoco.mjtGeom.mjGEOM_BOX))
-    if task == "stairs_trot":
-        assert boxes >= 20 and np.median(culled) >= boxes - 6
-
-
 @pytest.mark.parametrize("task", ["flat_trot", "stairs_trot", "heightfield_trot",
                                   "curriculum_trot", "mixed_trot"])
-def test_scan_equals_plain_multiray_and_restores_the_model(task):
-    """The scanner's culling and its skipping of the A1's bounding volumes change nothing:
-    over random poses (a thrown cube flying) every ray's geom and distance equal one plain
-    `mj_multiRay` on the untouched model, the A1's bodies are skipped (13 of them), and the
-    model's geom groups and body bounding-volume addresses are restored after each scan."""
+def test_scan_is_one_multiray_of_the_papers_fan(task):
+    """Over random poses (a thrown cube flying) every ray's geom and distance equal one
+    `mj_multiRay` of the fan built from the paper's geometry here, the model untouched."""
     import mujoco
 
     from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
@@ -130,7 +95,6 @@ def test_scan_equals_plain_multiray_and_restores_the_model(task):
     model, data = env.physics.model.ptr, env.physics.data.ptr
     scanner = env.task.walker.scanner
     groups, bvhadr = model.geom_group.copy(), model.body_bvhadr.copy()
-    walker_bodies = env.physics.bind(env.task.walker.mjcf_model.find_all("body")).element_id
     mask = np.zeros(mujoco.mjNGROUP, np.uint8)
     mask[TERRAIN_GEOM_GROUP] = 1
     config = scanner.config
@@ -156,5 +120,3 @@ def test_scan_equals_plain_multiray_and_restores_the_model(task):
         np.testing.assert_allclose(dist, ref_dist, rtol=0, atol=1e-12)
         np.testing.assert_array_equal(model.geom_group, groups)
         np.testing.assert_array_equal(model.body_bvhadr, bvhadr)
-    blind = np.arange(model.nbody)[scanner._blind_bodies]
-    assert set(blind.tolist()) <= set(walker_bodies.tolist()) and blind.size == 13

@@ -1,8 +1,8 @@
-"""One heightmap scan for a whole batch of sub-envs, the same numbers as each one's own.
+"""The heightmap cast of the task's observations: N worlds' fans at once (N >= 1), in C.
 
-A training worker scans every sub-env each control step. `HeightmapScanner.cast` makes one
-`mj_multiRay` call per sub-env, and on stairs that call and its Python cost ~115 us of the
-~700 us a sub-env's step takes. `BatchRayCaster` casts all sub-envs' fans at once: into planes
+MuJoCo's `mj_multiRay` (`HeightmapScanner.cast`) tests every ray against every geom whose
+angular bounds contain it, so a 20 m stair step costs every ray a test, and it is one call per
+world. `BatchRayCaster` casts all worlds' fans at once: into planes
 and boxes (flat, platforms, hurdles, stairs, the box curriculum, thrown cubes) with one call
 of the compiled `_fan_rays.primitives`, and into each height field in reach with
 `_fan_rays.hfields` (the distances of `mj_rayHfield`, ~1.7x faster than `mj_multiRay` on our
@@ -27,12 +27,14 @@ import numpy as np
 
 from loco_suite.simulation.data_rows import DataRows
 from loco_suite.walkers import _fan_rays
-from loco_suite.walkers.heightmap import CULL_MARGIN_M, HeightmapScanner
+from loco_suite.walkers.heightmap import HeightmapScanner
 from loco_suite.walkers.ray_scene import RayScene, field_args, world_aabb
 
 _KIND_PLANE, _KIND_BOX, _KIND_SKIP = 0, 1, -1
 """`_fan_rays.primitives`'s geom kinds (-1: a slot not tested this step)."""
 
+REACH_MARGIN_M = 1e-6
+"""Slack added to every bounding box before culling, against round-off at tangent rays."""
 _NO_GEOM = np.iinfo(np.int32).max
 """Geom id of "no hit yet": above every real id, so any hit at a finite distance wins."""
 _IDENTITY = np.eye(3).ravel()
@@ -231,8 +233,9 @@ class BatchRayCaster:
     def _reachable(self, origin: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray,
                    low: np.ndarray, high: np.ndarray) -> np.ndarray:
         """(n, K): whether any ray of fan i can enter world box k (low, high (n, K, 3)): as the
-        scanner's culling, the fan's xy extent over the depths of the box's height range."""
-        low, high = low - CULL_MARGIN_M, high + CULL_MARGIN_M
+        fan's xy extent over the depths of the box's height range (the slopes of its rays fill
+        a rectangle, see `HeightmapScanner`)."""
+        low, high = low - REACH_MARGIN_M, high + REACH_MARGIN_M
         head_z = origin[:, 2:3]
         near, far = np.maximum(head_z - high[..., 2], 0.0), head_z - low[..., 2]
         sx_lo, sx_hi, sy_lo, sy_hi = self._slope_box

@@ -1,14 +1,10 @@
-"""The paper's 12 x 16 ray heightmap, cast once per control step with one `mj_multiRay` call.
+"""The paper's 12 x 16 ray heightmap: the ray grid's geometry and MuJoCo's own cast of it.
 
-`mj_multiRay` tests each ray against every geom whose angular bounds (seen from the head)
-contain it; a wide geom, such as a 20 m stair step, contains every ray, so on stairs (27 boxes)
-the scan cost ~4x what it does on flat ground. Before each call the scanner hides, for the
-call's duration, the wide static terrain geoms no ray of the fan can reach (their world
-bounding boxes against the fan's extent over their height range). Every ray also tests the
-bounding sphere of every body with a bounding-volume hierarchy before looking at its geoms,
-the A1's 13 included, although the scan's mask rejects all their geoms; for the call's
-duration the scanner marks those bodies as having none (``body_bvhadr`` -1), so MuJoCo only
-reads their geoms' rejection flags (~30 % of the scan on flat ground). Readings are identical.
+`HeightmapScanner` holds one grid's fan of rays (directions in the yaw frame, the readings'
+conversion) and casts it with one `mj_multiRay` call, MuJoCo's general ray test. The task's
+observations cast through `walkers.batch_scan.BatchRayCaster` instead, for one env and a batch
+alike: the same hits bit for bit, in C, and several times faster on box terrain; it falls back
+to this scanner's `cast` for geoms it does not know.
 """
 
 from __future__ import annotations
@@ -20,15 +16,6 @@ import mujoco
 import numpy as np
 
 from loco_suite.arenas.base import TERRAIN_GEOM_GROUP
-
-HIDDEN_GEOM_GROUP = (TERRAIN_GEOM_GROUP + 1) % mujoco.mjNGROUP
-"""Group a culled geom sits in during one `mj_multiRay` call (outside the scan's mask)."""
-CULL_MIN_GEOMS = 4
-"""Fewest wide terrain geoms for which culling pays for itself (~4 us saved per geom)."""
-CULL_MIN_WIDTH_M = 0.5
-"""Geoms at least this wide in x or y (m) are culling candidates; the fan spans ~0.5 m."""
-CULL_MARGIN_M = 1e-6
-"""Slack added to every bounding box before culling, against round-off at tangent rays."""
 
 
 @dataclass(frozen=True)
@@ -108,9 +95,8 @@ def grid_points_local(config: RayGridConfig) -> np.ndarray:
 class HeightmapScanner:
     """Casts the ray grid for one MuJoCo model; sees only terrain geoms (group 0).
 
-    Per scan: a 2x2 rotation of the ray directions into the yaw frame, the culling of wide
-    terrain geoms out of the fan's reach, one `mj_multiRay` call, and the vertical distances; hit
-    points are computed only when asked for.
+    Per scan: a 2x2 rotation of the ray directions into the yaw frame, one `mj_multiRay`
+    call, and the vertical distances; hit points are computed only when asked for.
     """
 
     def __init__(self, config: RayGridConfig = RayGridConfig()) -> None:
@@ -135,14 +121,6 @@ class HeightmapScanner:
         slopes = self._dirs_local_xy / self._down[:, None]
         (x_lo, y_lo), (x_hi, y_hi) = slopes.min(axis=0), slopes.max(axis=0)
         self._slope_box = (float(x_lo), float(x_hi), float(y_lo), float(y_hi))
-        self._cull_model: mujoco.MjModel | None = None
-        self._cullable = np.empty(0, np.intp)
-        self._cullable_index: np.ndarray | slice = self._cullable
-        self._blind_bodies: np.ndarray | slice = np.empty(0, np.intp)
-        self._blind_bvhadr = np.empty(0, np.int32)
-        self._boxes_key: tuple[bytes, ...] | None = None
-        self._wide = (np.empty(0, np.intp), np.empty((2, 0)), np.empty((2, 0)))
-        self._wide_top_m = self._wide_bottom_m = 0.0
         self._geom_id = np.empty(config.num_rays, np.int32)
         self._dist = np.empty(config.num_rays)
         self._origin = np.empty(3)
@@ -182,99 +160,8 @@ class HeightmapScanner:
         origin[0] = base_pos[0] + cos_yaw * cfg.head_offset_m
         origin[1] = base_pos[1] + sin_yaw * cfg.head_offset_m
         origin[2] = base_pos[2]
-        if self._cull_model is not model:
-            self._prepare(model)
-        hidden = self._unreachable_geoms(model, data, origin, cos_yaw, sin_yaw)
-        if hidden.size:
-            model.geom_group[hidden] = HIDDEN_GEOM_GROUP
-        blind = self._blind_bodies
-        model.body_bvhadr[blind] = -1
-        try:
-            mujoco.mj_multiRay(
-                model, data, origin, self._dirs_world.reshape(-1), self._geomgroup, 1, -1,
-                geom_id, dist, None, cfg.num_rays, self._cutoff_m,
-            )
-        finally:
-            model.body_bvhadr[blind] = self._blind_bvhadr
-            if hidden.size:
-                model.geom_group[hidden] = TERRAIN_GEOM_GROUP
-
-    def _prepare(self, model: mujoco.MjModel) -> None:
-        """Per-model constants (geom types, groups and bodies never change): the terrain geoms
-        that culling may hide, and the bodies no ray can hit (none of their geoms is in the
-        scan's mask, a plane or a height field) whose bounding volumes the scan skips."""
-        terrain = np.flatnonzero(model.geom_group == TERRAIN_GEOM_GROUP)
-        static = model.body_weldid[model.geom_bodyid[terrain]] == 0  # welded to the world
-        not_plane = model.geom_type[terrain] != mujoco.mjtGeom.mjGEOM_PLANE
-        self._cullable = terrain[static & not_plane]
-        self._cullable_index = as_slice(self._cullable)
-        visible_types = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
-        visible = (model.geom_group == TERRAIN_GEOM_GROUP) | np.isin(model.geom_type,
-                                                                     visible_types)
-        seen = np.unique(model.geom_bodyid[visible])
-        blind = np.setdiff1d(np.flatnonzero(model.body_bvhadr >= 0), seen)
-        self._blind_bodies = as_slice(blind)
-        self._blind_bvhadr = model.body_bvhadr[self._blind_bodies].copy()
-        self._cull_model, self._boxes_key = model, None
-
-    def _unreachable_geoms(self, model: mujoco.MjModel, data: mujoco.MjData,
-                           origin: np.ndarray, cos_yaw: float, sin_yaw: float) -> np.ndarray:
-        """Wide static terrain geoms whose world bounding box no ray can enter.
-
-        A ray descends from the head, so it meets geoms spanning z in [z_lo, z_hi] only at
-        depths d in [max(0, head_z - max z_hi), head_z - min z_lo] below the head, where its
-        xy is origin_xy + slope * d. The slopes (xy travel per metre of descent) fill the
-        rectangle spanned by the corner rays, so the fan's xy range over those depths is four
-        numbers; a box outside it in x or y cannot be hit. Only geoms wider than
-        `CULL_MIN_WIDTH_M` are candidates: `mj_multiRay` already skips small geoms cheaply by
-        their angular bounds, but tests wide ones (20 m stair steps) against every ray. Moving
-        geoms (a thrown cube) are never hidden, so the cached boxes stay valid all episode.
-        """
-        if self._cull_model is not model:
-            self._prepare(model)
-        if self._cullable.size < CULL_MIN_GEOMS:
-            return self._cullable[:0]
-        ids, low, high = self._wide_boxes(model, data, self._cullable_index)
-        if ids.size < CULL_MIN_GEOMS:
-            return ids[:0]
-        depth_near = max(origin[2] - self._wide_top_m, 0.0)
-        depth_far = origin[2] - self._wide_bottom_m
-        if depth_far < 0.0:  # every candidate lies above the head
-            return ids
-        # The fan's world (x, y) slopes: the slope box rotated by the yaw, as intervals.
-        sx_lo, sx_hi, sy_lo, sy_hi = self._slope_box
-        x_lo = min(cos_yaw * sx_lo, cos_yaw * sx_hi) + min(-sin_yaw * sy_lo, -sin_yaw * sy_hi)
-        x_hi = max(cos_yaw * sx_lo, cos_yaw * sx_hi) + max(-sin_yaw * sy_lo, -sin_yaw * sy_hi)
-        y_lo = min(sin_yaw * sx_lo, sin_yaw * sx_hi) + min(cos_yaw * sy_lo, cos_yaw * sy_hi)
-        y_hi = max(sin_yaw * sx_lo, sin_yaw * sx_hi) + max(cos_yaw * sy_lo, cos_yaw * sy_hi)
-        # ... over the depths: the reach (world, relative to the origin) of the whole fan.
-        reach_lo = (origin[0] + min(x_lo * depth_near, x_lo * depth_far),
-                    origin[1] + min(y_lo * depth_near, y_lo * depth_far))
-        reach_hi = (origin[0] + max(x_hi * depth_near, x_hi * depth_far),
-                    origin[1] + max(y_hi * depth_near, y_hi * depth_far))
-        unreachable = ((high[0] < reach_lo[0]) | (low[0] > reach_hi[0])
-                       | (high[1] < reach_lo[1]) | (low[1] > reach_hi[1]))
-        return ids[unreachable]
-
-    def _wide_boxes(self, model: mujoco.MjModel, data: mujoco.MjData, ids: np.ndarray | slice
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(ids, low, high): the geoms of `ids` wider than `CULL_MIN_WIDTH_M` in x or y, and
-        the x and y bounds (2, n) of their world axis-aligned boxes plus a margin; recomputed
-        only when the poses or local boxes of `ids` changed (static terrain changes only when
-        an episode re-draws it). `ids` is a slice when the candidates are consecutive."""
-        pos, mat, aabb = data.geom_xpos[ids], data.geom_xmat[ids], model.geom_aabb[ids]
-        key = (pos.tobytes(), mat.tobytes(), aabb.tobytes())
-        if key != self._boxes_key:
-            rot = mat.reshape(-1, 3, 3)
-            centre = pos + np.einsum("gij,gj->gi", rot, aabb[:, :3])
-            half = np.einsum("gij,gj->gi", np.abs(rot), aabb[:, 3:]) + CULL_MARGIN_M
-            wide = 2.0 * half[:, :2].max(axis=1) > CULL_MIN_WIDTH_M
-            low, high = centre[wide] - half[wide], centre[wide] + half[wide]
-            self._wide = (self._cullable[wide], low[:, :2].T.copy(), high[:, :2].T.copy())
-            self._wide_top_m = float(high[:, 2].max()) if wide.any() else 0.0
-            self._wide_bottom_m = float(low[:, 2].min()) if wide.any() else 0.0
-            self._boxes_key = key
-        return self._wide
+        mujoco.mj_multiRay(model, data, origin, self._dirs_world.reshape(-1), self._geomgroup,
+                           1, -1, geom_id, dist, None, cfg.num_rays, self._cutoff_m)
 
     @property
     def last_geom_ids(self) -> np.ndarray:
@@ -287,10 +174,3 @@ class HeightmapScanner:
         dist = np.where(missed, self.config.max_range_m / self._down, self._dist)
         return self._origin + dist[:, None] * self._dirs_world
 
-
-def as_slice(ids: np.ndarray) -> np.ndarray | slice:
-    """`ids` (sorted) as a slice when they are consecutive (indexing by it makes views and
-    assigns without a gather), else unchanged."""
-    if ids.size and int(ids[-1]) - int(ids[0]) + 1 == ids.size:
-        return slice(int(ids[0]), int(ids[-1]) + 1)
-    return ids
