@@ -116,6 +116,9 @@ class LocoTask(composer.Task):
         physics.bind(self._walker.joints).qvel = 0.0
         physics.bind(self._walker.actuators).ctrl = STAND_POSE_RAD
 
+    def note_base_position(self, base_pos: np.ndarray) -> None:
+        """Told the base position (m) after every control step; terrain tasks track progress."""
+
     def step_physics(self, physics: mjcf.Physics) -> None:
         """One control step of physics in C."""
         self._runner.step()

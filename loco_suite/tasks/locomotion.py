@@ -307,9 +307,6 @@ class Locomotion(LocoTask):
         if not step.diverged[0]:
             step.after_physics(np.zeros(1, bool))
 
-    def note_base_position(self, base_pos: np.ndarray) -> None:
-        """Told the base position (m) after every control step; terrain tasks track progress."""
-
     def get_reward(self, physics: mjcf.Physics) -> float:
         return float(self.step.last_step.reward[self._row])
 

@@ -159,6 +159,9 @@ class LocomotionStep:
         """The last step's weighted reward terms, (n,) each."""
         self._levels = np.zeros(n) if hasattr(tasks[0], "episode_level") else None
         self._gait_offsets = {g: np.array(get_gait(g).phase_offsets_rad) for g in VALID_GAITS}
+        # The worlds whose task follows the base (`note_base_position`: terrain progress).
+        self._tracking = [i for i, task in enumerate(tasks)
+                          if type(task).note_base_position is not LocoTask.note_base_position]
         self._pending = np.zeros(n, bool)  # worlds reset whose first observation is not read
         self._last: BatchStep | None = None
 
@@ -239,7 +242,9 @@ class LocomotionStep:
         if actions.size != n * NUM_JOINTS:
             raise ValueError(f"actions must have shape ({n}, {NUM_JOINTS}), got {actions.shape}")
         actions = actions.reshape(n, NUM_JOINTS)
-        self.num_sanitised += np.count_nonzero(~np.isfinite(actions), axis=1)
+        finite = np.isfinite(actions)
+        if not finite.all():
+            self.num_sanitised += np.count_nonzero(~finite, axis=1)
         self._read_positions(self._rows.qpos.read())  # as the physics is now (moved or not)
         self._xy_before = self._base_pos[:, :2].copy()
         self._rows.ctrl.write(self.pipeline(actions, self._q))
@@ -285,9 +290,9 @@ class LocomotionStep:
                 if values is not None:
                     values[diverged] = 0.0
         self._read_positions(qpos, ok)
-        for i, (world, base_pos) in enumerate(zip(self._worlds, self._base_pos, strict=True)):
+        for i in self._tracking:
             if ended is None or not ended[i]:
-                world.task.note_base_position(base_pos)
+                self._worlds[i].task.note_base_position(self._base_pos[i])
         lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
         self.ground_fraction[ok] = (np.count_nonzero(touch_force[ok] > 0.0, axis=1)
                                     / touch_force.shape[1])

@@ -52,6 +52,8 @@ class _RayGrid:
                  datas: Sequence) -> None:
         self.scanner = scanners[0]
         self.caster = BatchRayCaster(scanners, models, datas)
+        shape = (len(scanners), self.scanner.config.num_rays)
+        self._geom_id, self._dist = np.full(shape, -1, np.int32), np.zeros(shape)
 
     def heights(self, base_pos: np.ndarray, yaw: np.ndarray, cast: np.ndarray,
                 blind_m: float | None) -> np.ndarray:
@@ -60,7 +62,9 @@ class _RayGrid:
         n, num_rays = base_pos.shape[0], self.scanner.config.num_rays
         if blind_m is not None:
             return np.full((n, num_rays), blind_m)
-        geom_id, dist = np.full((n, num_rays), -1, np.int32), np.zeros((n, num_rays))
+        geom_id, dist = self._geom_id, self._dist
+        if not cast.all():  # rows not cast read as missing
+            geom_id[~cast], dist[~cast] = -1, 0.0
         self.caster.cast(base_pos, yaw, cast, geom_id, dist)
         return self.scanner.heights(dist, geom_id)
 

@@ -134,6 +134,12 @@ class RewardConfig:
 DEFAULT_REWARD_CONFIG = RewardConfig()
 
 
+def _norm(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Euclidean norm over the last axis: `np.linalg.norm(x, axis=-1)`'s arithmetic (for real
+    x), without its argument handling (a few us per call, in every control step)."""
+    return np.sqrt(np.add.reduce(x * x, axis=-1))
+
+
 def _as_value(x: NDArray[np.float64]) -> Value:
     """Return a Python float for 0-d results and the array otherwise."""
     return float(x) if x.ndim == 0 else x
@@ -160,10 +166,10 @@ def velocity_reward(
     """
     d = np.asarray(displacement_xy, dtype=np.float64)
     t = np.asarray(target_xy, dtype=np.float64)
-    t_norm = np.linalg.norm(t, axis=-1)
+    t_norm = _norm(t)
     valid = t_norm >= MIN_TARGET_NORM
     safe_norm = np.where(valid, t_norm, 1.0)
-    proj = np.sum(d * t, axis=-1) / safe_norm
+    proj = np.add.reduce(d * t, axis=-1) / safe_norm
     diff = (proj - t_norm) / safe_norm
 
     under = diff < 0.0
@@ -189,7 +195,7 @@ def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm") -> Value:
     """
     u = np.asarray(up_xy, dtype=np.float64)
     if mode == "norm":
-        return _as_value(-np.linalg.norm(u, axis=-1))
+        return _as_value(-_norm(u))
     if mode == "signed_sum":
         return _as_value(-np.abs(u[..., 0] + u[..., 1]))
     raise ValueError(f"mode must be one of {STABILITY_MODES}, got {mode!r}")
@@ -208,7 +214,7 @@ def contact_reward(ground_fraction: ArrayLike, ref_contacts: ArrayLike) -> Value
     f = np.asarray(ref_contacts, dtype=np.float64)
     if g.shape[-1] != NUM_LEGS or f.shape[-1] != NUM_LEGS:
         raise ValueError(f"last axis must hold {NUM_LEGS} feet, got {g.shape} and {f.shape}")
-    return _as_value(np.sum(g * f, axis=-1) / NUM_LEGS)
+    return _as_value(np.add.reduce(g * f, axis=-1) / NUM_LEGS)
 
 
 def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
@@ -219,7 +225,7 @@ def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
     """
     tau = np.asarray(torque, dtype=np.float64)
     qdot = np.asarray(joint_vel, dtype=np.float64)
-    return _as_value(-np.abs(np.sum(tau * qdot, axis=-1)))
+    return _as_value(-np.abs(np.add.reduce(tau * qdot, axis=-1)))
 
 
 def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
@@ -233,7 +239,7 @@ def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
     t = np.asarray(target_xy, dtype=np.float64)
     cross = h[..., 0] * t[..., 1] - h[..., 1] * t[..., 0]
     dot = np.sum(h * t, axis=-1)
-    valid = np.linalg.norm(t, axis=-1) >= MIN_TARGET_NORM
+    valid = _norm(t) >= MIN_TARGET_NORM
     return _as_value(np.where(valid, -np.abs(np.arctan2(cross, dot)), 0.0))
 
 

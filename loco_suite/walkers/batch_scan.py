@@ -216,7 +216,8 @@ class BatchRayCaster:
             np.add(pos[:, cubes], radius, out=high[:, cubes])
         geom_id = np.empty(dirs.shape[:2], np.int32)
         dist = np.empty(dirs.shape[:2])
-        yaw = np.column_stack([cos_yaw, sin_yaw])
+        yaw = np.empty((rows.size, 2))
+        yaw[:, 0], yaw[:, 1] = cos_yaw, sin_yaw
         _fan_rays.primitives(origin, dirs, yaw, self._slopes, ids, kinds, pos, mat, size, low,
                              high, geom_id, dist)
         if self._pair_fan.size:
