@@ -10,7 +10,7 @@ from dm_control import mjcf
 from dm_control.composer.observation import observable
 
 from loco_suite.arenas.base import LocoArena
-from loco_suite.tasks.actions import ActionConfig
+from loco_suite.tasks.actions import NUM_JOINTS, ActionConfig
 from loco_suite.tasks.base import LocoTask, TimingConfig
 from loco_suite.tasks.commands import (
     STEERING_TIME_CONSTANT_S,
@@ -30,6 +30,13 @@ from loco_suite.tasks.perturbations import (
     ThrownObjectConfig,
     ThrowSchedule,
     obstacle_triggers_x,
+)
+from loco_suite.tasks.randomization import (
+    NominalDynamics,
+    Randomization,
+    RobotIndices,
+    apply_dynamics,
+    draw_dynamics,
 )
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.tasks.rewards import RewardConfig
@@ -77,6 +84,9 @@ class LocomotionConfig:
     initial_yaw_range_rad: float = 0.0
     rear_heightmap: bool | str = False
     steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
+    randomization: Randomization | None = None
+    """Per-episode dynamics and sensor randomisation (`tasks.randomization`; not in the
+    paper); None: the nominal robot and exact sensors up to `noise`."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.initial_yaw_range_rad <= np.pi:
@@ -138,6 +148,7 @@ class Locomotion(LocoTask):
             arena.add_free_entity(self._cube)
             self._throws = ThrowSchedule(config.thrown_objects)
         self._rng = np.random.default_rng()
+        self._episode_randomization: dict[str, float | list[float]] = {}
         self._step: LocomotionStep | None = None
         self._row = 0
         keys = REAR_OBSERVATION_KEYS if config.rear_heightmap else OBSERVATION_KEYS
@@ -182,6 +193,20 @@ class Locomotion(LocoTask):
     def after_compile(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         super().after_compile(physics, random_state)
         self.use_step(LocomotionStep([self], [physics]), 0)
+        walker = self._walker
+        addr = walker.addresses(physics)
+        bodies = physics.bind(walker.mjcf_model.find_all("body")).element_id
+        trunk = int(physics.bind(walker.root_body).element_id)
+        self._nominal = NominalDynamics.of(physics.model.ptr)
+        self._robot = RobotIndices(
+            trunk=trunk, links=np.array([b for b in bodies if b != trunk]),
+            actuators=addr.actuators, joints=np.asarray(physics.bind(walker.joints).element_id),
+            dofs=addr.dof, damped=walker.damped_joints)
+
+    @property
+    def episode_randomization(self) -> dict[str, float | list[float]]:
+        """This episode's draws of `config.randomization` (empty when it is off)."""
+        return dict(self._episode_randomization)
 
     @property
     def command(self) -> Command:
@@ -249,9 +274,16 @@ class Locomotion(LocoTask):
 
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
         super().initialize_episode(physics, random_state)
-        task_seed, noise_seed = np.random.SeedSequence(random_state.randint(2**31)).spawn(2)
+        task_seed, noise_seed, dynamics_seed = np.random.SeedSequence(
+            random_state.randint(2**31)).spawn(3)  # the first two as with spawn(2)
         self._rng = np.random.default_rng(task_seed)
         self.step.noise_rngs[self._row] = np.random.default_rng(noise_seed)
+        if self._config.randomization is not None:
+            draws = draw_dynamics(self._config.randomization,
+                                  np.random.default_rng(dynamics_seed), NUM_JOINTS)
+            apply_dynamics(physics.model.ptr, physics.data.ptr, self._nominal, self._robot, draws)
+            self.step.set_sensor_errors(self._row, draws)
+            self._episode_randomization = draws
         self._commands.reset(self._rng)
         xy = self._walker.base_position(physics)[:2]
         command = self._commands(float(physics.data.ptr.time), xy)

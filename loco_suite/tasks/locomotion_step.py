@@ -129,7 +129,8 @@ class LocomotionStep:
             config.effective_noise, None if config.perception else config.blind_heightmap_m,
             [w.scanner for w in walkers], [w.rear_scanner for w in walkers]
             if config.rear_heightmap else None, [world.model for world in self._worlds],
-            [world.data for world in self._worlds], len(config.lookaheads))
+            [world.data for world in self._worlds], len(config.lookaheads),
+            config.randomization)
         self.observations = self._observations.buffers
         """The current observation of every world (the step's buffers, not copies)."""
         self._base_pos = np.zeros((n, 3))
@@ -196,6 +197,10 @@ class LocomotionStep:
         self.diverged[index] = False
         self._pending[index] = True
 
+    def set_sensor_errors(self, index: int, draws: dict) -> None:
+        """World `index`'s sensor errors this episode (`LocomotionConfig.randomization`)."""
+        self._observations.set_errors(index, draws)
+
     def observe_reset(self, index: int) -> None:
         """World `index`'s first observation, once its reset state is forwarded (called by
         its observables' first read); a no-op when it is read already."""
@@ -217,7 +222,8 @@ class LocomotionStep:
             base_pos=self._base_pos, roll_pitch_yaw=quaternions_to_roll_pitch_yaw(self._quat),
             joint_angles=self._q, lin_vel=qvel[:, :3], ang_vel=qvel[:, 3:6],
             touch=self._rows.touch.read(), reference_contacts=self.reference.reference_contacts(),
-            target_world=self.target_world, diverged=self.diverged, reset=index)
+            target_world=self.target_world, diverged=self.diverged, time_s=self._time_s,
+            reset=index)
 
     def _read_positions(self, qpos: np.ndarray, rows: slice | np.ndarray = slice(None)) -> None:
         """Base position, quaternion and joint angles of `rows` from their qpos rows."""
@@ -326,7 +332,7 @@ class LocomotionStep:
             base_pos=self._base_pos, roll_pitch_yaw=roll_pitch_yaw, joint_angles=self._q,
             lin_vel=lin_vel, ang_vel=ang_vel, touch=touch,
             reference_contacts=self.reference.reference_contacts(),
-            target_world=self.target_world, diverged=diverged)
+            target_world=self.target_world, diverged=diverged, time_s=time_s)
         self._last = BatchStep(
             observation=self.observations, reward=reward,
             discount=np.where(terminal, 0.0, 1.0), last=last | diverged, reward_terms=terms,

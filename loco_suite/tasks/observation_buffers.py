@@ -16,6 +16,7 @@ import numpy as np
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import to_yaw_frame
 from loco_suite.tasks.observation_layout import HISTORY_STEPS, noise_std
+from loco_suite.tasks.randomization import Randomization
 from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.walkers.heightmap import HeightmapScanner
@@ -75,8 +76,14 @@ class ObservationBuffers:
 
     def __init__(self, noise, blind_m: float | None, scanners: Sequence[HeightmapScanner],
                  rear_scanners: Sequence[HeightmapScanner] | None, models: Sequence,
-                 datas: Sequence, num_lookaheads: int) -> None:
+                 datas: Sequence, num_lookaheads: int,
+                 errors: Randomization | None = None) -> None:
         n = len(scanners)
+        self._errors = errors if errors is not None and errors.sensor_errors else None
+        self._imu_bias = np.zeros((n, 5))  # roll, pitch (rad), body rates (rad/s)
+        self._map_offset_m = np.zeros(n)
+        self._map_drift_mps = np.zeros(n)
+        self._max_range_m = scanners[0].config.max_range_m
         rear_rays = None if rear_scanners is None else rear_scanners[0].config.num_rays
         shapes = observation_shapes(scanners[0].config.num_rays, rear_rays, num_lookaheads)
         self.keys = tuple(shapes)
@@ -96,6 +103,28 @@ class ObservationBuffers:
         self._rear = (None if rear_scanners is None
                       else _RayGrid(rear_scanners, models, datas))
 
+    def set_errors(self, index: int, draws: dict) -> None:
+        """World `index`'s sensor errors this episode (`randomization.draw_dynamics`)."""
+        self._imu_bias[index, :2] = draws.get("imu_bias_rad", 0.0)
+        self._imu_bias[index, 2:] = draws.get("gyro_bias_radps", 0.0)
+        self._map_offset_m[index] = draws.get("heightmap_offset_m", 0.0)
+        self._map_drift_mps[index] = draws.get("heightmap_drift_mps", 0.0)
+
+    def _map_errors(self, heights: np.ndarray, time_s: np.ndarray) -> np.ndarray:
+        """An elevation map's errors on the readings (n, rays): the episode's offset and
+        drift, then holes (max range) and outliers drawn per step from each world's stream."""
+        errors = self._errors
+        heights = heights + (self._map_offset_m + self._map_drift_mps * time_s)[:, None]
+        for i, rng in enumerate(self.noise_rngs):
+            if errors.heightmap_hole_fraction:
+                heights[i, rng.random(heights.shape[1]) < errors.heightmap_hole_fraction] = (
+                    self._max_range_m)
+            if errors.heightmap_outlier_fraction:
+                out = rng.random(heights.shape[1]) < errors.heightmap_outlier_fraction
+                heights[i, out] += errors.heightmap_outlier_m * rng.choice((-1.0, 1.0),
+                                                                           out.sum())
+        return heights
+
     def _noise(self, rows: np.ndarray | range) -> np.ndarray:
         """(len(rows), draws) standard normals, each row from its world's generator."""
         noise = np.zeros((len(rows), self._noise_size))
@@ -107,7 +136,7 @@ class ObservationBuffers:
     def update(self, *, base_pos: np.ndarray, roll_pitch_yaw: np.ndarray,
                joint_angles: np.ndarray, lin_vel: np.ndarray, ang_vel: np.ndarray,
                touch: np.ndarray, reference_contacts: np.ndarray, target_world: np.ndarray,
-               diverged: np.ndarray, reset: int | None = None) -> None:
+               diverged: np.ndarray, time_s: np.ndarray, reset: int | None = None) -> None:
         """The observables after a step; a `diverged` row keeps its last values (its state
         may be non-finite; it is reset next). With `reset` only that row is written, as an
         episode's first observation: its histories restart from zeros, and its noise is the
@@ -137,6 +166,9 @@ class ObservationBuffers:
         heights = self._front.heights(base_pos, yaw, keep, self._blind_m)
         imu = np.empty((n, 5))
         imu[:, :2], imu[:, 2:] = roll_pitch_yaw[:, :2], ang_vel
+        if self._errors is not None:
+            imu += self._imu_bias
+            heights = self._map_errors(heights, time_s)
         imu = noisy(keys.IMU, imu)
         joints = noisy(keys.JOINT_ANGLES, joint_angles)
         for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
@@ -146,6 +178,8 @@ class ObservationBuffers:
         obs[keys.HEIGHTMAP][rows] = noisy(keys.HEIGHTMAP, heights)[rows]
         if self._rear is not None:
             rear = self._rear.heights(base_pos, yaw, keep, self._blind_m)
+            if self._errors is not None:
+                rear = self._map_errors(rear, time_s)
             obs[keys.REAR_HEIGHTMAP][rows] = noisy(keys.REAR_HEIGHTMAP, rear)[rows]
         planar = np.empty((n, 2, 2))  # (velocity, target) rotated into the yaw frame at once
         planar[:, 0], planar[:, 1] = lin_vel[:, :2], target_world

@@ -100,13 +100,17 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[ObsType, dict[str, Any]]:
-        """Starts an episode; `seed` (0 <= seed < 2**32) re-seeds it, `options` is unused."""
+        """Starts an episode; `seed` (0 <= seed < 2**32) re-seeds it, `options` is unused.
+        info: "randomization", the episode's draws, for a task with
+        `LocomotionConfig.randomization` on."""
         super().reset(seed=seed)
         if seed is not None:
             self._env.random_state.seed(seed)
         timestep = self._env.reset()
         self._needs_reset = False
-        return self._observation(timestep.observation), {}
+        draws = getattr(self._env.task, "episode_randomization", None)
+        return self._observation(timestep.observation), ({"randomization": draws} if draws
+                                                         else {})
 
     def step(self, action: np.ndarray) -> tuple[ObsType, float, bool, bool, dict[str, Any]]:
         """One control step. info: "discount" (dm_env), and for locomotion tasks the episode's

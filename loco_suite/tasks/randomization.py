@@ -1,0 +1,204 @@
+"""Domain randomisation of the robot's dynamics and sensors, drawn once per episode.
+
+Not in the paper (its Sec. VI names randomisation as the way to a real robot); the option
+families of legged_gym, Isaac Lab, mjlab and MuJoCo Playground. Off by default: every range
+is None, nothing is drawn, and an episode is the paper's. A `Randomization` in
+`LocomotionConfig.randomization` is applied at each reset from the task's own seeded stream
+(`draw_dynamics`, then `apply_dynamics` on the compiled model, from its nominal values); the
+draws are the task's `episode_randomization`. Sensor errors (IMU bias, the elevation map's
+offset, drift, holes and outliers) act in the observations (`SensorErrors`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+Range = tuple[float, float]
+MIN_TRUNK_MASS_KG = 1.0
+"""The trunk's mass never drops below this (a negative payload range cannot zero it)."""
+
+_RANGES = ("friction_scale", "trunk_added_mass_kg", "link_mass_scale", "motor_strength_scale",
+           "kp_scale", "kd_scale", "joint_friction_loss_nm", "armature_scale")
+_SCALES = ("friction_scale", "link_mass_scale", "motor_strength_scale", "kp_scale", "kd_scale",
+           "armature_scale")
+_HALF_WIDTHS = ("trunk_com_offset_m", "imu_bias_rad", "gyro_bias_radps", "heightmap_offset_m",
+                "heightmap_drift_mps")
+_VECTOR_SIZES = {"trunk_com_offset_m": 3, "imu_bias_rad": 2, "gyro_bias_radps": 3}
+"""The half-width options drawn per axis (the others are one number per episode)."""
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Ranges (low, high) drawn uniformly per episode, or half-widths v for U(-v, v); None: off.
+
+    friction_scale: every geom's sliding friction times this (MuJoCo takes the larger of two
+    geoms', so the ground contact's scales alike). trunk_added_mass_kg: a payload on the
+    trunk (its inertia scaled with its mass). trunk_com_offset_m: the trunk's centre of mass
+    moved by U(-v, v) per axis. link_mass_scale: every leg link's mass and inertia, one factor.
+    motor_strength_scale: the motors' torque (Kp, Kd and the torque limit) times this;
+    kp_scale, kd_scale: the PD gains apart. joint_friction_loss_nm: each joint's dry friction
+    (N m, drawn per joint). armature_scale: the joints' reflected rotor inertia.
+    imu_bias_rad, gyro_bias_radps: constant offsets of roll and pitch, and of the three body
+    rates. heightmap_offset_m: the whole elevation map shifted; heightmap_drift_mps: the
+    shift growing at a rate drawn per episode (m/s); heightmap_hole_fraction: each reading
+    missing (max range) with this probability per step; heightmap_outlier_fraction: each
+    reading off by +-heightmap_outlier_m with this probability per step.
+    """
+
+    friction_scale: Range | None = None
+    trunk_added_mass_kg: Range | None = None
+    trunk_com_offset_m: float | None = None
+    link_mass_scale: Range | None = None
+    motor_strength_scale: Range | None = None
+    kp_scale: Range | None = None
+    kd_scale: Range | None = None
+    joint_friction_loss_nm: Range | None = None
+    armature_scale: Range | None = None
+    imu_bias_rad: float | None = None
+    gyro_bias_radps: float | None = None
+    heightmap_offset_m: float | None = None
+    heightmap_drift_mps: float | None = None
+    heightmap_hole_fraction: float = 0.0
+    heightmap_outlier_fraction: float = 0.0
+    heightmap_outlier_m: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in _RANGES:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if len(value) != 2 or not all(math.isfinite(v) for v in value):
+                raise ValueError(f"{name} must be (low, high) finite, got {value!r}")
+            low, high = float(value[0]), float(value[1])
+            if low > high or (name in _SCALES and low <= 0.0) or (name != "trunk_added_mass_kg"
+                                                                  and low < 0.0):
+                raise ValueError(f"{name} must have 0 <= low <= high (scales > 0), got {value!r}")
+            object.__setattr__(self, name, (low, high))
+        for name in _HALF_WIDTHS:
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        for name in ("heightmap_hole_fraction", "heightmap_outlier_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not (math.isfinite(self.heightmap_outlier_m) and self.heightmap_outlier_m >= 0.0):
+            raise ValueError(f"heightmap_outlier_m must be finite and >= 0, "
+                             f"got {self.heightmap_outlier_m}")
+
+    @property
+    def sensor_errors(self) -> bool:
+        """Whether any observation error is on (the observations then draw per step)."""
+        return bool(self.imu_bias_rad or self.gyro_bias_radps or self.heightmap_offset_m
+                    or self.heightmap_drift_mps or self.heightmap_hole_fraction
+                    or self.heightmap_outlier_fraction)
+
+
+def draw_dynamics(config: Randomization, rng: np.random.Generator,
+                  num_joints: int) -> dict[str, float | list[float]]:
+    """One episode's draws of the options that are on, in field order (the per-step
+    elevation-map holes and outliers are drawn with the observations instead)."""
+    draws: dict[str, float | list[float]] = {}
+    for item in dataclasses.fields(config):
+        value = getattr(config, item.name)
+        if value is None or item.name not in _RANGES + _HALF_WIDTHS:
+            continue
+        if item.name in _RANGES:
+            size = num_joints if item.name == "joint_friction_loss_nm" else None
+            drawn = rng.uniform(value[0], value[1], size)
+        else:
+            size = _VECTOR_SIZES.get(item.name)
+            drawn = rng.uniform(-value, value, size)
+        draws[item.name] = drawn.tolist() if size else float(drawn)
+    return draws
+
+
+@dataclass
+class NominalDynamics:
+    """The compiled model's values that `apply_dynamics` changes, as built."""
+
+    geom_friction: np.ndarray
+    body_mass: np.ndarray
+    body_inertia: np.ndarray
+    body_ipos: np.ndarray
+    gainprm: np.ndarray
+    biasprm: np.ndarray
+    forcerange: np.ndarray
+    dof_damping: np.ndarray
+    dof_frictionloss: np.ndarray
+    dof_armature: np.ndarray
+    jnt_actfrcrange: np.ndarray
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> NominalDynamics:
+        return cls(model.geom_friction.copy(), model.body_mass.copy(),
+                   model.body_inertia.copy(), model.body_ipos.copy(),
+                   model.actuator_gainprm.copy(), model.actuator_biasprm.copy(),
+                   model.actuator_forcerange.copy(), model.dof_damping.copy(),
+                   model.dof_frictionloss.copy(), model.dof_armature.copy(),
+                   model.jnt_actfrcrange.copy())
+
+
+@dataclass(frozen=True)
+class RobotIndices:
+    """Where the randomised robot lives in the model: trunk body, leg bodies, its actuators,
+    joints and their dofs, and whether Kd is joint damping (`A1.limit_position_error`)."""
+
+    trunk: int
+    links: np.ndarray
+    actuators: np.ndarray
+    joints: np.ndarray
+    dofs: np.ndarray
+    damped: bool
+
+
+def apply_dynamics(model: mujoco.MjModel, data: mujoco.MjData, nominal: NominalDynamics,
+                   robot: RobotIndices, draws: dict[str, float | list[float]]) -> None:
+    """Sets `model` to `nominal` changed by `draws` (`draw_dynamics`; none: nominal), and its
+    mass-dependent constants (`mj_setConst`) with `data`'s state kept."""
+    model.geom_friction[:] = nominal.geom_friction
+    model.body_mass[:], model.body_inertia[:] = nominal.body_mass, nominal.body_inertia
+    model.body_ipos[:] = nominal.body_ipos
+    model.actuator_gainprm[:], model.actuator_biasprm[:] = nominal.gainprm, nominal.biasprm
+    model.actuator_forcerange[:] = nominal.forcerange
+    model.dof_damping[:], model.dof_frictionloss[:] = nominal.dof_damping, nominal.dof_frictionloss
+    model.dof_armature[:], model.jnt_actfrcrange[:] = nominal.dof_armature, nominal.jnt_actfrcrange
+    if "friction_scale" in draws:
+        model.geom_friction[:, 0] *= draws["friction_scale"]
+    trunk = robot.trunk
+    if "trunk_added_mass_kg" in draws:
+        mass = nominal.body_mass[trunk]
+        new_mass = max(mass + draws["trunk_added_mass_kg"], MIN_TRUNK_MASS_KG)
+        model.body_mass[trunk] = new_mass
+        model.body_inertia[trunk] *= new_mass / mass
+    if "trunk_com_offset_m" in draws:
+        model.body_ipos[trunk] += draws["trunk_com_offset_m"]
+    if "link_mass_scale" in draws:
+        model.body_mass[robot.links] *= draws["link_mass_scale"]
+        model.body_inertia[robot.links] *= draws["link_mass_scale"]
+    acts = robot.actuators
+    strength = draws.get("motor_strength_scale", 1.0)
+    kp = strength * draws.get("kp_scale", 1.0)
+    kd = strength * draws.get("kd_scale", 1.0)
+    model.actuator_gainprm[acts, 0] *= kp  # position actuator: Kp (q* - q) - Kd qdot
+    model.actuator_biasprm[acts, 1] *= kp
+    model.actuator_biasprm[acts, 2] *= kd
+    model.dof_damping[robot.dofs] *= kd
+    if robot.damped:  # the actuator's range is Kp times the error bound; the joint's the motor's
+        model.actuator_forcerange[acts] *= kp
+        model.jnt_actfrcrange[robot.joints] *= strength
+    else:
+        model.actuator_forcerange[acts] *= strength
+    if "joint_friction_loss_nm" in draws:
+        model.dof_frictionloss[robot.dofs] = draws["joint_friction_loss_nm"]
+    if "armature_scale" in draws:
+        model.dof_armature[robot.dofs] *= draws["armature_scale"]
+    if draws.keys() & {"trunk_added_mass_kg", "link_mass_scale", "armature_scale",
+                       "trunk_com_offset_m"}:
+        state = (data.qpos.copy(), data.qvel.copy(), data.act.copy(), data.ctrl.copy())
+        mujoco.mj_setConst(model, data)  # inverse weights of the soft constraints
+        data.qpos[:], data.qvel[:], data.act[:], data.ctrl[:] = state
