@@ -119,7 +119,9 @@ def test_map_drift_holes_and_outliers():
 
 def test_the_batch_randomises_each_sub_env_as_it_would_alone():
     kwargs = {"randomization": {"friction_scale": (0.5, 1.5), "kp_scale": (0.8, 1.2),
-                                "imu_bias_rad": 0.02, "heightmap_offset_m": 0.01}}
+                                "imu_bias_rad": 0.02, "heightmap_offset_m": 0.01,
+                                "action_latency_steps": (0, 20),
+                                "observation_latency_steps": (0, 20)}}
     alone = [loco_suite.load("a1", "flat_trot", seed=s, **kwargs) for s in range(3)]
     batch = LocomotionBatch([loco_suite.load("a1", "flat_trot", seed=s, **kwargs)
                              for s in range(3)])
@@ -162,3 +164,58 @@ def test_the_draws_are_in_the_gym_reset_info():
     _, info = env.reset(seed=3)
     assert 0.5 <= info["randomization"]["friction_scale"] <= 1.0
     assert GymEnv(loco_suite.load("a1", "flat_trot")).reset(seed=3)[1] == {}
+
+
+def _replayed(env, steps: int, late_action: int, read_at: int | None = None):
+    """Steps `env` with small actions and replays each step's physics on a copy of its
+    MjData: the old controls for `late_action` physics steps, then the new ones; returns the
+    copy's joint angles after `read_at` physics steps (or the end) of the last step, and the
+    env's own state and observation."""
+    import mujoco
+
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    twin = mujoco.MjData(model)
+    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    addr = env.task.walker.addresses(env.physics)
+    env.reset()
+    rng = np.random.default_rng(0)
+    n = env.task.timing.n_substeps
+    for _ in range(steps):
+        mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        old_ctrl = data.ctrl.copy()
+        timestep = env.step(0.2 * rng.standard_normal(12))
+        mujoco.mj_setState(model, twin, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        twin.ctrl[:] = old_ctrl
+        seen = None
+        for substep in range(n):
+            if substep == late_action:
+                twin.ctrl[:] = data.ctrl
+            if read_at is not None and substep == read_at:
+                seen = twin.qpos[addr.qpos].copy()
+            mujoco.mj_step(model, twin)
+    return twin.qpos.copy(), seen, data.qpos.copy(), timestep.observation
+
+
+@pytest.mark.parametrize("late", [0, 10, 20])
+def test_a_late_action_reaches_the_motors_that_many_physics_steps_in(late):
+    env = loco_suite.load("a1", "flat_trot", seed=0, noise_scale=0.0,
+                          randomization={"action_latency_steps": (late, late)})
+    replayed, _, actual, _ = _replayed(env, 12, late)
+    np.testing.assert_array_equal(replayed, actual)
+    assert env.task.episode_randomization["action_latency_steps"] == late
+
+
+def test_observations_are_those_of_that_many_physics_steps_before():
+    env = loco_suite.load("a1", "flat_trot", seed=0, noise_scale=0.0,
+                          randomization={"observation_latency_steps": (15, 15)})
+    _, seen, actual, observation = _replayed(env, 12, 0, read_at=25 - 15)
+    np.testing.assert_array_equal(observation[keys.JOINT_ANGLES][-1], seen)
+    addr = env.task.walker.addresses(env.physics)
+    assert not np.allclose(seen, actual[addr.qpos], atol=1e-6)
+
+
+def test_latency_longer_than_a_control_step_is_refused():
+    with pytest.raises(ValueError, match="action_latency_steps"):
+        loco_suite.load("a1", "flat_trot", randomization={"action_latency_steps": (0, 30)})
+    with pytest.raises(ValueError, match="observation_latency_steps"):
+        Randomization(observation_latency_steps=(5, 2))

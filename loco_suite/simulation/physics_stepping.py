@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -68,15 +69,24 @@ class SubstepRunner:
             raise self.divergence()
         return self._history[self._history_indices]
 
-    def advance(self) -> bool:
+    def advance(self, pauses: Sequence[tuple[int, Callable[[], None]]] = ()) -> bool:
         """Runs the substeps; False if the physics diverged (see `divergence`).
 
-        On a bad qpos/qvel/qacc MuJoCo warns and resets the data inside `mj_step`, which
-        sets the time back: the cheap test here.
+        `pauses` ((substep, call), ...), sorted: each call runs once that many substeps are
+        done (0: before the first), e.g. to apply a late action or read a state. On a bad
+        qpos/qvel/qacc MuJoCo warns and resets the data inside `mj_step`, which sets the
+        time back: the cheap test here.
         """
         data = self._data
         expected_time = data.time + self._min_advance_s
-        mujoco.mj_step(self._model, data, self.n_substeps)
+        done = 0
+        for substep, call in pauses:
+            if substep > done:
+                mujoco.mj_step(self._model, data, substep - done)
+                done = substep
+            call()
+        if self.n_substeps > done:
+            mujoco.mj_step(self._model, data, self.n_substeps - done)
         return data.time >= expected_time
 
     def divergence(self) -> control.PhysicsError:

@@ -106,6 +106,11 @@ class LocomotionConfig:
             raise ValueError("cpg.control_dt_s must equal timing.control_timestep_s")
         if abs(self.reward.control_dt_s - self.timing.control_timestep_s) > 1e-12:
             raise ValueError("reward.control_dt_s must equal timing.control_timestep_s")
+        for name in ("observation_latency_steps", "action_latency_steps"):
+            latency = getattr(self.randomization, name, None)
+            if latency is not None and latency[1] > self.timing.n_substeps:
+                raise ValueError(f"randomization.{name} must be at most a control step's "
+                                 f"{self.timing.n_substeps} physics steps, got {latency}")
 
     @property
     def effective_noise(self) -> NoiseConfig:
@@ -283,6 +288,8 @@ class Locomotion(LocoTask):
                                   np.random.default_rng(dynamics_seed), NUM_JOINTS)
             apply_dynamics(physics.model.ptr, physics.data.ptr, self._nominal, self._robot, draws)
             self.step.set_sensor_errors(self._row, draws)
+            self.step.set_latency(self._row, draws.get("observation_latency_steps", 0),
+                                  draws.get("action_latency_steps", 0))
             self._episode_randomization = draws
         self._commands.reset(self._rng)
         xy = self._walker.base_position(physics)[:2]
@@ -330,7 +337,7 @@ class Locomotion(LocoTask):
         return (math.inf, math.inf) if self._throws is None else self._throws.next_trigger()
 
     def step_physics(self, physics: mjcf.Physics) -> None:
-        if not self.substep_runner.advance():
+        if not self._own_step().physics(0):
             self._own_step().after_physics(np.ones(1, bool))
             raise self.substep_runner.divergence()
 

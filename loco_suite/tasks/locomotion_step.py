@@ -67,6 +67,12 @@ class _World:
         self.touch, self.feet, self.foot_radius_m = addr.touch, addr.feet, addr.foot_radius_m
         self.free_qpos, self.free_dof = addr.free_qpos, addr.free_dof
         self.damped = walker.damped_joints
+        # What the step reads of qpos and qvel: (base position, quaternion, joint angles),
+        # (linear, angular, joint velocities).
+        self.state_qpos = np.concatenate([np.arange(self.free_qpos, self.free_qpos + 7),
+                                          self.qpos])
+        self.state_qvel = np.concatenate([np.arange(self.free_dof, self.free_dof + 6),
+                                          self.dof])
 
     def layout(self) -> tuple:
         """What the step reads by the first world's indices: equal across its worlds."""
@@ -83,13 +89,9 @@ class _StateRows:
 
     def __init__(self, worlds: Sequence[_World]) -> None:
         first, datas = worlds[0], [world.data for world in worlds]
-        fq, fd = first.free_qpos, first.free_dof
         self.ctrl = DataRows([data.ctrl for data in datas], first.actuators)
-        # (base position, quaternion, joint angles), (linear, angular, joint velocities).
-        self.qpos = DataRows([data.qpos for data in datas],
-                             np.concatenate([np.arange(fq, fq + 7), first.qpos]))
-        self.qvel = DataRows([data.qvel for data in datas],
-                             np.concatenate([np.arange(fd, fd + 6), first.dof]))
+        self.qpos = DataRows([data.qpos for data in datas], first.state_qpos)
+        self.qvel = DataRows([data.qvel for data in datas], first.state_qvel)
         self.torque = DataRows([data.actuator_force for data in datas], first.actuators)
         self.damper = (DataRows([data.qfrc_damper for data in datas], first.dof)
                        if first.damped else None)
@@ -164,6 +166,16 @@ class LocomotionStep:
         self._tracking = [i for i, task in enumerate(tasks)
                           if type(task).note_base_position is not LocoTask.note_base_position]
         self._pending = np.zeros(n, bool)  # worlds reset whose first observation is not read
+        randomization = config.randomization
+        self._latency = randomization is not None and (
+            randomization.observation_latency_steps is not None
+            or randomization.action_latency_steps is not None)
+        self._action_delay = np.zeros(n, np.intp)  # physics steps, per world
+        self._observation_delay = np.zeros(n, np.intp)
+        self._targets = np.zeros((n, NUM_JOINTS))  # the joint targets a late action applies
+        self._late_qpos = np.zeros((n, self._worlds[0].state_qpos.size))
+        self._late_qvel = np.zeros((n, self._worlds[0].state_qvel.size))
+        self._late_touch = np.zeros((n, 4))
         self._last: BatchStep | None = None
 
     @property
@@ -200,6 +212,10 @@ class LocomotionStep:
     def set_sensor_errors(self, index: int, draws: dict) -> None:
         """World `index`'s sensor errors this episode (`LocomotionConfig.randomization`)."""
         self._observations.set_errors(index, draws)
+
+    def set_latency(self, index: int, observation_steps: int, action_steps: int) -> None:
+        """World `index`'s latencies this episode, in physics steps (`Randomization`)."""
+        self._observation_delay[index], self._action_delay[index] = observation_steps, action_steps
 
     def observe_reset(self, index: int) -> None:
         """World `index`'s first observation, once its reset state is forwarded (called by
@@ -253,9 +269,35 @@ class LocomotionStep:
             self.num_sanitised += np.count_nonzero(~finite, axis=1)
         self._read_positions(self._rows.qpos.read())  # as the physics is now (moved or not)
         self._xy_before = self._base_pos[:, :2].copy()
-        self._rows.ctrl.write(self.pipeline(actions, self._q))
+        targets = self.pipeline(actions, self._q)
+        if self._latency:
+            self._targets[:] = targets  # written during each world's physics (`physics`)
+        else:
+            self._rows.ctrl.write(targets)
         if self._throws:
             self._throw_due(ended)
+
+    def physics(self, index: int) -> bool:
+        """World `index`'s physics of one control step (False: it diverged), with its latencies:
+        the action applied and the observed state read that many physics steps in."""
+        world = self._worlds[index]
+        if not self._latency:
+            return world.runner.advance()
+        data = world.data
+
+        def apply() -> None:
+            data.ctrl[world.actuators] = self._targets[index]
+
+        def read() -> None:
+            self._late_qpos[index] = data.qpos[world.state_qpos]
+            self._late_qvel[index] = data.qvel[world.state_qvel]
+            self._late_touch[index] = data.sensordata[world.touch]
+
+        n_substeps = world.runner.n_substeps
+        pauses = [(int(self._action_delay[index]), apply)]
+        if self._observation_delay[index] > 0:
+            pauses.append((n_substeps - int(self._observation_delay[index]), read))
+        return world.runner.advance(sorted(pauses, key=lambda pause: pause[0]))
 
     def _throw_due(self, ended: np.ndarray | None) -> None:
         """`Locomotion.throw_if_due` for the worlds whose base x or time reaches their next
@@ -328,8 +370,16 @@ class LocomotionStep:
         self.reward_terms = terms
 
         self._update_commands(time_s)
+        joint_angles = self._q
+        if self._latency and self._observation_delay.any():  # observed as it was, k steps ago
+            late = (self._observation_delay > 0) & ~diverged
+            seen_qpos, seen_qvel, touch = qpos.copy(), qvel.copy(), touch.copy()
+            seen_qpos[late], seen_qvel[late] = self._late_qpos[late], self._late_qvel[late]
+            touch[late] = self._late_touch[late]
+            roll_pitch_yaw = quaternions_to_roll_pitch_yaw(seen_qpos[:, 3:7])
+            joint_angles, lin_vel, ang_vel = seen_qpos[:, 7:], seen_qvel[:, :3], seen_qvel[:, 3:6]
         self._observations.update(
-            base_pos=self._base_pos, roll_pitch_yaw=roll_pitch_yaw, joint_angles=self._q,
+            base_pos=self._base_pos, roll_pitch_yaw=roll_pitch_yaw, joint_angles=joint_angles,
             lin_vel=lin_vel, ang_vel=ang_vel, touch=touch,
             reference_contacts=self.reference.reference_contacts(),
             target_world=self.target_world, diverged=diverged, time_s=time_s)

@@ -28,6 +28,7 @@ _SCALES = ("friction_scale", "link_mass_scale", "motor_strength_scale", "kp_scal
            "armature_scale")
 _HALF_WIDTHS = ("trunk_com_offset_m", "imu_bias_rad", "gyro_bias_radps", "heightmap_offset_m",
                 "heightmap_drift_mps")
+_LATENCIES = ("observation_latency_steps", "action_latency_steps")
 _VECTOR_SIZES = {"trunk_com_offset_m": 3, "imu_bias_rad": 2, "gyro_bias_radps": 3}
 """The half-width options drawn per axis (the others are one number per episode)."""
 
@@ -48,6 +49,10 @@ class Randomization:
     shift growing at a rate drawn per episode (m/s); heightmap_hole_fraction: each reading
     missing (max range) with this probability per step; heightmap_outlier_fraction: each
     reading off by +-heightmap_outlier_m with this probability per step.
+    observation_latency_steps: the proprioception and the IMU observed as they were this many
+    physics steps (ms at the paper's 1 ms) before the control step's end; action_latency_steps:
+    each new action reaches the motors this many physics steps into the control step (the
+    one before holds until then). Both drawn as whole steps, at most a control step's.
     """
 
     friction_scale: Range | None = None
@@ -66,8 +71,19 @@ class Randomization:
     heightmap_hole_fraction: float = 0.0
     heightmap_outlier_fraction: float = 0.0
     heightmap_outlier_m: float = 0.1
+    observation_latency_steps: tuple[int, int] | None = None
+    action_latency_steps: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
+        for name in _LATENCIES:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if (len(value) != 2 or any(int(v) != v for v in value)
+                    or not 0 <= value[0] <= value[1]):
+                raise ValueError(f"{name} must be (low, high) whole physics steps with "
+                                 f"0 <= low <= high, got {value!r}")
+            object.__setattr__(self, name, (int(value[0]), int(value[1])))
         for name in _RANGES:
             value = getattr(self, name)
             if value is None:
@@ -105,7 +121,10 @@ def draw_dynamics(config: Randomization, rng: np.random.Generator,
     draws: dict[str, float | list[float]] = {}
     for item in dataclasses.fields(config):
         value = getattr(config, item.name)
-        if value is None or item.name not in _RANGES + _HALF_WIDTHS:
+        if value is None or item.name not in _RANGES + _HALF_WIDTHS + _LATENCIES:
+            continue
+        if item.name in _LATENCIES:
+            draws[item.name] = int(rng.integers(value[0], value[1] + 1))
             continue
         if item.name in _RANGES:
             size = num_joints if item.name == "joint_friction_loss_nm" else None

@@ -70,10 +70,9 @@ class LocomotionBatch:
             raise ValueError("LocomotionBatch needs at least one env")
         self._envs = list(envs)
         _check_same(self._envs)
-        tasks = [env.task for env in self._envs]
+        tasks = self._tasks = [env.task for env in self._envs]
         self._step = LocomotionStep(tasks, [env.physics for env in self._envs])
         self._step.time_limit_s[:] = [env.time_limit_s for env in self._envs]
-        self._runners = [task.substep_runner for task in tasks]
         self._datas = [env.physics.data.ptr for env in self._envs]
         self.num_envs = len(self._envs)
         for index, task in enumerate(tasks):
@@ -113,8 +112,8 @@ class LocomotionBatch:
         """
         self._step.apply_actions(actions, ended)
         diverged = np.zeros(self.num_envs, bool)
-        for i, runner in enumerate(self._runners):
-            if not runner.advance():  # as composer: end the episode, warn
-                logging.warning(runner.divergence())
+        for i, task in enumerate(self._tasks):
+            if not self._step.physics(i):  # as composer: end the episode, warn
+                logging.warning(task.substep_runner.divergence())
                 diverged[i] = True
         return self._step.after_physics(diverged, ended)
