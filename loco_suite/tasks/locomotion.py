@@ -11,6 +11,7 @@ from dm_control.composer.observation import observable
 
 from loco_suite.arenas.base import LocoArena
 from loco_suite.tasks.actions import NUM_JOINTS, ActionConfig
+from loco_suite.tasks.actuator import ActuatorModel
 from loco_suite.tasks.base import LocoTask, TimingConfig
 from loco_suite.tasks.commands import (
     STEERING_TIME_CONSTANT_S,
@@ -85,6 +86,9 @@ class LocomotionConfig:
     rear_heightmap: bool | str = False
     steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
     randomization: Randomization | None = None
+    actuator: ActuatorModel | None = None
+    """The motors' torque-speed envelope and joint friction (`tasks.actuator`; not in the
+    paper, whose torques are clipped at 33.5 N m alone); None: the paper's motors."""
     """Per-episode dynamics and sensor randomisation (`tasks.randomization`; not in the
     paper); None: the nominal robot and exact sensors up to `noise`."""
 
@@ -202,6 +206,8 @@ class Locomotion(LocoTask):
         addr = walker.addresses(physics)
         bodies = physics.bind(walker.mjcf_model.find_all("body")).element_id
         trunk = int(physics.bind(walker.root_body).element_id)
+        if self._config.actuator is not None:
+            physics.model.ptr.dof_frictionloss[addr.dof] = self._config.actuator.friction_loss_nm
         self._nominal = NominalDynamics.of(physics.model.ptr)
         self._robot = RobotIndices(
             trunk=trunk, links=np.array([b for b in bodies if b != trunk]),

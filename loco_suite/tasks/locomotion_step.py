@@ -18,9 +18,9 @@ import numpy as np
 from dm_control import mjcf
 
 from loco_suite.arenas.terrain_heights import BatchTerrainHeights
-from loco_suite.simulation.data_rows import DataRows
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import NUM_JOINTS, ActionPipeline
+from loco_suite.tasks.actuator import torque_limits
 from loco_suite.tasks.base import MIN_UPRIGHT_Z, LocoTask
 from loco_suite.tasks.commands import VALID_GAITS, Command, steering_displacement
 from loco_suite.tasks.cpg import get_gait
@@ -28,6 +28,7 @@ from loco_suite.tasks.observation_buffers import ObservationBuffers
 from loco_suite.tasks.orientation import heading_components, tilt_components, upright_z
 from loco_suite.tasks.reference import CommandAt, ReferenceBuffer
 from loco_suite.tasks.rewards import RewardInputs, clearance_points, reward_terms
+from loco_suite.tasks.worlds import StateRows, World
 from loco_suite.walkers.a1 import quaternions_to_roll_pitch_yaw
 
 
@@ -51,65 +52,14 @@ class BatchStep:
     episode_level: np.ndarray | None
 
 
-class _World:
-    """One world's task, raw MuJoCo handles and index arrays."""
-
-    def __init__(self, task: LocoTask, physics: mjcf.Physics) -> None:
-        walker = task.walker
-        addr = walker.addresses(physics)
-        if addr.free_qpos is None:
-            raise ValueError("the walker must be attached by a free joint")
-        self.task, self.physics = task, physics
-        self.model, self.data = physics.model.ptr, physics.data.ptr
-        self.runner = task.substep_runner
-        self.walker, self.arena = walker, task.arena
-        self.qpos, self.dof, self.actuators = addr.qpos, addr.dof, addr.actuators
-        self.touch, self.feet, self.foot_radius_m = addr.touch, addr.feet, addr.foot_radius_m
-        self.free_qpos, self.free_dof = addr.free_qpos, addr.free_dof
-        self.damped = walker.damped_joints
-        # What the step reads of qpos and qvel: (base position, quaternion, joint angles),
-        # (linear, angular, joint velocities).
-        self.state_qpos = np.concatenate([np.arange(self.free_qpos, self.free_qpos + 7),
-                                          self.qpos])
-        self.state_qvel = np.concatenate([np.arange(self.free_dof, self.free_dof + 6),
-                                          self.dof])
-
-    def layout(self) -> tuple:
-        """What the step reads by the first world's indices: equal across its worlds."""
-        data = self.data
-        return (data.qpos.size, data.qvel.size, data.actuator_force.size, data.sensordata.size,
-                self.free_qpos, self.free_dof, self.damped, self.qpos.tobytes(),
-                self.dof.tobytes(), self.actuators.tobytes(), self.touch.tobytes(),
-                self.feet.tobytes(), self.foot_radius_m.tobytes(), self.runner.n_substeps)
-
-
-class _StateRows:
-    """What the step reads from every world's MjData after its physics, one call per array
-    (`DataRows`), and writes before it (the controls)."""
-
-    def __init__(self, worlds: Sequence[_World]) -> None:
-        first, datas = worlds[0], [world.data for world in worlds]
-        self.ctrl = DataRows([data.ctrl for data in datas], first.actuators)
-        self.qpos = DataRows([data.qpos for data in datas], first.state_qpos)
-        self.qvel = DataRows([data.qvel for data in datas], first.state_qvel)
-        self.torque = DataRows([data.actuator_force for data in datas], first.actuators)
-        self.damper = (DataRows([data.qfrc_damper for data in datas], first.dof)
-                       if first.damped else None)
-        self.touch = DataRows([data.sensordata for data in datas], first.touch)
-        self.touch_force = DataRows([data.history for data in datas],
-                                    [world.runner.history_indices.ravel() for world in worlds])
-        self.feet = DataRows([data.geom_xpos for data in datas],
-                             (3 * first.feet[:, None] + np.arange(3)).ravel())
-
-
 class LocomotionStep:
     """The MDP step of `tasks` (one `Locomotion` per world, configs alike) on `physics`."""
 
     def __init__(self, tasks: Sequence[LocoTask], physics: Sequence[mjcf.Physics]) -> None:
-        self._worlds = [_World(task, p) for task, p in zip(tasks, physics, strict=True)]
+        self._worlds = [World(task, p) for task, p in zip(tasks, physics, strict=True)]
         if any(world.layout() != self._worlds[0].layout() for world in self._worlds):
             raise ValueError("worlds differ in their models' layout; a batch needs them alike")
-        self._rows = _StateRows(self._worlds)
+        self._rows = StateRows(self._worlds)
         config = self.config = tasks[0].config
         n = self.num_envs = len(tasks)
         self._dt_s = config.timing.control_timestep_s
@@ -269,6 +219,8 @@ class LocomotionStep:
             self.num_sanitised += np.count_nonzero(~finite, axis=1)
         self._read_positions(self._rows.qpos.read())  # as the physics is now (moved or not)
         self._xy_before = self._base_pos[:, :2].copy()
+        if self.config.actuator is not None:
+            self._set_torque_limits(self._rows.qvel.read()[:, 6:])
         targets = self.pipeline(actions, self._q)
         if self._latency:
             self._targets[:] = targets  # written during each world's physics (`physics`)
@@ -276,6 +228,17 @@ class LocomotionStep:
             self._rows.ctrl.write(targets)
         if self._throws:
             self._throw_due(ended)
+
+    def _set_torque_limits(self, joint_velocity_radps: np.ndarray) -> None:
+        """Each motor's torque range this control step, from its joint's velocity now
+        (`actuator.torque_limits`): the actuator's range, or the joint's where Kd is joint
+        damping (the actuator's then bounds the position error)."""
+        low, high = torque_limits(joint_velocity_radps, self.config.actuator)
+        for world, lo, hi in zip(self._worlds, low, high, strict=True):
+            limits = (world.model.jnt_actfrcrange if world.damped
+                      else world.model.actuator_forcerange)
+            index = world.joint_ids if world.damped else world.actuators
+            limits[index, 0], limits[index, 1] = lo, hi
 
     def physics(self, index: int) -> bool:
         """World `index`'s physics of one control step (False: it diverged), with its latencies:

@@ -48,7 +48,7 @@ def _check_same(envs: Sequence[LocoEnvironment]) -> None:
         config = env.task.config
         for name in ("reward", "actions", "cpg", "timing", "lookaheads", "perception",
                      "blind_heightmap_m", "effective_noise", "rear_heightmap",
-                     "steering_time_constant_s", "randomization"):
+                     "steering_time_constant_s", "randomization", "actuator"):
             if getattr(config, name) != getattr(first, name):
                 raise ValueError(f"sub-envs differ in LocomotionConfig.{name}; a batch needs "
                                  f"them equal")
