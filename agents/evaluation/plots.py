@@ -205,6 +205,24 @@ def plot_noise(result: dict[str, Any], out_dir: str) -> list[str]:
         return _save(fig, out_dir, "noise")
 
 
+def plot_dynamics(result: dict[str, Any], out_dir: str) -> list[str]:
+    """Hamming similarity and velocity RMSE of each randomisation case, nominal dashed."""
+    metrics = result["metrics"]
+    cases = list(metrics)
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, 2, figsize=(7.0, 0.18 * len(cases) + 0.8), sharey=True)
+        for ax, key, label in ((axes[0], "hamming", "Hamming similarity"),
+                               (axes[1], "velocity_rmse_mps", "velocity RMSE (m/s)")):
+            ax.barh(range(len(cases)), [metrics[c][key] for c in cases], height=0.6)
+            if "nominal" in metrics:
+                ax.axvline(metrics["nominal"][key], color="0.4", ls="--", lw=0.6)
+            ax.set_xlabel(label)
+        axes[0].set_yticks(range(len(cases)), cases)
+        axes[0].invert_yaxis()
+        fig.tight_layout()
+        return _save(fig, out_dir, "dynamics")
+
+
 def plot_terrain_limits(result: dict[str, Any], out_dir: str) -> list[str]:
     """Success rate against obstacle height per terrain, the threshold and the paper's limit."""
     metrics = result["metrics"]

@@ -120,6 +120,13 @@ def _limits(result: dict[str, Any]) -> list[str]:
                    "success by height (cm)", "why the first failing height failed"], rows)
 
 
+def _dynamics(result: dict[str, Any]) -> list[str]:
+    rows = [[case, _fmt(m["hamming"], 3), _fmt(m["velocity_rmse_mps"], 3),
+             _fmt(m["fall_rate"], percent=True), _fmt(m["q_violation_rad"], 3)]
+            for case, m in result["metrics"].items()]
+    return _table(["case", "Hamming", "velocity RMSE", "falls", "joint excursion (rad)"], rows)
+
+
 def _first_failure(limits: dict[str, Any]) -> str:
     """The failure modes at the first failing height and how far its episodes got, e.g.
     "7.5 cm: too_slow 40 %; 91 % of the obstacles crossed"."""
@@ -153,6 +160,8 @@ SECTIONS: dict[str, tuple[str, Section]] = {
                                            ("recovered", "recovered_rate", 2),
                                            ("recovery s", "recovery_time_s", 1)])),
     "noise": ("Sensor noise (flat, 2.0 Hz / 0.6 m/s)", _noise),
+    "dynamics": ("Randomised dynamics, sensors and latency (flat, 2.0 Hz / 0.6 m/s)",
+                 _dynamics),
     "terrain_limits": ("Terrain limits (2.0 Hz / 0.6 m/s)", _limits),
 }
 

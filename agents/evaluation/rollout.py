@@ -92,6 +92,10 @@ class EpisodeSpec:
     """`LocomotionConfig.steering_time_constant_s`, how fast the target steers back to y = 0
     (s); None: the policy's own (`Policy.steering_time_constant_s`, set by `for_policy`), else
     the suite's default."""
+    randomization: tuple[tuple[str, Any], ...] = ()
+    """`LocomotionConfig.randomization` fields as (name, value) pairs (empty: off)."""
+    actuator: bool = False
+    """Run with the A1 motor's torque-speed envelope (`LocomotionConfig.actuator`)."""
 
 
 @dataclass
@@ -167,6 +171,10 @@ def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
         kwargs["height"] = spec.height_m
     if spec.terrain_config is not None:
         kwargs["terrain_config"] = spec.terrain_config
+    if spec.randomization:
+        kwargs["randomization"] = dict(spec.randomization)
+    if spec.actuator:
+        kwargs["actuator"] = {}
     return kwargs
 
 

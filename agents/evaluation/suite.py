@@ -9,6 +9,7 @@ from typing import Any
 
 from agents.evaluation import plots
 from agents.evaluation.common import ExperimentConfig
+from agents.evaluation.dynamics import DynamicsConfig, dynamics
 from agents.evaluation.flat import (
     GaitTrackingConfig,
     SensorNoiseConfig,
@@ -50,6 +51,7 @@ EXPERIMENTS: dict[str, Experiment] = {
     "robustness": Experiment(RobustnessConfig, robustness, plots.plot_robustness),
     "noise": Experiment(SensorNoiseConfig, noise, plots.plot_noise),
     "terrain_limits": Experiment(TerrainLimitsConfig, terrain_limits, plots.plot_terrain_limits),
+    "dynamics": Experiment(DynamicsConfig, dynamics, plots.plot_dynamics),
 }
 
 

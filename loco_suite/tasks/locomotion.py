@@ -293,9 +293,7 @@ class Locomotion(LocoTask):
             draws = draw_dynamics(self._config.randomization,
                                   np.random.default_rng(dynamics_seed), NUM_JOINTS)
             apply_dynamics(physics.model.ptr, physics.data.ptr, self._nominal, self._robot, draws)
-            self.step.set_sensor_errors(self._row, draws)
-            self.step.set_latency(self._row, draws.get("observation_latency_steps", 0),
-                                  draws.get("action_latency_steps", 0))
+            self.step.set_randomization(self._row, draws)
             self._episode_randomization = draws
         self._commands.reset(self._rng)
         xy = self._walker.base_position(physics)[:2]

@@ -126,6 +126,7 @@ class LocomotionStep:
         self._late_qpos = np.zeros((n, self._worlds[0].state_qpos.size))
         self._late_qvel = np.zeros((n, self._worlds[0].state_qvel.size))
         self._late_touch = np.zeros((n, 4))
+        self._motor_strength = np.ones(n)  # scales the actuator model's envelope
         self._last: BatchStep | None = None
 
     @property
@@ -159,13 +160,13 @@ class LocomotionStep:
         self.diverged[index] = False
         self._pending[index] = True
 
-    def set_sensor_errors(self, index: int, draws: dict) -> None:
-        """World `index`'s sensor errors this episode (`LocomotionConfig.randomization`)."""
+    def set_randomization(self, index: int, draws: dict) -> None:
+        """What of world `index`'s episode draws (`randomization.draw_dynamics`) acts in the
+        step: sensor errors, latencies (physics steps) and the motors' strength."""
         self._observations.set_errors(index, draws)
-
-    def set_latency(self, index: int, observation_steps: int, action_steps: int) -> None:
-        """World `index`'s latencies this episode, in physics steps (`Randomization`)."""
-        self._observation_delay[index], self._action_delay[index] = observation_steps, action_steps
+        self._observation_delay[index] = draws.get("observation_latency_steps", 0)
+        self._action_delay[index] = draws.get("action_latency_steps", 0)
+        self._motor_strength[index] = draws.get("motor_strength_scale", 1.0)
 
     def observe_reset(self, index: int) -> None:
         """World `index`'s first observation, once its reset state is forwarded (called by
@@ -234,6 +235,7 @@ class LocomotionStep:
         (`actuator.torque_limits`): the actuator's range, or the joint's where Kd is joint
         damping (the actuator's then bounds the position error)."""
         low, high = torque_limits(joint_velocity_radps, self.config.actuator)
+        low, high = low * self._motor_strength[:, None], high * self._motor_strength[:, None]
         for world, lo, hi in zip(self._worlds, low, high, strict=True):
             limits = (world.model.jnt_actfrcrange if world.damped
                       else world.model.actuator_forcerange)

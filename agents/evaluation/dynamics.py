@@ -1,0 +1,95 @@
+"""The `dynamics` experiment: the flat-ground targets under each randomisation at the edge of
+its range, under 10 and 20 ms of latency and with the motor's torque-speed envelope.
+
+Not in the paper (its Sec. VI names randomisation and adaptation as the way to a real robot).
+Each case is a `LocomotionConfig.randomization` (or `actuator`) the episodes run under; the
+half-width options (centre of mass, IMU bias, the elevation map's offset) draw within their
+box per seed, the others sit at the edge. Flat ground at the paper's benchmark command.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
+from agents.evaluation.metrics import gait_summary, outcome_summary, velocity_summary
+from agents.evaluation.rollout import EpisodeSpec
+from agents.evaluation.runner import Runner
+
+NOMINAL = "nominal"
+ACTUATOR_CASE = "motor_envelope"
+"""The case run with `LocomotionConfig.actuator` (the A1 motor's torque-speed envelope)."""
+
+EDGE_CASES: dict[str, dict[str, Any]] = {
+    NOMINAL: {},
+    "friction_0.5x": {"friction_scale": (0.5, 0.5)},
+    "friction_1.5x": {"friction_scale": (1.5, 1.5)},
+    "payload_-1kg": {"trunk_added_mass_kg": (-1.0, -1.0)},
+    "payload_+3kg": {"trunk_added_mass_kg": (3.0, 3.0)},
+    "com_3cm": {"trunk_com_offset_m": 0.03},
+    "link_mass_0.8x": {"link_mass_scale": (0.8, 0.8)},
+    "link_mass_1.2x": {"link_mass_scale": (1.2, 1.2)},
+    "motor_0.8x": {"motor_strength_scale": (0.8, 0.8)},
+    "kp_0.8x": {"kp_scale": (0.8, 0.8)},
+    "kp_1.2x": {"kp_scale": (1.2, 1.2)},
+    "kd_0.8x": {"kd_scale": (0.8, 0.8)},
+    "kd_1.2x": {"kd_scale": (1.2, 1.2)},
+    "friction_loss_0.3Nm": {"joint_friction_loss_nm": (0.3, 0.3)},
+    "armature_2x": {"armature_scale": (2.0, 2.0)},
+    "imu_bias": {"imu_bias_rad": 0.05, "gyro_bias_radps": 0.2},
+    "map_offset_drift": {"heightmap_offset_m": 0.02, "heightmap_drift_mps": 0.005},
+    "map_holes_outliers": {"heightmap_hole_fraction": 0.05, "heightmap_outlier_fraction": 0.05},
+    "obs_latency_10ms": {"observation_latency_steps": (10, 10)},
+    "obs_latency_20ms": {"observation_latency_steps": (20, 20)},
+    "action_latency_10ms": {"action_latency_steps": (10, 10)},
+    "action_latency_20ms": {"action_latency_steps": (20, 20)},
+    ACTUATOR_CASE: {},
+}
+"""Each case's `Randomization` fields (at the paper's 1 ms physics step, steps are ms)."""
+
+
+@dataclass(frozen=True)
+class DynamicsConfig(ExperimentConfig):
+    """Flat ground, 2.0 Hz / 0.6 m/s, one episode per seed and case."""
+
+    cases: tuple[str, ...] = tuple(EDGE_CASES)
+    frequency_hz: float = 2.0
+    speed_mps: float = 0.6
+    episode_steps: int = 1000
+
+    def __post_init__(self) -> None:
+        unknown = [case for case in self.cases if case not in EDGE_CASES]
+        if unknown:
+            raise ValueError(f"unknown dynamics cases {unknown}; valid: {tuple(EDGE_CASES)}")
+
+    def _quick_overrides(self) -> dict[str, Any]:
+        return {"episode_steps": 80, "cases": (NOMINAL, "payload_+3kg", "obs_latency_20ms",
+                                               ACTUATOR_CASE)}
+
+
+def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
+    """Hamming similarity, velocity RMSE, fall rate and the largest joint-range excursion of
+    each case. metrics[case]: ``hamming``, ``hamming_fractional``, ``velocity_rmse_mps``,
+    ``fall_rate``, ``q_violation_rad``, ``randomization``."""
+    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=config.frequency_hz,
+                         speed_mps=config.speed_mps, episode_steps=config.episode_steps,
+                         settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s,
+                         randomization=tuple(sorted(EDGE_CASES[case].items())),
+                         actuator=case == ACTUATOR_CASE)
+             for case in config.cases for s in config.seed_range()]
+    traces = runner.run(specs, "dynamics")
+    metrics: dict[str, Any] = {}
+    for case, group in zip(config.cases, seed_groups(traces, config.seeds), strict=True):
+        gait = gait_summary(group)
+        metrics[case] = {
+            "hamming": gait["hamming"],
+            "hamming_fractional": gait["hamming_fractional"],
+            "velocity_rmse_mps": velocity_summary(group)["rmse_mps"],
+            "fall_rate": outcome_summary(group)["fall_rate"],
+            "q_violation_rad": max(t.limits["q_violation_rad"] for t in group),
+            "randomization": {k: list(v) if isinstance(v, tuple) else v
+                              for k, v in EDGE_CASES[case].items()},
+        }
+    return make_result("dynamics", config, [t.limits for t in traces], metrics, {})
