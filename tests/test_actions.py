@@ -140,3 +140,26 @@ def test_errors():
         ActionPipeline(num_joints=8)
     with pytest.raises(ValueError):
         ActionConfig(filter_cutoff_hz=25.0)
+
+
+def test_limit_aware_bound_keeps_targets_inside_the_joint_ranges():
+    import loco_suite
+
+    low, high = np.full(12, -0.4), np.full(12, 0.4)
+    config = ActionConfig(joint_limit_margin_rad=0.05, enable_filter=False,
+                          enable_rate_limit=False, offset_pose_rad=(0.0,) * 12)
+    pipeline = ActionPipeline(config, joint_range_rad=(low, high))
+    pipeline.reset(np.zeros(12))
+    target = pipeline(np.array([0.5, -0.5, 0.2] * 4), np.zeros(12))
+    np.testing.assert_allclose(target, [0.35, -0.35, 0.2] * 4)
+    with pytest.raises(ValueError, match="joint_range_rad"):
+        ActionPipeline(config)
+    with pytest.raises(ValueError, match="joint_limit_margin_rad"):
+        ActionConfig(joint_limit_margin_rad=-0.1)
+    env = loco_suite.load("a1", "flat_trot", seed=0, actions={"joint_limit_margin_rad": 0.05})
+    env.reset()
+    joints = env.physics.bind(env.task.walker.joints)
+    calf_max = joints.range[2, 1]
+    for _ in range(30):  # the calf asked to fold past its stop
+        env.step(np.array([0.0, 0.0, 0.5] * 4))
+    assert env.physics.data.ctrl[2] == pytest.approx(calf_max - 0.05)

@@ -45,6 +45,9 @@ class ActionConfig:
             control step) or "physics_step" (authors' code: by the actuators in every substep).
         enable_filter: apply the low-pass filter.
         enable_rate_limit: apply the rate limit.
+        joint_limit_margin_rad: keep every PD target this far inside its joint's range, the
+            last bound applied (not in the paper; None: targets may leave the range, as the
+            paper's: the shipped policies' joints then overshoot it on 7 cm stairs).
     """
 
     offset_pose_rad: tuple[float, ...] = LEG_OFFSET_POSE_RAD * NUM_LEGS
@@ -56,8 +59,12 @@ class ActionConfig:
     rate_limit_mode: RateLimitMode = "control_step"
     enable_filter: bool = True
     enable_rate_limit: bool = True
+    joint_limit_margin_rad: float | None = None
 
     def __post_init__(self) -> None:
+        margin = self.joint_limit_margin_rad
+        if margin is not None and not (np.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"joint_limit_margin_rad must be finite and >= 0, got {margin}")
         if self.clip_rad <= 0.0 or self.rate_limit_rad <= 0.0:
             raise ValueError("clip_rad and rate_limit_rad must be > 0")
         nyquist_hz = self.control_rate_hz / 2.0
@@ -105,7 +112,8 @@ class ActionPipeline:
     counts the non-finite entries of the last call.
     """
 
-    def __init__(self, config: ActionConfig = ActionConfig(), num_joints: int = NUM_JOINTS):
+    def __init__(self, config: ActionConfig = ActionConfig(), num_joints: int = NUM_JOINTS,
+                 joint_range_rad: tuple[ArrayLike, ArrayLike] | None = None):
         if len(config.offset_pose_rad) != num_joints:
             raise ValueError(
                 f"offset_pose_rad has {len(config.offset_pose_rad)} entries, "
@@ -115,6 +123,16 @@ class ActionPipeline:
         self.num_joints = num_joints
         self.offset_pose_rad = np.asarray(config.offset_pose_rad, dtype=np.float64)
         self.b, self.a = butterworth_coefficients(config)
+        self._target_bounds = None  # (low, high) rad, with `joint_limit_margin_rad`
+        if config.joint_limit_margin_rad is not None:
+            if joint_range_rad is None:
+                raise ValueError("joint_limit_margin_rad needs the joints' ranges "
+                                 "(joint_range_rad)")
+            low, high = (np.asarray(bound, np.float64) for bound in joint_range_rad)
+            margin = config.joint_limit_margin_rad
+            if np.any(high - low <= 2.0 * margin):
+                raise ValueError(f"joint_limit_margin_rad {margin} leaves no room in a range")
+            self._target_bounds = (low + margin, high - margin)
         self._zi_unit = scipy.signal.lfilter_zi(self.b, self.a)  # steady state for input 1
         self._state: NDArray | None = None  # (order, *batch, num_joints)
         self._prev_target: NDArray | None = None
@@ -176,5 +194,7 @@ class ActionPipeline:
         target = np.where(is_nan, self._prev_target, command) if any_nan else command
         if cfg.enable_rate_limit and cfg.rate_limit_mode == "control_step":
             target = rate_limit(target, current_q, cfg.rate_limit_rad)
+        if self._target_bounds is not None:
+            target = np.clip(target, *self._target_bounds)
         self._prev_target = target
         return target

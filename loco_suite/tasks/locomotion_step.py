@@ -65,7 +65,9 @@ class LocomotionStep:
         self._dt_s = config.timing.control_timestep_s
         self.time_limit_s = np.full(n, config.timing.time_limit_s)
         """Each world's episodes end once its physics time reaches this (s)."""
-        self.pipeline = ActionPipeline(config.actions)
+        joint_range = self._worlds[0].model.jnt_range[self._worlds[0].joint_ids]
+        self.pipeline = ActionPipeline(config.actions,
+                                       joint_range_rad=(joint_range[:, 0], joint_range[:, 1]))
         self.pipeline.reset(np.zeros((n, NUM_JOINTS)))
         self.reference = ReferenceBuffer(n, config.lookaheads, config.cpg)
         self._horizon = max(config.lookaheads)
