@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -158,6 +159,8 @@ class Locomotion(LocoTask):
             self._throws = ThrowSchedule(config.thrown_objects)
         self._rng = np.random.default_rng()
         self._episode_randomization: dict[str, float | list[float]] = {}
+        self._nominal: NominalDynamics | None = None  # the model as compiled (after_compile)
+        self._robot: RobotIndices | None = None
         self._step: LocomotionStep | None = None
         self._row = 0
         keys = REAR_OBSERVATION_KEYS if config.rear_heightmap else OBSERVATION_KEYS
@@ -165,7 +168,9 @@ class Locomotion(LocoTask):
         for item in self._task_observables.values():
             item.enabled = True
 
-    def _reader(self, key: str):
+    def _reader(self, key: str) -> Callable[[mjcf.Physics], np.ndarray]:
+        """Observable `key`'s value: this world's row of the step's buffer (its episode's
+        first observation made on the first read after a reset)."""
         def read(physics: mjcf.Physics) -> np.ndarray:
             step = self.step
             step.observe_reset(self._row)
