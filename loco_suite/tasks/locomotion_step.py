@@ -5,8 +5,11 @@ observables read `observations`); `LocomotionBatch` holds one of N for the sub-e
 together. Per control step: the action pipeline and the controls of all worlds, then (after each
 world's physics) the state read in one call per MjData array (`simulation.data_rows`), the
 rewards, termination, the commands and their targets, one CPG reference step and the
-observations with their history and noise, as numpy over N. What stays per world is asked of
-its task: the command source, thrown-cube triggers and the curriculum's progress reports.
+observations with their history and noise, as numpy over N. Where the task config asks, the
+step also sets the motors' torque-speed envelope (`tasks.actuator`), delays actions and
+observations within the control step and adds the sensor errors (`tasks.randomization`). What
+stays per world is asked of its task: the command source, thrown-cube triggers and the
+curriculum's progress reports (the dynamics draws are applied to its model at its reset).
 """
 
 from __future__ import annotations
