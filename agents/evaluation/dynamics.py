@@ -1,10 +1,12 @@
-"""The `dynamics` experiment: the flat-ground targets under each randomisation at the edge of
-its range, under 10 and 20 ms of latency and with the motor's torque-speed envelope.
+"""The `dynamics` experiment: the flat-ground targets and a terrain course under each
+randomisation at the edge of its range, under 10 and 20 ms of latency and with the motor's
+torque-speed envelope.
 
 Not in the paper (its Sec. VI names randomisation and adaptation as the way to a real robot).
 Each case is a `LocomotionConfig.randomization` (or `actuator`) the episodes run under; the
 half-width options (centre of mass, IMU bias, the elevation map's offset) draw within their
-box per seed, the others sit at the edge. Flat ground at the paper's benchmark command.
+box per seed, the others sit at the edge. Flat ground at the paper's benchmark command, and
+7 cm stairs (the course the shipped policies were first probed on).
 """
 
 from __future__ import annotations
@@ -57,6 +59,9 @@ class DynamicsConfig(ExperimentConfig):
     frequency_hz: float = 2.0
     speed_mps: float = 0.6
     episode_steps: int = 1000
+    course_task: str | None = "stairs_trot"
+    """A terrain course each case also runs (sized to it, ended past its end); None: none."""
+    course_height_m: float = 0.07
 
     def __post_init__(self) -> None:
         unknown = [case for case in self.cases if case not in EDGE_CASES]
@@ -65,30 +70,44 @@ class DynamicsConfig(ExperimentConfig):
 
     def _quick_overrides(self) -> dict[str, Any]:
         return {"episode_steps": 80, "cases": (NOMINAL, "payload_+3kg", "obs_latency_20ms",
-                                               ACTUATOR_CASE)}
+                                               ACTUATOR_CASE), "course_task": None}
 
 
 def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
     """Hamming similarity, velocity RMSE, fall rate and the largest joint-range excursion of
-    each case. metrics[case]: ``hamming``, ``hamming_fractional``, ``velocity_rmse_mps``,
-    ``fall_rate``, ``q_violation_rad``, ``randomization``."""
-    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=config.frequency_hz,
-                         speed_mps=config.speed_mps, episode_steps=config.episode_steps,
-                         settle_s=config.settle_s,
-                         steering_time_constant_s=config.steering_time_constant_s,
-                         randomization=tuple(sorted(EDGE_CASES[case].items())),
-                         actuator=case == ACTUATOR_CASE)
-             for case in config.cases for s in config.seed_range()]
-    traces = runner.run(specs, "dynamics")
+    each case on flat ground, and its success and fall rates on the course. metrics[case]:
+    ``hamming``, ``hamming_fractional``, ``velocity_rmse_mps``, ``fall_rate``,
+    ``q_violation_rad``, ``course_success_rate``, ``course_fall_rate`` (the course's: None
+    without one), ``randomization``."""
+    def case_specs(case: str, **where: Any) -> list[EpisodeSpec]:
+        return [EpisodeSpec(seed=s, frequency_hz=config.frequency_hz, speed_mps=config.speed_mps,
+                            settle_s=config.settle_s,
+                            steering_time_constant_s=config.steering_time_constant_s,
+                            randomization=tuple(sorted(EDGE_CASES[case].items())),
+                            actuator=case == ACTUATOR_CASE, **where)
+                for s in config.seed_range()]
+
+    flat = [spec for case in config.cases
+            for spec in case_specs(case, task="flat_trot", episode_steps=config.episode_steps)]
+    courses = [] if config.course_task is None else [
+        spec for case in config.cases
+        for spec in case_specs(case, task=config.course_task, height_m=config.course_height_m)]
+    traces = runner.run(flat + courses, "dynamics")
+    flat_groups = seed_groups(traces[:len(flat)], config.seeds)
+    course_groups = (seed_groups(traces[len(flat):], config.seeds) if courses
+                     else [None] * len(config.cases))
     metrics: dict[str, Any] = {}
-    for case, group in zip(config.cases, seed_groups(traces, config.seeds), strict=True):
+    for case, group, course in zip(config.cases, flat_groups, course_groups, strict=True):
         gait = gait_summary(group)
+        outcome = outcome_summary(course) if course is not None else {}
         metrics[case] = {
             "hamming": gait["hamming"],
             "hamming_fractional": gait["hamming_fractional"],
             "velocity_rmse_mps": velocity_summary(group)["rmse_mps"],
             "fall_rate": outcome_summary(group)["fall_rate"],
             "q_violation_rad": max(t.limits["q_violation_rad"] for t in group),
+            "course_success_rate": outcome.get("success_rate"),
+            "course_fall_rate": outcome.get("fall_rate"),
             "randomization": {k: list(v) if isinstance(v, tuple) else v
                               for k, v in EDGE_CASES[case].items()},
         }

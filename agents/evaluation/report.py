@@ -122,9 +122,12 @@ def _limits(result: dict[str, Any]) -> list[str]:
 
 def _dynamics(result: dict[str, Any]) -> list[str]:
     rows = [[case, _fmt(m["hamming"], 3), _fmt(m["velocity_rmse_mps"], 3),
-             _fmt(m["fall_rate"], percent=True), _fmt(m["q_violation_rad"], 3)]
+             _fmt(m["fall_rate"], percent=True), _fmt(m["q_violation_rad"], 3),
+             _fmt(m.get("course_success_rate"), percent=True),
+             _fmt(m.get("course_fall_rate"), percent=True)]
             for case, m in result["metrics"].items()]
-    return _table(["case", "Hamming", "velocity RMSE", "falls", "joint excursion (rad)"], rows)
+    return _table(["case", "Hamming", "velocity RMSE", "falls", "joint excursion (rad)",
+                   "course crossed", "course falls"], rows)
 
 
 def _first_failure(limits: dict[str, Any]) -> str:
@@ -160,8 +163,8 @@ SECTIONS: dict[str, tuple[str, Section]] = {
                                            ("recovered", "recovered_rate", 2),
                                            ("recovery s", "recovery_time_s", 1)])),
     "noise": ("Sensor noise (flat, 2.0 Hz / 0.6 m/s)", _noise),
-    "dynamics": ("Randomised dynamics, sensors and latency (flat, 2.0 Hz / 0.6 m/s)",
-                 _dynamics),
+    "dynamics": ("Randomised dynamics, sensors and latency (flat and a course, 2.0 Hz / "
+                 "0.6 m/s)", _dynamics),
     "terrain_limits": ("Terrain limits (2.0 Hz / 0.6 m/s)", _limits),
 }
 
