@@ -209,10 +209,12 @@ class Locomotion(LocoTask):
         self.use_step(LocomotionStep([self], [physics]), 0)
         walker = self._walker
         addr = walker.addresses(physics)
-        bodies = physics.bind(walker.mjcf_model.find_all("body")).element_id
-        trunk = int(physics.bind(walker.root_body).element_id)
         if self._config.actuator is not None:
             physics.model.ptr.dof_frictionloss[addr.dof] = self._config.actuator.friction_loss_nm
+        if self._config.randomization is None:
+            return
+        bodies = physics.bind(walker.mjcf_model.find_all("body")).element_id
+        trunk = int(physics.bind(walker.root_body).element_id)
         self._nominal = NominalDynamics.of(physics.model.ptr)
         self._robot = RobotIndices(
             trunk=trunk, links=np.array([b for b in bodies if b != trunk]),

@@ -181,7 +181,7 @@ class LocomotionStep:
         self._pending[index] = False
         world = self._worlds[index]
         task = world.task
-        self._read_state(index)
+        self._read_positions(self._rows.qpos.read(), index)
         self._time_s[index] = world.data.time
         self._throw_x[index], self._throw_t[index] = task.next_throw_trigger()
         if self._clearance:
@@ -197,18 +197,12 @@ class LocomotionStep:
             target_world=self.target_world, diverged=self.diverged, time_s=self._time_s,
             reset=index)
 
-    def _read_positions(self, qpos: np.ndarray, rows: slice | np.ndarray = slice(None)) -> None:
+    def _read_positions(self, qpos: np.ndarray,
+                        rows: int | slice | np.ndarray = slice(None)) -> None:
         """Base position, quaternion and joint angles of `rows` from their qpos rows."""
         self._base_pos[rows] = qpos[rows, :3]
         self._quat[rows] = qpos[rows, 3:7]
         self._q[rows] = qpos[rows, 7:]
-
-    def _read_state(self, index: int) -> None:
-        world = self._worlds[index]
-        qpos = world.data.qpos
-        self._base_pos[index] = qpos[world.free_qpos: world.free_qpos + 3]
-        self._quat[index] = qpos[world.free_qpos + 3: world.free_qpos + 7]
-        self._q[index] = qpos[world.qpos]
 
     # --- control steps --------------------------------------------------------------------
 
