@@ -21,7 +21,7 @@ import numpy as np
 
 from loco_suite.tasks.observation_layout import policy_size
 from loco_suite.tasks.observations import policy_observation
-from loco_suite.walkers.heightmap import REAR_RAY_GRIDS
+from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")

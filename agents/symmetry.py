@@ -22,7 +22,7 @@ from torch import nn
 
 from loco_suite.tasks import observation_layout as layout
 from loco_suite.tasks.observation_layout import MIRROR_LEG  # noqa: F401 (FR, FL, RR, RL: 1, 0, 3, 2)
-from loco_suite.walkers.heightmap import REAR_RAY_GRIDS
+from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 
 # The index and sign maps come from the observation table's per-field mirror descriptions
 # (`loco_suite.tasks.observation_layout`): legs swap FR <-> FL and RR <-> RL, hip abduction,

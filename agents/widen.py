@@ -28,7 +28,7 @@ import torch
 
 from agents.checkpoints import MODEL_KEYS, models_without_optimiser
 from agents.observation_groups import POLICY_HEIGHTMAP_START
-from loco_suite.walkers.heightmap import (
+from loco_suite.walkers.ray_grid import (
     REAR_RAY_GRID,
     REAR_RAY_GRIDS,
     RayGridConfig,

@@ -27,8 +27,7 @@ from loco_suite.arenas import Flat
 from loco_suite.provenance import describe_machine
 from loco_suite.simulation.environment import LocoEnvironment
 from loco_suite.tasks.base import LocoTask
-from loco_suite.walkers import A1
-from loco_suite.walkers.a1 import STAND_POSE_RAD
+from loco_suite.walkers.a1 import A1, STAND_POSE_RAD
 
 FLOOR_TERRAINS = ("flat", *TERRAINS)
 

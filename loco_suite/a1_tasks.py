@@ -20,7 +20,7 @@ from loco_suite.tasks.curriculum import Curriculum, CurriculumConfig
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
 from loco_suite.tasks.stand import Stand, StandConfig
 from loco_suite.tasks.terrain_curriculum import CurriculumLocomotion
-from loco_suite.walkers import A1
+from loco_suite.walkers.a1 import A1
 
 
 def default_stand_config() -> StandConfig:

@@ -6,8 +6,7 @@ import pytest
 from dm_control import mjcf
 
 from loco_suite.arenas import Flat
-from loco_suite.walkers import A1, LEG_NAMES, STAND_POSE_RAD
-from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
+from loco_suite.walkers.a1 import A1, LEG_NAMES, STAND_POSE_RAD, TORQUE_LIMIT_NM
 
 JOINT_TABLE = {
     "hip": ((1, 0, 0), (-0.80285, 0.80285)),

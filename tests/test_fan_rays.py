@@ -270,16 +270,16 @@ def test_hfields_culls_pairs_out_of_reach_and_skips_fans_of_minus_one():
     origins = np.array([[3.0, 0.2, 0.4], [3.2, -0.1, 0.45]])
     yaw = np.array([0.1, -0.2])
     cos_sin = np.column_stack([np.cos(yaw), np.sin(yaw)])
-    local = scanner._dirs_local_xy  # the fans' rays, turned by each yaw
+    local = scanner.dirs_local_xy  # the fans' rays, turned by each yaw
     dirs = np.empty((2, local.shape[0], 3))
     dirs[..., 0] = local[:, 0] * cos_sin[:, :1] - local[:, 1] * cos_sin[:, 1:]
     dirs[..., 1] = local[:, 0] * cos_sin[:, 1:] + local[:, 1] * cos_sin[:, :1]
-    dirs[..., 2] = scanner._dirs_world[:, 2]
+    dirs[..., 2] = scanner.directions_local[:, 2]
     grid = np.array([[model.hfield_nrow[0], model.hfield_ncol[0], 7]], np.int32)
     pose = np.concatenate([model.hfield_size[0], data.geom_xpos[0], data.geom_xmat[0]])[None]
     size, centre = model.hfield_size[0], data.geom_xpos[0]  # an unrotated field's world box
     low, high = centre - [size[0], size[1], size[3]], centre + [size[0], size[1], size[2]]
-    slopes = np.array(scanner._slope_box)
+    slopes = np.array(scanner.slope_box)
 
     def cast(fans, bounds=None):
         ids, dist = np.full((2, dirs.shape[1]), -1, np.int32), np.full((2, dirs.shape[1]), -1.0)

@@ -5,8 +5,9 @@ import pytest
 from dm_control import mjcf
 
 from loco_suite.arenas import Flat
-from loco_suite.walkers import A1, HeightmapScanner, RayGridConfig
-from loco_suite.walkers.heightmap import grid_points_local
+from loco_suite.walkers.a1 import A1
+from loco_suite.walkers.heightmap import HeightmapScanner
+from loco_suite.walkers.ray_grid import RayGridConfig, grid_points_local
 
 BASE_HEIGHT_M = 0.27  # = the rays' aim depth: each ray lands on its grid point
 

@@ -19,7 +19,7 @@ from loco_suite.tasks.observations import (
     policy_observation,
     policy_observation_batch,
 )
-from loco_suite.walkers.heightmap import BODY_RAY_GRID, REAR_RAY_GRID, RayGridConfig
+from loco_suite.walkers.ray_grid import BODY_RAY_GRID, REAR_RAY_GRID, RayGridConfig
 
 REPO = Path(__file__).resolve().parents[1]
 MIRROR_LEG = (1, 0, 3, 2)

@@ -9,8 +9,9 @@ from dm_control import mjcf
 import loco_suite
 from loco_suite.arenas import Flat
 from loco_suite.tasks import observations as keys
-from loco_suite.walkers import A1, HeightmapScanner
-from loco_suite.walkers.heightmap import (
+from loco_suite.walkers.a1 import A1
+from loco_suite.walkers.heightmap import HeightmapScanner
+from loco_suite.walkers.ray_grid import (
     BODY_RAY_GRID,
     REAR_RAY_GRID,
     RayGridConfig,

@@ -21,7 +21,7 @@ from agents.widen import (  # noqa: E402
     widen_state_dict,
 )
 from loco_suite.tasks.observations import policy_observation  # noqa: E402
-from loco_suite.walkers.heightmap import BODY_RAY_GRID, REAR_RAY_GRID  # noqa: E402
+from loco_suite.walkers.ray_grid import BODY_RAY_GRID, REAR_RAY_GRID  # noqa: E402
 
 SHIPPED = "agents/pretrained/trot"
 

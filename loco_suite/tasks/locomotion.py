@@ -43,7 +43,7 @@ from loco_suite.tasks.randomization import (
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.tasks.rewards import RewardConfig
 from loco_suite.walkers.a1 import A1
-from loco_suite.walkers.heightmap import rear_ray_grid
+from loco_suite.walkers.ray_grid import rear_ray_grid
 
 
 @dataclass(frozen=True)

@@ -28,11 +28,16 @@ from loco_suite.tasks.base import MIN_UPRIGHT_Z, LocoTask
 from loco_suite.tasks.commands import VALID_GAITS, Command, steering_displacement
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.observation_buffers import ObservationBuffers
-from loco_suite.tasks.orientation import heading_components, tilt_components, upright_z
+from loco_suite.tasks.orientation import (
+    heading_components,
+    quaternions_to_roll_pitch_yaw,
+    tilt_components,
+    upright_z,
+)
 from loco_suite.tasks.reference import CommandAt, ReferenceBuffer
 from loco_suite.tasks.rewards import RewardInputs, clearance_points, reward_terms
 from loco_suite.tasks.worlds import StateRows, World
-from loco_suite.walkers.a1 import quaternions_to_roll_pitch_yaw
+from loco_suite.walkers.batch_scan import BatchRayCaster
 
 
 @dataclasses.dataclass
@@ -82,12 +87,15 @@ class LocomotionStep:
         self._throw_t = np.full(n, np.inf)
         self._time_s = np.zeros(n)
         walkers = [world.walker for world in self._worlds]
+        models, datas = [w.model for w in self._worlds], [w.data for w in self._worlds]
+        self._blind_m = None if config.perception else config.blind_heightmap_m
+        self._front = BatchRayCaster([w.scanner for w in walkers], models, datas)
+        self._rear = (BatchRayCaster([w.rear_scanner for w in walkers], models, datas)
+                      if config.rear_heightmap else None)
         self._observations = ObservationBuffers(
-            config.effective_noise, None if config.perception else config.blind_heightmap_m,
-            [w.scanner for w in walkers], [w.rear_scanner for w in walkers]
-            if config.rear_heightmap else None, [world.model for world in self._worlds],
-            [world.data for world in self._worlds], len(config.lookaheads),
-            config.randomization)
+            n, config.effective_noise, walkers[0].scanner.config,
+            walkers[0].rear_scanner.config if config.rear_heightmap else None,
+            len(config.lookaheads), config.randomization)
         self.observations = self._observations.buffers
         """The current observation of every world (the step's buffers, not copies)."""
         self._base_pos = np.zeros((n, 3))
@@ -188,14 +196,33 @@ class LocomotionStep:
             self._terrain_heights.load(index)
         if self._levels is not None:
             self._levels[index] = task.episode_level
-        self._observations.reset_terrain(index)
+        for caster in (self._front, self._rear):
+            if caster is not None:
+                caster.reset(index)
         qvel = self._rows.qvel.read()
+        roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
+        only = np.zeros(self.num_envs, bool)
+        only[index] = True
         self._observations.update(
-            base_pos=self._base_pos, roll_pitch_yaw=quaternions_to_roll_pitch_yaw(self._quat),
-            joint_angles=self._q, lin_vel=qvel[:, :3], ang_vel=qvel[:, 3:6],
-            touch=self._rows.touch.read(), reference_contacts=self.reference.reference_contacts(),
+            roll_pitch_yaw=roll_pitch_yaw, joint_angles=self._q, lin_vel=qvel[:, :3],
+            ang_vel=qvel[:, 3:6], touch=self._rows.touch.read(),
+            **self._heightmaps(roll_pitch_yaw[:, 2], only),
+            reference_contacts=self.reference.reference_contacts(),
             target_world=self.target_world, diverged=self.diverged, time_s=self._time_s,
             reset=index)
+
+    def _heightmaps(self, yaw_rad: np.ndarray, cast: np.ndarray) -> dict[str, np.ndarray]:
+        """The ray grids' readings (n, rays) m from the bases now, facing `yaw_rad`; rows not
+        `cast` read as misses; all `blind_heightmap_m` for a blind task."""
+        readings = {}
+        for key, caster in (("heights", self._front), ("rear_heights", self._rear)):
+            if caster is None:
+                readings[key] = None
+            elif self._blind_m is not None:
+                readings[key] = np.full(caster.readings_shape, self._blind_m)
+            else:
+                readings[key] = caster.readings(self._base_pos, yaw_rad, cast)
+        return readings
 
     def _read_positions(self, qpos: np.ndarray,
                         rows: int | slice | np.ndarray = slice(None)) -> None:
@@ -343,8 +370,8 @@ class LocomotionStep:
             roll_pitch_yaw = quaternions_to_roll_pitch_yaw(seen_qpos[:, 3:7])
             joint_angles, lin_vel, ang_vel = seen_qpos[:, 7:], seen_qvel[:, :3], seen_qvel[:, 3:6]
         self._observations.update(
-            base_pos=self._base_pos, roll_pitch_yaw=roll_pitch_yaw, joint_angles=joint_angles,
-            lin_vel=lin_vel, ang_vel=ang_vel, touch=touch,
+            roll_pitch_yaw=roll_pitch_yaw, joint_angles=joint_angles, lin_vel=lin_vel,
+            ang_vel=ang_vel, touch=touch, **self._heightmaps(roll_pitch_yaw[:, 2], ~diverged),
             reference_contacts=self.reference.reference_contacts(),
             target_world=self.target_world, diverged=diverged, time_s=time_s)
         self._last = BatchStep(

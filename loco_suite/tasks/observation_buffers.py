@@ -1,25 +1,22 @@
 """`ObservationBuffers`: the policy observables of N worlds, histories, noise and rays included.
 
 One set of arrays (composer's keys and per-env shapes, leading axis N) serves the composer
-task (N = 1, its observables read row 0) and a batch. Histories shift in place, newest last
-and zero-padded at a reset (composer's padding); each ray grid is cast for all worlds in one
-call (`BatchRayCaster`); the sensor noise of each world comes from its own generator, one draw
-per step in `NOISY_KEYS` order.
+task (N = 1, its observables read row 0), a batch and the deploy controller
+(`loco_suite.deploy`, N = 1, no simulator): each step is given the state and the heightmaps'
+readings (the step casts them into MuJoCo, a robot into its elevation map). Histories shift in
+place, newest last and zero-padded at a reset (composer's padding); the sensor noise of each
+world comes from its own generator, one draw per step in `NOISY_KEYS` order.
 """
 
 from __future__ import annotations
-
-from collections.abc import Sequence
 
 import numpy as np
 
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import to_yaw_frame
-from loco_suite.tasks.observation_layout import HISTORY_STEPS, noise_std
+from loco_suite.tasks.observation_layout import FOOT_CONTACT_FORCE_N, HISTORY_STEPS, noise_std
 from loco_suite.tasks.randomization import Randomization
-from loco_suite.walkers.a1 import FOOT_CONTACT_FORCE_N
-from loco_suite.walkers.batch_scan import BatchRayCaster
-from loco_suite.walkers.heightmap import HeightmapScanner
+from loco_suite.walkers.ray_grid import RayGridConfig
 
 OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
                     keys.BASE_LINEAR_VELOCITY, keys.FOOT_CONTACTS, keys.HEIGHTMAP,
@@ -46,49 +43,23 @@ def observation_shapes(num_rays: int, rear_rays: int | None,
     return shapes
 
 
-class _RayGrid:
-    """One ray grid of every world: its scanner (all worlds' alike) and batched caster."""
-
-    def __init__(self, scanners: Sequence[HeightmapScanner], models: Sequence,
-                 datas: Sequence) -> None:
-        self.scanner = scanners[0]
-        self.caster = BatchRayCaster(scanners, models, datas)
-        shape = (len(scanners), self.scanner.config.num_rays)
-        self._geom_id, self._dist = np.full(shape, -1, np.int32), np.zeros(shape)
-
-    def heights(self, base_pos: np.ndarray, yaw: np.ndarray, cast: np.ndarray,
-                blind_m: float | None) -> np.ndarray:
-        """Readings (n, rays) m of the worlds; rows not `cast` read as missing; all
-        `blind_m` if set (`LocomotionConfig.blind_heightmap_m`)."""
-        n, num_rays = base_pos.shape[0], self.scanner.config.num_rays
-        if blind_m is not None:
-            return np.full((n, num_rays), blind_m)
-        geom_id, dist = self._geom_id, self._dist
-        if not cast.all():  # rows not cast read as missing
-            geom_id[~cast], dist[~cast] = -1, 0.0
-        self.caster.cast(base_pos, yaw, cast, geom_id, dist)
-        return self.scanner.heights(dist, geom_id)
-
-
 class ObservationBuffers:
     """Observation buffers of n worlds (`buffers`, composer's keys, leading axis n) and their
     update after each control step (`update`) or reset (`update(..., reset=index)`)."""
 
-    def __init__(self, noise, blind_m: float | None, scanners: Sequence[HeightmapScanner],
-                 rear_scanners: Sequence[HeightmapScanner] | None, models: Sequence,
-                 datas: Sequence, num_lookaheads: int,
+    def __init__(self, num_envs: int, noise, grid: RayGridConfig,
+                 rear_grid: RayGridConfig | None, num_lookaheads: int,
                  errors: Randomization | None = None) -> None:
-        n = len(scanners)
+        n = num_envs
         self._errors = errors if errors is not None and errors.sensor_errors else None
         self._imu_bias = np.zeros((n, 5))  # roll, pitch (rad), body rates (rad/s)
         self._map_offset_m = np.zeros(n)
         self._map_drift_mps = np.zeros(n)
-        self._max_range_m = scanners[0].config.max_range_m
-        rear_rays = None if rear_scanners is None else rear_scanners[0].config.num_rays
-        shapes = observation_shapes(scanners[0].config.num_rays, rear_rays, num_lookaheads)
+        self._max_range_m = grid.max_range_m
+        rear_rays = None if rear_grid is None else rear_grid.num_rays
+        shapes = observation_shapes(grid.num_rays, rear_rays, num_lookaheads)
         self.keys = tuple(shapes)
         self.buffers = {key: np.zeros((n, *shape)) for key, shape in shapes.items()}
-        self._blind_m = blind_m
         self._noise_std = {key: noise_std(key, noise) for key in NOISY_KEYS}  # the layout's
         self._noise_slices: dict[str, slice] = {}
         start = 0
@@ -99,9 +70,7 @@ class ObservationBuffers:
         self._noise_size = start
         self.noise_rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         """Each world's noise stream (its task re-seeds it at every episode)."""
-        self._front = _RayGrid(scanners, models, datas)
-        self._rear = (None if rear_scanners is None
-                      else _RayGrid(rear_scanners, models, datas))
+        self._rear = rear_grid is not None
 
     def set_errors(self, index: int, draws: dict) -> None:
         """World `index`'s sensor errors this episode (`randomization.draw_dynamics`)."""
@@ -133,24 +102,25 @@ class ObservationBuffers:
                 self.noise_rngs[i].standard_normal(out=noise[k])
         return noise
 
-    def update(self, *, base_pos: np.ndarray, roll_pitch_yaw: np.ndarray,
+    def update(self, *, roll_pitch_yaw: np.ndarray,
                joint_angles: np.ndarray, lin_vel: np.ndarray, ang_vel: np.ndarray,
-               touch: np.ndarray, reference_contacts: np.ndarray, target_world: np.ndarray,
+               touch: np.ndarray, heights: np.ndarray, rear_heights: np.ndarray | None,
+               reference_contacts: np.ndarray, target_world: np.ndarray,
                diverged: np.ndarray, time_s: np.ndarray, reset: int | None = None) -> None:
-        """The observables after a step; a `diverged` row keeps its last values (its state
-        may be non-finite; it is reset next). With `reset` only that row is written, as an
+        """The observables after a step, from the state (trunk orientation, joint angles,
+        world-frame linear velocity, body rates, touch forces N) and the heightmaps' readings
+        (n, rays) m; a `diverged` row keeps its last values (its state may be non-finite; it
+        is reset next). With `reset` only that row is written, as an
         episode's first observation: its histories restart from zeros, and its noise is the
         second of two draws (composer's reset reads every observable twice, and keeping its
         draws keeps each seed's noise stream)."""
         obs = self.buffers
-        n = base_pos.shape[0]
+        n = roll_pitch_yaw.shape[0]
         if reset is None:
             keep = ~diverged
             rows = slice(None) if keep.all() else keep  # no masked copies when all are kept
             noise = self._noise(range(n))
         else:
-            keep = np.zeros(n, bool)
-            keep[reset] = True
             rows = slice(reset, reset + 1)
             self._noise(range(reset, reset + 1))
             noise = np.zeros((n, self._noise_size))
@@ -163,7 +133,6 @@ class ObservationBuffers:
             return value if part is None else value + self._noise_std[key] * noise[:, part]
 
         yaw = roll_pitch_yaw[:, 2]
-        heights = self._front.heights(base_pos, yaw, keep, self._blind_m)
         imu = np.empty((n, 5))
         imu[:, :2], imu[:, 2:] = roll_pitch_yaw[:, :2], ang_vel
         if self._errors is not None:
@@ -176,8 +145,8 @@ class ObservationBuffers:
             history[rows, :-1] = history[rows, 1:]
             history[rows, -1] = new[rows]
         obs[keys.HEIGHTMAP][rows] = noisy(keys.HEIGHTMAP, heights)[rows]
-        if self._rear is not None:
-            rear = self._rear.heights(base_pos, yaw, keep, self._blind_m)
+        if self._rear:
+            rear = rear_heights
             if self._errors is not None:
                 rear = self._map_errors(rear, time_s)
             obs[keys.REAR_HEIGHTMAP][rows] = noisy(keys.REAR_HEIGHTMAP, rear)[rows]
@@ -190,9 +159,3 @@ class ObservationBuffers:
         every = slice(None) if reset is None else rows  # the reference steps for every row
         obs[keys.REFERENCE_CONTACTS][every] = reference_contacts[every]
         obs[keys.TARGET_DISPLACEMENT][rows] = planar[rows, 1]
-
-    def reset_terrain(self, index: int) -> None:
-        """Re-read world `index`'s static terrain for the ray casts (after its reset)."""
-        self._front.caster.reset(index)
-        if self._rear is not None:
-            self._rear.caster.reset(index)

@@ -25,7 +25,7 @@ import numpy as np
 
 from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, LEG_NAMES
-from loco_suite.walkers.heightmap import RayGridConfig, rear_ray_grid
+from loco_suite.walkers.ray_grid import RayGridConfig, rear_ray_grid
 
 WALKER_PREFIX = "a1/"
 HISTORY_STEPS = 3
@@ -40,6 +40,8 @@ IMU = "imu"
 REFERENCE_CONTACTS = "reference_contacts"
 TARGET_DISPLACEMENT = "target_displacement"
 COMMAND = "command"
+FOOT_CONTACT_FORCE_N = 1e-6
+"""A foot counts as in stance when its touch sensor reads more than this normal force."""
 GROUND_FRACTION = "ground_fraction"
 """Not an observable: the task's `ground_fraction` (the privileged group reads it)."""
 

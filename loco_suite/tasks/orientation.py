@@ -1,11 +1,14 @@
 """The trunk's orientation as the task reads it, from unit quaternions (w, x, y, z) (..., 4).
 
-Pure functions of a free joint's qpos[3:7], for one env (4,) or a batch (n, 4): the tilt the
-stability reward penalises, the heading the clearance reward looks along, and the fall test's
-upright component. Each is an element of the body-to-world rotation matrix R.
+Pure functions of a free joint's qpos[3:7] (or an IMU's quaternion), for one env (4,) or a
+batch (n, 4): roll, pitch and yaw, the tilt the stability reward penalises, the heading the
+clearance reward looks along, and the fall test's upright component (each of the last three
+an element of the body-to-world rotation matrix R).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,3 +41,24 @@ def upright_z(quat: ArrayLike) -> NDArray[np.float64] | float:
     """R22 (...): the world-z component of the body's up axis, 1 when level."""
     _, x, y, _ = _components(quat)
     return 1.0 - 2.0 * (x * x + y * y)
+
+
+def _roll_pitch_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(min(1.0, max(-1.0, 2.0 * (w * y - x * z))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of a unit quaternion (w, x, y, z), R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return np.array(_roll_pitch_yaw(*(float(v) for v in quat)))
+
+
+def quaternions_to_roll_pitch_yaw(quats: np.ndarray) -> np.ndarray:
+    """`quaternion_to_roll_pitch_yaw` of each row of ``quats`` (n, 4): (n, 3) rad.
+
+    Row by row with `math`, not numpy: numpy's SIMD arctan2 and arcsin (AVX-512) differ from
+    libm's in the last bit, and a batch must observe what one env alone does, bit for bit.
+    """
+    return np.array([_roll_pitch_yaw(*row) for row in quats.tolist()]).reshape(-1, 3)

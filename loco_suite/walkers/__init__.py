@@ -1,9 +1,2 @@
-"""Walkers: the Unitree A1 composer entity and its ray heightmap."""
-
-from loco_suite.walkers.a1 import A1, ACTION_OFFSET_POSE_RAD, LEG_NAMES, STAND_POSE_RAD
-from loco_suite.walkers.heightmap import HeightmapScanner, RayGridConfig
-
-__all__ = [
-    "A1", "ACTION_OFFSET_POSE_RAD", "LEG_NAMES", "STAND_POSE_RAD", "HeightmapScanner",
-    "RayGridConfig",
-]
+"""Walkers: the Unitree A1 composer entity (`a1`), its ray grids' geometry (`ray_grid`, no
+simulator) and their casts into MuJoCo (`heightmap`, `batch_scan`)."""

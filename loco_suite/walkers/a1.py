@@ -21,7 +21,10 @@ from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
 from dm_control.locomotion.walkers import base
 
-from loco_suite.walkers.heightmap import REAR_RAY_GRID, HeightmapScanner, RayGridConfig
+from loco_suite.tasks.observation_layout import FOOT_CONTACT_FORCE_N
+from loco_suite.tasks.orientation import quaternion_to_roll_pitch_yaw
+from loco_suite.walkers.heightmap import HeightmapScanner
+from loco_suite.walkers.ray_grid import REAR_RAY_GRID, RayGridConfig
 
 _XML_PATH = os.path.join(os.path.dirname(os.path.dirname(__file__)), "assets", "a1.xml")
 
@@ -33,8 +36,6 @@ ACTION_OFFSET_POSE_RAD = np.tile([0.0, 0.67, -1.25], 4)
 """Pose that policy actions are added to (paper code)."""
 RESET_HEIGHT_M = 0.32
 TORQUE_LIMIT_NM = 33.5
-FOOT_CONTACT_FORCE_N = 1e-6
-"""A foot counts as in stance when its touch sensor reads more than this normal force."""
 
 
 class A1(base.Walker):
@@ -266,27 +267,6 @@ class A1(base.Walker):
         """The rear grid's readings (m; `REAR_RAY_GRID` unless `use_rear_ray_grid`), cast at
         most once per control step."""
         return self._scan_once(self.rear_scanner, physics)
-
-
-def _roll_pitch_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(min(1.0, max(-1.0, 2.0 * (w * y - x * z))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw (rad) of a unit quaternion (w, x, y, z), R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    return np.array(_roll_pitch_yaw(*(float(v) for v in quat)))
-
-
-def quaternions_to_roll_pitch_yaw(quats: np.ndarray) -> np.ndarray:
-    """`quaternion_to_roll_pitch_yaw` of each row of ``quats`` (n, 4): (n, 3) rad.
-
-    Row by row with `math`, not numpy: numpy's SIMD arctan2 and arcsin (AVX-512) differ from
-    libm's in the last bit, and a batch must observe what one env alone does, bit for bit.
-    """
-    return np.array([_roll_pitch_yaw(*row) for row in quats.tolist()]).reshape(-1, 3)
 
 
 class StateAddresses:

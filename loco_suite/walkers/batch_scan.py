@@ -51,9 +51,9 @@ class BatchRayCaster:
             raise ValueError("BatchRayCaster needs one ray grid for all sub-envs")
         n = len(self._scanners)
         self._scenes = [RayScene(model) for model in self._models]
-        self._local_xy = first._dirs_local_xy
-        self._dirs_z = first._dirs_world[:, 2].copy()
-        self._slope_box = first._slope_box
+        self._local_xy = first.dirs_local_xy
+        self._dirs_z = first.directions_local[:, 2].copy()
+        self._slope_box = first.slope_box
         self._head_offset_m = first.config.head_offset_m
         num_planes = max(len(s.planes) for s in self._scenes)
         num_boxes = max(len(s.static_boxes) for s in self._scenes)
@@ -87,6 +87,10 @@ class BatchRayCaster:
         self._castable = np.array([scene.castable for scene in self._scenes])
         self._all_castable = bool(self._castable.all() and num_others == 0)
         self._every_row = np.arange(n)
+        num_rays = first.config.num_rays
+        self.readings_shape = (n, num_rays)
+        """`readings`' shape: (sub-envs, rays)."""
+        self._geom_id, self._dist = np.full((n, num_rays), -1, np.int32), np.zeros((n, num_rays))
         self._cube_radius = np.zeros((n, num_moving, 1))
         for i, (scene, model) in enumerate(zip(self._scenes, self._models, strict=True)):
             self._cube_radius[i, :scene.moving.size, 0] = model.geom_rbound[scene.moving]
@@ -133,6 +137,16 @@ class BatchRayCaster:
         self._pair_pose = self._field_pose.reshape(-1, 16)[pairs]
         self._pair_bounds = np.concatenate([self._field_low.reshape(-1, 3)[pairs],
                                             self._field_high.reshape(-1, 3)[pairs]], axis=1)
+
+    def readings(self, base_pos: np.ndarray, yaw_rad: np.ndarray,
+                 active: np.ndarray) -> np.ndarray:
+        """The fans' readings (n, R) m (`RayFan.heights`) for bases at `base_pos` (n, 3)
+        facing `yaw_rad` (n,); rows not `active` read as misses."""
+        geom_id, dist = self._geom_id, self._dist
+        if not active.all():
+            geom_id[~active], dist[~active] = -1, 0.0
+        self.cast(base_pos, yaw_rad, active, geom_id, dist)
+        return self._scanners[0].heights(dist, geom_id)
 
     def cast(self, base_pos: np.ndarray, yaw_rad: np.ndarray, active: np.ndarray,
              geom_id: np.ndarray, dist: np.ndarray) -> None:

@@ -1,0 +1,171 @@
+"""The heightmap's ray grids as geometry: where each ray points and what it reads, no simulator.
+
+`RayFan` is one grid's fan of rays from the "head" (directions in the yaw frame) and the
+conversion of ray lengths into readings. `walkers.heightmap.HeightmapScanner` casts it into a
+MuJoCo model; `RayFan.elevation_readings` casts it into an elevation map (a function of world
+xy), as a robot's mapping stack would supply, so the deploy controller (`loco_suite.deploy`)
+needs no MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+ELEVATION_STEP_M = 0.01
+"""Vertical step (m) of `RayFan.elevation_readings`' march along each ray; a hit is placed
+by linear interpolation within its step, so flat and sloped ground read exactly and a riser's
+edge within one step."""
+ELEVATION_MAX_DROP_M = 1.5
+"""How far below the head (m) `RayFan.elevation_readings` searches; deeper reads as a miss."""
+
+
+@dataclass(frozen=True)
+class RayGridConfig:
+    """Ray grid geometry (paper Sec. III-C and its code).
+
+    A fan of rays from one origin, the "head" (``head_offset_m`` ahead of the base, at base
+    height), like a depth camera fixed in the yaw-aligned frame. Each ray aims at a grid
+    point ``grid_center_m`` ahead of the base, ``aim_depth_m`` below the head (the nominal
+    standing height, so on flat ground each ray hits its grid point). The reading is the
+    vertical distance ``head_z - hit_z``, clipped to ``[min_range_m, max_range_m]`` like a
+    commercial RGB-D camera; rays that hit nothing read ``max_range_m``.
+    """
+
+    num_x: int = 12
+    num_y: int = 16
+    spacing_m: float = 0.03
+    grid_center_m: float = 0.37
+    head_offset_m: float = 0.27
+    aim_depth_m: float = 0.27
+    min_range_m: float = 0.1
+    max_range_m: float = 8.0
+
+    @property
+    def num_rays(self) -> int:
+        return self.num_x * self.num_y
+
+
+REAR_RAY_GRID = RayGridConfig(num_x=8, num_y=8, spacing_m=0.04, grid_center_m=-0.19,
+                              head_offset_m=-0.19)
+"""The optional rear heightmap (not in the paper; its Sec. VI names one as future work): 8 x 8
+rays 4 cm apart under the rear feet, x from -0.33 to -0.05 m and y over +-0.14 m about the
+base (the rear hips sit 0.19 m behind it), cast straight down from the rear hips' height.
+4 cm rows never step over a 6 cm hurdle bar, which the front heightmap has left behind
+when the rear feet reach it."""
+
+BODY_RAY_GRID = RayGridConfig(num_x=14, num_y=8, spacing_m=0.04, grid_center_m=-0.07,
+                              head_offset_m=-0.07)
+"""The rear grid carried forward under the whole trunk (not in the paper): 14 x 8 rays 4 cm
+apart, x from -0.33 to +0.19 m, so from the rear feet to where the front heightmap begins
+(+0.205 m). `REAR_RAY_GRID` leaves -0.05 to +0.205 m unseen: a bar there, between the legs,
+is in neither heightmap, and a front foot caught behind it stays caught (4 of 6 episodes on
+10 cm hurdles ended so in docs/experiments/2026-12-21-body-grid.md's trace). Its first 8
+columns lie on `REAR_RAY_GRID`'s points (`agents.widen` carries a policy over); cast from one
+origin above the grid's centre."""
+
+REAR_RAY_GRIDS: dict[str, RayGridConfig] = {"hips": REAR_RAY_GRID, "body": BODY_RAY_GRID}
+"""`LocomotionConfig.rear_heightmap` names: True means "hips"."""
+
+
+def rear_ray_grid(rear_heightmap: bool | str) -> RayGridConfig | None:
+    """The grid `LocomotionConfig.rear_heightmap` selects (None for False; True is "hips")."""
+    if rear_heightmap is False:
+        return None
+    if rear_heightmap is True:
+        return REAR_RAY_GRID
+    if isinstance(rear_heightmap, str) and rear_heightmap in REAR_RAY_GRIDS:
+        return REAR_RAY_GRIDS[rear_heightmap]
+    raise ValueError(f"rear_heightmap must be True, False or one of {tuple(REAR_RAY_GRIDS)}, "
+                     f"got {rear_heightmap!r}")
+
+
+def grid_points_local(config: RayGridConfig) -> np.ndarray:
+    """Grid points (num_rays, 2) in the yaw frame relative to the base, y-major order.
+
+    Index ``iy * num_x + ix`` (paper code); for the paper's grid x over +-0.165 m about
+    ``grid_center_m`` and y over +-0.225 m.
+    """
+    half_x = 0.5 * config.spacing_m * (config.num_x - 1)
+    half_y = 0.5 * config.spacing_m * (config.num_y - 1)
+    xs = config.grid_center_m + np.linspace(-half_x, half_x, config.num_x)
+    ys = np.linspace(-half_y, half_y, config.num_y)
+    grid_x, grid_y = np.meshgrid(xs, ys)  # shape (num_y, num_x): y-major when flattened
+    return np.stack([grid_x.ravel(), grid_y.ravel()], axis=-1)
+
+
+class RayFan:
+    """One ray grid's fan: unit directions (yaw frame) from the head to each grid point.
+
+    The head sits ``head_offset_m`` ahead of the base along its heading, at base height; a
+    reading is the vertical distance from the head down to the hit, clipped to the grid's
+    range, and a miss reads ``max_range_m`` (`heights`).
+    """
+
+    def __init__(self, config: RayGridConfig = RayGridConfig()) -> None:
+        self.config = config
+        points = grid_points_local(config)
+        dirs = np.column_stack([
+            points[:, 0] - config.head_offset_m,
+            points[:, 1],
+            np.full(config.num_rays, -config.aim_depth_m),
+        ])
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        self.directions_local = dirs
+        """(num_rays, 3) unit directions in the yaw frame (z never changes with yaw)."""
+        self.dirs_local_xy = np.ascontiguousarray(dirs[:, :2])
+        self.down = -dirs[:, 2]
+        """Vertical distance per unit ray length (> 0)."""
+        # xy travel per metre of descent (yaw frame): a ray to grid point p has slope
+        # (p - head) / aim_depth, so the slopes of all rays fill the rectangle
+        # [x_lo, x_hi] x [y_lo, y_hi], which bounds the fan's extent.
+        slopes = self.dirs_local_xy / self.down[:, None]
+        (x_lo, y_lo), (x_hi, y_hi) = slopes.min(axis=0), slopes.max(axis=0)
+        self.slope_box = (float(x_lo), float(x_hi), float(y_lo), float(y_hi))
+        self.cutoff_m = config.max_range_m / float(np.min(self.down))
+        """Longest ray that can still read max_range_m vertically; farther hits read it."""
+
+    def heights(self, dist: np.ndarray, geom_id: np.ndarray) -> np.ndarray:
+        """Readings (..., num_rays) in m from cast ray lengths and hit ids (< 0: a miss)."""
+        cfg = self.config
+        heights = dist * self.down
+        heights[geom_id < 0] = cfg.max_range_m
+        return np.clip(heights, cfg.min_range_m, cfg.max_range_m, out=heights)
+
+    def head_position(self, base_pos: np.ndarray, yaw_rad: float) -> np.ndarray:
+        """The fan's origin (3,) m, world frame, for a base at `base_pos` facing `yaw_rad`."""
+        offset, yaw = self.config.head_offset_m, float(yaw_rad)
+        return np.array([base_pos[0] + math.cos(yaw) * offset,
+                         base_pos[1] + math.sin(yaw) * offset, base_pos[2]])
+
+    def elevation_readings(self, elevation: Callable[[np.ndarray], np.ndarray],
+                           base_pos: np.ndarray, yaw_rad: float,
+                           step_m: float = ELEVATION_STEP_M,
+                           max_drop_m: float = ELEVATION_MAX_DROP_M) -> np.ndarray:
+        """Readings (num_rays,) m of the fan cast into an elevation map.
+
+        `elevation` maps world points (..., 2) to terrain heights (...) m; NaN marks a cell
+        the map has not seen, which a ray passes (a hole reads like a miss). Each ray is
+        marched down in `step_m` steps of descent to `max_drop_m` below the head; the first
+        step that ends under the terrain is refined by linear interpolation.
+        """
+        head = self.head_position(base_pos, yaw_rad)
+        c, s = math.cos(float(yaw_rad)), math.sin(float(yaw_rad))
+        slope_world = self.dirs_local_xy / self.down[:, None] @ np.array([[c, s], [-s, c]])
+        drops = np.arange(0.0, max_drop_m + step_m, step_m)  # (k,) descent below the head
+        points = head[:2] + drops[:, None, None] * slope_world  # (k, rays, 2)
+        gap = (head[2] - drops[:, None]) - np.asarray(elevation(points), np.float64)
+        below = gap <= 0.0  # the ray is at or under the terrain (NaN: never)
+        first = np.argmax(below, axis=0)
+        hit = below[first, np.arange(below.shape[1])]
+        rays = np.arange(below.shape[1])
+        before = np.maximum(first - 1, 0)
+        g0, g1 = gap[before, rays], gap[first, rays]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fraction = np.where((first > 0) & (g0 > g1), g0 / (g0 - g1), 1.0)
+        drop = drops[before] + np.nan_to_num(fraction) * (drops[first] - drops[before])
+        dist = drop / self.down
+        return self.heights(dist, np.where(hit, 0, -1))
