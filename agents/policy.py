@@ -19,6 +19,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from loco_suite.deploy.onnx_policy import OnnxPolicy
 from loco_suite.tasks.observation_layout import policy_size
 from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
@@ -53,13 +54,9 @@ class Policy:
     def __init__(self, path: str) -> None:
         self.path = path
         if path.endswith(".onnx"):
-            import onnxruntime
-
-            self._session = onnxruntime.InferenceSession(path, providers=["CPUExecutionProvider"])
-            inputs = self._session.get_inputs()[0]
-            self._input = inputs.name
-            self.input_size = int(inputs.shape[-1])
-            self._run = self._run_onnx
+            self._onnx = OnnxPolicy(path)  # the deploy side's runner (no torch)
+            self.input_size = self._onnx.input_size
+            self._run = self._onnx
         elif path.endswith(".pt"):
             import torch
 
@@ -95,9 +92,6 @@ class Policy:
         """Whether the policy was trained with a rear heightmap (`rear_heightmap` not False)."""
         return self.rear_heightmap is not False
 
-    def _run_onnx(self, x: np.ndarray) -> np.ndarray:
-        return self._session.run(None, {self._input: x[None].astype(np.float32)})[0][0]
-
     def _run_torch(self, x: np.ndarray) -> np.ndarray:
         with self._torch.no_grad():
             batch = self._torch.as_tensor(x, dtype=self._torch.float32)[None]
@@ -117,7 +111,7 @@ class Policy:
     def vectors(self, observation_vectors: np.ndarray) -> np.ndarray:
         """Actions (n, 12) for n observation vectors (n, 268), e.g. of a `LocomotionBatch`."""
         x = np.asarray(observation_vectors, np.float32)
-        if self._run is self._run_onnx:
+        if isinstance(self._run, OnnxPolicy):
             return np.stack([self.vector(row) for row in x])
         with self._torch.no_grad():
             return self._module(self._torch.as_tensor(x)).numpy().astype(np.float64)

@@ -274,6 +274,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--recipe", default=None,
                         help="run a whole recipe (agents.recipes), resumable; see --list-recipes")
     parser.add_argument("--list-recipes", action="store_true", help="name the recipes and exit")
+    parser.add_argument("--from-shipped", action="store_true",
+                        help="with --recipe: start after the stages of the shipped policy the "
+                             "recipe continues, from its checkpoint")
     parser.add_argument("--task", default=None, help=f"default {defaults.task}")
     parser.add_argument("--preset", default=None, choices=sorted(PRESETS),
                         help=f"default {defaults.preset}")
@@ -312,6 +315,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                              "save and export (default: none; not under torchrun)")
     parser.add_argument("--verbose", action="store_true", help="rsl-rl's full console log")
     args = parser.parse_args(argv)
+    if args.from_shipped and args.recipe is None:
+        parser.error("--from-shipped goes with --recipe")
     if args.recipe is not None:
         passed = [f"--{name.replace('_', '-')}" for name in RECIPE_SETS
                   if getattr(args, name) is not None]
@@ -337,6 +342,7 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"agents.train: error: {error}") from None
         stages = run_recipe(recipe, args.log_dir or os.path.join("runs", recipe.name),
                             task_overrides=args.task_kwargs, verbose=args.verbose,
+                            from_shipped=args.from_shipped,
                             num_workers=args.workers, device=args.device,
                             batched_stepping=False if args.step_envs_alone else None)
         print(json.dumps({"recipe": recipe.name, "stages": stages}, indent=2))

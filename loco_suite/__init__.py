@@ -1,6 +1,9 @@
 """loco_suite: perceptive quadruped locomotion with controllable pace, on MuJoCo/dm_control.
 
     env = loco_suite.load("a1", "flat_stand", seed=0)
+
+The simulator is imported at the first use of `load`, `tasks_with_tag` or `ALL_TASKS`, so the
+parts that run on a robot (`loco_suite.deploy`) import without MuJoCo or dm_control.
 """
 
 import os
@@ -12,11 +15,15 @@ check_versions()  # before dm_control is imported: a clear error beats a wrong h
 # Headless by default: EGL renders offscreen without a display (dm_control reads this at import).
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from loco_suite import a1_tasks  # noqa: E402, F401  (registers the A1's tasks)
-from loco_suite.registry import all_tasks, load, tasks_with_tag  # noqa: E402
-
-ALL_TASKS = all_tasks()
-"""Every registered (robot, task) pair."""
-
 __version__ = "0.1.0"
 __all__ = ["ALL_TASKS", "load", "tasks_with_tag", "__version__"]
+
+
+def __getattr__(name: str):
+    """The suite's `load`, `tasks_with_tag` and `ALL_TASKS` (every registered (robot,
+    task) pair), imported on first use."""
+    if name in ("load", "tasks_with_tag", "ALL_TASKS"):
+        from loco_suite import suite
+
+        return suite.all_tasks() if name == "ALL_TASKS" else getattr(suite, name)
+    raise AttributeError(f"module 'loco_suite' has no attribute {name!r}")

@@ -1,4 +1,5 @@
-"""Task registry and `load()`, in the style of `dm_control.suite`."""
+"""The task registry: `register` (a decorator on each task's env factory) and
+`override_config`; `loco_suite.suite` loads from it."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ from typing import Any
 from dm_control import composer
 
 EnvFactory = Callable[..., composer.Environment]
-_FACTORIES: dict[tuple[str, str], EnvFactory] = {}
-_TAGS: dict[tuple[str, str], frozenset[str]] = {}
+FACTORIES: dict[tuple[str, str], EnvFactory] = {}
+TAGS: dict[tuple[str, str], frozenset[str]] = {}
 
 
 def register(robot: str, task: str, *tags: str) -> Callable[[EnvFactory], EnvFactory]:
@@ -20,38 +21,13 @@ def register(robot: str, task: str, *tags: str) -> Callable[[EnvFactory], EnvFac
 
     def decorator(factory: EnvFactory) -> EnvFactory:
         key = (robot, task)
-        if key in _FACTORIES:
+        if key in FACTORIES:
             raise ValueError(f"task {key} is already registered")
-        _FACTORIES[key] = factory
-        _TAGS[key] = frozenset(tags)
+        FACTORIES[key] = factory
+        TAGS[key] = frozenset(tags)
         return factory
 
     return decorator
-
-
-def all_tasks() -> tuple[tuple[str, str], ...]:
-    return tuple(sorted(_FACTORIES))
-
-
-def tasks_with_tag(tag: str) -> tuple[tuple[str, str], ...]:
-    return tuple(key for key in sorted(_FACTORIES) if tag in _TAGS[key])
-
-
-def check_task(robot: str, task: str) -> None:
-    """Raises ValueError naming the valid choices unless (robot, task) is registered."""
-    robots = sorted({r for r, _ in _FACTORIES})
-    if robot not in robots:
-        raise ValueError(f"unknown robot {robot!r}; valid robots: {robots}")
-    if (robot, task) not in _FACTORIES:
-        valid = sorted(t for r, t in _FACTORIES if r == robot)
-        raise ValueError(f"unknown task {task!r} for robot {robot!r}; valid tasks: {valid}")
-
-
-def load(robot: str, task: str, *, seed: int | None = None, **task_kwargs: Any
-         ) -> composer.Environment:
-    """Builds the environment of (robot, task); task_kwargs override its default config."""
-    check_task(robot, task)
-    return _FACTORIES[(robot, task)](seed=seed, **task_kwargs)
 
 
 def override_config(config: Any, overrides: dict[str, Any]) -> Any:
@@ -88,3 +64,4 @@ def _optional_dataclass(config_type: type, name: str) -> Any:
     candidates = [t for t in typing.get_args(hint)
                   if isinstance(t, type) and dataclasses.is_dataclass(t)]
     return candidates[0]() if len(candidates) == 1 else None
+

@@ -10,7 +10,12 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from agents.recipes import Average, Recipe, Stage, frozen, get_recipe, recipes, thawed  # noqa: E402
-from agents.recipes.run import read_summary, run_recipe, stage_config  # noqa: E402
+from agents.recipes.run import (  # noqa: E402
+    read_summary,
+    run_recipe,
+    seed_from_shipped,
+    stage_config,
+)
 from agents.train import parse_args  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -49,11 +54,13 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert len(trot_rear.stages[-1].average.iterations(12950)) == 16
     assert [s.iterations for s in fast.stages] == [851, 5551]
     assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage15").task_kwargs)
-    assert set(recipes()) == {"trot", "trot_rear", "fast"}
+    assert set(recipes()) == {"trot", "trot_rear", "fast", "trot_rear_dr"}
+    assert get_recipe("trot_rear_dr").stages[:-1] == trot_rear.stages
 
 
 def test_bad_recipes_and_options_are_refused_with_the_valid_choices(capsys):
-    with pytest.raises(ValueError, match=r"valid recipes: \['fast', 'trot', 'trot_rear'\]"):
+    valid = r"valid recipes: \['fast', 'trot', 'trot_rear', 'trot_rear_dr'\]"
+    with pytest.raises(ValueError, match=valid):
         get_recipe("walk")
     with pytest.raises(SystemExit):
         parse_args(["--recipe", "trot", "--iterations", "10"])
@@ -112,3 +119,22 @@ def test_a_recipe_runs_its_stages_in_order_and_resumes_after_a_stop(tmp_path):
     assert read_summary(os.path.join(log_dir, "third"))["recipe"] == "tiny"
     assert os.path.exists(os.path.join(log_dir, "third", "policy.onnx"))
     assert run_recipe(TINY, log_dir) == records  # everything finished: nothing re-runs
+
+
+def test_a_recipe_continues_its_shipped_policy_after_that_policys_stages(tmp_path):
+    recipe = get_recipe("trot_rear_dr")
+    folder, iterations, done = seed_from_shipped(recipe, str(tmp_path))
+    shipped = manifest("trot_rear")
+    assert (os.path.basename(folder), iterations, done) == ("stage17_average", 12951, 15)
+    assert os.path.exists(os.path.join(folder, "model_12950.pt"))
+    summary = read_summary(folder)
+    assert summary["samples"] == shipped["samples"]
+    assert summary["stages"] == shipped["training_stages"]
+    assert seed_from_shipped(recipe, str(tmp_path)) == (folder, 12951, 15)  # idempotent
+    with pytest.raises(ValueError, match="continues no shipped policy"):
+        seed_from_shipped(get_recipe("fast"), str(tmp_path))
+    other = Recipe("other", "", get_recipe("fast").stages, frozen({}), continues="trot_rear")
+    with pytest.raises(ValueError, match="do not begin recipe other"):
+        seed_from_shipped(other, str(tmp_path))
+    with pytest.raises(SystemExit):
+        parse_args(["--from-shipped"])

@@ -84,6 +84,9 @@ class Recipe:
     stages: tuple[Stage, ...]
     train_kwargs: MappingProxyType
     ships: str | None = None
+    continues: str | None = None
+    """A shipped policy whose training (its manifest's `training_stages`) this recipe's first
+    stages are: `--from-shipped` starts after them, from its checkpoint."""
 
     def __post_init__(self) -> None:
         names = [stage.name for stage in self.stages]

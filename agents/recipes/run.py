@@ -3,7 +3,8 @@
 Stage `s` trains in `DIR/s` (and its average in `DIR/s_average`), seeded with the previous
 stage's final checkpoint and `summary.json` (so samples and wall-clock add up), then continued
 with `--resume`. Every step is idempotent: after a kill the same command skips the finished
-stages and resumes the one it was in from its newest complete checkpoint.
+stages and resumes the one it was in from its newest complete checkpoint. A recipe that
+`continues` a shipped policy can start after that policy's stages (`--from-shipped`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import shutil
 import torch
 
 from agents.average import average_run
-from agents.checkpoints import atomic_torch_save, run_checkpoints
+from agents.checkpoints import WALL_CLOCK_KEY, atomic_torch_save, run_checkpoints
 from agents.recipes import Recipe, Stage, thawed
 from agents.recipes.shipped import merged
 from agents.train import json_tuples, train
@@ -29,6 +30,7 @@ STAGES_KEY = "stages"
 """summary.json (and a shipped manifest's `training_stages`): the record of each stage so far."""
 FINISHED_FILE = "policy.onnx"
 """Written by `agents.train` once a run's final checkpoint is exported."""
+PRETRAINED_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "pretrained")
 
 
 def stage_config(recipe: Recipe, stage: Stage, task_overrides: dict | None = None,
@@ -119,11 +121,45 @@ def run_stage(recipe: Recipe, stage: Stage, log_dir: str, config: TrainConfig,
     return average_dir
 
 
+def seed_from_shipped(recipe: Recipe, log_dir: str) -> tuple[str, int, int]:
+    """`recipe`'s stages that its `continues` policy trained, finished in `log_dir` by that
+    policy: its checkpoint and export as their last one's, with its samples, wall-clock and
+    stage records. Returns (that folder, its iterations, the number of stages)."""
+    if recipe.continues is None:
+        raise ValueError(f"recipe {recipe.name} continues no shipped policy; --from-shipped "
+                         f"needs one that does")
+    policy_dir = os.path.join(PRETRAINED_DIR, recipe.continues)
+    with open(os.path.join(policy_dir, "manifest.json")) as f:
+        manifest = json.load(f)
+    trained = [(s["stage"], s["iterations"]) for s in manifest["training_stages"]]
+    if trained != [(s.name, s.iterations) for s in recipe.stages[:len(trained)]]:
+        raise ValueError(f"{policy_dir} was trained by stages {trained}, which do not begin "
+                         f"recipe {recipe.name}")
+    last = recipe.stages[len(trained) - 1]
+    folder = os.path.join(log_dir, last.output_name)
+    if not is_finished(folder, last.iterations):
+        os.makedirs(folder, exist_ok=True)
+        shutil.copy2(os.path.join(policy_dir, FINISHED_FILE), folder)
+        shutil.copy2(os.path.join(policy_dir, "checkpoint.pt"),
+                     os.path.join(folder, f"model_{last.iterations - 1}.pt"))
+        with open(os.path.join(folder, SUMMARY), "w") as f:
+            json.dump({"iterations": last.iterations, "samples": manifest["samples"],
+                       WALL_CLOCK_KEY: manifest["wall_clock_s"], "recipe": manifest["recipe"],
+                       STAGES_KEY: manifest["training_stages"], "continued": policy_dir}, f,
+                      indent=2)
+    return folder, last.iterations, len(trained)
+
+
 def run_recipe(recipe: Recipe, log_dir: str, task_overrides: dict | None = None,
-               verbose: bool = False, **run_overrides) -> list[dict]:
-    """Run every stage of `recipe` under `log_dir` (module doc); returns the stage records."""
+               verbose: bool = False, from_shipped: bool = False, **run_overrides) -> list[dict]:
+    """Run every stage of `recipe` under `log_dir` (module doc), or those after its
+    `continues` policy's with `from_shipped`; returns the stage records."""
     previous: tuple[str, int] | None = None
-    for stage in recipe.stages:
+    stages = recipe.stages
+    if from_shipped:
+        folder, iterations, done = seed_from_shipped(recipe, log_dir)
+        previous, stages = (folder, iterations), recipe.stages[done:]
+    for stage in stages:
         if previous is not None:
             seed_stage(*previous, stage, os.path.join(log_dir, stage.name))
         config = stage_config(recipe, stage, task_overrides, **run_overrides)

@@ -1,4 +1,5 @@
-"""The recipes of the shipped policies (`agents/pretrained/trot`, `trot_rear`) and `fast`.
+"""The recipes of the shipped policies (`agents/pretrained/trot`, `trot_rear`), `fast`, and
+`trot_rear_dr` (`trot_rear` continued under randomised dynamics).
 
 Every stage trains `curriculum_trot` with the `fast` PPO preset, 48-step rollouts and rsl-rl's
 Beta action distribution. Stage numbers follow the training history: stages 11, 14 and 16
@@ -58,6 +59,16 @@ STAGE12 = merged(STAGE10, {"rear_heightmap": "body"})
 STAGE15 = merged(STAGE12, {"steering_time_constant_s": SUITE_STEERING_S})
 STAGE17 = merged(STAGE15, {"thrown_objects": {
     "trigger_time_s": [2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0]}})
+RANDOMIZATION = {
+    "friction_scale": [0.5, 1.5], "trunk_added_mass_kg": [-1.0, 3.0],
+    "trunk_com_offset_m": 0.03, "link_mass_scale": [0.8, 1.2], "motor_strength_scale": [0.8, 1.0],
+    "kp_scale": [0.8, 1.2], "kd_scale": [0.8, 1.2], "joint_friction_loss_nm": [0.0, 0.3],
+    "armature_scale": [1.0, 2.0], "imu_bias_rad": 0.05, "gyro_bias_radps": 0.2,
+    "heightmap_offset_m": 0.02, "heightmap_drift_mps": 0.005, "heightmap_hole_fraction": 0.05,
+    "heightmap_outlier_fraction": 0.05, "observation_latency_steps": [0, 20],
+    "action_latency_steps": [0, 20]}
+"""Every `Randomization` option over the range whose edges the `dynamics` experiment runs."""
+STAGE18 = merged(STAGE17, {"randomization": RANDOMIZATION, "actuator": {}})
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -105,6 +116,13 @@ TROT_REAR = Recipe(
     "trot_rear", "stage 8 plus a rear heightmap under the trunk, half the PPO step, the 0.5 s "
     "steering and frequent throws (17 PPO stages' worth, 39.79 M samples; all 18 targets)",
     TROT_REAR_STAGES, frozen(SHARED_TRAINING), ships="trot_rear")
+TROT_REAR_DR = Recipe(
+    "trot_rear_dr", "trot_rear, then every randomisation, 0-20 ms latencies and the motor's "
+    "torque-speed envelope (the dynamics experiment's ranges)",
+    TROT_REAR_STAGES + (_stage(
+        "stage18", 14451, STAGE18, "randomised dynamics, sensors and latency, the motor "
+        "envelope", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -116,4 +134,4 @@ FAST = Recipe(
             "PPO step", train_kwargs=MIRROR_LOSS)),
     frozen(SHARED_TRAINING))
 
-RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST)}
+RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR)}

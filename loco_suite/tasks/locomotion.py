@@ -159,6 +159,9 @@ class Locomotion(LocoTask):
             self._throws = ThrowSchedule(config.thrown_objects)
         self._rng = np.random.default_rng()
         self._episode_randomization: dict[str, float | list[float]] = {}
+        self.episode_initial_phase_rad = 0.0
+        """Leg FR's CPG phase at this episode's start (drawn per episode), e.g. to replay it
+        through `loco_suite.deploy.Controller.reset`."""
         self._nominal: NominalDynamics | None = None  # the model as compiled (after_compile)
         self._robot: RobotIndices | None = None
         self._step: LocomotionStep | None = None
@@ -308,7 +311,7 @@ class Locomotion(LocoTask):
         target_world = target_displacement_world(xy, command,
                                                  self._config.timing.control_timestep_s,
                                                  self._config.steering_time_constant_s)
-        phase0 = float(self._rng.uniform(-np.pi, np.pi))
+        phase0 = self.episode_initial_phase_rad = float(self._rng.uniform(-np.pi, np.pi))
         self.step.begin_episode(self._row, command, target_world, phase0,
                                 lambda k: self._command_at(physics, target_world, k),
                                 self._walker.joint_angles(physics))

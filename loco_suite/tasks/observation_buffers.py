@@ -10,13 +10,17 @@ world comes from its own generator, one draw per step in `NOISY_KEYS` order.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import to_yaw_frame
 from loco_suite.tasks.observation_layout import FOOT_CONTACT_FORCE_N, HISTORY_STEPS, noise_std
-from loco_suite.tasks.randomization import Randomization
 from loco_suite.walkers.ray_grid import RayGridConfig
+
+if TYPE_CHECKING:  # the randomisation applies its draws through MuJoCo; only its config here
+    from loco_suite.tasks.randomization import Randomization
 
 OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT, keys.COMMAND,
                     keys.BASE_LINEAR_VELOCITY, keys.FOOT_CONTACTS, keys.HEIGHTMAP,

@@ -30,7 +30,7 @@ from typing import Any
 import dm_env
 import numpy as np
 
-from loco_suite.registry import load
+from loco_suite.suite import load
 from loco_suite.wrappers.batch_worker import (
     MAIN_GUARD_EXIT_CODE,
     block_layout,

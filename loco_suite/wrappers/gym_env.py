@@ -20,7 +20,7 @@ from dm_control import composer
 from dm_env import specs
 from gymnasium import spaces
 
-from loco_suite.registry import load
+from loco_suite.suite import load
 from loco_suite.wrappers.batched import flatten_observation
 
 ObsType = dict[str, np.ndarray] | np.ndarray

@@ -31,7 +31,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from loco_suite.registry import check_task
+from loco_suite.suite import check_task
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.observations import policy_observation, policy_observation_batch
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory, flatten_observation

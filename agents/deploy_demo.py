@@ -1,0 +1,93 @@
+"""Sim-in-the-loop deploy demo: a shipped policy driven through `loco_suite.deploy` alone.
+
+The simulated A1 on 7 cm stairs gets its joint targets only from `loco_suite.deploy.Controller`
+(the ONNX policy, no torch), which sees only a robot's sensors and the heightmaps cast into
+the arena's exact elevation map, with 0, 10 and 20 ms of latency (half in sensing, half in
+actuation; `loco_suite.deploy.sim_loop`). Per latency, over the seeds: falls, the first
+flight of stairs crossed up and down, contact similarity to the CPG's reference, and forward
+velocity RMSE against the command.
+
+    python -m agents.deploy_demo [--policy agents/pretrained/trot] [--seeds 3]
+                                 [--latency-ms 0 10 20] [--out deploy_output]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import numpy as np
+
+import loco_suite
+from agents.evaluation.trajectory_metrics import hamming_similarity, velocity_rmse
+from loco_suite.arenas.terrain_configs import StairsConfig
+from loco_suite.deploy import Controller, ControllerConfig, OnnxPolicy
+from loco_suite.deploy.sim_loop import SimLoop, SimTrace
+from loco_suite.tasks.commands import Command, to_yaw_frame
+
+SHIPPED_POLICY = os.path.join(os.path.dirname(__file__), "pretrained", "trot")
+COMMAND = Command(frequency_hz=2.0, speed_mps=0.6)
+STAIRS = StairsConfig(rise_m=0.07)
+DURATION_S = 11.0
+"""Long enough at the command's speed to cross the first flight of stairs up and down."""
+SETTLE_S = 1.0
+"""The start-up left out of the similarity and velocity metrics."""
+PHYSICS_STEP_MS = 1.0
+
+
+def run(policy_dir: str, latency_ms: float, seed: int) -> dict[str, float | bool]:
+    """One run of the policy in `policy_dir` through the deploy controller."""
+    config = ControllerConfig.from_manifest(policy_dir)
+    env = loco_suite.load("a1", "stairs_trot", seed=seed, noise_scale=0.0, command=COMMAND,
+                          terrain_config=STAIRS, rear_heightmap=config.rear_heightmap,
+                          steering_time_constant_s=config.steering_time_constant_s)
+    controller = Controller(OnnxPolicy(os.path.join(policy_dir, "policy.onnx")),
+                            ControllerConfig.from_task(env.task.config))
+    steps = int(round(latency_ms / PHYSICS_STEP_MS))
+    loop = SimLoop(env, controller, observation_latency_steps=steps // 2,
+                   action_latency_steps=steps - steps // 2)
+    trace = loop.run(COMMAND, int(round(DURATION_S / env.task.config.timing.control_timestep_s)))
+    return summary(trace, env.task.arena.obstacle_intervals_x()[0][1])
+
+
+def summary(trace: SimTrace, stairs_end_x_m: float) -> dict[str, float | bool]:
+    """A run's outcome and tracking after `SETTLE_S`."""
+    settled = trace.time_s >= SETTLE_S
+    forward = to_yaw_frame(trace.base_velocity_mps[:, :2], trace.yaw_rad)[:, 0]
+    return {"fell": trace.fell,
+            "crossed_stairs": bool(trace.base_position_m[-1, 0] > stairs_end_x_m),
+            "hamming": hamming_similarity(trace.reference_contacts[settled],
+                                          trace.foot_contacts[settled], axis=None),
+            "velocity_rmse_mps": velocity_rmse(forward[settled], COMMAND.speed_mps)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", default=SHIPPED_POLICY, help="a folder with policy.onnx "
+                        "and manifest.json")
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--latency-ms", type=float, nargs="+", default=[0.0, 10.0, 20.0])
+    parser.add_argument("--out", help="folder for deploy.json")
+    args = parser.parse_args()
+    results = {}
+    print(f"{'latency':>8} {'falls':>6} {'crossed':>8} {'Hamming':>8} {'v RMSE m/s':>11}")
+    for latency in args.latency_ms:
+        runs = [run(args.policy, latency, seed) for seed in range(args.seeds)]
+        row = {"falls": sum(r["fell"] for r in runs),
+               "crossed": sum(r["crossed_stairs"] for r in runs), "runs": len(runs),
+               "hamming": float(np.mean([r["hamming"] for r in runs])),
+               "velocity_rmse_mps": float(np.mean([r["velocity_rmse_mps"] for r in runs]))}
+        results[f"{latency:g}"] = row
+        print(f"{latency:>6g}ms {row['falls']:>4}/{len(runs)} {row['crossed']:>6}/{len(runs)} "
+              f"{row['hamming']:>8.3f} {row['velocity_rmse_mps']:>11.3f}")
+    if args.out:
+        os.makedirs(args.out, exist_ok=True)
+        with open(os.path.join(args.out, "deploy.json"), "w") as f:
+            json.dump({"policy": args.policy, "command": vars(COMMAND), "latency_ms": results},
+                      f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,242 @@
+"""`Controller`: a trained policy's 40 Hz loop on a robot, without the simulator.
+
+Each control step takes only what a real A1 and its state estimator give (`Reading`) and the
+operator's `Command`, and returns the PD joint targets. Inside are the task's own pieces, the
+code the env steps with: the CPG reference (`tasks.reference.ReferenceBuffer`), the
+observation's assembly (`tasks.observation_buffers.ObservationBuffers`, flattened by
+`tasks.observation_layout`), the policy (a flat observation -> action callable, e.g.
+`OnnxPolicy`), and the action filter (`tasks.actions.ActionPipeline`). Imports neither MuJoCo
+nor dm_control.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from loco_suite.tasks import observations as keys
+from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS, ActionConfig, ActionPipeline
+from loco_suite.tasks.commands import (
+    STEERING_TIME_CONSTANT_S,
+    VALID_GAITS,
+    Command,
+    steering_displacement,
+)
+from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, get_gait
+from loco_suite.tasks.observation_buffers import ObservationBuffers
+from loco_suite.tasks.observation_layout import flat_size, flatten_batch, policy_fields
+from loco_suite.tasks.observations import NoiseConfig
+from loco_suite.tasks.orientation import quaternions_to_roll_pitch_yaw
+from loco_suite.tasks.reference import ReferenceBuffer
+from loco_suite.walkers.ray_grid import RayFan, RayGridConfig, rear_ray_grid
+
+Policy = Callable[[np.ndarray], np.ndarray]
+"""Flat observation (`Controller.input_size` floats) -> action (12,) rad."""
+Elevation = Callable[[np.ndarray], np.ndarray]
+"""An elevation map: world points (..., 2) m -> terrain heights (...) m (NaN: unknown)."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """What of the task a policy was trained on the controller must repeat (its defaults are
+    the task's). `from_task` takes them from a `LocomotionConfig`, `from_manifest` from a
+    shipped policy's manifest.json.
+
+    joint_range_rad: (low, high) of the 12 joints, needed only with
+        `actions.joint_limit_margin_rad` (the limit-aware bound).
+    """
+
+    actions: ActionConfig = field(default_factory=ActionConfig)
+    cpg: CPGConfig = field(default_factory=CPGConfig)
+    lookaheads: tuple[int, ...] = DEFAULT_LOOKAHEADS
+    control_timestep_s: float = 0.025
+    steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
+    rear_heightmap: bool | str = False
+    joint_range_rad: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+
+    def __post_init__(self) -> None:
+        rear_ray_grid(self.rear_heightmap)  # names the valid choices
+        if not (math.isfinite(self.control_timestep_s) and self.control_timestep_s > 0.0):
+            raise ValueError(f"control_timestep_s must be > 0, got {self.control_timestep_s}")
+
+    @classmethod
+    def from_task(cls, config, joint_range_rad: tuple | None = None) -> ControllerConfig:
+        """The controller of a task with `config` (a `LocomotionConfig`)."""
+        return cls(actions=config.actions, cpg=config.cpg, lookaheads=tuple(config.lookaheads),
+                   control_timestep_s=config.timing.control_timestep_s,
+                   steering_time_constant_s=config.steering_time_constant_s,
+                   rear_heightmap=config.rear_heightmap, joint_range_rad=joint_range_rad)
+
+    @classmethod
+    def from_manifest(cls, path: str) -> ControllerConfig:
+        """The controller of a shipped policy: its manifest.json's task keywords (a folder
+        or a file in it)."""
+        folder = path if os.path.isdir(path) else os.path.dirname(path)
+        with open(os.path.join(folder, "manifest.json")) as f:
+            manifest = json.load(f)
+        task = dict((manifest.get("config") or {}).get("task_kwargs") or {})
+        values: dict = {}
+        for name, config_type in (("actions", ActionConfig), ("cpg", CPGConfig)):
+            if name in task:
+                values[name] = config_type(**task[name])
+        if "lookaheads" in task:
+            values["lookaheads"] = tuple(task["lookaheads"])
+        if "control_timestep_s" in (task.get("timing") or {}):
+            values["control_timestep_s"] = float(task["timing"]["control_timestep_s"])
+        steering = manifest.get("steering_time_constant_s", task.get("steering_time_constant_s"))
+        if steering is not None:
+            values["steering_time_constant_s"] = float(steering)
+        if "rear_heightmap" in task:
+            values["rear_heightmap"] = task["rear_heightmap"]
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One control step's inputs from the robot (SI units; world: the state estimator's frame,
+    z up). Legs FR, FL, RR, RL; joints hip, thigh, calf.
+
+    The policy observes the base's velocity and the target relative to its position, which a
+    real A1 has only from a state estimator (leg-inertial odometry or motion capture). Foot
+    forces feed only the observation's contact flags (the critic's, not the policy's).
+    """
+
+    joint_angles_rad: np.ndarray
+    """(12,) measured joint angles."""
+    orientation_quat: np.ndarray
+    """(4,) the IMU's body-to-world unit quaternion (w, x, y, z)."""
+    angular_velocity_radps: np.ndarray
+    """(3,) the gyro's body-frame rates."""
+    base_position_m: np.ndarray
+    """(3,) estimated base position."""
+    base_velocity_mps: np.ndarray
+    """(3,) estimated base velocity, world frame."""
+    foot_forces_n: np.ndarray
+    """(4,) foot contact sensors' normal forces."""
+    heightmap_m: np.ndarray
+    """(192,) the front ray grid's readings (`Controller.heightmaps`)."""
+    rear_heightmap_m: np.ndarray | None = None
+    """The rear grid's readings, for a policy trained with one."""
+
+    def __post_init__(self) -> None:
+        shapes = {"joint_angles_rad": NUM_JOINTS, "orientation_quat": 4,
+                  "angular_velocity_radps": 3, "base_position_m": 3, "base_velocity_mps": 3,
+                  "foot_forces_n": NUM_LEGS}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None:
+                continue
+            value = np.array(value, np.float64)  # a copy: the caller's buffers move on
+            size = shapes.get(f.name, value.size)
+            if value.shape != (size,) or not np.isfinite(value).all():
+                raise ValueError(f"Reading.{f.name} must be {size} finite floats, got "
+                                 f"{value.shape} {value if value.size <= 12 else ''}")
+            object.__setattr__(self, f.name, value)
+
+
+class Controller:
+    """The policy's loop: `step(reading, command)` -> PD joint targets (12,) rad, at the
+    rate the policy was trained at (40 Hz). `reset` before each run."""
+
+    def __init__(self, policy: Policy, config: ControllerConfig = ControllerConfig()) -> None:
+        self.config = config
+        grid, rear_grid = RayGridConfig(), rear_ray_grid(config.rear_heightmap)
+        self.fan = RayFan(grid)
+        """The front ray grid (what `Reading.heightmap_m` reads)."""
+        self.rear_fan = None if rear_grid is None else RayFan(rear_grid)
+        self.fields = policy_fields(config.rear_heightmap)
+        self.input_size = flat_size(self.fields)
+        """Floats of the policy's input (268, or more with a rear heightmap)."""
+        size = getattr(policy, "input_size", self.input_size)
+        if size != self.input_size:
+            raise ValueError(f"the policy takes {size} floats, this config's observation has "
+                             f"{self.input_size} (rear_heightmap={config.rear_heightmap!r}; "
+                             f"ControllerConfig.from_manifest reads the policy's own)")
+        self._policy = policy
+        self._observations = ObservationBuffers(1, NoiseConfig(noise_scale=0.0), grid,
+                                                rear_grid, len(config.lookaheads))
+        self.observation = self._observations.buffers
+        """The observation the last step gave the policy (composer's keys, leading axis 1)."""
+        self._reference = ReferenceBuffer(1, config.lookaheads, config.cpg)
+        self._pipeline = ActionPipeline(config.actions, joint_range_rad=config.joint_range_rad)
+        self._target = np.zeros((1, 2))
+        self._time_s: float | None = None
+        self._initial_phase_rad = 0.0
+
+    def reset(self, initial_phase_rad: float = 0.0) -> None:
+        """The next `step` starts a run: the filter at rest at its joint angles, leg FR's
+        oscillator at `initial_phase_rad` and the others at the gait's offsets."""
+        self._time_s = None
+        self._initial_phase_rad = float(initial_phase_rad)
+
+    @property
+    def reference_contacts(self) -> np.ndarray:
+        """The CPG's reference now and at the look-aheads, (len(lookaheads), 4), +1 stance."""
+        return self._reference.reference_contacts()[0]
+
+    def heightmaps(self, elevation: Elevation, base_position_m: np.ndarray,
+                   orientation_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The ray grids' readings (front, rear or None) cast into an elevation map for a base
+        at `base_position_m` with the IMU's `orientation_quat` (`RayFan.elevation_readings`)."""
+        base = np.asarray(base_position_m, np.float64)
+        yaw = quaternions_to_roll_pitch_yaw(np.asarray(orientation_quat, np.float64)[None])[0, 2]
+        rear = (None if self.rear_fan is None
+                else self.rear_fan.elevation_readings(elevation, base, yaw))
+        return self.fan.elevation_readings(elevation, base, yaw), rear
+
+    def step(self, reading: Reading, command: Command) -> np.ndarray:
+        """One control step: the joint targets (12,) rad for the state in `reading` under the
+        operator's `command`, which the reference assumes held over its look-ahead."""
+        if not isinstance(command, Command):
+            raise TypeError(f"command must be a loco_suite Command, got {type(command).__name__}")
+        if (reading.rear_heightmap_m is None) != (self.rear_fan is None):
+            raise ValueError("the policy observes a rear heightmap: give Reading.rear_heightmap_m"
+                             if self.rear_fan is not None else
+                             "the policy observes no rear heightmap: leave rear_heightmap_m None")
+        for name, fan in (("heightmap_m", self.fan), ("rear_heightmap_m", self.rear_fan)):
+            value = getattr(reading, name)
+            if fan is not None and value.size != fan.config.num_rays:
+                raise ValueError(f"Reading.{name} has {value.size} readings, the grid "
+                                 f"{fan.config.num_rays}")
+        q = reading.joint_angles_rad[None]
+        self._observations.buffers[keys.COMMAND][0] = (
+            command.frequency_hz, command.speed_mps, command.lateral_target_m,
+            command.duty_factor, VALID_GAITS.index(command.gait))
+        self._target[:] = steering_displacement(
+            reading.base_position_m[None, :2], np.array([command.speed_mps]),
+            np.array([command.lateral_target_m]), self.config.control_timestep_s,
+            self.config.steering_time_constant_s)
+        starting = self._time_s is None
+        if starting:
+            self._time_s = 0.0
+            ahead = (command.frequency_hz, command.duty_factor, command.gait)
+            self._reference.reset(0, self._initial_phase_rad, lambda k: ahead)
+            self._pipeline.reset(q)
+        else:
+            self._time_s += self.config.control_timestep_s
+            self._reference.step(np.array([command.frequency_hz]),
+                                 np.array([command.duty_factor]),
+                                 np.array([get_gait(command.gait).phase_offsets_rad]))
+        rear = reading.rear_heightmap_m
+        self._observations.update(
+            roll_pitch_yaw=quaternions_to_roll_pitch_yaw(reading.orientation_quat[None]),
+            joint_angles=q, lin_vel=reading.base_velocity_mps[None],
+            ang_vel=reading.angular_velocity_radps[None], touch=reading.foot_forces_n[None],
+            heights=reading.heightmap_m[None], rear_heights=None if rear is None else rear[None],
+            reference_contacts=self._reference.reference_contacts(), target_world=self._target,
+            diverged=np.zeros(1, bool), time_s=np.array([self._time_s]),
+            reset=0 if starting else None)
+        action = np.asarray(self._policy(self.policy_input()), np.float64)
+        if action.shape != (NUM_JOINTS,):
+            raise ValueError(f"the policy returned shape {action.shape}, not ({NUM_JOINTS},)")
+        return self._pipeline(action[None], q)[0]
+
+    def policy_input(self) -> np.ndarray:
+        """The flat observation (`input_size`,) of the last step, as the policy saw it."""
+        return flatten_batch(self._observations.buffers, self.fields)[0]
+
