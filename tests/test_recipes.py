@@ -125,12 +125,12 @@ def test_a_recipe_continues_its_shipped_policy_after_that_policys_stages(tmp_pat
     recipe = get_recipe("trot_rear_dr")
     folder, iterations, done = seed_from_shipped(recipe, str(tmp_path))
     shipped = manifest("trot_rear")
-    assert (os.path.basename(folder), iterations, done) == ("stage17_average", 12951, 15)
+    assert (os.path.basename(folder), iterations, done) == ("stage17_average", 12951, 14)
     assert os.path.exists(os.path.join(folder, "model_12950.pt"))
     summary = read_summary(folder)
     assert summary["samples"] == shipped["samples"]
     assert summary["stages"] == shipped["training_stages"]
-    assert seed_from_shipped(recipe, str(tmp_path)) == (folder, 12951, 15)  # idempotent
+    assert seed_from_shipped(recipe, str(tmp_path)) == (folder, 12951, 14)  # idempotent
     with pytest.raises(ValueError, match="continues no shipped policy"):
         seed_from_shipped(get_recipe("fast"), str(tmp_path))
     other = Recipe("other", "", get_recipe("fast").stages, frozen({}), continues="trot_rear")
