@@ -8,7 +8,7 @@ flight of stairs crossed up and down, contact similarity to the CPG's reference,
 velocity RMSE against the command.
 
     python -m agents.deploy_demo [--policy agents/pretrained/trot] [--seeds 3]
-                                 [--latency-ms 0 10 20] [--out deploy_output]
+                                 [--latency-ms 0 10 20] [--heightmap rays] [--out DIR]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import loco_suite
 from agents.evaluation.trajectory_metrics import hamming_similarity, velocity_rmse
 from loco_suite.arenas.terrain_configs import StairsConfig
 from loco_suite.deploy import Controller, ControllerConfig, OnnxPolicy
-from loco_suite.deploy.sim_loop import SimLoop, SimTrace
+from loco_suite.deploy.sim_loop import HEIGHTMAP_SOURCES, SimLoop, SimTrace
 from loco_suite.tasks.commands import Command, to_yaw_frame
 
 SHIPPED_POLICY = os.path.join(os.path.dirname(__file__), "pretrained", "trot")
@@ -36,7 +36,8 @@ SETTLE_S = 1.0
 PHYSICS_STEP_MS = 1.0
 
 
-def run(policy_dir: str, latency_ms: float, seed: int) -> dict[str, float | bool]:
+def run(policy_dir: str, latency_ms: float, seed: int,
+        heightmap: str = "elevation") -> dict[str, float | bool]:
     """One run of the policy in `policy_dir` through the deploy controller."""
     config = ControllerConfig.from_manifest(policy_dir)
     env = loco_suite.load("a1", "stairs_trot", seed=seed, noise_scale=0.0, command=COMMAND,
@@ -46,7 +47,7 @@ def run(policy_dir: str, latency_ms: float, seed: int) -> dict[str, float | bool
                             ControllerConfig.from_task(env.task.config))
     steps = int(round(latency_ms / PHYSICS_STEP_MS))
     loop = SimLoop(env, controller, observation_latency_steps=steps // 2,
-                   action_latency_steps=steps - steps // 2)
+                   action_latency_steps=steps - steps // 2, heightmap=heightmap)
     trace = loop.run(COMMAND, int(round(DURATION_S / env.task.config.timing.control_timestep_s)))
     return summary(trace, env.task.arena.obstacle_intervals_x()[0][1])
 
@@ -69,12 +70,14 @@ def main() -> None:
                         "and manifest.json")
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--latency-ms", type=float, nargs="+", default=[0.0, 10.0, 20.0])
+    parser.add_argument("--heightmap", default="elevation", choices=HEIGHTMAP_SOURCES,
+                        help="the elevation map (default) or MuJoCo's ray cast")
     parser.add_argument("--out", help="folder for deploy.json")
     args = parser.parse_args()
     results = {}
     print(f"{'latency':>8} {'falls':>6} {'crossed':>8} {'Hamming':>8} {'v RMSE m/s':>11}")
     for latency in args.latency_ms:
-        runs = [run(args.policy, latency, seed) for seed in range(args.seeds)]
+        runs = [run(args.policy, latency, seed, args.heightmap) for seed in range(args.seeds)]
         row = {"falls": sum(r["fell"] for r in runs),
                "crossed": sum(r["crossed_stairs"] for r in runs), "runs": len(runs),
                "hamming": float(np.mean([r["hamming"] for r in runs])),
@@ -85,7 +88,8 @@ def main() -> None:
     if args.out:
         os.makedirs(args.out, exist_ok=True)
         with open(os.path.join(args.out, "deploy.json"), "w") as f:
-            json.dump({"policy": args.policy, "command": vars(COMMAND), "latency_ms": results},
+            json.dump({"policy": args.policy, "command": vars(COMMAND),
+                       "heightmap": args.heightmap, "latency_ms": results},
                       f, indent=2)
 
 
