@@ -37,7 +37,7 @@ from loco_suite.tasks.orientation import (
 from loco_suite.tasks.reference import CommandAt, ReferenceBuffer
 from loco_suite.tasks.rewards import RewardInputs, clearance_points, reward_terms
 from loco_suite.tasks.worlds import StateRows, World
-from loco_suite.walkers.batch_scan import BatchRayCaster
+from loco_suite.walkers.batch_scan import HeightmapCasts
 
 
 @dataclasses.dataclass
@@ -83,15 +83,13 @@ class LocomotionStep:
         self._terrain_heights = BatchTerrainHeights([world.arena for world in self._worlds])
         self._throws = config.thrown_objects is not None
         # Each world's next cube triggers (base x m, time s) and its time at the step's start.
-        self._throw_x = np.full(n, np.inf)
-        self._throw_t = np.full(n, np.inf)
+        self._throw_x, self._throw_t = np.full(n, np.inf), np.full(n, np.inf)
         self._time_s = np.zeros(n)
         walkers = [world.walker for world in self._worlds]
-        models, datas = [w.model for w in self._worlds], [w.data for w in self._worlds]
-        self._blind_m = None if config.perception else config.blind_heightmap_m
-        self._front = BatchRayCaster([w.scanner for w in walkers], models, datas)
-        self._rear = (BatchRayCaster([w.rear_scanner for w in walkers], models, datas)
-                      if config.rear_heightmap else None)
+        self._heightmaps = HeightmapCasts(
+            [w.scanner for w in walkers], [w.rear_scanner for w in walkers]
+            if config.rear_heightmap else None, [w.model for w in self._worlds],
+            [w.data for w in self._worlds], None if config.perception else config.blind_heightmap_m)
         self._observations = ObservationBuffers(
             n, config.effective_noise, walkers[0].scanner.config,
             walkers[0].rear_scanner.config if config.rear_heightmap else None,
@@ -196,9 +194,7 @@ class LocomotionStep:
             self._terrain_heights.load(index)
         if self._levels is not None:
             self._levels[index] = task.episode_level
-        for caster in (self._front, self._rear):
-            if caster is not None:
-                caster.reset(index)
+        self._heightmaps.reset(index)
         qvel = self._rows.qvel.read()
         roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
         only = np.zeros(self.num_envs, bool)
@@ -206,23 +202,10 @@ class LocomotionStep:
         self._observations.update(
             roll_pitch_yaw=roll_pitch_yaw, joint_angles=self._q, lin_vel=qvel[:, :3],
             ang_vel=qvel[:, 3:6], touch=self._rows.touch.read(),
-            **self._heightmaps(roll_pitch_yaw[:, 2], only),
+            **self._heightmaps(self._base_pos, roll_pitch_yaw[:, 2], only),
             reference_contacts=self.reference.reference_contacts(),
             target_world=self.target_world, diverged=self.diverged, time_s=self._time_s,
             reset=index)
-
-    def _heightmaps(self, yaw_rad: np.ndarray, cast: np.ndarray) -> dict[str, np.ndarray]:
-        """The ray grids' readings (n, rays) m from the bases now, facing `yaw_rad`; rows not
-        `cast` read as misses; all `blind_heightmap_m` for a blind task."""
-        readings = {}
-        for key, caster in (("heights", self._front), ("rear_heights", self._rear)):
-            if caster is None:
-                readings[key] = None
-            elif self._blind_m is not None:
-                readings[key] = np.full(caster.readings_shape, self._blind_m)
-            else:
-                readings[key] = caster.readings(self._base_pos, yaw_rad, cast)
-        return readings
 
     def _read_positions(self, qpos: np.ndarray,
                         rows: int | slice | np.ndarray = slice(None)) -> None:
@@ -371,7 +354,8 @@ class LocomotionStep:
             joint_angles, lin_vel, ang_vel = seen_qpos[:, 7:], seen_qvel[:, :3], seen_qvel[:, 3:6]
         self._observations.update(
             roll_pitch_yaw=roll_pitch_yaw, joint_angles=joint_angles, lin_vel=lin_vel,
-            ang_vel=ang_vel, touch=touch, **self._heightmaps(roll_pitch_yaw[:, 2], ~diverged),
+            ang_vel=ang_vel, touch=touch, **self._heightmaps(self._base_pos, roll_pitch_yaw[:, 2],
+                                                   ~diverged),
             reference_contacts=self.reference.reference_contacts(),
             target_world=self.target_world, diverged=diverged, time_s=time_s)
         self._last = BatchStep(

@@ -265,3 +265,32 @@ class BatchRayCaster:
                 & (low[..., 0] <= ox + np.maximum(x_hi * near, x_hi * far))
                 & (high[..., 1] >= oy + np.minimum(y_lo * near, y_lo * far))
                 & (low[..., 1] <= oy + np.maximum(y_hi * near, y_hi * far)))
+
+
+class HeightmapCasts:
+    """A task's ray grids for N worlds (front; rear where it observes one), cast by one
+    `BatchRayCaster` each, or read blind (every ray `blind_m`)."""
+
+    def __init__(self, scanners: Sequence[HeightmapScanner],
+                 rear_scanners: Sequence[HeightmapScanner] | None,
+                 models: Sequence[mujoco.MjModel], datas: Sequence[mujoco.MjData],
+                 blind_m: float | None = None) -> None:
+        self._casters = {"heights": BatchRayCaster(scanners, models, datas), "rear_heights":
+                         None if rear_scanners is None
+                         else BatchRayCaster(rear_scanners, models, datas)}
+        self._blind_m = blind_m
+
+    def reset(self, index: int) -> None:
+        """Re-read world `index`'s static terrain (after its reset)."""
+        for caster in self._casters.values():
+            if caster is not None:
+                caster.reset(index)
+
+    def __call__(self, base_pos: np.ndarray, yaw_rad: np.ndarray,
+                 cast: np.ndarray) -> dict[str, np.ndarray | None]:
+        """{"heights", "rear_heights"}: each grid's readings (n, rays) m, None for a grid not
+        observed; rows not `cast` read as misses."""
+        return {key: None if caster is None
+                else np.full(caster.readings_shape, self._blind_m) if self._blind_m is not None
+                else caster.readings(base_pos, yaw_rad, cast)
+                for key, caster in self._casters.items()}
