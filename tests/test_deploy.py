@@ -191,6 +191,8 @@ def test_bad_readings_and_mismatched_policies_are_refused():
         Controller(_policy("trot_rear"))
     with pytest.raises(ValueError, match="rear_heightmap must be True, False or one of"):
         ControllerConfig(rear_heightmap="tail")
+    with pytest.raises(FileNotFoundError, match="no policy file"):
+        OnnxPolicy(os.path.join(PRETRAINED, "trot", "missing.onnx"))
 
 
 def test_manifests_give_each_policy_its_task():

@@ -5,6 +5,8 @@ What a robot needs of the training side: `pip install onnxruntime`, no torch.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 
@@ -12,6 +14,9 @@ class OnnxPolicy:
     """Flat observation (`input_size`,) -> deterministic action (12,) float64, on the CPU."""
 
     def __init__(self, path: str) -> None:
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"no policy file {path} (an agents.train export's "
+                                    f"policy.onnx)")
         try:
             import onnxruntime
         except ImportError as error:
