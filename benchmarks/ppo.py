@@ -13,8 +13,11 @@ bookkeeping (storage and episode logs) and learning (returns and the PPO update)
 process's intra-op threads (torch's default is one per core). `--checkpoint` continues a
 trained policy with the run config saved in it (the shipped one: `make train`'s last stage,
 its task config, rollout length, Beta actions and mirror loss): the training workload of a
-robot that trots over the courses, whose physics costs 2-3x a falling one's. Writes
-benchmarks/results/ppo.json.
+robot that trots over the courses, whose physics costs 2-3x a falling one's. Then the same
+run measures the limit (`benchmarks.physics_limit`): raw `mj_step` replaying the workload
+(the checkpoint's exported policy beside it trotting at its curriculum's levels, else random
+actions) in one process per core at once, and prints each configuration's samples/s as a
+fraction of it. Writes benchmarks/results/ppo.json.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from agents.export import run_config_of
 from agents.train import CheckpointingRunner, json_tuples, layout_for, make_env
 from agents.train_config import TrainConfig
 from benchmarks import write_results
+from benchmarks.physics_limit import limit, record
 from loco_suite.provenance import describe_machine
 from loco_suite.wrappers.batched import WORKER_SPIN_S
 
@@ -146,6 +150,26 @@ def make_config(args: argparse.Namespace, workers: int, batched: bool) -> TrainC
                                **{k: v for k, v in overrides.items() if v is not None})
 
 
+def workload_limit(config: TrainConfig, checkpoint: str | None, steps: int) -> dict[str, object]:
+    """The physics limit of `config`'s workload on all cores (`benchmarks.physics_limit`)."""
+    policy, curriculum = None, None
+    if checkpoint is not None:
+        from agents.policy import POLICY_FILES, load
+
+        folder = os.path.dirname(os.path.abspath(checkpoint))
+        if any(os.path.exists(os.path.join(folder, name)) for name in POLICY_FILES):
+            policy = load(folder)
+        curriculum = torch.load(checkpoint, map_location="cpu",
+                                weights_only=False)["infos"].get("curriculum")
+    task_kwargs = dict(config.task_kwargs)
+    if policy is not None and policy.observes_rear_heightmap:
+        task_kwargs["rear_heightmap"] = policy.rear_heightmap
+    recording = record(config.task, steps, task_kwargs, policy, curriculum, config.seed)
+    processes = os.cpu_count() or 1
+    return {"control_steps_per_s": limit(recording, processes), "processes": processes,
+            "steps_recorded": steps, "driven_by": "policy" if policy else "random actions"}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -170,6 +194,9 @@ def main() -> None:
     parser.add_argument("--worker-spin-s", type=float, nargs="+", default=[WORKER_SPIN_S],
                         help="BatchedEnv.worker_spin_s values (s) that take turns, one "
                              "iteration each")
+    parser.add_argument("--limit-steps", type=int, default=400,
+                        help="control steps of the workload recorded for the physics limit "
+                             "(0: skip it)")
     parser.add_argument("--iterations", type=int, default=12)
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--out", default=os.path.join("benchmarks", "results", "ppo.json"))
@@ -195,8 +222,20 @@ def main() -> None:
             cells = "".join(f"{seconds[p]:>12.3f}" for p in (*PARTS, "other", "total"))
             print(f"{stepping:>9}{workers:>8}{threads:>8}{1e3 * result['worker_spin_s']:>8.1f}"
                   f"{result['num_envs']:>6}{result['samples_per_s']:>11.0f}{cells}")
+    physics = None
+    if args.limit_steps > 0:
+        physics = workload_limit(make_config(args, 0, True), args.checkpoint, args.limit_steps)
+        print(f"physics limit: {physics['control_steps_per_s']:.0f} control steps/s, raw mj_step "
+              f"on {physics['processes']} processes at once ({physics['driven_by']})")
+        for result in results:
+            result["fraction_of_physics_limit"] = (result["samples_per_s"]
+                                                   / physics["control_steps_per_s"])
+            print(f"  {result['stepping']}, {result['workers']} workers, "
+                  f"{result['torch_threads']} threads: {result['samples_per_s']:.0f} samples/s "
+                  f"= {result['fraction_of_physics_limit']:.2f} of it")
     write_results(args.out, machine, task=args.task, task_kwargs=args.task_kwargs,
-                  preset=args.preset, checkpoint=args.checkpoint, results=results)
+                  preset=args.preset, checkpoint=args.checkpoint, results=results,
+                  physics_limit=physics)
 
 
 if __name__ == "__main__":

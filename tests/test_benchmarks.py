@@ -53,3 +53,23 @@ def test_env_phases_split_one_env_s_step(tmp_path):
     assert all(row[phase] > 0 for phase in phases)
     assert sum(row[phase] for phase in phases) < row["env.step"]
     assert 0.0 < row["mj_step / env.step"] < 1.0
+
+
+def test_physics_limit_replays_a_recording_on_every_process():
+    from benchmarks.physics_limit import limit, record
+
+    recording = record("flat_trot", 10)
+    assert recording.states.shape[0] == recording.controls.shape[0] == 10
+    assert limit(recording, processes=2, repeats=1) > 0.0
+
+
+def test_ppo_reports_its_samples_per_s_against_the_physics_limit(tmp_path):
+    written = run_benchmark("ppo", str(tmp_path / "ppo.json"), "--task", "flat_trot",
+                            "--workers", "0", "--stepping", "batched", "--num-envs", "4",
+                            "--steps-per-env", "8", "--iterations", "1", "--warmup", "0",
+                            "--limit-steps", "20")
+    limit = written["physics_limit"]
+    assert limit["control_steps_per_s"] > 0 and limit["driven_by"] == "random actions"
+    row = written["results"][0]
+    assert row["fraction_of_physics_limit"] == row["samples_per_s"] / limit[
+        "control_steps_per_s"]
