@@ -118,7 +118,8 @@ TROT_REAR = Recipe(
     TROT_REAR_STAGES, frozen(SHARED_TRAINING), ships="trot_rear")
 TROT_REAR_DR = Recipe(
     "trot_rear_dr", "trot_rear, then every randomisation, 0-20 ms latencies and the motor's "
-    "torque-speed envelope (the dynamics experiment's ranges)",
+    "torque-speed envelope (the dynamics experiment's ranges; 44.39 M samples; 9 of 18 targets, "
+    "not shipped: docs/experiments/2026-12-24-randomised-training.md)",
     TROT_REAR_STAGES + (_stage(
         "stage18", 14451, STAGE18, "randomised dynamics, sensors and latency, the motor "
         "envelope", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
