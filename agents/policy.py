@@ -11,7 +11,6 @@ rear heightmap's readings for a policy trained with one (`rear_heightmap=True`: 
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import warnings
@@ -19,6 +18,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from loco_suite.deploy.controller import read_manifest, trained_steering_time_constant_s
 from loco_suite.deploy.onnx_policy import OnnxPolicy
 from loco_suite.tasks.observation_layout import policy_size
 from loco_suite.tasks.observations import policy_observation
@@ -27,7 +27,6 @@ from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 POLICY_FILES = ("policy.pt", "policy.onnx")
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
 """A training checkpoint's file name (`agents.train` writes them), its iteration the group."""
-MANIFEST_FILE = "manifest.json"
 PAPER_INPUT_SIZE = policy_size(False)
 """The paper's observation vector (`paper_observation`): 268 floats."""
 REAR_INPUT_SIZE = policy_size(True)
@@ -122,19 +121,10 @@ class Policy:
 
 def manifest_steering_time_constant_s(policy_path: str) -> float | None:
     """The steering time constant (s) named by the manifest.json in a policy directory or
-    beside a policy file: its `steering_time_constant_s` (`agents.ship` records the one trained
-    with), else its `config.task_kwargs`'; None where there is no manifest or it names none."""
-    folder = policy_path if os.path.isdir(policy_path) else os.path.dirname(policy_path)
-    manifest_path = os.path.join(os.path.abspath(folder), MANIFEST_FILE)
-    if not os.path.exists(manifest_path):
-        return None
-    with open(manifest_path) as f:
-        manifest = json.load(f)
-    value = manifest.get("steering_time_constant_s")
-    if value is None:
-        task_kwargs = (manifest.get("config") or {}).get("task_kwargs") or {}
-        value = task_kwargs.get("steering_time_constant_s")
-    return None if value is None else float(value)
+    beside a policy file (`trained_steering_time_constant_s`); None where there is no manifest
+    or it names none."""
+    manifest = read_manifest(policy_path)
+    return None if manifest is None else trained_steering_time_constant_s(manifest)
 
 
 def load(path: str) -> Policy:

@@ -23,8 +23,8 @@ from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS, ActionConfig, ActionPipeline
 from loco_suite.tasks.commands import (
     STEERING_TIME_CONSTANT_S,
-    VALID_GAITS,
     Command,
+    command_vector,
     steering_displacement,
 )
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, get_gait
@@ -35,10 +35,36 @@ from loco_suite.tasks.orientation import quaternions_to_roll_pitch_yaw
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.walkers.ray_grid import RayFan, RayGridConfig, rear_ray_grid
 
+MANIFEST_FILE = "manifest.json"
+"""What `agents.ship` writes beside a shipped policy's files."""
 Policy = Callable[[np.ndarray], np.ndarray]
 """Flat observation (`Controller.input_size` floats) -> action (12,) rad."""
 Elevation = Callable[[np.ndarray], np.ndarray]
 """An elevation map: world points (..., 2) m -> terrain heights (...) m (NaN: unknown)."""
+
+
+def read_manifest(path: str) -> dict | None:
+    """The manifest.json of a policy folder, or beside a policy file; None where there is none."""
+    folder = path if os.path.isdir(path) else os.path.dirname(path)
+    manifest_path = os.path.join(os.path.abspath(folder), MANIFEST_FILE)
+    if not os.path.exists(manifest_path):
+        return None
+    with open(manifest_path) as f:
+        return json.load(f)
+
+
+def manifest_task_kwargs(manifest: dict) -> dict:
+    """The task config overrides a shipped policy was trained with."""
+    return dict((manifest.get("config") or {}).get("task_kwargs") or {})
+
+
+def trained_steering_time_constant_s(manifest: dict) -> float | None:
+    """The steering time constant (s) a manifest names: its own `steering_time_constant_s`
+    (`agents.ship` records the one trained with), else its task config's; None if neither."""
+    value = manifest.get("steering_time_constant_s")
+    if value is None:
+        value = manifest_task_kwargs(manifest).get("steering_time_constant_s")
+    return None if value is None else float(value)
 
 
 @dataclass(frozen=True)
@@ -76,10 +102,10 @@ class ControllerConfig:
     def from_manifest(cls, path: str) -> ControllerConfig:
         """The controller of a shipped policy: its manifest.json's task keywords (a folder
         or a file in it)."""
-        folder = path if os.path.isdir(path) else os.path.dirname(path)
-        with open(os.path.join(folder, "manifest.json")) as f:
-            manifest = json.load(f)
-        task = dict((manifest.get("config") or {}).get("task_kwargs") or {})
+        manifest = read_manifest(path)
+        if manifest is None:
+            raise FileNotFoundError(f"no {MANIFEST_FILE} in or beside {path}")
+        task = manifest_task_kwargs(manifest)
         values: dict = {}
         for name, config_type in (("actions", ActionConfig), ("cpg", CPGConfig)):
             if name in task:
@@ -88,7 +114,7 @@ class ControllerConfig:
             values["lookaheads"] = tuple(task["lookaheads"])
         if "control_timestep_s" in (task.get("timing") or {}):
             values["control_timestep_s"] = float(task["timing"]["control_timestep_s"])
-        steering = manifest.get("steering_time_constant_s", task.get("steering_time_constant_s"))
+        steering = trained_steering_time_constant_s(manifest)
         if steering is not None:
             values["steering_time_constant_s"] = float(steering)
         if "rear_heightmap" in task:
@@ -204,9 +230,7 @@ class Controller:
                 raise ValueError(f"Reading.{name} has {value.size} readings, the grid "
                                  f"{fan.config.num_rays}")
         q = reading.joint_angles_rad[None]
-        self._observations.buffers[keys.COMMAND][0] = (
-            command.frequency_hz, command.speed_mps, command.lateral_target_m,
-            command.duty_factor, VALID_GAITS.index(command.gait))
+        self._observations.buffers[keys.COMMAND][0] = command_vector(command)
         self._target[:] = steering_displacement(
             reading.base_position_m[None, :2], np.array([command.speed_mps]),
             np.array([command.lateral_target_m]), self.config.control_timestep_s,

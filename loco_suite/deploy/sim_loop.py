@@ -63,6 +63,7 @@ class SimLoop:
                 raise ValueError(f"{name} must be in [0, {n}) physics steps, got {steps}")
         self._observation_latency = observation_latency_steps
         self._action_latency = action_latency_steps
+        self._addresses = StateAddresses(env.task.walker, env.physics)
 
     def reading(self) -> Reading:
         """The robot's sensors now, as the controller takes them."""
@@ -92,7 +93,6 @@ class SimLoop:
         `command`, or until the trunk tips over."""
         self._env.reset()
         task, physics = self._env.task, self._env.physics
-        self._addresses = StateAddresses(task.walker, physics)
         self._controller.reset(task.episode_initial_phase_rad)
         data = physics.data.ptr
         actuators = self._addresses.actuators

@@ -96,6 +96,13 @@ class ConstantCommand:
         return self.command
 
 
+def command_vector(command: Command) -> tuple[float, float, float, float, int]:
+    """The observation's `command` entry: (frequency_hz, speed_mps, lateral_target_m,
+    duty_factor, gait index in `VALID_GAITS`)."""
+    return (command.frequency_hz, command.speed_mps, command.lateral_target_m,
+            command.duty_factor, VALID_GAITS.index(command.gait))
+
+
 def _check_range(name: str, value_range: tuple[float, float]) -> None:
     low, high = value_range
     if not low <= high:

@@ -25,7 +25,7 @@ from loco_suite.tasks import observations as keys
 from loco_suite.tasks.actions import NUM_JOINTS, ActionPipeline
 from loco_suite.tasks.actuator import torque_limits
 from loco_suite.tasks.base import MIN_UPRIGHT_Z, LocoTask
-from loco_suite.tasks.commands import VALID_GAITS, Command, steering_displacement
+from loco_suite.tasks.commands import VALID_GAITS, Command, command_vector, steering_displacement
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.observation_buffers import ObservationBuffers
 from loco_suite.tasks.orientation import (
@@ -390,8 +390,7 @@ class LocomotionStep:
         """The current commands of worlds `rows`, and the observation's command vectors."""
         for i, c in zip(rows, commands, strict=True):
             self.commands[i] = c
-        self._command[rows] = [(c.frequency_hz, c.speed_mps, c.lateral_target_m, c.duty_factor,
-                                VALID_GAITS.index(c.gait)) for c in commands]
+        self._command[rows] = [command_vector(c) for c in commands]
 
     def _set_ahead(self, rows: Sequence[int], commands: Sequence[Command]) -> None:
         """The commands of worlds `rows` at the horizon's end."""
