@@ -17,7 +17,7 @@ from loco_suite.deploy.sim_loop import SimLoop
 from loco_suite.tasks.commands import Command
 from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.a1 import StateAddresses
-from loco_suite.walkers.ray_grid import RayFan, RayGridConfig
+from loco_suite.walkers.ray_grid import RayFan, RayGridConfig, fill_holes
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PRETRAINED = os.path.join(ROOT, "agents", "pretrained")
@@ -164,13 +164,32 @@ def test_elevation_readings_match_the_ray_cast():
             assert np.any(cast < 0.27)  # the step is in view
 
 
-def test_elevation_holes_read_as_misses():
+def test_elevation_holes_are_in_painted_from_their_column():
+    """Half the map unseen: those rays take the seen half's reading of their column, a 5 cm
+    step ahead included; a map with nothing seen reads max range (misses)."""
     fan = RayFan(RayGridConfig())
-    holes = lambda xy: np.where(xy[..., 1] > 0.0, np.nan, 0.0)  # noqa: E731
-    readings = fan.elevation_readings(holes, np.array([0.0, 0.0, 0.27]), 0.0)
-    y = np.tile(np.linspace(-0.225, 0.225, 16)[:, None], (1, 12)).ravel()
-    np.testing.assert_allclose(readings[y < 0], 0.27, atol=1e-9)
-    np.testing.assert_array_equal(readings[y > 0], RayGridConfig().max_range_m)
+    step = lambda xy: np.where(xy[..., 0] > 0.4, 0.05, 0.0)  # noqa: E731
+    half = lambda xy: np.where(xy[..., 1] > 0.0, np.nan, step(xy))  # noqa: E731
+    base = np.array([0.0, 0.0, 0.27])
+    np.testing.assert_allclose(fan.elevation_readings(half, base, 0.0),
+                               fan.elevation_readings(step, base, 0.0), atol=1e-9)
+    assert np.any(np.isclose(fan.elevation_readings(half, base, 0.0), 0.22))
+    unseen = fan.elevation_readings(lambda xy: np.full(xy.shape[:-1], np.nan), base, 0.0)
+    np.testing.assert_array_equal(unseen, RayGridConfig().max_range_m)
+
+
+def test_fill_holes_keeps_edges_across_the_path():
+    """A riser across y at ix = 6 (0.27 m before it, 0.20 m after): holes anywhere but a
+    whole column come back exact; a whole unseen column takes its nearest column's."""
+    grid = RayGridConfig()
+    truth = np.tile(np.where(np.arange(12) < 6, 0.27, 0.20), (16, 1)).ravel()
+    holes = np.random.default_rng(0).random(truth.size) < 0.4
+    holes.reshape(16, 12)[0] = True  # a whole row
+    np.testing.assert_array_equal(fill_holes(np.where(holes, 8.0, truth), holes, grid), truth)
+    column = np.zeros((16, 12), bool)
+    column[:, 5] = True
+    filled = fill_holes(np.where(column.ravel(), 8.0, truth), column.ravel(), grid)
+    np.testing.assert_array_equal(filled.reshape(16, 12)[:, 5], 0.27)  # ties: the nearer the robot
 
 
 def test_bad_readings_and_mismatched_policies_are_refused():

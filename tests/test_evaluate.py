@@ -3,6 +3,7 @@ end on a tiny setting, the parallel runner, the command line and the video write
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -12,6 +13,7 @@ import pytest
 
 from agents import evaluate
 from agents.evaluation import EXPERIMENTS, EpisodeSpec, Runner, Trace, ZeroPolicy
+from agents.evaluation.dynamics import DynamicsConfig, dynamics
 from agents.evaluation.limits import TerrainLimitsConfig, bracket, terrain_limits
 from agents.evaluation.metrics import (
     approach_clearance,
@@ -290,6 +292,23 @@ def test_experiment_end_to_end_tiny(name, tmp_path):
         assert metrics[name]["metrics"]["platforms"]["peak_deviation_m"] > 0.05
     if name == "terrain_limits":  # a standing robot crosses nothing
         assert metrics[name]["metrics"]["platforms"]["limit_m"] == 0.0
+
+
+def test_dynamics_runs_each_case_on_every_course():
+    """A standing robot under two cases on two courses: 2 x 2 course episodes, none crossed,
+    reported per terrain and pooled."""
+    config = dataclasses.replace(DynamicsConfig().quick(), seeds=1,
+                                 cases=("nominal", "payload_+3kg"),
+                                 courses=(("stairs", 0.07), ("hurdles", None)))
+    with Runner(ZeroPolicy(), workers=1, progress=False) as runner:
+        result = dynamics(config, runner)
+    assert result["limits"]["episodes"] == 2 + 4
+    for case in ("nominal", "payload_+3kg"):
+        m = result["metrics"][case]
+        assert m["course_success_rate"] == 0.0 and m["course_q_violation_rad"] is not None
+        assert set(m["courses"]) == {"stairs", "hurdles"}
+    with pytest.raises(ValueError, match="terrain of"):
+        DynamicsConfig(courses=(("lava", None),))
 
 
 def test_runner_pool_matches_in_process_and_keeps_order():

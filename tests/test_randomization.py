@@ -102,19 +102,21 @@ def test_imu_bias_and_map_offset_shift_the_first_observation_exactly():
 
 
 def test_map_drift_holes_and_outliers():
+    """On flat ground every ray reads the same: past the drift, a reading is off by an
+    outlier's +-0.2 m or not at all, and holes arrive in-painted (none reads max range)."""
     nominal = loco_suite.load("a1", "flat_trot", seed=2, noise_scale=0.0)
     env = loco_suite.load("a1", "flat_trot", seed=2, noise_scale=0.0, randomization={
-        "heightmap_drift_mps": 0.1, "heightmap_hole_fraction": 0.1,
+        "heightmap_drift_mps": 0.1, "heightmap_hole_fraction": 0.3,
         "heightmap_outlier_fraction": 0.1, "heightmap_outlier_m": 0.2})
     nominal.reset(), env.reset()
     for _ in range(40):
         a, b = nominal.step(np.zeros(12)), env.step(np.zeros(12))
     drift = env.task.episode_randomization["heightmap_drift_mps"] * env.physics.data.time
     diff = b.observation[keys.HEIGHTMAP] - a.observation[keys.HEIGHTMAP] - drift
-    holes = b.observation[keys.HEIGHTMAP] == 8.0
-    outliers = np.isclose(np.abs(diff), 0.2) & ~holes
-    assert 5 <= holes.sum() <= 40 and 5 <= outliers.sum() <= 40
-    np.testing.assert_allclose(diff[~holes & ~outliers], 0.0, atol=1e-6)  # only the drift
+    outliers = np.isclose(np.abs(diff), 0.2)
+    assert np.all(b.observation[keys.HEIGHTMAP] < 1.0)
+    assert 5 <= outliers.sum() <= 60
+    np.testing.assert_allclose(diff[~outliers], 0.0, atol=1e-6)  # only the drift
 
 
 def test_the_batch_randomises_each_sub_env_as_it_would_alone():

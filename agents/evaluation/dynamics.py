@@ -6,7 +6,8 @@ Not in the paper (its Sec. VI names randomisation and adaptation as the way to a
 Each case is a `LocomotionConfig.randomization` (or `actuator`) the episodes run under; the
 half-width options (centre of mass, IMU bias, the elevation map's offset) draw within their
 box per seed, the others sit at the edge. Flat ground at the paper's benchmark command, and
-7 cm stairs (the course the shipped policies were first probed on).
+the four terrain courses: platforms, hurdles and the heightfield at their paper-figure
+heights, and 7 cm stairs (the course the shipped policies were first probed on).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
 from agents.evaluation.metrics import gait_summary, outcome_summary, velocity_summary
 from agents.evaluation.rollout import EpisodeSpec
 from agents.evaluation.runner import Runner
+from agents.evaluation.terrain import TERRAIN_TASKS
 
 NOMINAL = "nominal"
 ACTUATOR_CASE = "motor_envelope"
@@ -49,6 +51,9 @@ EDGE_CASES: dict[str, dict[str, Any]] = {
     ACTUATOR_CASE: {},
 }
 """Each case's `Randomization` fields (at the paper's 1 ms physics step, steps are ms)."""
+COURSES: tuple[tuple[str, float | None], ...] = (
+    ("platforms", None), ("hurdles", None), ("heightfield", None), ("stairs", 0.07))
+"""(terrain, height m or None for the task's default) of each course a case runs."""
 
 
 @dataclass(frozen=True)
@@ -59,26 +64,31 @@ class DynamicsConfig(ExperimentConfig):
     frequency_hz: float = 2.0
     speed_mps: float = 0.6
     episode_steps: int = 1000
-    course_task: str | None = "stairs_trot"
-    """A terrain course each case also runs (sized to it, ended past its end); None: none."""
-    course_height_m: float = 0.07
+    courses: tuple[tuple[str, float | None], ...] = COURSES
+    """The terrain courses each case also runs (each sized to its course, ended past its end)."""
 
     def __post_init__(self) -> None:
         unknown = [case for case in self.cases if case not in EDGE_CASES]
         if unknown:
             raise ValueError(f"unknown dynamics cases {unknown}; valid: {tuple(EDGE_CASES)}")
+        for course in self.courses:
+            if (not isinstance(course, tuple | list) or len(course) != 2
+                    or course[0] not in TERRAIN_TASKS):
+                raise ValueError(f"each course must be (terrain, height_m or None) with a "
+                                 f"terrain of {tuple(TERRAIN_TASKS)}, got {course!r}")
 
     def _quick_overrides(self) -> dict[str, Any]:
         return {"episode_steps": 80, "cases": (NOMINAL, "payload_+3kg", "obs_latency_20ms",
-                                               ACTUATOR_CASE), "course_task": None}
+                                               ACTUATOR_CASE), "courses": ()}
 
 
 def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
     """Hamming similarity, velocity RMSE, fall rate and the largest joint-range excursion of
-    each case on flat ground, and its success and fall rates on the course. metrics[case]:
-    ``hamming``, ``hamming_fractional``, ``velocity_rmse_mps``, ``fall_rate``,
-    ``q_violation_rad``, ``course_success_rate``, ``course_fall_rate`` (the course's: None
-    without one), ``randomization``."""
+    each case on flat ground, and its success, fall rate and excursion on the courses.
+    metrics[case]: ``hamming``, ``hamming_fractional``, ``velocity_rmse_mps``, ``fall_rate``,
+    ``q_violation_rad``; over all course episodes ``course_success_rate``,
+    ``course_fall_rate``, ``course_q_violation_rad`` (None without courses) and per terrain
+    ``courses[terrain]`` (success and fall rates); ``randomization``."""
     def case_specs(case: str, **where: Any) -> list[EpisodeSpec]:
         return [EpisodeSpec(seed=s, frequency_hz=config.frequency_hz, speed_mps=config.speed_mps,
                             settle_s=config.settle_s,
@@ -89,25 +99,32 @@ def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
 
     flat = [spec for case in config.cases
             for spec in case_specs(case, task="flat_trot", episode_steps=config.episode_steps)]
-    courses = [] if config.course_task is None else [
-        spec for case in config.cases
-        for spec in case_specs(case, task=config.course_task, height_m=config.course_height_m)]
+    courses = [spec for case in config.cases for terrain, height in config.courses
+               for spec in case_specs(case, task=TERRAIN_TASKS[terrain], height_m=height)]
     traces = runner.run(flat + courses, "dynamics")
     flat_groups = seed_groups(traces[:len(flat)], config.seeds)
-    course_groups = (seed_groups(traces[len(flat):], config.seeds) if courses
-                     else [None] * len(config.cases))
+    per_case = config.seeds * len(config.courses)
+    course_groups = seed_groups(traces[len(flat):], per_case) if courses else (
+        [[]] * len(config.cases))
+    terrains = [terrain for terrain, _ in config.courses]
     metrics: dict[str, Any] = {}
     for case, group, course in zip(config.cases, flat_groups, course_groups, strict=True):
         gait = gait_summary(group)
-        outcome = outcome_summary(course) if course is not None else {}
+        pooled = outcome_summary(course) if course else {}
         metrics[case] = {
             "hamming": gait["hamming"],
             "hamming_fractional": gait["hamming_fractional"],
             "velocity_rmse_mps": velocity_summary(group)["rmse_mps"],
             "fall_rate": outcome_summary(group)["fall_rate"],
             "q_violation_rad": max(t.limits["q_violation_rad"] for t in group),
-            "course_success_rate": outcome.get("success_rate"),
-            "course_fall_rate": outcome.get("fall_rate"),
+            "course_success_rate": pooled.get("success_rate"),
+            "course_fall_rate": pooled.get("fall_rate"),
+            "course_q_violation_rad": (max(t.limits["q_violation_rad"] for t in course)
+                                       if course else None),
+            "courses": {terrain: {key: outcome_summary(runs)[key]
+                                  for key in ("success_rate", "fall_rate")}
+                        for terrain, runs in zip(terrains, seed_groups(course, config.seeds),
+                                                 strict=True)},
             "randomization": {k: list(v) if isinstance(v, tuple) else v
                               for k, v in EDGE_CASES[case].items()},
         }

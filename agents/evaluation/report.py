@@ -121,13 +121,19 @@ def _limits(result: dict[str, Any]) -> list[str]:
 
 
 def _dynamics(result: dict[str, Any]) -> list[str]:
+    def by_course(m: dict[str, Any]) -> str:
+        return ", ".join(f"{terrain} {100 * c['success_rate']:.0f} %"
+                         for terrain, c in m.get("courses", {}).items()) or "n/a"
+
     rows = [[case, _fmt(m["hamming"], 3), _fmt(m["velocity_rmse_mps"], 3),
              _fmt(m["fall_rate"], percent=True), _fmt(m["q_violation_rad"], 3),
              _fmt(m.get("course_success_rate"), percent=True),
-             _fmt(m.get("course_fall_rate"), percent=True)]
+             _fmt(m.get("course_fall_rate"), percent=True),
+             _fmt(m.get("course_q_violation_rad"), 3), by_course(m)]
             for case, m in result["metrics"].items()]
     return _table(["case", "Hamming", "velocity RMSE", "falls", "joint excursion (rad)",
-                   "course crossed", "course falls"], rows)
+                   "courses crossed", "course falls", "course joint excursion (rad)",
+                   "crossed by course"], rows)
 
 
 def _first_failure(limits: dict[str, Any]) -> str:
@@ -163,7 +169,7 @@ SECTIONS: dict[str, tuple[str, Section]] = {
                                            ("recovered", "recovered_rate", 2),
                                            ("recovery s", "recovery_time_s", 1)])),
     "noise": ("Sensor noise (flat, 2.0 Hz / 0.6 m/s)", _noise),
-    "dynamics": ("Randomised dynamics, sensors and latency (flat and a course, 2.0 Hz / "
+    "dynamics": ("Randomised dynamics, sensors and latency (flat and four courses, 2.0 Hz / "
                  "0.6 m/s)", _dynamics),
     "terrain_limits": ("Terrain limits (2.0 Hz / 0.6 m/s)", _limits),
 }

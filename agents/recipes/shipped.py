@@ -69,6 +69,10 @@ RANDOMIZATION = {
     "action_latency_steps": [0, 20]}
 """Every `Randomization` option over the range whose edges the `dynamics` experiment runs."""
 STAGE18 = merged(STAGE17, {"randomization": RANDOMIZATION, "actuator": {}})
+IN_PAINTED_HOLES = {"heightmap_hole_fraction": 0.0}
+"""Holes reach the policy in-painted (as `loco_suite.deploy`'s controller fills them): none left."""
+JOINT_MARGIN = {"actions": {"joint_limit_margin_rad": 0.01}}
+STAGE18B = merged(STAGE18, {"randomization": IN_PAINTED_HOLES, **JOINT_MARGIN})
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -124,6 +128,14 @@ TROT_REAR_DR = Recipe(
         "stage18", 14451, STAGE18, "randomised dynamics, sensors and latency, the motor "
         "envelope", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR2 = Recipe(
+    "trot_rear_dr2", "trot_rear_dr's randomisation with the elevation map's holes in-painted "
+    "and PD targets kept 0.01 rad inside the joint ranges",
+    TROT_REAR_STAGES + (_stage(
+        "stage18", 14151, STAGE18B, "randomised dynamics, sensors and latency, the motor "
+        "envelope; no raw holes; limit-aware targets", train_kwargs=MIRROR_LOSS,
+        ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -135,4 +147,5 @@ FAST = Recipe(
             "PPO step", train_kwargs=MIRROR_LOSS)),
     frozen(SHARED_TRAINING))
 
-RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR)}
+RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
+                                              TROT_REAR_DR2)}

@@ -17,7 +17,7 @@ import numpy as np
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import to_yaw_frame
 from loco_suite.tasks.observation_layout import FOOT_CONTACT_FORCE_N, HISTORY_STEPS, noise_std
-from loco_suite.walkers.ray_grid import RayGridConfig
+from loco_suite.walkers.ray_grid import RayGridConfig, fill_holes
 
 if TYPE_CHECKING:  # the randomisation applies its draws through MuJoCo; only its config here
     from loco_suite.tasks.randomization import Randomization
@@ -59,7 +59,7 @@ class ObservationBuffers:
         self._imu_bias = np.zeros((n, 5))  # roll, pitch (rad), body rates (rad/s)
         self._map_offset_m = np.zeros(n)
         self._map_drift_mps = np.zeros(n)
-        self._max_range_m = grid.max_range_m
+        self._grid, self._rear_grid = grid, rear_grid
         rear_rays = None if rear_grid is None else rear_grid.num_rays
         shapes = observation_shapes(grid.num_rays, rear_rays, num_lookaheads)
         self.keys = tuple(shapes)
@@ -83,20 +83,22 @@ class ObservationBuffers:
         self._map_offset_m[index] = draws.get("heightmap_offset_m", 0.0)
         self._map_drift_mps[index] = draws.get("heightmap_drift_mps", 0.0)
 
-    def _map_errors(self, heights: np.ndarray, time_s: np.ndarray) -> np.ndarray:
-        """An elevation map's errors on the readings (n, rays): the episode's offset and
-        drift, then holes (max range) and outliers drawn per step from each world's stream."""
+    def _map_errors(self, heights: np.ndarray, time_s: np.ndarray,
+                    grid: RayGridConfig) -> np.ndarray:
+        """An elevation map's errors on the readings (n, rays) of `grid`: the episode's offset
+        and drift, then outliers and holes drawn per step from each world's stream; holes
+        reach the policy in-painted (`ray_grid.fill_holes`), as the deploy controller's do."""
         errors = self._errors
         heights = heights + (self._map_offset_m + self._map_drift_mps * time_s)[:, None]
+        holes = np.zeros(heights.shape, bool)
         for i, rng in enumerate(self.noise_rngs):
             if errors.heightmap_hole_fraction:
-                heights[i, rng.random(heights.shape[1]) < errors.heightmap_hole_fraction] = (
-                    self._max_range_m)
+                holes[i] = rng.random(heights.shape[1]) < errors.heightmap_hole_fraction
             if errors.heightmap_outlier_fraction:
                 out = rng.random(heights.shape[1]) < errors.heightmap_outlier_fraction
                 heights[i, out] += errors.heightmap_outlier_m * rng.choice((-1.0, 1.0),
                                                                            out.sum())
-        return heights
+        return fill_holes(heights, holes, grid) if errors.heightmap_hole_fraction else heights
 
     def _noise(self, rows: np.ndarray | range) -> np.ndarray:
         """(len(rows), draws) standard normals, each row from its world's generator."""
@@ -141,7 +143,7 @@ class ObservationBuffers:
         imu[:, :2], imu[:, 2:] = roll_pitch_yaw[:, :2], ang_vel
         if self._errors is not None:
             imu += self._imu_bias
-            heights = self._map_errors(heights, time_s)
+            heights = self._map_errors(heights, time_s, self._grid)
         imu = noisy(keys.IMU, imu)
         joints = noisy(keys.JOINT_ANGLES, joint_angles)
         for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
@@ -152,7 +154,7 @@ class ObservationBuffers:
         if self._rear:
             rear = rear_heights
             if self._errors is not None:
-                rear = self._map_errors(rear, time_s)
+                rear = self._map_errors(rear, time_s, self._rear_grid)
             obs[keys.REAR_HEIGHTMAP][rows] = noisy(keys.REAR_HEIGHTMAP, rear)[rows]
         planar = np.empty((n, 2, 2))  # (velocity, target) rotated into the yaw frame at once
         planar[:, 0], planar[:, 1] = lin_vel[:, :2], target_world

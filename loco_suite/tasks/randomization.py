@@ -47,7 +47,8 @@ class Randomization:
     imu_bias_rad, gyro_bias_radps: constant offsets of roll and pitch, and of the three body
     rates. heightmap_offset_m: the whole elevation map shifted; heightmap_drift_mps: the
     shift growing at a rate drawn per episode (m/s); heightmap_hole_fraction: each reading
-    missing (max range) with this probability per step; heightmap_outlier_fraction: each
+    missing with this probability per step, in-painted from its grid neighbours as the deploy
+    controller fills unseen cells (`ray_grid.fill_holes`); heightmap_outlier_fraction: each
     reading off by +-heightmap_outlier_m with this probability per step.
     observation_latency_steps: the proprioception and the IMU observed as they were this many
     physics steps (ms at the paper's 1 ms) before the control step's end; action_latency_steps:

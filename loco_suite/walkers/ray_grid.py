@@ -83,6 +83,37 @@ def rear_ray_grid(rear_heightmap: bool | str) -> RayGridConfig | None:
                      f"got {rear_heightmap!r}")
 
 
+def _nearest_known(values: np.ndarray, known: np.ndarray, axis: int) -> np.ndarray:
+    """`values` with each unknown entry replaced by the nearest known one along `axis` (ties:
+    the lower index); a line with nothing known stays as it is."""
+    values, known = np.moveaxis(values, axis, -1), np.moveaxis(known, axis, -1)
+    size = values.shape[-1]
+    index = np.arange(size)
+    below = np.maximum.accumulate(np.where(known, index, -size), axis=-1)
+    above = np.minimum.accumulate(np.where(known, index, 2 * size)[..., ::-1], axis=-1)[..., ::-1]
+    source = np.where(index - below <= above - index, below, above)
+    filled = np.take_along_axis(values, np.clip(source, 0, size - 1), axis=-1)
+    return np.moveaxis(np.where(known | (source < 0) | (source >= size), values, filled), -1, axis)
+
+
+def fill_holes(readings: np.ndarray, holes: np.ndarray, config: RayGridConfig) -> np.ndarray:
+    """Readings (..., num_rays) m with the `holes` (bool, same shape) in-painted, as a robot's
+    elevation-mapping stack fills cells it has not seen before a policy reads them.
+
+    A hole takes the nearest known reading of its grid column (same distance ahead, across
+    y: along a riser or a hurdle's bar, so edges ahead stay where they are), else of its row;
+    a map with nothing known reads `max_range_m` (misses) throughout.
+    """
+    shape = (*readings.shape[:-1], config.num_y, config.num_x)  # y-major: [..., iy, ix]
+    known = ~np.asarray(holes, bool).reshape(shape)
+    values = np.asarray(readings, np.float64).reshape(shape)
+    across_y = _nearest_known(values, known, axis=-2)
+    column_known = np.broadcast_to(known.any(axis=-2, keepdims=True), shape)
+    filled = _nearest_known(across_y, column_known, axis=-1)
+    filled = np.where(column_known.any(axis=-1, keepdims=True), filled, config.max_range_m)
+    return filled.reshape(readings.shape)
+
+
 def grid_points_local(config: RayGridConfig) -> np.ndarray:
     """Grid points (num_rays, 2) in the yaw frame relative to the base, y-major order.
 
@@ -148,9 +179,11 @@ class RayFan:
         """Readings (num_rays,) m of the fan cast into an elevation map.
 
         `elevation` maps world points (..., 2) to terrain heights (...) m; NaN marks a cell
-        the map has not seen, which a ray passes (a hole reads like a miss). Each ray is
-        marched down in `step_m` steps of descent to `max_drop_m` below the head; the first
-        step that ends under the terrain is refined by linear interpolation.
+        the map has not seen. Each ray is marched down in `step_m` steps of descent to
+        `max_drop_m` below the head; the first step that ends under the terrain is refined by
+        linear interpolation. A ray that meets an unseen cell before it hits (from
+        `min_range_m` below the head on) is a hole, in-painted from its neighbours
+        (`fill_holes`).
         """
         head = self.head_position(base_pos, yaw_rad)
         c, s = math.cos(float(yaw_rad)), math.sin(float(yaw_rad))
@@ -160,12 +193,16 @@ class RayFan:
         gap = (head[2] - drops[:, None]) - np.asarray(elevation(points), np.float64)
         below = gap <= 0.0  # the ray is at or under the terrain (NaN: never)
         first = np.argmax(below, axis=0)
-        hit = below[first, np.arange(below.shape[1])]
         rays = np.arange(below.shape[1])
+        hit = below[first, rays]
+        # unseen cells count from min_range_m down (nearer the head nothing reads anyway)
+        unseen = np.isnan(gap) & (drops >= self.config.min_range_m)[:, None]
+        first_unseen = np.where(unseen.any(axis=0), np.argmax(unseen, axis=0), drops.size)
+        holes = np.where(hit, first_unseen < first, first_unseen < drops.size)
         before = np.maximum(first - 1, 0)
         g0, g1 = gap[before, rays], gap[first, rays]
         with np.errstate(invalid="ignore", divide="ignore"):
             fraction = np.where((first > 0) & (g0 > g1), g0 / (g0 - g1), 1.0)
         drop = drops[before] + np.nan_to_num(fraction) * (drops[first] - drops[before])
         dist = drop / self.down
-        return self.heights(dist, np.where(hit, 0, -1))
+        return fill_holes(self.heights(dist, np.where(hit, 0, -1)), holes, self.config)
