@@ -7,6 +7,7 @@ import json
 import pytest
 
 from agents.evaluation.targets import (
+    DYNAMICS_TARGETS,
     TARGETS,
     evaluation_of,
     lost_targets,
@@ -78,3 +79,16 @@ def test_a_success_rate_shows_its_interval_and_a_miss_within_it(shipped):
     hurdles["success_interval"] = [0.7639, 1.0]
     assert "(missed; the bound is within the 95 % interval)" in render(candidate)
     assert TARGETS[0].interval(candidate) is None  # not a rate
+
+
+def test_the_dynamics_bounds_read_the_worst_case():
+    """Two cases: the worse of each number decides, excursions of flat ground and courses
+    alike, and a course-less case's None is skipped."""
+    case = {"hamming": 0.95, "velocity_rmse_mps": 0.05, "course_fall_rate": 0.0,
+            "q_violation_rad": 0.001, "course_q_violation_rad": 0.004}
+    metrics = {"dynamics": {"metrics": {
+        "nominal": case, "kp_1.2x": {**case, "hamming": 0.87, "course_q_violation_rad": None,
+                                     "course_fall_rate": None}}}}
+    values = [t.value(metrics) for t in DYNAMICS_TARGETS]
+    assert values == [0.87, 0.05, 0.0, 0.004]
+    assert [t.met(metrics) for t in DYNAMICS_TARGETS] == [False, True, True, True]

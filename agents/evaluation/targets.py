@@ -108,6 +108,29 @@ TARGETS: tuple[Target, ...] = (
 """Issue #8's table (README "Results"), one row per number."""
 
 
+def _worst_case(*keys: str, worst: Callable = max) -> Callable[[Metrics], float]:
+    """The worst value of `keys` over every case of the `dynamics` experiment."""
+    def read(metrics: Metrics) -> float:
+        cases = metrics["dynamics"]["metrics"].values()
+        return worst(m[key] for m in cases for key in keys if m.get(key) is not None)
+    return read
+
+
+DYNAMICS_TARGETS: tuple[Target, ...] = (
+    Target("worst flat Hamming similarity over the dynamics cases", "-", 0.88,
+           _worst_case("hamming", worst=min)),
+    Target("worst flat velocity RMSE over the dynamics cases", "-", 0.10,
+           _worst_case("velocity_rmse_mps"), at_least=False, unit="m/s"),
+    Target("worst terrain-course fall rate over the dynamics cases", "-", 0.0,
+           _worst_case("course_fall_rate"), at_least=False),
+    Target("largest joint-range excursion, flat and courses", "-", 0.005,
+           _worst_case("q_violation_rad", "course_q_violation_rad"), at_least=False,
+           unit="rad"),
+)
+"""The sim-to-real bounds a randomised policy holds under every `dynamics` case (each
+randomisation at its range's edge, 10 and 20 ms of latency, the motor envelope)."""
+
+
 def evaluation_of(document: Mapping[str, Any]) -> Metrics:
     """The evaluation in a `metrics.json` or in a shipped `manifest.json`."""
     evaluation = document.get("evaluation", document)
@@ -200,6 +223,9 @@ def main() -> None:
     metrics = _load(args.metrics)
     against = None if args.against is None else _load(args.against)
     print(render(metrics, against))
+    if any(t.value(metrics) is not None for t in DYNAMICS_TARGETS):
+        print("\nUnder randomised dynamics, sensors and latency (`dynamics`):\n")
+        print(render(metrics, against, DYNAMICS_TARGETS))
     note = None if against is None else software_note(metrics, against)
     if note is not None:
         print(note)
