@@ -130,7 +130,8 @@ TROT_REAR_DR = Recipe(
     frozen(SHARED_TRAINING), continues="trot_rear")
 TROT_REAR_DR2 = Recipe(
     "trot_rear_dr2", "trot_rear_dr's randomisation with the elevation map's holes in-painted "
-    "and PD targets kept 0.01 rad inside the joint ranges",
+    "and PD targets kept 0.01 rad inside the joint ranges (43.47 M samples; 16 of 18 targets, "
+    "not shipped: docs/experiments/2026-12-24-in-painted-map-training.md)",
     TROT_REAR_STAGES + (_stage(
         "stage18", 14151, STAGE18B, "randomised dynamics, sensors and latency, the motor "
         "envelope; no raw holes; limit-aware targets", train_kwargs=MIRROR_LOSS,
