@@ -70,7 +70,8 @@ RANDOMIZATION = {
 """Every `Randomization` option over the range whose edges the `dynamics` experiment runs."""
 STAGE18 = merged(STAGE17, {"randomization": RANDOMIZATION, "actuator": {}})
 IN_PAINTED_HOLES = {"heightmap_hole_fraction": 0.0}
-"""Holes reach the policy in-painted (as `loco_suite.deploy`'s controller fills them): none left."""
+"""No holes in training: in-painted (as `loco_suite.deploy`'s controller fills them) on mostly
+smooth terrain they are close to none; the `dynamics` experiment still runs them."""
 JOINT_MARGIN = {"actions": {"joint_limit_margin_rad": 0.01}}
 STAGE18B = merged(STAGE18, {"randomization": IN_PAINTED_HOLES, **JOINT_MARGIN})
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,

@@ -116,7 +116,7 @@ class ControllerConfig:
             values["control_timestep_s"] = float(task["timing"]["control_timestep_s"])
         steering = trained_steering_time_constant_s(manifest)
         if steering is not None:
-            values["steering_time_constant_s"] = float(steering)
+            values["steering_time_constant_s"] = steering
         if "rear_heightmap" in task:
             values["rear_heightmap"] = task["rear_heightmap"]
         return cls(**values)

@@ -90,15 +90,15 @@ class ObservationBuffers:
         reach the policy in-painted (`ray_grid.fill_holes`), as the deploy controller's do."""
         errors = self._errors
         heights = heights + (self._map_offset_m + self._map_drift_mps * time_s)[:, None]
-        holes = np.zeros(heights.shape, bool)
+        holes = np.zeros(heights.shape, bool) if errors.heightmap_hole_fraction else None
         for i, rng in enumerate(self.noise_rngs):
-            if errors.heightmap_hole_fraction:
+            if holes is not None:
                 holes[i] = rng.random(heights.shape[1]) < errors.heightmap_hole_fraction
             if errors.heightmap_outlier_fraction:
                 out = rng.random(heights.shape[1]) < errors.heightmap_outlier_fraction
                 heights[i, out] += errors.heightmap_outlier_m * rng.choice((-1.0, 1.0),
                                                                            out.sum())
-        return fill_holes(heights, holes, grid) if errors.heightmap_hole_fraction else heights
+        return heights if holes is None else fill_holes(heights, holes, grid)
 
     def _noise(self, rows: np.ndarray | range) -> np.ndarray:
         """(len(rows), draws) standard normals, each row from its world's generator."""

@@ -102,10 +102,14 @@ def fill_holes(readings: np.ndarray, holes: np.ndarray, config: RayGridConfig) -
 
     A hole takes the nearest known reading of its grid column (same distance ahead, across
     y: along a riser or a hurdle's bar, so edges ahead stay where they are), else of its row;
-    a map with nothing known reads `max_range_m` (misses) throughout.
+    a map with nothing known reads `max_range_m` (misses) throughout. Without holes the
+    readings are returned as they are.
     """
+    holes = np.asarray(holes, bool)
+    if not holes.any():
+        return readings
     shape = (*readings.shape[:-1], config.num_y, config.num_x)  # y-major: [..., iy, ix]
-    known = ~np.asarray(holes, bool).reshape(shape)
+    known = ~holes.reshape(shape)
     values = np.asarray(readings, np.float64).reshape(shape)
     across_y = _nearest_known(values, known, axis=-2)
     column_known = np.broadcast_to(known.any(axis=-2, keepdims=True), shape)
