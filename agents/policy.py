@@ -11,20 +11,28 @@ rear heightmap's readings for a policy trained with one (`rear_heightmap=True`: 
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import warnings
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-from loco_suite.deploy.controller import read_manifest, trained_steering_time_constant_s
+from loco_suite.deploy.controller import (
+    manifest_task_kwargs,
+    read_manifest,
+    trained_steering_time_constant_s,
+)
 from loco_suite.deploy.onnx_policy import OnnxPolicy
 from loco_suite.tasks.observation_layout import policy_size
 from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
+RUN_SUMMARY = "summary.json"
+"""What `agents.train` writes in a run directory; its "checkpoint" names the final one."""
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
 """A training checkpoint's file name (`agents.train` writes them), its iteration the group."""
 PAPER_INPUT_SIZE = policy_size(False)
@@ -76,6 +84,9 @@ class Policy:
         self.steering_time_constant_s = manifest_steering_time_constant_s(path)
         """The task's `steering_time_constant_s` the policy was trained with, from the
         manifest.json beside its file (`agents.ship`), or None where no manifest names it."""
+        self.actions: dict[str, Any] = dict(trained_task_kwargs(path).get("actions") or {})
+        """The `ActionConfig` overrides the policy was trained with (e.g. the limit-aware
+        bound `joint_limit_margin_rad`): part of its action pipeline wherever it runs."""
         if self.input_size not in REAR_HEIGHTMAP_BY_INPUT_SIZE:
             raise ValueError(f"{path} takes {self.input_size} inputs; loco_suite policies take "
                              f"{PAPER_INPUT_SIZE} (the paper's) or, with a rear heightmap, "
@@ -125,6 +136,28 @@ def manifest_steering_time_constant_s(policy_path: str) -> float | None:
     or it names none."""
     manifest = read_manifest(policy_path)
     return None if manifest is None else trained_steering_time_constant_s(manifest)
+
+
+def trained_task_kwargs(policy_path: str) -> dict[str, Any]:
+    """The task keywords a policy was trained with: its manifest's (a shipped policy), else
+    those saved in its run's final checkpoint (a run directory, whose summary.json names it);
+    {} where neither is beside the file."""
+    manifest = read_manifest(policy_path)
+    if manifest is not None:
+        return manifest_task_kwargs(manifest)
+    folder = policy_path if os.path.isdir(policy_path) else os.path.dirname(policy_path)
+    summary_path = os.path.join(folder, RUN_SUMMARY)
+    if not os.path.exists(summary_path):
+        return {}
+    with open(summary_path) as f:
+        final = json.load(f).get("checkpoint")
+    checkpoint = os.path.join(folder, os.path.basename(final or ""))
+    if not final or not os.path.isfile(checkpoint):
+        return {}
+    import torch
+
+    saved = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    return dict(saved["infos"]["run_config"].get("task_kwargs") or {})
 
 
 def load(path: str) -> Policy:

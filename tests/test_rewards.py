@@ -13,18 +13,17 @@ from hypothesis import strategies as st
 
 import loco_suite
 from loco_suite.tasks.orientation import heading_components, tilt_components, upright_z
+from loco_suite.tasks.reward_terms import REWARD_TERMS, RewardInputs, reward_terms, total
 from loco_suite.tasks.rewards import (
-    REWARD_TERMS,
     RewardConfig,
-    RewardInputs,
+    builtin_weights,
     clearance_points,
     clearance_reward,
     contact_reward,
     energy_reward,
     heading_reward,
-    reward_terms,
+    joint_limit_reward,
     stability_reward,
-    total,
     velocity_reward,
 )
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -278,6 +277,46 @@ def test_clearance_term_only_when_weighted():
             RewardConfig(**bad)
 
 
+CALF_RANGE_RAD = (-2.69653, -0.9163)  # the A1's knee (loco_suite/assets/a1.xml)
+
+
+def test_joint_limit_reward_counts_the_last_margin_of_each_range():
+    low, high = np.full(12, CALF_RANGE_RAD[0]), np.full(12, CALF_RANGE_RAD[1])
+    q = np.full(12, -1.8)  # mid-range: nothing
+    assert joint_limit_reward(q, (low, high), 0.03) == 0.0
+    q[0] = high[0] - 0.01  # 2 cm rad into the 3 cm margin
+    q[1] = high[1] + 0.02  # 2 cm rad past the stop: 5 cm rad
+    q[2] = low[2] - 0.01  # past the other stop: 4 cm rad
+    assert joint_limit_reward(q, (low, high), 0.03) == pytest.approx(-(0.02 + 0.05 + 0.04))
+    assert joint_limit_reward(q, (low, high), 0.0) == pytest.approx(-(0.02 + 0.01))
+    batch = joint_limit_reward(np.stack([q, np.full(12, -1.8)]), (low, high), 0.03)
+    np.testing.assert_allclose(batch, [-0.11, 0.0])
+
+
+def test_joint_limit_term_only_when_weighted_and_in_the_env():
+    tau, qdot = np.zeros(12), np.zeros(12)
+    args = (TARGET, TARGET, [0.0, 0.0], np.ones(4), np.ones(4), tau, qdot)
+    assert "joint_limit" not in reward_terms(RewardInputs(*args))
+    cfg = RewardConfig(w_joint_limit=30.0, joint_limit_soft_margin_rad=0.03)
+    ranges = (np.full(12, CALF_RANGE_RAD[0]), np.full(12, CALF_RANGE_RAD[1]))
+    q = np.full(12, -1.8)
+    q[5] = CALF_RANGE_RAD[1]  # at the stop: the whole 3 cm rad margin
+    terms = reward_terms(RewardInputs(*args, joint_pos=q, joint_range_rad=ranges), cfg)
+    assert terms["joint_limit"] == pytest.approx(-30.0 * 0.03 * cfg.control_dt_s)
+    with pytest.raises(ValueError, match="needs joint_pos"):
+        reward_terms(RewardInputs(*args), cfg)
+    for bad in ({"w_joint_limit": -1.0}, {"joint_limit_soft_margin_rad": float("nan")}):
+        with pytest.raises(ValueError, match="must be"):
+            RewardConfig(**bad)
+    env = loco_suite.load("a1", "flat_trot", seed=0, reward={"w_joint_limit": 30.0,
+                                                              "joint_limit_soft_margin_rad": 0.85})
+    env.reset()
+    env.step(np.zeros(12))
+    joints = env.physics.bind(env.task.walker.joints)
+    expected = joint_limit_reward(joints.qpos, (joints.range[:, 0], joints.range[:, 1]), 0.85)
+    assert expected < 0.0  # 0.85 rad of margin reaches the standing hips (0.80 rad in)
+    assert env.task.reward_terms["joint_limit"] == pytest.approx(30.0 * expected * 0.025)
+
 # --- user-defined terms: one function and one RewardConfig.extra_terms entry -----------------
 
 TERM_MODULE = '''
@@ -400,8 +439,9 @@ def _valid(inputs, config):
 def test_bad_extra_terms_name_the_problem_and_the_built_in_terms(extra, problem):
     with pytest.raises(ValueError, match=problem) as error:
         RewardConfig(extra_terms=extra)
-    for name, term in REWARD_TERMS.items():
-        assert f"{name} ({term.weight_field})" in str(error.value)
+    assert list(builtin_weights()) == list(REWARD_TERMS)  # one weight field per built-in term
+    for name, field in builtin_weights().items():
+        assert f"{name} ({field})" in str(error.value)
     with pytest.raises(ValueError, match=problem):
         loco_suite.load("a1", "flat_trot", reward={"extra_terms": extra})
 

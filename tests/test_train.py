@@ -365,3 +365,29 @@ def test_resume_skips_a_damaged_newest_checkpoint_with_a_warning(trained_run, tm
     summary = json.loads(result.stdout[result.stdout.index("{"):])
     assert summary["resumed_from"].endswith("model_0.pt") and summary["iterations"] == 2
     assert torch.load(newest, weights_only=False)["iter"] == 1  # rewritten whole
+
+
+def test_a_policy_runs_with_the_action_pipeline_it_was_trained_with(trained_run, tmp_path):
+    """`Policy.actions` comes from the manifest, else from the run's final checkpoint (what
+    summary.json names), and `for_policy` puts it in every evaluation episode: a policy trained
+    with limit-aware targets is never evaluated without them."""
+    from agents.evaluation.rollout import EpisodeSpec, build_env, for_policy
+
+    log_dir, _ = trained_run
+    with open(os.path.join(log_dir, "summary.json")) as f:
+        final = os.path.basename(json.load(f)["checkpoint"])
+    for name in ("policy.pt", "summary.json"):
+        shutil.copy(os.path.join(log_dir, name), tmp_path)
+    saved = torch.load(os.path.join(log_dir, final), map_location="cpu", weights_only=False)
+    saved["infos"]["run_config"]["task_kwargs"] = {"actions": {"joint_limit_margin_rad": 0.05}}
+    torch.save(saved, tmp_path / final)
+    margined = policy_module.load(str(tmp_path))
+    assert margined.actions == {"joint_limit_margin_rad": 0.05}
+    assert policy_module.load(log_dir).actions == {}
+    assert policy_module.load("agents/pretrained/trot_rear").actions == {}  # its manifest's
+    spec = for_policy(EpisodeSpec(task="flat_trot"), margined)
+    assert spec.actions == (("joint_limit_margin_rad", 0.05),)
+    env, _, _ = build_env(spec)
+    assert env.task.config.actions.joint_limit_margin_rad == 0.05
+    given = dataclasses.replace(EpisodeSpec(task="flat_trot"), actions=())
+    assert for_policy(given, margined).actions == ()  # a spec that names its own keeps it

@@ -96,6 +96,9 @@ class EpisodeSpec:
     """`LocomotionConfig.randomization` fields as (name, value) pairs (empty: off)."""
     actuator: bool = False
     """Run with the A1 motor's torque-speed envelope (`LocomotionConfig.actuator`)."""
+    actions: tuple[tuple[str, Any], ...] | None = None
+    """`ActionConfig` fields as (name, value) pairs; None: the policy's own (`Policy.actions`,
+    set by `for_policy`), else the task's defaults."""
 
 
 @dataclass
@@ -175,13 +178,16 @@ def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
         kwargs["randomization"] = dict(spec.randomization)
     if spec.actuator:
         kwargs["actuator"] = {}
+    if spec.actions:
+        kwargs["actions"] = dict(spec.actions)
     return kwargs
 
 
 def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
     """`spec` with the rear heightmap `policy` takes (`Policy.rear_heightmap`), if any, and,
-    where the spec leaves it open, the steering time constant it was trained with
-    (`Policy.steering_time_constant_s`), else the suite's default."""
+    where the spec leaves them open, the steering time constant it was trained with
+    (`Policy.steering_time_constant_s`), else the suite's default, and its action pipeline's
+    config (`Policy.actions`)."""
     changes: dict[str, Any] = {}
     wanted = getattr(policy, "rear_heightmap", False)
     if wanted is not False and spec.rear_heightmap != wanted:
@@ -189,6 +195,8 @@ def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
     if spec.steering_time_constant_s is None:
         changes["steering_time_constant_s"] = chosen_steering_s(
             None, getattr(policy, "steering_time_constant_s", None))
+    if spec.actions is None:
+        changes["actions"] = tuple(sorted(getattr(policy, "actions", {}).items()))
     return dataclasses.replace(spec, **changes) if changes else spec
 
 

@@ -74,6 +74,12 @@ IN_PAINTED_HOLES = {"heightmap_hole_fraction": 0.0}
 smooth terrain they are close to none; the `dynamics` experiment still runs them."""
 JOINT_MARGIN = {"actions": {"joint_limit_margin_rad": 0.01}}
 STAGE18B = merged(STAGE18, {"randomization": IN_PAINTED_HOLES, **JOINT_MARGIN})
+JOINT_RANGE_KEPT = {"actions": {"joint_limit_margin_rad": 0.05},
+                    "reward": {"w_joint_limit": 30.0, "joint_limit_soft_margin_rad": 0.05}}
+"""PD targets 0.05 rad inside the ranges (a loaded knee overshoots its target by ~0.035 rad on
+stairs) and a penalty on joints past that bound."""
+STAGE19 = merged(STAGE18B, {**JOINT_RANGE_KEPT,
+                            "curriculum": {"terrain_weights": [1.0, 3.0, 3.0, 1.0]}})
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -138,6 +144,13 @@ TROT_REAR_DR2 = Recipe(
         "envelope; no raw holes; limit-aware targets", train_kwargs=MIRROR_LOSS,
         ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR3 = Recipe(
+    "trot_rear_dr3", "trot_rear_dr2, then PD targets 0.05 rad inside the joint ranges, a "
+    "penalty on joints past them, and the stairs and hurdles drawn three times as often",
+    TROT_REAR_DR2.stages + (_stage(
+        "stage19", 15151, STAGE19, "targets 0.05 rad inside the joint ranges and a penalty "
+        "past that (w 30); stairs and hurdles drawn 3x", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -150,4 +163,4 @@ FAST = Recipe(
     frozen(SHARED_TRAINING))
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
-                                              TROT_REAR_DR2)}
+                                              TROT_REAR_DR2, TROT_REAR_DR3)}

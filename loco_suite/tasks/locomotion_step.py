@@ -35,7 +35,8 @@ from loco_suite.tasks.orientation import (
     upright_z,
 )
 from loco_suite.tasks.reference import CommandAt, ReferenceBuffer
-from loco_suite.tasks.rewards import RewardInputs, clearance_points, reward_terms
+from loco_suite.tasks.reward_terms import RewardInputs, reward_terms
+from loco_suite.tasks.rewards import clearance_points
 from loco_suite.tasks.worlds import StateRows, World
 from loco_suite.walkers.batch_scan import HeightmapCasts
 
@@ -74,8 +75,8 @@ class LocomotionStep:
         self.time_limit_s = np.full(n, config.timing.time_limit_s)
         """Each world's episodes end once its physics time reaches this (s)."""
         joint_range = self._worlds[0].model.jnt_range[self._worlds[0].joint_ids]
-        self.pipeline = ActionPipeline(config.actions,
-                                       joint_range_rad=(joint_range[:, 0], joint_range[:, 1]))
+        self._joint_range_rad = (joint_range[:, 0].copy(), joint_range[:, 1].copy())
+        self.pipeline = ActionPipeline(config.actions, joint_range_rad=self._joint_range_rad)
         self.pipeline.reset(np.zeros((n, NUM_JOINTS)))
         self.reference = ReferenceBuffer(n, config.lookaheads, config.cpg)
         self._horizon = max(config.lookaheads)
@@ -331,7 +332,8 @@ class LocomotionStep:
             displacement_xy=self._base_pos[:, :2] - self._xy_before,
             target_xy=self.target_world, up_xy=up_xy, ground_fraction=self.ground_fraction,
             ref_contacts=self.reference.reference_contacts()[:, 0], torque=torque,
-            joint_vel=qdot, heading_xy=heading_xy, foot_z=foot_z, terrain_z=terrain_z),
+            joint_vel=qdot, heading_xy=heading_xy, foot_z=foot_z, terrain_z=terrain_z,
+            joint_pos=self._q, joint_range_rad=self._joint_range_rad),
             reward_config)
         reward = sum(terms.values(), np.zeros(n))
         fell = upright_z(self._quat) < MIN_UPRIGHT_Z

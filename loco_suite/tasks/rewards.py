@@ -1,31 +1,22 @@
-"""Reward terms of the perceptive-locomotion task (paper Sec. "Reward Design", Eq. reward).
+"""Reward terms of the perceptive-locomotion task (paper Sec. "Reward Design", Eq. reward):
+their weights and shapes (`RewardConfig`) and each term's maths.
 
 The total reward is ``r_t = (w_v r_v + w_s r_s + w_f r_f + w_e r_e) * dt_control``: the paper's
-weighted sum (Eq. reward), multiplied by the control period as the authors' code does.
-
-Every function is pure and accepts leading batch dimensions; the last axis holds the
-per-sample vector (xy components, four feet or twelve joints). A term is a function
-``(inputs: RewardInputs, config: RewardConfig) -> value``; :data:`REWARD_TERMS` holds the
-built-in ones; `RewardConfig.extra_terms` adds one, name -> (function, weight)
-(loco_suite.tasks.reward_extras; an example in the README).
+weighted sum (Eq. reward), multiplied by the control period as the authors' code does; the
+terms are summed by loco_suite.tasks.reward_terms. Every function is pure and accepts leading
+batch dimensions; the last axis holds the per-sample vector (xy components, four feet or
+twelve joints). Built-in term ``name`` is weighted by the field ``w_<name>``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
-from types import MappingProxyType
+from dataclasses import dataclass, fields
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from loco_suite.tasks.reward_extras import (
-    ExtraTerms,
-    TermFunction,
-    import_term,
-    normalise_extra_terms,
-)
+from loco_suite.tasks.reward_extras import ExtraTerms, normalise_extra_terms
 
 StabilityMode = Literal["norm", "signed_sum"]
 STABILITY_MODES: tuple[str, ...] = ("norm", "signed_sum")
@@ -35,6 +26,10 @@ NUM_LEGS = 4
 MIN_TARGET_NORM = 1e-9
 
 Value = float | NDArray[np.float64]
+WEIGHT_PREFIX = "w_"
+"""Built-in term `name` has its weight in `RewardConfig.w_<name>`."""
+
+
 @dataclass(frozen=True)
 class RewardConfig:
     """Reward weights and shape parameters; defaults are the paper's training values.
@@ -72,6 +67,11 @@ class RewardConfig:
         clearance_rise_m: a rise ahead counts when it is at least this much above the ground
             under the foot (so flat ground and small bumps give no bonus).
         clearance_margin_m: height above the rise's top at which the bonus saturates.
+        w_joint_limit: weight of a joint-range penalty (0 = the paper, which has none); see
+            :func:`joint_limit_reward`. The paper states that the joints stay within their
+            hardware ranges, but no term asks for it, and the shipped policies drive the rear
+            knees past their stops on stairs.
+        joint_limit_soft_margin_rad: how far inside each joint's range the penalty begins.
         extra_terms: user-defined terms after the built-in ones, name -> (function, weight):
             a function ``(RewardInputs, RewardConfig) -> value`` or its "module:function" path
             (for JSON task kwargs) and a finite weight; weight 0 skips the term. Given as a
@@ -94,13 +94,14 @@ class RewardConfig:
     clearance_samples: int = 3
     clearance_rise_m: float = 0.02
     clearance_margin_m: float = 0.03
+    w_joint_limit: float = 0.0
+    joint_limit_soft_margin_rad: float = 0.03
     extra_terms: ExtraTerms = ()
 
     def __post_init__(self) -> None:
         extra = ()
-        if self.extra_terms:  # REWARD_TERMS, below, exists by the time any user config is made
-            builtin = {name: term.weight_field for name, term in REWARD_TERMS.items()}
-            extra = normalise_extra_terms(self.extra_terms, builtin)
+        if self.extra_terms:
+            extra = normalise_extra_terms(self.extra_terms, builtin_weights())
         object.__setattr__(self, "extra_terms", extra)
         if self.stability_mode not in STABILITY_MODES:
             raise ValueError(
@@ -123,6 +124,12 @@ class RewardConfig:
             raise ValueError(f"w_heading must be finite and >= 0, got {self.w_heading}")
         if not (np.isfinite(self.w_clearance) and self.w_clearance >= 0.0):
             raise ValueError(f"w_clearance must be finite and >= 0, got {self.w_clearance}")
+        if not (np.isfinite(self.w_joint_limit) and self.w_joint_limit >= 0.0):
+            raise ValueError(f"w_joint_limit must be finite and >= 0, got {self.w_joint_limit}")
+        if not (np.isfinite(self.joint_limit_soft_margin_rad)
+                and self.joint_limit_soft_margin_rad >= 0.0):
+            raise ValueError(f"joint_limit_soft_margin_rad must be finite and >= 0, got "
+                             f"{self.joint_limit_soft_margin_rad}")
         for name in ("clearance_lookahead_m", "clearance_rise_m", "clearance_margin_m"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
@@ -134,13 +141,19 @@ class RewardConfig:
 DEFAULT_REWARD_CONFIG = RewardConfig()
 
 
+def builtin_weights() -> dict[str, str]:
+    """Each built-in term's name -> the `RewardConfig` field of its weight."""
+    return {f.name.removeprefix(WEIGHT_PREFIX): f.name for f in fields(RewardConfig)
+            if f.name.startswith(WEIGHT_PREFIX)}
+
+
 def _norm(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Euclidean norm over the last axis: `np.linalg.norm(x, axis=-1)`'s arithmetic (for real
     x), without its argument handling (a few us per call, in every control step)."""
     return np.sqrt(np.add.reduce(x * x, axis=-1))
 
 
-def _as_value(x: NDArray[np.float64]) -> Value:
+def as_value(x: NDArray[np.float64]) -> Value:
     """Return a Python float for 0-d results and the array otherwise."""
     return float(x) if x.ndim == 0 else x
 
@@ -181,7 +194,7 @@ def velocity_reward(
     reward = np.where(under, gauss, np.where(over, bump, 0.0))
     if config.overshoot_penalty > 0.0:
         reward = reward - config.overshoot_penalty * np.maximum(diff, 0.0)
-    return _as_value(np.where(valid, reward, 0.0))
+    return as_value(np.where(valid, reward, 0.0))
 
 
 def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm") -> Value:
@@ -195,9 +208,9 @@ def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm") -> Value:
     """
     u = np.asarray(up_xy, dtype=np.float64)
     if mode == "norm":
-        return _as_value(-_norm(u))
+        return as_value(-_norm(u))
     if mode == "signed_sum":
-        return _as_value(-np.abs(u[..., 0] + u[..., 1]))
+        return as_value(-np.abs(u[..., 0] + u[..., 1]))
     raise ValueError(f"mode must be one of {STABILITY_MODES}, got {mode!r}")
 
 
@@ -214,7 +227,7 @@ def contact_reward(ground_fraction: ArrayLike, ref_contacts: ArrayLike) -> Value
     f = np.asarray(ref_contacts, dtype=np.float64)
     if g.shape[-1] != NUM_LEGS or f.shape[-1] != NUM_LEGS:
         raise ValueError(f"last axis must hold {NUM_LEGS} feet, got {g.shape} and {f.shape}")
-    return _as_value(np.add.reduce(g * f, axis=-1) / NUM_LEGS)
+    return as_value(np.add.reduce(g * f, axis=-1) / NUM_LEGS)
 
 
 def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
@@ -225,7 +238,7 @@ def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
     """
     tau = np.asarray(torque, dtype=np.float64)
     qdot = np.asarray(joint_vel, dtype=np.float64)
-    return _as_value(-np.abs(np.add.reduce(tau * qdot, axis=-1)))
+    return as_value(-np.abs(np.add.reduce(tau * qdot, axis=-1)))
 
 
 def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
@@ -240,7 +253,7 @@ def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
     cross = h[..., 0] * t[..., 1] - h[..., 1] * t[..., 0]
     dot = np.sum(h * t, axis=-1)
     valid = _norm(t) >= MIN_TARGET_NORM
-    return _as_value(np.where(valid, -np.abs(np.arctan2(cross, dot)), 0.0))
+    return as_value(np.where(valid, -np.abs(np.arctan2(cross, dot)), 0.0))
 
 
 def clearance_points(foot_xy: ArrayLike, heading_xy: ArrayLike,
@@ -280,115 +293,15 @@ def clearance_reward(foot_z: ArrayLike, terrain_z: ArrayLike, ref_contacts: Arra
     top = terrain.max(axis=-1)
     rise = (top - terrain[..., 0]) >= config.clearance_rise_m
     above = np.clip((z - top) / config.clearance_margin_m, 0.0, 1.0)
-    return _as_value(np.sum(np.where(swing & rise, above, 0.0), axis=-1) / NUM_LEGS)
+    return as_value(np.sum(np.where(swing & rise, above, 0.0), axis=-1) / NUM_LEGS)
 
 
-@dataclass(frozen=True)
-class RewardInputs:
-    """What every reward term may read at one control step (world frame), with optional
-    leading batch dimensions (a LocomotionBatch passes a leading N axis).
-
-    displacement_xy (..., 2): base displacement over the step, m; target_xy (..., 2): the
-    target displacement, m; up_xy (..., 2): the tilt (R20, R21), see `orientation.tilt_components`;
-    ground_fraction (..., 4): fraction of the step each foot touched ground, in [0, 1];
-    ref_contacts (..., 4): CPG reference, +1 stance / -1 swing; torque (..., 12): N m;
-    joint_vel (..., 12): rad/s; heading_xy (..., 2): the trunk's x axis in world xy (R00, R10);
-    foot_z (..., 4): each foot's lowest point, m, and terrain_z (..., 4, 1 + samples): terrain
-    height at :func:`clearance_points`, m; these two are None unless ``w_clearance`` > 0.
-    """
-
-    displacement_xy: ArrayLike
-    target_xy: ArrayLike
-    up_xy: ArrayLike
-    ground_fraction: ArrayLike
-    ref_contacts: ArrayLike
-    torque: ArrayLike
-    joint_vel: ArrayLike
-    heading_xy: ArrayLike | None = None
-    foot_z: ArrayLike | None = None
-    terrain_z: ArrayLike | None = None
-
-    @property
-    def batch_shape(self) -> tuple[int, ...]:
-        """The leading batch dimensions (() for one env)."""
-        return np.shape(self.target_xy)[:-1]
-
-
-@dataclass(frozen=True)
-class RewardTerm:
-    """A built-in term: its function and the RewardConfig field of its weight. ``optional``
-    terms (those not in the paper) are left out while their weight is 0."""
-
-    function: TermFunction
-    weight_field: str
-    optional: bool = False
-
-
-def _velocity_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return velocity_reward(inputs.displacement_xy, inputs.target_xy, config)
-
-
-def _stability_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return stability_reward(inputs.up_xy, config.stability_mode)
-
-
-def _contact_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return contact_reward(inputs.ground_fraction, inputs.ref_contacts)
-
-
-def _energy_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return energy_reward(inputs.torque, inputs.joint_vel)
-
-
-def _heading_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    if inputs.heading_xy is None:
-        raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
-    return heading_reward(inputs.heading_xy, inputs.target_xy)
-
-
-def _clearance_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    if inputs.foot_z is None or inputs.terrain_z is None:
-        raise ValueError("w_clearance > 0 needs clearance inputs foot_z and terrain_z")
-    return clearance_reward(inputs.foot_z, inputs.terrain_z, inputs.ref_contacts, config)
-
-
-# The built-in terms of Eq. reward (then the two not in the paper), in the order reported.
-REWARD_TERMS: Mapping[str, RewardTerm] = MappingProxyType({
-    "velocity": RewardTerm(_velocity_term, "w_velocity"),
-    "stability": RewardTerm(_stability_term, "w_stability"),
-    "contact": RewardTerm(_contact_term, "w_contact"),
-    "energy": RewardTerm(_energy_term, "w_energy"),
-    "heading": RewardTerm(_heading_term, "w_heading", optional=True),
-    "clearance": RewardTerm(_clearance_term, "w_clearance", optional=True),
-})
-
-
-def reward_terms(inputs: RewardInputs,
-                 config: RewardConfig = DEFAULT_REWARD_CONFIG) -> dict[str, Value]:
-    """Weighted reward terms of paper Eq. reward, each ``weight * value * control_dt_s``.
-
-    Returns the terms of :data:`REWARD_TERMS` in order ("velocity", "stability", "contact",
-    "energy"; "heading" and "clearance" only while their weight is > 0, and then they need
-    ``inputs.heading_xy`` and ``inputs.foot_z``/``terrain_z``), then ``config.extra_terms``
-    with a non-zero weight, in their order. Values are floats for unbatched inputs and arrays
-    of ``inputs.batch_shape`` otherwise; their sum in this order is the reward (:func:`total`).
-    """
-    scale = config.control_dt_s
-    terms: dict[str, Value] = {}
-    for name, term in REWARD_TERMS.items():
-        weight = getattr(config, term.weight_field)
-        if not (term.optional and weight == 0.0):
-            terms[name] = weight * term.function(inputs, config) * scale
-    for name, (function, weight) in config.extra_terms:
-        if weight == 0.0:
-            continue
-        if isinstance(function, str):
-            function = import_term(function)
-        value = np.asarray(function(inputs, config), dtype=np.float64)  # floats: (n,) too
-        terms[name] = _as_value(weight * np.broadcast_to(value, inputs.batch_shape) * scale)
-    return terms
-
-
-def total(terms: dict[str, Value]) -> Value:
-    """Sum of the weighted terms returned by :func:`reward_terms` (the scalar reward r_t)."""
-    return sum(terms.values(), 0.0)
+def joint_limit_reward(joint_pos: ArrayLike, joint_range_rad: tuple[ArrayLike, ArrayLike],
+                       soft_margin_rad: float) -> Value:
+    """Joint-range penalty r_q = -sum_j max(lo_j + m - q_j, q_j - hi_j + m, 0) (rad), <= 0
+    (not in the paper): how far the joints (..., 12) are inside the last ``soft_margin_rad``
+    m of their ranges (lo, hi) or beyond them, summed; 0 everywhere else in the range."""
+    q = np.asarray(joint_pos, dtype=np.float64)
+    low, high = (np.asarray(bound, dtype=np.float64) for bound in joint_range_rad)
+    excess = np.maximum(np.maximum(low + soft_margin_rad - q, q - high + soft_margin_rad), 0.0)
+    return as_value(-np.add.reduce(excess, axis=-1))

@@ -1,0 +1,155 @@
+"""The reward of one control step: the built-in terms (`REWARD_TERMS`) and the user's
+(`RewardConfig.extra_terms`), weighted and scaled by the control period (paper Eq. reward).
+
+A term is a function ``(inputs: RewardInputs, config: RewardConfig) -> value``;
+`RewardConfig.extra_terms` adds one, name -> (function, weight)
+(loco_suite.tasks.reward_extras; an example in the README).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from loco_suite.tasks.reward_extras import TermFunction, import_term
+from loco_suite.tasks.rewards import (
+    DEFAULT_REWARD_CONFIG,
+    WEIGHT_PREFIX,
+    RewardConfig,
+    Value,
+    as_value,
+    clearance_reward,
+    contact_reward,
+    energy_reward,
+    heading_reward,
+    joint_limit_reward,
+    stability_reward,
+    velocity_reward,
+)
+
+
+@dataclass(frozen=True)
+class RewardInputs:
+    """What every reward term may read at one control step (world frame), with optional
+    leading batch dimensions (a LocomotionBatch passes a leading N axis).
+
+    displacement_xy (..., 2): base displacement over the step, m; target_xy (..., 2): the
+    target displacement, m; up_xy (..., 2): the tilt (R20, R21), see `orientation.tilt_components`;
+    ground_fraction (..., 4): fraction of the step each foot touched ground, in [0, 1];
+    ref_contacts (..., 4): CPG reference, +1 stance / -1 swing; torque (..., 12): N m;
+    joint_vel (..., 12): rad/s; heading_xy (..., 2): the trunk's x axis in world xy (R00, R10);
+    foot_z (..., 4): each foot's lowest point, m, and terrain_z (..., 4, 1 + samples): terrain
+    height at :func:`clearance_points`, m; these two are None unless ``w_clearance`` > 0;
+    joint_pos (..., 12): rad, and joint_range_rad: the joints' (low, high) ranges, rad, both
+    None unless ``w_joint_limit`` > 0.
+    """
+
+    displacement_xy: ArrayLike
+    target_xy: ArrayLike
+    up_xy: ArrayLike
+    ground_fraction: ArrayLike
+    ref_contacts: ArrayLike
+    torque: ArrayLike
+    joint_vel: ArrayLike
+    heading_xy: ArrayLike | None = None
+    foot_z: ArrayLike | None = None
+    terrain_z: ArrayLike | None = None
+    joint_pos: ArrayLike | None = None
+    joint_range_rad: tuple[ArrayLike, ArrayLike] | None = None
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """The leading batch dimensions (() for one env)."""
+        return np.shape(self.target_xy)[:-1]
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """A built-in term `name`: its function (weighted by `RewardConfig.w_<name>`). ``optional``
+    terms (those not in the paper) are left out while their weight is 0."""
+
+    function: TermFunction
+    optional: bool = False
+
+
+def _velocity_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return velocity_reward(inputs.displacement_xy, inputs.target_xy, config)
+
+
+def _stability_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return stability_reward(inputs.up_xy, config.stability_mode)
+
+
+def _contact_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return contact_reward(inputs.ground_fraction, inputs.ref_contacts)
+
+
+def _energy_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    return energy_reward(inputs.torque, inputs.joint_vel)
+
+
+def _heading_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    if inputs.heading_xy is None:
+        raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
+    return heading_reward(inputs.heading_xy, inputs.target_xy)
+
+
+def _clearance_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    if inputs.foot_z is None or inputs.terrain_z is None:
+        raise ValueError("w_clearance > 0 needs clearance inputs foot_z and terrain_z")
+    return clearance_reward(inputs.foot_z, inputs.terrain_z, inputs.ref_contacts, config)
+
+
+def _joint_limit_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+    if inputs.joint_pos is None or inputs.joint_range_rad is None:
+        raise ValueError("w_joint_limit > 0 needs joint_pos and joint_range_rad")
+    return joint_limit_reward(inputs.joint_pos, inputs.joint_range_rad,
+                              config.joint_limit_soft_margin_rad)
+
+
+# The built-in terms of Eq. reward (then the three not in the paper), in the order reported.
+REWARD_TERMS: Mapping[str, RewardTerm] = MappingProxyType({
+    "velocity": RewardTerm(_velocity_term),
+    "stability": RewardTerm(_stability_term),
+    "contact": RewardTerm(_contact_term),
+    "energy": RewardTerm(_energy_term),
+    "heading": RewardTerm(_heading_term, optional=True),
+    "clearance": RewardTerm(_clearance_term, optional=True),
+    "joint_limit": RewardTerm(_joint_limit_term, optional=True),
+})
+
+
+def reward_terms(inputs: RewardInputs,
+                 config: RewardConfig = DEFAULT_REWARD_CONFIG) -> dict[str, Value]:
+    """Weighted reward terms of paper Eq. reward, each ``weight * value * control_dt_s``.
+
+    Returns the terms of :data:`REWARD_TERMS` in order ("velocity", "stability", "contact",
+    "energy"; "heading", "clearance" and "joint_limit" only while their weight is > 0, and
+    then they need ``inputs.heading_xy``, ``inputs.foot_z``/``terrain_z`` and
+    ``inputs.joint_pos``/``joint_range_rad``), then ``config.extra_terms``
+    with a non-zero weight, in their order. Values are floats for unbatched inputs and arrays
+    of ``inputs.batch_shape`` otherwise; their sum in this order is the reward (:func:`total`).
+    """
+    scale = config.control_dt_s
+    terms: dict[str, Value] = {}
+    for name, term in REWARD_TERMS.items():
+        weight = getattr(config, WEIGHT_PREFIX + name)
+        if not (term.optional and weight == 0.0):
+            terms[name] = weight * term.function(inputs, config) * scale
+    for name, (function, weight) in config.extra_terms:
+        if weight == 0.0:
+            continue
+        if isinstance(function, str):
+            function = import_term(function)
+        value = np.asarray(function(inputs, config), dtype=np.float64)  # floats: (n,) too
+        terms[name] = as_value(weight * np.broadcast_to(value, inputs.batch_shape) * scale)
+    return terms
+
+
+def total(terms: dict[str, Value]) -> Value:
+    """Sum of the weighted terms returned by :func:`reward_terms` (the scalar reward r_t)."""
+    return sum(terms.values(), 0.0)
