@@ -62,15 +62,30 @@ def _read_json(path: str) -> dict | None:
         return json.load(f)
 
 
-def _trained_task_config(run_config: dict | None):
-    """The config of the run's task, built as the run built it; None without a config."""
+def _trained_task(run_config: dict | None):
+    """The run's task config and its robot's joint ranges ((low, high) rad lists), built as the
+    run built it; None without a config."""
     if not run_config or "task" not in run_config:
         return None
     env = loco_suite.load("a1", run_config["task"], **(run_config.get("task_kwargs") or {}))
     try:
-        return env.task.config
+        joints = env.physics.bind(env.task.walker.joints)
+        return env.task.config, [joints.range[:, 0].tolist(), joints.range[:, 1].tolist()]
     finally:
         env.close()
+
+
+def _trained_task_config(run_config: dict | None):
+    """The config of the run's task, built as the run built it; None without a config."""
+    task = _trained_task(run_config)
+    return None if task is None else task[0]
+
+
+def trained_joint_range_rad(run_config: dict | None) -> list[list[float]] | None:
+    """The robot's joint ranges [low, high] (rad), which a deploy controller needs to keep a
+    limit-aware policy's targets inside them; None for a run without a config."""
+    task = _trained_task(run_config)
+    return None if task is None else task[1]
 
 
 def trained_steering_s(run_config: dict | None) -> float | None:
@@ -116,6 +131,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "config": portable_config(infos.get("run_config")),
         "steering_time_constant_s": trained_steering_s(infos.get("run_config")),
         "input_schema": trained_input_schema(infos.get("run_config")),
+        "joint_range_rad": trained_joint_range_rad(infos.get("run_config")),
         "curriculum": infos.get("curriculum"),
         "code_revision": revision,
         "samples": summary.get("samples"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -220,3 +221,25 @@ def test_manifests_give_each_policy_its_task():
     assert (trot.rear_heightmap, trot.steering_time_constant_s) == (False, 0.025)
     assert (rear.rear_heightmap, rear.steering_time_constant_s) == ("body", 0.5)
     assert Controller(_policy("trot_rear"), rear).input_size == 380
+
+
+def test_a_manifests_joint_ranges_keep_a_limit_aware_policys_targets_inside(tmp_path):
+    """A policy trained with `joint_limit_margin_rad` ships its robot's joint ranges in the
+    manifest (`agents.ship`), and the controller keeps every target that far inside them."""
+    with open(os.path.join(PRETRAINED, "trot", "manifest.json")) as f:
+        manifest = json.load(f)
+    low, high = [-0.8] * 12, [0.8] * 12
+    manifest["config"]["task_kwargs"]["actions"] = {"joint_limit_margin_rad": 0.05}
+    manifest["joint_range_rad"] = [low, high]
+    with open(tmp_path / "manifest.json", "w") as f:
+        json.dump(manifest, f)
+    config = ControllerConfig.from_manifest(str(tmp_path))
+    assert config.actions.joint_limit_margin_rad == 0.05
+    assert config.joint_range_rad == (tuple(low), tuple(high))
+    controller = Controller(lambda x: np.full(12, 1.0), config)  # the largest action
+    reading = Reading(joint_angles_rad=np.full(12, 0.7), orientation_quat=[1.0, 0, 0, 0],
+                      angular_velocity_radps=np.zeros(3), base_position_m=np.zeros(3),
+                      base_velocity_mps=np.zeros(3), foot_forces_n=np.zeros(4),
+                      heightmap_m=np.full(192, 0.27))  # joints 0.1 rad short of the bound
+    targets = [controller.step(reading, COMMAND) for _ in range(40)]
+    assert np.max(targets) == pytest.approx(0.75)  # 0.05 rad inside it, not 0.85

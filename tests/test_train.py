@@ -302,6 +302,10 @@ def test_ship_writes_a_portable_manifest_without_optimiser_state(trained_run, tm
     from loco_suite.tasks.observation_layout import input_schema
     assert manifest["input_schema"] == input_schema(False)
     assert json.loads(json.dumps(manifest["input_schema"])) == manifest["input_schema"]
+    # The joint ranges a deploy controller keeps limit-aware targets inside (FR calf: the knee).
+    low, high = manifest["joint_range_rad"]
+    assert len(low) == len(high) == 12
+    assert (low[2], high[2]) == pytest.approx((-2.69653, -0.9163))
     # The training summary and the manifest record the libraries they ran on.
     assert manifest["provenance"]["software"]["mujoco"] == mujoco.__version__
     with open(os.path.join(log_dir, "summary.json")) as f:

@@ -100,8 +100,8 @@ class ControllerConfig:
 
     @classmethod
     def from_manifest(cls, path: str) -> ControllerConfig:
-        """The controller of a shipped policy: its manifest.json's task keywords (a folder
-        or a file in it)."""
+        """The controller of a shipped policy: its manifest.json's task keywords and joint
+        ranges (a folder or a file in it)."""
         manifest = read_manifest(path)
         if manifest is None:
             raise FileNotFoundError(f"no {MANIFEST_FILE} in or beside {path}")
@@ -119,6 +119,9 @@ class ControllerConfig:
             values["steering_time_constant_s"] = steering
         if "rear_heightmap" in task:
             values["rear_heightmap"] = task["rear_heightmap"]
+        if manifest.get("joint_range_rad"):
+            low, high = manifest["joint_range_rad"]
+            values["joint_range_rad"] = (tuple(low), tuple(high))
         return cls(**values)
 
 
