@@ -149,7 +149,8 @@ TROT_REAR_DR3 = Recipe(
     "penalty on joints past them, and the stairs and hurdles drawn three times as often",
     TROT_REAR_DR2.stages + (_stage(
         "stage19", 15151, STAGE19, "targets 0.05 rad inside the joint ranges and a penalty "
-        "past that (w 30); stairs and hurdles drawn 3x", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
+        "past that (w 30); stairs and hurdles drawn 3x", train_kwargs=MIRROR_LOSS,
+        ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
