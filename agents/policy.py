@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import re
 import warnings
 from collections.abc import Mapping
@@ -141,7 +142,7 @@ def manifest_steering_time_constant_s(policy_path: str) -> float | None:
 def trained_task_kwargs(policy_path: str) -> dict[str, Any]:
     """The task keywords a policy was trained with: its manifest's (a shipped policy), else
     those saved in its run's final checkpoint (a run directory, whose summary.json names it);
-    {} where neither is beside the file."""
+    {} where neither is beside the file, and with a warning where that checkpoint is unreadable."""
     manifest = read_manifest(policy_path)
     if manifest is not None:
         return manifest_task_kwargs(manifest)
@@ -156,8 +157,15 @@ def trained_task_kwargs(policy_path: str) -> dict[str, Any]:
         return {}
     import torch
 
-    saved = torch.load(checkpoint, map_location="cpu", weights_only=False)
-    return dict(saved["infos"]["run_config"].get("task_kwargs") or {})
+    try:
+        saved = torch.load(checkpoint, map_location="cpu", weights_only=False)
+        return dict(saved["infos"]["run_config"].get("task_kwargs") or {})
+    except (OSError, RuntimeError, EOFError, KeyError, TypeError, AttributeError,
+            pickle.UnpicklingError) as error:
+        warnings.warn(f"cannot read the task {policy_path} was trained with from {checkpoint} "
+                      f"({type(error).__name__}: {error}); it runs with the task's defaults",
+                      stacklevel=2)
+        return {}
 
 
 def load(path: str) -> Policy:

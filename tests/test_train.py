@@ -395,3 +395,6 @@ def test_a_policy_runs_with_the_action_pipeline_it_was_trained_with(trained_run,
     assert env.task.config.actions.joint_limit_margin_rad == 0.05
     given = dataclasses.replace(EpisodeSpec(task="flat_trot"), actions=())
     assert for_policy(given, margined).actions == ()  # a spec that names its own keeps it
+    (tmp_path / final).write_bytes(b"")  # a damaged checkpoint: the defaults, said
+    with pytest.warns(UserWarning, match="runs with the task's defaults"):
+        assert policy_module.load(str(tmp_path)).actions == {}
