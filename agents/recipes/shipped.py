@@ -80,6 +80,9 @@ JOINT_RANGE_KEPT = {"actions": {"joint_limit_margin_rad": 0.05},
 stairs) and a penalty on joints past that bound."""
 STAGE19 = merged(STAGE18B, {**JOINT_RANGE_KEPT,
                             "curriculum": {"terrain_weights": [1.0, 3.0, 3.0, 1.0]}})
+STAGE20 = merged(STAGE19, {"reward": {"w_joint_limit": 150.0}})
+"""Stage 19 with the joint-range penalty five times as heavy: a loaded rear knee pushing off
+a stair still passed its 0.05 rad bound by up to 0.065 rad, and its stop by 0.016 rad."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -152,6 +155,12 @@ TROT_REAR_DR3 = Recipe(
         "past that (w 30); stairs and hurdles drawn 3x", train_kwargs=MIRROR_LOSS,
         ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR4 = Recipe(
+    "trot_rear_dr4", "trot_rear_dr3, then the joint-range penalty five times as heavy",
+    TROT_REAR_DR3.stages + (_stage(
+        "stage20", 15551, STAGE20, "the joint-range penalty at w 150", train_kwargs=MIRROR_LOSS,
+        ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -164,4 +173,4 @@ FAST = Recipe(
     frozen(SHARED_TRAINING))
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
-                                              TROT_REAR_DR2, TROT_REAR_DR3)}
+                                              TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4)}
