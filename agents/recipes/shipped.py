@@ -83,6 +83,10 @@ STAGE19 = merged(STAGE18B, {**JOINT_RANGE_KEPT,
 STAGE20 = merged(STAGE19, {"reward": {"w_joint_limit": 150.0}})
 """Stage 19 with the joint-range penalty five times as heavy: a loaded rear knee pushing off
 a stair still passed its 0.05 rad bound by up to 0.065 rad, and its stop by 0.016 rad."""
+STAGE20B = merged(STAGE19, {"actions": {"joint_limit_margin_rad": 0.10},
+                             "reward": {"joint_limit_soft_margin_rad": 0.10}})
+"""Stage 19 with PD targets 0.10 rad inside the ranges: the pushing knee's overshoot of up to
+0.065-0.086 rad past its target then ends inside its range (w 150 instead stopped the stairs)."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -161,6 +165,12 @@ TROT_REAR_DR4 = Recipe(
         "stage20", 15551, STAGE20, "the joint-range penalty at w 150", train_kwargs=MIRROR_LOSS,
         ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR5 = Recipe(
+    "trot_rear_dr5", "trot_rear_dr3, then PD targets 0.10 rad inside the joint ranges",
+    TROT_REAR_DR3.stages + (_stage(
+        "stage20", 15451, STAGE20B, "targets 0.10 rad inside the joint ranges, the penalty "
+        "past that", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -173,4 +183,5 @@ FAST = Recipe(
     frozen(SHARED_TRAINING))
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
-                                              TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4)}
+                                              TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4,
+                                              TROT_REAR_DR5)}
