@@ -62,49 +62,35 @@ def _read_json(path: str) -> dict | None:
         return json.load(f)
 
 
-def _trained_task(run_config: dict | None):
-    """The run's task config and its robot's joint ranges ((low, high) rad lists), built as the
-    run built it; None without a config."""
+def trained_task(run_config: dict | None) -> dict:
+    """What the manifest records of the run's task, read from the task built once as the run
+    built it (its kwargs, else the defaults then), so that a later change of a default cannot
+    change what the policy is evaluated or deployed under; each None for a run without a config:
+
+    - ``steering_time_constant_s``: how fast its target steered back to y = 0 (s; None for a
+      task that does not steer);
+    - ``input_schema``: the policy input's layout (`observation_layout.input_schema`: key,
+      shape, offset, size and units of each field), its rear heightmap the task's;
+    - ``joint_range_rad``: the robot's joint ranges [low, high] (rad), which a deploy
+      controller needs to keep a limit-aware policy's targets inside them.
+    """
     if not run_config or "task" not in run_config:
-        return None
+        return dict.fromkeys(("steering_time_constant_s", "input_schema", "joint_range_rad"))
     env = loco_suite.load("a1", run_config["task"], **(run_config.get("task_kwargs") or {}))
     try:
-        joints = env.physics.bind(env.task.walker.joints)
-        return env.task.config, [joints.range[:, 0].tolist(), joints.range[:, 1].tolist()]
+        config, joints = env.task.config, env.physics.bind(env.task.walker.joints)
+        steering = getattr(config, "steering_time_constant_s", None)
+        return {"steering_time_constant_s": None if steering is None else float(steering),
+                "input_schema": input_schema(getattr(config, "rear_heightmap", False)),
+                "joint_range_rad": [joints.range[:, 0].tolist(), joints.range[:, 1].tolist()]}
     finally:
         env.close()
 
 
-def _trained_task_config(run_config: dict | None):
-    """The config of the run's task, built as the run built it; None without a config."""
-    task = _trained_task(run_config)
-    return None if task is None else task[0]
-
-
-def trained_joint_range_rad(run_config: dict | None) -> list[list[float]] | None:
-    """The robot's joint ranges [low, high] (rad), which a deploy controller needs to keep a
-    limit-aware policy's targets inside them; None for a run without a config."""
-    task = _trained_task(run_config)
-    return None if task is None else task[1]
-
-
 def trained_steering_s(run_config: dict | None) -> float | None:
-    """The steering time constant (s) the run's task steered back to y = 0 with, read from the
-    task built as the run built it (its kwargs, else the default then), so that a later change
-    of the default cannot change the law the policy is evaluated under; None for a task that
-    does not steer or a run without a config."""
-    value = getattr(_trained_task_config(run_config), "steering_time_constant_s", None)
-    return None if value is None else float(value)
-
-
-def trained_input_schema(run_config: dict | None) -> list[dict] | None:
-    """The policy input's layout (`loco_suite.tasks.observation_layout.input_schema`: key,
-    shape, offset, size and units of each field) for the run's task, its rear heightmap read
-    from the task built as the run built it; None for a run without a config."""
-    config = _trained_task_config(run_config)
-    if config is None:
-        return None
-    return input_schema(getattr(config, "rear_heightmap", False))
+    """The steering time constant (s) the run's task steered back to y = 0 with
+    (`trained_task`); None for a task that does not steer or a run without a config."""
+    return trained_task(run_config)["steering_time_constant_s"]
 
 
 def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
@@ -129,9 +115,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
         "run_dir": run_dir,
         "checkpoint_iteration": checkpoint.get("iter"),
         "config": portable_config(infos.get("run_config")),
-        "steering_time_constant_s": trained_steering_s(infos.get("run_config")),
-        "input_schema": trained_input_schema(infos.get("run_config")),
-        "joint_range_rad": trained_joint_range_rad(infos.get("run_config")),
+        **trained_task(infos.get("run_config")),
         "curriculum": infos.get("curriculum"),
         "code_revision": revision,
         "samples": summary.get("samples"),

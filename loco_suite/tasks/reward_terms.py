@@ -121,6 +121,8 @@ REWARD_TERMS: Mapping[str, RewardTerm] = MappingProxyType({
     "clearance": RewardTerm(_clearance_term, optional=True),
     "joint_limit": RewardTerm(_joint_limit_term, optional=True),
 })
+_WEIGHT_FIELDS = {name: WEIGHT_PREFIX + name for name in REWARD_TERMS}
+"""Each built-in term's weight field, named once rather than at every step."""
 
 
 def reward_terms(inputs: RewardInputs,
@@ -137,7 +139,7 @@ def reward_terms(inputs: RewardInputs,
     scale = config.control_dt_s
     terms: dict[str, Value] = {}
     for name, term in REWARD_TERMS.items():
-        weight = getattr(config, WEIGHT_PREFIX + name)
+        weight = getattr(config, _WEIGHT_FIELDS[name])
         if not (term.optional and weight == 0.0):
             terms[name] = weight * term.function(inputs, config) * scale
     for name, (function, weight) in config.extra_terms:
