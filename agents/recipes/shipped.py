@@ -87,6 +87,10 @@ STAGE20B = merged(STAGE19, {"actions": {"joint_limit_margin_rad": 0.10},
                              "reward": {"joint_limit_soft_margin_rad": 0.10}})
 """Stage 19 with PD targets 0.10 rad inside the ranges: the pushing knee's overshoot of up to
 0.065-0.086 rad past its target then ends inside its range (w 150 instead stopped the stairs)."""
+STAGE20C = merged(STAGE19, {"actions": {"knee_extension_margin_rad": 0.10}})
+"""Stage 19 with the knees' PD targets 0.10 rad from their extended stop (the pushing knee's
+overshoot ends inside its range) and every other end, and the penalty, kept at 0.05 rad (the
+penalty no longer reaches the knees' ordinary stance angles, as stage 20B's did)."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -171,6 +175,13 @@ TROT_REAR_DR5 = Recipe(
         "stage20", 15451, STAGE20B, "targets 0.10 rad inside the joint ranges, the penalty "
         "past that", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR6 = Recipe(
+    "trot_rear_dr6", "trot_rear_dr3, then the knees' PD targets 0.10 rad from their extended "
+    "stop",
+    TROT_REAR_DR3.stages + (_stage(
+        "stage20", 16351, STAGE20C, "the knees' targets 0.10 rad from their extended stop, "
+        "the rest and the penalty at 0.05 rad", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -184,4 +195,4 @@ FAST = Recipe(
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
                                               TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4,
-                                              TROT_REAR_DR5)}
+                                              TROT_REAR_DR5, TROT_REAR_DR6)}

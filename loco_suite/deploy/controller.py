@@ -73,8 +73,8 @@ class ControllerConfig:
     the task's). `from_task` takes them from a `LocomotionConfig`, `from_manifest` from a
     shipped policy's manifest.json.
 
-    joint_range_rad: (low, high) of the 12 joints, needed only with
-        `actions.joint_limit_margin_rad` (the limit-aware bound).
+    joint_range_rad: (low, high) of the 12 joints, needed only with `actions`'
+        `joint_limit_margin_rad` or `knee_extension_margin_rad` (the limit-aware bound).
     """
 
     actions: ActionConfig = field(default_factory=ActionConfig)

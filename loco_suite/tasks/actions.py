@@ -26,6 +26,8 @@ from numpy.typing import ArrayLike, NDArray
 NUM_JOINTS = 12
 LEG_OFFSET_POSE_RAD = (0.0, 0.67, -1.25)  # hip, thigh, calf; authors' code
 NUM_LEGS = 4
+JOINTS_PER_LEG = NUM_JOINTS // NUM_LEGS
+KNEE_INDEX_IN_LEG = 2  # (hip, thigh, calf): the calf joint is the knee
 RateLimitMode = Literal["control_step", "physics_step"]
 RATE_LIMIT_MODES: tuple[str, ...] = ("control_step", "physics_step")
 
@@ -48,6 +50,9 @@ class ActionConfig:
         joint_limit_margin_rad: keep every PD target this far inside its joint's range, the
             last bound applied (not in the paper; None: targets may leave the range, as the
             paper's: the shipped policies' joints then overshoot it on 7 cm stairs).
+        knee_extension_margin_rad: keep the knees' (calves') PD targets this far from their
+            extended stop instead, the end a loaded push-off on stairs overshoots its target
+            by up to ~0.09 rad (not in the paper; None: `joint_limit_margin_rad` there too).
     """
 
     offset_pose_rad: tuple[float, ...] = LEG_OFFSET_POSE_RAD * NUM_LEGS
@@ -60,11 +65,13 @@ class ActionConfig:
     enable_filter: bool = True
     enable_rate_limit: bool = True
     joint_limit_margin_rad: float | None = None
+    knee_extension_margin_rad: float | None = None
 
     def __post_init__(self) -> None:
-        margin = self.joint_limit_margin_rad
-        if margin is not None and not (np.isfinite(margin) and margin >= 0.0):
-            raise ValueError(f"joint_limit_margin_rad must be finite and >= 0, got {margin}")
+        for name in ("joint_limit_margin_rad", "knee_extension_margin_rad"):
+            margin = getattr(self, name)
+            if margin is not None and not (np.isfinite(margin) and margin >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {margin}")
         if self.clip_rad <= 0.0 or self.rate_limit_rad <= 0.0:
             raise ValueError("clip_rad and rate_limit_rad must be > 0")
         nyquist_hz = self.control_rate_hz / 2.0
@@ -97,6 +104,26 @@ def rate_limit(q_target: ArrayLike, current_q: ArrayLike, limit_rad: float) -> N
     return np.clip(q_target, q - limit_rad, q + limit_rad)
 
 
+def joint_target_bounds(config: ActionConfig, joint_range_rad: tuple[ArrayLike, ArrayLike] | None
+                        ) -> tuple[NDArray, NDArray] | None:
+    """(low, high) PD-target bounds (rad) inside the joint ranges that `config`'s margins
+    ask for, or None where it sets none (the paper: targets are not bounded)."""
+    margin, knee_margin = config.joint_limit_margin_rad, config.knee_extension_margin_rad
+    if margin is None and knee_margin is None:
+        return None
+    if joint_range_rad is None:
+        raise ValueError("joint_limit_margin_rad and knee_extension_margin_rad need the joints' "
+                         "ranges (joint_range_rad)")
+    low, high = (np.array(bound, np.float64) for bound in joint_range_rad)
+    margin = 0.0 if margin is None else margin
+    low, high = low + margin, high - margin
+    if knee_margin is not None:
+        high[KNEE_INDEX_IN_LEG::JOINTS_PER_LEG] += margin - knee_margin
+    if np.any(high <= low):
+        raise ValueError(f"joint limit margins {margin}, {knee_margin} leave no room in a range")
+    return low, high
+
+
 class ActionPipeline:
     """Stateful clip -> offset -> low-pass -> rate-limit chain for one or a batch of robots.
 
@@ -123,16 +150,7 @@ class ActionPipeline:
         self.num_joints = num_joints
         self.offset_pose_rad = np.asarray(config.offset_pose_rad, dtype=np.float64)
         self.b, self.a = butterworth_coefficients(config)
-        self._target_bounds = None  # (low, high) rad, with `joint_limit_margin_rad`
-        if config.joint_limit_margin_rad is not None:
-            if joint_range_rad is None:
-                raise ValueError("joint_limit_margin_rad needs the joints' ranges "
-                                 "(joint_range_rad)")
-            low, high = (np.asarray(bound, np.float64) for bound in joint_range_rad)
-            margin = config.joint_limit_margin_rad
-            if np.any(high - low <= 2.0 * margin):
-                raise ValueError(f"joint_limit_margin_rad {margin} leaves no room in a range")
-            self._target_bounds = (low + margin, high - margin)
+        self._target_bounds = joint_target_bounds(config, joint_range_rad)
         self._zi_unit = scipy.signal.lfilter_zi(self.b, self.a)  # steady state for input 1
         self._state: NDArray | None = None  # (order, *batch, num_joints)
         self._prev_target: NDArray | None = None

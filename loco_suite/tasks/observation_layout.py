@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from loco_suite.tasks.actions import NUM_JOINTS, NUM_LEGS
+from loco_suite.tasks.actions import JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, LEG_NAMES
 from loco_suite.walkers.ray_grid import RayGridConfig, rear_ray_grid
 
@@ -47,7 +47,6 @@ GROUND_FRACTION = "ground_fraction"
 
 MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for leg in LEG_NAMES)
 """For each leg (FR, FL, RR, RL) the index of its mirror image: (1, 0, 3, 2)."""
-JOINTS_PER_LEG = NUM_JOINTS // NUM_LEGS
 
 
 @dataclass(frozen=True)
