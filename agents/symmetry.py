@@ -27,8 +27,6 @@ from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 # The index and sign maps come from the observation table's per-field mirror descriptions
 # (`loco_suite.tasks.observation_layout`): legs swap FR <-> FL and RR <-> RL, hip abduction,
 # roll, the roll and yaw rates and lateral quantities change sign, ray-grid rows reverse.
-POLICY_INDEX, POLICY_SIGNS = layout.mirror_maps(layout.PAPER_OBSERVATION)
-"""The 268-float "policy" vector's mirror image: image = vector[POLICY_INDEX] * POLICY_SIGNS."""
 PRIVILEGED_INDEX, PRIVILEGED_SIGNS = layout.mirror_maps(layout.PRIVILEGED_OBSERVATION)
 ACTION_INDEX, ACTION_SIGNS = layout.step_mirror_maps(layout.field(layout.JOINT_ANGLES))
 """The 12 joint actions: in the joint angles' order, mirrored as one step of them."""

@@ -32,8 +32,6 @@ LEG_NAMES = ("FR", "FL", "RR", "RL")
 JOINT_KINDS = ("hip", "thigh", "calf")
 STAND_POSE_RAD = np.tile([0.0, 0.9, -1.8], 4)
 """Nominal stand (paper code's reset pose): trunk at about 0.27 m, feet on the ground."""
-ACTION_OFFSET_POSE_RAD = np.tile([0.0, 0.67, -1.25], 4)
-"""Pose that policy actions are added to (paper code)."""
 RESET_HEIGHT_M = 0.32
 TORQUE_LIMIT_NM = 33.5
 
