@@ -34,6 +34,9 @@ from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 POLICY_FILES = ("policy.pt", "policy.onnx")
 RUN_SUMMARY = "summary.json"
 """What `agents.train` writes in a run directory; its "checkpoint" names the final one."""
+TRAINED_TASK = "trained_task.json"
+"""Written beside every export (`agents.train`, `agents.export`): the task and its keywords the
+policy was trained on, which its evaluation and deployment repeat (e.g. its action bound)."""
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
 """A training checkpoint's file name (`agents.train` writes them), its iteration the group."""
 PAPER_INPUT_SIZE = policy_size(False)
@@ -141,12 +144,17 @@ def manifest_steering_time_constant_s(policy_path: str) -> float | None:
 
 def trained_task_kwargs(policy_path: str) -> dict[str, Any]:
     """The task keywords a policy was trained with: its manifest's (a shipped policy), else
-    those saved in its run's final checkpoint (a run directory, whose summary.json names it);
-    {} where neither is beside the file, and with a warning where that checkpoint is unreadable."""
+    its export's `TRAINED_TASK`, else those saved in its run's final checkpoint (a run
+    directory exported before `TRAINED_TASK` was written, whose summary.json names it); {}
+    where none is beside the file, and with a warning where that checkpoint is unreadable."""
     manifest = read_manifest(policy_path)
     if manifest is not None:
         return manifest_task_kwargs(manifest)
     folder = policy_path if os.path.isdir(policy_path) else os.path.dirname(policy_path)
+    trained_task = os.path.join(folder, TRAINED_TASK)
+    if os.path.isfile(trained_task):
+        with open(trained_task) as f:
+            return dict(json.load(f).get("task_kwargs") or {})
     summary_path = os.path.join(folder, RUN_SUMMARY)
     if not os.path.exists(summary_path):
         return {}

@@ -103,12 +103,16 @@ class CheckpointingRunner(OnPolicyRunner):
 
 def export_and_verify(runner: CheckpointingRunner, env: RslRlVecEnv, log_dir: str,
                       steps: int = 8) -> float:
-    """Exports policy.pt (TorchScript) and policy.onnx and checks both reproduce the policy's
-    deterministic actions on recorded observations; returns the largest difference."""
-    from agents.policy import Policy
+    """Exports policy.pt (TorchScript) and policy.onnx, with the task they were trained on
+    (`TRAINED_TASK`), and checks both reproduce the policy's deterministic actions on
+    recorded observations; returns the largest difference."""
+    from agents.policy import TRAINED_TASK, Policy
 
     runner.export_policy_to_jit(log_dir, "policy.pt")
     runner.export_policy_to_onnx(log_dir, "policy.onnx")
+    config = runner.run_config
+    with open(os.path.join(log_dir, TRAINED_TASK), "w") as f:
+        json.dump({"task": config.task, "task_kwargs": config.task_kwargs}, f, indent=2)
     policy = runner.get_inference_policy()
     recorded, expected = [], []
     with torch.inference_mode():

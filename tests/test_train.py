@@ -372,10 +372,12 @@ def test_resume_skips_a_damaged_newest_checkpoint_with_a_warning(trained_run, tm
 
 
 def test_a_policy_runs_with_the_action_pipeline_it_was_trained_with(trained_run, tmp_path):
-    """`Policy.actions` comes from the manifest, else from the run's final checkpoint (what
-    summary.json names), and `for_policy` puts it in every evaluation episode: a policy trained
-    with limit-aware targets is never evaluated without them."""
+    """`Policy.actions` comes from the manifest, else from the export's trained_task.json,
+    else from the run's final checkpoint (what summary.json names), and `for_policy` puts it
+    in every evaluation episode: a policy trained with limit-aware targets is never evaluated
+    without them, whether exported at the end of its run or from any checkpoint."""
     from agents.evaluation.rollout import EpisodeSpec, build_env, for_policy
+    from agents.export import export_checkpoint
 
     log_dir, _ = trained_run
     with open(os.path.join(log_dir, "summary.json")) as f:
@@ -387,6 +389,9 @@ def test_a_policy_runs_with_the_action_pipeline_it_was_trained_with(trained_run,
     torch.save(saved, tmp_path / final)
     margined = policy_module.load(str(tmp_path))
     assert margined.actions == {"joint_limit_margin_rad": 0.05}
+    export_checkpoint(str(tmp_path / final), str(tmp_path / "export"))
+    assert policy_module.load(str(tmp_path / "export")).actions == {
+        "joint_limit_margin_rad": 0.05}
     assert policy_module.load(log_dir).actions == {}
     assert policy_module.load("agents/pretrained/trot_rear").actions == {}  # its manifest's
     spec = for_policy(EpisodeSpec(task="flat_trot"), margined)
