@@ -97,8 +97,7 @@ class LocomotionStep:
             len(config.lookaheads), config.randomization)
         self.observations = self._observations.buffers
         """The current observation of every world (the step's buffers, not copies)."""
-        self._base_pos = np.zeros((n, 3))
-        self._quat = np.zeros((n, 4))
+        self._base_pos, self._quat = np.zeros((n, 3)), np.zeros((n, 4))
         self._q = np.zeros((n, NUM_JOINTS))
         self._sources = [task.command_source for task in tasks]
         # Sources asked every step; a held one's command is read once per episode.
