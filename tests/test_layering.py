@@ -85,3 +85,14 @@ def test_find_cycle():
 def test_no_import_cycle():
     cycle = find_cycle(import_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+MAX_MODULE_LINES = 400
+"""One concept per module: a file past this wants splitting."""
+
+
+def test_no_module_of_the_suite_or_the_agents_passes_400_lines():
+    long = {str(p.relative_to(ROOT)): n for package in (PACKAGE, "agents")
+            for p in sorted((ROOT / package).rglob("*.py"))
+            if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert not long, f"modules over {MAX_MODULE_LINES} lines: {long}"
