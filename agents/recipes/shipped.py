@@ -91,6 +91,11 @@ STAGE20C = merged(STAGE19, {"actions": {"knee_extension_margin_rad": 0.10}})
 """Stage 19 with the knees' PD targets 0.10 rad from their extended stop (the pushing knee's
 overshoot ends inside its range) and every other end, and the penalty, kept at 0.05 rad (the
 penalty no longer reaches the knees' ordinary stance angles, as stage 20B's did)."""
+STAGE20D = merged(STAGE19, {"curriculum": {"demote_window": 0,
+                                           "terrain_weights": [1.0, 6.0, 3.0, 1.0]}})
+"""Stage 19 with the stairs drawn 6x and no demotion: a crossing still promotes, so the stairs'
+level climbs past 5 cm and stays there (stage 19's fell to 5 cm and stage 20's bound or penalty
+then dropped the 7 cm stairs)."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -182,6 +187,12 @@ TROT_REAR_DR6 = Recipe(
         "stage20", 16351, STAGE20C, "the knees' targets 0.10 rad from their extended stop, "
         "the rest and the penalty at 0.05 rad", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR7 = Recipe(
+    "trot_rear_dr7", "trot_rear_dr3, then the stairs drawn 6x and no curriculum demotion",
+    TROT_REAR_DR3.stages + (_stage(
+        "stage20", 16351, STAGE20D, "the stairs drawn 6x, no demotion",
+        train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -195,4 +206,5 @@ FAST = Recipe(
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
                                               TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4,
-                                              TROT_REAR_DR5, TROT_REAR_DR6)}
+                                              TROT_REAR_DR5, TROT_REAR_DR6,
+                                              TROT_REAR_DR7)}
