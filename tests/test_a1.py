@@ -139,3 +139,28 @@ def test_position_error_limit_bounds_the_p_term_in_every_substep():
 def test_position_error_limit_rejects_bad_limits():
     with pytest.raises(ValueError, match="limit_rad"):
         A1().limit_position_error(0.0)
+
+
+def test_knee_stiffness_is_a_task_setting_that_halves_a_standing_knees_sag():
+    """`kp_nm_per_rad` sets each joint kind's Kp: at 200 N m/rad a standing robot's knees sag
+    about half as far below their targets as at the paper's 100 (the same load torque)."""
+    import loco_suite
+
+    sag = {}
+    for knee_kp in (100.0, 200.0):
+        env = loco_suite.load("a1", "flat_trot", seed=0, kp_nm_per_rad=(100.0, 100.0, knee_kp))
+        env.reset()
+        actuators = env.physics.bind(env.task.walker.actuators)
+        np.testing.assert_array_equal(actuators.gainprm[:, 0], [100.0, 100.0, knee_kp] * 4)
+        np.testing.assert_array_equal(actuators.biasprm[:, 1], [-100.0, -100.0, -knee_kp] * 4)
+        for _ in range(40):  # 1 s at the offset pose
+            env.step(np.zeros(12))
+        joints = env.physics.bind(env.task.walker.joints)
+        sag[knee_kp] = np.abs(joints.qpos - env.physics.data.ctrl)[2::3]
+    np.testing.assert_allclose(sag[200.0] / sag[100.0], 0.5, atol=0.05)
+    bounded = loco_suite.load("a1", "flat_trot", kp_nm_per_rad=(100.0, 100.0, 200.0),
+                              actions={"rate_limit_mode": "physics_step"})
+    force = bounded.physics.bind(bounded.task.walker.actuators).forcerange[:3, 1]
+    np.testing.assert_allclose(force, [15.0, 15.0, 30.0])  # Kp times the 0.15 rad bound
+    with pytest.raises(ValueError, match="kp_nm_per_rad.*hip.*thigh.*calf"):
+        loco_suite.load("a1", "flat_trot", kp_nm_per_rad=(100.0, 100.0))

@@ -96,6 +96,10 @@ STAGE20D = merged(STAGE19, {"curriculum": {"demote_window": 0,
 """Stage 19 with the stairs drawn 6x and no demotion: a crossing still promotes, so the stairs'
 level climbs past 5 cm and stays there (stage 19's fell to 5 cm and stage 20's bound or penalty
 then dropped the 7 cm stairs)."""
+STIFF_KNEES = {"kp_nm_per_rad": [100.0, 100.0, 200.0]}
+STAGE20E = merged(STAGE19, STIFF_KNEES)
+"""Stage 19 with the knees' Kp at 200 N m/rad: the thigh's push through a loaded foot then
+bends a knee half as far past its target, inside the 0.05 rad bound."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -193,6 +197,12 @@ TROT_REAR_DR7 = Recipe(
         "stage20", 16351, STAGE20D, "the stairs drawn 6x, no demotion",
         train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR8 = Recipe(
+    "trot_rear_dr8", "trot_rear_dr3, then the knees' Kp at 200 N m/rad",
+    TROT_REAR_DR3.stages + (_stage(
+        "stage20", 15951, STAGE20E, "the knees' Kp at 200 N m/rad", train_kwargs=MIRROR_LOSS,
+        ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -207,4 +217,4 @@ FAST = Recipe(
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
                                               TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4,
                                               TROT_REAR_DR5, TROT_REAR_DR6,
-                                              TROT_REAR_DR7)}
+                                              TROT_REAR_DR7, TROT_REAR_DR8)}

@@ -87,11 +87,15 @@ class LocomotionConfig:
     rear_heightmap: bool | str = False
     steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
     randomization: Randomization | None = None
+    """Per-episode dynamics and sensor randomisation (`tasks.randomization`; not in the
+    paper); None: the nominal robot and exact sensors up to `noise`."""
     actuator: ActuatorModel | None = None
     """The motors' torque-speed envelope and joint friction (`tasks.actuator`; not in the
     paper, whose torques are clipped at 33.5 N m alone); None: the paper's motors."""
-    """Per-episode dynamics and sensor randomisation (`tasks.randomization`; not in the
-    paper); None: the nominal robot and exact sensors up to `noise`."""
+    kp_nm_per_rad: tuple[float, float, float] | None = None
+    """PD stiffness (N m/rad) of each leg's (hip, thigh, calf) motors, a setting of the A1's
+    motor drivers (not in the paper; None: its 100 for every joint). A stiffer knee carries a
+    loaded push-off inside its range (docs/experiments/2026-12-24-joint-range-training.md)."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.initial_yaw_range_rad <= np.pi:
@@ -148,6 +152,8 @@ class Locomotion(LocoTask):
         self._config = config
         self._commands = config.command_source()
         actions = config.actions
+        if config.kp_nm_per_rad is not None:
+            walker.set_position_gains(config.kp_nm_per_rad)
         if actions.enable_rate_limit and actions.rate_limit_mode == "physics_step":
             walker.limit_position_error(actions.rate_limit_rad)
         if config.rear_heightmap:

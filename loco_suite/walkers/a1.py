@@ -102,6 +102,17 @@ class A1(base.Walker):
     def head_site(self) -> mjcf.Element:
         return self._head_site
 
+    def set_position_gains(self, kp_nm_per_rad: tuple[float, float, float]) -> None:
+        """Kp (N m/rad) of the (hip, thigh, calf) position actuators of every leg, in place of
+        the paper's 100 for all; Kd stays. Call before the model is compiled and before
+        `limit_position_error`, whose force range is Kp times the error bound."""
+        gains = tuple(float(kp) for kp in kp_nm_per_rad)
+        if len(gains) != len(JOINT_KINDS) or not all(math.isfinite(k) and k > 0 for k in gains):
+            raise ValueError(f"kp_nm_per_rad must be {len(JOINT_KINDS)} finite gains > 0 for "
+                             f"{JOINT_KINDS}, got {kp_nm_per_rad!r}")
+        for index, actuator in enumerate(self._actuators):
+            actuator.kp = gains[index % len(JOINT_KINDS)]
+
     def limit_position_error(self, limit_rad: float) -> None:
         """Rate-limit the PD target at every physics step: |q* - q| <= limit_rad (paper code).
 
@@ -116,7 +127,8 @@ class A1(base.Walker):
             raise ValueError(f"limit_rad must be finite and > 0, got {limit_rad}")
         for joint, actuator in zip(self._joints, self._actuators, strict=True):
             gains = actuator.dclass  # the joint kind's default class; its parent holds kp
-            p_limit = min(gains.parent.position.kp * limit_rad, TORQUE_LIMIT_NM)
+            kp = actuator.kp if actuator.kp is not None else gains.parent.position.kp
+            p_limit = min(kp * limit_rad, TORQUE_LIMIT_NM)
             joint.damping = gains.position.kv
             actuator.kv = 0.0
             actuator.forcerange = (-p_limit, p_limit)
