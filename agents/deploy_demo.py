@@ -43,7 +43,7 @@ def run(policy_dir: str, latency_ms: float, seed: int,
     env = loco_suite.load("a1", "stairs_trot", seed=seed, noise_scale=0.0, command=COMMAND,
                           terrain_config=STAIRS, rear_heightmap=config.rear_heightmap,
                           steering_time_constant_s=config.steering_time_constant_s,
-                          actions=config.actions)
+                          actions=config.actions, kp_nm_per_rad=config.kp_nm_per_rad)
     controller = Controller(OnnxPolicy(os.path.join(policy_dir, "policy.onnx")), config)
     steps = int(round(latency_ms / PHYSICS_STEP_MS))
     loop = SimLoop(env, controller, observation_latency_steps=steps // 2,

@@ -88,9 +88,13 @@ class Policy:
         self.steering_time_constant_s = manifest_steering_time_constant_s(path)
         """The task's `steering_time_constant_s` the policy was trained with, from the
         manifest.json beside its file (`agents.ship`), or None where no manifest names it."""
-        self.actions: dict[str, Any] = dict(trained_task_kwargs(path).get("actions") or {})
+        trained = trained_task_kwargs(path)
+        self.actions: dict[str, Any] = dict(trained.get("actions") or {})
         """The `ActionConfig` overrides the policy was trained with (e.g. the limit-aware
         bound `joint_limit_margin_rad`): part of its action pipeline wherever it runs."""
+        kp = trained.get("kp_nm_per_rad")
+        self.kp_nm_per_rad: tuple[float, ...] | None = None if kp is None else tuple(kp)
+        """The (hip, thigh, calf) PD stiffness it was trained with (None: the paper's)."""
         if self.input_size not in REAR_HEIGHTMAP_BY_INPUT_SIZE:
             raise ValueError(f"{path} takes {self.input_size} inputs; loco_suite policies take "
                              f"{PAPER_INPUT_SIZE} (the paper's) or, with a rear heightmap, "

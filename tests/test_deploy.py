@@ -243,3 +243,8 @@ def test_a_manifests_joint_ranges_keep_a_limit_aware_policys_targets_inside(tmp_
                       heightmap_m=np.full(192, 0.27))  # joints 0.1 rad short of the bound
     targets = [controller.step(reading, COMMAND) for _ in range(40)]
     assert np.max(targets) == pytest.approx(0.75)  # 0.05 rad inside it, not 0.85
+    assert config.kp_nm_per_rad is None  # the paper's gains on the motor drivers
+    manifest["config"]["task_kwargs"]["kp_nm_per_rad"] = [100.0, 100.0, 200.0]
+    with open(tmp_path / "manifest.json", "w") as f:
+        json.dump(manifest, f)
+    assert ControllerConfig.from_manifest(str(tmp_path)).kp_nm_per_rad == (100.0, 100.0, 200.0)

@@ -385,19 +385,23 @@ def test_a_policy_runs_with_the_action_pipeline_it_was_trained_with(trained_run,
     for name in ("policy.pt", "summary.json"):
         shutil.copy(os.path.join(log_dir, name), tmp_path)
     saved = torch.load(os.path.join(log_dir, final), map_location="cpu", weights_only=False)
-    saved["infos"]["run_config"]["task_kwargs"] = {"actions": {"joint_limit_margin_rad": 0.05}}
+    saved["infos"]["run_config"]["task_kwargs"] = {"actions": {"joint_limit_margin_rad": 0.05},
+                                                   "kp_nm_per_rad": [100.0, 100.0, 200.0]}
     torch.save(saved, tmp_path / final)
     margined = policy_module.load(str(tmp_path))
     assert margined.actions == {"joint_limit_margin_rad": 0.05}
+    assert margined.kp_nm_per_rad == (100.0, 100.0, 200.0)
     export_checkpoint(str(tmp_path / final), str(tmp_path / "export"))
-    assert policy_module.load(str(tmp_path / "export")).actions == {
-        "joint_limit_margin_rad": 0.05}
+    exported = policy_module.load(str(tmp_path / "export"))
+    assert exported.actions == {"joint_limit_margin_rad": 0.05}
+    assert exported.kp_nm_per_rad == (100.0, 100.0, 200.0)
     assert policy_module.load(log_dir).actions == {}
     assert policy_module.load("agents/pretrained/trot_rear").actions == {}  # its manifest's
     spec = for_policy(EpisodeSpec(task="flat_trot"), margined)
     assert spec.actions == (("joint_limit_margin_rad", 0.05),)
     env, _, _ = build_env(spec)
     assert env.task.config.actions.joint_limit_margin_rad == 0.05
+    assert env.physics.bind(env.task.walker.actuators).gainprm[2, 0] == 200.0  # its knee Kp
     given = dataclasses.replace(EpisodeSpec(task="flat_trot"), actions=())
     assert for_policy(given, margined).actions == ()  # a spec that names its own keeps it
     (tmp_path / final).write_bytes(b"")  # a damaged checkpoint: the defaults, said

@@ -99,6 +99,9 @@ class EpisodeSpec:
     actions: tuple[tuple[str, Any], ...] | None = None
     """`ActionConfig` fields as (name, value) pairs; None: the policy's own (`Policy.actions`,
     set by `for_policy`), else the task's defaults."""
+    kp_nm_per_rad: tuple[float, ...] | None = None
+    """`LocomotionConfig.kp_nm_per_rad`; None: the policy's own (`Policy.kp_nm_per_rad`, set
+    by `for_policy`), else the paper's gains."""
 
 
 @dataclass
@@ -180,14 +183,16 @@ def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
         kwargs["actuator"] = {}
     if spec.actions:
         kwargs["actions"] = dict(spec.actions)
+    if spec.kp_nm_per_rad is not None:
+        kwargs["kp_nm_per_rad"] = spec.kp_nm_per_rad
     return kwargs
 
 
 def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
     """`spec` with the rear heightmap `policy` takes (`Policy.rear_heightmap`), if any, and,
     where the spec leaves them open, the steering time constant it was trained with
-    (`Policy.steering_time_constant_s`), else the suite's default, and its action pipeline's
-    config (`Policy.actions`)."""
+    (`Policy.steering_time_constant_s`), else the suite's default, its action pipeline's
+    config (`Policy.actions`) and its motors' stiffness (`Policy.kp_nm_per_rad`)."""
     changes: dict[str, Any] = {}
     wanted = getattr(policy, "rear_heightmap", False)
     if wanted is not False and spec.rear_heightmap != wanted:
@@ -197,6 +202,8 @@ def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
             None, getattr(policy, "steering_time_constant_s", None))
     if spec.actions is None:
         changes["actions"] = tuple(sorted(getattr(policy, "actions", {}).items()))
+    if spec.kp_nm_per_rad is None and getattr(policy, "kp_nm_per_rad", None) is not None:
+        changes["kp_nm_per_rad"] = policy.kp_nm_per_rad
     return dataclasses.replace(spec, **changes) if changes else spec
 
 

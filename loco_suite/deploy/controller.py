@@ -75,6 +75,8 @@ class ControllerConfig:
 
     joint_range_rad: (low, high) of the 12 joints, needed only with `actions`'
         `joint_limit_margin_rad` or `knee_extension_margin_rad` (the limit-aware bound).
+    kp_nm_per_rad: the (hip, thigh, calf) PD stiffness the motor drivers must run with
+        (N m/rad; the task's `kp_nm_per_rad`); None: the paper's 100 at every joint.
     """
 
     actions: ActionConfig = field(default_factory=ActionConfig)
@@ -84,6 +86,7 @@ class ControllerConfig:
     steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
     rear_heightmap: bool | str = False
     joint_range_rad: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    kp_nm_per_rad: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         rear_ray_grid(self.rear_heightmap)  # names the valid choices
@@ -96,7 +99,9 @@ class ControllerConfig:
         return cls(actions=config.actions, cpg=config.cpg, lookaheads=tuple(config.lookaheads),
                    control_timestep_s=config.timing.control_timestep_s,
                    steering_time_constant_s=config.steering_time_constant_s,
-                   rear_heightmap=config.rear_heightmap, joint_range_rad=joint_range_rad)
+                   rear_heightmap=config.rear_heightmap, joint_range_rad=joint_range_rad,
+                   kp_nm_per_rad=(None if config.kp_nm_per_rad is None
+                                  else tuple(config.kp_nm_per_rad)))
 
     @classmethod
     def from_manifest(cls, path: str) -> ControllerConfig:
@@ -117,8 +122,9 @@ class ControllerConfig:
         steering = trained_steering_time_constant_s(manifest)
         if steering is not None:
             values["steering_time_constant_s"] = steering
-        if "rear_heightmap" in task:
-            values["rear_heightmap"] = task["rear_heightmap"]
+        for name in ("rear_heightmap", "kp_nm_per_rad"):
+            if task.get(name) is not None:
+                values[name] = tuple(task[name]) if name == "kp_nm_per_rad" else task[name]
         if manifest.get("joint_range_rad"):
             low, high = manifest["joint_range_rad"]
             values["joint_range_rad"] = (tuple(low), tuple(high))
