@@ -172,37 +172,28 @@ TROT_REAR_DR3 = Recipe(
         "past that (w 30); stairs and hurdles drawn 3x", train_kwargs=MIRROR_LOSS,
         ppo=HALF_PPO_STEP),),
     frozen(SHARED_TRAINING), continues="trot_rear")
-TROT_REAR_DR4 = Recipe(
-    "trot_rear_dr4", "trot_rear_dr3, then the joint-range penalty five times as heavy",
-    TROT_REAR_DR3.stages + (_stage(
-        "stage20", 15551, STAGE20, "the joint-range penalty at w 150", train_kwargs=MIRROR_LOSS,
-        ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
-TROT_REAR_DR5 = Recipe(
-    "trot_rear_dr5", "trot_rear_dr3, then PD targets 0.10 rad inside the joint ranges",
-    TROT_REAR_DR3.stages + (_stage(
-        "stage20", 15451, STAGE20B, "targets 0.10 rad inside the joint ranges, the penalty "
-        "past that", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
-TROT_REAR_DR6 = Recipe(
-    "trot_rear_dr6", "trot_rear_dr3, then the knees' PD targets 0.10 rad from their extended "
-    "stop",
-    TROT_REAR_DR3.stages + (_stage(
-        "stage20", 16351, STAGE20C, "the knees' targets 0.10 rad from their extended stop, "
-        "the rest and the penalty at 0.05 rad", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
-TROT_REAR_DR7 = Recipe(
-    "trot_rear_dr7", "trot_rear_dr3, then the stairs drawn 6x and no curriculum demotion",
-    TROT_REAR_DR3.stages + (_stage(
-        "stage20", 16351, STAGE20D, "the stairs drawn 6x, no demotion",
-        train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
-TROT_REAR_DR8 = Recipe(
-    "trot_rear_dr8", "trot_rear_dr3, then the knees' Kp at 200 N m/rad",
-    TROT_REAR_DR3.stages + (_stage(
-        "stage20", 15951, STAGE20E, "the knees' Kp at 200 N m/rad", train_kwargs=MIRROR_LOSS,
-        ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
+
+
+def _after_dr3(name: str, summary: str, iterations: int, task_kwargs: dict,
+               stage_summary: str) -> Recipe:
+    """`trot_rear_dr3`, then one more stage ("stage20") at its PPO step, with the mirror loss."""
+    return Recipe(name, f"trot_rear_dr3, then {summary}", TROT_REAR_DR3.stages + (_stage(
+        "stage20", iterations, task_kwargs, stage_summary, train_kwargs=MIRROR_LOSS,
+        ppo=HALF_PPO_STEP),), frozen(SHARED_TRAINING), continues="trot_rear")
+
+
+TROT_REAR_DR4 = _after_dr3("trot_rear_dr4", "the joint-range penalty five times as heavy",
+                           15551, STAGE20, "the joint-range penalty at w 150")
+TROT_REAR_DR5 = _after_dr3("trot_rear_dr5", "PD targets 0.10 rad inside the joint ranges",
+                           15451, STAGE20B, "targets 0.10 rad inside the joint ranges, the "
+                           "penalty past that")
+TROT_REAR_DR6 = _after_dr3("trot_rear_dr6", "the knees' PD targets 0.10 rad from their "
+                           "extended stop", 16351, STAGE20C, "the knees' targets 0.10 rad from "
+                           "their extended stop, the rest and the penalty at 0.05 rad")
+TROT_REAR_DR7 = _after_dr3("trot_rear_dr7", "the stairs drawn 6x and no curriculum demotion",
+                           16351, STAGE20D, "the stairs drawn 6x, no demotion")
+TROT_REAR_DR8 = _after_dr3("trot_rear_dr8", "the knees' Kp at 200 N m/rad", 15951, STAGE20E,
+                           "the knees' Kp at 200 N m/rad")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(

@@ -122,9 +122,10 @@ class ControllerConfig:
         steering = trained_steering_time_constant_s(manifest)
         if steering is not None:
             values["steering_time_constant_s"] = steering
-        for name in ("rear_heightmap", "kp_nm_per_rad"):
-            if task.get(name) is not None:
-                values[name] = tuple(task[name]) if name == "kp_nm_per_rad" else task[name]
+        if "rear_heightmap" in task:
+            values["rear_heightmap"] = task["rear_heightmap"]
+        if task.get("kp_nm_per_rad") is not None:
+            values["kp_nm_per_rad"] = tuple(task["kp_nm_per_rad"])
         if manifest.get("joint_range_rad"):
             low, high = manifest["joint_range_rad"]
             values["joint_range_rad"] = (tuple(low), tuple(high))
