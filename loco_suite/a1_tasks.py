@@ -126,12 +126,7 @@ def curriculum_trot(seed: int | None = None, *,
                     terrain_configs: Mapping[str, Any] | None = None,
                     **overrides: Any) -> LocoEnvironment:
     """The paper's training task: platforms and stairs of 2/5/7 cm by the curriculum.
-
-    `curriculum` replaces the CurriculumConfig, or overrides some of its fields as a mapping
-    (from JSON: {"terrains": ["platforms", "stairs", "hurdles", "heightfield"]}).
-    `terrain_configs` maps a terrain name to its config or a mapping of fields to override
-    (e.g. {"heightfield": {"elevation_m": 0.12}} for levels above the default 0.1 m).
-    """
+    `curriculum` and `terrain_configs` entries are configs or mappings of fields to override."""
     if curriculum is None or isinstance(curriculum, Mapping):
         curriculum = override_config(CurriculumConfig(), curriculum or {})
     if not isinstance(curriculum, CurriculumConfig):

@@ -1,10 +1,7 @@
 """What a measurement ran on: the libraries' versions and the machine (no torch import).
 
-Episodes with contacts are chaotic: a last-bit difference in one contact force (another MuJoCo
-release, another CPU's vector kernels) grows until an episode that fell may cross. So a
-success rate over 20 seeds reproduces exactly only on the same software; evaluations, shipped
-manifests, training summaries and benchmarks record it with `provenance()`, and
-`changed_software` names what differs between two records.
+Contact-rich episodes are chaotic, so results reproduce exactly only on the same software;
+`provenance()` records it and `changed_software` names what differs between two records.
 """
 
 from __future__ import annotations

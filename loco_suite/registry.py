@@ -32,12 +32,7 @@ def register(robot: str, task: str, *tags: str) -> Callable[[EnvFactory], EnvFac
 
 def override_config(config: Any, overrides: dict[str, Any]) -> Any:
     """`dataclasses.replace` that names the valid keywords when given an unknown one.
-
-    A mapping given for a field that holds a dataclass overrides that dataclass's own fields
-    (recursively), so JSON such as ``{"reward": {"overshoot_penalty": 0.5}}`` works. A mapping
-    for an optional dataclass field that is None builds that dataclass from its defaults, so
-    ``{"thrown_objects": {"trigger_time_s": [5.0]}}`` works too.
-    """
+    A mapping for a dataclass field (even a None one) overrides its fields recursively (JSON)."""
     valid = {f.name for f in dataclasses.fields(config)}
     unknown = sorted(set(overrides) - valid)
     if unknown:

@@ -1,12 +1,7 @@
 """The oldest MuJoCo and dm_control that loco_suite works with, checked at import.
 
-pip enforces pyproject.toml's floors, but a source checkout on PYTHONPATH, an install with
-`--no-deps` or a conda environment does not. Older releases fail in two ways. dm_control
-before 1.0.38 has no sensor `nsample` and raises an AttributeError at `load()`. MuJoCo 3.6
-to 3.17 runs, but the rear heightmap's rays hit nothing and read 8 m, and the batch's scan
-differs from composer's. Both were measured on 2026-12-22
-(docs/experiments/2026-12-22-library-floors.md).
-`make test-floors` runs the test suite at these versions (constraints-floors.txt).
+pip enforces pyproject.toml's floors, but a source checkout or `--no-deps` install does not;
+older releases fail or silently misread rays. `make test-floors` tests these versions.
 """
 
 from __future__ import annotations

@@ -21,11 +21,7 @@ TERRAIN_GEOM_GROUP = 0
 
 @dataclass(frozen=True)
 class GroundConfig:
-    """Ground plane shared by all arenas.
-
-    friction: sliding friction of the terrain; MuJoCo uses the larger of two geoms'
-    coefficients, so contacts with the A1's 0.8 feet run at 0.8 unless this is higher.
-    """
+    """Ground plane shared by all arenas (MuJoCo takes the larger friction: the feet's 0.8)."""
 
     size_m: tuple[float, float] = (30.0, 30.0)
     friction: float = 0.8
@@ -42,23 +38,11 @@ class LocoArena(composer.Arena, abc.ABC):
         super()._build(name=name, xml_path=_BASE_XML)
         self._ground_config = ground
         half_x, half_y = ground.size_m
-        self._ground = self._mjcf_root.worldbody.add(
-            "geom",
-            name="ground",
-            type="plane",
-            size=(half_x, half_y, 0.25),
-            pos=(ground.x_offset_m, 0.0, 0.0),
-            material="grid",
-            friction=(ground.friction, 0.02, 0.01),
-            group=TERRAIN_GEOM_GROUP,
-            contype=0,
-            conaffinity=1,
-        )
-
-    @property
-    def ground_geom(self):
-        """The MJCF element of the ground plane."""
-        return self._ground
+        self._mjcf_root.worldbody.add(
+            "geom", name="ground", type="plane", size=(half_x, half_y, 0.25),
+            pos=(ground.x_offset_m, 0.0, 0.0), material="grid",
+            friction=(ground.friction, 0.02, 0.01), group=TERRAIN_GEOM_GROUP, contype=0,
+            conaffinity=1)
 
     @abc.abstractmethod
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
@@ -90,8 +74,4 @@ class LocoArena(composer.Arena, abc.ABC):
         return max((end for _, end in self.obstacle_intervals_x()), default=0.0)
 
     def prepare_episode(self, random_state: np.random.RandomState) -> None:
-        """Draw the next episode's terrain before the task places the walker.
-
-        composer runs the task's `initialize_episode` before the arena's, so tasks call this
-        first; `terrain_height` then reflects the new terrain. Flat ground has nothing to draw.
-        """
+        """Draw the next episode's terrain before the task places the walker (flat: nothing)."""

@@ -1,15 +1,8 @@
 """The box-course machinery that platforms, hurdles and stairs share.
 
-A box course is flat ground with full-width boxes standing on it, each box spanning one x
-interval. The boxes are built once (a fixed count); every episode only their heights change,
-written into the compiled model through ``physics.bind`` (no recompilation).
-
-MuJoCo computes three collision bounds from a geom's size and pose at compile time and never
-again: ``geom_rbound`` (bounding sphere), ``geom_aabb`` (local box) and the bounding-volume
-hierarchy of the geom's body (``bvh_aabb``). The midphase walks that hierarchy whenever one of
-two colliding bodies has several geoms: the world body (ground and every terrain geom) always
-has, and so has the A1's calf (capsule and foot). With stale bounds a foot sinks through a box
-that was raised after compilation, so :func:`refresh_box_bounds` recomputes all three.
+Boxes are compiled once; each episode rewrites their heights in the model. MuJoCo computes
+collision bounds only at compile time, and with stale ones a foot sinks through a raised box,
+so :func:`refresh_box_bounds` recomputes them.
 """
 
 from __future__ import annotations
@@ -28,12 +21,8 @@ OBSTACLE_MATERIAL = "obstacle"
 
 
 def refresh_box_bounds(physics: mjcf.Physics, geom_ids: np.ndarray) -> None:
-    """Recompute the collision bounds of box geoms whose size or pos was changed at runtime.
-
-    Updates ``geom_rbound`` and ``geom_aabb`` of the boxes and the ``bvh_aabb`` nodes of their
-    bodies' bounding-volume hierarchies (the tree topology stays that of the compiled model:
-    still valid, only less tight after large moves).
-    """
+    """Recompute ``geom_rbound``, ``geom_aabb`` and body ``bvh_aabb`` of moved box geoms.
+    The tree topology stays the compiled one: still valid, only less tight after large moves."""
     model = physics.model
     geom_ids = np.asarray(geom_ids, dtype=int)
     if np.any(model.geom_type[geom_ids] != mujoco.mjtGeom.mjGEOM_BOX):
@@ -60,10 +49,7 @@ def _quats_to_mats(quats: np.ndarray) -> np.ndarray:
 
 
 def refresh_body_bvh(physics: mjcf.Physics, body_id: int) -> None:
-    """Recompute a body's ``bvh_aabb`` nodes (body inertial frame) from its geoms' bounds.
-
-    Leaves (one geom each) all at once, then the inner nodes level by level, deepest first.
-    """
+    """Recompute a body's ``bvh_aabb`` nodes (body inertial frame) from its geoms' bounds."""
     model = physics.model
     adr, num = int(model.body_bvhadr[body_id]), int(model.body_bvhnum[body_id])
     if adr < 0:
@@ -104,13 +90,7 @@ def as_random_state(seed: int | np.random.RandomState) -> np.random.RandomState:
 
 class BoxCourseArena(LocoArena, abc.ABC):
     """Flat ground plus boxes on fixed x intervals whose heights are redrawn every episode.
-
-    Subclasses call :meth:`_build_boxes` once in their ``_build`` with their
-    :class:`~loco_suite.arenas.layouts.BoxLayout` and implement :meth:`_draw_tops_m`. Box i
-    spans x in [x_start_i, x_end_i), |y| <= width/2, z in [0, top_i]. Material "obstacle";
-    sliding friction from the layout (MuJoCo uses the larger of two geoms' coefficients, so
-    against the A1's 0.8 feet a lower value has no effect).
-    """
+    Subclasses call :meth:`_build_boxes` in ``_build`` and implement :meth:`_draw_tops_m`."""
 
     def _build_boxes(self, layout: BoxLayout,
                      random_state: int | np.random.RandomState) -> None:
@@ -144,13 +124,8 @@ class BoxCourseArena(LocoArena, abc.ABC):
         return self._tops_m.copy()
 
     def prepare_episode(self, random_state: np.random.RandomState) -> None:
-        """Draw the next episode's terrain now (no simulator needed).
-
-        ``terrain_height`` reflects it at once; the next :meth:`initialize_episode` writes it
-        into the physics instead of drawing again. Tasks that place the walker from
-        ``terrain_height`` call this first: composer runs the task's ``initialize_episode``
-        before the arena's.
-        """
+        """Draw the next episode's terrain now; :meth:`initialize_episode` then writes it.
+        Composer initialises the task before the arena, so tasks placing the walker call this."""
         self._tops_m = self._draw_tops_m(random_state)
         self._pending = True
 

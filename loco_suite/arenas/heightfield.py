@@ -1,19 +1,7 @@
 """Heightfield: a patch of square cells, each raised by its own random height.
 
-MuJoCo interpolates a heightfield linearly between its samples (two triangles per grid
-square), so one sample per cell gives pyramid-like bumps rather than the paper's blocks. By
-default each 0.1 m cell gets 2 x 2 samples of its height, 0.05 m apart, as in a public copy
-of the paper's PyBullet code (after PyBullet's heightfield example; its samples are 0.07 m
-apart, i.e. 0.14 m cells, where the paper says 0.1 m): a flat 0.05 m x 0.05 m top joined to
-its neighbours by 0.05 m ramps.
-
-Steeper ramps need more samples per cell and cost more: the collider tests every grid square
-under a foot's bounding box and returns a contact per touching triangle. Measured here (A1,
-open-loop trot, 1 ms steps, one thread, best of 7, us per physics step): flat 12.6, box
-stairs 14.8, 1 sample per cell 18.0 (2.6 contacts), 2 samples 22.0 (4.3 contacts),
-4 samples 29.4 (6.6 contacts). The heightfield is an evaluation terrain (training uses
-platforms and stairs), so the default favours the paper's blocky look. ``terrain_height``
-evaluates MuJoCo's own triangulation, so it matches what feet and rays hit.
+MuJoCo interpolates linearly between samples, so each cell gets 2 x 2 samples (as the
+paper's PyBullet code): flat tops joined by ramps. ``terrain_height`` follows MuJoCo's triangles.
 """
 
 from __future__ import annotations
@@ -38,10 +26,7 @@ from loco_suite.arenas.terrain_configs import HeightfieldConfig
 
 class Heightfield(LocoArena):
     """A random-cell heightfield patch after a flat run-up; see :class:`HeightfieldConfig`.
-
-    ``Heightfield(max_height_m=0.08)`` overrides config fields by keyword. Cell heights are
-    redrawn every episode into ``physics.model.hfield_data`` (no recompilation).
-    """
+    Keywords override config fields; cells are redrawn each episode into ``hfield_data``."""
 
     TERRAIN_NAME = "heightfield"
 
@@ -62,8 +47,7 @@ class Heightfield(LocoArena):
         if self.course_end_x_m > ground_x:
             raise ValueError(f"heightfield ends at x = {self.course_end_x_m:.2f} m, beyond the "
                              f"ground plane's edge at {ground_x:.2f} m")
-        # The compiled hfield is flat (MuJoCo zero-fills data that no file gives); the first
-        # initialize_episode draws the first cells.
+        # The compiled hfield is flat; the first initialize_episode draws the first cells.
         self._samples_m = np.zeros((grid.nrow, grid.ncol))
         self._pending_samples_m: np.ndarray | None = None
 

@@ -13,10 +13,7 @@ from loco_suite.arenas.terrain_configs import HurdlesConfig
 
 
 class Hurdles(BoxCourseArena):
-    """A row of hurdles along +x; see :class:`HurdlesConfig`.
-
-    ``Hurdles(height_m=0.06)`` overrides config fields by keyword.
-    """
+    """A row of hurdles along +x; see :class:`HurdlesConfig` (keywords override its fields)."""
 
     TERRAIN_NAME = "hurdles"
 

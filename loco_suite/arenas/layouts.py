@@ -1,10 +1,7 @@
 """Pure layouts of the terrain arenas: no MJCF, no physics.
 
-Functions of a terrain config and a random state: where the boxes of platforms, hurdles and
-stairs stand and how high (``BoxLayout``), the heightfield's sample grid and samples
-(``HeightfieldGrid``), and the ground height of each. ``Platforms``, ``Hurdles``, ``Stairs``,
-``Heightfield`` and ``MixedTerrain`` all call them, so they draw the same terrain from the same
-random stream. The configs come from ``terrain_configs``, below every arena module.
+Box courses (``BoxLayout``), heightfield grids and their ground heights from a config and a
+random state, shared by every arena so all draw the same terrain from the same stream.
 """
 
 from __future__ import annotations
@@ -32,10 +29,7 @@ HFIELD_BASE_DEPTH_M = 0.05
 @dataclass(frozen=True, eq=False)
 class BoxLayout:
     """Where the boxes of a box course stand; fixed by the config (heights are drawn apart).
-
-    Box i spans x in [x_start_m[i], x_end_m[i]), |y| <= width_m / 2, z in [0, top_i].
-    intervals_x_m: the course's obstacle intervals (one per box, or one per stairs flight).
-    """
+    intervals_x_m: the course's obstacle intervals (one per box, or one per stairs flight)."""
 
     x_start_m: np.ndarray
     x_end_m: np.ndarray
@@ -198,11 +192,7 @@ def heightfield_samples_m(config: HeightfieldConfig,
 
 
 def heightfield_height(grid: HeightfieldGrid, samples_m: np.ndarray, x_m, y_m) -> np.ndarray:
-    """Ground height (m): MuJoCo's triangulation of the samples on the patch, else 0.
-
-    Each grid square is split along the diagonal from (column c, row r) to (c+1, r+1), as in
-    MuJoCo's heightfield collider and ray caster.
-    """
+    """Ground height (m): MuJoCo's triangulation of the samples on the patch, else 0."""
     x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
     u = (x_m - grid.origin_xy_m[0]) / grid.spacing_m
     v = (y_m - grid.origin_xy_m[1]) / grid.spacing_m

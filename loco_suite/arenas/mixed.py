@@ -1,19 +1,8 @@
 """One arena that becomes platforms, hurdles, a heightfield or stairs, at any height, per episode.
 
-The training curriculum (paper, "Training Curriculum") picks a terrain type and height at every
-reset, and ``mixed_trot`` one of the four terrains per episode, while composer compiles the model
-once (``recompile_mjcf_every_episode=False``; recompiling costs about 90 ms). So
-:class:`MixedTerrain` holds the union of what its enabled terrains need, compiled once: as many
-box geoms as the largest box layout and, with "heightfield" enabled, one hfield geom. Every
-episode it rewrites the boxes' size, pos and friction in the compiled model; boxes the selected
-terrain does not use, and the hfield geom when another terrain is selected, are parked
-``PARK_Y_M`` = 500 m to the side, beyond any foot, ray or thrown object. The collision bounds
-of every moved geom and the world body's bounding-volume hierarchy are then recomputed (see
-``box_course``: with stale bounds feet sink through moved boxes).
-
-Layouts, draws and height queries come from :mod:`loco_suite.arenas.layouts`, as in the
-single-terrain arenas, so each terrain here is drawn exactly as its own arena draws it; the
-terrain names, configs and selection from :mod:`loco_suite.arenas.terrain_kinds`.
+Compiled once with the union of geoms; each episode rewrites the boxes in the model, parks
+unused geoms at ``PARK_Y_M`` and refreshes their collision bounds. Terrains are drawn by
+:mod:`loco_suite.arenas.layouts` exactly as their own arenas draw them.
 """
 
 from __future__ import annotations
@@ -59,28 +48,14 @@ PARK_HALF_SIZE_M = 0.05
 """Half size (m) of a parked box (small bounds: nothing to test against)."""
 
 _PARK_X_SPACING_M = 0.5
-"""Parked boxes stand in index order along x, like every layout, so that the bounding-volume
-hierarchy compiled from them splits the boxes the way the layouts use them."""
+"""Parked boxes stand in index order along x, so the compiled BVH splits them as layouts do."""
 
 
 class MixedTerrain(LocoArena):
     """Platforms, hurdles, heightfield or stairs, chosen per episode without recompiling.
 
-    Args:
-        terrains: the terrains it may become, a non-empty subset of :data:`TERRAIN_NAMES`.
-        platforms, hurdles, heightfield, stairs: their configs (default: the terrains' own
-            defaults). Obstacle x positions come from the configs; heights are drawn per
-            episode. The heightfield's ``elevation_m`` bounds the heights it may be selected at.
-        selection_fn: picks (terrain, height_m or None) from the episode's random state at
-            every draw not preceded by :meth:`select`. "uniform" (default): one of the
-            terrains uniformly at the config's own heights (``mixed_trot``); a
-            ``Curriculum``'s ``sample`` fits too. None: keep the last selection.
-        random_state: draws the heights of the terrain compiled in, ``terrains[0]`` at its
-            config's heights (a heightfield starts flat, as the compiled hfield).
-
-    Height semantics (:meth:`select`): platforms, every rise = height_m; hurdles, every hurdle
-    height_m high; stairs, every flight's rise = height_m; heightfield, cells U(0, height_m).
-    None keeps the config's own heights or sampling.
+    ``selection_fn`` maps the random state to (terrain, height_m or None) per draw ("uniform":
+    ``mixed_trot``; None: keep). height_m sets every rise or hurdle; heightfield cells U(0, h).
     """
 
     def _build(self, terrains: Sequence[str] = TERRAIN_NAMES, *,
@@ -149,8 +124,6 @@ class MixedTerrain(LocoArena):
                 pos=self._hfield_pos(), material=OBSTACLE_MATERIAL, friction=(cfg.friction,),
                 group=TERRAIN_GEOM_GROUP, contype=0, conaffinity=1)
 
-    # ---- selection ------------------------------------------------------------------------
-
     @property
     def terrains(self) -> tuple[str, ...]:
         """The enabled terrains."""
@@ -162,10 +135,8 @@ class MixedTerrain(LocoArena):
         return self._configs[terrain]
 
     def select(self, terrain: str, height_m: float | None = None) -> None:
-        """Make the next drawn episode (``prepare_episode``, else ``initialize_episode``) this
-        terrain at this height (None: the config's own heights), instead of asking
-        ``selection_fn``. A prepared but not yet written episode is dropped: the hook draws
-        again."""
+        """Make the next drawn episode this terrain at this height, instead of ``selection_fn``
+        (None: the config's own heights); drops a prepared episode."""
         self._requested = self.check_selection(terrain, height_m)
         self._pending = False
 
@@ -184,15 +155,8 @@ class MixedTerrain(LocoArena):
         """The current terrain's config with the selected height applied."""
         return self._config
 
-    # ---- episode hooks ----------------------------------------------------------------------
-
     def prepare_episode(self, random_state: np.random.RandomState) -> None:
-        """Select and draw the next episode's terrain now (no simulator needed).
-
-        ``terrain_height`` reflects it at once; the next :meth:`initialize_episode` writes it
-        instead of drawing again. The selection comes from a pending :meth:`select`, else from
-        ``selection_fn`` (drawn from random_state before the terrain), else stays.
-        """
+        """Select and draw the next episode's terrain now; :meth:`initialize_episode` writes it."""
         self._draw(random_state)
         self._pending = True
 
@@ -224,8 +188,6 @@ class MixedTerrain(LocoArena):
             refresh_body_bvh(physics, int(model.geom_bodyid[
                 physics.bind(self._hfield_geom).element_id]))
 
-    # ---- terrain queries -------------------------------------------------------------------
-
     def terrain_height(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         if self._terrain == "heightfield":
             return layouts.heightfield_height(self._grid, self._samples_m, x_m, y_m)
@@ -242,8 +204,7 @@ class MixedTerrain(LocoArena):
         return self._grid, self._samples_m
 
     def obstacle_intervals_x(self) -> list[tuple[float, float]]:
-        """The current terrain's obstacles: one interval per platform, hurdle, stairs flight,
-        or the heightfield patch."""
+        """The current terrain's obstacle x intervals (one per box obstacle, or the patch)."""
         if self._terrain == "heightfield":
             return [(float(self._grid.origin_xy_m[0]), self._grid.end_x_m)]
         return list(self._layouts[self._terrain].intervals_x_m)
@@ -251,8 +212,6 @@ class MixedTerrain(LocoArena):
     @property
     def course_end_x_m(self) -> float:
         return self._course_end_of(self._terrain)
-
-    # ---- geometry --------------------------------------------------------------------------
 
     @property
     def boxes(self) -> list[mjcf.Element]:
@@ -287,8 +246,6 @@ class MixedTerrain(LocoArena):
     def sample_heights_m(self) -> np.ndarray | None:
         """Heightfield sample heights (m), (nrow, ncol), of its last draw (None without it)."""
         return None if self._samples_m is None else self._samples_m.copy()
-
-    # ---- internals -------------------------------------------------------------------------
 
     def _course_end_of(self, terrain: str) -> float:
         if terrain == "heightfield":
@@ -342,8 +299,7 @@ class MixedTerrain(LocoArena):
         self._terrain, self._height_m, self._config = terrain, height_m, config
 
     def _box_state(self, n_boxes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Size, pos and sliding friction of every box for the current terrain (unused ones
-        parked)."""
+        """Size, pos and sliding friction of every box for the current terrain (unused parked)."""
         size = np.full((n_boxes, 3), PARK_HALF_SIZE_M)
         pos = np.stack([_PARK_X_SPACING_M * np.arange(n_boxes), np.full(n_boxes, PARK_Y_M),
                         np.full(n_boxes, PARK_HALF_SIZE_M)], axis=1)

@@ -13,10 +13,7 @@ from loco_suite.arenas.terrain_configs import PlatformsConfig
 
 
 class Platforms(BoxCourseArena):
-    """Raised platforms one after another along +x; see :class:`PlatformsConfig`.
-
-    ``Platforms(rises_m=(0.09,) * 3)`` overrides config fields by keyword.
-    """
+    """Raised platforms along +x; see :class:`PlatformsConfig` (keywords override its fields)."""
 
     TERRAIN_NAME = "platforms"
 

@@ -13,11 +13,7 @@ from loco_suite.arenas.terrain_configs import StairsConfig
 
 
 class Stairs(BoxCourseArena):
-    """Staircases one after another along +x; see :class:`StairsConfig`.
-
-    Each tread and the landing is one box standing on the ground (no overlaps, no hidden
-    coplanar seams). ``Stairs(rise_m=0.09)`` overrides config fields by keyword.
-    """
+    """Staircases along +x, one ground-standing box per tread; see :class:`StairsConfig`."""
 
     TERRAIN_NAME = "stairs"
 

@@ -1,9 +1,6 @@
 """The terrain arenas' configs: plain frozen dataclasses, checked on construction.
 
-``PlatformsConfig``, ``HurdlesConfig``, ``StairsConfig`` and ``HeightfieldConfig`` fix a
-terrain's geometry and difficulty; ``layouts`` computes their boxes and samples, and
-``Platforms``, ``Hurdles``, ``Stairs``, ``Heightfield`` and ``MixedTerrain`` build them. This
-module imports no other arena module, so every one of them may import it.
+Imports no other arena module, so every one of them may import it.
 """
 
 from __future__ import annotations
@@ -32,12 +29,7 @@ _CELL_COUNT_TOLERANCE = 1e-6
 @dataclass(frozen=True)
 class PlatformsConfig:
     """Raised platforms (paper's training terrain; defaults from the paper's code).
-
-    Platform i spans x in [first_x_m + i spacing_m, first_x_m + i spacing_m + length_m) and
-    rises rises_m[i] above the ground: by default 0.02, 0.05, 0.07 m (curriculum levels 1-3),
-    at x = 1.5-3.5, 5.5-7.5, 9.5-11.5 m, after a flat 1.5 m run-up from the start at x = 0.
-    The paper tests up to 0.11 m. friction 0.5 is the paper code's terrain friction.
-    """
+    Platform i spans x in [first_x_m + i spacing_m, ... + length_m) and rises rises_m[i]."""
 
     rises_m: tuple[float, ...] = (0.02, 0.05, 0.07)
     length_m: float = 2.0
@@ -62,14 +54,8 @@ class PlatformsConfig:
 
 @dataclass(frozen=True)
 class HurdlesConfig:
-    """Hurdles (paper, "Terrain Descriptions").
-
-    Hurdle i spans x in [first_x_m + i spacing_m, ... + run_m): by default 8 bars 0.06 m deep
-    (the paper; its code used 0.12 m) every 2 m from x = 1.5 m to 15.56 m, each
-    U(height_range_m) = U(0.03, 0.06) m high, drawn independently per hurdle and episode
-    (the paper's figures; the code went to 0.08 m, the paper's tests to 0.11 m).
-    height_m, when set, fixes every hurdle's height instead (evaluation, curriculum).
-    """
+    """Hurdles (paper, "Terrain Descriptions"): bars run_m deep every spacing_m.
+    Each U(height_range_m) high per hurdle and episode; height_m, when set, fixes them all."""
 
     height_range_m: tuple[float, float] = (0.03, 0.06)
     height_m: float | None = None
@@ -96,16 +82,8 @@ class HurdlesConfig:
 
 @dataclass(frozen=True)
 class StairsConfig:
-    """Up-and-down staircases (paper, "Terrain Descriptions").
-
-    A flight climbs n_steps rises of one common height (treads run_m deep at 1, 2, ...,
-    n_steps - 1 rises), crosses a landing landing_m long at n_steps rises, and descends the
-    same way. Defaults: 5 steps (the paper; its code used 10) with 0.3 m runs, a 1 m landing,
-    so a flight is 2 * 4 * 0.3 + 1 = 3.4 m long; 3 flights with 2 m of flat ground between,
-    the first at x = 1.5 m (flights at 1.5-4.9, 6.9-10.3, 12.3-15.7 m). Each flight's rise is
-    drawn from U(rise_range_m) = U(0.03, 0.07) m every episode (the paper trains up to
-    0.07 m and tests up to 0.09 m); rise_m, when set, fixes every flight's rise instead.
-    """
+    """Up-and-down staircases (paper, "Terrain Descriptions"): n_steps up, a landing, down.
+    Each flight's rise is U(rise_range_m) per episode; rise_m, when set, fixes them all."""
 
     n_steps: int = 5
     run_m: float = 0.3
@@ -146,16 +124,8 @@ class StairsConfig:
 
 @dataclass(frozen=True)
 class HeightfieldConfig:
-    """Random cell terrain (paper, "Terrain Descriptions").
-
-    Defaults: 0.1 m x 0.1 m cells, each U(0, max_height_m) = U(0, 0.05) m high (the paper's
-    figures; it tests up to 0.08 m), on a length_m x width_m = 6 m x 4 m patch from
-    first_x_m = 1.5 m; flat ground elsewhere. Samples sit on the patch's edges, so it spans
-    one sample spacing less each way (x from 1.5 to 7.45 m, |y| <= 1.975 m), where the last
-    cells' flat tops end.
-    elevation_m is the MuJoCo hfield's vertical scale, fixed at compile time: the largest
-    max_height_m that set_difficulty may ask for. friction 0.5 as the paper code's terrain.
-    """
+    """Random cell terrain (paper, "Terrain Descriptions"): cells U(0, max_height_m) high.
+    elevation_m is the hfield's compile-time vertical scale: the largest max_height_m allowed."""
 
     max_height_m: float = 0.05
     cell_m: float = 0.1

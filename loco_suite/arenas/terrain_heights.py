@@ -1,10 +1,7 @@
 """`BatchTerrainHeights`: the clearance reward's ground heights for a batch of sub-envs at once.
 
-The swing-foot clearance bonus asks, every control step, for the highest terrain ahead of each
-foot. One by one, each arena's `terrain_height` is a few numpy calls per sub-env; here the box
-courses (platforms, hurdles, stairs) are answered by one `layouts.box_courses_height` call and
-the height-field patches by one `layouts.heightfields_height` call, with the same numbers as
-each arena's own (`tests/test_locomotion_batch.py`). Any other ground asks its arena.
+Box courses and height fields are answered by one `layouts` call each, with the same numbers
+as each arena's own `terrain_height`; any other ground asks its arena.
 """
 
 from __future__ import annotations

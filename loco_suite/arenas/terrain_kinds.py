@@ -1,9 +1,4 @@
-"""The four terrain kinds a mixed arena or curriculum may select, and how to select them.
-
-Names, config types, box layouts, the config at one obstacle height (as each arena's
-``set_difficulty``), the uniform selection ``mixed_trot`` uses, and input checks that name the
-valid choices. :class:`loco_suite.arenas.mixed.MixedTerrain` builds on these.
-"""
+"""The four terrain kinds a mixed arena or curriculum may select, and how to select them."""
 
 from __future__ import annotations
 
@@ -59,10 +54,7 @@ SelectionFn = Callable[[np.random.RandomState], Selection]
 
 class UniformSelection:
     """Selection function: one of the terrains uniformly, at the config's own heights.
-
-    Draws nothing when there is a single terrain (its stream then matches the single-terrain
-    arena's).
-    """
+    Draws nothing for a single terrain, so its stream matches the single-terrain arena's."""
 
     def __init__(self, terrains: Sequence[str]) -> None:
         self._terrains = tuple(terrains)

@@ -1,12 +1,7 @@
 """`Controller`: a trained policy's 40 Hz loop on a robot, without the simulator.
 
-Each control step takes only what a real A1 and its state estimator give (`Reading`) and the
-operator's `Command`, and returns the PD joint targets. Inside are the task's own pieces, the
-code the env steps with: the CPG reference (`tasks.reference.ReferenceBuffer`), the
-observation's assembly (`tasks.observation_buffers.ObservationBuffers`, flattened by
-`tasks.observation_layout`), the policy (a flat observation -> action callable, e.g.
-`OnnxPolicy`), and the action filter (`tasks.actions.ActionPipeline`). Imports neither MuJoCo
-nor dm_control.
+A `Reading` and a `Command` in, PD joint targets out, through the task's own reference,
+observation and action code. Imports neither MuJoCo nor dm_control.
 """
 
 from __future__ import annotations
@@ -69,15 +64,8 @@ def trained_steering_time_constant_s(manifest: dict) -> float | None:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """What of the task a policy was trained on the controller must repeat (its defaults are
-    the task's). `from_task` takes them from a `LocomotionConfig`, `from_manifest` from a
-    shipped policy's manifest.json.
-
-    joint_range_rad: (low, high) of the 12 joints, needed only with `actions`'
-        `joint_limit_margin_rad` or `knee_extension_margin_rad` (the limit-aware bound).
-    kp_nm_per_rad: the (hip, thigh, calf) PD stiffness the motor drivers must run with
-        (N m/rad; the task's `kp_nm_per_rad`); None: the paper's 100 at every joint.
-    """
+    """What of the training task the controller must repeat (`from_task`, `from_manifest`).
+    kp_nm_per_rad: (hip, thigh, calf) PD stiffness for the drivers; None: the paper's 100."""
 
     actions: ActionConfig = field(default_factory=ActionConfig)
     cpg: CPGConfig = field(default_factory=CPGConfig)
@@ -134,13 +122,8 @@ class ControllerConfig:
 
 @dataclass(frozen=True)
 class Reading:
-    """One control step's inputs from the robot (SI units; world: the state estimator's frame,
-    z up). Legs FR, FL, RR, RL; joints hip, thigh, calf.
-
-    The policy observes the base's velocity and the target relative to its position, which a
-    real A1 has only from a state estimator (leg-inertial odometry or motion capture). Foot
-    forces feed only the observation's contact flags (the critic's, not the policy's).
-    """
+    """One control step's inputs from the robot (SI units, state estimator's world frame).
+    Legs FR, FL, RR, RL; joints hip, thigh, calf. Foot forces feed only the critic's flags."""
 
     joint_angles_rad: np.ndarray
     """(12,) measured joint angles."""

@@ -1,13 +1,8 @@
 """Sim-in-the-loop: the simulated A1 driven only through `Controller`'s interface, with latency.
 
-`SimLoop` builds its world from a loco_suite env (arena, robot, reset pose), then steps the
-physics itself: each 25 ms it reads the robot's sensors as a `Reading` (joint encoders, the
-IMU's quaternion and gyro, foot forces, the base's true position and velocity as a perfect
-state estimator would give, and the heightmaps cast into the arena's exact elevation map),
-hands it to the controller and applies the joint targets it returns. Latency as on a robot:
-the reading is taken `observation_latency_steps` physics steps before the control step's
-end, and the targets act `action_latency_steps` physics steps into it
-(`SubstepRunner.advance`'s pauses, as the task's randomised latency).
+Every 25 ms the sensors become a `Reading` (a perfect state estimator, the arena's exact
+elevation map) and the controller's targets are applied, with observation and action
+latencies in physics steps as the task's randomised latency.
 """
 
 from __future__ import annotations
@@ -25,9 +20,7 @@ from loco_suite.tasks.orientation import quaternion_to_roll_pitch_yaw, upright_z
 from loco_suite.walkers.a1 import StateAddresses
 
 HEIGHTMAP_SOURCES = ("elevation", "rays")
-"""Where a reading's heightmaps come from: the arena's elevation map, ray-marched by the
-controller (`Controller.heightmaps`, what a robot's mapping stack gives), or MuJoCo's ray cast
-(what the policy trained on)."""
+"""A reading's heightmap source: the arena's elevation map (ray-marched) or MuJoCo's ray cast."""
 
 
 @dataclass(frozen=True)

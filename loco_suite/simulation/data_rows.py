@@ -1,8 +1,6 @@
 """`DataRows`: the same elements of one array of each of n MjData, read or written at once.
 
-A `LocomotionBatch` keeps one MjData per sub-env, so numpy indexes each sub-env's arrays in
-turn (~10 operations of 1-3 us per sub-env and control step). `DataRows` copies them for all
-sub-envs in one call of the compiled `_data_rows`.
+One call of the compiled `_data_rows` instead of numpy indexing per sub-env.
 """
 
 from __future__ import annotations
@@ -15,12 +13,8 @@ from loco_suite.simulation import _data_rows
 
 
 class DataRows:
-    """Elements `indices` of n float64 arrays (e.g. each sub-env's `data.qpos`).
-
-    `indices` is (k,), the same elements of every array, or (n, k), one set per array; they
-    are checked against each array's size here, once. The arrays must stay alive and in place
-    (MjData's are for its lifetime); the instance keeps them referenced.
-    """
+    """Elements `indices` ((k,) or (n, k)) of n float64 arrays (e.g. each `data.qpos`).
+    The arrays must stay alive and in place; the instance keeps them referenced."""
 
     def __init__(self, arrays: Sequence[np.ndarray], indices: np.ndarray) -> None:
         arrays = [np.asarray(array) for array in arrays]

@@ -1,10 +1,7 @@
 """A lean observation updater for observables refreshed once per control step.
 
-composer's `observation.Updater` plans an update schedule for every observable at every
-control step (delays, update intervals, aggregators), which costs ~300 us per step here.
-When every enabled observable has the defaults (update interval 1, no delay, no
-aggregator), that schedule is "append the newest value", so this updater keeps each
-history in a small array and shifts it. Anything else falls back to composer's updater.
+With default observables (interval 1, no delay or aggregator) composer's ~300 us schedule is
+"append the newest value", so histories shift in small arrays; else composer's updater.
 """
 
 from __future__ import annotations

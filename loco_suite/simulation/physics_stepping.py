@@ -1,10 +1,7 @@
 """Advance one control step of physics in a single call into C, keeping per-substep sensors.
 
-Sensors declared with ``nsample = n_substeps`` keep the last ``n_substeps`` readings in
-MuJoCo's history buffer (loco_suite needs MuJoCo >= 4.0.1: `requirements.py`), written in C
-at every physics step. So one ``mj_step(model, data, n_substeps)`` call runs the whole
-control step and still yields the per-substep foot contacts the paper's contact reward
-needs, at no cost over raw physics.
+Sensors with ``nsample = n_substeps`` keep each substep's reading in MuJoCo's history buffer
+(MuJoCo >= 4.0.1), which gives the contact reward its per-substep foot contacts.
 """
 
 from __future__ import annotations
@@ -27,10 +24,7 @@ _HISTORY_HEADER = 2
 
 
 def history_value_indices(model: mujoco.MjModel, sensor_ids: np.ndarray, n: int) -> np.ndarray:
-    """Indices into `data.history` of the last `n` readings of scalar sensors, (n, len(ids)).
-
-    Raises ValueError if a sensor is not scalar or does not keep exactly `n` samples.
-    """
+    """Indices into `data.history` of the last `n` readings of scalar sensors, (n, len(ids))."""
     sensor_ids = np.asarray(sensor_ids, dtype=int)
     samples = model.sensor_history[sensor_ids, 0]
     if np.any(model.sensor_dim[sensor_ids] != 1) or np.any(samples != n):
@@ -41,11 +35,7 @@ def history_value_indices(model: mujoco.MjModel, sensor_ids: np.ndarray, n: int)
 
 class SubstepRunner:
     """Steps `n_substeps` physics steps with the current controls in one `mj_step` call.
-
-    The controls in `data.ctrl` are held over the substeps (the PD law itself runs inside
-    MuJoCo at every substep). `step()` returns each substep's readings of `sensor_ids`,
-    shape (n_substeps, len(sensor_ids)) (ring order: a set of samples, not a time series).
-    """
+    `step()` returns each substep's `sensor_ids` readings in ring order (a set, not a series)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, n_substeps: int,
                  sensor_ids: np.ndarray) -> None:
@@ -70,13 +60,8 @@ class SubstepRunner:
         return self._history[self._history_indices]
 
     def advance(self, pauses: Sequence[tuple[int, Callable[[], None]]] = ()) -> bool:
-        """Runs the substeps; False if the physics diverged (see `divergence`).
-
-        `pauses` ((substep, call), ...), sorted: each call runs once that many substeps are
-        done (0: before the first), e.g. to apply a late action or read a state. On a bad
-        qpos/qvel/qacc MuJoCo warns and resets the data inside `mj_step`, which sets the
-        time back: the cheap test here.
-        """
+        """Runs the substeps, each `pauses` call after its substep count; False if diverged.
+        MuJoCo resets diverged data inside `mj_step`, setting the time back: the test here."""
         data = self._data
         expected_time = data.time + self._min_advance_s
         done = 0
@@ -106,15 +91,8 @@ def check_divergence(data: mujoco.MjData) -> None:
 
 
 def disable_mujoco_timer() -> bool:
-    """Stops MuJoCo's per-stage clock (``data.timer`` durations) in this process.
-
-    MuJoCo 4.2's Python bindings install a clock as ``mjcb_time`` (MuJoCo 3's default was
-    none); it is read ~150 times per A1 substep, 5-18 % of `mj_step` on this machine
-    (benchmarks/NOTES.md, 2026-12-21). The physics is the same bit for bit. For processes
-    that never read the timers (the training workers). `mujoco.set_mjcb_time(None)` restores
-    the bindings' clock. Returns whether the clock is off (False where the library was not
-    found beside the bindings).
-    """
+    """Stops MuJoCo's per-stage clock (``mjcb_time``, 5-18 % of `mj_step`) in this process.
+    The physics is bit-identical. Returns whether the clock is off."""
     folder = os.path.dirname(mujoco.__file__)
     for pattern in _MUJOCO_LIBRARIES:
         for path in glob.glob(os.path.join(folder, pattern)):
@@ -128,8 +106,7 @@ def disable_mujoco_timer() -> bool:
 
 
 def _timer_is_off() -> bool:
-    """Whether `mj_step` leaves the step timer's duration at zero (the library set was the
-    bindings' own)."""
+    """Whether `mj_step` leaves the step timer's duration at zero."""
     model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
     data = mujoco.MjData(model)
     mujoco.mj_step(model, data)

@@ -1,17 +1,8 @@
 """Policy-action post-processing into PD joint targets (paper Sec. "Setup of Simulation").
 
-Order, as in the authors' code: (1) clip the policy output to +-clip_rad and add the offset
-pose; (2) Butterworth low-pass filter; (3) rate limit to within rate_limit_rad of the measured
-joint angle. The paper's text lists the rate limit before the filter; the code's order is used
-because it makes the rate limit the last, hard, safety bound.
-
-The authors' code re-applies the rate limit at every 1 ms physics substep against the
-then-current angle. ``rate_limit_mode`` chooses: "control_step" (default; the shipped policies
-were trained with it) applies it here once per control step against the angle measured at its
-start; "physics_step" (the code) leaves the bound to the robot's actuators, which MuJoCo
-evaluates in every substep (:meth:`loco_suite.walkers.a1.A1.limit_position_error`). They differ:
-with the bound fixed for a whole 25 ms step the PD torque decays as the joint closes in, so over
-100 ms from rest a thigh travels 0.42 rad against 0.62 rad with the per-substep bound.
+Clip + offset, Butterworth low-pass, then rate limit (the code's order: the limit is the last,
+hard bound). ``rate_limit_mode`` "control_step" applies it once per control step (shipped
+policies); "physics_step" leaves it to the actuators every substep, as the authors' code.
 """
 
 from __future__ import annotations
@@ -38,21 +29,9 @@ class ActionConfig:
 
     Attributes:
         offset_pose_rad: pose the clipped actions are added to, 12 joints, FR, FL, RR, RL.
-        clip_rad: bound on |action| before the offset is added.
-        filter_cutoff_hz: Butterworth low-pass cutoff.
-        control_rate_hz: sampling rate of the filter (the policy rate).
-        filter_order: Butterworth order (the paper: first order).
         rate_limit_rad: bound on |q_target - q_measured|.
-        rate_limit_mode: where the bound is applied, "control_step" (by the pipeline, once per
-            control step) or "physics_step" (authors' code: by the actuators in every substep).
-        enable_filter: apply the low-pass filter.
-        enable_rate_limit: apply the rate limit.
-        joint_limit_margin_rad: keep every PD target this far inside its joint's range, the
-            last bound applied (not in the paper; None: targets may leave the range, as the
-            paper's: the shipped policies' joints then overshoot it on 7 cm stairs).
-        knee_extension_margin_rad: keep the knees' (calves') PD targets this far from their
-            extended stop instead, the end a loaded push-off on stairs overshoots its target
-            by up to ~0.09 rad (not in the paper; None: `joint_limit_margin_rad` there too).
+        joint_limit_margin_rad: keep PD targets this far inside the joint ranges (None: paper).
+        knee_extension_margin_rad: the knees' margin from their extended stop instead (None).
     """
 
     offset_pose_rad: tuple[float, ...] = LEG_OFFSET_POSE_RAD * NUM_LEGS
@@ -78,8 +57,7 @@ class ActionConfig:
         if not 0.0 < self.filter_cutoff_hz < nyquist_hz:
             raise ValueError(
                 f"filter_cutoff_hz must be in (0, control_rate_hz / 2) = (0, {nyquist_hz}), "
-                f"got {self.filter_cutoff_hz}"
-            )
+                f"got {self.filter_cutoff_hz}")
         if self.rate_limit_mode not in RATE_LIMIT_MODES:
             raise ValueError(f"rate_limit_mode must be one of {RATE_LIMIT_MODES}, "
                              f"got {self.rate_limit_mode!r}")
@@ -88,13 +66,9 @@ class ActionConfig:
 
 
 def butterworth_coefficients(config: ActionConfig) -> tuple[NDArray, NDArray]:
-    """Digital Butterworth low-pass (b, a), a[0] = 1, designed by scipy.signal.butter.
-
-    For the defaults (1st order, 4 Hz at 40 Hz): b = [0.2452, 0.2452], a = [1, -0.5095].
-    """
-    b, a = scipy.signal.butter(
-        config.filter_order, config.filter_cutoff_hz, btype="low", fs=config.control_rate_hz
-    )
+    """Digital Butterworth low-pass (b, a), a[0] = 1, designed by scipy.signal.butter."""
+    b, a = scipy.signal.butter(config.filter_order, config.filter_cutoff_hz, btype="low",
+                               fs=config.control_rate_hz)
     return np.asarray(b, dtype=np.float64), np.asarray(a, dtype=np.float64)
 
 
@@ -106,8 +80,7 @@ def rate_limit(q_target: ArrayLike, current_q: ArrayLike, limit_rad: float) -> N
 
 def joint_target_bounds(config: ActionConfig, joint_range_rad: tuple[ArrayLike, ArrayLike] | None
                         ) -> tuple[NDArray, NDArray] | None:
-    """(low, high) PD-target bounds (rad) inside the joint ranges that `config`'s margins
-    ask for, or None where it sets none (the paper: targets are not bounded)."""
+    """(low, high) PD-target bounds (rad) from `config`'s margins, or None (the paper)."""
     margin, knee_margin = config.joint_limit_margin_rad, config.knee_extension_margin_rad
     if margin is None and knee_margin is None:
         return None
@@ -125,27 +98,17 @@ def joint_target_bounds(config: ActionConfig, joint_range_rad: tuple[ArrayLike, 
 
 
 class ActionPipeline:
-    """Stateful clip -> offset -> low-pass -> rate-limit chain for one or a batch of robots.
+    """Stateful clip -> offset -> low-pass -> rate-limit chain for one (12,) or (n, 12) robots.
 
-    The filter runs per joint as a transposed direct-form II recursion in numpy (the form
-    scipy.signal.lfilter uses), with coefficients designed once by scipy.signal.butter, so
-    a call costs a few small numpy operations. State shape follows ``current_q`` given to
-    :meth:`reset`: (12,) for one robot, (n, 12) for a batch.
-
-    Non-finite actions are sanitised before clipping: +-inf becomes +-clip_rad, and a NaN
-    entry holds that joint's previous output target (its filter state is left untouched, as if
-    the step were skipped for that joint); the held target is still rate limited. Finite but
-    huge values are ordinary out-of-range actions and are clipped. ``last_num_sanitised``
-    counts the non-finite entries of the last call.
+    +-inf clips to +-clip_rad; a NaN joint holds its previous target and filter state.
+    ``last_num_sanitised`` counts the last call's non-finite entries.
     """
 
     def __init__(self, config: ActionConfig = ActionConfig(), num_joints: int = NUM_JOINTS,
                  joint_range_rad: tuple[ArrayLike, ArrayLike] | None = None):
         if len(config.offset_pose_rad) != num_joints:
-            raise ValueError(
-                f"offset_pose_rad has {len(config.offset_pose_rad)} entries, "
-                f"num_joints is {num_joints}"
-            )
+            raise ValueError(f"offset_pose_rad has {len(config.offset_pose_rad)} entries, "
+                             f"num_joints is {num_joints}")
         self.config = config
         self.num_joints = num_joints
         self.offset_pose_rad = np.asarray(config.offset_pose_rad, dtype=np.float64)
@@ -157,11 +120,7 @@ class ActionPipeline:
         self.last_num_sanitised = 0
 
     def reset(self, current_q: ArrayLike) -> None:
-        """Start the filter in steady state at the measured joint angles ``current_q`` (rad).
-
-        The initial filter state is lfilter_zi(b, a) scaled by current_q, so a constant input
-        equal to current_q passes through unchanged; the previous target becomes current_q.
-        """
+        """Start the filter in steady state at the measured joint angles ``current_q`` (rad)."""
         q = np.array(current_q, dtype=np.float64)
         if q.shape[-1] != self.num_joints:
             raise ValueError(f"current_q must end in {self.num_joints} joints, got {q.shape}")
@@ -178,8 +137,7 @@ class ActionPipeline:
         self._prev_target[index] = q
 
     def _filter(self, x: NDArray, hold: NDArray | None) -> NDArray:
-        """One transposed direct-form II step per joint; ``hold`` joints (if any) keep their
-        state."""
+        """One transposed direct-form II step per joint; ``hold`` joints keep their state."""
         state = self._state
         y = self.b[0] * x + state[0]
         new_state = np.empty_like(state)
@@ -191,10 +149,7 @@ class ActionPipeline:
         return y
 
     def __call__(self, action: ArrayLike, current_q: ArrayLike) -> NDArray:
-        """Map a policy action (rad, shape of the reset state) to PD joint targets (rad).
-
-        ``current_q`` is the measured joint angle (rad) used by the rate limit.
-        """
+        """Map a policy action (rad) to PD joint targets (rad), rate limited about ``current_q``."""
         if self._state is None:
             raise RuntimeError("ActionPipeline.reset(current_q) must be called first")
         cfg = self.config

@@ -1,12 +1,7 @@
 """The A1 motor's torque-speed envelope and dry friction, for `LocomotionConfig.actuator`.
 
-A brushless motor's available torque falls with speed: from the peak torque at standstill to
-none at the no-load speed, linearly, while it drives the joint (torque and velocity of the same
-sign); braking keeps the peak. The paper's PD torques are clipped at the peak alone. Public
-figures for the A1's joint motors (Unitree's specification, as `a1_parameters`): 33.5 N m peak,
-about 21 rad/s at the joint; dry friction about 0.2 N m per joint in common A1 models. MuJoCo
-clips an actuator's force to a constant range within a physics step, so the envelope is set
-from the joint velocities at the start of each control step (25 ms).
+Driving torque falls linearly from the peak at standstill to 0 at no-load speed; braking keeps
+the peak (the paper clips at the peak alone). Set once per control step from joint velocities.
 """
 
 from __future__ import annotations

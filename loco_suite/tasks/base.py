@@ -35,8 +35,7 @@ class TimingConfig:
         if self.physics_timestep_s <= 0 or abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
             raise ValueError(
                 "control_timestep_s must be a positive integer multiple of physics_timestep_s, "
-                f"got {self.control_timestep_s} and {self.physics_timestep_s}"
-            )
+                f"got {self.control_timestep_s} and {self.physics_timestep_s}")
         if self.episode_steps < 1:
             raise ValueError(f"episode_steps must be >= 1, got {self.episode_steps}")
 
@@ -48,13 +47,8 @@ MIN_UPRIGHT_Z = 0.5
 class LocoTask(composer.Task):
     """An A1 on a loco_suite arena; actions are applied once per control step."""
 
-    def __init__(
-        self,
-        walker: A1,
-        arena: LocoArena,
-        timing: TimingConfig = TimingConfig(),
-        reset_height_m: float = RESET_HEIGHT_M,
-    ) -> None:
+    def __init__(self, walker: A1, arena: LocoArena, timing: TimingConfig = TimingConfig(),
+                 reset_height_m: float = RESET_HEIGHT_M) -> None:
         self._walker = walker
         self._arena = arena
         self._timing = timing
@@ -107,10 +101,8 @@ class LocoTask(composer.Task):
         xy = self.initial_base_xy(random_state)
         ground_z = float(self._arena.terrain_height(xy[0], xy[1]))
         half_yaw = 0.5 * self.initial_yaw_rad(random_state)
-        self._walker.set_pose(
-            physics, position=(xy[0], xy[1], ground_z + self._reset_height_m),
-            quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)),
-        )
+        self._walker.set_pose(physics, position=(xy[0], xy[1], ground_z + self._reset_height_m),
+                              quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
         self._walker.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
         physics.bind(self._walker.joints).qpos = STAND_POSE_RAD
         physics.bind(self._walker.joints).qvel = 0.0
@@ -138,7 +130,5 @@ class LocoTask(composer.Task):
 
     def joint_target_spec(self, bound_rad: float) -> specs.BoundedArray:
         """Action spec of 12 joint-target offsets (rad) within +-bound_rad."""
-        return specs.BoundedArray(
-            shape=(12,), dtype=np.float64, minimum=np.full(12, -bound_rad),
-            maximum=np.full(12, bound_rad), name="joint_target_offsets_rad",
-        )
+        return specs.BoundedArray(shape=(12,), dtype=np.float64, minimum=np.full(12, -bound_rad),
+                                  maximum=np.full(12, bound_rad), name="joint_target_offsets_rad")

@@ -1,8 +1,6 @@
 """Task-level commands (gait frequency, speed, gait) and the per-step target displacement.
 
-The paper (Sec. "Training Curriculum") samples the gait frequency from U(1.5, 2.5) Hz and the
-reference speed from U(0.4, 0.8) m/s once per episode; its gait-transition experiments
-schedule 3.0 Hz / 0.8 m/s on flat ground, linearly reduced to 2.0 Hz / 0.4 m/s at obstacles.
+Paper Sec. "Training Curriculum": U(1.5, 2.5) Hz and U(0.4, 0.8) m/s per episode.
 """
 
 from __future__ import annotations
@@ -16,33 +14,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 VALID_GAITS: tuple[str, ...] = ("trot", "walk", "pace", "bound", "pronk")
-# Above 5 Hz a cycle spans fewer than 8 control steps at 40 Hz (4 per stance at duty 0.5),
-# too coarse for the contact reference; it is also beyond the paper's tested 1.5-3.0 Hz.
-MAX_FREQUENCY_HZ = 5.0
-# Well above the paper's tested 0.4-1.0 m/s, about the A1's maximum trotting speed.
-MAX_SPEED_MPS = 1.5
-# Lateral target component bound, as a fraction of the forward component (authors' code).
-LATERAL_FRACTION = 0.5
-# Time constant (s) of the steering back to the line y = lateral_target: the lateral target
-# asks for offset x control_dt / tau per step. The authors' code asks for the whole offset in
-# one step (tau = one control step), which saturates at |offset| > LATERAL_FRACTION x the
-# forward step (7.5 mm at 0.6 m/s): a bang-bang steering whose target direction flips between
-# +-26.6 deg as y crosses the line, and which drives the trained trunk's yaw through +-25 deg
-# (docs/experiments/2026-12-21-steering.md). 0.5 s keeps the line within a few cm.
+MAX_FREQUENCY_HZ = 5.0  # above it a cycle spans < 8 control steps at 40 Hz
+MAX_SPEED_MPS = 1.5  # about the A1's maximum trotting speed
+LATERAL_FRACTION = 0.5  # lateral target bound, fraction of the forward step (authors' code)
+# Steering time constant (s) back to y = lateral_target; the authors' code's one control step
+# is bang-bang steering that swings the yaw +-25 deg.
 STEERING_TIME_CONSTANT_S = 0.5
 
 
 @dataclass(frozen=True)
 class Command:
-    """One task-level command.
-
-    Attributes:
-        frequency_hz: gait frequency 1/T of the CPG, finite, in (0, MAX_FREQUENCY_HZ].
-        speed_mps: reference forward speed along world +x, finite, in [0, MAX_SPEED_MPS].
-        lateral_target_m: world y of the line the robot is steered back to.
-        gait: CPG phase-offset pattern, one of VALID_GAITS.
-        duty_factor: stance fraction of the cycle, in (0, 1).
-    """
+    """One task-level command: CPG frequency 1/T, speed along world +x, lateral line y, gait."""
 
     frequency_hz: float = 2.0
     speed_mps: float = 0.6
@@ -68,11 +50,7 @@ class Command:
 
 class CommandSource(Protocol):
     """Common interface: ``reset(rng)`` once per episode, then ``source(time_s, base_xy)``.
-
-    A source whose command is fixed from one ``reset`` to the next, whatever the time and
-    position, says so with ``held = True``: a batch then asks it once per episode instead of
-    twice per control step. Without the attribute a source is asked every step.
-    """
+    ``held = True``: the command is fixed per episode, so a batch asks it once per episode."""
 
     held: bool
 
@@ -110,37 +88,22 @@ def _check_range(name: str, value_range: tuple[float, float]) -> None:
 
 
 class SampledCommand:
-    """Command sampled uniformly per episode at :meth:`reset`, then held (paper's training).
-
-    Each range is (low, high) and inclusive; a degenerate range fixes the value. The range
-    bounds are validated through :class:`Command`.
-    """
+    """Command sampled uniformly per episode at :meth:`reset`, then held (paper's training)."""
 
     held = True
 
-    def __init__(
-        self,
-        frequency_range_hz: tuple[float, float] = (1.5, 2.5),
-        speed_range_mps: tuple[float, float] = (0.4, 0.8),
-        duty_factor_range: tuple[float, float] = (0.5, 0.5),
-        lateral_target_m: float = 0.0,
-        gait: str = "trot",
-    ):
-        ranges = {
-            "frequency_range_hz": frequency_range_hz,
-            "speed_range_mps": speed_range_mps,
-            "duty_factor_range": duty_factor_range,
-        }
+    def __init__(self, frequency_range_hz: tuple[float, float] = (1.5, 2.5),
+                 speed_range_mps: tuple[float, float] = (0.4, 0.8),
+                 duty_factor_range: tuple[float, float] = (0.5, 0.5),
+                 lateral_target_m: float = 0.0, gait: str = "trot"):
+        ranges = {"frequency_range_hz": frequency_range_hz, "speed_range_mps": speed_range_mps,
+                  "duty_factor_range": duty_factor_range}
         for name, value_range in ranges.items():
             _check_range(name, value_range)
         for i in range(2):  # both range ends must be valid commands
-            Command(
-                frequency_hz=frequency_range_hz[i],
-                speed_mps=speed_range_mps[i],
-                lateral_target_m=lateral_target_m,
-                gait=gait,
-                duty_factor=duty_factor_range[i],
-            )
+            Command(frequency_hz=frequency_range_hz[i], speed_mps=speed_range_mps[i],
+                    lateral_target_m=lateral_target_m, gait=gait,
+                    duty_factor=duty_factor_range[i])
         self.frequency_range_hz = frequency_range_hz
         self.speed_range_mps = speed_range_mps
         self.duty_factor_range = duty_factor_range
@@ -153,10 +116,8 @@ class SampledCommand:
         self.command = Command(
             frequency_hz=float(rng.uniform(*self.frequency_range_hz)),
             speed_mps=float(rng.uniform(*self.speed_range_mps)),
-            lateral_target_m=self.lateral_target_m,
-            gait=self.gait,
-            duty_factor=float(rng.uniform(*self.duty_factor_range)),
-        )
+            lateral_target_m=self.lateral_target_m, gait=self.gait,
+            duty_factor=float(rng.uniform(*self.duty_factor_range)))
 
     def __call__(self, time_s: float, base_xy: ArrayLike) -> Command:
         if self.command is None:
@@ -185,13 +146,9 @@ def _blend(fast: Command, slow: Command, s: float) -> Command:
     def lerp(name: str) -> float:
         return getattr(fast, name) + s * (getattr(slow, name) - getattr(fast, name))
 
-    return Command(
-        frequency_hz=lerp("frequency_hz"),
-        speed_mps=lerp("speed_mps"),
-        lateral_target_m=lerp("lateral_target_m"),
-        gait=slow.gait if s >= 0.5 else fast.gait,
-        duty_factor=lerp("duty_factor"),
-    )
+    return Command(frequency_hz=lerp("frequency_hz"), speed_mps=lerp("speed_mps"),
+                   lateral_target_m=lerp("lateral_target_m"),
+                   gait=slow.gait if s >= 0.5 else fast.gait, duty_factor=lerp("duty_factor"))
 
 
 def obstacle_slowdown_schedule(
@@ -200,13 +157,8 @@ def obstacle_slowdown_schedule(
     slow: Command = Command(2.0, 0.4),
     ramp_m: float = 0.5,
 ) -> Callable[[float, ArrayLike], Command]:
-    """Paper's gait-transition schedule as a function of base x (m), for ScheduledCommand.
-
-    ``fast`` on flat ground; over the ``ramp_m`` before an obstacle interval [x_start, x_end]
-    every numeric field is reduced linearly to ``slow``; ``slow`` over the interval; then
-    ramped back to ``fast`` over ``ramp_m`` after it. Overlapping ramps take the slower
-    (larger) blend. ``ramp_m = 0`` gives step changes. Time is ignored.
-    """
+    """Paper's gait-transition schedule of base x (m), for ScheduledCommand: ``fast`` on flat
+    ground, ramped linearly over ``ramp_m`` to ``slow`` over each obstacle interval."""
     intervals = np.asarray(obstacle_x_intervals, dtype=np.float64).reshape(-1, 2)
     if not np.all(np.isfinite(intervals)) or np.any(intervals[:, 0] > intervals[:, 1]):
         raise ValueError(f"intervals must be finite (x_start <= x_end), got {intervals.tolist()}")
@@ -231,13 +183,8 @@ def target_displacement_world(
 ) -> NDArray[np.float64]:
     """Target base displacement over one control step (m), world frame, shape (..., 2).
 
-    Per-step units throughout (authors' code): dx = speed * dt along world +x and
-    dy = clip((lateral_target - y_base) * dt / time_constant_s, -LATERAL_FRACTION * dx,
-    +LATERAL_FRACTION * dx): the offset from the line y = lateral_target closes with time
-    constant ``time_constant_s`` while the target direction turns by at most
-    atan(0.5) = 26.6 deg. ``time_constant_s = control_dt_s`` is the authors' law (the whole
-    offset asked for in one step, "dy = -y_base, clipped to +-speed/2" with speed in m per
-    step). ``base_xy`` is (..., 2) in m.
+    dx = speed dt; dy = clip((y_target - y) dt / tau, +-LATERAL_FRACTION dx) (authors' code
+    with tau = dt).
     """
     return steering_displacement(base_xy, command.speed_mps, command.lateral_target_m,
                                  control_dt_s, time_constant_s)
@@ -265,11 +212,7 @@ def target_displacement(
     base_xy: ArrayLike, yaw_rad: ArrayLike, command: Command, control_dt_s: float,
     time_constant_s: float = STEERING_TIME_CONSTANT_S,
 ) -> NDArray[np.float64]:
-    """Target displacement per control step (m) in the local yaw frame, shape (..., 2).
-
-    The world-frame vector of :func:`target_displacement_world` rotated by -yaw_rad (the
-    policy's observation slice 74:76).
-    """
+    """:func:`target_displacement_world` rotated by -yaw_rad (observation slice 74:76)."""
     return to_yaw_frame(target_displacement_world(base_xy, command, control_dt_s,
                                                   time_constant_s), yaw_rad)
 

@@ -1,9 +1,7 @@
 """Central pattern generator: four coupled Hopf oscillators producing reference foot contacts.
 
-The parameters, the gaits and the step as a pure function over ``n`` environments; the
-arithmetic is the compiled `_hopf` kernel's, which `reference.ReferenceBuffer` also steps.
-Leg order is FR, FL, RR, RL and the oscillator state has shape ``(n, 4, 2)`` holding
-``(x, y)`` per leg.
+The step is the compiled `_hopf` kernel's (as in `reference.ReferenceBuffer`); state is
+``(n, 4, 2)``, ``(x, y)`` per leg FR, FL, RR, RL.
 """
 
 from __future__ import annotations
@@ -31,27 +29,10 @@ def _check_duty(duty: ArrayLike) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class CPGConfig:
-    """Hopf-oscillator parameters (paper eq. (3), coupling eq. (4)); defaults are the paper's.
+    """Hopf-oscillator parameters (paper Eq. (3), coupling Eq. (4)); defaults are the paper's.
 
-    Per leg, with phase ``atan2(y, x)`` and ``r^2 = x^2 + y^2``::
-
-        dx = alpha (mu^2 - r^2) x + w y,   dy = alpha (mu^2 - r^2) y - w x
-        w  = pi / (beta T (exp(-b y) + 1)) + pi / ((1 - beta) T (exp(b y) + 1))
-        d(state_i) += coupling * sum_{j != i} R(phi_i - phi_j) state_j
-
-    The paper's gamma = 50 is unused (as in its code); ``w`` replaces it. The phase runs
-    clockwise (decreasing); ``y > 0`` is stance and moves at pi / (beta T), so the stance
-    fraction is beta. Locked, the coupling adds ``3 * coupling`` to the radial growth, so the
-    limit-cycle radius is sqrt(mu^2 + 3 coupling / alpha) (~1.14), not mu.
-
-    Integration: ``integration_substeps`` substeps per control step. ``integrator="euler"``
-    with one substep is the paper's scheme. Euler inflates the radius by sqrt(1 + (w dt)^2)
-    per step and the amplitude term pulls it back radially, so each step turns by asin(w dt)
-    instead of w dt: the paper's CPG runs fast by ~(w dt)^2 / 6, +1.7 % at 2 Hz and +4.1 %
-    at 3 Hz (eight Euler substeps bring that under 0.06 %). The default "exponential"
-    integrator turns each oscillator exactly by exp(-i w h) and takes the amplitude and
-    coupling terms by Euler (a split step): at duty 0.5, where w is constant, the frequency
-    is exact whatever the step, so two substeps do what eight Euler substeps do, 4x cheaper.
+    Paper's gamma is unused (as in its code). "euler" with one substep is the paper's scheme
+    (runs fast by ~(w dt)^2 / 6); "exponential" rotates exactly by exp(-i w h), a split step.
     """
 
     alpha: float = 10.0
@@ -81,11 +62,7 @@ class CPGConfig:
 @dataclass(frozen=True)
 class Gait:
     """A gait as data: per-leg phase offsets (FR, FL, RR, RL) and a default duty factor.
-
-    Locked, ``phase_i - phase_j = phi_i - phi_j``; the phase decreases in time, so a larger
-    offset lags: leg i's stance starts ``(phi_i - phi_j) / (2 pi)`` of a cycle after leg j's
-    (exactly so at duty factor 0.5).
-    """
+    The phase decreases in time, so a larger offset lags."""
 
     name: str
     phase_offsets_rad: tuple[float, float, float, float]
@@ -121,9 +98,8 @@ def get_gait(name: str) -> Gait:
         raise ValueError(f"unknown gait {name!r}; valid gaits: {sorted(GAITS)}") from None
 
 
-def _command(
-    n: int, frequency_hz: ArrayLike, duty_factor: ArrayLike, phase_offsets_rad: ArrayLike
-) -> _Validated:
+def _command(n: int, frequency_hz: ArrayLike, duty_factor: ArrayLike,
+             phase_offsets_rad: ArrayLike) -> _Validated:
     """Validate and broadcast: (n, 1) frequency, (n, 1) duty, (n, 4) rotors exp(i phi)."""
     freq = np.array(frequency_hz, dtype=np.float64)  # copies: caches must not see later edits
     if not np.all(np.isfinite(freq) & (freq > 0.0)):
@@ -147,20 +123,11 @@ def _to_complex(state: ArrayLike) -> NDArray[np.complex128]:
     return np.ascontiguousarray(state[..., 0] + 1j * state[..., 1])
 
 
-def cpg_step(
-    state: ArrayLike,
-    frequency_hz: ArrayLike,
-    duty_factor: ArrayLike,
-    phase_offsets_rad: ArrayLike,
-    config: CPGConfig = CPGConfig(),
-) -> NDArray[np.float64]:
-    """Advance ``state`` (n, 4, 2) by one control step (compiled `_hopf.advance`, the step
-    `ReferenceBuffer` takes); returns a new array.
-
-    ``frequency_hz`` and ``duty_factor`` are scalars or shape (n,); ``phase_offsets_rad`` is
-    (4,) or (n, 4). Moving offsets abruptly by pi can leave the state on an unstable
-    equilibrium of the coupling; `ReferenceBuffer` ramps them instead.
-    """
+def cpg_step(state: ArrayLike, frequency_hz: ArrayLike, duty_factor: ArrayLike,
+             phase_offsets_rad: ArrayLike, config: CPGConfig = CPGConfig()
+             ) -> NDArray[np.float64]:
+    """Advance ``state`` (n, 4, 2) by one control step; returns a new array.
+    Offsets moved abruptly by pi can stall on an unstable equilibrium; `ReferenceBuffer` ramps."""
     z = _to_complex(state)
     freq, duty, rotors = _command(z.shape[0], frequency_hz, duty_factor, phase_offsets_rad)
     _hopf.advance(z, np.ascontiguousarray(freq[:, 0]), np.ascontiguousarray(duty[:, 0]),

@@ -1,15 +1,7 @@
-"""The paper's fixed-order terrain curriculum (pure Python; no simulator).
+"""The paper's fixed-order terrain curriculum (Sec. "Training Curriculum"; no simulator).
 
-Paper ("Training Curriculum"): platforms and stairs of 2, 5 and 7 cm are levels 1, 2 and 3.
-Training starts at level 1; after the robot has traversed up and down the terrain at its
-current level, the level rises by one; each reset then picks a terrain at the current level
-or lower, "proportionally sampled according to its difficulty". The paper's code weighs level
-k (k = 1, 2, ... counted from 1, as the paper names them) by (k + 1)^2, so at level 3 the
-levels 1, 2, 3 come with probabilities 4/29, 9/29, 16/29; it levels up after an episode that
-started on the ground and ended past the obstacle, and starts 40 % of resets on top of it.
-
-One :class:`Curriculum` lives in the training process and is shared by all sub-environments:
-they ask it for (terrain, height) at reset and report each finished episode back.
+Levels 1-3 are 2, 5, 7 cm obstacles; a crossing at the current level raises it, and resets
+draw level k <= current with weight (k + 1)^2 (the paper's code). One instance serves all envs.
 """
 
 from __future__ import annotations
@@ -26,23 +18,10 @@ Rng = np.random.Generator | np.random.RandomState
 
 @dataclass(frozen=True)
 class CurriculumConfig:
-    """levels_m: obstacle height (m) of each level, easiest first; terrains: arena names
-    drawn at each reset; start_on_platform_prob: share of platform resets that start on top
-    of the obstacle (such episodes cannot level up: they did not climb it).
+    """Curriculum levels (m), terrains and start-on-top share; defaults are the paper's.
 
-    Beyond the paper (defaults keep its single shared level and uniform terrains):
-    terrain_weights: relative sampling weight of each terrain (None: uniform).
-    per_terrain: give every terrain its own level, raised only by its own crossings, so one
-    terrain's progress does not push the others to heights they cannot climb yet.
-    obstacles_to_cross: how many obstacles, from the first, an episode must get past to count
-    as a crossing (1: the paper's code; all of them where a course has fewer): one count for
-    every terrain, or one per terrain in the order of ``terrains`` (a course's obstacles are
-    spaced differently, so the same count asks for a different distance on each).
-    demote_window, demote_below: after demote_window attempts at a level (0: never), drop one
-    level if fewer than demote_below of them crossed; the count restarts after each window and
-    at each level change.
-    Below the top level a crossing promotes at once, so there this means demote_window
-    failures in a row; at the top it is a crossing rate.
+    Beyond the paper: terrain_weights, per_terrain levels, obstacles_to_cross (one or per
+    terrain), and demotion after demote_window attempts crossing less than demote_below.
     """
 
     levels_m: tuple[float, ...] = (0.02, 0.05, 0.07)
@@ -105,10 +84,7 @@ def level_weights(level: int) -> np.ndarray:
 
 
 def crossed_obstacle(x_trajectory_m: np.ndarray, obstacle_interval: tuple[float, float]) -> bool:
-    """Whether a base x trajectory went up and down an obstacle spanning [start, end] in x.
-
-    True when it began before the obstacle's start and ended past its end.
-    """
+    """Whether a base x trajectory began before the obstacle's [start, end] and ended past it."""
     x = np.asarray(x_trajectory_m, dtype=float)
     start, end = obstacle_interval
     if x.size == 0:
@@ -124,12 +100,7 @@ SHARED = "all"
 
 
 class Curriculum:
-    """Level state and terrain sampling of the fixed-order curriculum.
-
-    The state is one level per group: a single shared group (the paper), or one group per
-    terrain with ``per_terrain``. Each group also counts the attempts and crossings at its
-    current level, for demotion.
-    """
+    """Level state and terrain sampling: one shared level (the paper) or one per terrain."""
 
     def __init__(self, config: CurriculumConfig = CurriculumConfig()) -> None:
         self._config = config
@@ -177,11 +148,7 @@ class Curriculum:
         return FIRST_LEVEL + int(rng.choice(len(weights), p=weights))
 
     def sample(self, rng: Rng) -> tuple[str, float]:
-        """(terrain name, obstacle height in m) for the next reset.
-
-        Pass the height to the arena's ``set_difficulty``; ``level_of(height)`` gives the
-        level to report with the episode's outcome.
-        """
+        """(terrain name, obstacle height in m) for the next reset; see ``level_of``."""
         terrains = self._config.terrains
         weighted = self._config.terrain_weights is not None  # uniform: the paper's draw
         terrain = terrains[int(rng.choice(len(terrains), p=self._config.terrain_probabilities()
@@ -202,14 +169,7 @@ class Curriculum:
     def report_episode(self, crossed_up_and_down: bool, at_level: int,
                        terrain: str | None = None, attempted: bool = True) -> bool:
         """Record a finished episode; return whether its terrain's level went up.
-
-        The level rises by one (up to max_level) when the episode ran at the current level and
-        the robot crossed the obstacle up and down. Results at lower levels, or at a level
-        already left behind by another sub-environment, only count as episodes; so do those
-        that could not climb (``attempted`` False: started on top). With ``demote_window``,
-        the attempts at the current level can also lower it (see `CurriculumConfig`).
-        ``terrain`` is required with ``per_terrain``.
-        """
+        Only ``attempted`` episodes at the current level can promote (or, counted, demote)."""
         self._check_level(at_level)
         group = self._group(terrain)
         self._episodes += 1

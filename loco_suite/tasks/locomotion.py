@@ -50,21 +50,9 @@ from loco_suite.walkers.ray_grid import rear_ray_grid
 class LocomotionConfig:
     """Everything the task does, with the paper's values as defaults.
 
-    command: a `Command` (held constant), a `CommandSource` (e.g. `ScheduledCommand`), or
-    None for the paper's training distribution, sampled per episode from
-    `frequency_range_hz` x `speed_range_mps` with `gait` and `duty_factor`.
-    perception=False blinds the heightmap (paper ablation): every cell then reads
-    `blind_heightmap_m`, what flat ground reads at the nominal height, so shapes are kept.
-    initial_yaw_range_rad: each episode starts at a yaw drawn from U(-range, range) (0, the
-    paper: facing the target), so a policy must learn to turn onto its course.
-    steering_time_constant_s: how fast the target steers back to the line y = 0 (s;
-    `target_displacement_world`). The authors' code asks for the whole lateral offset in one
-    control step (pass `timing.control_timestep_s` for it), a bang-bang steering that swings
-    the trunk through +-25 deg; the default 0.5 s is a documented deviation.
-    rear_heightmap: also observe the rear feet's terrain (True or "hips": `REAR_RAY_GRID`, 64
-    rays; "body": `BODY_RAY_GRID`, 112 rays on to the front heightmap's near edge; with the
-    heightmap's noise; not in the paper, whose rear feet step blind: its Sec. VI future
-    work). Off by default.
+    command None samples the paper's training distribution per episode. perception=False
+    blinds the heightmap (paper ablation) to `blind_heightmap_m`. rear_heightmap (True,
+    "hips", "body") adds a rear grid, not in the paper (its Sec. VI future work).
     """
 
     command: Command | CommandSource | None = None
@@ -87,15 +75,11 @@ class LocomotionConfig:
     rear_heightmap: bool | str = False
     steering_time_constant_s: float = STEERING_TIME_CONSTANT_S
     randomization: Randomization | None = None
-    """Per-episode dynamics and sensor randomisation (`tasks.randomization`; not in the
-    paper); None: the nominal robot and exact sensors up to `noise`."""
+    """Per-episode dynamics and sensor randomisation (not in the paper); None: nominal."""
     actuator: ActuatorModel | None = None
-    """The motors' torque-speed envelope and joint friction (`tasks.actuator`; not in the
-    paper, whose torques are clipped at 33.5 N m alone); None: the paper's motors."""
+    """The motors' torque-speed envelope and joint friction (`tasks.actuator`); None: paper's."""
     kp_nm_per_rad: tuple[float, float, float] | None = None
-    """PD stiffness (N m/rad) of each leg's (hip, thigh, calf) motors, a setting of the A1's
-    motor drivers (not in the paper; None: its 100 for every joint). A stiffer knee carries a
-    loaded push-off inside its range (docs/experiments/2026-12-24-joint-range-training.md)."""
+    """PD stiffness (N m/rad) of each leg's (hip, thigh, calf) motors; None: the paper's 100."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.initial_yaw_range_rad <= np.pi:
@@ -131,8 +115,7 @@ class LocomotionConfig:
         if self.command is None:
             return SampledCommand(
                 frequency_range_hz=self.frequency_range_hz, speed_range_mps=self.speed_range_mps,
-                duty_factor_range=(self.duty_factor, self.duty_factor), gait=self.gait,
-            )
+                duty_factor_range=(self.duty_factor, self.duty_factor), gait=self.gait)
         if isinstance(self.command, Command):
             return ConstantCommand(self.command)
         return self.command
@@ -140,11 +123,7 @@ class LocomotionConfig:
 
 class Locomotion(LocoTask):
     """Follow a commanded gait frequency and speed by imitating CPG reference contacts.
-
-    The composer face of the MDP: episodes start here (terrain, pose, command, CPG phase,
-    seeds), and every step runs in a `LocomotionStep`, this task's own (one world) or a
-    batch's (`use_step`), whose buffers the observables read.
-    """
+    Episodes start here; every step runs in a `LocomotionStep`, its own or a batch's."""
 
     def __init__(self, walker: A1, arena: LocoArena,
                  config: LocomotionConfig = LocomotionConfig()) -> None:
@@ -166,8 +145,7 @@ class Locomotion(LocoTask):
         self._rng = np.random.default_rng()
         self._episode_randomization: dict[str, float | list[float]] = {}
         self.episode_initial_phase_rad = 0.0
-        """Leg FR's CPG phase at this episode's start (drawn per episode), e.g. to replay it
-        through `loco_suite.deploy.Controller.reset`."""
+        """Leg FR's CPG phase at this episode's start (e.g. for `Controller.reset`)."""
         self._nominal: NominalDynamics | None = None  # the model as compiled (after_compile)
         self._robot: RobotIndices | None = None
         self._step: LocomotionStep | None = None
@@ -255,11 +233,6 @@ class Locomotion(LocoTask):
         return self.step.reference
 
     @property
-    def noise_rng(self) -> np.random.Generator:
-        """The episode's observation-noise stream (re-drawn at every reset)."""
-        return self.step.noise_rngs[self._row]
-
-    @property
     def ground_fraction(self) -> np.ndarray:
         """(4,) fraction of the last step's substeps each foot touched the ground."""
         return self.step.ground_fraction[self._row]
@@ -282,8 +255,6 @@ class Locomotion(LocoTask):
     def action_spec(self, physics: mjcf.Physics):
         return self.joint_target_spec(self._config.actions.clip_rad)
 
-    # --- commands -------------------------------------------------------------------------
-
     def _command_at(self, physics: mjcf.Physics, target_world: np.ndarray,
                     steps_ahead: int) -> tuple[float, float, str]:
         """Command expected `steps_ahead` control steps from now, the base moving as told."""
@@ -296,8 +267,6 @@ class Locomotion(LocoTask):
         yaw_range = self._config.initial_yaw_range_rad
         # No draw at range 0, so the paper's task keeps its random stream.
         return float(random_state.uniform(-yaw_range, yaw_range)) if yaw_range else 0.0
-
-    # --- episode --------------------------------------------------------------------------
 
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState):
         super().initialize_episode(physics, random_state)

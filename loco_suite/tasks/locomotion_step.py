@@ -1,15 +1,8 @@
 """`LocomotionStep`: the per-step MDP of `Locomotion` over N worlds, written once.
 
-The composer task holds one of N = 1 (its hooks call `apply_actions` and `after_physics`, its
-observables read `observations`); `LocomotionBatch` holds one of N for the sub-envs it steps
-together. Per control step: the action pipeline and the controls of all worlds, then (after each
-world's physics) the state read in one call per MjData array (`simulation.data_rows`), the
-rewards, termination, the commands and their targets, one CPG reference step and the
-observations with their history and noise, as numpy over N. Where the task config asks, the
-step also sets the motors' torque-speed envelope (`tasks.actuator`), delays actions and
-observations within the control step and adds the sensor errors (`tasks.randomization`). What
-stays per world is asked of its task: the command source, thrown-cube triggers and the
-curriculum's progress reports (the dynamics draws are applied to its model at its reset).
+The composer task holds one with N = 1, `LocomotionBatch` one for its sub-envs. Actions,
+state read, rewards, termination, commands, CPG reference and observations run as numpy over
+N; command sources, cube triggers and curriculum reports stay with each world's task.
 """
 
 from __future__ import annotations
@@ -44,10 +37,7 @@ from loco_suite.walkers.batch_scan import HeightmapCasts
 @dataclasses.dataclass
 class BatchStep:
     """One control step of every world; arrays have a leading axis of n worlds.
-
-    `observation` holds composer's keys and per-env shapes; its arrays are the step's own
-    buffers, valid until the next step or reset.
-    """
+    `observation`'s arrays are the step's own buffers, valid until the next step or reset."""
 
     observation: dict[str, np.ndarray]
     reward: np.ndarray
@@ -152,15 +142,11 @@ class LocomotionStep:
             raise RuntimeError("no control step has run yet")
         return self._last
 
-    # --- episodes -------------------------------------------------------------------------
-
     def begin_episode(self, index: int, command: Command, target_world: np.ndarray,
                       initial_phase_rad: float, command_at: CommandAt,
                       joint_angles: np.ndarray) -> None:
-        """World `index` starts an episode (its task's `initialize_episode`): the command
-        now and its target, the CPG reference rolled over the horizon, the action filter at
-        rest at `joint_angles`. The rest is read once the physics is forwarded, when the
-        first observation is (`observe_reset`)."""
+        """World `index` starts an episode: command, CPG reference and action filter at rest at
+        `joint_angles`; the rest is read by `observe_reset`."""
         self.target_world[index] = target_world
         self._set_commands([index], [command])
         self.reference.reset(index, initial_phase_rad, command_at)
@@ -213,8 +199,6 @@ class LocomotionStep:
         self._base_pos[rows] = qpos[rows, :3]
         self._quat[rows] = qpos[rows, 3:7]
         self._q[rows] = qpos[rows, 7:]
-
-    # --- control steps --------------------------------------------------------------------
 
     def apply_actions(self, actions: np.ndarray, ended: np.ndarray | None = None) -> None:
         """Joint targets from `actions` (n, 12) rad written to every world's controls, and
@@ -286,12 +270,8 @@ class LocomotionStep:
 
     def after_physics(self, diverged: np.ndarray, ended: np.ndarray | None = None
                       ) -> BatchStep:
-        """Everything after the worlds' physics (`diverged` (n,) bool: whose diverged, their
-        MjData reset by MuJoCo): rewards, termination, commands, the reference and the
-        observations. `ended` (n,) bool marks worlds whose episode ended at an earlier step
-        and that are reset after this one (next-step autoreset): their results are to be
-        discarded, and their task hears neither their position (its curriculum reports the
-        episode's last) nor a cube trigger."""
+        """Everything after the worlds' physics: rewards, termination, commands, reference,
+        observations. `ended` worlds (next-step autoreset) are discarded and not reported."""
         n = self.num_envs
         rows = self._rows
         self.diverged[:] = diverged
@@ -378,8 +358,7 @@ class LocomotionStep:
             self._base_pos[:, :2], self._speed, self._lateral, self._dt_s,
             self.config.steering_time_constant_s)
         if asked.size:
-            # The new last state of the look-ahead advances with the command of the step
-            # before it, horizon - 1 steps from now.
+            # The look-ahead's new last state uses the command horizon - 1 steps from now.
             steps_ahead = self._horizon - 1
             ahead_time = time_s[asked] + steps_ahead * self._dt_s
             ahead_xy = self._base_pos[asked, :2] + steps_ahead * self.target_world[asked]

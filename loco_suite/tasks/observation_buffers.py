@@ -1,11 +1,7 @@
 """`ObservationBuffers`: the policy observables of N worlds, histories, noise and rays included.
 
-One set of arrays (composer's keys and per-env shapes, leading axis N) serves the composer
-task (N = 1, its observables read row 0), a batch and the deploy controller
-(`loco_suite.deploy`, N = 1, no simulator): each step is given the state and the heightmaps'
-readings (the step casts them into MuJoCo, a robot into its elevation map). Histories shift in
-place, newest last and zero-padded at a reset (composer's padding); the sensor noise of each
-world comes from its own generator, one draw per step in `NOISY_KEYS` order.
+Serves the composer task, a batch and the deploy controller. Histories are newest last,
+zero-padded at reset; each world's noise is one draw per step in `NOISY_KEYS` order.
 """
 
 from __future__ import annotations
@@ -29,8 +25,7 @@ OBSERVATION_KEYS = (keys.IMU, keys.REFERENCE_CONTACTS, keys.TARGET_DISPLACEMENT,
 REAR_OBSERVATION_KEYS = OBSERVATION_KEYS + (keys.REAR_HEIGHTMAP,)
 """The same with `LocomotionConfig.rear_heightmap`."""
 NOISY_KEYS = (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES, keys.REAR_HEIGHTMAP)
-"""The observables with sensor noise (`observation_layout`'s fields with a `noise`), in the
-order of each step's draw."""
+"""The observables with sensor noise, in the order of each step's draw."""
 COMMAND_SIZE = 5
 """(frequency_hz, speed_mps, lateral_target_m, duty_factor, gait index)."""
 
@@ -113,13 +108,9 @@ class ObservationBuffers:
                touch: np.ndarray, heights: np.ndarray, rear_heights: np.ndarray | None,
                reference_contacts: np.ndarray, target_world: np.ndarray,
                diverged: np.ndarray, time_s: np.ndarray, reset: int | None = None) -> None:
-        """The observables after a step, from the state (trunk orientation, joint angles,
-        world-frame linear velocity, body rates, touch forces N) and the heightmaps' readings
-        (n, rays) m; a `diverged` row keeps its last values (its state may be non-finite; it
-        is reset next). With `reset` only that row is written, as an
-        episode's first observation: its histories restart from zeros, and its noise is the
-        second of two draws (composer's reset reads every observable twice, and keeping its
-        draws keeps each seed's noise stream)."""
+        """The observables after a step from the state and heightmap readings (m); `diverged`
+        rows keep their values. `reset` writes one row's first observation, whose noise is the
+        second of two draws (as composer's reset, keeping each seed's noise stream)."""
         obs = self.buffers
         n = roll_pitch_yaw.shape[0]
         if reset is None:

@@ -1,18 +1,8 @@
 """The policy observation's layout, in one table: key, shape, history, noise and mirror.
 
-`POLICY_OBSERVATION` lists the flat policy vector's fields in order: the paper's 268 floats
-(76 of proprioception, reference and target, then the 192-ray heightmap), then the rear
-heightmap where the task observes one (`LocomotionConfig.rear_heightmap`: + 64, or + 112 for
-"body"). Everything else reads it: `paper_observation` / `policy_observation` and their batch
-twins (the order, and the history reversal), the sensor noise's std per key (`noise_std`),
-the left-right mirror maps of `agents.symmetry` (`mirror_maps`), the encoder split
-(`proprioceptive_size`, 76) and the input schema written into every shipped policy's
-manifest (`input_schema`). `PRIVILEGED_OBSERVATION` does the same for the critic's extras.
-
-A field with history holds its last `history` steps newest first in the flat vector
-(composer's buffers keep the newest last). Each field's `mirror` says how one step maps under
-y -> -y (the A1, the terrains and the trot are symmetric under it): legs FR <-> FL and
-RR <-> RL swap, ray-grid rows (y ascending) reverse, and entries whose axis flips change sign.
+`POLICY_OBSERVATION`: the paper's 268 floats (76 proprioceptive, 192 rays), then any rear
+heightmap; observation assembly, noise, `agents.symmetry` mirrors and manifests all read it.
+History is newest first in the flat vector; `mirror` maps one step under y -> -y.
 """
 
 from __future__ import annotations
@@ -52,17 +42,12 @@ MIRROR_LEG = tuple(LEG_NAMES.index(leg[0] + {"R": "L", "L": "R"}[leg[1]]) for le
 @dataclass(frozen=True)
 class Mirror:
     """How one step of a field maps under the left-right mirror (y -> -y).
-
-    The image's entry e is ``signs[e] * value[source[e]]``, with `source` a permutation of
-    the step's (row-major) entries: ray-grid rows reversed (`flip_rows`), leg blocks swapped
-    (`leg_block`), and `signs` cycled over the last axis (empty: all +1).
-    """
+    Image entry e is ``signs[e] * value[source[e]]``; `signs` cycle over the last axis."""
 
     text: str
     signs: tuple[float, ...] = ()
     leg_block: int = 0
-    """> 0: the last axis holds the legs FR, FL, RR, RL in blocks of this many entries,
-    which swap FR <-> FL and RR <-> RL."""
+    """> 0: last-axis leg blocks of this size, swapped FR <-> FL and RR <-> RL."""
     flip_rows: bool = False
     """The first axis (a ray grid's y, ascending) reverses."""
 
@@ -73,14 +58,12 @@ class ObservationField:
 
     key: str
     shape: tuple[int, ...] | None
-    """One step's shape; None for the rear heightmap, whose grid the task picks
-    (`with_rear_grid`)."""
+    """One step's shape; None for the rear heightmap, whose grid the task picks."""
     units: str
     mirror: Mirror
     history: int = 1
     noise: tuple[str, ...] = ()
-    """`NoiseConfig` fields giving the sensor noise's std (times its `noise_scale`) per entry
-    of the last axis, cycled (one name: every entry); empty: no noise."""
+    """`NoiseConfig` std fields per last-axis entry, cycled; empty: no noise."""
     optional: bool = False
     """Present only where the task observes it."""
 

@@ -28,10 +28,7 @@ from loco_suite.tasks.observation_layout import (  # noqa: F401 (the observation
 @dataclass(frozen=True)
 class NoiseConfig:
     """Zero-mean Gaussian sensor noise, std at 1x (paper code), times `noise_scale`.
-
-    The paper's robustness table uses scales 1, 5, 10 and 25. Linear velocity, reference
-    contacts and the target carry no noise (they are not sensor readings in the paper).
-    """
+    Linear velocity, reference contacts and the target are not sensor readings: no noise."""
 
     noise_scale: float = 1.0
     joint_angle_rad: float = 0.01
@@ -50,14 +47,8 @@ def paper_observation(
     observation: Mapping[str, np.ndarray],
     heightmap_encoder: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
-    """The paper's flat policy input from a dm_env observation dict.
-
-    Order (paper code; `observation_layout.PAPER_OBSERVATION`): base linear velocity (3), IMU
-    history newest first (15), joint-angle history newest first (36), reference contacts
-    (20), target displacement (2), then the heightmap latent (32) if an encoder is given (108
-    floats) or the raw heightmap (192; 268 floats). Composer buffers keep the newest entry
-    last, hence the reversal.
-    """
+    """The paper's flat policy input (`observation_layout.PAPER_OBSERVATION`) from a dm_env
+    observation dict; histories newest first, the heightmap as a latent if encoded."""
     vector = paper_observation_batch({key: np.asarray(observation[key])[None]
                                       for key in PAPER_OBSERVATION_KEYS})[0]
     if heightmap_encoder is None:

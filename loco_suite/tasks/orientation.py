@@ -1,9 +1,7 @@
 """The trunk's orientation as the task reads it, from unit quaternions (w, x, y, z) (..., 4).
 
-Pure functions of a free joint's qpos[3:7] (or an IMU's quaternion), for one env (4,) or a
-batch (n, 4): roll, pitch and yaw, the tilt the stability reward penalises, the heading the
-clearance reward looks along, and the fall test's upright component (each of the last three
-an element of the body-to-world rotation matrix R).
+Pure functions for one (4,) or (n, 4): roll, pitch, yaw, and the rotation-matrix elements
+the rewards and fall test read.
 """
 
 from __future__ import annotations
@@ -57,8 +55,5 @@ def quaternion_to_roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
 
 def quaternions_to_roll_pitch_yaw(quats: np.ndarray) -> np.ndarray:
     """`quaternion_to_roll_pitch_yaw` of each row of ``quats`` (n, 4): (n, 3) rad.
-
-    Row by row with `math`, not numpy: numpy's SIMD arctan2 and arcsin (AVX-512) differ from
-    libm's in the last bit, and a batch must observe what one env alone does, bit for bit.
-    """
+    Row by row with `math`: numpy's SIMD arctan2/arcsin differ from libm's in the last bit."""
     return np.array([_roll_pitch_yaw(*row) for row in quats.tolist()]).reshape(-1, 3)

@@ -16,14 +16,8 @@ from loco_suite.arenas.terrain_kinds import TERRAIN_NAMES
 class ThrownObjectConfig:
     """A cube launched laterally at the trunk (paper code's robustness protocol).
 
-    Each launch fires once when the base passes a trigger x position (m) or a trigger time
-    (s); the cube appears `lateral_distance_m` to a random side of the base and flies toward
-    it at `speed_mps`. Between launches it rests on the ground far away (`park_y_m`).
-    before_obstacles_m = (low, high) adds, every episode, one trigger U(low, high) m before
-    the start of each obstacle ahead of the robot: the evaluation's protocol (the paper's code
-    throws "once within +-0.4 m before each obstacle", read as 0-0.4 m before it), so
-    training can meet the same hits. before_obstacles_on names the terrains that get these
-    triggers (None: every terrain), e.g. the evaluation's thrown-cube courses without stairs.
+    Fires once per trigger x (m) or time (s); before_obstacles_m adds a U(low, high) m trigger
+    before each obstacle (the evaluation's protocol) on the before_obstacles_on terrains.
     """
 
     size_m: float = 0.1
@@ -94,21 +88,14 @@ class ThrownCube(composer.Entity):
 def obstacle_triggers_x(obstacle_intervals_x: list[tuple[float, float]], start_x_m: float,
                         window_m: tuple[float, float], rng: np.random.Generator
                         ) -> tuple[float, ...]:
-    """One trigger x (m) U(window_m) before each obstacle whose trigger lies ahead of the start.
-
-    One draw per obstacle, so the triggers of an episode do not depend on the start.
-    """
+    """One trigger x (m) U(window_m) before each obstacle whose trigger lies ahead of the start."""
     before = rng.uniform(*window_m, size=len(obstacle_intervals_x))
     triggers = [start - gap for (start, _), gap in zip(obstacle_intervals_x, before, strict=True)]
     return tuple(float(x) for x in triggers if x > start_x_m)
 
 
 class ThrowSchedule:
-    """Fires each trigger once per episode; returns which launches happen now.
-
-    Triggers are kept sorted, so the ones passed so far are a prefix (base x: every trigger
-    up to the largest x reached; time only grows): one comparison per control step.
-    """
+    """Fires each trigger once per episode; returns which launches happen now (sorted prefix)."""
 
     def __init__(self, config: ThrownObjectConfig) -> None:
         self._config = config

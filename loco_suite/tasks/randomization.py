@@ -1,12 +1,7 @@
 """Domain randomisation of the robot's dynamics and sensors, drawn once per episode.
 
-Not in the paper (its Sec. VI names randomisation as the way to a real robot); the option
-families of legged_gym, Isaac Lab, mjlab and MuJoCo Playground. Off by default: every range
-is None, nothing is drawn, and an episode is the paper's. A `Randomization` in
-`LocomotionConfig.randomization` is applied at each reset from the task's own seeded stream
-(`draw_dynamics`, then `apply_dynamics` on the compiled model, from its nominal values); the
-draws are the task's `episode_randomization`. Sensor errors (IMU bias, the elevation map's
-offset, drift, holes and outliers) act in the observations (`SensorErrors`).
+Not in the paper (its Sec. VI future work); off by default. Sensor errors act in the
+observations (`SensorErrors`).
 """
 
 from __future__ import annotations
@@ -37,23 +32,8 @@ _VECTOR_SIZES = {"trunk_com_offset_m": 3, "imu_bias_rad": 2, "gyro_bias_radps": 
 class Randomization:
     """Ranges (low, high) drawn uniformly per episode, or half-widths v for U(-v, v); None: off.
 
-    friction_scale: every geom's sliding friction times this (MuJoCo takes the larger of two
-    geoms', so the ground contact's scales alike). trunk_added_mass_kg: a payload on the
-    trunk (its inertia scaled with its mass). trunk_com_offset_m: the trunk's centre of mass
-    moved by U(-v, v) per axis. link_mass_scale: every leg link's mass and inertia, one factor.
-    motor_strength_scale: the motors' torque (Kp, Kd and the torque limit) times this;
-    kp_scale, kd_scale: the PD gains apart. joint_friction_loss_nm: each joint's dry friction
-    (N m, drawn per joint). armature_scale: the joints' reflected rotor inertia.
-    imu_bias_rad, gyro_bias_radps: constant offsets of roll and pitch, and of the three body
-    rates. heightmap_offset_m: the whole elevation map shifted; heightmap_drift_mps: the
-    shift growing at a rate drawn per episode (m/s); heightmap_hole_fraction: each reading
-    missing with this probability per step, in-painted from its grid neighbours as the deploy
-    controller fills unseen cells (`ray_grid.fill_holes`); heightmap_outlier_fraction: each
-    reading off by +-heightmap_outlier_m with this probability per step.
-    observation_latency_steps: the proprioception and the IMU observed as they were this many
-    physics steps (ms at the paper's 1 ms) before the control step's end; action_latency_steps:
-    each new action reaches the motors this many physics steps into the control step (the
-    one before holds until then). Both drawn as whole steps, at most a control step's.
+    Heightmap hole and outlier fractions are per-reading, per-step probabilities; latencies
+    are whole physics steps (at most a control step's).
     """
 
     friction_scale: Range | None = None
@@ -117,8 +97,7 @@ class Randomization:
 
 def draw_dynamics(config: Randomization, rng: np.random.Generator,
                   num_joints: int) -> dict[str, float | list[float]]:
-    """One episode's draws of the options that are on, in field order (the per-step
-    elevation-map holes and outliers are drawn with the observations instead)."""
+    """One episode's draws of the options that are on, in field order."""
     draws: dict[str, float | list[float]] = {}
     for item in dataclasses.fields(config):
         value = getattr(config, item.name)
@@ -178,8 +157,7 @@ class RobotIndices:
 
 def apply_dynamics(model: mujoco.MjModel, data: mujoco.MjData, nominal: NominalDynamics,
                    robot: RobotIndices, draws: dict[str, float | list[float]]) -> None:
-    """Sets `model` to `nominal` changed by `draws` (`draw_dynamics`; none: nominal), and its
-    mass-dependent constants (`mj_setConst`) with `data`'s state kept."""
+    """Sets `model` to `nominal` changed by `draws`, then `mj_setConst` with `data` kept."""
     model.geom_friction[:] = nominal.geom_friction
     model.body_mass[:], model.body_inertia[:] = nominal.body_mass, nominal.body_inertia
     model.body_ipos[:] = nominal.body_ipos

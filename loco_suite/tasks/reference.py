@@ -1,11 +1,7 @@
 """`ReferenceBuffer`: the CPG reference contacts of N envs from t to t + max(lookaheads).
 
-The paper's code rolls its reference buffer 51 steps ahead: each control step drops the
-oldest state and appends one new one, integrated with the command expected at that future
-time, so a known command schedule is reflected in the look-aheads. One buffer serves a
-composer task (N = 1) and a batch: a step is one call of the compiled `_hopf.step` (offset
-ramp, oscillator step and contacts for every env), ~2 us at N = 1 where numpy's per-call
-overhead on four oscillators would cost ~190 us.
+As the paper's code, each step appends one state integrated with the command expected then.
+A step is one call of the compiled `_hopf.step` (~2 us at N = 1).
 """
 
 from __future__ import annotations
@@ -30,12 +26,7 @@ CommandAt = Callable[[int], tuple[float, float, str]]
 
 class ReferenceBuffer:
     """Reference contacts of `num_envs` CPGs at t .. t + max(lookaheads).
-
-    Keeps each env's contacts over the horizon and its oscillator state and phase offsets at
-    the horizon's end. On a gait change the offsets move toward the new gait's the shorter
-    way, by at most pi per `config.gait_transition_s`: a jump of pi can leave the oscillators
-    on an unstable equilibrium of the coupling.
-    """
+    Gait changes ramp the offsets by at most pi per `config.gait_transition_s` (a jump stalls)."""
 
     def __init__(self, num_envs: int, lookaheads: Sequence[int] = DEFAULT_LOOKAHEADS,
                  config: CPGConfig = CPGConfig()) -> None:

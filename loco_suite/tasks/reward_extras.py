@@ -1,8 +1,7 @@
 """User-defined reward terms: `RewardConfig.extra_terms` entries, name -> (function, weight).
 
-A function is a callable `(inputs: RewardInputs, config: RewardConfig) -> value` or a
-"module:function" string (task kwargs travel as JSON), looked up when the reward is computed;
-the entries are validated once, when the config is made.
+A function is `(inputs: RewardInputs, config: RewardConfig) -> value` or a "module:function"
+string (for JSON kwargs); entries are validated when the config is made.
 """
 
 from __future__ import annotations
@@ -15,8 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 TermFunction = Callable[..., float | NDArray[np.float64]]
-"""A reward term: the raw (unweighted) value of one term from a step's RewardInputs and the
-RewardConfig (loco_suite.tasks.rewards)."""
+"""A reward term: the raw (unweighted) value from a step's RewardInputs and RewardConfig."""
 ExtraTerms = tuple[tuple[str, tuple[TermFunction | str, float]], ...]
 """RewardConfig.extra_terms once normalised: (name, (function or "module:function", weight))."""
 

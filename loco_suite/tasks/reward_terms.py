@@ -1,9 +1,5 @@
 """The reward of one control step: the built-in terms (`REWARD_TERMS`) and the user's
 (`RewardConfig.extra_terms`), weighted and scaled by the control period (paper Eq. reward).
-
-A term is a function ``(inputs: RewardInputs, config: RewardConfig) -> value``;
-`RewardConfig.extra_terms` adds one, name -> (function, weight)
-(loco_suite.tasks.reward_extras; an example in the README).
 """
 
 from __future__ import annotations
@@ -34,19 +30,8 @@ from loco_suite.tasks.rewards import (
 
 @dataclass(frozen=True)
 class RewardInputs:
-    """What every reward term may read at one control step (world frame), with optional
-    leading batch dimensions (a LocomotionBatch passes a leading N axis).
-
-    displacement_xy (..., 2): base displacement over the step, m; target_xy (..., 2): the
-    target displacement, m; up_xy (..., 2): the tilt (R20, R21), see `orientation.tilt_components`;
-    ground_fraction (..., 4): fraction of the step each foot touched ground, in [0, 1];
-    ref_contacts (..., 4): CPG reference, +1 stance / -1 swing; torque (..., 12): N m;
-    joint_vel (..., 12): rad/s; heading_xy (..., 2): the trunk's x axis in world xy (R00, R10);
-    foot_z (..., 4): each foot's lowest point, m, and terrain_z (..., 4, 1 + samples): terrain
-    height at :func:`clearance_points`, m; these two are None unless ``w_clearance`` > 0;
-    joint_pos (..., 12): rad, and joint_range_rad: the joints' (low, high) ranges, rad, both
-    None unless ``w_joint_limit`` > 0.
-    """
+    """What every reward term may read at one control step (world frame, SI units), with
+    optional leading batch dimensions; the clearance and joint-limit inputs may be None."""
 
     displacement_xy: ArrayLike
     target_xy: ArrayLike
@@ -69,8 +54,7 @@ class RewardInputs:
 
 @dataclass(frozen=True)
 class RewardTerm:
-    """A built-in term `name`: its function (weighted by `RewardConfig.w_<name>`). ``optional``
-    terms (those not in the paper) are left out while their weight is 0."""
+    """A built-in term's function; ``optional`` terms (not in the paper) skip at weight 0."""
 
     function: TermFunction
     optional: bool = False
@@ -128,14 +112,7 @@ _WEIGHT_FIELDS = {name: WEIGHT_PREFIX + name for name in REWARD_TERMS}
 def reward_terms(inputs: RewardInputs,
                  config: RewardConfig = DEFAULT_REWARD_CONFIG) -> dict[str, Value]:
     """Weighted reward terms of paper Eq. reward, each ``weight * value * control_dt_s``.
-
-    Returns the terms of :data:`REWARD_TERMS` in order ("velocity", "stability", "contact",
-    "energy"; "heading", "clearance" and "joint_limit" only while their weight is > 0, and
-    then they need ``inputs.heading_xy``, ``inputs.foot_z``/``terrain_z`` and
-    ``inputs.joint_pos``/``joint_range_rad``), then ``config.extra_terms``
-    with a non-zero weight, in their order. Values are floats for unbatched inputs and arrays
-    of ``inputs.batch_shape`` otherwise; their sum in this order is the reward (:func:`total`).
-    """
+    :data:`REWARD_TERMS` in order (optional ones only at weight > 0), then the extra terms."""
     scale = config.control_dt_s
     terms: dict[str, Value] = {}
     for name, term in REWARD_TERMS.items():

@@ -14,11 +14,7 @@ from loco_suite.walkers.a1 import A1, STAND_POSE_RAD
 
 @dataclass(frozen=True)
 class StandConfig:
-    """Stand-task settings.
-
-    The action is a joint-target offset from the nominal stand, clipped to +-action_bound_rad;
-    the reward is uprightness times a Gaussian of the trunk height error, in [0, 1].
-    """
+    """Stand-task settings: reward = uprightness x Gaussian of the trunk height error."""
 
     target_height_m: float = 0.27
     height_tolerance_m: float = 0.05

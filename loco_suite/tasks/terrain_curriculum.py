@@ -1,14 +1,7 @@
 """The paper's training task: the locomotion task on terrains chosen by the curriculum.
 
-Paper Sec. IV-A "Training Curriculum": platforms and stairs of 2, 5, 7 cm (levels 1-3),
-start at level 1, level up after an episode that crossed the obstacle up and down, and at
-each reset pick a terrain at the current level or lower, sampled in proportion to
-difficulty. 40 % of platform episodes start on top of the first platform (paper code);
-those never level up. The terrain switches without recompiling (`MixedTerrain`).
-
-The `Curriculum` object is the state. In one process the task owns it; a batched trainer
-keeps one in the training process, drains `pop_episode_reports()` from every sub-env and
-pushes the level back with `set_curriculum_state()`, so all sub-envs share it.
+Paper Sec. IV-A "Training Curriculum", on a `MixedTerrain`. A batched trainer keeps the
+`Curriculum` itself, drains `pop_episode_reports()` and pushes `set_curriculum_state()`.
 """
 
 from __future__ import annotations
@@ -22,8 +15,7 @@ from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
 from loco_suite.walkers.a1 import A1
 
 EpisodeReport = tuple[bool, int, str, bool]
-"""(crossed the obstacle up and down, level the episode ran at, terrain, whether it started
-before the obstacle and so could climb it): `Curriculum.report_episode`'s arguments."""
+"""`Curriculum.report_episode`'s arguments: (crossed, level, terrain, attempted)."""
 
 
 class CurriculumLocomotion(Locomotion):

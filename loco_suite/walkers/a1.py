@@ -1,13 +1,7 @@
-"""The Unitree A1 as a dm_control composer walker.
+"""The Unitree A1 as a dm_control composer walker (MJCF from the maker's published data).
 
-The MJCF (``assets/a1.xml``) is written from the maker's published masses, inertias, link
-offsets and joint ranges. PD control is the paper's: position actuators with Kp = 100 and
-Kd = (1, 2, 2) for (hip, thigh, calf) through the actuator's ``kv``, evaluated by MuJoCo
-inside every physics step, torques clipped at 33.5 N m.
-
-`A1.limit_position_error` moves the paper code's per-physics-step rate limit (the PD target
-kept within r of the current angle at every 1 ms substep) into MuJoCo itself, so it costs no
-Python per substep: Kp clip(q* - q, -r, r) is a position actuator with force range +-Kp r.
+PD control is the paper's: position actuators, Kp = 100, Kd = (1, 2, 2), clipped at 33.5 N m,
+evaluated by MuJoCo every physics step.
 """
 
 from __future__ import annotations
@@ -45,18 +39,13 @@ class A1(base.Walker):
         if name:
             self._mjcf_root.model = name
         self._trunk = self._mjcf_root.find("body", "trunk")
-        self._joints = tuple(
-            self._mjcf_root.find("joint", f"{leg}_{kind}_joint")
-            for leg in LEG_NAMES
-            for kind in JOINT_KINDS
-        )
+        self._joints = tuple(self._mjcf_root.find("joint", f"{leg}_{kind}_joint")
+                             for leg in LEG_NAMES for kind in JOINT_KINDS)
         self._actuators = tuple(self._mjcf_root.find_all("actuator"))
         self._foot_geoms = tuple(self._mjcf_root.find("geom", f"{leg}_foot") for leg in LEG_NAMES)
         self._foot_touch = tuple(
-            self._mjcf_root.find("sensor", f"{leg}_foot_touch") for leg in LEG_NAMES
-        )
+            self._mjcf_root.find("sensor", f"{leg}_foot_touch") for leg in LEG_NAMES)
         self._imu_site = self._mjcf_root.find("site", "imu")
-        self._head_site = self._mjcf_root.find("site", "head")
         self.scanner = HeightmapScanner(ray_grid)
         self.rear_scanner = HeightmapScanner(rear_ray_grid)
         self._scan_time = None  # physics time of the readings in _scans
@@ -98,10 +87,6 @@ class A1(base.Walker):
     def foot_touch_sensors(self) -> tuple[mjcf.Element, ...]:
         return self._foot_touch
 
-    @property
-    def head_site(self) -> mjcf.Element:
-        return self._head_site
-
     def set_position_gains(self, kp_nm_per_rad: tuple[float, float, float]) -> None:
         """Kp (N m/rad) of the (hip, thigh, calf) position actuators of every leg, in place of
         the paper's 100 for all; Kd stays. Call before the model is compiled and before
@@ -116,12 +101,8 @@ class A1(base.Walker):
     def limit_position_error(self, limit_rad: float) -> None:
         """Rate-limit the PD target at every physics step: |q* - q| <= limit_rad (paper code).
 
-        tau = Kp clip(q* - q, +-r) - Kd qdot, clipped at TORQUE_LIMIT_NM, is built from MJCF
-        parts MuJoCo evaluates in every substep: the position actuator keeps only Kp, with
-        force range +-Kp r; Kd becomes the joint's damping, which MuJoCo integrates
-        implicitly; the joint's actuator force range keeps the motor limit. The passive
-        damping torque is not clipped at the motor limit (it would need 12 more actuators);
-        `joint_torques` reports the sum. Call before the model is compiled.
+        Kp with force range +-Kp r, Kd as joint damping (not clipped at the motor limit).
+        Call before the model is compiled.
         """
         if not (math.isfinite(limit_rad) and limit_rad > 0.0):
             raise ValueError(f"limit_rad must be finite and > 0, got {limit_rad}")
@@ -160,9 +141,7 @@ class A1(base.Walker):
         addr.physics = physics
         return addr
 
-    # --- state read-outs used by observables, rewards and metrics -------------------------
-    # They read the raw MjData: the free joint's qpos/qvel are the trunk's pose and velocity
-    # at the current state, with no `mj_forward` and no binding overhead.
+    # State read-outs: raw MjData, with no `mj_forward` and no binding overhead.
 
     def joint_angles(self, physics: mjcf.Physics) -> np.ndarray:
         """The 12 joint angles (rad), order FR, FL, RR, RL x (hip, thigh, calf)."""
@@ -219,10 +198,8 @@ class A1(base.Walker):
     def _body_velocity(self, physics: mjcf.Physics, local: bool) -> np.ndarray:
         """6D velocity (angular, linear) of the trunk, in its frame or the world frame."""
         vel = np.zeros(6)
-        mujoco.mj_objectVelocity(
-            physics.model.ptr, physics.data.ptr, mujoco.mjtObj.mjOBJ_BODY,
-            physics.bind(self._trunk).element_id, vel, int(local),
-        )
+        mujoco.mj_objectVelocity(physics.model.ptr, physics.data.ptr, mujoco.mjtObj.mjOBJ_BODY,
+                                 physics.bind(self._trunk).element_id, vel, int(local))
         return vel
 
     def base_linear_velocity_yaw_frame(self, physics: mjcf.Physics) -> np.ndarray:
@@ -233,10 +210,7 @@ class A1(base.Walker):
         return np.array([cos_yaw * vx + sin_yaw * vy, -sin_yaw * vx + cos_yaw * vy, vz])
 
     def foot_bottoms(self, physics: mjcf.Physics) -> np.ndarray:
-        """World positions (4, 3) of the feet's lowest points (m): sphere centres minus radius.
-
-        Read from the last forward pass of the physics step (one substep old, as the sensors).
-        """
+        """World positions (4, 3) of the feet's lowest points (m), one substep old."""
         addr = self._addresses(physics)
         bottoms = physics.data.ptr.geom_xpos[addr.feet].copy()
         bottoms[:, 2] -= addr.foot_radius_m
@@ -263,11 +237,6 @@ class A1(base.Walker):
     def heightmap(self, physics: mjcf.Physics) -> np.ndarray:
         """The 192 ray readings (m), cast at most once per control step."""
         return self._scan_once(self.scanner, physics)
-
-    def heightmap_hit_points(self, physics: mjcf.Physics) -> np.ndarray:
-        """World points (192, 3) the current heightmap's rays hit, for plots and debugging."""
-        self.heightmap(physics)
-        return self.scanner.hit_points()
 
     def use_rear_ray_grid(self, grid: RayGridConfig) -> None:
         """Cast `grid` for the rear heightmap (default `REAR_RAY_GRID`); before compiling."""

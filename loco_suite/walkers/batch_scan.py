@@ -1,20 +1,8 @@
 """The heightmap cast of the task's observations: N worlds' fans at once (N >= 1), in C.
 
-MuJoCo's `mj_multiRay` (`HeightmapScanner.cast`) tests every ray against every geom whose
-angular bounds contain it, so a 20 m stair step costs every ray a test, and it is one call per
-world. `BatchRayCaster` casts all worlds' fans at once: into planes
-and boxes (flat, platforms, hurdles, stairs, the box curriculum, thrown cubes) with one call
-of the compiled `_fan_rays.primitives`, and into each height field in reach with
-`_fan_rays.hfields` (the distances of `mj_rayHfield`, ~1.7x faster than `mj_multiRay` on our
-patch). A sub-env whose fan can reach another kind of static geom calls its scanner for that
-step, and one with a moving geom other than a box always does. The hits, geoms and distances,
-equal the scanner's bit for bit, including `mj_multiRay`'s own rules: which geoms it sees
-(planes, height fields and the scan's group; no transparent geom) and the lowest geom id at
-equal distances. (Its cutoff, the longest ray that can still read ``max_range_m``, ~13 m,
-never drops the ground plane, and the fan's rays meet the ground within a metre, so no box is
-ever cut off.)
-
-The static terrain of sub-env i is read at `reset(i)`; call it after every episode reset.
+`BatchRayCaster` casts planes, boxes and height fields with `_fan_rays`, bit-identical to
+`HeightmapScanner.cast` (`mj_multiRay`); other geoms fall back to the scanner. Call
+`reset(i)` after every episode reset of sub-env i.
 """
 
 from __future__ import annotations
@@ -59,8 +47,7 @@ class BatchRayCaster:
         num_boxes = max(len(s.static_boxes) for s in self._scenes)
         num_others = max(len(s.others) for s in self._scenes)
         num_fields = max(len(s.fields) for s in self._scenes)
-        # World bounding boxes of the static geoms the batch does not cast: a sub-env whose
-        # fan can reach one is scanned by its scanner that step.
+        # World bounds of static geoms the batch does not cast (the scanner casts those).
         self._other_low = np.zeros((n, num_others, 3))
         self._other_high = np.zeros((n, num_others, 3))
         self._other_valid = np.zeros((n, num_others), bool)
@@ -94,8 +81,7 @@ class BatchRayCaster:
         self._cube_radius = np.zeros((n, num_moving, 1))
         for i, (scene, model) in enumerate(zip(self._scenes, self._models, strict=True)):
             self._cube_radius[i, :scene.moving.size, 0] = model.geom_rbound[scene.moving]
-        # Every sub-env's moving geom poses in one read per cast (padded by geom 0: a padding
-        # slot is skipped).
+        # Every sub-env's moving geom poses in one read per cast (padding: geom 0, skipped).
         moving = np.zeros((n, num_moving), np.intp)
         for i, scene in enumerate(self._scenes):
             moving[i, :scene.moving.size] = scene.moving
@@ -151,9 +137,7 @@ class BatchRayCaster:
     def cast(self, base_pos: np.ndarray, yaw_rad: np.ndarray, active: np.ndarray,
              geom_id: np.ndarray, dist: np.ndarray) -> None:
         """Casts the active sub-envs' fans into `geom_id` (n, R) and `dist` (n, R), as each
-        scanner's `cast` would (-1 and -1 for a miss); inactive rows are left alone. Sub-envs
-        whose fan can reach a static geom the C cast does not know (neither a plane, a box
-        nor a height field) call their scanner instead."""
+        scanner's `cast` would (-1 for a miss); inactive rows are left alone."""
         every = bool(self._all_castable and active.all())
         rows = self._every_row if every else np.flatnonzero(active & self._castable)
         # math.cos / math.sin as the scanner's cast, so the directions match it bit for bit.

@@ -1,10 +1,7 @@
 """The paper's 12 x 16 ray heightmap cast by MuJoCo's own ray test.
 
-`HeightmapScanner` is one grid's fan of rays (`walkers.ray_grid.RayFan`: directions in the
-yaw frame, the readings' conversion) cast with one `mj_multiRay` call, MuJoCo's general ray
-test. The task's observations cast through `walkers.batch_scan.BatchRayCaster` instead, for
-one env and a batch alike: the same hits bit for bit, in C, and several times faster on box
-terrain; it falls back to this scanner's `cast` for geoms it does not know.
+The task's observations cast through the bit-identical, faster `batch_scan.BatchRayCaster`,
+which falls back to this scanner's `cast` for geoms it does not know.
 """
 
 from __future__ import annotations
@@ -19,11 +16,7 @@ from loco_suite.walkers.ray_grid import RayFan, RayGridConfig
 
 
 class HeightmapScanner(RayFan):
-    """Casts the ray grid for one MuJoCo model; sees only terrain geoms (group 0).
-
-    Per scan: a 2x2 rotation of the ray directions into the yaw frame, one `mj_multiRay`
-    call, and the vertical distances; hit points are computed only when asked for.
-    """
+    """Casts the ray grid for one MuJoCo model with one `mj_multiRay`; sees terrain geoms only."""
 
     def __init__(self, config: RayGridConfig = RayGridConfig()) -> None:
         super().__init__(config)
@@ -39,11 +32,7 @@ class HeightmapScanner(RayFan):
     def scan(
         self, model: mujoco.MjModel, data: mujoco.MjData, base_pos: np.ndarray, yaw_rad: float
     ) -> np.ndarray:
-        """Heights (num_rays,) in m: head height minus hit height, clipped to the range.
-
-        Rays that miss read ``max_range_m``. `last_geom_ids` and `hit_points()` describe
-        this scan, for plots and debugging.
-        """
+        """Heights (num_rays,) in m: head height minus hit height, clipped; misses read max."""
         self.cast(model, data, base_pos, yaw_rad, self._geom_id, self._dist)
         return self.heights(self._dist, self._geom_id)
 

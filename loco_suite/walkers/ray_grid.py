@@ -1,10 +1,7 @@
 """The heightmap's ray grids as geometry: where each ray points and what it reads, no simulator.
 
-`RayFan` is one grid's fan of rays from the "head" (directions in the yaw frame) and the
-conversion of ray lengths into readings. `walkers.heightmap.HeightmapScanner` casts it into a
-MuJoCo model; `RayFan.elevation_readings` casts it into an elevation map (a function of world
-xy), as a robot's mapping stack would supply, so the deploy controller (`loco_suite.deploy`)
-needs no MuJoCo.
+`HeightmapScanner` casts a `RayFan` into MuJoCo; `RayFan.elevation_readings` casts it into an
+elevation map, so the deploy controller needs no MuJoCo.
 """
 
 from __future__ import annotations
@@ -16,23 +13,17 @@ from dataclasses import dataclass
 import numpy as np
 
 ELEVATION_STEP_M = 0.01
-"""Vertical step (m) of `RayFan.elevation_readings`' march along each ray; a hit is placed
-by linear interpolation within its step, so flat and sloped ground read exactly and a riser's
-edge within one step."""
+"""Vertical march step (m) of `RayFan.elevation_readings`; hits are interpolated within it."""
 ELEVATION_MAX_DROP_M = 1.5
 """How far below the head (m) `RayFan.elevation_readings` searches; deeper reads as a miss."""
 
 
 @dataclass(frozen=True)
 class RayGridConfig:
-    """Ray grid geometry (paper Sec. III-C and its code).
+    """Ray grid geometry (paper Sec. III-C and its code): rays from a "head" at base height.
 
-    A fan of rays from one origin, the "head" (``head_offset_m`` ahead of the base, at base
-    height), like a depth camera fixed in the yaw-aligned frame. Each ray aims at a grid
-    point ``grid_center_m`` ahead of the base, ``aim_depth_m`` below the head (the nominal
-    standing height, so on flat ground each ray hits its grid point). The reading is the
-    vertical distance ``head_z - hit_z``, clipped to ``[min_range_m, max_range_m]`` like a
-    commercial RGB-D camera; rays that hit nothing read ``max_range_m``.
+    Each ray aims ``aim_depth_m`` below the head at its grid point; the reading is
+    ``head_z - hit_z`` clipped to ``[min_range_m, max_range_m]``; a miss reads ``max_range_m``.
     """
 
     num_x: int = 12
@@ -51,21 +42,12 @@ class RayGridConfig:
 
 REAR_RAY_GRID = RayGridConfig(num_x=8, num_y=8, spacing_m=0.04, grid_center_m=-0.19,
                               head_offset_m=-0.19)
-"""The optional rear heightmap (not in the paper; its Sec. VI names one as future work): 8 x 8
-rays 4 cm apart under the rear feet, x from -0.33 to -0.05 m and y over +-0.14 m about the
-base (the rear hips sit 0.19 m behind it), cast straight down from the rear hips' height.
-4 cm rows never step over a 6 cm hurdle bar, which the front heightmap has left behind
-when the rear feet reach it."""
+"""Optional rear heightmap (paper Sec. VI future work): 8 x 8 rays, 4 cm, under the rear feet."""
 
 BODY_RAY_GRID = RayGridConfig(num_x=14, num_y=8, spacing_m=0.04, grid_center_m=-0.07,
                               head_offset_m=-0.07)
-"""The rear grid carried forward under the whole trunk (not in the paper): 14 x 8 rays 4 cm
-apart, x from -0.33 to +0.19 m, so from the rear feet to where the front heightmap begins
-(+0.205 m). `REAR_RAY_GRID` leaves -0.05 to +0.205 m unseen: a bar there, between the legs,
-is in neither heightmap, and a front foot caught behind it stays caught (4 of 6 episodes on
-10 cm hurdles ended so in docs/experiments/2026-12-21-body-grid.md's trace). Its first 8
-columns lie on `REAR_RAY_GRID`'s points (`agents.widen` carries a policy over); cast from one
-origin above the grid's centre."""
+"""`REAR_RAY_GRID` extended to the front heightmap (14 x 8, x -0.33..+0.19 m), no blind gap;
+its first 8 columns lie on `REAR_RAY_GRID`'s points (`agents.widen` carries a policy over)."""
 
 REAR_RAY_GRIDS: dict[str, RayGridConfig] = {"hips": REAR_RAY_GRID, "body": BODY_RAY_GRID}
 """`LocomotionConfig.rear_heightmap` names: True means "hips"."""
@@ -84,8 +66,7 @@ def rear_ray_grid(rear_heightmap: bool | str) -> RayGridConfig | None:
 
 
 def _nearest_known(values: np.ndarray, known: np.ndarray, axis: int) -> np.ndarray:
-    """`values` with each unknown entry replaced by the nearest known one along `axis` (ties:
-    the lower index); a line with nothing known stays as it is."""
+    """`values` with unknown entries set to the nearest known one along `axis` (ties: lower)."""
     values, known = np.moveaxis(values, axis, -1), np.moveaxis(known, axis, -1)
     size = values.shape[-1]
     index = np.arange(size)
@@ -97,14 +78,8 @@ def _nearest_known(values: np.ndarray, known: np.ndarray, axis: int) -> np.ndarr
 
 
 def fill_holes(readings: np.ndarray, holes: np.ndarray, config: RayGridConfig) -> np.ndarray:
-    """Readings (..., num_rays) m with the `holes` (bool, same shape) in-painted, as a robot's
-    elevation-mapping stack fills cells it has not seen before a policy reads them.
-
-    A hole takes the nearest known reading of its grid column (same distance ahead, across
-    y: along a riser or a hurdle's bar, so edges ahead stay where they are), else of its row;
-    a map with nothing known reads `max_range_m` (misses) throughout. Without holes the
-    readings are returned as they are.
-    """
+    """Readings (..., num_rays) m with `holes` in-painted, as an elevation-mapping stack does.
+    Nearest known reading across y first (keeps edges ahead), then along x; else `max_range_m`."""
     holes = np.asarray(holes, bool)
     if not holes.any():
         return readings
@@ -119,11 +94,7 @@ def fill_holes(readings: np.ndarray, holes: np.ndarray, config: RayGridConfig) -
 
 
 def grid_points_local(config: RayGridConfig) -> np.ndarray:
-    """Grid points (num_rays, 2) in the yaw frame relative to the base, y-major order.
-
-    Index ``iy * num_x + ix`` (paper code); for the paper's grid x over +-0.165 m about
-    ``grid_center_m`` and y over +-0.225 m.
-    """
+    """Grid points (num_rays, 2) in the yaw frame relative to the base, index iy * num_x + ix."""
     half_x = 0.5 * config.spacing_m * (config.num_x - 1)
     half_y = 0.5 * config.spacing_m * (config.num_y - 1)
     xs = config.grid_center_m + np.linspace(-half_x, half_x, config.num_x)
@@ -133,12 +104,7 @@ def grid_points_local(config: RayGridConfig) -> np.ndarray:
 
 
 class RayFan:
-    """One ray grid's fan: unit directions (yaw frame) from the head to each grid point.
-
-    The head sits ``head_offset_m`` ahead of the base along its heading, at base height; a
-    reading is the vertical distance from the head down to the hit, clipped to the grid's
-    range, and a miss reads ``max_range_m`` (`heights`).
-    """
+    """One ray grid's fan: unit directions (yaw frame) from the head to each grid point."""
 
     def __init__(self, config: RayGridConfig = RayGridConfig()) -> None:
         self.config = config
@@ -154,9 +120,7 @@ class RayFan:
         self.dirs_local_xy = np.ascontiguousarray(dirs[:, :2])
         self.down = -dirs[:, 2]
         """Vertical distance per unit ray length (> 0)."""
-        # xy travel per metre of descent (yaw frame): a ray to grid point p has slope
-        # (p - head) / aim_depth, so the slopes of all rays fill the rectangle
-        # [x_lo, x_hi] x [y_lo, y_hi], which bounds the fan's extent.
+        # xy travel per metre of descent; their bounding box bounds the fan's extent.
         slopes = self.dirs_local_xy / self.down[:, None]
         (x_lo, y_lo), (x_hi, y_hi) = slopes.min(axis=0), slopes.max(axis=0)
         self.slope_box = (float(x_lo), float(x_hi), float(y_lo), float(y_hi))
@@ -180,15 +144,8 @@ class RayFan:
                            base_pos: np.ndarray, yaw_rad: float,
                            step_m: float = ELEVATION_STEP_M,
                            max_drop_m: float = ELEVATION_MAX_DROP_M) -> np.ndarray:
-        """Readings (num_rays,) m of the fan cast into an elevation map.
-
-        `elevation` maps world points (..., 2) to terrain heights (...) m; NaN marks a cell
-        the map has not seen. Each ray is marched down in `step_m` steps of descent to
-        `max_drop_m` below the head; the first step that ends under the terrain is refined by
-        linear interpolation. A ray that meets an unseen cell before it hits (from
-        `min_range_m` below the head on) is a hole, in-painted from its neighbours
-        (`fill_holes`).
-        """
+        """Readings (num_rays,) m of the fan marched down into `elevation` (world xy -> m).
+        NaN marks an unseen cell; a ray meeting one before its hit is in-painted (`fill_holes`)."""
         head = self.head_position(base_pos, yaw_rad)
         c, s = math.cos(float(yaw_rad)), math.sin(float(yaw_rad))
         slope_world = self.dirs_local_xy / self.down[:, None] @ np.array([[c, s], [-s, c]])

@@ -1,9 +1,7 @@
 """What one sub-env's heightmap rays can hit, sorted by how the batch casts each kind.
 
-`mj_multiRay`'s own rules decide which geoms the scan sees (planes, height fields and the
-scan's group; no fully transparent geom); `RayScene` splits them into planes, static boxes,
-moving boxes (thrown cubes), height fields and the rest, which `BatchRayCaster` leaves to each
-sub-env's scanner. `world_aabb` and `field_args` read a sub-env's static geoms at a reset.
+`RayScene` splits the geoms `mj_multiRay` sees into planes, static and moving boxes, height
+fields and the rest (left to each sub-env's scanner).
 """
 
 from __future__ import annotations

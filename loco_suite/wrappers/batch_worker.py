@@ -1,10 +1,6 @@
 """A `BatchedEnv` worker: its shared-memory block's layout and the loop that serves the parent.
 
-The block holds the actions, truncation requests, rewards, done and time-out flags, one
-float32 array per observation group and, when asked, one per group for the finished
-sub-envs' last observations (`env_groups.FINAL_PREFIX`) or the flags of next-step autoreset
-(`env_groups.PENDING`). Pipes carry only commands and small
-replies: "step", "reset", "call_task", "attach" and "close".
+Pipes carry only the commands "step", "reset", "call_task", "attach", "close" and replies.
 """
 
 from __future__ import annotations
@@ -37,21 +33,13 @@ Layout = tuple[tuple[str, int, tuple[int, ...], str], ...]
 _clock = time.monotonic
 _yield_core = getattr(os, "sched_yield", lambda: None)
 MAIN_GUARD_EXIT_CODE = 78
-"""Exit status of a worker that, while starting, re-ran a main module that builds a
-`BatchedEnv` at its top level; tells the parent to name the missing main guard (78 is
-sysexits' EX_CONFIG)."""
+"""Exit status of a worker that re-ran an unguarded main module (78: sysexits' EX_CONFIG)."""
 
 
 def exit_if_importing_main() -> None:
     """Ends this process with `MAIN_GUARD_EXIT_CODE` if it is a worker still importing the
-    main module ("spawn" and "forkserver" workers start that way).
-
-    A main module without an `if __name__ == "__main__":` guard creates a `BatchedEnv` again
-    there, whose workers multiprocessing refuses to start ("...before the current process has
-    finished its bootstrapping phase"), with an exit status of 1 that the parent cannot tell
-    from other failures. `os._exit`, not `SystemExit`: the forkserver's child turns every
-    exception into status 1.
-    """
+    main module, so the parent can name a missing main guard (`os._exit`: forkserver
+    turns every exception into status 1)."""
     if not getattr(mp.current_process(), "_inheriting", False):  # multiprocessing's own flag
         return
     print(f"loco_suite ({mp.current_process().name}): the main module creates a BatchedEnv at "

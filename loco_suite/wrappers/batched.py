@@ -1,16 +1,8 @@
 """`BatchedEnv`: N dm_env environments stepped in lock-step by W worker processes (numpy only).
 
-    with BatchedEnv(TaskFactory("a1", "flat_stand"), num_envs=64, seed=0) as env:
-        obs = env.observations                        # {"policy": (64, D) float32}
-        obs, rewards, dones, infos = env.step(actions)  # actions (64, A); auto-reset
-
-Worker w steps a contiguous share of the sub-envs. Actions, observations, rewards and done flags
-live in one shared-memory block; pipes carry only commands and small replies. Sub-env i is
-`env_fn(i, seed + i)` with its own random stream: results depend on the seed, not on W.
-
-Start method "forkserver", with loco_suite preloaded into the server: a fresh interpreter, so
-workers inherit neither the trainer's torch threads nor an EGL context (unsafe across `fork`),
-yet each forks with MuJoCo/dm_control already imported (~1.5 s that "spawn" pays per worker).
+Arrays live in one shared-memory block; pipes carry commands. Sub-env i is `env_fn(i, seed + i)`,
+so results depend on the seed, not on W. "forkserver" with loco_suite preloaded: no inherited
+torch threads or EGL context, yet no per-worker import cost.
 """
 
 from __future__ import annotations
@@ -53,16 +45,10 @@ from loco_suite.wrappers.env_groups import (
 START_METHOD = "forkserver"
 AUTORESET_MODES = ("same_step", "next_step")
 WAIT_SLICE_S = 1.0
-"""Workers are awaited in slices of at most this (s); a slice that took longer than asked (this
-process was suspended: Ctrl-Z, SIGSTOP, a paused container) counts as asked, so a suspension
-of the whole job does not read as a hung worker when it resumes."""
+"""Wait slice (s); a longer slice (process suspended) counts as asked, so it is not a hang."""
 _clock = time.monotonic
 WORKER_SPIN_S = 0.02
-"""After each step a worker polls its pipe this long (s), yielding its core between polls,
-before it blocks on the next command. Waking a blocked process costs 0.3-1 ms per exchange
-on this VM (its idle vCPU halts; measured 2026-12-22, benchmarks/NOTES.md), 2-5 % of a step of 32
-sub-envs. The wait it covers: the slower worker's remaining step and the trainer's work
-between two steps (~1-3 ms). 0 blocks at once."""
+"""A worker polls for the next command this long (s) before blocking (a wake costs 0.3-1 ms)."""
 
 
 class WorkerError(RuntimeError):
@@ -90,8 +76,7 @@ class TaskFactory:
 def flatten_observation(observation: Mapping[str, Any]) -> np.ndarray:
     """All entries flattened to float32 and concatenated in sorted key order."""
     return np.concatenate(
-        [np.asarray(observation[key], np.float32).ravel() for key in sorted(observation)]
-    )
+        [np.asarray(observation[key], np.float32).ravel() for key in sorted(observation)])
 
 
 def default_observation_fn(observation: Mapping[str, Any], env: dm_env.Environment
@@ -141,36 +126,10 @@ def _context(start_method: str) -> mp.context.BaseContext:
 
 
 class BatchedEnv:
-    """`num_envs` sub-envs stepped together by `num_workers` processes.
+    """`num_envs` sub-envs stepped together by `num_workers` processes (0: in this process).
 
-    Args:
-        env_fn: picklable `env_fn(index, seed) -> dm_env.Environment`, e.g. `TaskFactory`;
-            sub-env i is `env_fn(i, seed + i)`.
-        num_workers: processes W (default `os.cpu_count()`, at most N); 0 steps the sub-envs
-            in this process, for debugging (their exceptions then propagate unchanged).
-        observation_fn: picklable `(observation dict, env) -> {group: vector}`, default
-            `default_observation_fn`; each group becomes a float32 (N, size) array.
-        info_fn: picklable `(env, timestep) -> {key: float}`, called after every step (before
-            an auto-reset); `step` logs per key the mean, over the episodes that just ended, of
-            each episode's per-step mean.
-        batch_fns: `BatchFunctions` of a whole batch; where given and every sub-env of a worker
-            runs a `Locomotion` task, the worker steps its share as one `LocomotionBatch`
-            (same MDP, ~1.7x faster) and these replace `observation_fn` and `info_fn`.
-        step_timeout_s, start_timeout_s: a worker silent this long (stepping; building or
-            `reset`) is hung.
-        worker_spin_s: how long (s) a worker polls for the next step before it blocks
-            (`WORKER_SPIN_S`); 0 when the workers share their cores with other busy work.
-        final_observations: keep each finished sub-env's last observation (before its
-            reset) for `step`'s infos["final_observations"] (Gymnasium's same-step autoreset
-            needs it to bootstrap time-outs); costs one more observation read on steps where
-            a sub-env finishes.
-        autoreset: "same_step" (default) resets a finished sub-env within the step that ended
-            it, which returns its new first observation; "next_step" (Gymnasium's default)
-            returns the episode's last observation and resets it at the next step instead of
-            stepping it (reward 0, not done; its action is ignored).
-
-    A worker that raises, dies or hangs makes the call raise `WorkerError` after shutting down
-    every worker and freeing the shared memory. `close()` is idempotent; also a context manager.
+    `batch_fns` steps a worker's Locomotion sub-envs as one `LocomotionBatch`; `autoreset` is
+    "same_step" or Gymnasium's "next_step". A failing worker raises `WorkerError` after cleanup.
     """
 
     def __init__(self, env_fn: EnvFn, num_envs: int, *, seed: int = 0,
@@ -247,8 +206,7 @@ class BatchedEnv:
 
     @property
     def worker_spin_s(self) -> float:
-        """How long (s) each worker polls for the next step before it blocks; settable
-        between steps (`WORKER_SPIN_S`)."""
+        """How long (s) each worker polls before it blocks (`WORKER_SPIN_S`); settable."""
         return self._worker_spin_s
 
     @worker_spin_s.setter
@@ -265,15 +223,10 @@ class BatchedEnv:
 
     def step(self, actions: np.ndarray, truncate: np.ndarray | None = None
              ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, dict[str, Any]]:
-        """Steps all sub-envs; finished ones are reset and report their new first observation
-        (with `autoreset="next_step"`: report their last, and are reset at the next step).
+        """Steps all sub-envs, auto-resetting finished ones; `truncate` (N,) forces time-outs.
 
-        `truncate` (N,) bool ends those sub-envs' episodes after this step, as time-outs.
-        Returns (observations, rewards (N,) float32, dones (N,) bool, infos): infos["time_outs"]
-        (N,) bool, ended by the time limit, not a terminal state; infos["log"], see `info_fn`;
-        with `final_observations`, on steps where a sub-env finished,
-        infos["final_observations"] {group: (N, size)}, the last observation of the episodes
-        that ended (rows where `dones`; other rows are stale).
+        Returns (observations, rewards, dones, infos) with infos "time_outs", "log" and, with
+        `final_observations`, "final_observations" (valid in rows where `dones`).
         """
         self._check_open()
         views = self._res.views
@@ -295,11 +248,7 @@ class BatchedEnv:
         return self.observations, views["rewards"].copy(), dones, infos
 
     def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
-        """Starts a new episode in every sub-env and returns the first observations.
-
-        With `seed`, sub-env i's random state is re-seeded with `seed + i` first, so its
-        episodes are those of `env_fn(i, seed + i)`; without, each continues its stream.
-        """
+        """Starts a new episode in every sub-env; `seed` re-seeds sub-env i with `seed + i`."""
         self._check_open()
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
                                  or not 0 <= seed <= 2**32 - self.num_envs):
@@ -314,11 +263,8 @@ class BatchedEnv:
         return self.observations
 
     def call_task(self, method: str, *args: Any) -> list[Any]:
-        """Calls `env.task.<method>(*args)` in every sub-env; results in sub-env order.
-
-        Sub-envs whose task has no such method give None. Arguments and results travel by
-        pipe: keep them small (e.g. curriculum state and episode reports).
-        """
+        """Calls `env.task.<method>(*args)` in every sub-env (None where missing), in order.
+        Arguments and results travel by pipe: keep them small."""
         self._check_open()
         if self._res.group is not None:
             return self._res.group.call_task(method, args)

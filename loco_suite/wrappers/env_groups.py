@@ -1,9 +1,7 @@
 """A worker's share of a `BatchedEnv`: its sub-envs stepped on the shared arrays.
 
-`EnvGroup` steps each dm_env environment in turn. `LocomotionGroup` steps `Locomotion`
-sub-envs as one `LocomotionBatch` (the per-step maths as numpy over the share, ~1.7x faster
-here), with observation and log functions of the whole batch; `make_group` picks it when
-`BatchFunctions` are given and every sub-env supports it.
+`EnvGroup` steps each env in turn; `LocomotionGroup` steps them as one `LocomotionBatch`,
+which `make_group` picks when `BatchFunctions` are given and every sub-env supports it.
 """
 
 from __future__ import annotations
@@ -23,11 +21,9 @@ InfoFn = Callable[[dm_env.Environment, dm_env.TimeStep], Mapping[str, float]]
 EpisodeMeans = dict[str, list[float]]
 """Per info key: the per-step means of the episodes that just ended."""
 FINAL_PREFIX = "final/"
-"""Shared arrays named `final/<group>` (present when `BatchedEnv(final_observations=True)`)
-receive each finished sub-env's last observation before its reset."""
+"""Prefix of the shared arrays of finished sub-envs' last observations (`final_observations`)."""
 PENDING = "pending"
-"""The shared (N,) bool array of next-step autoreset (`BatchedEnv(autoreset="next_step")`):
-sub-envs whose episode ended at the last step, to be reset (not stepped) at the next."""
+"""Shared (N,) bool of next-step autoreset: sub-envs to reset (not step) at the next step."""
 
 
 def _autoreset_arrays(views: dict[str, np.ndarray]) -> tuple[bool, np.ndarray | None]:
@@ -46,10 +42,7 @@ def _reseed(env: dm_env.Environment, seed: int | None) -> None:
 @dataclasses.dataclass(frozen=True)
 class BatchFunctions:
     """Picklable functions of a whole `LocomotionBatch`, used instead of the per-env ones.
-
-    observation_fn(batch) -> {group: (n, size)} from `batch.observation` (and
-    `batch.ground_fraction`); info_fn(step: BatchStep) -> {key: (n,)} per-step log values.
-    """
+    observation_fn(batch) -> {group: (n, size)}; info_fn(step: BatchStep) -> {key: (n,)}."""
 
     observation_fn: Callable[[LocomotionBatch], Mapping[str, np.ndarray]]
     info_fn: Callable[[BatchStep], Mapping[str, np.ndarray]] | None = None

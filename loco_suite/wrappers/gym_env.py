@@ -1,11 +1,6 @@
 """`GymEnv`: any loco_suite (dm_env / composer) environment behind the Gymnasium API.
 
-    env = GymEnv(loco_suite.load("a1", "flat_stand"), render_mode="rgb_array")
-    obs, info = env.reset(seed=0)
-    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-
-dm_env ends an episode with a LAST step; its discount says why: 0 is a true terminal state
-(`terminated`), > 0 is the time limit (`truncated`, to be bootstrapped).
+A LAST step's discount 0 is `terminated`; > 0 is the time limit (`truncated`).
 """
 
 from __future__ import annotations
@@ -32,42 +27,24 @@ def _box_from_spec(spec: specs.Array) -> spaces.Box:
     """float32 Box with the spec's bounds (unbounded for a plain `specs.Array`)."""
     low = getattr(spec, "minimum", -np.inf)
     high = getattr(spec, "maximum", np.inf)
-    return spaces.Box(
-        low=np.broadcast_to(np.asarray(low, np.float32), spec.shape).copy(),
-        high=np.broadcast_to(np.asarray(high, np.float32), spec.shape).copy(),
-        shape=spec.shape, dtype=np.float32,
-    )
+    return spaces.Box(low=np.broadcast_to(np.asarray(low, np.float32), spec.shape).copy(),
+                      high=np.broadcast_to(np.asarray(high, np.float32), spec.shape).copy(),
+                      shape=spec.shape, dtype=np.float32)
 
 
 class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
-    """Gymnasium view of a composer environment.
-
-    Observations are float32: a `Dict` of the environment's entries, or with `flatten=True` one
-    `Box` of all entries flattened and concatenated in sorted key order (the order of
-    `BatchedEnv`'s default "policy" group). Actions are float32 in the action spec's bounds.
-    `reset(seed=s)` re-seeds the environment's random state so that the episode is the one
-    `loco_suite.load(..., seed=s)` would give; `reset()` continues the current random stream.
-    """
+    """Gymnasium view of a composer environment: float32 `Dict` (or flat `Box`) observations.
+    `reset(seed=s)` gives the episode of `loco_suite.load(..., seed=s)`."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 40}
 
-    def __init__(
-        self,
-        env: composer.Environment,
-        *,
-        flatten: bool = False,
-        render_mode: str | None = None,
-        render_height: int = 240,
-        render_width: int = 320,
-        camera_id: int | str = TRACKING_CAMERA,
-    ) -> None:
-        """`camera_id` is a MuJoCo camera index or name; -1 is the free camera, the default
-        follows the robot."""
+    def __init__(self, env: composer.Environment, *, flatten: bool = False,
+                 render_mode: str | None = None, render_height: int = 240,
+                 render_width: int = 320, camera_id: int | str = TRACKING_CAMERA) -> None:
+        """`camera_id` is a MuJoCo camera index or name; -1 is the free camera."""
         if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, "
-                f"got {render_mode!r}"
-            )
+            raise ValueError(f"render_mode must be None or one of "
+                             f"{self.metadata['render_modes']}, got {render_mode!r}")
         self._env = env
         self._flatten = flatten
         self.render_mode = render_mode
@@ -81,10 +58,8 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
             size = sum(int(np.prod(spec.shape)) for spec in obs_spec.values())
             self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
         else:
-            self.observation_space = spaces.Dict(
-                {key: spaces.Box(-np.inf, np.inf, spec.shape, np.float32)
-                 for key, spec in obs_spec.items()}
-            )
+            self.observation_space = spaces.Dict({key: spaces.Box(
+                -np.inf, np.inf, spec.shape, np.float32) for key, spec in obs_spec.items()})
         self.action_space = _box_from_spec(env.action_spec())
 
     @property
@@ -97,9 +72,8 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
             return flatten_observation(observation)
         return {key: np.asarray(value, np.float32).copy() for key, value in observation.items()}
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[ObsType, dict[str, Any]]:
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[ObsType, dict[str, Any]]:
         """Starts an episode; `seed` (0 <= seed < 2**32) re-seeds it, `options` is unused.
         info: "randomization", the episode's draws, for a task with
         `LocomotionConfig.randomization` on."""
@@ -127,13 +101,8 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
             info["sanitised_actions"] = task.num_sanitised_actions
             info["diverged"] = task.diverged
             info.update({f"reward/{k}": float(v) for k, v in task.reward_terms.items()})
-        return (
-            self._observation(timestep.observation),
-            float(timestep.reward),
-            last and discount == 0.0,
-            last and discount > 0.0,
-            info,
-        )
+        return (self._observation(timestep.observation), float(timestep.reward),
+                last and discount == 0.0, last and discount > 0.0, info)
 
     def render(self) -> np.ndarray | None:
         """An (H, W, 3) uint8 frame when `render_mode="rgb_array"`, else None."""
@@ -149,20 +118,11 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
             self._env.close()
 
 
-def make_gym_env(
-    robot: str,
-    task: str,
-    *,
-    flatten: bool = False,
-    render_mode: str | None = None,
-    render_height: int = 240,
-    render_width: int = 320,
-    camera_id: int | str = TRACKING_CAMERA,
-    seed: int | None = None,
-    **task_kwargs: Any,
-) -> GymEnv:
+def make_gym_env(robot: str, task: str, *, flatten: bool = False,
+                 render_mode: str | None = None, render_height: int = 240,
+                 render_width: int = 320, camera_id: int | str = TRACKING_CAMERA,
+                 seed: int | None = None, **task_kwargs: Any) -> GymEnv:
     """`GymEnv(loco_suite.load(robot, task, seed=seed, **task_kwargs), ...)`."""
-    return GymEnv(
-        load(robot, task, seed=seed, **task_kwargs), flatten=flatten, render_mode=render_mode,
-        render_height=render_height, render_width=render_width, camera_id=camera_id,
-    )
+    return GymEnv(load(robot, task, seed=seed, **task_kwargs), flatten=flatten,
+                  render_mode=render_mode, render_height=render_height,
+                  render_width=render_width, camera_id=camera_id)

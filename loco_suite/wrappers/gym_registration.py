@@ -1,17 +1,7 @@
-"""Gymnasium ids for every task in `loco_suite.ALL_TASKS`, registered on import.
+"""Gymnasium ids for every task in `loco_suite.ALL_TASKS` (e.g. "loco_suite/A1-FlatStand-v0").
 
-    from loco_suite.wrappers import gym_registration
-    env = gymnasium.make("loco_suite/A1-FlatStand-v0", flatten=True)
-    env = gym_registration.make("a1", "flat_stand", render_mode="rgb_array")
-    envs = gymnasium.make_vec("loco_suite/A1-StairsTrot-v0", num_envs=64)  # worker processes
-
-Keyword arguments go to `loco_suite.wrappers.gym_env.make_gym_env`: the wrapper's options
-(`flatten`, `render_mode`, ...), `seed`, and the task's config overrides (e.g. `timing=...`).
-The episode's time limit is the task's own (reported as `truncated`), so no `TimeLimit` wrapper
-is added. `gymnasium.make_vec` builds a `loco_suite.wrappers.gym_vector.GymVectorEnv` (flat
-observations, next-step or same-step autoreset, `num_workers` processes; keyword arguments as
-above plus `observation`, `num_workers`, `seed` and `autoreset_mode`) unless given
-`vectorization_mode="sync"` or "async".
+Keywords go to `gym_env.make_gym_env` (or `gym_vector.GymVectorEnv` for `make_vec`); the time
+limit is the task's own, so no `TimeLimit` wrapper is added.
 """
 
 from __future__ import annotations

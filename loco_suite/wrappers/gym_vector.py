@@ -1,23 +1,7 @@
 """`GymVectorEnv`: N sub-envs of one task behind Gymnasium's `VectorEnv`, stepped by `BatchedEnv`.
 
-    envs = gymnasium.make_vec("loco_suite/A1-StairsTrot-v0", num_envs=64)  # this class
-    obs, info = envs.reset(seed=0)                                      # (64, D) float32
-    obs, rewards, terminations, truncations, info = envs.step(actions)  # actions (64, 12)
-
-Worker processes (default one per core) each step their share of the sub-envs; a share of a
-locomotion task is stepped as one `LocomotionBatch` (the same MDP as stepping each composer
-env alone, ~2x the throughput: `python -m benchmarks.gym_vector`). Autoreset is Gymnasium's
-default, next-step (`SyncVectorEnv`'s): a finished sub-env returns its episode's last
-observation, and the next step resets it instead of stepping it (reward 0, its action
-ignored); Gymnasium's vector wrappers all accept it. `autoreset_mode=AutoresetMode.SAME_STEP`
-resets it within the step that ended it, as Isaac Lab and MuJoCo Playground do: the returned
-observation is the new episode's first and info["final_obs"] (an object array, None where
-`info["_final_obs"]` is False) the last, to bootstrap time-outs; no step is spent on resets
-(Gymnasium's observation wrappers refuse this mode, `RecordEpisodeStatistics` takes it).
-
-Observations are flat float32 vectors: "flat" is `GymEnv(flatten=True)`'s (every entry in
-sorted key order), "policy" the paper's 268 floats (plus the rear heightmap where the task has
-one), the input of the suite's pretrained policies.
+Autoreset is Gymnasium's next-step by default; SAME_STEP returns the last observation in
+info["final_obs"]. Observations: "flat" (`GymEnv(flatten=True)`'s) or "policy" (the paper's 268).
 """
 
 from __future__ import annotations
@@ -85,11 +69,7 @@ OBSERVATION_LAYOUTS = {
 
 class GymVectorEnv(VectorEnv):
     """`num_envs` sub-envs of `loco_suite.load(robot, task, **task_kwargs)` as a Gymnasium
-    vector env (next-step autoreset, or same-step: see the module docstring).
-
-    Sub-env i is built with seed `seed + i` (`seed` None: drawn from the OS). `num_workers`
-    processes step them (default one per core, 0 steps them in this process).
-    """
+    vector env; sub-env i has seed `seed + i` (None: drawn from the OS)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -137,8 +117,7 @@ class GymVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
-        """New episodes in every sub-env; with `seed`, sub-env i's are those of
-        `loco_suite.load(..., seed=seed + i)` (as `GymEnv.reset(seed=seed + i)`)."""
+        """New episodes in every sub-env; with `seed`, sub-env i is re-seeded `seed + i`."""
         if options:
             raise ValueError(f"reset takes no options, got {options!r}")
         observations = self._batched.reset(seed)  # checks the seed first
@@ -147,8 +126,7 @@ class GymVectorEnv(VectorEnv):
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                  np.ndarray, dict[str, Any]]:
-        """One control step of every sub-env; `actions` (num_envs, 12) rad (NaN is counted
-        and replaced by the task's action pipeline)."""
+        """One control step of every sub-env; `actions` (num_envs, 12) rad."""
         actions = np.asarray(actions, np.float64)
         if actions.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}, "
@@ -170,11 +148,7 @@ class GymVectorEnv(VectorEnv):
 
 def make_gym_vector_env(robot: str, task: str, num_envs: int = 1, *, flatten: bool = True,
                         render_mode: str | None = None, **kwargs: Any) -> GymVectorEnv:
-    """`gymnasium.make_vec`'s entry point: `GymVectorEnv(robot, task, num_envs, **kwargs)`.
-
-    Its observations are flat and it does not render; for `Dict` observations or frames use
-    `vectorization_mode="sync"` (or "async"), which steps `GymEnv`s one by one.
-    """
+    """`gymnasium.make_vec`'s entry point: flat observations, no rendering (else use "sync")."""
     if not flatten or render_mode is not None:
         raise ValueError('the loco_suite vector env has flat observations and no render mode; '
                          'pass vectorization_mode="sync" or "async" for flatten=False or '

@@ -1,11 +1,7 @@
 """`LocomotionBatch`: N `Locomotion` environments stepped together by one `LocomotionStep`.
 
-composer steps one environment at a time; here the sub-envs' tasks become the worlds of one
-`LocomotionStep` (the MDP the composer task runs at N = 1), so the action pipeline, the CPG
-reference, the commands' targets, the rewards and the observations run as numpy over all N,
-the heightmaps are cast in C for all N, and each sub-env makes one `mj_step` call of all its
-substeps. Resets go through each sub-env's own composer `reset()` (terrain, curriculum, pose,
-command, CPG phase), which writes its row of the shared step.
+The sub-envs' tasks become the worlds of one `LocomotionStep` (the composer task's MDP), run as
+numpy over N; resets go through each sub-env's own composer `reset()`.
 """
 
 from __future__ import annotations
@@ -59,11 +55,7 @@ def _check_same(envs: Sequence[LocoEnvironment]) -> None:
 
 
 class LocomotionBatch:
-    """Steps `envs` (built alike, e.g. by one `loco_suite.load` call each) in lock-step.
-
-    `reset(i)` starts a new episode of sub-env i through composer; `step(actions)` advances
-    all. A sub-env belongs to the batch from then on: its own `step()` raises.
-    """
+    """Steps `envs` (built alike) in lock-step; a sub-env's own `step()` then raises."""
 
     def __init__(self, envs: Sequence[LocoEnvironment]) -> None:
         if not envs:
@@ -104,12 +96,7 @@ class LocomotionBatch:
 
     def step(self, actions: np.ndarray, ended: np.ndarray | None = None) -> BatchStep:
         """Applies `actions` (n, 12) rad and advances every sub-env one control step.
-
-        Finished sub-envs (`last`) are not reset here: call `reset(i)` for each. `ended`
-        (n,) bool marks sub-envs whose episode ended at an earlier step and that are reset
-        after this one (next-step autoreset): they step with the others, their results are
-        to be discarded (see `LocomotionStep.after_physics`).
-        """
+        Finished sub-envs are not reset here; `ended` ones' results are discarded."""
         self._step.apply_actions(actions, ended)
         diverged = np.zeros(self.num_envs, bool)
         for i, task in enumerate(self._tasks):
