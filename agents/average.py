@@ -4,16 +4,9 @@
         --out runs/s13_avg
     python -m agents.select runs/s13_avg --checkpoints 11000 ...   # then as any run
 
-Checkpoints 25 iterations apart of one PPO run trade held-out successes for one another
-(thrown-cube hurdles 60-90 % and the stairs limit 8.25-9 cm within 150 iterations:
-docs/experiments/2026-12-21-body-grid.md), while their weights stay close. Their mean
-(Izmailov et al. 2018, stochastic weight averaging) is one policy in the same basin that
-averages that drift out. The actor's and critic's parameters are averaged, and their
-observation normalisers' means and variances (the std recomputed from the mean variance, as
-rsl-rl's `EmpiricalNormalization` keeps it).
-The result is saved as `OUT/model_<newest iteration>.pt` with the newest checkpoint's
-iteration, run config and curriculum and no optimiser state, plus the list it averages, so
-`agents.select`, `agents.ship` and `agents.train --resume` take it as any checkpoint.
+Neighbouring checkpoints trade held-out successes while their weights stay close; their mean
+(Izmailov et al. 2018, stochastic weight averaging) averages that drift out. Saved as
+`OUT/model_<newest iteration>.pt` with the newest's infos and no optimiser: any tool takes it.
 """
 
 from __future__ import annotations
@@ -53,10 +46,7 @@ def average_state_dicts(states: Sequence[dict[str, torch.Tensor]]) -> dict[str, 
     out = {}
     for key in keys:
         stacked = torch.stack([state[key] for state in states])
-        if stacked.is_floating_point():
-            out[key] = stacked.mean(dim=0)
-        else:
-            out[key] = stacked.max(dim=0).values
+        out[key] = stacked.mean(dim=0) if stacked.is_floating_point() else stacked.max(dim=0).values
     for key in keys:
         if key.endswith(NORMALISER_STD):
             out[key] = torch.sqrt(out[key.removesuffix("_std") + "_var"])
@@ -64,8 +54,7 @@ def average_state_dicts(states: Sequence[dict[str, torch.Tensor]]) -> dict[str, 
 
 
 def average_checkpoints(checkpoints: Sequence[dict]) -> dict:
-    """One checkpoint with the models' averaged weights and the newest (last) checkpoint's
-    iteration, infos and anything else but the optimiser state."""
+    """The newest (last) checkpoint less its optimiser, with the models' averaged weights."""
     if not checkpoints:
         raise ValueError("need at least one checkpoint to average")
     slim = [models_without_optimiser(c, f"checkpoint {i}") for i, c in enumerate(checkpoints)]
@@ -76,8 +65,8 @@ def average_checkpoints(checkpoints: Sequence[dict]) -> dict:
 
 
 def average_run(run_dir: str, iterations: Sequence[int], out_dir: str) -> str:
-    """Averages `run_dir`'s `model_<it>.pt` for `iterations` into `out_dir` (module doc);
-    returns the written path. The run's summary.json is copied along, for `agents.ship`."""
+    """Averages `run_dir`'s `model_<it>.pt` for `iterations` into `out_dir` (with the run's
+    summary.json, for `agents.ship`); returns the written path."""
     available = run_checkpoints(run_dir)
     missing = [it for it in iterations if it not in available]
     if missing:

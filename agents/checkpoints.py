@@ -1,9 +1,4 @@
-"""Training checkpoints on disk: atomic writes, the newest complete one, the models alone.
-
-`agents.train` writes `model_<iteration>.pt` atomically, but a checkpoint can still be damaged
-after the fact (a full disk, a copy cut short); `latest_checkpoint` skips such files with a
-warning that names them, so `--resume` continues from the newest one that loads.
-"""
+"""Training checkpoints on disk: atomic writes, the newest complete one, the models alone."""
 
 from __future__ import annotations
 
@@ -20,14 +15,14 @@ MODEL_KEYS = ("actor_state_dict", "critic_state_dict")
 OPTIMISER_KEY = "optimizer_state_dict"
 WALL_CLOCK_KEY = "wall_clock_s_total"
 """Checkpoint infos: the run's wall-clock up to the save, earlier stages and killed runs
-included (a killed run writes no summary; its checkpoints keep its time)."""
+included."""
 LOAD_ERRORS = (OSError, EOFError, RuntimeError, ValueError, pickle.UnpicklingError)
 """What `torch.load` raises for an empty, truncated or foreign file."""
 
 
 def models_without_optimiser(checkpoint: dict, name: str = "the checkpoint") -> dict:
-    """A shallow copy of `checkpoint` less its optimiser state (shaped for the models it was
-    saved with); ValueError unless it is an rsl-rl actor-critic checkpoint."""
+    """A shallow copy of `checkpoint` less its optimiser state; ValueError unless it is an
+    rsl-rl actor-critic checkpoint."""
     missing = [key for key in MODEL_KEYS if key not in checkpoint]
     if missing:
         raise ValueError(f"{name} is not an rsl-rl actor-critic checkpoint: no {missing}")
@@ -73,7 +68,7 @@ def checkpoint_damage(path: str) -> str | None:
 
 def latest_checkpoint(log_dir: str) -> str | None:
     """The newest complete checkpoint model_<iteration>.pt in log_dir (None if none); newer
-    damaged ones are skipped with a warning that names them."""
+    damaged ones (a full disk, a copy cut short) are skipped with a warning."""
     if not os.path.isdir(log_dir):
         return None
     for path in reversed(run_checkpoints(log_dir).values()):

@@ -1,10 +1,8 @@
 """`make demo`: the shipped policy on `stairs_trot` with the paper's scheduled gait transition.
 
-3.0 Hz / 0.8 m/s on flat ground, linearly down to 2.0 Hz / 0.4 m/s over each flight of
-stairs (paper Sec. IV "Terrain-Adaptive Gait with Natural Transitions"). Prints the metrics
-and writes the velocity/contact plot, metrics.json and a video (MP4 through imageio-ffmpeg,
-or GIF without it) to the output folder. Without a shipped policy it falls back to the
-`flat_stand` rollout.
+3.0 Hz / 0.8 m/s on flat ground down to 2.0 Hz / 0.4 m/s over each flight of stairs (paper
+Sec. IV); prints the metrics and writes the plot, metrics.json and a video (MP4, else GIF).
+Without a shipped policy it runs the `flat_stand` demo.
 
     python -m agents.demo [--policy agents/pretrained/trot] [--out demo_output] [--seeds 3]
 """

@@ -1,11 +1,8 @@
 """Sim-in-the-loop deploy demo: a shipped policy driven through `loco_suite.deploy` alone.
 
-The simulated A1 on 7 cm stairs gets its joint targets only from `loco_suite.deploy.Controller`
-(the ONNX policy, no torch), which sees only a robot's sensors and the heightmaps cast into
-the arena's exact elevation map, with 0, 10 and 20 ms of latency (half in sensing, half in
-actuation; `loco_suite.deploy.sim_loop`). Per latency, over the seeds: falls, the first
-flight of stairs crossed up and down, contact similarity to the CPG's reference, and forward
-velocity RMSE against the command.
+The A1 on 7 cm stairs gets its joint targets only from `loco_suite.deploy.Controller` (ONNX,
+no torch), seeing a robot's sensors and an elevation map, under 0-20 ms of latency; per latency:
+falls, stairs crossed, contact similarity and velocity RMSE.
 
     python -m agents.deploy_demo [--policy agents/pretrained/trot] [--seeds 3]
                                  [--latency-ms 0 10 20] [--heightmap rays] [--out DIR]

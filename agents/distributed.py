@@ -1,18 +1,11 @@
 """Where one training process sits in a multi-GPU (torchrun) job, and what it may use.
 
-rsl-rl's multi-GPU mode is data-parallel PPO: `torchrun` starts one process (rank) per GPU;
-each rank steps its own `BatchedEnv`, computes gradients on its own rollouts, and rsl-rl
-all-reduces them over NCCL (rank 0 also broadcasts the initial weights and alone logs and
-saves). So a rank needs: its GPU (cuda:LOCAL_RANK, which rsl-rl insists on), its share of the
-node's CPU cores for simulation workers, and its own seed so that ranks do not collect
-identical rollouts.
+rsl-rl's multi-GPU PPO is data-parallel (one rank per GPU, gradients all-reduced over NCCL), so
+a rank needs its GPU (cuda:LOCAL_RANK), its share of the node's cores and its own seed.
 
     torchrun --nnodes 1 --nproc-per-node 4 -m agents.train --task curriculum_trot
     torchrun --nnodes 2 --nproc-per-node 8 --rdzv-backend c10d --rdzv-endpoint HOST:29400 \\
         -m agents.train --task curriculum_trot
-
-`rank_layout` is pure (environment variables and core count in, layout out) so it is tested
-on CPU; the NCCL path itself needs CUDA GPUs.
 """
 
 from __future__ import annotations
@@ -59,14 +52,9 @@ def _int_variable(environ: Mapping[str, str], name: str, default: int) -> int:
 def rank_layout(environ: Mapping[str, str], cpu_count: int, *, seed: int,
                 device: str = "cpu", num_workers: int | None = None,
                 cuda_device_count: int = 0) -> RankLayout:
-    """The layout from torchrun's WORLD_SIZE, RANK, LOCAL_RANK and LOCAL_WORLD_SIZE.
-
-    Outside torchrun (WORLD_SIZE unset or 1) it is rank 0 on `device` with `num_workers`
-    (default: every core; 0 steps in-process). Under torchrun the device is cuda:LOCAL_RANK,
-    the workers default to the node's cores divided among its ranks (at least one), and the
-    seed is offset per rank.
-    Raises ValueError when the job cannot run, naming what is missing.
-    """
+    """The layout from torchrun's WORLD_SIZE, RANK, LOCAL_RANK and LOCAL_WORLD_SIZE; outside
+    torchrun rank 0 on `device`, else cuda:LOCAL_RANK with the node's cores shared among its
+    ranks and a per-rank seed. Pure, so tested on CPU; ValueError when the job cannot run."""
     world_size = _int_variable(environ, "WORLD_SIZE", 1)
     rank = _int_variable(environ, "RANK", 0)
     local_rank = _int_variable(environ, "LOCAL_RANK", 0)

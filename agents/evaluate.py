@@ -6,9 +6,8 @@
     python -m agents.evaluate report --out runs/eval      # redraw report and figures
     python -m agents.evaluate video --policy runs/probe --task hurdles_trot --schedule
 
-An experiment command adds its results to ``OUT/results.json`` (kept across commands, so
-experiments can be run one at a time) and rewrites ``OUT/metrics.json``, ``OUT/report.md`` and
-the figures ``OUT/<experiment>.png`` after each experiment.
+An experiment command adds its results to ``OUT/results.json`` (kept across commands) and
+rewrites ``OUT/metrics.json``, ``OUT/report.md`` and the figures after each experiment.
 """
 
 from __future__ import annotations
@@ -110,8 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def steering_of_run(policy: str, overrides: dict[str, Any]) -> float:
-    """The steering time constant (s) the run's episodes use: an override's, else the one the
-    policy's manifest names (`for_policy`), else the suite's default."""
+    """The steering time constant (s) the run's episodes use (`chosen_steering_s`)."""
     from agents.policy import manifest_steering_time_constant_s
 
     own = None if policy == "zero" else manifest_steering_time_constant_s(policy)

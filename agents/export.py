@@ -3,9 +3,8 @@
     python -m agents.export runs/trot/model_1500.pt --out runs/trot/export_1500
     python -m agents.evaluate all --policy runs/trot/export_1500 --out runs/trot/eval_1500
 
-Rebuilds the run's models from the config saved in the checkpoint, loads it and writes
-policy.pt (TorchScript) and policy.onnx (encoder and normaliser inside), checked against the
-checkpoint's own actions like the exports at the end of training.
+Rebuilds the run's models from the checkpoint's saved config and writes policy.pt and
+policy.onnx (encoder and normaliser inside), checked against the checkpoint's own actions.
 """
 
 from __future__ import annotations
@@ -29,11 +28,8 @@ EXPORT_ENVS = 2
 
 
 def run_config_of(checkpoint_path: str) -> TrainConfig:
-    """The TrainConfig a checkpoint was trained with (saved by CheckpointingRunner).
-
-    Fields this TrainConfig no longer has are dropped, except a removed option
-    (REMOVED_OPTIONS) saved at other than its "off" value: that run trained otherwise than
-    this code can, so it is refused."""
+    """The TrainConfig a checkpoint was trained with; unknown fields are dropped, but a
+    `REMOVED_OPTIONS` option saved on is refused (this code cannot train that way)."""
     if not os.path.isfile(checkpoint_path):
         raise FileNotFoundError(f"no checkpoint file {checkpoint_path}")
     try:

@@ -1,9 +1,7 @@
 """The heightmap autoencoder (paper Sec. III-C, Fig. heightmap): 192 -> 128 -> 32 -> 128 -> 192.
 
-Encoder Linear(192, 128)-ReLU-Linear(128, 32); decoder Linear(32, 128)-ReLU-Linear(128, 192)-
-Sigmoid; MSE, Adam lr 1e-3, batch 32, 80/10/10 split (paper code). Readings (m) enter as
-clip(h / INPUT_SCALE_M, 0, 1), so the Sigmoid can reproduce them; that scaling is part of
-`HeightmapEncoder`, which therefore takes raw metres, as the policy sees them.
+MSE, Adam lr 1e-3, batch 32, 80/10/10 split (paper code). Readings enter as
+clip(h / INPUT_SCALE_M, 0, 1) for the Sigmoid; `HeightmapEncoder` scales, so it takes raw metres.
 
     python -m agents.heightmap_autoencoder --data data/heightmaps.npz
 """
@@ -87,13 +85,9 @@ def train(heightmaps: np.ndarray, terrains: np.ndarray,
     optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
     loss_fn = nn.MSELoss()
     history = []
-    epochs = range(config.epochs)
     if progress:
-        try:
-            from tqdm import trange
-            epochs = trange(config.epochs, desc="autoencoder")
-        except ImportError:  # pragma: no cover
-            pass
+        from tqdm import trange
+    epochs = trange(config.epochs, desc="autoencoder") if progress else range(config.epochs)
     start = time.perf_counter()
     for epoch in epochs:
         model.train()

@@ -1,9 +1,6 @@
 """Heightmap dataset for the autoencoder (paper Sec. III-C): a "hovering" A1 swept along
-every terrain type and difficulty, one 12 x 16 scan every 0.05 m.
-
-The robot never touches the ground: its base is placed at a fixed height above the
-terrain under it (with small random lateral, height and heading offsets, so the encoder
-sees what a walking robot sees), and the rays are cast directly. No physics is stepped.
+every terrain type and difficulty, one 12 x 16 scan every 0.05 m; the base is placed (with
+small random offsets, as a walking robot's) above the terrain and the rays cast, no physics.
 
     python -m agents.heightmap_data --out data/heightmaps.npz
 """
@@ -15,15 +12,10 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 import loco_suite
 from loco_suite.walkers.batch_scan import BatchRayCaster
-
-try:  # the progress bar is optional
-    from tqdm import tqdm
-except ImportError:  # pragma: no cover
-    def tqdm(iterable, **_):
-        return iterable
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,7 @@
 """rsl-rl models whose input passes the raw heightmap through the frozen encoder first.
 
-The policy's observation is the paper's 268-vector: 76 proprioceptive/reference/target
-floats, then the raw 192-ray heightmap (m), then the rear heightmap's readings if any (the
-split from `loco_suite.tasks.observation_layout`). `EncodedMLPModel` replaces the front
-heightmap with the frozen autoencoder's 32-float latent (paper: 108 floats into the MLP), so
-an exported policy (ONNX or TorchScript) takes raw observations, encoder included.
+The 268-vector's raw 192-ray front heightmap (after 76 floats) is replaced by the encoder's
+32-float latent (paper: 108 floats into the MLP), so an exported policy takes raw observations.
 """
 
 from __future__ import annotations
@@ -29,8 +26,7 @@ if HEIGHTMAP_SIZE != NUM_RAYS:
 
 
 class _EncodeHeightmap(nn.Module):
-    """x (..., D) with the 192-ray heightmap at heightmap_start -> (..., D - 192 + 32), the
-    latent last."""
+    """x (..., D) with the heightmap at heightmap_start -> (..., D - 192 + 32), latent last."""
 
     def __init__(self, encoder: nn.Module, heightmap_start: int) -> None:
         super().__init__()
@@ -44,11 +40,7 @@ class _EncodeHeightmap(nn.Module):
 
 
 class EncodedMLPModel(MLPModel):
-    """`MLPModel` with the frozen heightmap encoder in front of normalisation and the MLP.
-
-    heightmap_start: index of the heightmap's first entry in the concatenated observation
-    groups (76 for the paper's policy vector); encoder_path: weights of the encoder.
-    """
+    """`MLPModel` with the frozen heightmap encoder in front of normalisation and the MLP."""
 
     def __init__(self, obs: TensorDict, obs_groups: dict[str, list[str]], obs_set: str,
                  output_dim: int, *, heightmap_start: int = HEIGHTMAP_START,

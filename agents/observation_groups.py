@@ -1,10 +1,7 @@
 """Observation groups and per-step log values for training (picklable module functions).
 
-"policy": the paper's 268-vector (proprioception, IMU and joint history, reference
-contacts, target displacement, raw heightmap; the encoder lives in the model), then the rear
-heightmap's 64 (or 112, "body") readings where the task observes them (`policy_observation`).
-"privileged": what the critic may add (paper: none); the measured foot contacts, the
-ground-contact fractions of the last step and the command, all known in simulation.
+"policy": the paper's 268-vector with the raw heightmap (then any rear heightmap's readings);
+"privileged": what the critic adds (paper: none): foot contacts, ground fractions, command.
 """
 
 from __future__ import annotations
@@ -21,8 +18,7 @@ from loco_suite.wrappers.env_groups import BatchFunctions
 from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch
 
 POLICY_HEIGHTMAP_START = layout.proprioceptive_size()
-"""Index of the raw heightmap's first entry in the "policy" vector (76, from
-`loco_suite.tasks.observation_layout`): the encoder's split."""
+"""Index of the raw heightmap's first entry in the "policy" vector (76): the encoder's split."""
 
 
 def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Environment

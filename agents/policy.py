@@ -3,10 +3,8 @@
     policy = agents.policy.load("agents/pretrained")      # or a policy.pt / policy.onnx
     action = policy(timestep.observation)                  # dm_env observation dict -> (12,)
 
-The exported policy takes the paper's raw 268-float observation (heightmap in metres; the
-frozen encoder, the observation normaliser and the MLP are inside the file), followed by the
-rear heightmap's readings for a policy trained with one (`rear_heightmap=True`: 64;
-`rear_heightmap="body"`: 112).
+The export takes the paper's raw 268-float observation (encoder and normaliser inside), then
+any rear heightmap's readings (`rear_heightmap=True`: 64, "body": 112).
 """
 
 from __future__ import annotations
@@ -35,8 +33,8 @@ POLICY_FILES = ("policy.pt", "policy.onnx")
 RUN_SUMMARY = "summary.json"
 """What `agents.train` writes in a run directory; its "checkpoint" names the final one."""
 TRAINED_TASK = "trained_task.json"
-"""Written beside every export (`agents.train`, `agents.export`): the task and its keywords the
-policy was trained on, which its evaluation and deployment repeat (e.g. its action bound)."""
+"""Written beside every export: the task and keywords the policy was trained on, which its
+evaluation and deployment repeat."""
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)\.pt$")
 """A training checkpoint's file name (`agents.train` writes them), its iteration the group."""
 PAPER_INPUT_SIZE = policy_size(False)
@@ -50,8 +48,7 @@ REAR_HEIGHTMAP_BY_INPUT_SIZE: dict[int, bool | str] = {
 
 
 def _export_hint(path: str) -> str:
-    """What to do with a .pt file that is not an export: a training checkpoint (model_<it>.pt)
-    exports with `agents.export`; the run's directory holds the export of its last one."""
+    """What to do with a .pt file that is not an export."""
     if CHECKPOINT_PATTERN.fullmatch(os.path.basename(path)):
         return (f"it looks like a training checkpoint; export it with `python -m agents.export "
                 f"{path} --out DIR` and pass DIR, or pass its run directory "
@@ -86,12 +83,10 @@ class Policy:
         else:
             raise ValueError(f"unknown policy file type {path!r}; expected one of {POLICY_FILES}")
         self.steering_time_constant_s = manifest_steering_time_constant_s(path)
-        """The task's `steering_time_constant_s` the policy was trained with, from the
-        manifest.json beside its file (`agents.ship`), or None where no manifest names it."""
+        """The `steering_time_constant_s` trained with, from its manifest (None: none)."""
         trained = trained_task_kwargs(path)
         self.actions: dict[str, Any] = dict(trained.get("actions") or {})
-        """The `ActionConfig` overrides the policy was trained with (e.g. the limit-aware
-        bound `joint_limit_margin_rad`): part of its action pipeline wherever it runs."""
+        """The `ActionConfig` overrides trained with: part of its action pipeline anywhere."""
         kp = trained.get("kp_nm_per_rad")
         self.kp_nm_per_rad: tuple[float, ...] | None = None if kp is None else tuple(kp)
         """The (hip, thigh, calf) PD stiffness it was trained with (None: the paper's)."""
@@ -139,18 +134,15 @@ class Policy:
 
 
 def manifest_steering_time_constant_s(policy_path: str) -> float | None:
-    """The steering time constant (s) named by the manifest.json in a policy directory or
-    beside a policy file (`trained_steering_time_constant_s`); None where there is no manifest
-    or it names none."""
+    """The steering time constant (s) named by the manifest.json in or beside a policy (None
+    where there is none)."""
     manifest = read_manifest(policy_path)
     return None if manifest is None else trained_steering_time_constant_s(manifest)
 
 
 def trained_task_kwargs(policy_path: str) -> dict[str, Any]:
-    """The task keywords a policy was trained with: its manifest's (a shipped policy), else
-    its export's `TRAINED_TASK`, else those saved in its run's final checkpoint (a run
-    directory exported before `TRAINED_TASK` was written, whose summary.json names it); {}
-    where none is beside the file, and with a warning where that checkpoint is unreadable."""
+    """The task keywords a policy was trained with: its manifest's, else its `TRAINED_TASK`,
+    else its run's final checkpoint's; {} where none is beside it (warning if unreadable)."""
     manifest = read_manifest(policy_path)
     if manifest is not None:
         return manifest_task_kwargs(manifest)

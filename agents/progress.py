@@ -9,8 +9,7 @@ from rsl_rl.runners import OnPolicyRunner
 
 
 class ProgressBar:
-    """Replaces rsl-rl's per-iteration console block with one tqdm line (unless verbose):
-    iteration, ETA, samples/s, mean episode reward, Hamming similarity, curriculum level."""
+    """Replaces rsl-rl's per-iteration console block with one tqdm line (unless verbose)."""
 
     def __init__(self, runner: OnPolicyRunner, total: int, verbose: bool) -> None:
         from tqdm import tqdm

@@ -2,21 +2,11 @@
 
     python -m agents.select runs/trot --every 250             # score every 250th checkpoint
     python -m agents.select runs/trot --checkpoints 5350 5600 --seeds 4
+    python -m agents.select runs/trot --rank targets  # most targets met, then best score
 
-Checkpoints of one PPO run differ a lot (within 600 iterations one stalled on 6 cm hurdles
-and another drifted sideways), so the last one is not necessarily the best. Each selected
-checkpoint is exported (`agents.export`) and run through a few experiments of the evaluation
-suite on seeds `first_seed`, ... (default 1000 onwards: never the suite's own seeds 0-19).
-Its validation score is the mean of every success rate those experiments report (by default:
-the four scheduled terrain transitions, the three thrown-cube courses and gait tracking at
-three frequencies, which fails on sideways drift; `terrain_limits` adds one per grid height:
-`--experiments ... terrain_limits --set grid_m="(0.075, 0.09)" --set resolution_m=1`, as
-`agents.evaluate --set`). Each checkpoint also records which of issue #8's targets
-(`agents.evaluation.targets`) its held-out results show met; `--rank targets` picks the one
-meeting the most, then the best score: a mean of rates can rise while one target is lost
-(include the targets' heights in the grid: `grid_m="(0.08, 0.09, 0.11)"`). Scores are kept in
-OUT/selection.json, so an interrupted selection resumes where it stopped; the best
-checkpoint is printed with the command that finalises it.
+Checkpoints of one PPO run differ a lot, so each is scored on seeds from 1000 (never the
+suite's 0-19): the mean of its experiments' success rates (`terrain_limits`: one per grid
+height) and which targets it meets. Scores are kept in OUT/selection.json: a selection resumes.
 """
 
 from __future__ import annotations
@@ -64,8 +54,8 @@ def choose_iterations(available: Sequence[int], every: int | None,
 
 
 def success_rates(results: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
-    """Every success rate the experiments report: "experiment/setting" -> per-setting
-    `success_rate`, and "experiment/setting@height" -> `success_by_height` (terrain limits)."""
+    """Every success rate the experiments report: "experiment/setting" and, per terrain
+    limits height, "experiment/setting@height"."""
     rates = {}
     for name, result in results.items():
         for setting_name, setting in result["metrics"].items():
@@ -86,8 +76,8 @@ def validation_score(results: Mapping[str, Mapping[str, Any]]) -> float:
 
 def validation_configs(names: Sequence[str], seeds: int, first_seed: int,
                        overrides: Sequence[str] = ()) -> dict[str, Any]:
-    """The experiments' paper-protocol configs on `seeds` held-out seeds from `first_seed`,
-    with `agents.evaluate`-style KEY=VALUE `overrides`."""
+    """The experiments' configs on `seeds` held-out seeds from `first_seed`, with
+    `agents.evaluate`-style KEY=VALUE `overrides`."""
     unknown = sorted(set(names) - set(EXPERIMENTS))
     if unknown:
         raise ValueError(f"unknown experiments {unknown}; valid: {sorted(EXPERIMENTS)}")
@@ -141,8 +131,7 @@ def best_iteration(checkpoints: Mapping[str, Mapping[str, Any]], rank: str = "sc
 def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mapping[str, Any],
            workers: int | None = None, batched: bool = True, rank: str = "score"
            ) -> dict[str, Any]:
-    """Scores each iteration's checkpoint (reusing saved scores of the same settings);
-    ``batched`` as `Runner`'s (the same episodes either way); ``rank`` as `best_iteration`."""
+    """Scores each iteration's checkpoint (reusing saved scores of the same settings)."""
     _check_rank(rank)
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, "selection.json")
@@ -174,8 +163,7 @@ def select(run_dir: str, out_dir: str, iterations: Sequence[int], configs: Mappi
 
 
 def format_table(selection: Mapping[str, Any]) -> str:
-    """One row per scored checkpoint: score, targets met (of those shown) and each success
-    rate; then, per checkpoint, the targets it misses."""
+    """One row per scored checkpoint (score, targets met, success rates), then its misses."""
     rows = sorted(selection["checkpoints"].items(), key=lambda item: int(item[0]))
     if not rows:
         return "(no checkpoints scored)"

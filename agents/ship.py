@@ -4,11 +4,9 @@
     python -m agents.ship --refresh agents/pretrained/trot --metrics eval/metrics.json \
         --note "why it was re-measured"
 
-Ships the TorchScript and ONNX policies (encoder included), the final checkpoint without the
-optimiser state (models, normalisers, iteration, run config, curriculum), and manifest.json:
-config, seed, the steering law trained with (`steering_time_constant_s`, which the evaluation
-runs the policy under), the policy input's layout (`input_schema`), code revision, samples,
-wall-clock, machine, library versions (`loco_suite.provenance`) and evaluation metrics.
+Ships the TorchScript and ONNX policies, the final checkpoint without optimiser, and
+manifest.json: config, the trained task's steering, input layout and joint ranges, code
+revision, samples, wall-clock, machine, library versions and evaluation metrics.
 """
 
 from __future__ import annotations
@@ -42,8 +40,7 @@ REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def portable_config(run_config: dict | None) -> dict | None:
-    """The run config with paths inside this checkout made relative to its root, so the
-    manifest reads the same on every machine (absolute paths elsewhere are kept)."""
+    """The run config with paths inside this checkout relative to its root (portable)."""
     if run_config is None:
         return None
     config = dict(run_config)
@@ -63,17 +60,9 @@ def _read_json(path: str) -> dict | None:
 
 
 def trained_task(run_config: dict | None) -> dict:
-    """What the manifest records of the run's task, read from the task built once as the run
-    built it (its kwargs, else the defaults then), so that a later change of a default cannot
-    change what the policy is evaluated or deployed under; each None for a run without a config:
-
-    - ``steering_time_constant_s``: how fast its target steered back to y = 0 (s; None for a
-      task that does not steer);
-    - ``input_schema``: the policy input's layout (`observation_layout.input_schema`: key,
-      shape, offset, size and units of each field), its rear heightmap the task's;
-    - ``joint_range_rad``: the robot's joint ranges [low, high] (rad), which a deploy
-      controller needs to keep a limit-aware policy's targets inside them.
-    """
+    """The run's task as built at shipping (so a later default cannot alter how the policy is
+    evaluated or deployed): steering time constant (s), input schema and joint ranges (rad);
+    each None for a run without a config."""
     if not run_config or "task" not in run_config:
         return dict.fromkeys(("steering_time_constant_s", "input_schema", "joint_range_rad"))
     env = loco_suite.load("a1", run_config["task"], **(run_config.get("task_kwargs") or {}))
@@ -88,8 +77,7 @@ def trained_task(run_config: dict | None) -> dict:
 
 
 def trained_steering_s(run_config: dict | None) -> float | None:
-    """The steering time constant (s) the run's task steered back to y = 0 with
-    (`trained_task`); None for a task that does not steer or a run without a config."""
+    """The steering time constant (s) of the run's task (`trained_task`; None: none)."""
     return trained_task(run_config)["steering_time_constant_s"]
 
 
@@ -137,8 +125,8 @@ def _write_manifest(path: str, manifest: dict) -> None:
 
 
 def refresh_evaluation(policy_dir: str, metrics_path: str, note: str) -> dict:
-    """Replaces a shipped policy's manifest `evaluation` by a re-measured one (the policy
-    files untouched), with `evaluation_note` saying why; returns the manifest."""
+    """Replaces a shipped policy's manifest `evaluation` by a re-measured one, with
+    `evaluation_note` saying why; returns the manifest."""
     if not note.strip():
         raise ValueError("a re-measured evaluation needs a note saying why it was re-measured")
     manifest_path = os.path.join(policy_dir, "manifest.json")

@@ -1,12 +1,8 @@
 """Left-right mirror of the A1's observations and actions, for rsl-rl's symmetry extension.
 
-The A1 and every terrain of the suite are symmetric under y -> -y, and so is the trot: the
-mirror swaps FR with FL and RR with RL, a valid CPG state half a period on. A policy with no
-such constraint may settle on a lopsided gait; the shipped trot walks with its trunk yawed
-20-30 deg off its path. rsl-rl's `Symmetry` extension (Mittal et al., ICRA 2024) can penalise
-pi(mirror(o)) != mirror(pi(o)), its mirror loss (the suite uses no mirrored-sample
-augmentation); :func:`mirror_augment` is the function it calls, and :class:`MirrorPPO` the PPO
-that trains with it (rsl-rl's, with a mirror loss that skips a second pass over the originals).
+The A1, the terrains and the trot are symmetric under y -> -y (FR <-> FL, RR <-> RL), but a policy
+may settle on a lopsided gait; rsl-rl's `Symmetry` (Mittal et al., ICRA 2024) penalises
+pi(mirror(o)) != mirror(pi(o)), and :class:`MirrorPPO` trains with that mirror loss.
 """
 
 from __future__ import annotations
@@ -21,12 +17,10 @@ from tensordict import TensorDict
 from torch import nn
 
 from loco_suite.tasks import observation_layout as layout
-from loco_suite.tasks.observation_layout import MIRROR_LEG  # noqa: F401 (FR, FL, RR, RL: 1, 0, 3, 2)
+from loco_suite.tasks.observation_layout import MIRROR_LEG  # noqa: F401 (1, 0, 3, 2)
 from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 
-# The index and sign maps come from the observation table's per-field mirror descriptions
-# (`loco_suite.tasks.observation_layout`): legs swap FR <-> FL and RR <-> RL, hip abduction,
-# roll, the roll and yaw rates and lateral quantities change sign, ray-grid rows reverse.
+# Index and sign maps from the observation table's per-field mirror descriptions.
 PRIVILEGED_INDEX, PRIVILEGED_SIGNS = layout.mirror_maps(layout.PRIVILEGED_OBSERVATION)
 ACTION_INDEX, ACTION_SIGNS = layout.step_mirror_maps(layout.field(layout.JOINT_ANGLES))
 """The 12 joint actions: in the joint angles' order, mirrored as one step of them."""
@@ -35,8 +29,7 @@ ACTION_INDEX, ACTION_SIGNS = layout.step_mirror_maps(layout.field(layout.JOINT_A
 _MAPS = {"policy": {layout.policy_size(grid): layout.mirror_maps(layout.policy_fields(grid))
                     for grid in (False, *REAR_RAY_GRIDS.values())},
          "privileged": {PRIVILEGED_INDEX.size: (PRIVILEGED_INDEX, PRIVILEGED_SIGNS)}}
-"""Per observation group, its (index, signs) maps by the group's vector size (policy: 268,
-or 332 / 380 with the rear heightmap)."""
+"""Per observation group, its (index, signs) maps by the group's vector size."""
 
 
 def _group_maps(key: str, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -54,8 +47,7 @@ def _mirror(values: torch.Tensor, index: np.ndarray, signs: np.ndarray) -> torch
         raise ValueError(f"expected {index.size} entries in the last axis, got {values.shape[-1]}")
     index_t = torch.as_tensor(index, device=values.device)
     signs_t = torch.as_tensor(signs, dtype=values.dtype, device=values.device)
-    # index_select: 5-6x faster than values[..., index_t] on a mini-batch
-    # (benchmarks/NOTES.md, 2026-12-22)
+    # index_select: 5-6x faster than values[..., index_t] on a mini-batch (benchmarks/NOTES.md)
     return torch.index_select(values, -1, index_t) * signs_t
 
 
@@ -78,10 +70,7 @@ def mirror_actions(actions: torch.Tensor) -> torch.Tensor:
 def mirror_augment(env=None, obs: TensorDict | None = None, actions: torch.Tensor | None = None
                    ) -> tuple[TensorDict | None, torch.Tensor | None]:
     """rsl-rl's `data_augmentation_func`, which its mirror loss calls: [originals; mirror
-    images] of what is given.
-
-    Either argument may be None (rsl-rl asks for one at a time); `env` is unused.
-    """
+    images] of what is given (either may be None; `env` is unused)."""
     obs_out = None if obs is None else torch.cat([obs, mirror_observations(obs)], dim=0)
     actions_out = None if actions is None else torch.cat([actions, mirror_actions(actions)],
                                                          dim=0)
@@ -89,14 +78,9 @@ def mirror_augment(env=None, obs: TensorDict | None = None, actions: torch.Tenso
 
 
 class MirrorSymmetry(Symmetry):
-    """rsl-rl's `Symmetry` whose mirror loss reuses PPO's forward pass of the mini-batch.
-
-    rsl-rl's loss runs the actor again over [originals; mirror images], though the originals'
-    action means are those PPO's forward pass just computed with the same parameters, and
-    they enter the loss detached. Here the actor runs over the mirror images alone: the same
-    loss and gradient, one actor pass fewer per mini-batch (`benchmarks/NOTES.md`,
-    2026-12-22). Mini-batches are not augmented with mirrored samples.
-    """
+    """rsl-rl's `Symmetry` whose mirror loss reuses PPO's forward pass of the originals (they
+    enter detached) and runs the actor over the mirror images alone: the same loss and
+    gradient, one actor pass fewer per mini-batch. No mirrored-sample augmentation."""
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -106,8 +90,7 @@ class MirrorSymmetry(Symmetry):
 
     def compute_loss(self, actor: MLPModel, batch: RolloutStorage.Batch,
                      original_batch_size: int) -> torch.Tensor:
-        """|pi(mirror(o)) - mirror(pi(o))|^2 over the mini-batch's originals o; `actor` has
-        just run PPO's forward pass on `batch.observations`."""
+        """|pi(mirror(o)) - mirror(pi(o))|^2 over the originals o, after PPO's forward pass."""
         n = original_batch_size
         means = actor.distribution.mean
         _, targets = self.data_augmentation_func(env=self.env, obs=None,

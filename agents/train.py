@@ -7,11 +7,9 @@
     python -m agents.train --list-recipes
     tensorboard --logdir runs
 
-Checkpoints are written atomically (temporary file, fsync, rename) every `save_interval`
-iterations with the optimiser, normalisers, iteration count and curriculum state; `--resume`
-continues from the newest complete one (newer damaged files are skipped with a warning). The
-final policy is exported to ONNX (encoder included: it takes the raw 268-float observation).
-`--recipe` runs the stages of `agents.recipes` one after another (`agents.recipes.run`).
+Checkpoints (optimiser, normalisers, curriculum) are written atomically every `save_interval`
+iterations; `--resume` continues the newest complete one. The final policy is exported to ONNX
+(encoder included: it takes the raw 268-float observation); `--recipe` runs a recipe's stages.
 """
 
 from __future__ import annotations
@@ -50,8 +48,8 @@ class WallClockBudgetReached(Exception):
 
 
 def stop_at_wall_clock_budget(runner: CheckpointingRunner, budget_s: float) -> None:
-    """After each iteration's log, raise WallClockBudgetReached once the run's total clock
-    (earlier sessions included) reaches `budget_s`; that iteration is complete."""
+    """Raise WallClockBudgetReached after the iteration whose log brings the run's total clock
+    (earlier sessions included) to `budget_s`."""
     log = runner.logger.log
 
     def log_then_check(*args, **kwargs) -> None:
@@ -63,8 +61,7 @@ def stop_at_wall_clock_budget(runner: CheckpointingRunner, budget_s: float) -> N
 
 
 class CheckpointingRunner(OnPolicyRunner):
-    """OnPolicyRunner that saves atomically, with the curriculum, the run config and the
-    run's wall-clock so far."""
+    """OnPolicyRunner that saves atomically, with the curriculum, run config and wall-clock."""
 
     def __init__(self, env: RslRlVecEnv, train_cfg: dict, log_dir: str | None,
                  run_config: TrainConfig, device: str = "cpu") -> None:
@@ -88,8 +85,7 @@ class CheckpointingRunner(OnPolicyRunner):
              map_location: str | None = None) -> dict:
         if load_cfg is None and OPTIMISER_KEY not in torch.load(
                 path, map_location="cpu", weights_only=False):
-            # A shipped checkpoint (agents.ship drops the optimiser): fine-tune it with a
-            # fresh Adam state.
+            # A shipped checkpoint (no optimiser): fine-tune with a fresh Adam state.
             load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": True}
         try:
             infos = super().load(path, load_cfg, strict, map_location)
@@ -103,9 +99,8 @@ class CheckpointingRunner(OnPolicyRunner):
 
 def export_and_verify(runner: CheckpointingRunner, env: RslRlVecEnv, log_dir: str,
                       steps: int = 8) -> float:
-    """Exports policy.pt (TorchScript) and policy.onnx, with the task they were trained on
-    (`TRAINED_TASK`), and checks both reproduce the policy's deterministic actions on
-    recorded observations; returns the largest difference."""
+    """Exports policy.pt (TorchScript), policy.onnx and `TRAINED_TASK`; returns the largest
+    difference of both from the policy's deterministic actions on recorded observations."""
     from agents.policy import TRAINED_TASK, Policy
 
     runner.export_policy_to_jit(log_dir, "policy.pt")
@@ -155,13 +150,9 @@ def layout_for(config: TrainConfig) -> tuple[RankLayout, TrainConfig]:
 
 def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool = False,
           wall_clock_budget_s: float | None = None) -> dict:
-    """Runs (or resumes) training; returns a summary with samples and wall-clock.
-
-    `wall_clock_budget_s` ends training early, after the first iteration at which the run's
-    total wall-clock (all its sessions, as `summary.json` counts it) reaches it; the run is
-    then saved and exported as at its last iteration. Under torchrun every rank trains on its
-    own envs; only rank 0 writes files.
-    """
+    """Runs (or resumes) training; returns a summary with samples and wall-clock. Stops after the
+    iteration at which the run's total wall-clock (all sessions) reaches `wall_clock_budget_s`;
+    under torchrun every rank trains its own envs and rank 0 writes files."""
     if wall_clock_budget_s is not None and not (math.isfinite(wall_clock_budget_s)
                                                 and wall_clock_budget_s > 0.0):
         raise ValueError(f"wall_clock_budget_s must be finite and > 0 (or None), "
@@ -193,8 +184,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         if checkpoint is not None:
             loaded_infos = runner.load(checkpoint)
             start_iteration = runner.current_learning_iteration + 1  # its iteration is complete
-            # The later of the checkpoint's clock (it outlives a killed session) and the
-            # summary's (which adds the export after the checkpoint).
+            # The checkpoint's clock outlives a killed session; the summary's adds the export.
             runner.wall_clock_s_before = max(loaded_infos.get(WALL_CLOCK_KEY, 0.0),
                                              earlier.get(WALL_CLOCK_KEY, 0.0))
         runner.session_start_s = start
@@ -215,8 +205,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         if not layout.is_main:
             return {"rank": layout.rank, "iterations": runner.current_learning_iteration + 1}
         final = os.path.join(log_dir, f"model_{runner.current_learning_iteration}.pt")
-        # A finalised checkpoint (nothing left to train) keeps its own infos, e.g. an
-        # average's averaged_iterations; a trained one describes only itself.
+        # A finalised checkpoint keeps its infos (e.g. an average's); a trained one its own.
         runner.save(final, infos=loaded_infos if remaining <= 0 else None)
         export_error = export_and_verify(runner, env, log_dir)
     finally:

@@ -16,8 +16,8 @@ from loco_suite.tasks.actions import ActionConfig
 DISTRIBUTIONS = ("gaussian", "beta")
 REMOVED_OPTIONS = {"noise_correlation": 0.0, "mean_bound": 0.0, "action_bound_penalty": 0.0,
                    "symmetry_augmentation": False}
-"""Run-config fields of abandoned experiments, since removed, with the value that meant
-"off": a saved run config may hold them at that value, never at another (agents.export)."""
+"""Removed run-config fields with the value that meant "off", the only one a saved run config
+may hold (agents.export)."""
 
 
 @dataclass(frozen=True)
@@ -48,16 +48,13 @@ class Preset:
 
 
 PRESETS = {
-    # The paper's SB3 run mapped onto rsl-rl: 64 envs x 512 steps, batches of 1024 (32
-    # mini-batches), 20 epochs, lr 3e-5 constant, clip 0.4, gamma 0.95 (paper table; its
-    # code used 0.99), lambda 0.9, no entropy bonus, value coefficient 0.5, grad clip 0.5.
+    # The paper's SB3 run mapped onto rsl-rl (gamma 0.95: the paper's table; its code: 0.99).
     "paper": Preset(PPOConfig(learning_rate=3e-5, num_learning_epochs=20, num_mini_batches=32,
                               clip_param=0.4, gamma=0.95, lam=0.9, value_loss_coef=0.5,
                               entropy_coef=0.0, max_grad_norm=0.5, schedule="fixed"),
                     num_envs=64, num_steps_per_env=512, distribution="gaussian"),
-    # Short rollouts, few epochs, adaptive learning rate: many more updates per sample. The
-    # shipped recipes' rollout length (48 steps: legged_gym's 24 halves the samples per value
-    # estimate) and action distribution (Beta; docs/training.md).
+    # Short rollouts, few epochs, adaptive learning rate: many more updates per sample; the
+    # shipped recipes' rollout length and action distribution (docs/training.md).
     "fast": Preset(PPOConfig(), num_envs=64, num_steps_per_env=48, distribution="beta"),
 }
 
@@ -80,15 +77,12 @@ class TrainConfig:
     init_std: float = 0.3
     batched_stepping: bool = True
     """Step each worker's `Locomotion` sub-envs as one `LocomotionBatch` (same MDP, ~1.7x
-    faster); False steps them one by one through composer (other tasks always are)."""
+    faster); False: one by one through composer."""
     distribution: str = "beta"
-    """Action distribution, one of DISTRIBUTIONS: rsl-rl's Beta scaled to the task's +-clip_rad
-    (the `fast` preset's and every shipped recipe's), whose samples never leave the clip, so no
-    mean can sit in the clipped region where PPO has no gradient (Chou et al. 2017); or rsl-rl's
-    Gaussian, whose samples the task clips (the `paper` preset's: SB3's Gaussian)."""
+    """Beta scaled to the task's +-clip_rad (no mean in the clipped region, where PPO has no
+    gradient; Chou et al. 2017), or Gaussian, clipped by the task (the `paper` preset)."""
     mirror_loss_coef: float = 0.0
-    """Weight of rsl-rl's mirror loss, |pi(mirror(o)) - mirror(pi(o))|^2 (agents.symmetry); 0
-    is none, the paper."""
+    """Weight of the mirror loss |pi(mirror(o)) - mirror(pi(o))|^2 (0: none, the paper)."""
     encoder_path: str = ENCODER_PATH
     device: str = "cpu"
     ppo: PPOConfig = field(default_factory=PPOConfig)

@@ -5,11 +5,8 @@
     runner = OnPolicyRunner(env, copy.deepcopy(train_cfg), log_dir, device="cpu")
     runner.learn(100, init_at_random_ep_len=True)
 
-`episode_length_buf` is honoured, not just bookkeeping: a sub-env whose count reaches
-`max_episode_length` is ended as a time-out after that step. So when `learn(...,
-init_at_random_ep_len=True)` overwrites it with random lengths, the first episodes end early
-at staggered times (as in Isaac Lab) and later ones run the task's full length. The task's own
-time limit still applies: lowering a count cannot lengthen an episode already under way.
+`episode_length_buf` is honoured: a sub-env whose count reaches `max_episode_length` times out,
+so `init_at_random_ep_len=True` staggers the first episodes (as in Isaac Lab).
 """
 
 from __future__ import annotations
@@ -26,13 +23,9 @@ from loco_suite.wrappers.batched import BatchedEnv
 
 
 class RslRlVecEnv(VecEnv):
-    """rsl-rl view of a `BatchedEnv` whose task has a fixed episode length.
-
-    Actions are clipped to the action spec's bounds (NaN becomes 0). Non-finite observations
-    and rewards become 0 so that a diverged sub-env cannot poison the batch. Every step
-    reassigns its tensors (none is written in place), as `learn()` steps under
-    `torch.inference_mode()`.
-    """
+    """rsl-rl view of a `BatchedEnv` whose task has a fixed episode length; actions are clipped
+    (NaN: 0) and non-finite observations and rewards zeroed, so a diverged sub-env cannot poison
+    the batch. Tensors are reassigned, never written in place (`learn()` is in inference mode)."""
 
     def __init__(self, env: BatchedEnv, *, device: str | torch.device = "cpu",
                  cfg: dict[str, Any] | None = None) -> None:
@@ -69,11 +62,8 @@ class RslRlVecEnv(VecEnv):
         return self._observations.clone()
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        """Steps every sub-env; those that finish are reset and report their new observation.
-
-        extras: "time_outs" (num_envs,) bool, truncations to bootstrap; "log", per `info_fn` key
-        the mean over the episodes that ended in this step.
-        """
+        """Steps every sub-env (finished ones reset); extras: "time_outs", truncations to
+        bootstrap, and "log", per `info_fn` key the mean over the episodes ended in this step."""
         actions = torch.clamp(torch.nan_to_num(actions.detach().to(self.device, torch.float32),
                                                nan=0.0), self._action_low, self._action_high)
         lengths = self.episode_length_buf + 1

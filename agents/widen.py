@@ -6,14 +6,9 @@
     python -m agents.train --resume --log-dir runs/rear --task curriculum_trot \
         --task-kwargs '{"rear_heightmap": true, ...}'   # fine-tune with the rear heightmap
 
-The actor's and the critic's first layers get zero weights for `count` new inputs inserted
-at `insert_at` of their (encoded) input, and their observation normalisers the given mean
-and std there, so the widened policy acts exactly as before until training finds a use for
-the inputs. The default inserts the rear heightmap (`LocomotionConfig.rear_heightmap`): its
-64 readings follow the 76 proprioceptive floats once the front heightmap is encoded
-(`agents.models`), and the saved run config's task gets `rear_heightmap` (`--task-kwargs`),
-so `agents.export` and `--resume` build envs that observe it. The optimiser state, shaped for
-the old inputs, is dropped (training resumes with a fresh Adam, as from a shipped checkpoint).
+The first layers get zero weights for `count` new inputs at `insert_at`, so the widened policy
+acts exactly as before; by default the 64 rear heightmap readings after the 76 proprioceptive
+floats, with `rear_heightmap` in the saved task config. The optimiser state is dropped.
 """
 
 from __future__ import annotations
@@ -38,8 +33,7 @@ from loco_suite.walkers.ray_grid import (
 NOMINAL_READING_M = 0.27
 """Flat ground at the nominal standing height: the new readings' normaliser mean."""
 READING_STD_M = 0.03
-"""The new readings' normaliser std (m): their spread over the training terrains is a few cm,
-and a normaliser that has counted millions of samples moves its statistics only slowly."""
+"""The new readings' normaliser std (m): their spread over the training terrains."""
 
 
 def widen_state_dict(state: dict[str, torch.Tensor], insert_at: int, count: int, mean: float,
@@ -55,8 +49,7 @@ def widen_state_dict(state: dict[str, torch.Tensor], insert_at: int, count: int,
 
 def widen_state_dict_at(state: dict[str, torch.Tensor], new_positions: np.ndarray, mean: float,
                         std: float) -> dict[str, torch.Tensor]:
-    """One model's state dict with new inputs at `new_positions` of the widened input (sorted,
-    distinct), the old inputs keeping their order in the others."""
+    """One model's state dict with new inputs at the sorted `new_positions` of the wider input."""
     if not std > 0:
         raise ValueError(f"std must be > 0, got {std}")
     weight = state["mlp.0.weight"]
@@ -110,8 +103,8 @@ def widen_checkpoint(checkpoint: dict, insert_at: int = POLICY_HEIGHTMAP_START,
 
 
 def grid_new_positions(old: RayGridConfig, new: RayGridConfig) -> np.ndarray:
-    """Indices, in `new`'s reading order, of the grid points `old` lacks; every point of `old`
-    must be one of `new`'s, and in the same order (as `REAR_RAY_GRID`'s are `BODY_RAY_GRID`'s)."""
+    """Indices, in `new`'s reading order, of the grid points `old` lacks; `old`'s points must
+    all be `new`'s, in the same order."""
     old_points = np.round(grid_points_local(old), 6)
     new_points = np.round(grid_points_local(new), 6)
     matches = [np.flatnonzero((new_points == point).all(axis=1)) for point in old_points]
@@ -125,9 +118,8 @@ def grid_new_positions(old: RayGridConfig, new: RayGridConfig) -> np.ndarray:
 
 def widen_rear_grid(checkpoint: dict, grid_name: str, mean: float = NOMINAL_READING_M,
                     std: float = READING_STD_M) -> dict:
-    """A checkpoint trained with `rear_heightmap=True` carried over to the larger rear grid
-    `grid_name` (`REAR_RAY_GRIDS`, e.g. "body"): its readings keep their weights, the new
-    cells start at zero; the saved run config's task gets `rear_heightmap=grid_name`."""
+    """A `rear_heightmap=True` checkpoint carried over to the larger rear grid `grid_name`
+    (e.g. "body"), the new cells' weights zero."""
     if grid_name not in WIDER_REAR_GRIDS:
         raise ValueError(f"grid_name must be one of {list(WIDER_REAR_GRIDS)}, got {grid_name!r}")
     widened = models_without_optimiser(checkpoint)

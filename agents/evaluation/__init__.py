@@ -4,10 +4,8 @@
     with Runner("agents/pretrained/trot", workers=2) as runner:
         result = EXPERIMENTS["noise"].run(EXPERIMENTS["noise"].config_cls(seeds=5), runner)
 
-Each experiment is ``run(config, runner) -> dict`` (keys: experiment, config, metrics,
-limits, series, see :mod:`agents.evaluation.common`), with a frozen config dataclass whose
-defaults are the paper's protocol, and ``plot(result, out_dir)``. The command line is
-``python -m agents.evaluate``. Metric definitions: :mod:`agents.evaluation.metrics`.
+Each experiment is ``run(config, runner) -> dict`` (:mod:`agents.evaluation.common`) with a
+frozen config of the paper's protocol, and ``plot(result, out_dir)``; CLI: `agents.evaluate`.
 """
 
 from agents.evaluation.rollout import EpisodeSpec, Trace, ZeroPolicy, run_episode

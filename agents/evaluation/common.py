@@ -1,9 +1,5 @@
-"""What every experiment shares: its config's base class and the shape of its result.
-
-An experiment is ``run(config, runner) -> dict`` with the plain, JSON-ready keys
-``experiment``, ``config``, ``metrics`` (stable keys, see each experiment), ``limits``
-(:func:`limits_summary` over all its episodes) and ``series`` (what its figures draw).
-"""
+"""What every experiment shares: its config's base class and its result, a JSON-ready dict of
+``experiment``, ``config``, ``metrics``, ``limits`` and ``series`` (what its figures draw)."""
 
 from __future__ import annotations
 
@@ -19,13 +15,8 @@ from agents.evaluation.metrics import limits_summary
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """Seeds first_seed, ..., first_seed + seeds - 1 per setting; settle_s (s) before metrics;
-    steering_time_constant_s the task's steering back to the line y = 0 (s,
-    `LocomotionConfig.steering_time_constant_s`; 0.025, one control step, is the authors' law;
-    None: each policy's own, from its manifest, else the suite's default 0.5 s).
-
-    Subclasses' defaults are the paper's protocol; :meth:`quick` shrinks one to a smoke test.
-    """
+    """`seeds` seeds from `first_seed` per setting, `settle_s` (s) before metrics and the steering
+    time constant (s; None: each policy's own); subclasses' defaults are the paper's protocol."""
 
     seeds: int = 20
     first_seed: int = 0
@@ -44,15 +35,13 @@ class ExperimentConfig:
 
 
 def seed_groups(results: Sequence[Any], seeds: int) -> list[Sequence[Any]]:
-    """Split results run setting-major (all seeds of setting 0, then 1, ...) into one group of
-    ``seeds`` per setting."""
+    """Split results run setting-major into one group of ``seeds`` per setting."""
     return [results[i:i + seeds] for i in range(0, len(results), seeds)]
 
 
 def make_result(name: str, config: ExperimentConfig, limits: Sequence[Mapping[str, Any]],
                 metrics: dict[str, Any], series: dict[str, Any]) -> dict[str, Any]:
-    """The result dict of an experiment (module doc); ``limits``: ``Trace.limits`` of all its
-    episodes."""
+    """The result dict of an experiment (module doc) from its episodes' ``Trace.limits``."""
     return {
         "experiment": name,
         "config": dataclasses.asdict(config),

@@ -1,14 +1,7 @@
-"""The `dynamics` experiment: the flat-ground targets and a terrain course under each
-randomisation at the edge of its range, under 10 and 20 ms of latency and with the motor's
-torque-speed envelope.
-
-Not in the paper (its Sec. VI names randomisation and adaptation as the way to a real robot).
-Each case is a `LocomotionConfig.randomization` (or `actuator`) the episodes run under; the
-half-width options (centre of mass, IMU bias, the elevation map's offset) draw within their
-box per seed, the others sit at the edge. Flat ground at the paper's benchmark command, and
-the four terrain courses: platforms, hurdles and the heightfield at their paper-figure
-heights, and 7 cm stairs (the course the shipped policies were first probed on).
-"""
+"""The `dynamics` experiment: flat ground and four terrain courses under each randomisation at
+the edge of its range, 10 and 20 ms of latency and the motor's torque-speed envelope. Not in
+the paper (its Sec. VI names randomisation as the way to a real robot); half-width options
+draw within their box per seed."""
 
 from __future__ import annotations
 
@@ -83,12 +76,7 @@ class DynamicsConfig(ExperimentConfig):
 
 
 def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
-    """Hamming similarity, velocity RMSE, fall rate and the largest joint-range excursion of
-    each case on flat ground, and its success, fall rate and excursion on the courses.
-    metrics[case]: ``hamming``, ``hamming_fractional``, ``velocity_rmse_mps``, ``fall_rate``,
-    ``q_violation_rad``; over all course episodes ``course_success_rate``,
-    ``course_fall_rate``, ``course_q_violation_rad`` (None without courses) and per terrain
-    ``courses[terrain]`` (success and fall rates); ``randomization``."""
+    """Hamming similarity, velocity RMSE, falls and joint excursion per case, flat and on course."""
     def case_specs(case: str, **where: Any) -> list[EpisodeSpec]:
         return [EpisodeSpec(seed=s, frequency_hz=config.frequency_hz, speed_mps=config.speed_mps,
                             settle_s=config.settle_s,

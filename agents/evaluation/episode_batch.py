@@ -1,10 +1,8 @@
 """Evaluation episodes that differ only in their seed, stepped together as one LocomotionBatch.
 
-The same episodes as :func:`agents.evaluation.rollout.run_episode`, to the last digit: the same
-envs, recorded by the same :class:`~agents.evaluation.rollout.EpisodeRecorder`, the policy asked
-row by row (a batched forward pass of a float32 network rounds differently from one row at a
-time, and a rounding difference grows into another trajectory within a few hundred steps),
-while the per-step maths of the envs runs once as numpy over the group.
+The same episodes as `run_episode` to the last digit: the policy is asked row by row (a batched
+float32 forward pass rounds differently, which grows into another trajectory), while the envs'
+per-step maths runs once as numpy over the group.
 """
 
 from __future__ import annotations
@@ -32,8 +30,7 @@ COMMAND_FREQUENCY, COMMAND_SPEED = 0, 1
 
 
 class BatchRefused(ValueError):
-    """The specs cannot share a LocomotionBatch (they differ in more than their seed, or
-    their envs are not alike); run them one by one."""
+    """The specs cannot share a LocomotionBatch; run them one by one."""
 
 
 def batch_key(spec: EpisodeSpec) -> EpisodeSpec:
@@ -42,8 +39,8 @@ def batch_key(spec: EpisodeSpec) -> EpisodeSpec:
 
 
 def batch_groups(specs: Sequence[EpisodeSpec], workers: int) -> list[list[int]]:
-    """Indices of `specs` in chunks that may share a batch (equal but for the seed), each at
-    most half a worker's share of all specs, so the chunks keep every worker busy."""
+    """Indices of `specs` in chunks that may share a batch, each at most half a worker's share
+    of all specs (so the chunks keep every worker busy)."""
     groups: list[tuple[EpisodeSpec, list[int]]] = []
     for i, spec in enumerate(specs):
         key = batch_key(spec)
@@ -60,8 +57,8 @@ def batch_groups(specs: Sequence[EpisodeSpec], workers: int) -> list[list[int]]:
 
 def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray],
                   rows: Sequence[int]) -> np.ndarray:
-    """(n, 12) actions: the policy on each of `rows`' observation dicts, as `run_episode` asks
-    it; zeros for the other rows (finished episodes, which step on unrecorded)."""
+    """(n, 12) actions: the policy on each of `rows`' observation dicts, zeros for the others
+    (finished episodes, which step on unrecorded)."""
     actions = np.zeros((len(observation[COMMAND]), NUM_JOINTS))
     for i in rows:
         actions[i] = policy({key: value[i] for key, value in observation.items()})
@@ -69,11 +66,8 @@ def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray],
 
 
 def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
-    """Traces of ``specs`` (equal `batch_key`), stepped as one LocomotionBatch.
-
-    Raises `BatchRefused` (a ValueError) if the specs differ in more than their seed or
-    LocomotionBatch refuses their envs, before any step.
-    """
+    """Traces of ``specs`` (equal `batch_key`), stepped as one LocomotionBatch; `BatchRefused`
+    before any step if they differ in more than their seed or their envs are not alike."""
     specs = [for_policy(spec, policy) for spec in specs]
     key = batch_key(specs[0])
     if any(batch_key(spec) != key for spec in specs):

@@ -27,10 +27,7 @@ from agents.evaluation.runner import Runner
 
 @dataclass(frozen=True)
 class GaitTrackingConfig(ExperimentConfig):
-    """Paper Fig. "gait imitation": 1.5, 2.0, 2.5 Hz at 0.6 m/s on flat ground, 1000 steps.
-
-    plot_window_s: how much of the first seed's front-right contacts the figure shows.
-    """
+    """Paper Fig. "gait imitation": 1.5, 2.0, 2.5 Hz at 0.6 m/s on flat ground, 1000 steps."""
 
     frequencies_hz: tuple[float, ...] = (1.5, 2.0, 2.5)
     speed_mps: float = 0.6
@@ -42,12 +39,7 @@ class GaitTrackingConfig(ExperimentConfig):
 
 
 def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
-    """Hamming similarity per foot and frequency, and the front-right foot's contact phases.
-
-    metrics[f"{f:.1f}Hz"]: :func:`gait_summary`, :func:`heading_summary` and
-    :func:`outcome_summary`;
-    metrics["hamming"]: the mean over frequencies of the overall similarity.
-    """
+    """Hamming similarity per foot and frequency, and the front-right foot's contact phases."""
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=config.speed_mps,
                          episode_steps=config.episode_steps, settle_s=config.settle_s,
                          steering_time_constant_s=config.steering_time_constant_s)
@@ -85,12 +77,7 @@ class VelocityTrackingConfig(ExperimentConfig):
 
 
 def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[str, Any]:
-    """Measured forward velocities against the commanded speed for every (frequency, speed).
-
-    metrics[f"{f:.1f}Hz_{v:.1f}mps"]: :func:`velocity_summary`, :func:`heading_summary`,
-    ``fall_rate``, ``frequency_hz`` / ``speed_mps``; metrics["rmse_mps"]: the mean of the
-    cells' RMSEs.
-    """
+    """Measured forward velocities against the commanded speed for every (frequency, speed)."""
     cells = [(f, v) for f in config.frequencies_hz for v in config.speeds_mps]
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=v,
                          episode_steps=config.episode_steps, settle_s=config.settle_s,
@@ -110,11 +97,8 @@ def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[st
 
 @dataclass(frozen=True)
 class SensorNoiseConfig(ExperimentConfig):
-    """Paper's noise table: 1x, 5x, 10x, 25x the nominal sensor noise on flat ground.
-
-    The command (2.0 Hz, 0.6 m/s, the paper's benchmark setting) is our choice; the paper
-    does not give it for this table.
-    """
+    """Paper's noise table: 1x, 5x, 10x, 25x the nominal sensor noise on flat ground, at
+    2.0 Hz / 0.6 m/s (our choice: the paper gives no command for it)."""
 
     noise_scales: tuple[float, ...] = (1.0, 5.0, 10.0, 25.0)
     frequency_hz: float = 2.0
@@ -126,11 +110,7 @@ class SensorNoiseConfig(ExperimentConfig):
 
 
 def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
-    """Velocity RMSE and Hamming similarity at each noise level.
-
-    metrics[f"{scale:g}x"]: ``velocity_rmse_mps``, ``hamming``, ``hamming_fractional``,
-    ``fall_rate``, ``noise_scale``.
-    """
+    """Velocity RMSE and Hamming similarity at each noise level."""
     specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=config.frequency_hz,
                          speed_mps=config.speed_mps, noise_scale=scale,
                          episode_steps=config.episode_steps, settle_s=config.settle_s,

@@ -1,14 +1,9 @@
 """Terrain limits (paper Sec. V): the largest step, hurdle, stair and heightfield heights
 crossed with >= 90 % success at 2.0 Hz / 0.6 m/s.
 
-Per terrain, every height of a grid (3, 6, ..., 15 cm) is tried on N seeds (20), each
-episode on that terrain's whole course with every obstacle at that height; a height passes
-when >= 90 % of the seeds succeed (:func:`agents.evaluation.metrics.success`). The bracket is
-[largest passing grid height below the first failing one (0 if the first fails), first failing
-one]; it is then bisected (the midpoint tried on the same N seeds, all terrains in one
-parallel batch per round) until it is at most 1 cm wide. The limit is the bracket's lower end.
-Success need not be monotonic in height; heights above the first grid failure are not
-searched.
+Per terrain, a grid of heights (3-15 cm, every obstacle of the course at that height) is tried
+on the seeds; the bracket below the first failing height is bisected (all terrains in lockstep)
+to 1 cm, and its lower end is the limit. Heights above the first grid failure are not searched.
 """
 
 from __future__ import annotations
@@ -33,13 +28,8 @@ from agents.evaluation.terrain import TERRAIN_TASKS
 
 @dataclass(frozen=True)
 class TerrainLimitsConfig(ExperimentConfig):
-    """Heights grid_m (m) first, then bisection to resolution_m, per terrain.
-
-    A height passes when at least success_threshold of the seeds succeed (crossed the whole
-    course of that terrain, every obstacle at that height, without a fall). "platforms" are
-    the paper's steps; for "stairs" the height is the rise of every step, for "heightfield"
-    the largest cell height.
-    """
+    """Heights grid_m (m), then bisection to resolution_m; "platforms" are the paper's steps,
+    a "stairs" height the rise of each step, a "heightfield" one the largest cell's."""
 
     terrains: tuple[str, ...] = ("platforms", "hurdles", "stairs", "heightfield")
     frequency_hz: float = 2.0
@@ -56,8 +46,8 @@ class TerrainLimitsConfig(ExperimentConfig):
 
 def bracket(success_by_height: dict[float, float], grid_m: tuple[float, ...],
             threshold: float) -> tuple[float, float | None]:
-    """(lo, hi) from the grid: lo the largest grid height below the first failing one that
-    passes (0.0 if the first fails), hi the first failing one (None if all pass)."""
+    """(lo, hi): the first failing grid height (None if all pass) and the height before it
+    (0.0 if the first fails)."""
     lo = 0.0
     for height in sorted(grid_m):
         if success_by_height[height] < threshold:
@@ -67,26 +57,10 @@ def bracket(success_by_height: dict[float, float], grid_m: tuple[float, ...],
 
 
 def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any]:
-    """Largest passing height per terrain: grid, then bisection of [lo, hi] in lockstep.
-
-    metrics[terrain]: ``limit_m`` (largest height that passed, 0.0 if none did),
-    ``first_failure_m`` (smallest failing height above it, None if the whole grid passed),
-    ``above_grid`` (the whole grid passed: the limit is only a lower bound),
-    ``success_by_height`` ({f"{h:.3f}": success rate}), ``failures_by_height``
-    ({f"{h:.3f}": {mode: rate}} for each of ``FAILURE_MODES``: why the others failed) and
-    ``obstacles_crossed_by_height`` ({f"{h:.3f}": mean fraction of the course's obstacles
-    passed}: how far the failures got) and ``rear_lag_s_by_height`` ({f"{h:.3f}": median
-    over the seeds of :func:`rear_lag_s`, NaN-free; None if no episode had a whole obstacle
-    behind all four feet}: how long the blind rear feet took after the front ones) and
-    ``front_trapped_by_height`` ({f"{h:.3f}": fraction of episodes that ended with a front
-    foot caught behind an obstacle the base had passed, :func:`front_foot_trapped`}).
-    """
+    """Largest passing height per terrain: grid, then bisection of [lo, hi] in lockstep."""
     limits: list[dict[str, bool | float]] = []
-    rates: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
-    failures: dict[str, dict[float, dict[str, float]]] = {name: {} for name in config.terrains}
-    crossed: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
-    rear_lag: dict[str, dict[float, float | None]] = {name: {} for name in config.terrains}
-    trapped: dict[str, dict[float, float]] = {name: {} for name in config.terrains}
+    rates, failures, crossed, rear_lag, trapped = (
+        {name: {} for name in config.terrains} for _ in range(5))  # terrain -> height -> value
 
     def evaluate(jobs: list[tuple[str, float]], desc: str) -> None:
         specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, height_m=height,
@@ -125,20 +99,20 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
             lo, hi = brackets[name]
             passed = rates[name][mid] >= config.success_threshold
             brackets[name] = (mid, hi) if passed else (lo, mid)
+
+    def by_height(values: dict[float, Any]) -> dict[str, Any]:
+        return {f"{h:.3f}": v for h, v in sorted(values.items())}
+
     metrics = {
         name: {
             "limit_m": round(brackets[name][0], 4),
             "first_failure_m": brackets[name][1],
             "above_grid": brackets[name][1] is None,
-            "success_by_height": {f"{h:.3f}": round(r, 6)
-                                  for h, r in sorted(rates[name].items())},
-            "failures_by_height": {f"{h:.3f}": f for h, f in sorted(failures[name].items())},
-            "obstacles_crossed_by_height": {f"{h:.3f}": c
-                                            for h, c in sorted(crossed[name].items())},
-            "rear_lag_s_by_height": {f"{h:.3f}": lag
-                                     for h, lag in sorted(rear_lag[name].items())},
-            "front_trapped_by_height": {f"{h:.3f}": f
-                                        for h, f in sorted(trapped[name].items())},
+            "success_by_height": {h: round(r, 6) for h, r in by_height(rates[name]).items()},
+            "failures_by_height": by_height(failures[name]),
+            "obstacles_crossed_by_height": by_height(crossed[name]),
+            "rear_lag_s_by_height": by_height(rear_lag[name]),
+            "front_trapped_by_height": by_height(trapped[name]),
         }
         for name in config.terrains
     }

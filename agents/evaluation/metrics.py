@@ -1,39 +1,20 @@
-"""Episode-level metrics of the evaluation suite, on the pure maths of
-:mod:`agents.evaluation.trajectory_metrics`.
+"""Episode-level metrics of the evaluation suite (the paper defines only the Hamming formula).
 
-Definitions (the paper publishes none beyond the Hamming formula):
-
-* Window: every metric of tracking uses the control steps from ``settle_s`` (2 s by default;
-  the robot starts from a stand and the CPG from a random phase) to the episode's end
-  (time limit, fall, or the course end); an episode that fell before it is left out.
-* Velocity error: RMSE of the base forward velocity, i.e. the yaw-aligned x component of the
-  trunk's linear velocity at the end of each control step (noise-free, 40 Hz), against the
-  commanded speed in force during that step, pooled over the windows of all episodes. The
-  mean and (population) std of the samples and the bias mean(v - v_cmd) come with it.
-* Hamming similarity: 1 - mean(|ref - act| / 2) with ref the reference contacts (row 0) in
-  force during a step and act the binary touch-sensor contacts at its end (+1 stance,
-  -1 swing), pooled over the windows, per foot (FR, FL, RR, RL) and over all feet. The
-  fractional variant (paper's code) uses act = 2 g - 1, g the fraction of the step's 25
-  substeps the foot touched the ground.
-* Trunk yaw: the trunk's yaw (rad, 0 facing the course direction +x) over the windows; its
-  mean is the heading bias of a policy that walks its path with the trunk turned (crab-walks),
-  which the velocity metric, taken along the trunk's heading, reads as a slower gait.
-* Success: the episode did not fall (trunk tilt beyond 60 degrees), the base got
-  ``margin`` m past the course end (the end of the last obstacle) within the episode, and it
-  never left the course sideways (|y| <= ``max_lateral_m``). On flat ground: no fall.
-  A failed episode is put down to the first of these it missed (``FAILURE_MODES``): a fall,
-  leaving the course, or too slow (still short of the end when its time was up).
-  A success rate comes with its Wilson score interval (95 %): over 20 seeds a rate of 95 %
-  spans 76-99 %, and episodes with contacts are chaotic (another MuJoCo release moved a
-  20-seed rate by 20 points, `loco_suite.provenance`), so rates closer than that are not
-  told apart.
-* Lateral recovery after a thrown cube (launched at step k): the peak |y - y[k-1]| over the
-  next ``window_s``; recovered if afterwards |y| comes back within ``tol_m`` of |y[k-1]|
-  (the reference path is the line y = 0, which the target steers back to).
-* Rear lag: per obstacle all four feet passed, the time from the second front foot's passing
-  its far end to the second rear foot's, averaged over the course's obstacles.
-* Foot clearance: the highest the front feet's soles get above the terrain below them while
-  they are within ``approach_m`` before the first obstacle's riser.
+* Window: the control steps from ``settle_s`` (2 s) to the episode's end; episodes that fell
+  before it are left out. All tracking metrics pool the windows of all episodes.
+* Velocity error: RMSE of the base's yaw-frame forward velocity (noise-free, end of each step)
+  against the commanded speed in force during the step, with mean, std and bias.
+* Hamming similarity: 1 - mean(|ref - act| / 2), ref the reference contacts and act the touch
+  contacts (+1 stance, -1 swing); fractional variant (paper's code): act = 2 g - 1, g the
+  fraction of substeps the foot touched the ground.
+* Trunk yaw (rad, 0 along +x): its mean is the heading bias of a crab-walking policy.
+* Success: no fall and |y| <= ``max_lateral_m`` throughout, and on a course the base ``margin``
+  m past its end in time; a failure is the first of ``FAILURE_MODES`` it hit. Rates come with
+  a 95 % Wilson interval (20 seeds at 95 %: 76-99 %; contact-rich episodes are chaotic).
+* Lateral recovery after a cube launched at step k: the peak |y - y[k-1]| within ``window_s``;
+  recovered if |y| then comes back within ``tol_m`` of |y[k-1]|.
+* Rear lag: per obstacle, the second rear foot's passing its far end minus the second front's.
+* Foot clearance: the front soles' highest clearance within ``approach_m`` before the riser.
 """
 
 from __future__ import annotations
@@ -57,17 +38,11 @@ CHATTER_STEPS = 3
 chatter, not steps, when measuring gait frequency."""
 
 NAN = float("nan")
-FRONT_FEET = (0, 1)
 
 
 def _windows(traces: Sequence[Trace]) -> list[tuple[Trace, slice]]:
     """Each trace with its post-settling window, leaving out traces with an empty one."""
-    out = []
-    for trace in traces:
-        window = slice(trace.settle_steps, trace.steps)
-        if trace.steps > trace.settle_steps:
-            out.append((trace, window))
-    return out
+    return [(t, slice(t.settle_steps, t.steps)) for t in traces if t.steps > t.settle_steps]
 
 
 def _floats(values: np.ndarray | float) -> list[float] | float:
@@ -75,11 +50,8 @@ def _floats(values: np.ndarray | float) -> list[float] | float:
 
 
 def gait_summary(traces: Sequence[Trace]) -> dict[str, object]:
-    """Hamming similarities (binary, fractional), gait frequency and duty factor per foot.
-
-    Frequencies and duty factors (from the binary contacts) are means over episodes; NaN
-    everywhere when no episode lasted past the settling time.
-    """
+    """Hamming similarities (binary, fractional), gait frequency and duty factor per foot
+    (means over episodes); NaN when no episode lasted past the settling time."""
     windows = _windows(traces)
     if not windows:
         nan4 = [NAN] * 4
@@ -106,10 +78,8 @@ PERCENTILES = (5, 25, 50, 75, 95)
 
 
 def velocity_summary(traces: Sequence[Trace]) -> dict[str, object]:
-    """Velocity error (RMSE, mean, std, bias, m/s) pooled over the windows, see module doc.
-
-    Also the sample percentiles ``PERCENTILES`` (box plots) and each episode's mean velocity.
-    """
+    """Velocity error (RMSE, mean, std, bias, m/s) pooled over the windows, the percentiles
+    ``PERCENTILES`` (box plots) and each episode's mean velocity."""
     windows = _windows(traces)
     if not windows:
         return {"rmse_mps": NAN, "mean_mps": NAN, "std_mps": NAN, "bias_mps": NAN,
@@ -142,10 +112,8 @@ or the time limit reached short of the course end."""
 
 def failure_mode(trace: Trace, margin_m: float | None = None,
                  max_lateral_m: float = 1.5) -> str | None:
-    """None when the episode succeeded (module doc), else the first of FAILURE_MODES it hit.
-
-    ``margin_m`` defaults to the spec's ``success_margin_m``.
-    """
+    """None when the episode succeeded (module doc), else the first of FAILURE_MODES it hit;
+    ``margin_m`` defaults to the spec's ``success_margin_m``."""
     if trace.fell or trace.steps == 0:
         return "fell"
     if float(np.max(np.abs(trace.y))) > max_lateral_m:
@@ -157,8 +125,7 @@ def failure_mode(trace: Trace, margin_m: float | None = None,
 
 
 def obstacles_crossed(trace: Trace) -> float:
-    """Fraction of the course's obstacles whose far end the base passed (NaN without any):
-    how far a failed episode got, e.g. a "too_slow" one that ran out of time."""
+    """Fraction of the course's obstacles whose far end the base passed (NaN without any)."""
     if not trace.obstacle_intervals:
         return NAN
     furthest = float(np.max(trace.x, initial=-np.inf))
@@ -171,13 +138,8 @@ FRONT_FEET, REAR_FEET = (0, 1), (2, 3)
 
 
 def rear_lag_s(trace: Trace) -> float:
-    """Mean over the obstacles all four feet passed (NaN if none) of the time from the
-    second front foot's passing an obstacle's far end to the second rear foot's (s).
-
-    A trot at speed v passes it in about the feet's spacing over v (0.37 m / 0.6 m/s =
-    0.6 s); the excess is the time the rear feet, which the front heightmap never sees
-    (paper, Sec. VI), spend stalled at the obstacle.
-    """
+    """Mean time (s) from the second front foot's passing an obstacle's far end to the second
+    rear foot's (NaN if none); beyond ~0.6 s the unseen rear feet (paper, Sec. VI) stalled."""
     lags = []
     for _, end in trace.obstacle_intervals:
         passed = trace.foot_x > end  # (steps, 4)
@@ -189,10 +151,8 @@ def rear_lag_s(trace: Trace) -> float:
 
 
 def front_foot_trapped(trace: Trace) -> bool:
-    """Whether the episode ended with a front foot behind an obstacle's near edge that the
-    base had passed: the foot caught behind a bar between the legs, where neither the front
-    heightmap (from 0.205 m ahead of the base) nor the 8 x 8 rear grid (to 0.05 m behind it)
-    sees (`rear_heightmap="body"` does)."""
+    """Whether the episode ended with a front foot behind the near edge of an obstacle the
+    base had passed: caught where only `rear_heightmap="body"` sees."""
     if trace.steps == 0:
         return False
     base_x, front_x = trace.x[-1], trace.foot_x[-1, list(FRONT_FEET)]
@@ -211,8 +171,7 @@ SUCCESS_CONFIDENCE = 0.95
 
 def success_interval(successes: int, episodes: int,
                      confidence: float = SUCCESS_CONFIDENCE) -> tuple[float, float]:
-    """Wilson score interval (lower, upper) of a success rate of `successes` in `episodes`
-    (scipy's `binomtest`; NaN without episodes)."""
+    """Wilson score interval (lower, upper) of `successes` in `episodes` (NaN without any)."""
     if episodes == 0:
         return NAN, NAN
     interval = stats.binomtest(successes, episodes).proportion_ci(confidence, method="wilson")
@@ -220,8 +179,7 @@ def success_interval(successes: int, episodes: int,
 
 
 def outcome_summary(traces: Sequence[Trace], max_lateral_m: float = 1.5) -> dict[str, object]:
-    """Success and fall rates (the success rate with its 95 % interval), and the furthest
-    base x reached (mean over episodes, m)."""
+    """Success rate (with its 95 % interval), fall rate and mean furthest base x (m)."""
     n = max(len(traces), 1)
     successes = sum(success(t, max_lateral_m=max_lateral_m) for t in traces)
     return {
@@ -237,7 +195,7 @@ def outcome_summary(traces: Sequence[Trace], max_lateral_m: float = 1.5) -> dict
 def lateral_recovery(y: np.ndarray, launch_steps: Sequence[int], dt: float,
                      window_s: float = 4.0, tol_m: float = 0.1) -> list[dict[str, object]]:
     """Per launch: peak deviation |y - y_pre| (m), whether |y| came back within tol of
-    |y_pre|, and how long after the launch (s; NaN if not). See module doc."""
+    |y_pre|, and when (s after the launch; NaN if not)."""
     out = []
     n = int(round(window_s / dt))
     for k in launch_steps:
@@ -277,8 +235,7 @@ def nanmean(values: Sequence[float]) -> float:
 
 def limits_summary(limits: Sequence[Mapping[str, bool | float]]) -> dict[str, object]:
     """Whether joint angles, speeds and torques stayed within the hardware limits in every
-    episode (``Trace.limits`` of each, sampled at the end of each control step), with the
-    largest violations."""
+    episode (``Trace.limits``), with the largest violations."""
     keys = ("q_violation_rad", "qdot_violation_radps", "tau_violation_nm")
     worst = {k: max((float(item[k]) for item in limits), default=0.0) for k in keys}
     return {

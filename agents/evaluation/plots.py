@@ -24,8 +24,7 @@ STYLE = {
 
 
 def _two_decimals(value: float | None) -> str:
-    """A metric for a figure title: two decimals, "n/a" when undefined (None or NaN, e.g.
-    an episode shorter than the settling time)."""
+    """A metric for a figure title: two decimals, "n/a" when undefined (None or NaN)."""
     return "n/a" if value is None or value != value else f"{value:.2f}"
 
 
@@ -133,7 +132,7 @@ def plot_transitions(result: dict[str, Any], out_dir: str) -> list[str]:
 def plot_perception_ablation(result: dict[str, Any], out_dir: str) -> list[str]:
     """Front-right foot height over x with and without the heightmap, over the platform."""
     series = result["series"]
-    variants = [k for k in result["metrics"]]
+    variants = list(result["metrics"])
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(3.5, 1.8))
         for start, end in series["obstacle_intervals"]:

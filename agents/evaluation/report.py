@@ -53,7 +53,7 @@ def _gait(result: dict[str, Any]) -> list[str]:
 
 
 def _yaw_deg(metrics: dict[str, Any]) -> str:
-    """Mean trunk yaw in degrees ("n/a" in results written before it was measured)."""
+    """Mean trunk yaw in degrees ("n/a" in results without it)."""
     yaw = metrics.get("yaw_mean_rad")
     return _fmt(None if yaw is None else math.degrees(yaw), 1)
 
@@ -90,8 +90,8 @@ def _success(m: Mapping[str, Any]) -> str:
 
 
 def _terrain(name: str, extra: list[tuple[str, str, int]]) -> Section:
-    """A per-terrain table: success (ours with its 95 % interval, paper), falls and the
-    ``extra`` (title, key, digits) columns."""
+    """A per-terrain table: success (ours, paper), falls and the ``extra`` (title, key, digits)
+    columns."""
 
     def section(result: dict[str, Any]) -> list[str]:
         rows = []
@@ -186,8 +186,7 @@ def provenance_records(results: Mapping[str, Mapping[str, Any]]) -> list[dict[st
 
 
 def software_line(results: Mapping[str, Mapping[str, Any]]) -> str | None:
-    """"Measured with ..." from the results' recorded library versions and CPU (None if
-    no result records them; each distinct record is listed once)."""
+    """"Measured with ..." from the results' recorded library versions and CPU (None if none)."""
     seen = provenance_records(results)
     if not seen:
         return None

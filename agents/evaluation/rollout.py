@@ -1,7 +1,5 @@
 """Episodes of the evaluation suite: what to run (EpisodeSpec), how one is run and recorded
-(`run_episode`, `EpisodeRecorder`) and what comes back (Trace). `agents.evaluation.runner`
-runs many of them over cores.
-"""
+(`run_episode`, `EpisodeRecorder`) and what comes back (Trace)."""
 
 from __future__ import annotations
 
@@ -57,16 +55,9 @@ def load_policy(policy: PolicyLike) -> PolicyFn:
 
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """One evaluation episode, built and run inside a worker.
-
-    The command is constant ``frequency_hz`` / ``speed_mps`` unless ``schedule`` is set: then
-    it is the paper's gait-transition schedule (3.0 Hz / 0.8 m/s on flat ground, ramped
-    linearly to 2.0 Hz / 0.4 m/s over the 0.5 m before each obstacle, see
-    :func:`obstacle_slowdown_schedule`). ``throw_before_m`` = (low, high) launches one 3 kg
-    cube (:class:`ThrownObjectConfig`) per obstacle when the base passes x_start - U(low, high).
-    ``episode_steps`` None sizes the episode to the course (:func:`course_episode_steps`);
-    with ``stop_at_course_end`` it ends once the base is ``success_margin_m`` past the course.
-    """
+    """One evaluation episode, built and run inside a worker; ``schedule``: the paper's obstacle
+    slowdown command; ``throw_before_m`` = (low, high): a 3 kg cube per obstacle at
+    x_start - U(low, high)."""
 
     task: str = "flat_trot"
     seed: int = 0
@@ -86,37 +77,25 @@ class EpisodeSpec:
     policy: str | None = None
     """Overrides the Runner's policy for this episode (e.g. a policy trained blind)."""
     rear_heightmap: bool | str = False
-    """Observe a rear heightmap (`LocomotionConfig.rear_heightmap`; `for_policy` sets the
-    one a policy takes)."""
+    """Observe a rear heightmap (`LocomotionConfig.rear_heightmap`)."""
     steering_time_constant_s: float | None = None
-    """`LocomotionConfig.steering_time_constant_s`, how fast the target steers back to y = 0
-    (s); None: the policy's own (`Policy.steering_time_constant_s`, set by `for_policy`), else
-    the suite's default."""
+    """`LocomotionConfig.steering_time_constant_s` (s); None: the policy's own, else the
+    default."""
     randomization: tuple[tuple[str, Any], ...] = ()
     """`LocomotionConfig.randomization` fields as (name, value) pairs (empty: off)."""
     actuator: bool = False
     """Run with the A1 motor's torque-speed envelope (`LocomotionConfig.actuator`)."""
     actions: tuple[tuple[str, Any], ...] | None = None
-    """`ActionConfig` fields as (name, value) pairs; None: the policy's own (`Policy.actions`,
-    set by `for_policy`), else the task's defaults."""
+    """`ActionConfig` fields as (name, value) pairs; None: the policy's own, else defaults."""
     kp_nm_per_rad: tuple[float, ...] | None = None
-    """`LocomotionConfig.kp_nm_per_rad`; None: the policy's own (`Policy.kp_nm_per_rad`, set
-    by `for_policy`), else the paper's gains."""
+    """`LocomotionConfig.kp_nm_per_rad`; None: the policy's own, else the paper's gains."""
 
 
 @dataclass
 class Trace:
-    """What one episode recorded, one row per control step (time axis 0).
-
-    Per step k: ``ref`` the reference contacts (row 0) in force during the step and
-    ``speed_cmd`` / ``freq_cmd`` the command in force; after the step: base ``x``, ``y`` (m),
-    ``vx`` the base forward velocity in the yaw-aligned frame (m/s, noise-free), ``yaw`` the
-    trunk's yaw (rad; 0 faces the course direction, world +x),
-    ``contact`` the binary touch-sensor contacts (+1 stance, -1 swing), ``ground_fraction``
-    the fraction of the step's 25 substeps each foot touched the ground, ``foot_x``,
-    ``foot_z`` each foot sole's world x and z (m), ``foot_clearance`` its height above the
-    terrain below it.
-    """
+    """What one episode recorded, one row per control step: the reference contacts and command
+    in force during the step, then the state after it (m, m/s, rad; contacts +1 stance, -1
+    swing; ``ground_fraction`` of the step's substeps each foot touched the ground)."""
 
     spec: EpisodeSpec
     dt: float
@@ -149,12 +128,8 @@ class Trace:
 
 def course_episode_steps(spec: EpisodeSpec, intervals: Sequence[tuple[float, float]],
                          course_end_x_m: float, dt: float) -> int:
-    """Episode length (control steps) that lets a robot on the command cross the course.
-
-    settle_s + time_slack x (time to go from x = 0 to course_end + success_margin at the
-    commanded speed, the schedule's speed at each x when scheduled); the paper's 1000 steps
-    where there is no course (flat ground).
-    """
+    """Control steps for settle_s + time_slack x the time to cross the course (and margin) at
+    the commanded speed; the paper's 1000 steps where there is no course."""
     if not intervals:
         return FLAT_EPISODE_STEPS
     xs = np.linspace(0.0, course_end_x_m + spec.success_margin_m, 2001)
@@ -189,10 +164,8 @@ def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
 
 
 def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
-    """`spec` with the rear heightmap `policy` takes (`Policy.rear_heightmap`), if any, and,
-    where the spec leaves them open, the steering time constant it was trained with
-    (`Policy.steering_time_constant_s`), else the suite's default, its action pipeline's
-    config (`Policy.actions`) and its motors' stiffness (`Policy.kp_nm_per_rad`)."""
+    """`spec` with the rear heightmap `policy` takes and, where the spec leaves them open, its
+    steering time constant, action config and motor stiffness."""
     changes: dict[str, Any] = {}
     wanted = getattr(policy, "rear_heightmap", False)
     if wanted is not False and spec.rear_heightmap != wanted:
@@ -208,18 +181,15 @@ def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
 
 
 def chosen_steering_s(forced: float | None, own: float | None) -> float:
-    """The steering time constant (s) an episode runs under: ``forced`` (a spec's or a
-    config's), else ``own`` (the policy's, from its manifest), else the suite's default."""
+    """The steering time constant (s): ``forced``, else the policy's ``own``, else the
+    default."""
     chosen = forced if forced is not None else own
     return float(STEERING_TIME_CONSTANT_S if chosen is None else chosen)
 
 
 def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...]]:
-    """The spec's environment, its episode length (steps) and the cube trigger positions (m).
-
-    A first environment of the same terrain gives the obstacle intervals that the schedule,
-    the episode length and the triggers depend on (building one costs about 0.1 s).
-    """
+    """The spec's environment, its episode length (steps) and the cube trigger positions (m);
+    a first environment of the same terrain gives the obstacle intervals (about 0.1 s)."""
     course = loco_suite.load("a1", spec.task, seed=spec.seed, **_task_kwargs(spec)).task.arena
     intervals = tuple(course.obstacle_intervals_x())
     steps = spec.episode_steps or course_episode_steps(spec, intervals, course.course_end_x_m,
@@ -240,12 +210,8 @@ def build_env(spec: EpisodeSpec) -> tuple[LocoEnvironment, int, tuple[float, ...
 
 
 class EpisodeRecorder:
-    """Records one episode into a :class:`Trace`, step by step, for any way of stepping it.
-
-    Per control step: :meth:`before_step` (the reference row and the command in force, and a
-    cube launch if the base passed a trigger), the step itself, then :meth:`after_step` (the
-    state after it). :meth:`course_done` says when ``stop_at_course_end`` ends the episode.
-    """
+    """Records one episode into a :class:`Trace`, for any way of stepping it: per control step
+    :meth:`before_step`, the step, then :meth:`after_step`."""
 
     _KEYS = ("x", "y", "vx", "yaw", "speed_cmd", "freq_cmd", "ref", "contact",
              "ground_fraction", "foot_x", "foot_z", "foot_clearance", "q", "qdot", "tau")
@@ -272,8 +238,7 @@ class EpisodeRecorder:
         self._before = (np.array(ref, dtype=np.float64), speed_mps, frequency_hz)
 
     def after_step(self, contact: np.ndarray, ground_fraction: np.ndarray) -> None:
-        """After the step: the base, feet and joints, the touch contacts (+1 / -1) and the
-        fraction of substeps each foot touched the ground."""
+        """After the step: the base, feet and joints, the contacts and ground fractions."""
         task, physics = self.env.task, self.env.physics
         walker = task.walker
         ref, speed_mps, frequency_hz = self._before

@@ -1,9 +1,7 @@
 """Runs many EpisodeSpecs over a process pool with a progress bar (or in this process).
 
-Policies are named, not shipped: a spec's policy is a path (a directory or file that
-:func:`agents.policy.load` reads) or "zero", loaded once per worker process. In-process
-(``workers <= 1``) any callable ``policy(observation_dict) -> (12,)`` also works; with a pool it
-must be picklable (e.g. :class:`~agents.evaluation.rollout.ZeroPolicy`).
+Policies are named (a path for `agents.policy.load`, or "zero") and loaded once per worker; a
+callable works in-process, and with a pool if picklable.
 """
 
 from __future__ import annotations
@@ -57,8 +55,7 @@ Chunk = tuple[list[int], list[EpisodeSpec]]
 
 
 def run_chunk(item: Chunk, default_policy: PolicyLike) -> tuple[list[int], list[Trace]]:
-    """Runs one chunk: a single spec alone, several (one `batch_groups` chunk) as one batch,
-    or one by one if the batch refuses their envs."""
+    """Runs one chunk: several specs as one batch, else (or if refused) one by one."""
     indices, specs = item
     if len(specs) > 1:
         try:
@@ -73,15 +70,9 @@ def _worker_run(item: Chunk) -> tuple[list[int], list[Trace]]:
 
 
 class Runner:
-    """Runs EpisodeSpecs with a default policy, in-process or over a process pool.
-
-    ``workers`` <= 1 runs in this process; otherwise a pool of that many processes (start
-    method "forkserver", or "spawn" where unavailable) is created on first use and kept until
-    :meth:`close` (or the end of a ``with`` block). ``workers=None`` uses every core.
-    ``batched`` (the default) steps the episodes that differ only in their seed together, as
-    one LocomotionBatch per chunk (:mod:`agents.evaluation.episode_batch`): the same episodes
-    to the last digit, ~1.2x faster; chunks it cannot batch run one by one.
-    """
+    """Runs EpisodeSpecs with a default policy, in-process (``workers`` <= 1) or over a pool
+    kept until :meth:`close`; ``batched`` steps episodes that differ only in their seed as one
+    LocomotionBatch (the same episodes to the last digit, ~1.2x faster)."""
 
     def __init__(self, policy: PolicyLike = "zero", workers: int | None = 1,
                  progress: bool = True, batched: bool = True) -> None:
@@ -120,10 +111,8 @@ class Runner:
         """Traces of ``specs``, in their order."""
         bar = tqdm(total=len(specs), desc=desc, disable=not self.progress, leave=False)
         results: list[Trace | None] = [None] * len(specs)
-        if self.batched:
-            chunks = batch_groups(specs, self.workers)
-        else:
-            chunks = [[i] for i in range(len(specs))]
+        chunks = (batch_groups(specs, self.workers) if self.batched
+                  else [[i] for i in range(len(specs))])
         items = [(chunk, [specs[i] for i in chunk]) for chunk in chunks]
         try:
             if self.workers <= 1 or len(items) <= 1:

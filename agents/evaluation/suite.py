@@ -59,8 +59,8 @@ def run_experiments(configs: Mapping[str, ExperimentConfig], runner: Runner,
                     meta: Mapping[str, Any] | None = None,
                     on_done: Callable[[str, Result], None] | None = None
                     ) -> dict[str, Result]:
-    """Run each named config's experiment in turn; each result gets ``meta`` plus its wall
-    time (s) under "meta", and ``on_done(name, result)`` is called as each finishes."""
+    """Run each named config's experiment in turn, with ``meta`` and its wall time (s) under
+    "meta", calling ``on_done(name, result)`` as each finishes."""
     results: dict[str, Result] = {}
     for name, config in configs.items():
         start = time.perf_counter()
@@ -74,8 +74,5 @@ def run_experiments(configs: Mapping[str, ExperimentConfig], runner: Runner,
 
 def default_configs(names: Iterable[str], quick: bool = False) -> dict[str, ExperimentConfig]:
     """The paper-protocol config of each experiment, or its quick version."""
-    configs = {}
-    for name in names:
-        config = EXPERIMENTS[name].config_cls()
-        configs[name] = config.quick() if quick else config
-    return configs
+    configs = {name: EXPERIMENTS[name].config_cls() for name in names}
+    return {name: c.quick() for name, c in configs.items()} if quick else configs

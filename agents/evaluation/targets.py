@@ -2,11 +2,9 @@
 
     python -m agents.evaluation.targets runs/eval/metrics.json [--against OTHER.json]
 
-Reads the `metrics.json` of `python -m agents.evaluate all` (or a shipped `manifest.json`,
-whose "evaluation" holds it) and prints, per target, the paper's value, the bound we hold
-ourselves to (the paper's own numbers or better), ours and whether it is met; with
-`--against`, a second evaluation beside it and the targets the first meets that the second
-does not (the rule for replacing a shipped policy: keep every target it meets).
+Prints, per target, the paper's value, our bound, the `metrics.json` (or shipped manifest)
+value and whether it is met; `--against` adds a second evaluation and the targets it meets that
+the first does not (a replacement for a shipped policy must keep every target it meets).
 """
 
 from __future__ import annotations
@@ -26,9 +24,8 @@ Metrics = Mapping[str, Any]
 
 @dataclass(frozen=True)
 class Target:
-    """One bound on one number of an evaluation: `read(metrics)` must be >= (or <=) `bound`.
-    A success rate also reads its 95 % interval (`read_interval`), which tells a miss by a
-    seed or two from a real one."""
+    """One bound on one number of an evaluation: `read(metrics)` must be >= (or <=) `bound`;
+    a success rate's 95 % interval (`read_interval`) tells a miss by a seed from a real one."""
 
     name: str
     paper: str
@@ -127,8 +124,7 @@ DYNAMICS_TARGETS: tuple[Target, ...] = (
            _worst_case("q_violation_rad", "course_q_violation_rad"), at_least=False,
            unit="rad"),
 )
-"""The sim-to-real bounds a randomised policy holds under every `dynamics` case (each
-randomisation at its range's edge, 10 and 20 ms of latency, the motor envelope)."""
+"""The sim-to-real bounds a randomised policy holds under every `dynamics` case."""
 
 
 def evaluation_of(document: Mapping[str, Any]) -> Metrics:
@@ -140,8 +136,7 @@ def evaluation_of(document: Mapping[str, Any]) -> Metrics:
 
 
 def targets_met(metrics: Metrics, targets: Sequence[Target] = TARGETS) -> dict[str, bool]:
-    """Target name -> met, for the targets `metrics` can show (held-out selections run only
-    some experiments: the others are left out, not counted as missed)."""
+    """Target name -> met, for the targets `metrics` can show (others are left out)."""
     return {t.name: bool(t.met(metrics)) for t in targets if t.value(metrics) is not None}
 
 
@@ -192,8 +187,8 @@ def software_of(metrics: Metrics) -> dict[str, str] | None:
 
 
 def software_note(metrics: Metrics, against: Metrics) -> str | None:
-    """A warning when the two evaluations ran on different library versions (episodes are
-    chaotic: success rates then move by a few seeds without any change to the policy)."""
+    """A warning when the two evaluations ran on different library versions (chaotic episodes:
+    success rates then move by a few seeds)."""
     ours, theirs = software_of(metrics), software_of(against)
     if ours is None and theirs is None:
         return None

@@ -54,10 +54,7 @@ def _crossing_time_s(trace: Trace) -> float:
 @dataclass(frozen=True)
 class TransitionsConfig(ExperimentConfig):
     """Paper Figs. "gait transition": 3.0 Hz / 0.8 m/s on flat ground, linearly reduced to
-    2.0 Hz / 0.4 m/s over obstacles (the 0.5 m ramps of ``obstacle_slowdown_schedule``).
-
-    episode_steps None sizes each episode to its course (``course_episode_steps``).
-    """
+    2.0 Hz / 0.4 m/s over obstacles (the 0.5 m ramps of ``obstacle_slowdown_schedule``)."""
 
     terrains: tuple[str, ...] = ("platforms", "hurdles", "heightfield", "stairs")
     episode_steps: int | None = None
@@ -67,11 +64,7 @@ class TransitionsConfig(ExperimentConfig):
 
 
 def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
-    """Velocity and contacts over x under the scheduled command, and success, per terrain.
-
-    metrics[terrain]: :func:`outcome_summary`, ``velocity_rmse_mps`` (against the scheduled
-    speed), ``hamming``, ``crossing_time_s`` (mean over successful episodes).
-    """
+    """Velocity and contacts over x under the scheduled command, and success, per terrain."""
     specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
                          episode_steps=config.episode_steps, settle_s=config.settle_s,
                          steering_time_constant_s=config.steering_time_constant_s)
@@ -92,12 +85,8 @@ def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class PerceptionAblationConfig(ExperimentConfig):
-    """Paper Fig. "perception": one platform of height_m = 9 cm at x = 1.5-3.5 m, crossed at
-    2.0 Hz / 0.6 m/s (our choice; the paper gives no command) by the policy with its
-    heightmap, the same policy blinded, and ``blind_policy`` (a policy trained blind) if given.
-
-    approach_m: the stretch before the riser where the front feet's clearance is measured.
-    """
+    """Paper Fig. "perception": one 9 cm platform at x = 1.5-3.5 m, at 2.0 Hz / 0.6 m/s (our
+    choice), crossed by the policy, the policy blinded and ``blind_policy`` (trained blind)."""
 
     height_m: float = 0.09
     frequency_hz: float = 2.0
@@ -111,11 +100,7 @@ class PerceptionAblationConfig(ExperimentConfig):
 
 
 def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dict[str, Any]:
-    """Success and front-foot clearance before a 9 cm platform with and without perception.
-
-    metrics[variant] for variant in "perception", "blind" (and "trained_blind"):
-    :func:`outcome_summary` and ``approach_clearance_m`` (mean over episodes).
-    """
+    """Success and front-foot clearance before a 9 cm platform with and without perception."""
     variants = [("perception", True, None), ("blind", False, None)]
     if config.blind_policy is not None:
         variants.append(("trained_blind", False, config.blind_policy))
@@ -157,18 +142,11 @@ class RobustnessConfig(ExperimentConfig):
     episode_steps: int | None = None
 
     def _quick_overrides(self) -> dict[str, Any]:
-        # Throws 2 m before the first obstacle, i.e. at the start: a standing robot is hit.
-        return {"episode_steps": 80, "throw_before_m": (2.0, 2.0)}
+        return {"episode_steps": 80, "throw_before_m": (2.0, 2.0)}  # hits the standing robot
 
 
 def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
-    """Success under thrown cubes and lateral recovery, per terrain.
-
-    metrics[terrain]: :func:`outcome_summary`, ``launches_mean``, ``peak_deviation_m`` (mean
-    over launches), ``recovered_rate`` (fraction of launches recovered from),
-    ``recovery_time_s`` (mean over recovered launches), ``final_lateral_m`` (mean |y| at the
-    end).
-    """
+    """Success under thrown cubes and lateral recovery, per terrain."""
     specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
                          throw_before_m=config.throw_before_m,
                          episode_steps=config.episode_steps, settle_s=config.settle_s,

@@ -1,8 +1,5 @@
 """Metrics of trajectory arrays (numpy only): contact similarity, velocity error, gait
-statistics, hardware limits. :mod:`agents.evaluation.metrics` pools them over episodes.
-
-Contacts use the CPG convention +1 = stance (foot on the ground), -1 = swing. Time is axis 0
-of every trajectory array; the remaining axes (typically 4 feet, FR, FL, RR, RL) are kept.
+statistics, hardware limits. Contacts are +1 stance, -1 swing; time is axis 0 of every array.
 """
 
 from __future__ import annotations
@@ -16,18 +13,13 @@ Value = float | NDArray[np.float64]
 
 
 def _as_value(x: NDArray[np.float64]) -> Value:
-    """Return a Python float for 0-d results and the array otherwise."""
+    """A Python float for 0-d results, else the array."""
     return float(x) if np.ndim(x) == 0 else x
 
 
 def hamming_similarity(ref: ArrayLike, act: ArrayLike, axis: int | None = 0) -> Value:
-    """Contact similarity 1 - mean(|ref - act| / 2) (paper Sec. "Controllable Trotting Gait").
-
-    ``ref`` holds reference contacts in {-1, 1}; ``act`` measured contacts, binary {-1, 1} or
-    fractional in [-1, 1] (see :func:`fractional_contact`). The mean runs over ``axis``: the
-    default 0 (time) gives one value per foot, ``axis=None`` the overall value across all
-    feet and steps. 1 = identical, 0 = inverted.
-    """
+    """Contact similarity 1 - mean(|ref - act| / 2) (paper Sec. "Controllable Trotting Gait"),
+    per foot over time (``axis=0``) or overall (``axis=None``); ``act`` binary or fractional."""
     r = np.asarray(ref, dtype=np.float64)
     a = np.asarray(act, dtype=np.float64)
     if r.shape != a.shape:
@@ -36,11 +28,8 @@ def hamming_similarity(ref: ArrayLike, act: ArrayLike, axis: int | None = 0) -> 
 
 
 def fractional_contact(ground_fraction: ArrayLike) -> Value:
-    """Measured contact in [-1, 1] from the fraction of a step a foot was on the ground.
-
-    act = 2 g - 1, identical to the authors' evaluation code's (dt - 2 air_time) / dt with
-    g = (dt - air_time) / dt: +1 for a whole step in stance, -1 for a whole step in the air.
-    """
+    """Measured contact 2 g - 1 in [-1, 1] from the fraction g of a step a foot was on the
+    ground: the authors' (dt - 2 air_time) / dt."""
     return _as_value(2.0 * np.asarray(ground_fraction, dtype=np.float64) - 1.0)
 
 
@@ -55,13 +44,8 @@ class VelocityStats:
 
 
 def velocity_rmse(v: ArrayLike, v_target: ArrayLike) -> float:
-    """RMSE (m/s) of the base forward velocity ``v`` against ``v_target``.
-
-    Our definition (the paper publishes none): ``v`` is the base linear velocity's component
-    along the yaw-aligned forward axis, one sample per control step, over whatever window the
-    caller passes (e.g. after a settling time); ``v_target`` is a scalar or per-sample array,
-    usually the commanded speed.
-    """
+    """RMSE (m/s) of the base's yaw-frame forward velocity ``v`` (one sample per control step)
+    against ``v_target``, a scalar or per sample; our definition (the paper publishes none)."""
     err = np.asarray(v, dtype=np.float64) - np.asarray(v_target, dtype=np.float64)
     if err.size == 0:
         raise ValueError("velocity_rmse needs at least one sample")
@@ -69,10 +53,7 @@ def velocity_rmse(v: ArrayLike, v_target: ArrayLike) -> float:
 
 
 def velocity_stats(v: ArrayLike, v_target: ArrayLike) -> VelocityStats:
-    """RMSE plus mean and (population) std of ``v`` and the mean error v - v_target (m/s).
-
-    Same frame and window conventions as :func:`velocity_rmse`.
-    """
+    """RMSE plus mean and (population) std of ``v`` and the mean error v - v_target (m/s)."""
     vel = np.asarray(v, dtype=np.float64)
     rmse = velocity_rmse(vel, v_target)
     bias = float(np.mean(vel - np.asarray(v_target, dtype=np.float64)))
@@ -89,8 +70,8 @@ def _stance(contacts: ArrayLike) -> NDArray[np.bool_]:
 
 
 def debounce(stance: np.ndarray, min_run_steps: int) -> np.ndarray:
-    """Boolean contacts (T, ...) with runs shorter than `min_run_steps` merged into the run
-    before them (contact chatter: a foot skimming the ground for one or two control steps)."""
+    """Boolean contacts (T, ...) with runs shorter than `min_run_steps` (contact chatter)
+    merged into the run before them."""
     if min_run_steps <= 1:
         return stance
     out = np.array(stance, dtype=bool).reshape(stance.shape[0], -1)
@@ -105,14 +86,9 @@ def debounce(stance: np.ndarray, min_run_steps: int) -> np.ndarray:
 
 
 def gait_frequency_hz(contacts: ArrayLike, dt: float, min_run_steps: int = 1) -> Value:
-    """Stance onsets per second per foot (Hz) from a contact trajectory (T, ...) sampled at dt.
-
-    An onset is a swing -> stance transition (value <= 0 then > 0). With at least two onsets the
-    frequency is (onsets - 1) / (time from the first onset to the last), the inverse of the
-    mean stance-to-stance period, which does not depend on where the window cuts the cycle;
-    with fewer it falls back to onsets / (T * dt) (0 for a foot that never lifts or lands).
-    `min_run_steps` > 1 ignores stance or swing runs shorter than that (see `debounce`).
-    """
+    """Stance onsets per second per foot (Hz): (onsets - 1) / (first to last onset), the inverse
+    mean stride period whatever the window cuts, else onsets / (T dt); `min_run_steps` as
+    `debounce`."""
     if dt <= 0.0:
         raise ValueError(f"dt must be > 0, got {dt}")
     stance = debounce(_stance(contacts), min_run_steps)
@@ -144,13 +120,8 @@ def within_limits(
     qdot_max: ArrayLike,
     tau_max: ArrayLike,
 ) -> dict[str, bool | float]:
-    """Check joint angles (rad), velocities (rad/s) and torques (N m) against hardware limits.
-
-    ``q_range`` is (q_min, q_max); it, ``qdot_max`` and ``tau_max`` (symmetric bounds on
-    |qdot| and |tau|) broadcast against the (..., 12) trajectories. Returns the booleans
-    ``q_ok``, ``qdot_ok``, ``tau_ok``, ``all_ok`` and the largest violations, >= 0:
-    ``q_violation_rad``, ``qdot_violation_radps``, ``tau_violation_nm`` (0 when within).
-    """
+    """Joint angles (rad), velocities (rad/s) and torques (N m) against hardware limits: the
+    ``*_ok`` flags and the largest violations (0 when within)."""
     q_arr = np.asarray(q, dtype=np.float64)
     q_min = np.asarray(q_range[0], dtype=np.float64)
     q_max = np.asarray(q_range[1], dtype=np.float64)

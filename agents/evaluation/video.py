@@ -1,9 +1,7 @@
 """Render one rollout offscreen, with the reference and measured contacts drawn underneath.
 
-MP4 (H.264) goes through the ffmpeg binary that imageio-ffmpeg ships (the ``train`` extra),
-or an ``ffmpeg`` on PATH; without either, or for a ``.gif`` path, the frames go to an animated
-GIF through Pillow (matplotlib's dependency), several times larger.
-Rendering needs an OpenGL backend (MUJOCO_GL=egl, set by loco_suite, or osmesa).
+MP4 goes through imageio-ffmpeg's or PATH's ffmpeg, else (or for ``.gif``) an animated GIF
+through Pillow; rendering needs an OpenGL backend (MUJOCO_GL=egl or osmesa).
 """
 
 from __future__ import annotations
@@ -97,8 +95,7 @@ def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height:
 
 
 def ffmpeg_executable() -> str | None:
-    """The ffmpeg to encode MP4 with: imageio-ffmpeg's (its own binary, or the one it finds),
-    else ``ffmpeg`` on PATH; None if there is none."""
+    """The ffmpeg to encode MP4 with: imageio-ffmpeg's, else ``ffmpeg`` on PATH, else None."""
     try:
         import imageio_ffmpeg
     except ImportError:
