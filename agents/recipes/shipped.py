@@ -100,6 +100,10 @@ STIFF_KNEES = {"kp_nm_per_rad": [100.0, 100.0, 200.0]}
 STAGE20E = merged(STAGE19, STIFF_KNEES)
 """Stage 19 with the knees' Kp at 200 N m/rad: the thigh's push through a loaded foot then
 bends a knee half as far past its target, inside the 0.05 rad bound."""
+STAGE21 = merged(STAGE20E, {"curriculum": {"demote_below": 0.1,
+                                            "terrain_weights": [1.0, 6.0, 3.0, 1.0]}})
+"""Stage 20E with the stairs drawn 6x and demoted only below 10 % crossings: stage 20E's stairs
+level fell back to 2-7 cm after each few failures at 9 cm, so the 9 cm stairs were seldom met."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -194,6 +198,12 @@ TROT_REAR_DR7 = _after_dr3("trot_rear_dr7", "the stairs drawn 6x and no curricul
                            16351, STAGE20D, "the stairs drawn 6x, no demotion")
 TROT_REAR_DR8 = _after_dr3("trot_rear_dr8", "the knees' Kp at 200 N m/rad", 15951, STAGE20E,
                            "the knees' Kp at 200 N m/rad")
+TROT_REAR_DR9 = Recipe(
+    "trot_rear_dr9", "trot_rear_dr8, then the stairs drawn 6x and demoted only below 10 %",
+    TROT_REAR_DR8.stages + (_stage(
+        "stage21", 16351, STAGE21, "the stairs drawn 6x, demoted below 10 % crossings",
+        train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
+    frozen(SHARED_TRAINING), continues="trot_rear")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -208,4 +218,5 @@ FAST = Recipe(
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
                                               TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4,
                                               TROT_REAR_DR5, TROT_REAR_DR6,
-                                              TROT_REAR_DR7, TROT_REAR_DR8)}
+                                              TROT_REAR_DR7, TROT_REAR_DR8,
+                                              TROT_REAR_DR9)}
