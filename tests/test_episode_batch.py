@@ -7,8 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from agents.evaluation.episode_batch import batch_actions, batch_groups, run_episodes
-from agents.evaluation.rollout import EpisodeSpec, ZeroPolicy, load_policy, run_episode
+from agents.evaluation.episode_batch import (
+    batch_actions,
+    batch_groups,
+    run_episode,
+    run_episodes,
+)
+from agents.evaluation.rollout import EpisodeSpec, ZeroPolicy, load_policy
 from agents.evaluation.runner import Runner
 from loco_suite.tasks.observations import IMU, JOINT_ANGLES
 

@@ -11,8 +11,9 @@ import pytest
 
 pytest.importorskip("torch")
 
+from agents.evaluation.episode_batch import run_episode  # noqa: E402
 from agents.evaluation.metrics import front_foot_trapped, rear_lag_s, success  # noqa: E402
-from agents.evaluation.rollout import EpisodeSpec, load_policy, run_episode  # noqa: E402
+from agents.evaluation.rollout import EpisodeSpec, load_policy  # noqa: E402
 
 REAR = "agents/pretrained/trot_rear"
 

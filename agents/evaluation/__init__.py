@@ -8,7 +8,8 @@ Each experiment is ``run(config, runner) -> dict`` (:mod:`agents.evaluation.comm
 frozen config of the paper's protocol, and ``plot(result, out_dir)``; CLI: `agents.evaluate`.
 """
 
-from agents.evaluation.rollout import EpisodeSpec, Trace, ZeroPolicy, run_episode
+from agents.evaluation.episode_batch import run_episode
+from agents.evaluation.rollout import EpisodeSpec, Trace, ZeroPolicy
 from agents.evaluation.runner import Runner
 from agents.evaluation.suite import EXPERIMENTS, default_configs, run_experiments
 

@@ -1,15 +1,13 @@
-"""Evaluation episodes that differ only in their seed, stepped together as one LocomotionBatch.
-
-The same episodes as `run_episode` to the last digit: the policy is asked row by row (a batched
-float32 forward pass rounds differently, which grows into another trajectory), while the envs'
-per-step maths runs once as numpy over the group.
+"""Evaluation episodes run: one, or several that differ only in their seed, as one
+LocomotionBatch. The policy is asked row by row (a batched float32 forward pass rounds
+differently), so a batch's episodes are each one's alone to the last digit.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -21,16 +19,14 @@ from agents.evaluation.rollout import (
     build_env,
     for_policy,
 )
+from loco_suite.simulation.environment import LocoEnvironment
 from loco_suite.tasks.actions import NUM_JOINTS
 from loco_suite.tasks.observations import COMMAND, FOOT_CONTACTS, REFERENCE_CONTACTS
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
+OnStep = Callable[[LocoEnvironment, np.ndarray], None]
 COMMAND_FREQUENCY, COMMAND_SPEED = 0, 1
 """Columns of the command observation: gait frequency (Hz) and speed (m/s)."""
-
-
-class BatchRefused(ValueError):
-    """The specs cannot share a LocomotionBatch; run them one by one."""
 
 
 def batch_key(spec: EpisodeSpec) -> EpisodeSpec:
@@ -65,18 +61,16 @@ def batch_actions(policy: PolicyFn, observation: Mapping[str, np.ndarray],
     return actions
 
 
-def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
-    """Traces of ``specs`` (equal `batch_key`), stepped as one LocomotionBatch; `BatchRefused`
-    before any step if they differ in more than their seed or their envs are not alike."""
+def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn,
+                 on_step: OnStep | None = None) -> list[Trace]:
+    """Traces of ``specs`` (equal `batch_key`), stepped as one LocomotionBatch;
+    ``on_step(env, ref_row)`` after each recorded step of each episode."""
     specs = [for_policy(spec, policy) for spec in specs]
     key = batch_key(specs[0])
     if any(batch_key(spec) != key for spec in specs):
-        raise BatchRefused("run_episodes needs specs that differ only in their seed")
+        raise ValueError("run_episodes needs specs that differ only in their seed")
     built = [build_env(spec) for spec in specs]
-    try:
-        batch = LocomotionBatch([env for env, _, _ in built])
-    except (TypeError, ValueError) as error:
-        raise BatchRefused(f"these envs cannot share a LocomotionBatch: {error}") from error
+    batch = LocomotionBatch([env for env, _, _ in built])
     recorders = [EpisodeRecorder(spec, env, triggers)
                  for spec, (env, _, triggers) in zip(specs, built, strict=True)]
     max_steps = np.array([steps for _, steps, _ in built])
@@ -84,10 +78,10 @@ def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
     observation = batch.observation  # the batch's buffers: updated in place by each step
     for k in range(int(max_steps.max())):
         rows = np.flatnonzero(active)
+        refs = observation[REFERENCE_CONTACTS][:, 0].copy()
         for i in rows:
             command = observation[COMMAND][i]
-            recorders[i].before_step(observation[REFERENCE_CONTACTS][i, 0],
-                                     command[COMMAND_SPEED], command[COMMAND_FREQUENCY])
+            recorders[i].before_step(refs[i], command[COMMAND_SPEED], command[COMMAND_FREQUENCY])
         result = batch.step(batch_actions(policy, observation, rows))
         for i in rows:
             recorder = recorders[i]
@@ -96,6 +90,8 @@ def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
                 continue
             recorder.after_step(observation[FOOT_CONTACTS][i].copy(),
                                 batch.ground_fraction[i].copy())
+            if on_step is not None:
+                on_step(built[i][0], refs[i])
             if result.last[i]:
                 recorder.fell, active[i] = bool(result.discount[i] == 0.0), False
             elif recorder.course_done() or k + 1 >= max_steps[i]:
@@ -103,3 +99,8 @@ def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn) -> list[Trace]:
         if not active.any():
             break
     return [recorder.trace() for recorder in recorders]
+
+
+def run_episode(spec: EpisodeSpec, policy: PolicyFn, on_step: OnStep | None = None) -> Trace:
+    """Run one episode of ``spec`` with ``policy`` (a batch of one)."""
+    return run_episodes([spec], policy, on_step)[0]

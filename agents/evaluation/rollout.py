@@ -1,5 +1,5 @@
-"""Episodes of the evaluation suite: what to run (EpisodeSpec), how one is run and recorded
-(`run_episode`, `EpisodeRecorder`) and what comes back (Trace)."""
+"""Episodes of the evaluation suite: what to run (EpisodeSpec), how one is recorded
+(`EpisodeRecorder`) and what comes back (Trace); `episode_batch` runs them."""
 
 from __future__ import annotations
 
@@ -21,7 +21,6 @@ from loco_suite.tasks.commands import (
     ScheduledCommand,
     obstacle_slowdown_schedule,
 )
-from loco_suite.tasks.observations import FOOT_CONTACTS, REFERENCE_CONTACTS
 from loco_suite.tasks.perturbations import ThrownObjectConfig, obstacle_triggers_x
 from loco_suite.walkers.a1 import TORQUE_LIMIT_NM
 
@@ -282,29 +281,3 @@ class EpisodeRecorder:
                      obstacle_intervals=tuple(arena.obstacle_intervals_x()),
                      course_end_x_m=float(arena.course_end_x_m), limits=limits, **arrays)
 
-
-def run_episode(spec: EpisodeSpec, policy: PolicyFn,
-                on_step: Callable[[LocoEnvironment, np.ndarray], None] | None = None) -> Trace:
-    """Run one episode of ``spec`` with ``policy``; ``on_step(env, ref_row)`` after each step."""
-    spec = for_policy(spec, policy)
-    env, max_steps, triggers = build_env(spec)
-    timestep = env.reset()
-    task = env.task  # after reset: the first one compiles the physics
-    recorder = EpisodeRecorder(spec, env, triggers)
-    for _ in range(max_steps):
-        ref = np.asarray(timestep.observation[REFERENCE_CONTACTS])[0].copy()
-        recorder.before_step(ref, task.command.speed_mps, task.command.frequency_hz)
-        timestep = env.step(policy(timestep.observation))
-        if task.diverged:
-            recorder.fell = True
-            break
-        recorder.after_step(np.asarray(timestep.observation[FOOT_CONTACTS]),
-                            task.ground_fraction)
-        if on_step is not None:
-            on_step(env, ref)
-        if timestep.last():
-            recorder.fell = timestep.discount == 0.0
-            break
-        if recorder.course_done():
-            break
-    return recorder.trace()

@@ -13,15 +13,8 @@ from collections.abc import Sequence
 
 from tqdm import tqdm
 
-from agents.evaluation.episode_batch import BatchRefused, batch_groups, run_episodes
-from agents.evaluation.rollout import (
-    EpisodeSpec,
-    PolicyFn,
-    PolicyLike,
-    Trace,
-    load_policy,
-    run_episode,
-)
+from agents.evaluation.episode_batch import batch_groups, run_episodes
+from agents.evaluation.rollout import EpisodeSpec, PolicyFn, PolicyLike, Trace, load_policy
 
 _WORKER_POLICIES: dict[str, PolicyFn] = {}
 _WORKER_DEFAULT: list[PolicyLike] = []
@@ -55,14 +48,9 @@ Chunk = tuple[list[int], list[EpisodeSpec]]
 
 
 def run_chunk(item: Chunk, default_policy: PolicyLike) -> tuple[list[int], list[Trace]]:
-    """Runs one chunk: several specs as one batch, else (or if refused) one by one."""
+    """Runs one chunk of specs that differ only in their seed, as one batch."""
     indices, specs = item
-    if len(specs) > 1:
-        try:
-            return indices, run_episodes(specs, _policy_for(specs[0], default_policy))
-        except BatchRefused:  # envs a LocomotionBatch cannot step; errors mid-run propagate
-            pass
-    return indices, [run_episode(spec, _policy_for(spec, default_policy)) for spec in specs]
+    return indices, run_episodes(specs, _policy_for(specs[0], default_policy))
 
 
 def _worker_run(item: Chunk) -> tuple[list[int], list[Trace]]:

@@ -14,13 +14,13 @@ from collections.abc import Sequence
 import numpy as np
 from PIL import Image, ImageDraw
 
+from agents.evaluation.episode_batch import run_episode
 from agents.evaluation.rollout import (
     CONTROL_DT_S,
     EpisodeSpec,
     PolicyFn,
     build_env,
     for_policy,
-    run_episode,
 )
 
 CAMERA = "a1/tracking"
