@@ -165,21 +165,9 @@ def test_limit_aware_bound_keeps_targets_inside_the_joint_ranges():
     assert env.physics.data.ctrl[2] == pytest.approx(calf_max - 0.05)
 
 
-def test_knee_extension_margin_widens_only_the_knees_extended_end():
+def test_joint_limit_margin_refuses_bad_values_and_ranges_it_would_close():
     low, high = np.full(12, -0.4), np.full(12, 0.4)
-    config = ActionConfig(joint_limit_margin_rad=0.05, knee_extension_margin_rad=0.12,
-                          enable_filter=False, enable_rate_limit=False,
-                          offset_pose_rad=(0.0,) * 12)
-    pipeline = ActionPipeline(config, joint_range_rad=(low, high))
-    pipeline.reset(np.zeros(12))
-    np.testing.assert_allclose(pipeline(np.full(12, 0.5), np.zeros(12)), [0.35, 0.35, 0.28] * 4)
-    np.testing.assert_allclose(pipeline(np.full(12, -0.5), np.zeros(12)), [-0.35] * 12)
-    knee_only = ActionPipeline(ActionConfig(knee_extension_margin_rad=0.1, enable_filter=False,
-                                            enable_rate_limit=False, offset_pose_rad=(0.0,) * 12),
-                               joint_range_rad=(low, high))
-    knee_only.reset(np.zeros(12))
-    np.testing.assert_allclose(knee_only(np.full(12, 0.5), np.zeros(12)), [0.4, 0.4, 0.3] * 4)
-    with pytest.raises(ValueError, match="knee_extension_margin_rad"):
-        ActionConfig(knee_extension_margin_rad=float("nan"))
+    with pytest.raises(ValueError, match="joint_limit_margin_rad"):
+        ActionConfig(joint_limit_margin_rad=float("nan"))
     with pytest.raises(ValueError, match="no room"):
-        ActionPipeline(ActionConfig(knee_extension_margin_rad=0.9), joint_range_rad=(low, high))
+        ActionPipeline(ActionConfig(joint_limit_margin_rad=0.4), joint_range_rad=(low, high))

@@ -55,9 +55,7 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert [s.iterations for s in fast.stages] == [851, 5551]
     assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage15").task_kwargs)
     assert set(recipes()) == {"trot", "trot_rear", "fast", "trot_rear_dr", "trot_rear_dr2",
-                              "trot_rear_dr3", "trot_rear_dr4", "trot_rear_dr5",
-                              "trot_rear_dr6", "trot_rear_dr7", "trot_rear_dr8",
-                              "trot_rear_dr9"}
+                              "trot_rear_dr3", "trot_rear_dr8", "trot_rear_dr9"}
     for name in ("trot_rear_dr", "trot_rear_dr2"):
         assert get_recipe(name).stages[:-1] == trot_rear.stages
     assert thawed(get_recipe("trot_rear_dr2").stages[-1].task_kwargs)["actions"] == {
@@ -66,19 +64,7 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert dr3.stages[:-1] == get_recipe("trot_rear_dr2").stages
     assert thawed(dr3.stages[-1].task_kwargs)["reward"]["w_joint_limit"] == 30.0
     assert thawed(dr3.stages[-1].task_kwargs)["actions"] == {"joint_limit_margin_rad": 0.05}
-    dr4 = get_recipe("trot_rear_dr4")
-    assert dr4.stages[:-1] == dr3.stages
-    assert thawed(dr4.stages[-1].task_kwargs)["reward"]["w_joint_limit"] == 150.0
-    dr5 = get_recipe("trot_rear_dr5")
-    assert dr5.stages[:-1] == dr3.stages
-    assert thawed(dr5.stages[-1].task_kwargs)["actions"] == {"joint_limit_margin_rad": 0.1}
-    dr6 = get_recipe("trot_rear_dr6")
-    assert dr6.stages[:-1] == dr3.stages
-    assert thawed(dr6.stages[-1].task_kwargs)["actions"] == {
-        "joint_limit_margin_rad": 0.05, "knee_extension_margin_rad": 0.1}
-    dr7_curriculum = thawed(get_recipe("trot_rear_dr7").stages[-1].task_kwargs)["curriculum"]
-    assert dr7_curriculum["demote_window"] == 0
-    assert dr7_curriculum["terrain_weights"] == [1.0, 6.0, 3.0, 1.0]
+    assert get_recipe("trot_rear_dr8").stages[:-1] == dr3.stages
     assert thawed(get_recipe("trot_rear_dr8").stages[-1].task_kwargs)["kp_nm_per_rad"] == [
         100.0, 100.0, 200.0]
     dr9 = get_recipe("trot_rear_dr9")
@@ -90,8 +76,7 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
 
 def test_bad_recipes_and_options_are_refused_with_the_valid_choices(capsys):
     valid = (r"valid recipes: \['fast', 'trot', 'trot_rear', 'trot_rear_dr', 'trot_rear_dr2',"
-             r" 'trot_rear_dr3', 'trot_rear_dr4', 'trot_rear_dr5', 'trot_rear_dr6',"
-             r" 'trot_rear_dr7', 'trot_rear_dr8', 'trot_rear_dr9'\]")
+             r" 'trot_rear_dr3', 'trot_rear_dr8', 'trot_rear_dr9'\]")
     with pytest.raises(ValueError, match=valid):
         get_recipe("walk")
     with pytest.raises(SystemExit):

@@ -80,29 +80,13 @@ JOINT_RANGE_KEPT = {"actions": {"joint_limit_margin_rad": 0.05},
 stairs) and a penalty on joints past that bound."""
 STAGE19 = merged(STAGE18B, {**JOINT_RANGE_KEPT,
                             "curriculum": {"terrain_weights": [1.0, 3.0, 3.0, 1.0]}})
-STAGE20 = merged(STAGE19, {"reward": {"w_joint_limit": 150.0}})
-"""Stage 19 with the joint-range penalty five times as heavy: a loaded rear knee pushing off
-a stair still passed its 0.05 rad bound by up to 0.065 rad, and its stop by 0.016 rad."""
-STAGE20B = merged(STAGE19, {"actions": {"joint_limit_margin_rad": 0.10},
-                             "reward": {"joint_limit_soft_margin_rad": 0.10}})
-"""Stage 19 with PD targets 0.10 rad inside the ranges: the pushing knee's overshoot of up to
-0.065-0.086 rad past its target then ends inside its range (w 150 instead stopped the stairs)."""
-STAGE20C = merged(STAGE19, {"actions": {"knee_extension_margin_rad": 0.10}})
-"""Stage 19 with the knees' PD targets 0.10 rad from their extended stop (the pushing knee's
-overshoot ends inside its range) and every other end, and the penalty, kept at 0.05 rad (the
-penalty no longer reaches the knees' ordinary stance angles, as stage 20B's did)."""
-STAGE20D = merged(STAGE19, {"curriculum": {"demote_window": 0,
-                                           "terrain_weights": [1.0, 6.0, 3.0, 1.0]}})
-"""Stage 19 with the stairs drawn 6x and no demotion: a crossing still promotes, so the stairs'
-level climbs past 5 cm and stays there (stage 19's fell to 5 cm and stage 20's bound or penalty
-then dropped the 7 cm stairs)."""
 STIFF_KNEES = {"kp_nm_per_rad": [100.0, 100.0, 200.0]}
-STAGE20E = merged(STAGE19, STIFF_KNEES)
+STAGE20 = merged(STAGE19, STIFF_KNEES)
 """Stage 19 with the knees' Kp at 200 N m/rad: the thigh's push through a loaded foot then
 bends a knee half as far past its target, inside the 0.05 rad bound."""
-STAGE21 = merged(STAGE20E, {"curriculum": {"demote_below": 0.1,
+STAGE21 = merged(STAGE20, {"curriculum": {"demote_below": 0.1,
                                             "terrain_weights": [1.0, 6.0, 3.0, 1.0]}})
-"""Stage 20E with the stairs drawn 6x and demoted only below 10 % crossings: stage 20E's stairs
+"""Stage 20 with the stairs drawn 6x and demoted only below 10 % crossings: stage 20's stairs
 level fell back to 2-7 cm after each few failures at 9 cm, so the 9 cm stairs were seldom met."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
@@ -151,59 +135,39 @@ TROT_REAR = Recipe(
     "trot_rear", "stage 8 plus a rear heightmap under the trunk, half the PPO step, the 0.5 s "
     "steering and frequent throws (17 PPO stages' worth, 39.79 M samples; all 18 targets)",
     TROT_REAR_STAGES, frozen(SHARED_TRAINING), ships="trot_rear")
-TROT_REAR_DR = Recipe(
-    "trot_rear_dr", "trot_rear, then every randomisation, 0-20 ms latencies and the motor's "
-    "torque-speed envelope (the dynamics experiment's ranges; 44.39 M samples; 9 of 18 targets, "
-    "not shipped: docs/experiments/2026-12-24-randomised-training.md)",
-    TROT_REAR_STAGES + (_stage(
-        "stage18", 14451, STAGE18, "randomised dynamics, sensors and latency, the motor "
-        "envelope", train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
-TROT_REAR_DR2 = Recipe(
-    "trot_rear_dr2", "trot_rear_dr's randomisation with the elevation map's holes in-painted "
-    "and PD targets kept 0.01 rad inside the joint ranges (43.47 M samples; 16 of 18 targets, "
-    "not shipped: docs/experiments/2026-12-24-in-painted-map-training.md)",
-    TROT_REAR_STAGES + (_stage(
-        "stage18", 14151, STAGE18B, "randomised dynamics, sensors and latency, the motor "
-        "envelope; no raw holes; limit-aware targets", train_kwargs=MIRROR_LOSS,
-        ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
-TROT_REAR_DR3 = Recipe(
-    "trot_rear_dr3", "trot_rear_dr2, then PD targets 0.05 rad inside the joint ranges, a "
-    "penalty on joints past them, and the stairs and hurdles drawn three times as often",
-    TROT_REAR_DR2.stages + (_stage(
-        "stage19", 15151, STAGE19, "targets 0.05 rad inside the joint ranges and a penalty "
-        "past that (w 30); stairs and hurdles drawn 3x", train_kwargs=MIRROR_LOSS,
-        ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
 
 
-def _after_dr3(name: str, summary: str, iterations: int, task_kwargs: dict,
-               stage_summary: str) -> Recipe:
-    """`trot_rear_dr3`, then one more stage ("stage20") at its PPO step, with the mirror loss."""
-    return Recipe(name, f"trot_rear_dr3, then {summary}", TROT_REAR_DR3.stages + (_stage(
-        "stage20", iterations, task_kwargs, stage_summary, train_kwargs=MIRROR_LOSS,
+def _then(stages: tuple[Stage, ...], name: str, description: str, stage: str, iterations: int,
+          task_kwargs: dict, stage_summary: str) -> Recipe:
+    """`stages`, then one more continuing `trot_rear` at half its PPO step, with the mirror loss."""
+    return Recipe(name, description, stages + (_stage(
+        stage, iterations, task_kwargs, stage_summary, train_kwargs=MIRROR_LOSS,
         ppo=HALF_PPO_STEP),), frozen(SHARED_TRAINING), continues="trot_rear")
 
 
-TROT_REAR_DR4 = _after_dr3("trot_rear_dr4", "the joint-range penalty five times as heavy",
-                           15551, STAGE20, "the joint-range penalty at w 150")
-TROT_REAR_DR5 = _after_dr3("trot_rear_dr5", "PD targets 0.10 rad inside the joint ranges",
-                           15451, STAGE20B, "targets 0.10 rad inside the joint ranges, the "
-                           "penalty past that")
-TROT_REAR_DR6 = _after_dr3("trot_rear_dr6", "the knees' PD targets 0.10 rad from their "
-                           "extended stop", 16351, STAGE20C, "the knees' targets 0.10 rad from "
-                           "their extended stop, the rest and the penalty at 0.05 rad")
-TROT_REAR_DR7 = _after_dr3("trot_rear_dr7", "the stairs drawn 6x and no curriculum demotion",
-                           16351, STAGE20D, "the stairs drawn 6x, no demotion")
-TROT_REAR_DR8 = _after_dr3("trot_rear_dr8", "the knees' Kp at 200 N m/rad", 15951, STAGE20E,
-                           "the knees' Kp at 200 N m/rad")
-TROT_REAR_DR9 = Recipe(
-    "trot_rear_dr9", "trot_rear_dr8, then the stairs drawn 6x and demoted only below 10 %",
-    TROT_REAR_DR8.stages + (_stage(
-        "stage21", 16351, STAGE21, "the stairs drawn 6x, demoted below 10 % crossings",
-        train_kwargs=MIRROR_LOSS, ppo=HALF_PPO_STEP),),
-    frozen(SHARED_TRAINING), continues="trot_rear")
+TROT_REAR_DR = _then(
+    TROT_REAR_STAGES, "trot_rear_dr", "trot_rear, then every randomisation, 0-20 ms latencies "
+    "and the motor's torque-speed envelope (the dynamics experiment's ranges; 44.39 M samples; "
+    "9 of 18 targets, not shipped: docs/experiments/2026-12-24-randomised-training.md)",
+    "stage18", 14451, STAGE18, "randomised dynamics, sensors and latency, the motor envelope")
+TROT_REAR_DR2 = _then(
+    TROT_REAR_STAGES, "trot_rear_dr2", "trot_rear_dr's randomisation with the elevation map's "
+    "holes in-painted and PD targets kept 0.01 rad inside the joint ranges (43.47 M samples; 16 "
+    "of 18 targets, not shipped: docs/experiments/2026-12-24-in-painted-map-training.md)",
+    "stage18", 14151, STAGE18B, "randomised dynamics, sensors and latency, the motor envelope; "
+    "no raw holes; limit-aware targets")
+TROT_REAR_DR3 = _then(
+    TROT_REAR_DR2.stages, "trot_rear_dr3", "trot_rear_dr2, then PD targets 0.05 rad inside the "
+    "joint ranges, a penalty on joints past them, and the stairs and hurdles drawn three times "
+    "as often", "stage19", 15151, STAGE19, "targets 0.05 rad inside the joint ranges and a "
+    "penalty past that (w 30); stairs and hurdles drawn 3x")
+TROT_REAR_DR8 = _then(
+    TROT_REAR_DR3.stages, "trot_rear_dr8", "trot_rear_dr3, then the knees' Kp at 200 N m/rad",
+    "stage20", 15951, STAGE20, "the knees' Kp at 200 N m/rad")
+TROT_REAR_DR9 = _then(
+    TROT_REAR_DR8.stages, "trot_rear_dr9", "trot_rear_dr8, then the stairs drawn 6x and demoted "
+    "only below 10 %", "stage21", 16351, STAGE21, "the stairs drawn 6x, demoted below 10 % "
+    "crossings")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -216,7 +180,5 @@ FAST = Recipe(
     frozen(SHARED_TRAINING))
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
-                                              TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR4,
-                                              TROT_REAR_DR5, TROT_REAR_DR6,
-                                              TROT_REAR_DR7, TROT_REAR_DR8,
+                                              TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR8,
                                               TROT_REAR_DR9)}

@@ -18,7 +18,6 @@ NUM_JOINTS = 12
 LEG_OFFSET_POSE_RAD = (0.0, 0.67, -1.25)  # hip, thigh, calf; authors' code
 NUM_LEGS = 4
 JOINTS_PER_LEG = NUM_JOINTS // NUM_LEGS
-KNEE_INDEX_IN_LEG = 2  # (hip, thigh, calf): the calf joint is the knee
 RateLimitMode = Literal["control_step", "physics_step"]
 RATE_LIMIT_MODES: tuple[str, ...] = ("control_step", "physics_step")
 
@@ -31,7 +30,6 @@ class ActionConfig:
         offset_pose_rad: pose the clipped actions are added to, 12 joints, FR, FL, RR, RL.
         rate_limit_rad: bound on |q_target - q_measured|.
         joint_limit_margin_rad: keep PD targets this far inside the joint ranges (None: paper).
-        knee_extension_margin_rad: the knees' margin from their extended stop instead (None).
     """
 
     offset_pose_rad: tuple[float, ...] = LEG_OFFSET_POSE_RAD * NUM_LEGS
@@ -44,13 +42,11 @@ class ActionConfig:
     enable_filter: bool = True
     enable_rate_limit: bool = True
     joint_limit_margin_rad: float | None = None
-    knee_extension_margin_rad: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("joint_limit_margin_rad", "knee_extension_margin_rad"):
-            margin = getattr(self, name)
-            if margin is not None and not (np.isfinite(margin) and margin >= 0.0):
-                raise ValueError(f"{name} must be finite and >= 0, got {margin}")
+        margin = self.joint_limit_margin_rad
+        if margin is not None and not (np.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"joint_limit_margin_rad must be finite and >= 0, got {margin}")
         if self.clip_rad <= 0.0 or self.rate_limit_rad <= 0.0:
             raise ValueError("clip_rad and rate_limit_rad must be > 0")
         nyquist_hz = self.control_rate_hz / 2.0
@@ -80,20 +76,16 @@ def rate_limit(q_target: ArrayLike, current_q: ArrayLike, limit_rad: float) -> N
 
 def joint_target_bounds(config: ActionConfig, joint_range_rad: tuple[ArrayLike, ArrayLike] | None
                         ) -> tuple[NDArray, NDArray] | None:
-    """(low, high) PD-target bounds (rad) from `config`'s margins, or None (the paper)."""
-    margin, knee_margin = config.joint_limit_margin_rad, config.knee_extension_margin_rad
-    if margin is None and knee_margin is None:
+    """(low, high) PD-target bounds (rad): the joint ranges less `config`'s margin, or None."""
+    margin = config.joint_limit_margin_rad
+    if margin is None:
         return None
     if joint_range_rad is None:
-        raise ValueError("joint_limit_margin_rad and knee_extension_margin_rad need the joints' "
-                         "ranges (joint_range_rad)")
-    low, high = (np.array(bound, np.float64) for bound in joint_range_rad)
-    margin = 0.0 if margin is None else margin
-    low, high = low + margin, high - margin
-    if knee_margin is not None:
-        high[KNEE_INDEX_IN_LEG::JOINTS_PER_LEG] += margin - knee_margin
+        raise ValueError("joint_limit_margin_rad needs the joints' ranges (joint_range_rad)")
+    low, high = (np.array(bound, np.float64) + sign * margin
+                 for bound, sign in zip(joint_range_rad, (1.0, -1.0), strict=True))
     if np.any(high <= low):
-        raise ValueError(f"joint limit margins {margin}, {knee_margin} leave no room in a range")
+        raise ValueError(f"joint limit margin {margin} leaves no room in a range")
     return low, high
 
 
