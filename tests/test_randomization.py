@@ -41,6 +41,24 @@ def test_off_by_default_and_nothing_drawn():
     assert draw_dynamics(Randomization(), np.random.default_rng(0), 12) == {}
 
 
+def test_a_nominal_fraction_of_the_episodes_draw_nothing():
+    config = Randomization(friction_scale=(0.5, 1.5), observation_latency_steps=(0, 20),
+                           nominal_fraction=0.25)
+    rng = np.random.default_rng(3)
+    draws = [draw_dynamics(config, rng, 12) for _ in range(400)]
+    nominal = sum(d == {} for d in draws)
+    assert 70 <= nominal <= 130  # 100 expected; binomial sd 8.7
+    assert all(set(d) == {"friction_scale", "observation_latency_steps"} for d in draws if d)
+    again = np.random.default_rng(3)
+    assert [draw_dynamics(config, again, 12) for _ in range(400)] == draws
+    always = Randomization(friction_scale=(0.5, 1.5), nominal_fraction=1.0)
+    assert draw_dynamics(always, rng, 12) == {}
+    env = loco_suite.load("a1", "flat_trot", seed=0, randomization=always)
+    env.reset()
+    plain = loco_suite.load("a1", "flat_trot", seed=0)
+    np.testing.assert_array_equal(_rollout(env), _rollout(plain))  # the nominal robot
+
+
 @pytest.mark.parametrize("name", sorted(DYNAMICS))
 def test_each_dynamics_option_changes_the_model_and_the_motion(name):
     value, field = DYNAMICS[name]
@@ -143,7 +161,7 @@ def test_the_batch_randomises_each_sub_env_as_it_would_alone():
 @pytest.mark.parametrize("bad", [
     {"friction_scale": (1.0, 0.5)}, {"kp_scale": (0.0, 1.0)}, {"imu_bias_rad": -0.1},
     {"heightmap_hole_fraction": 1.5}, {"joint_friction_loss_nm": (-0.1, 0.1)},
-    {"armature_scale": (1.0,)}])
+    {"armature_scale": (1.0,)}, {"nominal_fraction": 1.5}])
 def test_bad_ranges_are_refused_with_the_field_named(bad):
     name = next(iter(bad))
     with pytest.raises(ValueError, match=name):

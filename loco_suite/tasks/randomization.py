@@ -33,7 +33,8 @@ class Randomization:
     """Ranges (low, high) drawn uniformly per episode, or half-widths v for U(-v, v); None: off.
 
     Heightmap hole and outlier fractions are per-reading, per-step probabilities; latencies
-    are whole physics steps (at most a control step's).
+    are whole physics steps (at most a control step's). `nominal_fraction` of the episodes
+    draw nothing (the nominal robot, no biases or latencies; per-step map errors stay).
     """
 
     friction_scale: Range | None = None
@@ -54,6 +55,7 @@ class Randomization:
     heightmap_outlier_m: float = 0.1
     observation_latency_steps: tuple[int, int] | None = None
     action_latency_steps: tuple[int, int] | None = None
+    nominal_fraction: float = 0.0
 
     def __post_init__(self) -> None:
         for name in _LATENCIES:
@@ -80,7 +82,7 @@ class Randomization:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-        for name in ("heightmap_hole_fraction", "heightmap_outlier_fraction"):
+        for name in ("heightmap_hole_fraction", "heightmap_outlier_fraction", "nominal_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if not (math.isfinite(self.heightmap_outlier_m) and self.heightmap_outlier_m >= 0.0):
@@ -97,8 +99,10 @@ class Randomization:
 
 def draw_dynamics(config: Randomization, rng: np.random.Generator,
                   num_joints: int) -> dict[str, float | list[float]]:
-    """One episode's draws of the options that are on, in field order."""
+    """One episode's draws of the options that are on, in field order (none in a nominal one)."""
     draws: dict[str, float | list[float]] = {}
+    if config.nominal_fraction and rng.random() < config.nominal_fraction:
+        return draws
     for item in dataclasses.fields(config):
         value = getattr(config, item.name)
         if value is None or item.name not in _RANGES + _HALF_WIDTHS + _LATENCIES:
