@@ -55,7 +55,8 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert [s.iterations for s in fast.stages] == [851, 5551]
     assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage15").task_kwargs)
     assert set(recipes()) == {"trot", "trot_rear", "fast", "trot_rear_dr", "trot_rear_dr2",
-                              "trot_rear_dr3", "trot_rear_dr8", "trot_rear_dr9"}
+                              "trot_rear_dr3", "trot_rear_dr8", "trot_rear_dr9",
+                              "trot_rear_dr10"}
     for name in ("trot_rear_dr", "trot_rear_dr2"):
         assert get_recipe(name).stages[:-1] == trot_rear.stages
     assert thawed(get_recipe("trot_rear_dr2").stages[-1].task_kwargs)["actions"] == {
@@ -72,11 +73,14 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     dr9_curriculum = thawed(dr9.stages[-1].task_kwargs)["curriculum"]
     assert (dr9_curriculum["demote_below"], dr9_curriculum["demote_window"]) == (0.1, 20)
     assert dr9_curriculum["terrain_weights"] == [1.0, 6.0, 3.0, 1.0]
+    dr10 = get_recipe("trot_rear_dr10")
+    assert dr10.stages[:-1] == get_recipe("trot_rear_dr8").stages
+    assert thawed(dr10.stages[-1].task_kwargs)["randomization"]["nominal_fraction"] == 0.5
 
 
 def test_bad_recipes_and_options_are_refused_with_the_valid_choices(capsys):
-    valid = (r"valid recipes: \['fast', 'trot', 'trot_rear', 'trot_rear_dr', 'trot_rear_dr2',"
-             r" 'trot_rear_dr3', 'trot_rear_dr8', 'trot_rear_dr9'\]")
+    valid = (r"valid recipes: \['fast', 'trot', 'trot_rear', 'trot_rear_dr', 'trot_rear_dr10',"
+             r" 'trot_rear_dr2', 'trot_rear_dr3', 'trot_rear_dr8', 'trot_rear_dr9'\]")
     with pytest.raises(ValueError, match=valid):
         get_recipe("walk")
     with pytest.raises(SystemExit):

@@ -88,6 +88,9 @@ STAGE21 = merged(STAGE20, {"curriculum": {"demote_below": 0.1,
                                             "terrain_weights": [1.0, 6.0, 3.0, 1.0]}})
 """Stage 20 with the stairs drawn 6x and demoted only below 10 % crossings: stage 20's stairs
 level fell back to 2-7 cm after each few failures at 9 cm, so the 9 cm stairs were seldom met."""
+STAGE21B = merged(STAGE20, {"randomization": {"nominal_fraction": 0.5}})
+"""Stage 20 with half the episodes nominal: under every randomisation the stairs' level stays
+at 5-7 cm (stage 21), so the 9 cm stairs are met in the nominal half."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -168,6 +171,9 @@ TROT_REAR_DR9 = _then(
     TROT_REAR_DR8.stages, "trot_rear_dr9", "trot_rear_dr8, then the stairs drawn 6x and demoted "
     "only below 10 %", "stage21", 16351, STAGE21, "the stairs drawn 6x, demoted below 10 % "
     "crossings")
+TROT_REAR_DR10 = _then(
+    TROT_REAR_DR8.stages, "trot_rear_dr10", "trot_rear_dr8, then half the episodes nominal",
+    "stage21", 16951, STAGE21B, "half the episodes nominal (randomization.nominal_fraction 0.5)")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -181,4 +187,4 @@ FAST = Recipe(
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
                                               TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR8,
-                                              TROT_REAR_DR9)}
+                                              TROT_REAR_DR9, TROT_REAR_DR10)}
