@@ -295,18 +295,18 @@ def test_experiment_end_to_end_tiny(name, tmp_path):
 
 
 def test_dynamics_runs_each_case_on_every_course():
-    """A standing robot under two cases on two courses: 2 x 2 course episodes, none crossed,
-    reported per terrain and pooled."""
+    """A standing robot under two cases on three courses: 2 x 3 course episodes, none crossed,
+    reported per course (a terrain at two heights apart) and pooled."""
     config = dataclasses.replace(DynamicsConfig().quick(), seeds=1,
                                  cases=("nominal", "payload_+3kg"),
-                                 courses=(("stairs", 0.07), ("hurdles", None)))
+                                 courses=(("stairs", 0.07), ("stairs", 0.09), ("hurdles", None)))
     with Runner(ZeroPolicy(), workers=1, progress=False) as runner:
         result = dynamics(config, runner)
-    assert result["limits"]["episodes"] == 2 + 4
+    assert result["limits"]["episodes"] == 2 + 6
     for case in ("nominal", "payload_+3kg"):
         m = result["metrics"][case]
         assert m["course_success_rate"] == 0.0 and m["course_q_violation_rad"] is not None
-        assert set(m["courses"]) == {"stairs", "hurdles"}
+        assert set(m["courses"]) == {"stairs 0.07", "stairs 0.09", "hurdles"}
     with pytest.raises(ValueError, match="terrain of"):
         DynamicsConfig(courses=(("lava", None),))
 

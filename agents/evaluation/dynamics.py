@@ -95,6 +95,8 @@ def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
     course_groups = seed_groups(traces[len(flat):], per_case) if courses else (
         [[]] * len(config.cases))
     terrains = [terrain for terrain, _ in config.courses]
+    names = [terrain if terrains.count(terrain) == 1 else f"{terrain} {height}"
+             for terrain, height in config.courses]  # a terrain run at two heights: both
     metrics: dict[str, Any] = {}
     for case, group, course in zip(config.cases, flat_groups, course_groups, strict=True):
         gait = gait_summary(group)
@@ -109,10 +111,10 @@ def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
             "course_fall_rate": pooled.get("fall_rate"),
             "course_q_violation_rad": (max(t.limits["q_violation_rad"] for t in course)
                                        if course else None),
-            "courses": {terrain: {key: outcome_summary(runs)[key]
-                                  for key in ("success_rate", "fall_rate")}
-                        for terrain, runs in zip(terrains, seed_groups(course, config.seeds),
-                                                 strict=True)},
+            "courses": {name: {key: outcome_summary(runs)[key]
+                               for key in ("success_rate", "fall_rate")}
+                        for name, runs in zip(names, seed_groups(course, config.seeds),
+                                              strict=True)},
             "randomization": {k: list(v) if isinstance(v, tuple) else v
                               for k, v in EDGE_CASES[case].items()},
         }
