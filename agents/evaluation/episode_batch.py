@@ -78,7 +78,9 @@ def run_episodes(specs: Sequence[EpisodeSpec], policy: PolicyFn,
     observation = batch.observation  # the batch's buffers: updated in place by each step
     for k in range(int(max_steps.max())):
         rows = np.flatnonzero(active)
-        refs = observation[REFERENCE_CONTACTS][:, 0].copy()
+        refs = observation[REFERENCE_CONTACTS][:, 0]  # the recorder copies its row
+        if on_step is not None:  # which reads it after the step has overwritten the buffer
+            refs = refs.copy()
         for i in rows:
             command = observation[COMMAND][i]
             recorders[i].before_step(refs[i], command[COMMAND_SPEED], command[COMMAND_FREQUENCY])
