@@ -56,7 +56,7 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage15").task_kwargs)
     assert set(recipes()) == {"trot", "trot_rear", "fast", "trot_rear_dr", "trot_rear_dr2",
                               "trot_rear_dr3", "trot_rear_dr8", "trot_rear_dr9",
-                              "trot_rear_dr10"}
+                              "trot_rear_dr10", "trot_rear_dr11"}
     for name in ("trot_rear_dr", "trot_rear_dr2"):
         assert get_recipe(name).stages[:-1] == trot_rear.stages
     assert thawed(get_recipe("trot_rear_dr2").stages[-1].task_kwargs)["actions"] == {
@@ -76,11 +76,17 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     dr10 = get_recipe("trot_rear_dr10")
     assert dr10.stages[:-1] == get_recipe("trot_rear_dr8").stages
     assert thawed(dr10.stages[-1].task_kwargs)["randomization"]["nominal_fraction"] == 0.5
+    dr11 = get_recipe("trot_rear_dr11")
+    assert dr11.stages[:-1] == dr10.stages
+    dr11_task = thawed(dr11.stages[-1].task_kwargs)
+    assert (dr11_task["reward"]["w_joint_limit"], dr11_task["randomization"]["nominal_fraction"],
+            dr11_task["kp_nm_per_rad"]) == (60.0, 0.5, [100.0, 100.0, 200.0])
 
 
 def test_bad_recipes_and_options_are_refused_with_the_valid_choices(capsys):
     valid = (r"valid recipes: \['fast', 'trot', 'trot_rear', 'trot_rear_dr', 'trot_rear_dr10',"
-             r" 'trot_rear_dr2', 'trot_rear_dr3', 'trot_rear_dr8', 'trot_rear_dr9'\]")
+             r" 'trot_rear_dr11', 'trot_rear_dr2', 'trot_rear_dr3', 'trot_rear_dr8',"
+             r" 'trot_rear_dr9'\]")
     with pytest.raises(ValueError, match=valid):
         get_recipe("walk")
     with pytest.raises(SystemExit):

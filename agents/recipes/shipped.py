@@ -91,6 +91,9 @@ level fell back to 2-7 cm after each few failures at 9 cm, so the 9 cm stairs we
 STAGE21B = merged(STAGE20, {"randomization": {"nominal_fraction": 0.5}})
 """Stage 20 with half the episodes nominal: under every randomisation the stairs' level stays
 at 5-7 cm (stage 21), so the 9 cm stairs are met in the nominal half."""
+STAGE22 = merged(STAGE21B, {"reward": {"w_joint_limit": 60.0}})
+"""Stage 21B with the joint-range penalty twice as heavy: the knees at 200 N m/rad leave room
+to keep the joints inside their ranges without stopping the climb (w 150 did at 100)."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -174,6 +177,9 @@ TROT_REAR_DR9 = _then(
 TROT_REAR_DR10 = _then(
     TROT_REAR_DR8.stages, "trot_rear_dr10", "trot_rear_dr8, then half the episodes nominal",
     "stage21", 16951, STAGE21B, "half the episodes nominal (randomization.nominal_fraction 0.5)")
+TROT_REAR_DR11 = _then(
+    TROT_REAR_DR10.stages, "trot_rear_dr11", "trot_rear_dr10, then the joint-range penalty at "
+    "w 60", "stage22", 17551, STAGE22, "the joint-range penalty twice as heavy (w 60)")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -187,4 +193,4 @@ FAST = Recipe(
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
                                               TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR8,
-                                              TROT_REAR_DR9, TROT_REAR_DR10)}
+                                              TROT_REAR_DR9, TROT_REAR_DR10, TROT_REAR_DR11)}
