@@ -55,16 +55,17 @@ class BoxLayout:
         return size, pos
 
 
-def _per_box_intervals(starts: np.ndarray, ends: np.ndarray) -> tuple[tuple[float, float], ...]:
-    return tuple((float(a), float(b)) for a, b in zip(starts, ends, strict=True))
+def _box_row(config: PlatformsConfig | HurdlesConfig, n_boxes: int, depth_m: float) -> BoxLayout:
+    """n_boxes boxes depth_m deep, ``spacing_m`` apart from ``first_x_m``; one interval each."""
+    starts = config.first_x_m + config.spacing_m * np.arange(n_boxes)
+    ends = starts + depth_m
+    intervals = tuple((float(a), float(b)) for a, b in zip(starts, ends, strict=True))
+    return BoxLayout(starts, ends, config.width_m, config.friction, intervals)
 
 
 def platforms_layout(config: PlatformsConfig) -> BoxLayout:
-    """One box per rise, ``spacing_m`` apart from ``first_x_m`` (as ``Platforms``)."""
-    starts = config.first_x_m + config.spacing_m * np.arange(len(config.rises_m))
-    ends = starts + config.length_m
-    return BoxLayout(starts, ends, config.width_m, config.friction,
-                     _per_box_intervals(starts, ends))
+    """One box ``length_m`` deep per rise."""
+    return _box_row(config, len(config.rises_m), config.length_m)
 
 
 def platforms_tops_m(config: PlatformsConfig, random_state: np.random.RandomState) -> np.ndarray:
@@ -73,19 +74,22 @@ def platforms_tops_m(config: PlatformsConfig, random_state: np.random.RandomStat
 
 
 def hurdles_layout(config: HurdlesConfig) -> BoxLayout:
-    """n_hurdles bars ``run_m`` deep, ``spacing_m`` apart from ``first_x_m`` (as ``Hurdles``)."""
-    starts = config.first_x_m + config.spacing_m * np.arange(config.n_hurdles)
-    ends = starts + config.run_m
-    return BoxLayout(starts, ends, config.width_m, config.friction,
-                     _per_box_intervals(starts, ends))
+    """n_hurdles bars ``run_m`` deep."""
+    return _box_row(config, config.n_hurdles, config.run_m)
+
+
+def _fixed_or_drawn_m(fixed_m: float | None, range_m: tuple[float, float], n: int,
+                      random_state: np.random.RandomState) -> np.ndarray:
+    """n heights (m): all fixed_m when set, else n U(range_m) draws."""
+    if fixed_m is not None:
+        return np.full(n, fixed_m)
+    return random_state.uniform(*range_m, size=n)
 
 
 def hurdles_tops_m(config: HurdlesConfig, random_state: np.random.RandomState) -> np.ndarray:
     """Hurdle heights: height_m for all, else one U(height_range_m) draw per hurdle."""
-    if config.height_m is not None:
-        return np.full(config.n_hurdles, config.height_m)
-    low, high = config.height_range_m
-    return random_state.uniform(low, high, size=config.n_hurdles)
+    return _fixed_or_drawn_m(config.height_m, config.height_range_m, config.n_hurdles,
+                             random_state)
 
 
 def stairs_flight_starts_m(config: StairsConfig) -> np.ndarray:
@@ -110,10 +114,7 @@ def stairs_layout(config: StairsConfig) -> BoxLayout:
 def stairs_tops_m(config: StairsConfig, random_state: np.random.RandomState) -> np.ndarray:
     """Box tops of all flights: each flight's rise (rise_m, else U(rise_range_m)) times
     1, ..., n_steps, ..., 1."""
-    if config.rise_m is not None:
-        rises = np.full(config.n_flights, config.rise_m)
-    else:
-        rises = random_state.uniform(*config.rise_range_m, size=config.n_flights)
+    rises = _fixed_or_drawn_m(config.rise_m, config.rise_range_m, config.n_flights, random_state)
     return (rises[:, None] * config.rises_per_box[None, :]).ravel()
 
 
@@ -127,21 +128,24 @@ NO_BOXES = BoxLayout(np.zeros(0), np.zeros(0), 0.0, 0.0, ())
 """The layout of flat ground: a box course without boxes."""
 
 
+def _as_points(x_m, y_m) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """x and y broadcast together as one row (1, P) each, and their common shape."""
+    x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+    return x_m.reshape(1, -1), y_m.reshape(1, -1), x_m.shape
+
+
 def box_course_height(layout: BoxLayout, tops_m: np.ndarray, x_m, y_m) -> np.ndarray:
     """Ground height (m) of a box course at world points (x, y); broadcasts its inputs."""
-    x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-    tops_m = np.asarray(tops_m, dtype=float)
-    index = np.searchsorted(layout.x_start_m, x_m, side="right") - 1
-    clipped = np.clip(index, 0, None)
-    on_box = ((index >= 0) & (x_m < layout.x_end_m[clipped])
-              & (np.abs(y_m) <= 0.5 * layout.width_m))
-    return np.where(on_box, tops_m[clipped], 0.0)
+    x, y, shape = _as_points(x_m, y_m)
+    return box_courses_height(layout.x_start_m[None], layout.x_end_m[None],
+                              np.asarray(tops_m, dtype=float)[None],
+                              np.array([0.5 * layout.width_m]), x, y).reshape(shape)
 
 
 def box_courses_height(x_start_m: np.ndarray, x_end_m: np.ndarray, tops_m: np.ndarray,
                        half_width_m: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-    """:func:`box_course_height` of n courses at once, the same numbers: boxes (n, B >= 1)
-    sorted along x (padding: x_start inf), half widths (n,), points (n, P); heights (n, P)."""
+    """Ground heights (m) of n box courses at once: boxes (n, B >= 1) sorted along x (padding:
+    x_start inf), half widths (n,), points (n, P); heights (n, P)."""
     index = np.sum(x_start_m[:, None, :] <= x_m[:, :, None], axis=-1) - 1  # searchsorted right
     clipped = np.maximum(index, 0)
     on_box = ((index >= 0) & (x_m < np.take_along_axis(x_end_m, clipped, axis=1))
@@ -193,26 +197,16 @@ def heightfield_samples_m(config: HeightfieldConfig,
 
 def heightfield_height(grid: HeightfieldGrid, samples_m: np.ndarray, x_m, y_m) -> np.ndarray:
     """Ground height (m): MuJoCo's triangulation of the samples on the patch, else 0."""
-    x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-    u = (x_m - grid.origin_xy_m[0]) / grid.spacing_m
-    v = (y_m - grid.origin_xy_m[1]) / grid.spacing_m
-    inside = (u >= 0) & (u <= grid.ncol - 1) & (v >= 0) & (v <= grid.nrow - 1)
-    col = np.clip(np.floor(u).astype(int), 0, grid.ncol - 2)
-    row = np.clip(np.floor(v).astype(int), 0, grid.nrow - 2)
-    fu, fv = np.clip(u - col, 0.0, 1.0), np.clip(v - row, 0.0, 1.0)
-    z = samples_m
-    z00, z10 = z[row, col], z[row, col + 1]
-    z01, z11 = z[row + 1, col], z[row + 1, col + 1]
-    lower_right = z00 + fu * (z10 - z00) + fv * (z11 - z10)
-    upper_left = z00 + fv * (z01 - z00) + fu * (z11 - z01)
-    return np.where(inside, np.where(fu >= fv, lower_right, upper_left), 0.0)
+    x, y, shape = _as_points(x_m, y_m)
+    return heightfields_height(grid.origin_xy_m[None], np.array([grid.spacing_m]),
+                               np.asarray(samples_m)[None], np.zeros(1, int), x, y).reshape(shape)
 
 
 def heightfields_height(origin_xy_m: np.ndarray, spacing_m: np.ndarray, samples_m: np.ndarray,
                         which: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-    """:func:`heightfield_height` of k patches at once, the same numbers: patch j has its
-    sample (0, 0) at origin_xy_m[j] (k, 2), spacing_m[j] apart, samples samples_m[which[j]]
-    (of an (n, nrow, ncol) stack); points (k, P); heights (k, P)."""
+    """Ground heights (m) of k heightfield patches at once (MuJoCo's triangulation, else 0):
+    patch j has its sample (0, 0) at origin_xy_m[j] (k, 2), spacing_m[j] apart, samples
+    samples_m[which[j]] (of an (n, nrow, ncol) stack); points (k, P); heights (k, P)."""
     nrow, ncol = samples_m.shape[1:]
     u = (x_m - origin_xy_m[:, 0:1]) / spacing_m[:, None]
     v = (y_m - origin_xy_m[:, 1:2]) / spacing_m[:, None]
