@@ -56,11 +56,7 @@ def floor_env(terrain: str, heightmap: bool, seed: int = 0) -> LocoEnvironment:
     the locomotion tasks' action bound and time limit."""
     if terrain not in FLOOR_TERRAINS:
         raise ValueError(f"unknown terrain {terrain!r}; valid: {FLOOR_TERRAINS}")
-    if terrain == "flat":
-        arena = Flat()
-    else:
-        config_cls, build_arena = TERRAINS[terrain]
-        arena = build_arena(config_cls(), None)
+    arena = Flat() if terrain == "flat" else TERRAINS[terrain]()
     config = default_locomotion_config("trot")
     task = PhysicsOnly(A1(), arena, config.actions.clip_rad, heightmap)
     return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)

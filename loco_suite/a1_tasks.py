@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from loco_suite.arenas import Flat, Heightfield, Hurdles, Platforms, Stairs
+from loco_suite.arenas import Flat, Heightfield, Hurdles, Platforms, SingleTerrain, Stairs
 from loco_suite.arenas.mixed import MixedTerrain
-from loco_suite.arenas.terrain_configs import (
-    HeightfieldConfig,
-    HurdlesConfig,
-    PlatformsConfig,
-    StairsConfig,
-)
-from loco_suite.arenas.terrain_kinds import CONFIG_TYPES
+from loco_suite.arenas.terrain_kinds import KINDS, TerrainConfig
 from loco_suite.registry import override_config, register
 from loco_suite.simulation.environment import LocoEnvironment
 from loco_suite.tasks.curriculum import Curriculum, CurriculumConfig
@@ -59,37 +54,23 @@ for _gait in ("trot", "walk", "pace", "bound"):
     _register_flat_gait(_gait)
 
 
-def _platforms(config: PlatformsConfig, height: float | None) -> Platforms:
-    return Platforms(config, rises_m=config.rises_m if height is None
-                     else (height,) * len(config.rises_m))
+TERRAINS: dict[str, type[SingleTerrain]] = {
+    arena.TERRAIN_NAME: arena for arena in (Platforms, Hurdles, Heightfield, Stairs)}
+"""Terrain name -> its single-terrain arena."""
 
 
-def _hurdles(config: HurdlesConfig, height: float | None) -> Hurdles:
-    return Hurdles(config, height_m=height if height is not None else config.height_m)
-
-
-def _heightfield(config: HeightfieldConfig, height: float | None) -> Heightfield:
-    if height is None:
-        return Heightfield(config)
-    return Heightfield(config, max_height_m=height,
-                       elevation_m=max(config.elevation_m, height))
-
-
-def _stairs(config: StairsConfig, height: float | None) -> Stairs:
-    return Stairs(config, rise_m=height if height is not None else config.rise_m)
-
-
-TERRAINS = {
-    "platforms": (PlatformsConfig, _platforms),
-    "hurdles": (HurdlesConfig, _hurdles),
-    "heightfield": (HeightfieldConfig, _heightfield),
-    "stairs": (StairsConfig, _stairs),
-}
-"""Terrain name -> (its config class, arena builder(config, height_m or None))."""
+def terrain_arena(name: str, config: TerrainConfig, height_m: float | None) -> SingleTerrain:
+    """The `name` arena of `config`, every obstacle `height_m` high when given (a heightfield's
+    compile-time elevation_m raised to hold it)."""
+    if height_m is not None:
+        if name == "heightfield":
+            config = dataclasses.replace(config, elevation_m=max(config.elevation_m, height_m))
+        config = KINDS[name].with_height(config, height_m)
+    return TERRAINS[name](config)
 
 
 def _register_terrain(name: str) -> None:
-    config_cls, build_arena = TERRAINS[name]
+    config_cls = KINDS[name].config_type
 
     @register("a1", f"{name}_trot", "terrain", "locomotion", "trot", name)
     def factory(seed: int | None = None, *, height: float | None = None,
@@ -100,7 +81,7 @@ def _register_terrain(name: str) -> None:
         if height is not None and not (isinstance(height, (int, float)) and height > 0):
             raise ValueError(f"height must be a positive number of metres, got {height!r}")
         config = override_config(default_locomotion_config("trot"), overrides)
-        return _locomotion_env(build_arena(terrain, height), config, seed)
+        return _locomotion_env(terrain_arena(name, terrain, height), config, seed)
 
     factory.__doc__ = (f"The paper's trot task over {name}; `height` (m) fixes the obstacle "
                        f"height (evaluation), `terrain_config` replaces the {config_cls.__name__}.")
@@ -116,8 +97,9 @@ def _terrain_configs(terrains: Sequence[str], given: Mapping[str, Any]) -> dict[
     if unknown:
         raise ValueError(f"terrain_configs names {sorted(unknown)}, not among the curriculum's "
                          f"terrains {tuple(terrains)}")
-    return {name: value if isinstance(value, CONFIG_TYPES[name])
-            else override_config(CONFIG_TYPES[name](), value) for name, value in given.items()}
+    types = {name: KINDS[name].config_type for name in given}
+    return {name: value if isinstance(value, types[name])
+            else override_config(types[name](), value) for name, value in given.items()}
 
 
 @register("a1", "curriculum_trot", "terrain", "locomotion", "trot", "training")

@@ -4,11 +4,8 @@ import numpy as np
 import pytest
 from terrain_probes import compile_arena, ray_heights
 
-from loco_suite.arenas.box_course import refresh_body_bvh
-from loco_suite.arenas.heightfield import Heightfield
-from loco_suite.arenas.hurdles import Hurdles
-from loco_suite.arenas.platforms import Platforms
-from loco_suite.arenas.stairs import Stairs
+from loco_suite.arenas import Heightfield, Hurdles, Platforms, Stairs
+from loco_suite.arenas.course import refresh_body_bvh
 
 RAY_TOLERANCE_M = 1e-3
 EDGE_MARGIN_M = 2e-3

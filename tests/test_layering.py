@@ -73,7 +73,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_import_graph_sees_lazy_and_type_checking_imports():
     graph = import_graph()
-    assert "loco_suite.arenas.layouts" in graph["loco_suite.arenas.box_course"]
+    assert "loco_suite.arenas.layouts" in graph["loco_suite.arenas.course"]
     assert "loco_suite.suite" in graph["loco_suite"]
 
 

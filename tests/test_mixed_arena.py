@@ -5,13 +5,9 @@ import pytest
 from dm_control import composer
 from terrain_probes import compile_arena, ray_heights
 
-from loco_suite.arenas import mixed
-from loco_suite.arenas.heightfield import Heightfield
-from loco_suite.arenas.hurdles import Hurdles
+from loco_suite.arenas import Heightfield, Hurdles, Platforms, Stairs, course
 from loco_suite.arenas.layouts import stairs_flight_rises_m
 from loco_suite.arenas.mixed import MixedTerrain
-from loco_suite.arenas.platforms import Platforms
-from loco_suite.arenas.stairs import Stairs
 from loco_suite.arenas.terrain_configs import (
     HeightfieldConfig,
     HurdlesConfig,
@@ -222,7 +218,7 @@ def test_heightfield_is_parked_when_not_selected():
     np.testing.assert_allclose(ray_heights(physics, x, y), 0.0, atol=1e-9)
     np.testing.assert_array_equal(arena.terrain_height(x, y), 0.0)
     hfield_id = physics.bind(arena.heightfield_geom).element_id
-    assert physics.model.geom_pos[hfield_id, 1] == mixed.PARK_Y_M
+    assert physics.model.geom_pos[hfield_id, 1] == course.PARK_Y_M
     # A foot-like ball over where the tallest cells were lands on the ground.
     assert drop_ball(physics, ball, 4.5, 0.5, 0.1) == pytest.approx(BALL_RADIUS_M,
                                                                       abs=REST_TOLERANCE_M)
@@ -236,9 +232,9 @@ def test_unused_boxes_are_parked_with_small_bounds():
     ids = physics.bind(arena.boxes).element_id
     assert len(ids) == 27  # stairs: 3 flights of 9 boxes
     parked = ids[3:]
-    np.testing.assert_array_equal(physics.model.geom_pos[parked, 1], mixed.PARK_Y_M)
+    np.testing.assert_array_equal(physics.model.geom_pos[parked, 1], course.PARK_Y_M)
     assert np.all(physics.model.geom_rbound[parked] < 0.1)
-    np.testing.assert_allclose(physics.model.geom_aabb[parked, 3:], mixed.PARK_HALF_SIZE_M)
+    np.testing.assert_allclose(physics.model.geom_aabb[parked, 3:], course.PARK_HALF_SIZE_M)
 
 
 def test_switching_back_restores_the_compiled_bounds():
@@ -340,7 +336,8 @@ def test_layouts_and_draws_match_the_single_terrain_arenas(single, config, kwarg
             hfield = physics.bind(arena.hfield)
             data = physics.model.hfield_data[hfield.adr:hfield.adr + expected.size]
             np.testing.assert_allclose(data * config.elevation_m, expected.ravel(), rtol=1e-6)
-            edges_x = physics.bind(arena.geom).pos[0] + np.array([-1, 1]) * hfield.size[0]
+            centre_x = physics.bind(arena.heightfield_geom).pos[0]
+            edges_x = centre_x + np.array([-1, 1]) * hfield.size[0]
             np.testing.assert_allclose(edges_x, intervals[0], rtol=1e-15)
         else:
             np.testing.assert_array_equal(box_heights_from_model(physics, arena.boxes, x, y),

@@ -173,9 +173,14 @@ class HeightfieldGrid:
         return float(self.origin_xy_m[0] + self.half_size_xy_m[0])
 
     @property
-    def end_x_m(self) -> float:
+    def course_end_x_m(self) -> float:
         """World x (m) of the patch's far edge."""
         return float(self.origin_xy_m[0] + (self.ncol - 1) * self.spacing_m)
+
+    @property
+    def intervals_x_m(self) -> tuple[tuple[float, float], ...]:
+        """The patch's x interval (m), as a course's obstacle intervals."""
+        return ((float(self.origin_xy_m[0]), self.course_end_x_m),)
 
 
 def heightfield_grid(config: HeightfieldConfig) -> HeightfieldGrid:

@@ -1,4 +1,4 @@
-"""The four terrain kinds a mixed arena or curriculum may select, and how to select them."""
+"""The four terrain kinds a terrain arena may hold: how each is laid out, drawn and raised."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import dataclasses
 import math
 import numbers
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -17,35 +18,37 @@ from loco_suite.arenas.terrain_configs import (
     StairsConfig,
 )
 
-TERRAIN_NAMES = ("platforms", "hurdles", "heightfield", "stairs")
-"""Terrains a MixedTerrain can become."""
-
-BOX_LAYOUTS: dict[str, tuple[Callable, Callable]] = {
-    "platforms": (layouts.platforms_layout, layouts.platforms_tops_m),
-    "hurdles": (layouts.hurdles_layout, layouts.hurdles_tops_m),
-    "stairs": (layouts.stairs_layout, layouts.stairs_tops_m),
-}
-"""Box terrain name -> (layout(config), tops_m(config, random_state))."""
-
 TerrainConfig = PlatformsConfig | HurdlesConfig | StairsConfig | HeightfieldConfig
 
-CONFIG_TYPES = {"platforms": PlatformsConfig, "hurdles": HurdlesConfig,
-                "heightfield": HeightfieldConfig, "stairs": StairsConfig}
+
+@dataclasses.dataclass(frozen=True)
+class TerrainKind:
+    """One terrain: its config type, its layout (fixed by the config), its per-episode draw
+    (box tops or heightfield samples, m) and its config at one obstacle height (m)."""
+
+    config_type: type
+    layout: Callable[[Any], layouts.BoxLayout | layouts.HeightfieldGrid]
+    draw_m: Callable[[Any, np.random.RandomState], np.ndarray]
+    with_height: Callable[[Any, float], Any]
 
 
-def with_height(config: TerrainConfig, height_m: float) -> TerrainConfig:
-    """The config at one obstacle height, as the arenas' ``set_difficulty``: every platform
-    rises height_m, every hurdle is height_m high, every stairs flight rises height_m per step,
-    heightfield cells are U(0, height_m)."""
-    if isinstance(config, PlatformsConfig):
-        return dataclasses.replace(config, rises_m=(height_m,) * len(config.rises_m))
-    if isinstance(config, HurdlesConfig):
-        return dataclasses.replace(config, height_m=height_m)
-    if isinstance(config, StairsConfig):
-        return dataclasses.replace(config, rise_m=height_m)
-    if isinstance(config, HeightfieldConfig):
-        return dataclasses.replace(config, max_height_m=height_m)
-    raise TypeError(f"not a terrain config: {config!r}")
+KINDS: dict[str, TerrainKind] = {
+    "platforms": TerrainKind(
+        PlatformsConfig, layouts.platforms_layout, layouts.platforms_tops_m,
+        lambda config, h: dataclasses.replace(config, rises_m=(h,) * len(config.rises_m))),
+    "hurdles": TerrainKind(HurdlesConfig, layouts.hurdles_layout, layouts.hurdles_tops_m,
+                           lambda config, h: dataclasses.replace(config, height_m=h)),
+    "heightfield": TerrainKind(HeightfieldConfig, layouts.heightfield_grid,
+                               layouts.heightfield_samples_m,
+                               lambda config, h: dataclasses.replace(config, max_height_m=h)),
+    "stairs": TerrainKind(StairsConfig, layouts.stairs_layout, layouts.stairs_tops_m,
+                          lambda config, h: dataclasses.replace(config, rise_m=h)),
+}
+"""Terrain name -> its kind. At height h every platform rises h, every hurdle is h high,
+heightfield cells are U(0, h) and every stairs flight rises h per step."""
+
+TERRAIN_NAMES = tuple(KINDS)
+"""Terrains a MixedTerrain can become."""
 
 
 Selection = tuple[str, float | None]
