@@ -16,10 +16,27 @@ def check_positive(name: str, value: float) -> None:
         raise ValueError(f"{name} must be > 0 (got {value!r})")
 
 
-def check_height_range(name: str, low_high: tuple[float, float]) -> None:
-    """Raise ValueError unless low_high is (low, high) with 0 < low <= high."""
+def check_drawn_heights(range_name: str, low_high: tuple[float, float], fixed_name: str,
+                        fixed_m: float | None) -> None:
+    """Raise ValueError unless low_high is (low, high) with 0 < low <= high and fixed_m, the
+    height that replaces the draws when set, is None or > 0."""
     if len(low_high) != 2 or not 0 < low_high[0] <= low_high[1]:
-        raise ValueError(f"{name} must be (low, high) with 0 < low <= high (got {low_high!r})")
+        raise ValueError(f"{range_name} must be (low, high) with 0 < low <= high "
+                         f"(got {low_high!r})")
+    if fixed_m is not None:
+        check_positive(fixed_name, fixed_m)
+
+
+def _check_fields(config: object, positive: tuple[str, ...], counts: tuple[str, ...] = (),
+                  non_negative: tuple[str, ...] = ("first_x_m",)) -> None:
+    """Raise ValueError naming the first field of `config` that is not > 0 (`positive`),
+    >= 1 (`counts`) or >= 0 (`non_negative`)."""
+    for name in positive:
+        check_positive(name, getattr(config, name))
+    for bound, names in ((1, counts), (0, non_negative)):
+        for name in names:
+            if getattr(config, name) < bound:
+                raise ValueError(f"{name} must be >= {bound} (got {getattr(config, name)})")
 
 
 _CELL_COUNT_TOLERANCE = 1e-6
@@ -43,13 +60,10 @@ class PlatformsConfig:
             raise ValueError("rises_m must be a non-empty tuple of heights > 0")
         for rise in self.rises_m:
             check_positive("every rise in rises_m", rise)
-        for name in ("length_m", "width_m", "friction"):
-            check_positive(name, getattr(self, name))
+        _check_fields(self, positive=("length_m", "width_m", "friction"))
         if not self.spacing_m > self.length_m:
             raise ValueError(f"spacing_m must be > length_m = {self.length_m} "
                              f"(got {self.spacing_m})")
-        if self.first_x_m < 0:
-            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
 
 
 @dataclass(frozen=True)
@@ -67,17 +81,10 @@ class HurdlesConfig:
     friction: float = 0.5
 
     def __post_init__(self) -> None:
-        check_height_range("height_range_m", self.height_range_m)
-        if self.height_m is not None:
-            check_positive("height_m", self.height_m)
-        for name in ("run_m", "width_m", "friction"):
-            check_positive(name, getattr(self, name))
+        check_drawn_heights("height_range_m", self.height_range_m, "height_m", self.height_m)
+        _check_fields(self, positive=("run_m", "width_m", "friction"), counts=("n_hurdles",))
         if not self.spacing_m > self.run_m:
             raise ValueError(f"spacing_m must be > run_m = {self.run_m} (got {self.spacing_m})")
-        if self.n_hurdles < 1:
-            raise ValueError(f"n_hurdles must be >= 1 (got {self.n_hurdles})")
-        if self.first_x_m < 0:
-            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
 
 
 @dataclass(frozen=True)
@@ -97,18 +104,9 @@ class StairsConfig:
     friction: float = 0.5
 
     def __post_init__(self) -> None:
-        check_height_range("rise_range_m", self.rise_range_m)
-        if self.rise_m is not None:
-            check_positive("rise_m", self.rise_m)
-        for name in ("run_m", "landing_m", "width_m", "friction"):
-            check_positive(name, getattr(self, name))
-        for name in ("n_steps", "n_flights"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1 (got {getattr(self, name)})")
-        if self.gap_m < 0:
-            raise ValueError(f"gap_m must be >= 0 (got {self.gap_m})")
-        if self.first_x_m < 0:
-            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
+        check_drawn_heights("rise_range_m", self.rise_range_m, "rise_m", self.rise_m)
+        _check_fields(self, positive=("run_m", "landing_m", "width_m", "friction"),
+                      counts=("n_steps", "n_flights"), non_negative=("gap_m", "first_x_m"))
 
     @property
     def flight_length_m(self) -> float:
@@ -137,13 +135,11 @@ class HeightfieldConfig:
     friction: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("cell_m", "length_m", "width_m", "elevation_m", "friction"):
-            check_positive(name, getattr(self, name))
+        _check_fields(self, positive=("cell_m", "length_m", "width_m", "elevation_m", "friction"),
+                      counts=("samples_per_cell",))
         if not 0 <= self.max_height_m <= self.elevation_m:
             raise ValueError(f"max_height_m must be in [0, elevation_m = {self.elevation_m}] "
                              f"(got {self.max_height_m})")
-        if self.samples_per_cell < 1:
-            raise ValueError(f"samples_per_cell must be >= 1 (got {self.samples_per_cell})")
         for name in ("length_m", "width_m"):
             cells = getattr(self, name) / self.cell_m
             if round(cells) < 1 or abs(cells - round(cells)) > _CELL_COUNT_TOLERANCE:
@@ -151,8 +147,6 @@ class HeightfieldConfig:
                                  f" (got {getattr(self, name)})")
         if self.samples_per_cell * round(self.width_m / self.cell_m) < 2:
             raise ValueError("width_m must hold at least 2 samples (raise samples_per_cell)")
-        if self.first_x_m < 0:
-            raise ValueError(f"first_x_m must be >= 0 (got {self.first_x_m})")
 
     @property
     def cells_xy(self) -> tuple[int, int]:
