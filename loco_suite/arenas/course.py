@@ -22,7 +22,6 @@ from loco_suite.arenas.layouts import (
     HeightfieldGrid,
     box_course_height,
     heightfield_height,
-    upload_hfield_if_rendering,
 )
 from loco_suite.arenas.terrain_kinds import KINDS, TerrainConfig
 
@@ -98,6 +97,16 @@ def refresh_body_bvh(physics: mjcf.Physics, body_id: int) -> None:
         upper[node] = np.maximum(upper[a], upper[b])
     model.bvh_aabb[nodes, :3] = 0.5 * (lower + upper)
     model.bvh_aabb[nodes, 3:] = 0.5 * (upper - lower)
+
+
+def upload_hfield_if_rendering(physics: mjcf.Physics, hfield_id: int) -> None:
+    """Refresh the renderer's copy of an hfield, only if a rendering context exists already
+    (asking ``physics.contexts`` would create a GL context on headless training runs)."""
+    contexts = getattr(physics, "_contexts", None)
+    if contexts:
+        with contexts.gl.make_current() as ctx:
+            ctx.call(mujoco.mjr_uploadHField, physics.model.ptr, contexts.mujoco.ptr,
+                     int(hfield_id))
 
 
 def as_random_state(seed: int | np.random.RandomState) -> np.random.RandomState:

@@ -1,15 +1,13 @@
 """Pure layouts of the terrain arenas: no MJCF, no physics.
 
-Box courses (``BoxLayout``), heightfield grids and their ground heights from a config and a
-random state, shared by every arena so all draw the same terrain from the same stream.
+Box courses (``BoxLayout``), heightfield grids (``HeightfieldGrid``) and their ground heights,
+from a config and a random state; ``terrain_kinds.KINDS`` says which serves which terrain.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from loco_suite.arenas.terrain_configs import (
@@ -18,9 +16,6 @@ from loco_suite.arenas.terrain_configs import (
     PlatformsConfig,
     StairsConfig,
 )
-
-if TYPE_CHECKING:
-    from dm_control import mjcf
 
 HFIELD_BASE_DEPTH_M = 0.05
 """Depth of a heightfield's solid base below the ground plane (never reached by feet)."""
@@ -92,18 +87,13 @@ def hurdles_tops_m(config: HurdlesConfig, random_state: np.random.RandomState) -
                              random_state)
 
 
-def stairs_flight_starts_m(config: StairsConfig) -> np.ndarray:
-    """World x (m) of each flight's first riser."""
-    return config.first_x_m + (config.flight_length_m + config.gap_m) * np.arange(
-        config.n_flights)
-
-
 def stairs_layout(config: StairsConfig) -> BoxLayout:
     """One box per tread and landing, flight after flight; one interval per flight."""
     box_lengths = np.full(2 * config.n_steps - 1, config.run_m)
     box_lengths[config.n_steps - 1] = config.landing_m
     offsets = np.concatenate([[0.0], np.cumsum(box_lengths)])
-    flight_starts = stairs_flight_starts_m(config)
+    flight_starts = config.first_x_m + (config.flight_length_m + config.gap_m) * np.arange(
+        config.n_flights)
     starts = (flight_starts[:, None] + offsets[None, :-1]).ravel()
     ends = (flight_starts[:, None] + offsets[None, 1:]).ravel()
     length = config.flight_length_m
@@ -225,13 +215,3 @@ def heightfields_height(origin_xy_m: np.ndarray, spacing_m: np.ndarray, samples_
     lower_right = z00 + fu * (z10 - z00) + fv * (z11 - z10)
     upper_left = z00 + fv * (z01 - z00) + fu * (z11 - z01)
     return np.where(inside, np.where(fu >= fv, lower_right, upper_left), 0.0)
-
-
-def upload_hfield_if_rendering(physics: mjcf.Physics, hfield_id: int) -> None:
-    """Refresh the renderer's copy of an hfield, only if a rendering context exists already
-    (asking ``physics.contexts`` would create a GL context on headless training runs)."""
-    contexts = getattr(physics, "_contexts", None)
-    if contexts:
-        with contexts.gl.make_current() as ctx:
-            ctx.call(mujoco.mjr_uploadHField, physics.model.ptr, contexts.mujoco.ptr,
-                     int(hfield_id))
