@@ -256,6 +256,7 @@ class TerrainCourse(LocoArena, abc.ABC):
 
     @property
     def heightfield_grid(self) -> HeightfieldGrid | None:
+        """The heightfield's sample grid (None without "heightfield")."""
         return self._grid
 
     @property
