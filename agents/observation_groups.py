@@ -34,8 +34,8 @@ def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]
     """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268, 332 or 380)
     and (n, 13)."""
     observation = batch.observation
-    privileged = layout.flatten_batch({**observation, keys.GROUND_FRACTION: batch.ground_fraction},
-                                      layout.PRIVILEGED_OBSERVATION)
+    privileged = layout.flatten({**observation, keys.GROUND_FRACTION: batch.ground_fraction},
+                                layout.PRIVILEGED_OBSERVATION)
     return {"policy": policy_observation_batch(observation), "privileged": privileged}
 
 

@@ -24,7 +24,7 @@ from loco_suite.tasks.commands import (
 )
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, get_gait
 from loco_suite.tasks.observation_buffers import ObservationBuffers
-from loco_suite.tasks.observation_layout import flat_size, flatten_batch, policy_fields
+from loco_suite.tasks.observation_layout import flat_size, flatten, policy_fields
 from loco_suite.tasks.observations import NoiseConfig
 from loco_suite.tasks.orientation import quaternions_to_roll_pitch_yaw
 from loco_suite.tasks.reference import ReferenceBuffer
@@ -255,5 +255,5 @@ class Controller:
 
     def policy_input(self) -> np.ndarray:
         """The flat observation (`input_size`,) of the last step, as the policy saw it."""
-        return flatten_batch(self._observations.buffers, self.fields)[0]
+        return flatten(self._observations.buffers, self.fields)[0]
 

@@ -170,8 +170,13 @@ def policy_size(rear_heightmap: bool | str | RayGridConfig | None = False) -> in
     return flat_size(policy_fields(rear_heightmap))
 
 
-def flatten_batch(observation: Mapping[str, np.ndarray],
-                  fields: tuple[ObservationField, ...]) -> np.ndarray:
+def one_world(observation: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """One env's dm_env observation as that of n = 1 worlds: each entry with a leading axis."""
+    return {key: np.asarray(value)[None] for key, value in observation.items()}
+
+
+def flatten(observation: Mapping[str, np.ndarray],
+            fields: tuple[ObservationField, ...]) -> np.ndarray:
     """(n, flat_size) float64: `fields` of an observation dict whose entries have a leading
     axis of n, each flattened, histories reversed to newest first; an `optional` field
     absent from `observation` is left out."""

@@ -49,8 +49,7 @@ def paper_observation(
 ) -> np.ndarray:
     """The paper's flat policy input (`observation_layout.PAPER_OBSERVATION`) from a dm_env
     observation dict; histories newest first, the heightmap as a latent if encoded."""
-    vector = paper_observation_batch({key: np.asarray(observation[key])[None]
-                                      for key in PAPER_OBSERVATION_KEYS})[0]
+    vector = layout.flatten(layout.one_world(observation), layout.PAPER_OBSERVATION)[0]
     if heightmap_encoder is None:
         return vector
     heightmap = layout.field_slices(layout.PAPER_OBSERVATION)[HEIGHTMAP]
@@ -61,14 +60,12 @@ def paper_observation(
 def policy_observation(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`paper_observation` (268 floats), then the rear heightmap's readings (m) when the env
     observes them (`LocomotionConfig.rear_heightmap`: 268 + 64 floats, or + 112 for "body")."""
-    return policy_observation_batch({f.key: np.asarray(observation[f.key])[None]
-                                     for f in layout.POLICY_OBSERVATION
-                                     if not (f.optional and f.key not in observation)})[0]
+    return layout.flatten(layout.one_world(observation), layout.POLICY_OBSERVATION)[0]
 
 
 def policy_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`policy_observation` of n envs at once (e.g. `LocomotionBatch.observation`)."""
-    return layout.flatten_batch(observation, layout.POLICY_OBSERVATION)
+    return layout.flatten(observation, layout.POLICY_OBSERVATION)
 
 
 PAPER_OBSERVATION_KEYS = tuple(f.key for f in layout.PAPER_OBSERVATION)
@@ -77,4 +74,4 @@ PAPER_OBSERVATION_KEYS = tuple(f.key for f in layout.PAPER_OBSERVATION)
 def paper_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`paper_observation` (raw heightmap, 268 floats) of n envs at once: every entry has a
     leading axis of n (e.g. `LocomotionBatch.observation`); returns (n, 268) float64."""
-    return layout.flatten_batch(observation, layout.PAPER_OBSERVATION)
+    return layout.flatten(observation, layout.PAPER_OBSERVATION)
