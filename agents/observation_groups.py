@@ -13,7 +13,7 @@ import numpy as np
 
 from loco_suite.tasks import observation_layout as layout
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.observations import policy_observation, policy_observation_batch
+from loco_suite.tasks.observations import policy_observation
 from loco_suite.wrappers.env_groups import BatchFunctions
 from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch
 
@@ -36,7 +36,8 @@ def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]
     observation = batch.observation
     privileged = layout.flatten({**observation, keys.GROUND_FRACTION: batch.ground_fraction},
                                 layout.PRIVILEGED_OBSERVATION)
-    return {"policy": policy_observation_batch(observation), "privileged": privileged}
+    return {"policy": layout.flatten(observation, layout.POLICY_OBSERVATION),
+            "privileged": privileged}
 
 
 def step_log(env: dm_env.Environment, timestep: dm_env.TimeStep) -> dict[str, float]:

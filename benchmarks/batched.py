@@ -43,7 +43,7 @@ from benchmarks.throughput import StateBeforePhysics
 from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.provenance import describe_machine
 from loco_suite.simulation.physics_stepping import disable_mujoco_timer
-from loco_suite.tasks.observations import policy_observation_batch
+from loco_suite.tasks.observation_layout import POLICY_OBSERVATION, flatten
 from loco_suite.wrappers.batched import WORKER_SPIN_S, BatchedEnv, TaskFactory
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
@@ -138,7 +138,7 @@ class RecordedPhysics:
         spec = batch.envs[0].action_spec()
         rng = np.random.default_rng(seed)
         for k in range(steps):
-            observations = policy_observation_batch(batch.observation)
+            observations = flatten(batch.observation, POLICY_OBSERVATION)
             actions = _batch_actions(policy, observations, rng, spec.minimum, spec.maximum)
             result = batch.step(actions)
             for i, b in enumerate(before):

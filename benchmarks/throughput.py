@@ -39,7 +39,7 @@ from benchmarks import write_results
 from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.provenance import describe_machine
 from loco_suite.simulation.physics_stepping import disable_mujoco_timer
-from loco_suite.tasks.observations import policy_observation_batch
+from loco_suite.tasks.observation_layout import POLICY_OBSERVATION, flatten
 from loco_suite.walkers.batch_scan import BatchRayCaster
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
@@ -164,7 +164,7 @@ def measure_batch(task: str, steps: int, num_envs: int, seed: int = 0, policy=No
         if policy is None:
             actions = rng.uniform(spec.minimum, spec.maximum, size=(num_envs, *spec.shape))
         else:
-            actions = policy.vectors(policy_observation_batch(batch.observation))
+            actions = policy.vectors(flatten(batch.observation, POLICY_OBSERVATION))
         copy_s = sum(b.seconds for b in before)
         t0 = time.perf_counter()
         result = batch.step(actions)

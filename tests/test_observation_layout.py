@@ -15,9 +15,7 @@ from loco_suite.tasks import observations as keys
 from loco_suite.tasks.observations import (
     NoiseConfig,
     paper_observation,
-    paper_observation_batch,
     policy_observation,
-    policy_observation_batch,
 )
 from loco_suite.walkers.ray_grid import BODY_RAY_GRID, REAR_RAY_GRID, RayGridConfig
 
@@ -41,7 +39,7 @@ def test_sizes_and_slices():
 
 
 def _old_paper_vector(observation):
-    """The hand-written layout `paper_observation_batch` had before the table (one env)."""
+    """The hand-written layout `paper_observation` had before the table (one env)."""
     parts = [observation[keys.BASE_LINEAR_VELOCITY], np.asarray(observation[keys.IMU])[::-1],
              np.asarray(observation[keys.JOINT_ANGLES])[::-1], observation[keys.REFERENCE_CONTACTS],
              observation[keys.TARGET_DISPLACEMENT], observation[keys.HEIGHTMAP]]
@@ -69,8 +67,8 @@ def test_the_vector_is_the_hand_written_layout_bit_for_bit(rear):
         assert np.array_equal(encoded, np.concatenate([old[:76], old[76:108] * 2.0]))
     stacked = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
     vectors = np.stack([policy_observation(o) for o in observations])
-    assert np.array_equal(policy_observation_batch(stacked), vectors)
-    assert np.array_equal(paper_observation_batch(stacked), vectors[:, :268])
+    assert np.array_equal(layout.flatten(stacked, layout.POLICY_OBSERVATION), vectors)
+    assert np.array_equal(layout.flatten(stacked, layout.PAPER_OBSERVATION), vectors[:, :268])
     assert vectors.shape[1] == layout.policy_size(rear)
 
 

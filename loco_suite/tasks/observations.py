@@ -59,19 +59,9 @@ def paper_observation(
 
 def policy_observation(observation: Mapping[str, np.ndarray]) -> np.ndarray:
     """`paper_observation` (268 floats), then the rear heightmap's readings (m) when the env
-    observes them (`LocomotionConfig.rear_heightmap`: 268 + 64 floats, or + 112 for "body")."""
+    observes them (`LocomotionConfig.rear_heightmap`: 268 + 64 floats, or + 112 for "body").
+    Of n worlds at once: `observation_layout.flatten(observation, POLICY_OBSERVATION)`."""
     return layout.flatten(layout.one_world(observation), layout.POLICY_OBSERVATION)[0]
 
 
-def policy_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
-    """`policy_observation` of n envs at once (e.g. `LocomotionBatch.observation`)."""
-    return layout.flatten(observation, layout.POLICY_OBSERVATION)
-
-
 PAPER_OBSERVATION_KEYS = tuple(f.key for f in layout.PAPER_OBSERVATION)
-
-
-def paper_observation_batch(observation: Mapping[str, np.ndarray]) -> np.ndarray:
-    """`paper_observation` (raw heightmap, 268 floats) of n envs at once: every entry has a
-    leading axis of n (e.g. `LocomotionBatch.observation`); returns (n, 268) float64."""
-    return layout.flatten(observation, layout.PAPER_OBSERVATION)

@@ -16,8 +16,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from loco_suite.suite import check_task
+from loco_suite.tasks import observation_layout as layout
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.observations import policy_observation, policy_observation_batch
+from loco_suite.tasks.observations import policy_observation
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory, flatten_observation
 from loco_suite.wrappers.env_groups import BatchFunctions
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
@@ -55,7 +56,8 @@ def policy_observation_vector(observation: Mapping[str, Any], env: dm_env.Enviro
 
 def policy_observation_vector_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
     """`policy_observation_vector` of every sub-env of a `LocomotionBatch`."""
-    return {GROUP: policy_observation_batch(batch.observation).astype(np.float32)}
+    return {GROUP: layout.flatten(batch.observation, layout.POLICY_OBSERVATION).astype(
+        np.float32)}
 
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
