@@ -6,60 +6,33 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import dm_env
 import numpy as np
 
 from loco_suite.tasks import observation_layout as layout
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.observations import policy_observation
-from loco_suite.wrappers.env_groups import BatchFunctions
-from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch
+from loco_suite.wrappers.locomotion_batch import BatchStep
 
 POLICY_HEIGHTMAP_START = layout.proprioceptive_size()
 """Index of the raw heightmap's first entry in the "policy" vector (76): the encoder's split."""
 
 
-def policy_and_privileged(observation: Mapping[str, np.ndarray], env: dm_env.Environment
-                          ) -> dict[str, np.ndarray]:
-    """{"policy": (268,), or (332,) / (380,) with a rear heightmap, "privileged": (13,)}."""
-    sources = {**observation, keys.GROUND_FRACTION: env.task.ground_fraction}
-    privileged = np.concatenate([np.asarray(sources[f.key], float)
-                                 for f in layout.PRIVILEGED_OBSERVATION])
-    return {"policy": policy_observation(observation), "privileged": privileged}
-
-
-def policy_and_privileged_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
-    """`policy_and_privileged` of every sub-env of a `LocomotionBatch`: (n, 268, 332 or 380)
-    and (n, 13)."""
-    observation = batch.observation
-    privileged = layout.flatten({**observation, keys.GROUND_FRACTION: batch.ground_fraction},
+def policy_and_privileged(observation: Mapping[str, np.ndarray],
+                          envs: Sequence[dm_env.Environment]) -> dict[str, np.ndarray]:
+    """{"policy": (n, 268), or (n, 332) / (n, 380) with a rear heightmap, "privileged":
+    (n, 13)} of n sub-envs (an env alone: n = 1)."""
+    ground_fraction = np.stack([env.task.ground_fraction for env in envs])
+    privileged = layout.flatten({**observation, keys.GROUND_FRACTION: ground_fraction},
                                 layout.PRIVILEGED_OBSERVATION)
     return {"policy": layout.flatten(observation, layout.POLICY_OBSERVATION),
             "privileged": privileged}
 
 
-def step_log(env: dm_env.Environment, timestep: dm_env.TimeStep) -> dict[str, float]:
-    """Per-step values averaged per episode in the training log (rsl-rl "log" extras)."""
-    task = env.task
-    observation = timestep.observation
-    reference = np.asarray(observation[keys.REFERENCE_CONTACTS])[0]
-    measured = np.asarray(observation[keys.FOOT_CONTACTS])
-    forward_velocity = float(observation[keys.BASE_LINEAR_VELOCITY][0])
-    values = {f"Reward/{name}": float(value) for name, value in task.reward_terms.items()}
-    values["Metrics/hamming_similarity"] = float(1.0 - np.mean(np.abs(reference - measured)) / 2)
-    values["Metrics/velocity_error_mps"] = abs(forward_velocity - task.command.speed_mps)
-    values["Metrics/sanitised_actions"] = float(task.num_sanitised_actions)
-    values["Metrics/diverged"] = float(task.diverged)
-    level = getattr(task, "episode_level", None)
-    if level is not None:
-        values["Curriculum/episode_level"] = float(level)
-    return values
-
-
-def step_log_batch(step: BatchStep) -> dict[str, np.ndarray]:
-    """`step_log` of every sub-env of a `LocomotionBatch` step: {key: (n,)}."""
+def step_log(step: BatchStep) -> dict[str, np.ndarray]:
+    """Per-step values {key: (n,)} of a step's n sub-envs, averaged per episode in the
+    training log (rsl-rl "log" extras)."""
     observation = step.observation
     reference = observation[keys.REFERENCE_CONTACTS][:, 0]
     measured = observation[keys.FOOT_CONTACTS]
@@ -72,7 +45,3 @@ def step_log_batch(step: BatchStep) -> dict[str, np.ndarray]:
     if step.episode_level is not None:
         values["Curriculum/episode_level"] = step.episode_level
     return values
-
-
-BATCH_FUNCTIONS = BatchFunctions(policy_and_privileged_batch, step_log_batch)
-"""The two functions above, for `BatchedEnv(batch_fns=...)`."""

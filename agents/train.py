@@ -134,7 +134,7 @@ def make_env(config: TrainConfig) -> RslRlVecEnv:
         seed=config.seed, num_workers=config.num_workers,
         observation_fn=observation_groups.policy_and_privileged,
         info_fn=observation_groups.step_log,
-        batch_fns=observation_groups.BATCH_FUNCTIONS if config.batched_stepping else None,
+        locomotion_batch=config.batched_stepping,
     )
     return RslRlVecEnv(batched, device=config.device)
 

@@ -92,14 +92,12 @@ def batched_rate(task: str, num_envs: int, workers: int, seconds: float, steppin
     "batched" steps each worker's share as one `LocomotionBatch`, "alone" each sub-env by
     itself. Several spins alternate every `SPIN_BLOCK_STEPS` steps of one env, so the VM's
     drifting speed slows them alike."""
-    functions = {"observation_fn": observation_groups.policy_and_privileged,
-                 "info_fn": observation_groups.step_log}
-    if stepping == "batched":
-        functions["batch_fns"] = observation_groups.BATCH_FUNCTIONS
     steps = dict.fromkeys(worker_spins_s, 0)
     stepping_s, loop_s = dict.fromkeys(worker_spins_s, 0.0), dict.fromkeys(worker_spins_s, 0.0)
     with BatchedEnv(TaskFactory("a1", task, task_kwargs or {}), num_envs, seed=0,
-                    num_workers=workers, **functions) as env:
+                    num_workers=workers, observation_fn=observation_groups.policy_and_privileged,
+                    info_fn=observation_groups.step_log,
+                    locomotion_batch=stepping == "batched") as env:
         rng = np.random.default_rng(0)
         low, high = env.action_low, env.action_high
         observations = env.step(_batch_actions(policy, env.observations["policy"], rng,

@@ -22,13 +22,14 @@ EPISODE = 5
 STAND = TaskFactory("a1", "flat_stand", {"timing": TimingConfig(episode_steps=EPISODE)})
 
 
-def seed_probe_observation_fn(observation, env):
-    """Default group plus a draw from the sub-env's random state (shows how it was seeded)."""
-    return {"policy": flatten_observation(observation), "probe": [env.random_state.uniform()]}
+def seed_probe_observation_fn(observation, envs):
+    """Default group plus a draw from each sub-env's random state (shows how it was seeded)."""
+    return {"policy": flatten_observation(observation),
+            "probe": [[env.random_state.uniform()] for env in envs]}
 
 
-def reward_info_fn(env, timestep):
-    return {"Metrics/reward": timestep.reward}
+def reward_info_fn(step):
+    return {"Metrics/reward": step.reward}
 
 
 class FaultyEnv:

@@ -8,6 +8,7 @@ from gymnasium.utils.env_checker import check_env
 import loco_suite
 import loco_suite.wrappers.gym_registration as loco_gym
 from loco_suite.tasks.base import TimingConfig
+from loco_suite.tasks.observation_layout import one_world
 from loco_suite.wrappers.batched import default_observation_fn
 from loco_suite.wrappers.gym_env import GymEnv
 
@@ -36,7 +37,7 @@ def test_flattened_observation_is_the_default_policy_group():
     check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=0)
     dm = loco_suite.load("a1", "flat_stand", seed=0)
-    expected = default_observation_fn(dm.reset().observation, dm)["policy"]
+    expected = default_observation_fn(one_world(dm.reset().observation), [dm])["policy"][0]
     assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape
     np.testing.assert_array_equal(obs, expected)
 

@@ -159,18 +159,18 @@ def test_a_sub_env_that_compiles_a_new_physics_at_reset_is_refused():
         batch.reset(0)
 
 
-def test_batched_env_with_batch_functions_matches_stepping_alone():
+def test_batched_env_with_a_locomotion_batch_matches_stepping_alone():
     """BatchedEnv's LocomotionGroup: observation groups, rewards, dones and episode logs as
-    the per-env functions give them; a task the batch cannot step falls back to them."""
+    stepping each env alone gives them; a task the batch cannot step falls back to that."""
     from agents import observation_groups as groups
     from loco_suite.wrappers.batched import BatchedEnv, TaskFactory
 
     factory = TaskFactory("a1", "flat_trot", {"noise_scale": 2.0})
-    per_env = {"observation_fn": groups.policy_and_privileged, "info_fn": groups.step_log}
+    functions = {"observation_fn": groups.policy_and_privileged, "info_fn": groups.step_log}
     rng = np.random.default_rng(1)
-    with BatchedEnv(factory, 3, seed=4, num_workers=0, **per_env) as alone, \
-            BatchedEnv(factory, 3, seed=4, num_workers=0, batch_fns=groups.BATCH_FUNCTIONS,
-                       **per_env) as batched:
+    with BatchedEnv(factory, 3, seed=4, num_workers=0, **functions) as alone, \
+            BatchedEnv(factory, 3, seed=4, num_workers=0, locomotion_batch=True,
+                       **functions) as batched:
         logged = 0
         for step in range(120):
             actions = _actions(rng, 3, step)
@@ -187,7 +187,7 @@ def test_batched_env_with_batch_functions_matches_stepping_alone():
             logged += bool(info_a["log"])
         assert logged >= 2  # episodes ended and were logged
     with BatchedEnv(TaskFactory("a1", "flat_stand"), 2, num_workers=0,
-                    batch_fns=groups.BATCH_FUNCTIONS) as stand:  # not Locomotion: one by one
+                    locomotion_batch=True) as stand:  # not Locomotion: one by one
         _, rewards, _, _ = stand.step(np.zeros((2, 12)))
         assert rewards.shape == (2,)
 

@@ -21,7 +21,6 @@ from loco_suite.simulation.physics_stepping import disable_mujoco_timer
 from loco_suite.wrappers.env_groups import (
     FINAL_PREFIX,
     PENDING,
-    BatchFunctions,
     EnvFn,
     InfoFn,
     ObservationFn,
@@ -83,14 +82,14 @@ def await_command(conn: connection.Connection, spin_s: float) -> None:
 
 def worker_main(conn: connection.Connection, env_fn: EnvFn, start: int, stop: int, seed: int,
                 observation_fn: ObservationFn, info_fn: InfoFn | None,
-                batch_fns: BatchFunctions | None) -> None:
+                locomotion_batch: bool) -> None:
     """Worker loop: build the share, report its spec, attach the shared block, serve commands."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and shuts us down
     disable_mujoco_timer()  # nobody reads a worker's data.timer
     block, views = None, {}
     spin_s = 0.0  # each step command brings the parent's worker_spin_s
     try:
-        group = make_group(env_fn, start, stop, seed, observation_fn, info_fn, batch_fns)
+        group = make_group(env_fn, start, stop, seed, observation_fn, info_fn, locomotion_batch)
         conn.send(("ok", group.spec))
         while True:
             await_command(conn, spin_s)

@@ -15,7 +15,7 @@ import secrets
 import sys
 import time
 import weakref
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from multiprocessing import connection, resource_tracker, shared_memory
 from typing import Any
 
@@ -32,7 +32,6 @@ from loco_suite.wrappers.batch_worker import (
 )
 from loco_suite.wrappers.env_groups import (
     FINAL_PREFIX,
-    BatchFunctions,
     EnvFn,
     EnvGroup,
     GroupSpec,
@@ -74,12 +73,13 @@ class TaskFactory:
 
 
 def flatten_observation(observation: Mapping[str, Any]) -> np.ndarray:
-    """All entries flattened to float32 and concatenated in sorted key order."""
-    return np.concatenate(
-        [np.asarray(observation[key], np.float32).ravel() for key in sorted(observation)])
+    """(n, size) float32: every entry of n worlds' observation (leading axis n), flattened
+    and concatenated in sorted key order (one env's: `flatten_observation(one_world(o))[0]`)."""
+    return np.concatenate([np.asarray(observation[key], np.float32).reshape(
+        len(observation[key]), -1) for key in sorted(observation)], axis=1)
 
 
-def default_observation_fn(observation: Mapping[str, Any], env: dm_env.Environment
+def default_observation_fn(observation: Mapping[str, Any], envs: Sequence[dm_env.Environment]
                            ) -> dict[str, np.ndarray]:
     """One group, "policy": `flatten_observation` of the whole observation."""
     return {"policy": flatten_observation(observation)}
@@ -128,13 +128,13 @@ def _context(start_method: str) -> mp.context.BaseContext:
 class BatchedEnv:
     """`num_envs` sub-envs stepped together by `num_workers` processes (0: in this process).
 
-    `batch_fns` steps a worker's Locomotion sub-envs as one `LocomotionBatch`; `autoreset` is
-    "same_step" or Gymnasium's "next_step". A failing worker raises `WorkerError` after cleanup.
+    `locomotion_batch` steps a worker's Locomotion sub-envs as one `LocomotionBatch`; `autoreset`
+    is "same_step" or Gymnasium's "next_step". A failing worker raises `WorkerError` after cleanup.
     """
 
     def __init__(self, env_fn: EnvFn, num_envs: int, *, seed: int = 0,
                  num_workers: int | None = None, observation_fn: ObservationFn | None = None,
-                 info_fn: InfoFn | None = None, batch_fns: BatchFunctions | None = None,
+                 info_fn: InfoFn | None = None, locomotion_batch: bool = False,
                  start_method: str = START_METHOD, step_timeout_s: float = 30.0,
                  start_timeout_s: float = 300.0, worker_spin_s: float = WORKER_SPIN_S,
                  final_observations: bool = False, autoreset: str = "same_step") -> None:
@@ -159,7 +159,7 @@ class BatchedEnv:
         observation_fn = observation_fn or default_observation_fn
         if self.num_workers == 0:
             self._res.group = make_group(env_fn, 0, num_envs, seed, observation_fn, info_fn,
-                                         batch_fns)
+                                         locomotion_batch)
             specs = [self._res.group.spec]
         else:
             exit_if_importing_main()  # in a worker re-running an unguarded main module
@@ -169,7 +169,7 @@ class BatchedEnv:
                 for w in range(self.num_workers):
                     parent_end, child_end = context.Pipe()
                     args = (child_end, env_fn, bounds[w], bounds[w + 1], seed, observation_fn,
-                            info_fn, batch_fns)
+                            info_fn, locomotion_batch)
                     process = context.Process(target=worker_main, args=args, daemon=True,
                                               name=f"BatchedEnv-worker-{w}")
                     process.start()

@@ -1,7 +1,8 @@
 """A worker's share of a `BatchedEnv`: its sub-envs stepped on the shared arrays.
 
 `EnvGroup` steps each env in turn; `LocomotionGroup` steps them as one `LocomotionBatch`,
-which `make_group` picks when `BatchFunctions` are given and every sub-env supports it.
+which `make_group` picks when asked and every sub-env supports it. Both call the same
+observation and log functions, written over n worlds (an env alone: n = 1).
 """
 
 from __future__ import annotations
@@ -13,11 +14,16 @@ from typing import Any
 import dm_env
 import numpy as np
 
+from loco_suite.tasks.locomotion import Locomotion
+from loco_suite.tasks.observation_layout import one_world
 from loco_suite.wrappers.locomotion_batch import BatchStep, LocomotionBatch, batch_incompatibility
 
 EnvFn = Callable[[int, int], dm_env.Environment]
-ObservationFn = Callable[[Mapping[str, Any], dm_env.Environment], Mapping[str, np.ndarray]]
-InfoFn = Callable[[dm_env.Environment, dm_env.TimeStep], Mapping[str, float]]
+ObservationFn = Callable[[Mapping[str, np.ndarray], Sequence[dm_env.Environment]],
+                         Mapping[str, np.ndarray]]
+"""Picklable: (observation of n envs, each entry (n, ...); the n envs) -> {group: (n, size)}."""
+InfoFn = Callable[[BatchStep | dm_env.TimeStep], Mapping[str, np.ndarray]]
+"""Picklable: a step of n envs (an env alone's: `one_world_step`) -> log values {key: (n,)}."""
 EpisodeMeans = dict[str, list[float]]
 """Per info key: the per-step means of the episodes that just ended."""
 FINAL_PREFIX = "final/"
@@ -39,13 +45,16 @@ def _reseed(env: dm_env.Environment, seed: int | None) -> None:
         env.random_state.seed(seed)
 
 
-@dataclasses.dataclass(frozen=True)
-class BatchFunctions:
-    """Picklable functions of a whole `LocomotionBatch`, used instead of the per-env ones.
-    observation_fn(batch) -> {group: (n, size)}; info_fn(step: BatchStep) -> {key: (n,)}."""
-
-    observation_fn: Callable[[LocomotionBatch], Mapping[str, np.ndarray]]
-    info_fn: Callable[[BatchStep], Mapping[str, np.ndarray]] | None = None
+def one_world_step(env: dm_env.Environment, timestep: dm_env.TimeStep
+                   ) -> BatchStep | dm_env.TimeStep:
+    """The step of one env as one of n = 1 worlds: a Locomotion task's own `BatchStep`, else
+    `timestep` with a leading axis on its reward, discount and observation."""
+    task = getattr(env, "task", None)
+    if isinstance(task, Locomotion):
+        return task.step.last_step
+    return timestep._replace(reward=np.array([timestep.reward]),
+                             discount=np.array([timestep.discount]),
+                             observation=one_world(timestep.observation))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,49 +68,70 @@ class GroupSpec:
     control_timestep_s: float | None
 
 
-def _spec(env: dm_env.Environment, groups: Mapping[str, np.ndarray], batched: bool) -> GroupSpec:
+def _spec(env: dm_env.Environment, groups: Mapping[str, np.ndarray]) -> GroupSpec:
     spec = env.action_spec()
     low, high = (np.broadcast_to(getattr(spec, name, fill), spec.shape).ravel().astype(float)
                  for name, fill in (("minimum", -np.inf), ("maximum", np.inf)))
     timing = getattr(getattr(env, "task", None), "timing", None)
-    sizes = tuple((group, int(np.size(vec[0] if batched else vec)))
-                  for group, vec in groups.items())
+    sizes = tuple((group, int(np.size(vec[0]))) for group, vec in groups.items())
     return GroupSpec(groups=sizes, action_low=tuple(low), action_high=tuple(high),
                      max_episode_steps=getattr(timing, "episode_steps", None),
                      control_timestep_s=getattr(timing, "control_timestep_s", None))
 
 
-def _call_task(envs: Sequence[dm_env.Environment], method: str, args: tuple) -> list[Any]:
-    """`env.task.<method>(*args)` for every env (an attribute's value if not callable; None
-    where the task has no such attribute)."""
-    results = []
-    for env in envs:
-        value = getattr(getattr(env, "task", None), method, None)
-        results.append(value(*args) if callable(value) else value)
-    return results
+class _Group:
+    """What `EnvGroup` and `LocomotionGroup` share: sub-envs [start, stop), their functions,
+    the observation groups' check and the calls on every sub-env."""
+
+    def __init__(self, envs: list[dm_env.Environment], start: int,
+                 observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
+        self._envs, self._start, self._stop = envs, start, start + len(envs)
+        self._observation_fn, self._info_fn = observation_fn, info_fn
+        self._group_names: set[str] | None = None
+        self._keep_final, self._pending = False, None  # set by `write_initial`
+
+    def _groups(self, observation: Mapping[str, np.ndarray],
+                envs: Sequence[dm_env.Environment]) -> Mapping[str, np.ndarray]:
+        """`observation_fn`'s groups, checked to be the first call's."""
+        groups = self._observation_fn(observation, envs)
+        if self._group_names is None:
+            self._group_names = set(groups)
+        elif groups.keys() != self._group_names:
+            raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
+                             f"{sorted(self._group_names)}")
+        return groups
+
+    def call_task(self, method: str, args: tuple) -> list[Any]:
+        """`env.task.<method>(*args)` for every env (an attribute's value if not callable;
+        None where the task has no such attribute)."""
+        results = []
+        for env in self._envs:
+            value = getattr(getattr(env, "task", None), method, None)
+            results.append(value(*args) if callable(value) else value)
+        return results
+
+    def close(self) -> None:
+        for env in self._envs:
+            env.close()
 
 
-class EnvGroup:
+class EnvGroup(_Group):
     """Sub-envs [start, stop), each stepped alone through its dm_env interface."""
 
     def __init__(self, envs: list[dm_env.Environment], start: int,
                  observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
-        self._start = start
-        self._envs = envs
-        self._observation_fn = observation_fn
-        self._info_fn = info_fn
+        super().__init__(envs, start, observation_fn, info_fn)
         self._episode_infos: list[dict[str, list[float]]] = [{} for _ in self._envs]
-        self._initial = [observation_fn(env.reset().observation, env) for env in self._envs]
-        self._group_names = set(self._initial[0])
+        self._initial = [self._observe(env, env.reset()) for env in self._envs]
+        self.spec = _spec(envs[0], self._initial[0])
         self._action_shape = tuple(self._envs[0].action_spec().shape)
-        self.spec = _spec(self._envs[0], self._initial[0], batched=False)
-        self._keep_final, self._pending = False, None  # set by `write_initial`
+
+    def _observe(self, env: dm_env.Environment, timestep: dm_env.TimeStep
+                 ) -> Mapping[str, np.ndarray]:
+        return self._groups(one_world(timestep.observation), [env])
 
     def _write(self, views: dict[str, np.ndarray], index: int,
                groups: Mapping[str, np.ndarray], prefix: str = "obs/") -> None:
-        if groups.keys() != self._group_names:
-            raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
-                             f"{sorted(self._group_names)}")
         for group, vec in groups.items():
             views[f"{prefix}{group}"][index] = np.ravel(vec)
 
@@ -122,13 +152,13 @@ class EnvGroup:
                 pending[index] = False
                 views["rewards"][index] = 0.0
                 views["dones"][index] = views["time_outs"][index] = False
-                self._write(views, index, self._observation_fn(env.reset().observation, env))
+                self._write(views, index, self._observe(env, env.reset()))
                 continue
             timestep = env.step(actions[index].reshape(self._action_shape))
             infos = self._episode_infos[local]
             if self._info_fn is not None:
-                for key, value in self._info_fn(env, timestep).items():
-                    infos.setdefault(key, []).append(float(value))
+                for key, values in self._info_fn(one_world_step(env, timestep)).items():
+                    infos.setdefault(key, []).append(float(values[0]))
             last = timestep.last()
             done = last or bool(truncate[index])
             views["rewards"][index] = timestep.reward
@@ -139,13 +169,12 @@ class EnvGroup:
                     finished.setdefault(key, []).append(float(np.mean(values)))
                 self._episode_infos[local] = {}
                 if self._keep_final:
-                    self._write(views, index, self._observation_fn(timestep.observation, env),
-                                FINAL_PREFIX)
+                    self._write(views, index, self._observe(env, timestep), FINAL_PREFIX)
                 if pending is not None:
                     pending[index] = True
                 else:
                     timestep = env.reset()
-            self._write(views, index, self._observation_fn(timestep.observation, env))
+            self._write(views, index, self._observe(env, timestep))
         return finished
 
     def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
@@ -154,39 +183,26 @@ class EnvGroup:
             index = self._start + local
             _reseed(env, None if seed is None else seed + index)
             self._episode_infos[local] = {}
-            self._write(views, index, self._observation_fn(env.reset().observation, env))
+            self._write(views, index, self._observe(env, env.reset()))
         if self._pending is not None:
-            self._pending[self._start:self._start + len(self._envs)] = False
-
-    def call_task(self, method: str, args: tuple) -> list[Any]:
-        return _call_task(self._envs, method, args)
-
-    def close(self) -> None:
-        for env in self._envs:
-            env.close()
+            self._pending[self._start:self._stop] = False
 
 
-class LocomotionGroup:
+class LocomotionGroup(_Group):
     """Sub-envs [start, stop) of a `Locomotion` task, stepped together as a `LocomotionBatch`."""
 
-    def __init__(self, envs: list[dm_env.Environment], start: int, fns: BatchFunctions) -> None:
-        self._start, self._stop = start, start + len(envs)
+    def __init__(self, envs: list[dm_env.Environment], start: int,
+                 observation_fn: ObservationFn, info_fn: InfoFn | None) -> None:
+        super().__init__(envs, start, observation_fn, info_fn)
         self._batch = LocomotionBatch(envs)
-        self._fns = fns
-        groups = fns.observation_fn(self._batch)
-        self._group_names = set(groups)
-        self.spec = _spec(envs[0], groups, batched=True)
+        self.spec = _spec(envs[0], self._groups(self._batch.observation, envs))
         self._sums: dict[str, np.ndarray] = {}
         self._steps = np.zeros(len(envs), np.int64)
-        self._keep_final, self._pending = False, None  # set by `write_initial`
 
     def _write(self, views: dict[str, np.ndarray], rows: np.ndarray | slice = slice(None),
                prefix: str = "obs/") -> None:
         """The batch's observation groups into `views` (only the share's `rows`, local)."""
-        groups = self._fns.observation_fn(self._batch)
-        if groups.keys() != self._group_names:
-            raise ValueError(f"observation_fn returned groups {sorted(groups)}, expected "
-                             f"{sorted(self._group_names)}")
+        groups = self._groups(self._batch.observation, self._envs)
         for group, values in groups.items():
             views[f"{prefix}{group}"][self._start:self._stop][rows] = values[rows]
 
@@ -201,8 +217,8 @@ class LocomotionGroup:
         held = None if pending is None else pending.copy()  # reset after stepping, results dropped
         result = self._batch.step(views["actions"][rows], ended=held)
         self._steps += 1
-        if self._fns.info_fn is not None:
-            for key, values in self._fns.info_fn(result).items():
+        if self._info_fn is not None:
+            for key, values in self._info_fn(result).items():
                 self._sums.setdefault(key, np.zeros(self._batch.num_envs))
                 self._sums[key] += values
         done = result.last | views["truncate"][rows]
@@ -239,27 +255,20 @@ class LocomotionGroup:
 
     def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
         """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None)."""
-        for local, env in enumerate(self._batch.envs):
+        for local, env in enumerate(self._envs):
             _reseed(env, None if seed is None else seed + self._start + local)
             self._restart(local)
         if self._pending is not None:
             self._pending[self._start:self._stop] = False
         self._write(views)
 
-    def call_task(self, method: str, args: tuple) -> list[Any]:
-        return _call_task(self._batch.envs, method, args)
-
-    def close(self) -> None:
-        for env in self._batch.envs:
-            env.close()
-
 
 def make_group(env_fn: EnvFn, start: int, stop: int, seed: int, observation_fn: ObservationFn,
-               info_fn: InfoFn | None, batch_fns: BatchFunctions | None
-               ) -> EnvGroup | LocomotionGroup:
+               info_fn: InfoFn | None, locomotion_batch: bool) -> EnvGroup | LocomotionGroup:
     """Builds sub-envs [start, stop) (sub-env i is `env_fn(i, seed + i)`) and their group:
-    batched when `batch_fns` is given and every sub-env supports it, else one by one."""
+    one `LocomotionBatch` when `locomotion_batch` and every sub-env supports it, else one by
+    one."""
     envs = [env_fn(index, seed + index) for index in range(start, stop)]
-    if batch_fns is not None and all(batch_incompatibility(env) is None for env in envs):
-        return LocomotionGroup(envs, start, batch_fns)
-    return EnvGroup(envs, start, observation_fn, info_fn)
+    group = LocomotionGroup if locomotion_batch and all(
+        batch_incompatibility(env) is None for env in envs) else EnvGroup
+    return group(envs, start, observation_fn, info_fn)

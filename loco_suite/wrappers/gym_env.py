@@ -16,6 +16,7 @@ from dm_env import specs
 from gymnasium import spaces
 
 from loco_suite.suite import load
+from loco_suite.tasks.observation_layout import one_world
 from loco_suite.wrappers.batched import flatten_observation
 
 ObsType = dict[str, np.ndarray] | np.ndarray
@@ -69,7 +70,7 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
 
     def _observation(self, observation: Mapping[str, Any]) -> ObsType:
         if self._flatten:
-            return flatten_observation(observation)
+            return flatten_observation(one_world(observation))[0]
         return {key: np.asarray(value, np.float32).copy() for key, value in observation.items()}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None

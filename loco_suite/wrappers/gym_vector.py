@@ -6,7 +6,7 @@ info["final_obs"]. Observations: "flat" (`GymEnv(flatten=True)`'s) or "policy" (
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import dm_env
@@ -18,55 +18,32 @@ from gymnasium.vector.utils import batch_space
 from loco_suite.suite import check_task
 from loco_suite.tasks import observation_layout as layout
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.observations import policy_observation
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory, flatten_observation
-from loco_suite.wrappers.env_groups import BatchFunctions
-from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
 GROUP = "obs"
 """The one observation group the vector env's `BatchedEnv` carries."""
 
 
-def flat_observation(observation: Mapping[str, Any], env: dm_env.Environment
+def flat_observation(observation: Mapping[str, Any], envs: Sequence[dm_env.Environment]
                      ) -> dict[str, np.ndarray]:
-    """{GROUP: `flatten_observation`}: `GymEnv(flatten=True)`'s vector of one sub-env."""
+    """{GROUP: `flatten_observation`}: `GymEnv(flatten=True)`'s vector of each sub-env."""
     return {GROUP: flatten_observation(observation)}
 
 
-def flat_observation_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
-    """`flat_observation` of every sub-env of a `LocomotionBatch`: {GROUP: (n, D)}."""
-    observation = batch.observation
-    return {GROUP: np.concatenate([np.asarray(observation[key], np.float32).reshape(
-        batch.num_envs, -1) for key in sorted(observation)], axis=1)}
-
-
-def _check_policy_keys(observation: Mapping[str, Any]) -> None:
+def policy_observation_vector(observation: Mapping[str, Any],
+                              envs: Sequence[dm_env.Environment]) -> dict[str, np.ndarray]:
+    """{GROUP: `policy_observation`} of each sub-env (268 floats, or 332 / 380), float32."""
     missing = [key for key in keys.PAPER_OBSERVATION_KEYS if key not in observation]
     if missing:
         raise ValueError(f'observation="policy" needs a locomotion task\'s observables; this '
                          f'task lacks {missing} (use observation="flat")')
-
-
-def policy_observation_vector(observation: Mapping[str, Any], env: dm_env.Environment
-                              ) -> dict[str, np.ndarray]:
-    """{GROUP: `policy_observation`} of one sub-env (268 floats, or 332 / 380)."""
-    _check_policy_keys(observation)
-    return {GROUP: policy_observation(observation).astype(np.float32)}
-
-
-def policy_observation_vector_batch(batch: LocomotionBatch) -> dict[str, np.ndarray]:
-    """`policy_observation_vector` of every sub-env of a `LocomotionBatch`."""
-    return {GROUP: layout.flatten(batch.observation, layout.POLICY_OBSERVATION).astype(
-        np.float32)}
+    return {GROUP: layout.flatten(observation, layout.POLICY_OBSERVATION).astype(np.float32)}
 
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
 """Gymnasium's autoreset modes -> `BatchedEnv`'s."""
-OBSERVATION_LAYOUTS = {
-    "flat": (flat_observation, flat_observation_batch),
-    "policy": (policy_observation_vector, policy_observation_vector_batch),
-}
-"""Layout name -> (per-env, per-batch) observation functions."""
+OBSERVATION_LAYOUTS = {"flat": flat_observation, "policy": policy_observation_vector}
+"""Layout name -> observation function."""
 
 
 class GymVectorEnv(VectorEnv):
@@ -92,13 +69,12 @@ class GymVectorEnv(VectorEnv):
         self._same_step = mode == AutoresetMode.SAME_STEP
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        per_env, per_batch = OBSERVATION_LAYOUTS[observation]
         if seed is None:
             seed = int(np.random.SeedSequence().generate_state(1)[0] >> 1)
         self._batched = BatchedEnv(
             TaskFactory(robot, task, task_kwargs), int(num_envs), seed=seed,
-            num_workers=num_workers, observation_fn=per_env,
-            batch_fns=BatchFunctions(per_batch), final_observations=self._same_step,
+            num_workers=num_workers, observation_fn=OBSERVATION_LAYOUTS[observation],
+            locomotion_batch=True, final_observations=self._same_step,
             autoreset=_AUTORESET[mode])
         self.num_envs = self._batched.num_envs
         size = self._batched.observation_sizes[GROUP]
