@@ -43,7 +43,7 @@ from benchmarks.throughput import StateBeforePhysics
 from benchmarks.workload import add_workload_arguments, workload_from_args
 from loco_suite.provenance import describe_machine
 from loco_suite.simulation.physics_stepping import disable_mujoco_timer
-from loco_suite.tasks.observations import policy_observation_batch
+from loco_suite.tasks.observation_layout import POLICY_OBSERVATION, flatten
 from loco_suite.wrappers.batched import WORKER_SPIN_S, BatchedEnv, TaskFactory
 from loco_suite.wrappers.locomotion_batch import LocomotionBatch
 
@@ -92,14 +92,12 @@ def batched_rate(task: str, num_envs: int, workers: int, seconds: float, steppin
     "batched" steps each worker's share as one `LocomotionBatch`, "alone" each sub-env by
     itself. Several spins alternate every `SPIN_BLOCK_STEPS` steps of one env, so the VM's
     drifting speed slows them alike."""
-    functions = {"observation_fn": observation_groups.policy_and_privileged,
-                 "info_fn": observation_groups.step_log}
-    if stepping == "batched":
-        functions["batch_fns"] = observation_groups.BATCH_FUNCTIONS
     steps = dict.fromkeys(worker_spins_s, 0)
     stepping_s, loop_s = dict.fromkeys(worker_spins_s, 0.0), dict.fromkeys(worker_spins_s, 0.0)
     with BatchedEnv(TaskFactory("a1", task, task_kwargs or {}), num_envs, seed=0,
-                    num_workers=workers, **functions) as env:
+                    num_workers=workers, observation_fn=observation_groups.policy_and_privileged,
+                    info_fn=observation_groups.step_log,
+                    locomotion_batch=stepping == "batched") as env:
         rng = np.random.default_rng(0)
         low, high = env.action_low, env.action_high
         observations = env.step(_batch_actions(policy, env.observations["policy"], rng,
@@ -138,7 +136,7 @@ class RecordedPhysics:
         spec = batch.envs[0].action_spec()
         rng = np.random.default_rng(seed)
         for k in range(steps):
-            observations = policy_observation_batch(batch.observation)
+            observations = flatten(batch.observation, POLICY_OBSERVATION)
             actions = _batch_actions(policy, observations, rng, spec.minimum, spec.maximum)
             result = batch.step(actions)
             for i, b in enumerate(before):
