@@ -4,13 +4,15 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from agents.evaluation.metrics import limits_summary
+from agents.evaluation.rollout import EpisodeSpec, Trace
+from agents.evaluation.runner import Runner
 
 
 @dataclass(frozen=True)
@@ -34,9 +36,21 @@ class ExperimentConfig:
         return {}
 
 
-def seed_groups(results: Sequence[Any], seeds: int) -> list[Sequence[Any]]:
-    """Split results run setting-major into one group of ``seeds`` per setting."""
-    return [results[i:i + seeds] for i in range(0, len(results), seeds)]
+def run_cases(config: ExperimentConfig, runner: Runner, desc: str,
+              cases: Mapping[Hashable, Mapping[str, Any]]) -> dict[Hashable, list[Trace]]:
+    """Case -> its traces: each case's EpisodeSpec fields on the config's seeds, settling and
+    steering, all cases run as one list (case-major)."""
+    specs = [EpisodeSpec(seed=s, settle_s=config.settle_s,
+                         steering_time_constant_s=config.steering_time_constant_s, **fields)
+             for fields in cases.values() for s in config.seed_range()]
+    traces = runner.run(specs, desc)
+    n = config.seeds
+    return {case: traces[i * n:(i + 1) * n] for i, case in enumerate(cases)}
+
+
+def limits_of(groups: Mapping[Any, Sequence[Trace]]) -> list[dict[str, bool | float]]:
+    """The ``Trace.limits`` of every episode of ``run_cases``'s groups, for make_result."""
+    return [t.limits for group in groups.values() for t in group]
 
 
 def make_result(name: str, config: ExperimentConfig, limits: Sequence[Mapping[str, Any]],

@@ -8,9 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
+from agents.evaluation.common import ExperimentConfig, limits_of, make_result, run_cases
 from agents.evaluation.metrics import gait_summary, outcome_summary, velocity_summary
-from agents.evaluation.rollout import EpisodeSpec
 from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
 
@@ -77,28 +76,25 @@ class DynamicsConfig(ExperimentConfig):
 
 def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
     """Hamming similarity, velocity RMSE, falls and joint excursion per case, flat and on course."""
-    def case_specs(case: str, **where: Any) -> list[EpisodeSpec]:
-        return [EpisodeSpec(seed=s, frequency_hz=config.frequency_hz, speed_mps=config.speed_mps,
-                            settle_s=config.settle_s,
-                            steering_time_constant_s=config.steering_time_constant_s,
-                            randomization=tuple(sorted(EDGE_CASES[case].items())),
-                            actuator=case == ACTUATOR_CASE, **where)
-                for s in config.seed_range()]
+    def fields(case: str, **where: Any) -> dict[str, Any]:
+        return {"frequency_hz": config.frequency_hz, "speed_mps": config.speed_mps,
+                "randomization": tuple(sorted(EDGE_CASES[case].items())),
+                "actuator": case == ACTUATOR_CASE, **where}
 
-    flat = [spec for case in config.cases
-            for spec in case_specs(case, task="flat_trot", episode_steps=config.episode_steps)]
-    courses = [spec for case in config.cases for terrain, height in config.courses
-               for spec in case_specs(case, task=TERRAIN_TASKS[terrain], height_m=height)]
-    traces = runner.run(flat + courses, "dynamics")
-    flat_groups = seed_groups(traces[:len(flat)], config.seeds)
-    per_case = config.seeds * len(config.courses)
-    course_groups = seed_groups(traces[len(flat):], per_case) if courses else (
-        [[]] * len(config.cases))
     terrains = [terrain for terrain, _ in config.courses]
     names = [terrain if terrains.count(terrain) == 1 else f"{terrain} {height}"
              for terrain, height in config.courses]  # a terrain run at two heights: both
+    groups = run_cases(config, runner, "dynamics", {
+        **{(case, None): fields(case, episode_steps=config.episode_steps)
+           for case in config.cases},
+        **{(case, name): fields(case, task=TERRAIN_TASKS[terrain], height_m=height)
+           for case in config.cases
+           for name, (terrain, height) in zip(names, config.courses, strict=True)}})
     metrics: dict[str, Any] = {}
-    for case, group, course in zip(config.cases, flat_groups, course_groups, strict=True):
+    for case in config.cases:
+        group = groups[case, None]
+        by_course = {name: groups[case, name] for name in names}
+        course = [t for runs in by_course.values() for t in runs]
         gait = gait_summary(group)
         pooled = outcome_summary(course) if course else {}
         metrics[case] = {
@@ -113,9 +109,8 @@ def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
                                        if course else None),
             "courses": {name: {key: outcome_summary(runs)[key]
                                for key in ("success_rate", "fall_rate")}
-                        for name, runs in zip(names, seed_groups(course, config.seeds),
-                                              strict=True)},
+                        for name, runs in by_course.items()},
             "randomization": {k: list(v) if isinstance(v, tuple) else v
                               for k, v in EDGE_CASES[case].items()},
         }
-    return make_result("dynamics", config, [t.limits for t in traces], metrics, {})
+    return make_result("dynamics", config, limits_of(groups), metrics, {})

@@ -9,9 +9,10 @@ from typing import Any
 from agents.evaluation.common import (
     ExperimentConfig,
     frequency_label,
+    limits_of,
     make_result,
     rounded,
-    seed_groups,
+    run_cases,
     speed_label,
 )
 from agents.evaluation.metrics import (
@@ -21,7 +22,6 @@ from agents.evaluation.metrics import (
     outcome_summary,
     velocity_summary,
 )
-from agents.evaluation.rollout import EpisodeSpec
 from agents.evaluation.runner import Runner
 
 
@@ -40,28 +40,27 @@ class GaitTrackingConfig(ExperimentConfig):
 
 def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
     """Hamming similarity per foot and frequency, and the front-right foot's contact phases."""
-    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=config.speed_mps,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s,
-                         steering_time_constant_s=config.steering_time_constant_s)
-             for f in config.frequencies_hz for s in config.seed_range()]
-    traces = runner.run(specs, "gait_tracking")
+    groups = run_cases(config, runner, "gait_tracking", {
+        frequency_label(f): {"frequency_hz": f, "speed_mps": config.speed_mps,
+                             "episode_steps": config.episode_steps}
+        for f in config.frequencies_hz})
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
-    for f, group in zip(config.frequencies_hz, seed_groups(traces, config.seeds), strict=True):
-        metrics[frequency_label(f)] = {**gait_summary(group), **heading_summary(group),
-                                       **outcome_summary(group)}
+    for label, group in groups.items():
+        metrics[label] = {**gait_summary(group), **heading_summary(group),
+                          **outcome_summary(group)}
         first = group[0]
         start = min(first.settle_steps, first.steps)
         stop = min(start + int(round(config.plot_window_s / first.dt)), first.steps)
         window = slice(start, stop)
-        series[frequency_label(f)] = {
+        series[label] = {
             "t_s": rounded([k * first.dt for k in range(start, stop)]),
             "ref": rounded(first.ref[window, 0]),
             "contact": rounded(first.contact[window, 0]),
             "ground_fraction": rounded(first.ground_fraction[window, 0]),
         }
     metrics["hamming"] = nanmean([m["hamming"] for m in metrics.values()])
-    return make_result("gait_tracking", config, [t.limits for t in traces], metrics, series)
+    return make_result("gait_tracking", config, limits_of(groups), metrics, series)
 
 
 @dataclass(frozen=True)
@@ -78,21 +77,16 @@ class VelocityTrackingConfig(ExperimentConfig):
 
 def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[str, Any]:
     """Measured forward velocities against the commanded speed for every (frequency, speed)."""
-    cells = [(f, v) for f in config.frequencies_hz for v in config.speeds_mps]
-    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=f, speed_mps=v,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s,
-                         steering_time_constant_s=config.steering_time_constant_s)
-             for f, v in cells for s in config.seed_range()]
-    traces = runner.run(specs, "velocity_tracking")
-    metrics: dict[str, Any] = {}
-    for (f, v), group in zip(cells, seed_groups(traces, config.seeds), strict=True):
-        metrics[f"{frequency_label(f)}_{speed_label(v)}"] = {
+    groups = run_cases(config, runner, "velocity_tracking", {
+        (f, v): {"frequency_hz": f, "speed_mps": v, "episode_steps": config.episode_steps}
+        for f in config.frequencies_hz for v in config.speeds_mps})
+    metrics: dict[str, Any] = {
+        f"{frequency_label(f)}_{speed_label(v)}": {
             "frequency_hz": f, "speed_mps": v, **velocity_summary(group),
-            **heading_summary(group),
-            "fall_rate": outcome_summary(group)["fall_rate"],
-        }
+            **heading_summary(group), "fall_rate": outcome_summary(group)["fall_rate"]}
+        for (f, v), group in groups.items()}
     metrics["rmse_mps"] = nanmean([m["rmse_mps"] for m in metrics.values()])
-    return make_result("velocity_tracking", config, [t.limits for t in traces], metrics, {})
+    return make_result("velocity_tracking", config, limits_of(groups), metrics, {})
 
 
 @dataclass(frozen=True)
@@ -111,15 +105,12 @@ class SensorNoiseConfig(ExperimentConfig):
 
 def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
     """Velocity RMSE and Hamming similarity at each noise level."""
-    specs = [EpisodeSpec(task="flat_trot", seed=s, frequency_hz=config.frequency_hz,
-                         speed_mps=config.speed_mps, noise_scale=scale,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s,
-                         steering_time_constant_s=config.steering_time_constant_s)
-             for scale in config.noise_scales for s in config.seed_range()]
-    traces = runner.run(specs, "noise")
+    groups = run_cases(config, runner, "noise", {
+        scale: {"frequency_hz": config.frequency_hz, "speed_mps": config.speed_mps,
+                "noise_scale": scale, "episode_steps": config.episode_steps}
+        for scale in config.noise_scales})
     metrics: dict[str, Any] = {}
-    for scale, group in zip(config.noise_scales, seed_groups(traces, config.seeds),
-                            strict=True):
+    for scale, group in groups.items():
         gait = gait_summary(group)
         metrics[f"{scale:g}x"] = {
             "noise_scale": scale,
@@ -128,4 +119,4 @@ def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
             "hamming_fractional": gait["hamming_fractional"],
             "fall_rate": outcome_summary(group)["fall_rate"],
         }
-    return make_result("noise", config, [t.limits for t in traces], metrics, {})
+    return make_result("noise", config, limits_of(groups), metrics, {})

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.evaluation.common import ExperimentConfig, make_result, seed_groups
+from agents.evaluation.common import ExperimentConfig, limits_of, make_result, run_cases
 from agents.evaluation.metrics import (
     FAILURE_MODES,
     failure_mode,
@@ -21,7 +21,6 @@ from agents.evaluation.metrics import (
     obstacles_crossed,
     rear_lag_s,
 )
-from agents.evaluation.rollout import EpisodeSpec
 from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
 
@@ -63,14 +62,12 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
         {name: {} for name in config.terrains} for _ in range(5))  # terrain -> height -> value
 
     def evaluate(jobs: list[tuple[str, float]], desc: str) -> None:
-        specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, height_m=height,
-                             frequency_hz=config.frequency_hz, speed_mps=config.speed_mps,
-                             episode_steps=config.episode_steps, settle_s=config.settle_s,
-                             steering_time_constant_s=config.steering_time_constant_s)
-                 for name, height in jobs for s in config.seed_range()]
-        results = runner.run(specs, desc)
-        limits.extend(t.limits for t in results)
-        for (name, height), group in zip(jobs, seed_groups(results, config.seeds), strict=True):
+        groups = run_cases(config, runner, desc, {
+            (name, height): {"task": TERRAIN_TASKS[name], "height_m": height,
+                             "frequency_hz": config.frequency_hz, "speed_mps": config.speed_mps,
+                             "episode_steps": config.episode_steps} for name, height in jobs})
+        limits.extend(limits_of(groups))
+        for (name, height), group in groups.items():
             modes = [failure_mode(t) for t in group]
             rates[name][height] = modes.count(None) / len(group)
             failures[name][height] = {mode: round(modes.count(mode) / len(group), 6)

@@ -8,7 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from agents.evaluation.common import ExperimentConfig, make_result, rounded, seed_groups
+from agents.evaluation.common import (
+    ExperimentConfig,
+    limits_of,
+    make_result,
+    rounded,
+    run_cases,
+)
 from agents.evaluation.metrics import (
     approach_clearance,
     gait_summary,
@@ -18,7 +24,7 @@ from agents.evaluation.metrics import (
     success,
     velocity_summary,
 )
-from agents.evaluation.rollout import EpisodeSpec, Trace
+from agents.evaluation.rollout import Trace
 from agents.evaluation.runner import Runner
 from loco_suite.arenas.terrain_configs import PlatformsConfig
 
@@ -65,14 +71,12 @@ class TransitionsConfig(ExperimentConfig):
 
 def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
     """Velocity and contacts over x under the scheduled command, and success, per terrain."""
-    specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s,
-                         steering_time_constant_s=config.steering_time_constant_s)
-             for name in config.terrains for s in config.seed_range()]
-    traces = runner.run(specs, "transitions")
+    groups = run_cases(config, runner, "transitions", {
+        name: {"task": TERRAIN_TASKS[name], "schedule": True,
+               "episode_steps": config.episode_steps} for name in config.terrains})
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
-    for name, group in zip(config.terrains, seed_groups(traces, config.seeds), strict=True):
+    for name, group in groups.items():
         metrics[name] = {
             **outcome_summary(group),
             "velocity_rmse_mps": velocity_summary(group)["rmse_mps"],
@@ -80,7 +84,7 @@ def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
             "crossing_time_s": nanmean([_crossing_time_s(t) for t in group if success(t)]),
         }
         series[name] = _course_series(group)
-    return make_result("transitions", config, [t.limits for t in traces], metrics, series)
+    return make_result("transitions", config, limits_of(groups), metrics, series)
 
 
 @dataclass(frozen=True)
@@ -101,22 +105,21 @@ class PerceptionAblationConfig(ExperimentConfig):
 
 def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dict[str, Any]:
     """Success and front-foot clearance before a 9 cm platform with and without perception."""
-    variants = [("perception", True, None), ("blind", False, None)]
+    variants = {"perception": (True, None), "blind": (False, None)}
     if config.blind_policy is not None:
-        variants.append(("trained_blind", False, config.blind_policy))
+        variants["trained_blind"] = (False, config.blind_policy)
     terrain = PlatformsConfig(rises_m=(config.height_m,))
-    specs = [EpisodeSpec(task="platforms_trot", seed=s, frequency_hz=config.frequency_hz,
-                         speed_mps=config.speed_mps, terrain_config=terrain,
-                         perception=perception, policy=policy,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s,
-                         steering_time_constant_s=config.steering_time_constant_s)
-             for _, perception, policy in variants for s in config.seed_range()]
-    traces = runner.run(specs, "perception_ablation")
+    groups = run_cases(config, runner, "perception_ablation", {
+        name: {"task": "platforms_trot", "frequency_hz": config.frequency_hz,
+               "speed_mps": config.speed_mps, "terrain_config": terrain,
+               "perception": perception, "policy": policy,
+               "episode_steps": config.episode_steps}
+        for name, (perception, policy) in variants.items()})
     metrics: dict[str, Any] = {}
-    series: dict[str, Any] = {"obstacle_intervals": [list(i) for i in
-                                                     traces[0].obstacle_intervals],
+    first = groups["perception"][0]
+    series: dict[str, Any] = {"obstacle_intervals": [list(i) for i in first.obstacle_intervals],
                               "height_m": config.height_m}
-    for (name, _, _), group in zip(variants, seed_groups(traces, config.seeds), strict=True):
+    for name, group in groups.items():
         metrics[name] = {
             **outcome_summary(group),
             "approach_clearance_m": nanmean([approach_clearance(t, config.approach_m)
@@ -125,8 +128,7 @@ def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dic
         series[name] = {"foot_x": rounded(group[0].foot_x[:, 0], 3),
                         "foot_z": rounded(group[0].foot_z[:, 0], 3),
                         "x": [rounded(t.x, 3) for t in group]}
-    limits = [t.limits for t in traces]
-    return make_result("perception_ablation", config, limits, metrics, series)
+    return make_result("perception_ablation", config, limits_of(groups), metrics, series)
 
 
 @dataclass(frozen=True)
@@ -147,15 +149,13 @@ class RobustnessConfig(ExperimentConfig):
 
 def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
     """Success under thrown cubes and lateral recovery, per terrain."""
-    specs = [EpisodeSpec(task=TERRAIN_TASKS[name], seed=s, schedule=True,
-                         throw_before_m=config.throw_before_m,
-                         episode_steps=config.episode_steps, settle_s=config.settle_s,
-                         steering_time_constant_s=config.steering_time_constant_s)
-             for name in config.terrains for s in config.seed_range()]
-    traces = runner.run(specs, "robustness")
+    groups = run_cases(config, runner, "robustness", {
+        name: {"task": TERRAIN_TASKS[name], "schedule": True,
+               "throw_before_m": config.throw_before_m, "episode_steps": config.episode_steps}
+        for name in config.terrains})
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
-    for name, group in zip(config.terrains, seed_groups(traces, config.seeds), strict=True):
+    for name, group in groups.items():
         impacts = [r for t in group for r in lateral_recovery(
             t.y, t.launch_steps, t.dt, config.recovery_window_s, config.recovery_tol_m)]
         metrics[name] = {
@@ -170,4 +170,4 @@ def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
                         "x": [rounded(t.x, 3) for t in group],
                         "y": [rounded(t.y, 3) for t in group],
                         "launch_steps": [list(t.launch_steps) for t in group]}
-    return make_result("robustness", config, [t.limits for t in traces], metrics, series)
+    return make_result("robustness", config, limits_of(groups), metrics, series)
