@@ -36,7 +36,8 @@ def _fmt(value: Any, digits: int = 2, percent: bool = False) -> str:
     return f"{value:.{digits}f}" if isinstance(value, float) else str(value)
 
 
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+def markdown_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """The lines of a Markdown table, then an empty line."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     return lines + ["| " + " | ".join(row) + " |" for row in rows] + [""]
 
@@ -48,8 +49,8 @@ def _gait(result: dict[str, Any]) -> list[str]:
              " / ".join(_fmt(f) for f in m["gait_frequency_hz_per_foot"]),
              _yaw_deg(m), _fmt(m["fall_rate"], percent=True), paper]
             for label, m in result["metrics"].items() if isinstance(m, dict)]
-    return _table(["reference", "Hamming", "fractional", "per foot FR/FL/RR/RL",
-                   "measured Hz per foot", "trunk yaw deg", "falls", "paper (~)"], rows)
+    return markdown_table(["reference", "Hamming", "fractional", "per foot FR/FL/RR/RL",
+                           "measured Hz per foot", "trunk yaw deg", "falls", "paper (~)"], rows)
 
 
 def _yaw_deg(metrics: dict[str, Any]) -> str:
@@ -63,7 +64,7 @@ def _velocity(result: dict[str, Any]) -> list[str]:
              _fmt(m["std_mps"]), _fmt(m["rmse_mps"]), _yaw_deg(m),
              _fmt(m["fall_rate"], percent=True)]
             for m in result["metrics"].values() if isinstance(m, dict)]
-    return [f"Paper (qualitative): {VELOCITY_CLAIM}.", ""] + _table(
+    return [f"Paper (qualitative): {VELOCITY_CLAIM}.", ""] + markdown_table(
         ["Hz", "reference m/s", "mean m/s", "std m/s", "RMSE m/s", "trunk yaw deg", "falls"],
         rows)
 
@@ -75,8 +76,8 @@ def _noise(result: dict[str, Any]) -> list[str]:
         rows.append([label, _fmt(m["velocity_rmse_mps"]), _fmt(paper[0]), _fmt(m["hamming"]),
                      _fmt(m["hamming_fractional"]), _fmt(paper[1]),
                      _fmt(m["fall_rate"], percent=True)])
-    return _table(["noise", "velocity RMSE", "paper", "Hamming", "fractional", "paper",
-                   "falls"], rows)
+    return markdown_table(["noise", "velocity RMSE", "paper", "Hamming", "fractional", "paper",
+                           "falls"], rows)
 
 
 def _success(m: Mapping[str, Any]) -> str:
@@ -100,8 +101,8 @@ def _terrain(name: str, extra: list[tuple[str, str, int]]) -> Section:
             rows.append([terrain, _success(m), _fmt(paper, percent=True),
                          _fmt(m["fall_rate"], percent=True)]
                         + [_fmt(m[key], digits) for _, key, digits in extra])
-        return _table(["", "success (95 % interval)", "paper", "falls"]
-                      + [t for t, _, _ in extra], rows)
+        return markdown_table(["", "success (95 % interval)", "paper", "falls"]
+                              + [t for t, _, _ in extra], rows)
 
     return section
 
@@ -116,8 +117,8 @@ def _limits(result: dict[str, Any]) -> list[str]:
                           for h, r in m["success_by_height"].items())
         rows.append([terrain, limit, f"{100 * paper:.0f} cm" if paper else "n/a", tried,
                      _first_failure(m)])
-    return _table(["", "largest height with >= 90 % success", "paper",
-                   "success by height (cm)", "why the first failing height failed"], rows)
+    return markdown_table(["", "largest height with >= 90 % success", "paper",
+                           "success by height (cm)", "why the first failing height failed"], rows)
 
 
 def _dynamics(result: dict[str, Any]) -> list[str]:
@@ -131,9 +132,9 @@ def _dynamics(result: dict[str, Any]) -> list[str]:
              _fmt(m.get("course_fall_rate"), percent=True),
              _fmt(m.get("course_q_violation_rad"), 3), by_course(m)]
             for case, m in result["metrics"].items()]
-    return _table(["case", "Hamming", "velocity RMSE", "falls", "joint excursion (rad)",
-                   "courses crossed", "course falls", "course joint excursion (rad)",
-                   "crossed by course"], rows)
+    return markdown_table(["case", "Hamming", "velocity RMSE", "falls", "joint excursion (rad)",
+                           "courses crossed", "course falls", "course joint excursion (rad)",
+                           "crossed by course"], rows)
 
 
 def _first_failure(limits: dict[str, Any]) -> str:
@@ -222,8 +223,8 @@ def render_report(results: dict[str, dict[str, Any]]) -> str:
               "Paper: joint positions, velocities and torques always within the hardware "
               "limits. Ours: joint ranges of `assets/a1.xml`, 21 rad/s, 33.5 N m, checked at "
               "the end of every control step (largest violations, 0 = within).", ""]
-    lines += _table(["experiment", "episodes within", "angle rad", "speed rad/s", "torque N m"],
-                    rows)
+    lines += markdown_table(
+        ["experiment", "episodes within", "angle rad", "speed rad/s", "torque N m"], rows)
     return "\n".join(lines)
 
 

@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from agents.evaluation.report import provenance_records
+from agents.evaluation.report import markdown_table, provenance_records
 from loco_suite.provenance import changed_software
 
 Metrics = Mapping[str, Any]
@@ -165,15 +165,13 @@ def render(metrics: Metrics, against: Metrics | None = None,
            targets: Sequence[Target] = TARGETS) -> str:
     """A Markdown table of the targets, ours (and `against`'s) values and misses."""
     header = ["target", "paper", "bound", "ours"] + (["against"] if against is not None else [])
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows = []
     for target in targets:
         bound = f"{'>=' if target.at_least else '<='} {target.bound:g} {target.unit}".strip()
-        row = [target.name, target.paper, bound, _cell(target, metrics)]
-        if against is not None:
-            row.append(_cell(target, against))
-        lines.append("| " + " | ".join(row) + " |")
+        rows.append([target.name, target.paper, bound, _cell(target, metrics)]
+                    + ([_cell(target, against)] if against is not None else []))
     met = sum(bool(t.met(metrics)) for t in targets)
-    lines.append(f"\nmet: {met} of {len(targets)}")
+    lines = markdown_table(header, rows) + [f"met: {met} of {len(targets)}"]
     if against is not None:
         lost = lost_targets(metrics, against, targets)
         lines.append("targets `against` meets and ours does not: " + (", ".join(lost) or "none"))
