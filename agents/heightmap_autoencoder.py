@@ -18,6 +18,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from agents.checkpoints import atomic_torch_save
+
 INPUT_SCALE_M = 1.0
 """Readings are divided by this and clipped to [0, 1] (a reading past 1 m is a cliff)."""
 NUM_RAYS = 192
@@ -122,9 +124,7 @@ def save_encoder(model: HeightmapAutoencoder, manifest: dict, path: str = ENCODE
                  manifest_path: str = MANIFEST_PATH) -> None:
     """Writes the encoder's weights (atomically) and its manifest."""
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    tmp = path + ".tmp"
-    torch.save(model.encoder.state_dict(), tmp)
-    os.replace(tmp, path)
+    atomic_torch_save(model.encoder.state_dict(), path)
     with open(manifest_path, "w") as f:
         json.dump(manifest, f, indent=2, sort_keys=True)
 
