@@ -76,11 +76,6 @@ def trained_task(run_config: dict | None) -> dict:
         env.close()
 
 
-def trained_steering_s(run_config: dict | None) -> float | None:
-    """The steering time constant (s) of the run's task (`trained_task`; None: none)."""
-    return trained_task(run_config)["steering_time_constant_s"]
-
-
 def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
     checkpoint_path = latest_checkpoint(run_dir)
     if checkpoint_path is None:

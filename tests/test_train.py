@@ -313,7 +313,10 @@ def test_ship_writes_a_portable_manifest_without_optimiser_state(trained_run, tm
 
 
 def test_trained_steering_is_the_runs_own_or_its_tasks_default():
-    from agents.ship import trained_steering_s
+    from agents.ship import trained_task
+
+    def trained_steering_s(run_config):
+        return trained_task(run_config)["steering_time_constant_s"]
 
     assert trained_steering_s({"task": "flat_trot",
                                "task_kwargs": {"steering_time_constant_s": 0.025}}) == 0.025
