@@ -25,6 +25,7 @@ from agents.checkpoints import (
     models_without_optimiser,
     run_checkpoints,
 )
+from agents.policy import RUN_SUMMARY
 
 NORMALISER_STD = "obs_normalizer._std"
 """Normaliser buffer derived from the averaged variance (`..._var`), not averaged itself."""
@@ -82,9 +83,9 @@ def average_run(run_dir: str, iterations: Sequence[int], out_dir: str) -> str:
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, f"model_{ordered[-1]}.pt")
     atomic_torch_save(averaged, path)
-    summary = os.path.join(run_dir, "summary.json")
+    summary = os.path.join(run_dir, RUN_SUMMARY)
     if os.path.exists(summary) and os.path.abspath(run_dir) != os.path.abspath(out_dir):
-        shutil.copy2(summary, os.path.join(out_dir, "summary.json"))
+        shutil.copy2(summary, os.path.join(out_dir, RUN_SUMMARY))
     return path
 
 

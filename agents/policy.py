@@ -151,11 +151,7 @@ def trained_task_kwargs(policy_path: str) -> dict[str, Any]:
     if os.path.isfile(trained_task):
         with open(trained_task) as f:
             return dict(json.load(f).get("task_kwargs") or {})
-    summary_path = os.path.join(folder, RUN_SUMMARY)
-    if not os.path.exists(summary_path):
-        return {}
-    with open(summary_path) as f:
-        final = json.load(f).get("checkpoint")
+    final = read_summary(folder).get("checkpoint")
     checkpoint = os.path.join(folder, os.path.basename(final or ""))
     if not final or not os.path.isfile(checkpoint):
         return {}
@@ -170,6 +166,15 @@ def trained_task_kwargs(policy_path: str) -> dict[str, Any]:
                       f"({type(error).__name__}: {error}); it runs with the task's defaults",
                       stacklevel=2)
         return {}
+
+
+def read_summary(run_dir: str) -> dict:
+    """The `RUN_SUMMARY` that `agents.train` wrote in `run_dir`, or {} if it has none."""
+    path = os.path.join(run_dir, RUN_SUMMARY)
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        return json.load(f)
 
 
 def load(path: str) -> Policy:

@@ -21,6 +21,7 @@ import torch
 
 import loco_suite
 from agents.checkpoints import latest_checkpoint, models_without_optimiser
+from agents.policy import read_summary
 from loco_suite.provenance import describe_machine, provenance
 from loco_suite.tasks.observation_layout import input_schema
 
@@ -92,7 +93,7 @@ def ship(run_dir: str, out_dir: str, metrics_path: str | None = None) -> dict:
     checkpoint = torch.load(checkpoint_path, map_location="cpu", weights_only=False)
     slim = models_without_optimiser(checkpoint, checkpoint_path)
     torch.save(slim, os.path.join(out_dir, "checkpoint.pt"))
-    summary = _read_json(os.path.join(run_dir, "summary.json")) or {}
+    summary = read_summary(run_dir)
     infos = checkpoint.get("infos") or {}
     manifest = {
         "run_dir": run_dir,

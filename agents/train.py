@@ -35,6 +35,7 @@ from agents.checkpoints import (  # noqa: E402
     latest_checkpoint,
 )
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
+from agents.policy import RUN_SUMMARY, read_summary  # noqa: E402
 from agents.progress import ProgressBar  # noqa: E402
 from agents.train_config import DISTRIBUTIONS, PRESETS, TrainConfig  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
@@ -168,11 +169,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     checkpoint = latest_checkpoint(log_dir) if resume else None
     if resume and checkpoint is None:
         raise FileNotFoundError(f"--resume: no checkpoint model_<it>.pt in {log_dir}")
-    summary_path = os.path.join(log_dir, "summary.json")
-    earlier: dict = {}
-    if checkpoint is not None and os.path.exists(summary_path):
-        with open(summary_path) as f:
-            earlier = json.load(f)
+    earlier = read_summary(log_dir) if checkpoint is not None else {}
     env = make_env(config)
     start = time.perf_counter()
     try:
@@ -234,7 +231,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     for key in ("recipe", "stages"):  # agents.recipes.run's record of the stages so far
         if key in earlier:
             summary[key] = earlier[key]
-    with open(summary_path, "w") as f:
+    with open(os.path.join(log_dir, RUN_SUMMARY), "w") as f:
         json.dump(summary, f, indent=2)
     return summary
 

@@ -18,6 +18,7 @@ import torch
 
 from agents.average import average_run
 from agents.checkpoints import WALL_CLOCK_KEY, atomic_torch_save, run_checkpoints
+from agents.policy import RUN_SUMMARY, read_summary
 from agents.recipes import Recipe, Stage, thawed
 from agents.recipes.shipped import merged
 from agents.train import json_tuples, train
@@ -25,7 +26,6 @@ from agents.train_config import TrainConfig
 from agents.widen import widen_checkpoint, widen_rear_grid
 from loco_suite.registry import override_config
 
-SUMMARY = "summary.json"
 STAGES_KEY = "stages"
 """summary.json (and a shipped manifest's `training_stages`): the record of each stage so far."""
 FINISHED_FILE = "policy.onnx"
@@ -49,15 +49,6 @@ def stage_config(recipe: Recipe, stage: Stage, task_overrides: dict | None = Non
     return config
 
 
-def read_summary(directory: str) -> dict:
-    """`directory`'s summary.json, or {} if it has none."""
-    path = os.path.join(directory, SUMMARY)
-    if not os.path.exists(path):
-        return {}
-    with open(path) as f:
-        return json.load(f)
-
-
 def is_finished(directory: str, iterations: int) -> bool:
     """Whether `directory` holds a run trained to `iterations` and exported."""
     return (read_summary(directory).get("iterations") == iterations
@@ -76,8 +67,8 @@ def seed_stage(previous_dir: str, previous_iterations: int, stage: Stage, stage_
     if not os.path.exists(source):
         raise FileNotFoundError(f"stage {stage.name} starts from {source}, which is missing: "
                                 f"train the stage before it first")
-    if os.path.exists(os.path.join(previous_dir, SUMMARY)):  # before the checkpoint: a kill
-        shutil.copy2(os.path.join(previous_dir, SUMMARY), stage_dir)  # in between re-seeds
+    if os.path.exists(os.path.join(previous_dir, RUN_SUMMARY)):  # before the checkpoint: a kill
+        shutil.copy2(os.path.join(previous_dir, RUN_SUMMARY), stage_dir)  # in between re-seeds
     checkpoint = torch.load(source, map_location="cpu", weights_only=False)
     if stage.widen == "rear":
         checkpoint = widen_checkpoint(checkpoint)
@@ -98,7 +89,7 @@ def record_stage(directory: str, stage: Stage, recipe: Recipe) -> None:
         record["averaged_iterations"] = stage.average.iterations(stage.iterations - 1)
     earlier = [r for r in summary.get(STAGES_KEY, []) if r["stage"] != stage.name]
     summary.update({"recipe": recipe.name, STAGES_KEY: [*earlier, record]})
-    with open(os.path.join(directory, SUMMARY), "w") as f:
+    with open(os.path.join(directory, RUN_SUMMARY), "w") as f:
         json.dump(summary, f, indent=2)
 
 
@@ -142,7 +133,7 @@ def seed_from_shipped(recipe: Recipe, log_dir: str) -> tuple[str, int, int]:
         shutil.copy2(os.path.join(policy_dir, FINISHED_FILE), folder)
         shutil.copy2(os.path.join(policy_dir, "checkpoint.pt"),
                      os.path.join(folder, f"model_{last.iterations - 1}.pt"))
-        with open(os.path.join(folder, SUMMARY), "w") as f:
+        with open(os.path.join(folder, RUN_SUMMARY), "w") as f:
             json.dump({"iterations": last.iterations, "samples": manifest["samples"],
                        WALL_CLOCK_KEY: manifest["wall_clock_s"], "recipe": manifest["recipe"],
                        STAGES_KEY: manifest["training_stages"], "continued": policy_dir}, f,
