@@ -19,9 +19,8 @@ from agents.evaluation.rollout import EpisodeSpec, load_policy
 from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import TransitionsConfig, transitions
 from agents.evaluation.video import RenderUnavailable, record_frames, write_video
-from agents.policy import POLICY_FILES
+from agents.policy import POLICY_FILES, SHIPPED_POLICY
 
-SHIPPED_POLICY = os.path.join(os.path.dirname(__file__), "pretrained", "trot")
 VIDEO_FPS = 20.0
 
 

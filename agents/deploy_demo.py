@@ -18,12 +18,12 @@ import numpy as np
 
 import loco_suite
 from agents.evaluation.trajectory_metrics import hamming_similarity, velocity_rmse
+from agents.policy import SHIPPED_POLICY
 from loco_suite.arenas.terrain_configs import StairsConfig
 from loco_suite.deploy import Controller, ControllerConfig, OnnxPolicy
 from loco_suite.deploy.sim_loop import HEIGHTMAP_SOURCES, SimLoop, SimTrace
 from loco_suite.tasks.commands import Command, to_yaw_frame
 
-SHIPPED_POLICY = os.path.join(os.path.dirname(__file__), "pretrained", "trot")
 COMMAND = Command(frequency_hz=2.0, speed_mps=0.6)
 STAIRS = StairsConfig(rise_m=0.07)
 DURATION_S = 11.0

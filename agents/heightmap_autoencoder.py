@@ -19,13 +19,13 @@ import torch
 from torch import nn
 
 from agents.checkpoints import atomic_torch_save
+from agents.policy import PRETRAINED_DIR
 
 INPUT_SCALE_M = 1.0
 """Readings are divided by this and clipped to [0, 1] (a reading past 1 m is a cliff)."""
 NUM_RAYS = 192
 LATENT_DIM = 32
 HIDDEN_DIM = 128
-PRETRAINED_DIR = os.path.join(os.path.dirname(__file__), "pretrained")
 ENCODER_PATH = os.path.join(PRETRAINED_DIR, "heightmap_encoder.pt")
 MANIFEST_PATH = os.path.join(PRETRAINED_DIR, "heightmap_encoder.json")
 

@@ -30,6 +30,10 @@ from loco_suite.tasks.observations import policy_observation
 from loco_suite.walkers.ray_grid import REAR_RAY_GRIDS
 
 POLICY_FILES = ("policy.pt", "policy.onnx")
+PRETRAINED_DIR = os.path.join(os.path.dirname(__file__), "pretrained")
+"""The shipped policies and heightmap encoder."""
+SHIPPED_POLICY = os.path.join(PRETRAINED_DIR, "trot")
+"""The shipped paper-observation policy: the demos' default."""
 RUN_SUMMARY = "summary.json"
 """What `agents.train` writes in a run directory; its "checkpoint" names the final one."""
 TRAINED_TASK = "trained_task.json"

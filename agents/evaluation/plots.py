@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from agents.evaluation.paper import PAPER  # noqa: E402
+from loco_suite.walkers.a1 import LEG_NAMES  # noqa: E402
 
-FEET = ("FR", "FL", "RR", "RL")
 STYLE = {
     "font.family": "serif", "font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8,
     "legend.fontsize": 7, "xtick.labelsize": 7, "ytick.labelsize": 7, "axes.grid": True,
@@ -57,7 +57,7 @@ def _contact_diagram(ax: plt.Axes, x: np.ndarray, contacts: list[list[float]]) -
         row = len(contacts) - 1 - j
         ax.fill_between(x, row - 0.4, row + 0.4, where=np.asarray(contact) > 0, step="post",
                         color="k", lw=0)
-    ax.set_yticks(range(len(contacts)), FEET[:len(contacts)][::-1])
+    ax.set_yticks(range(len(contacts)), LEG_NAMES[:len(contacts)][::-1])
     ax.grid(False)
 
 
@@ -76,7 +76,7 @@ def plot_gait_tracking(result: dict[str, Any]) -> plt.Figure:
                 alpha=0.8, label="fractional")
         ham = result["metrics"][label]["hamming_per_foot"]
         ax.set_title(f"{label}: Hamming " + ", ".join(
-            f"{f} {_two_decimals(h)}" for f, h in zip(FEET, ham, strict=True)))
+            f"{f} {_two_decimals(h)}" for f, h in zip(LEG_NAMES, ham, strict=True)))
         ax.set_yticks([-1, 1], ["swing", "stance"])
         ax.set_ylim(-1.2, 1.2)
     axes[-1, 0].set_xlabel("time (s)")

@@ -22,9 +22,9 @@ from agents.evaluation.rollout import (
     build_env,
     for_policy,
 )
+from loco_suite.walkers.a1 import LEG_NAMES
 
 CAMERA = "a1/tracking"
-FEET = ("FR", "FL", "RR", "RL")
 ROW_PX = 14
 LABEL_PX = 24
 REF_RGB = (70, 130, 200)
@@ -56,7 +56,7 @@ def contact_strip(refs: Sequence[np.ndarray], contacts: Sequence[np.ndarray], wi
         image[top + half:top + ROW_PX - 1, LABEL_PX:][:, act_on] = 0
     canvas = Image.fromarray(image)
     draw = ImageDraw.Draw(canvas)
-    for j, name in enumerate(FEET):
+    for j, name in enumerate(LEG_NAMES):
         draw.text((2, j * ROW_PX + 1), name, fill=(0, 0, 0))
     return np.asarray(canvas)
 

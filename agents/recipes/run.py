@@ -18,7 +18,7 @@ import torch
 
 from agents.average import average_run
 from agents.checkpoints import WALL_CLOCK_KEY, atomic_torch_save, run_checkpoints
-from agents.policy import RUN_SUMMARY, read_summary
+from agents.policy import PRETRAINED_DIR, RUN_SUMMARY, read_summary
 from agents.recipes import Recipe, Stage, thawed
 from agents.recipes.shipped import merged
 from agents.train import json_tuples, train
@@ -30,7 +30,6 @@ STAGES_KEY = "stages"
 """summary.json (and a shipped manifest's `training_stages`): the record of each stage so far."""
 FINISHED_FILE = "policy.onnx"
 """Written by `agents.train` once a run's final checkpoint is exported."""
-PRETRAINED_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "pretrained")
 
 
 def stage_config(recipe: Recipe, stage: Stage, task_overrides: dict | None = None,
