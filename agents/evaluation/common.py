@@ -71,8 +71,10 @@ def rounded(values: Any, decimals: int = 4) -> list:
 
 
 def frequency_label(frequency_hz: float) -> str:
+    """A gait frequency's key in the metrics, e.g. "2.0Hz"."""
     return f"{frequency_hz:.1f}Hz"
 
 
-def speed_label(speed_mps: float) -> str:
-    return f"{speed_mps:.1f}mps"
+def velocity_cell_label(frequency_hz: float, speed_mps: float) -> str:
+    """A velocity_tracking cell's key in the metrics, e.g. "2.0Hz_0.6mps"."""
+    return f"{frequency_label(frequency_hz)}_{speed_mps:.1f}mps"

@@ -13,7 +13,7 @@ from agents.evaluation.common import (
     make_result,
     rounded,
     run_cases,
-    speed_label,
+    velocity_cell_label,
 )
 from agents.evaluation.metrics import (
     gait_summary,
@@ -81,7 +81,7 @@ def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[st
         (f, v): {"frequency_hz": f, "speed_mps": v, "episode_steps": config.episode_steps}
         for f in config.frequencies_hz for v in config.speeds_mps})
     metrics: dict[str, Any] = {
-        f"{frequency_label(f)}_{speed_label(v)}": {
+        velocity_cell_label(f, v): {
             "frequency_hz": f, "speed_mps": v, **velocity_summary(group),
             **heading_summary(group), "fall_rate": outcome_summary(group)["fall_rate"]}
         for (f, v), group in groups.items()}

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from agents.evaluation.common import velocity_cell_label  # noqa: E402
 from agents.evaluation.paper import PAPER  # noqa: E402
 from loco_suite.walkers.a1 import LEG_NAMES  # noqa: E402
 
@@ -94,7 +95,7 @@ def plot_velocity_tracking(result: dict[str, Any]) -> plt.Figure:
     for ax, f in zip(axes[0], freqs, strict=True):
         stats, positions = [], []
         for i, v in enumerate(speeds):
-            cell = result["metrics"][f"{f:.1f}Hz_{v:.1f}mps"]
+            cell = result["metrics"][velocity_cell_label(f, v)]
             if cell["mean_mps"] is None or cell["mean_mps"] != cell["mean_mps"]:
                 continue  # no episode lasted past the settling time
             p05, p25, p50, p75, p95 = cell["percentiles_mps"]
