@@ -8,8 +8,6 @@ from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from agents.evaluation.metrics import limits_summary
 from agents.evaluation.rollout import EpisodeSpec, Trace
 from agents.evaluation.runner import Runner
@@ -63,11 +61,6 @@ def make_result(name: str, config: ExperimentConfig, limits: Sequence[Mapping[st
         "limits": limits_summary(limits),
         "series": series,
     }
-
-
-def rounded(values: Any, decimals: int = 4) -> list:
-    """A JSON-ready list of rounded floats from an array-like (figure series)."""
-    return np.round(np.asarray(values, dtype=np.float64), decimals).tolist()
 
 
 def frequency_label(frequency_hz: float) -> str:

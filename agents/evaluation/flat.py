@@ -11,7 +11,6 @@ from agents.evaluation.common import (
     frequency_label,
     limits_of,
     make_result,
-    rounded,
     run_cases,
     velocity_cell_label,
 )
@@ -20,6 +19,7 @@ from agents.evaluation.metrics import (
     heading_summary,
     nanmean,
     outcome_summary,
+    rounded,
     velocity_summary,
 )
 from agents.evaluation.runner import Runner

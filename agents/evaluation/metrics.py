@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -45,8 +46,9 @@ def _windows(traces: Sequence[Trace]) -> list[tuple[Trace, slice]]:
     return [(t, slice(t.settle_steps, t.steps)) for t in traces if t.steps > t.settle_steps]
 
 
-def _floats(values: np.ndarray | float) -> list[float] | float:
-    return np.asarray(values, dtype=np.float64).round(6).tolist()
+def rounded(values: Any, decimals: int = 4) -> list:
+    """A JSON-ready list of rounded floats from an array-like (metrics, figure series)."""
+    return np.round(np.asarray(values, dtype=np.float64), decimals).tolist()
 
 
 def gait_summary(traces: Sequence[Trace]) -> dict[str, object]:
@@ -66,11 +68,11 @@ def gait_summary(traces: Sequence[Trace]) -> dict[str, object]:
     duty = np.mean([duty_factor(t.contact[w]) for t, w in windows], axis=0)
     return {
         "hamming": round(float(hamming_similarity(ref, act, axis=None)), 6),
-        "hamming_per_foot": _floats(hamming_similarity(ref, act)),
+        "hamming_per_foot": rounded(hamming_similarity(ref, act), 6),
         "hamming_fractional": round(float(hamming_similarity(ref, frac, axis=None)), 6),
-        "hamming_fractional_per_foot": _floats(hamming_similarity(ref, frac)),
-        "gait_frequency_hz_per_foot": _floats(freq),
-        "duty_factor_per_foot": _floats(duty),
+        "hamming_fractional_per_foot": rounded(hamming_similarity(ref, frac), 6),
+        "gait_frequency_hz_per_foot": rounded(freq, 6),
+        "duty_factor_per_foot": rounded(duty, 6),
     }
 
 
@@ -90,8 +92,8 @@ def velocity_summary(traces: Sequence[Trace]) -> dict[str, object]:
     return {
         "rmse_mps": round(stats.rmse_mps, 6), "mean_mps": round(stats.mean_mps, 6),
         "std_mps": round(stats.std_mps, 6), "bias_mps": round(stats.bias_mps, 6),
-        "percentiles_mps": _floats(np.percentile(v, PERCENTILES)),
-        "episode_mean_mps": _floats([float(np.mean(t.vx[w])) for t, w in windows]),
+        "percentiles_mps": rounded(np.percentile(v, PERCENTILES), 6),
+        "episode_mean_mps": rounded([float(np.mean(t.vx[w])) for t, w in windows], 6),
     }
 
 

@@ -12,7 +12,6 @@ from agents.evaluation.common import (
     ExperimentConfig,
     limits_of,
     make_result,
-    rounded,
     run_cases,
 )
 from agents.evaluation.metrics import (
@@ -21,6 +20,7 @@ from agents.evaluation.metrics import (
     lateral_recovery,
     nanmean,
     outcome_summary,
+    rounded,
     success,
     velocity_summary,
 )
