@@ -47,16 +47,14 @@ def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
 def apply_overrides(configs: dict[str, ExperimentConfig],
                     overrides: dict[str, Any]) -> dict[str, ExperimentConfig]:
     """Each override goes to every config that has the field; one that none has is an error."""
+    fields = {name: {f.name for f in dataclasses.fields(c)} for name, c in configs.items()}
     for key in overrides:
-        if not any(key in {f.name for f in dataclasses.fields(c)} for c in configs.values()):
+        if not any(key in names for names in fields.values()):
             raise SystemExit(f"no selected experiment has a config field {key!r}")
-    out = {}
-    for name, config in configs.items():
-        fields = {f.name for f in dataclasses.fields(config)}
-        values = {k: tuple(v) if isinstance(v, list) else v
-                  for k, v in overrides.items() if k in fields}
-        out[name] = dataclasses.replace(config, **values)
-    return out
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
+    return {name: dataclasses.replace(
+        config, **{k: v for k, v in values.items() if k in fields[name]})
+        for name, config in configs.items()}
 
 
 def _experiment_parser(parent: argparse.ArgumentParser) -> None:
