@@ -1,5 +1,5 @@
-"""What every experiment shares: its config's base class and its result, a JSON-ready dict of
-``experiment``, ``config``, ``metrics``, ``limits`` and ``series`` (what its figures draw)."""
+"""What every experiment shares: its config's base class, running its cases (`run_cases`) and its
+result, a JSON-ready dict of ``experiment``, ``config``, ``metrics``, ``limits`` and ``series``."""
 
 from __future__ import annotations
 
