@@ -26,7 +26,7 @@ def manifest(policy):
         return json.load(f)
 
 
-@pytest.mark.parametrize("policy", ["trot", "trot_rear"])
+@pytest.mark.parametrize("policy", ["trot", "trot_rear", "trot_rear_dr11"])
 def test_a_recipes_last_stage_is_the_shipped_policys_training_config(policy):
     recipe = get_recipe(policy)
     shipped = manifest(policy)

@@ -144,11 +144,11 @@ TROT_REAR = Recipe(
 
 
 def _then(stages: tuple[Stage, ...], name: str, description: str, stage: str, iterations: int,
-          task_kwargs: dict, stage_summary: str) -> Recipe:
+          task_kwargs: dict, stage_summary: str, ships: str | None = None) -> Recipe:
     """`stages`, then one more continuing `trot_rear` at half its PPO step, with the mirror loss."""
     return Recipe(name, description, stages + (_stage(
         stage, iterations, task_kwargs, stage_summary, train_kwargs=MIRROR_LOSS,
-        ppo=HALF_PPO_STEP),), frozen(SHARED_TRAINING), continues="trot_rear")
+        ppo=HALF_PPO_STEP),), frozen(SHARED_TRAINING), ships=ships, continues="trot_rear")
 
 
 TROT_REAR_DR = _then(
@@ -179,7 +179,9 @@ TROT_REAR_DR10 = _then(
     "stage21", 16951, STAGE21B, "half the episodes nominal (randomization.nominal_fraction 0.5)")
 TROT_REAR_DR11 = _then(
     TROT_REAR_DR10.stages, "trot_rear_dr11", "trot_rear_dr10, then the joint-range penalty at "
-    "w 60", "stage22", 17551, STAGE22, "the joint-range penalty twice as heavy (w 60)")
+    "w 60 (53.92 M samples; all 18 targets and 3 of 4 sim-to-real bounds)", "stage22", 17551,
+    STAGE22, "the joint-range penalty twice as heavy (w 60); shipped as "
+    "agents/pretrained/trot_rear_dr11", ships="trot_rear_dr11")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
