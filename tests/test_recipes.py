@@ -56,7 +56,7 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage15").task_kwargs)
     assert set(recipes()) == {"trot", "trot_rear", "fast", "trot_rear_dr", "trot_rear_dr2",
                               "trot_rear_dr3", "trot_rear_dr8", "trot_rear_dr9",
-                              "trot_rear_dr10", "trot_rear_dr11"}
+                              "trot_rear_dr10", "trot_rear_dr11", "trot_rear_dr12"}
     for name in ("trot_rear_dr", "trot_rear_dr2"):
         assert get_recipe(name).stages[:-1] == trot_rear.stages
     assert thawed(get_recipe("trot_rear_dr2").stages[-1].task_kwargs)["actions"] == {
@@ -81,12 +81,15 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     dr11_task = thawed(dr11.stages[-1].task_kwargs)
     assert (dr11_task["reward"]["w_joint_limit"], dr11_task["randomization"]["nominal_fraction"],
             dr11_task["kp_nm_per_rad"]) == (60.0, 0.5, [100.0, 100.0, 200.0])
+    dr12 = get_recipe("trot_rear_dr12")
+    assert dr12.stages[:-1] == dr11.stages and dr12.ships is None
+    assert thawed(dr12.stages[-1].task_kwargs)["reward"]["w_joint_limit"] == 120.0
 
 
 def test_bad_recipes_and_options_are_refused_with_the_valid_choices(capsys):
     valid = (r"valid recipes: \['fast', 'trot', 'trot_rear', 'trot_rear_dr', 'trot_rear_dr10',"
-             r" 'trot_rear_dr11', 'trot_rear_dr2', 'trot_rear_dr3', 'trot_rear_dr8',"
-             r" 'trot_rear_dr9'\]")
+             r" 'trot_rear_dr11', 'trot_rear_dr12', 'trot_rear_dr2', 'trot_rear_dr3',"
+             r" 'trot_rear_dr8', 'trot_rear_dr9'\]")
     with pytest.raises(ValueError, match=valid):
         get_recipe("walk")
     with pytest.raises(SystemExit):

@@ -94,6 +94,9 @@ at 5-7 cm (stage 21), so the 9 cm stairs are met in the nominal half."""
 STAGE22 = merged(STAGE21B, {"reward": {"w_joint_limit": 60.0}})
 """Stage 21B with the joint-range penalty twice as heavy: the knees at 200 N m/rad leave room
 to keep the joints inside their ranges without stopping the climb (w 150 did at 100)."""
+STAGE23 = merged(STAGE22, {"reward": {"w_joint_limit": 120.0}})
+"""Stage 22 with the penalty doubled again: at w 60 the climb held and the knees still passed
+their extended stop by up to 0.018 rad."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -182,6 +185,9 @@ TROT_REAR_DR11 = _then(
     "w 60 (53.92 M samples; all 18 targets and 3 of 4 sim-to-real bounds)", "stage22", 17551,
     STAGE22, "the joint-range penalty twice as heavy (w 60); shipped as "
     "agents/pretrained/trot_rear_dr11", ships="trot_rear_dr11")
+TROT_REAR_DR12 = _then(
+    TROT_REAR_DR11.stages, "trot_rear_dr12", "trot_rear_dr11, then the joint-range penalty at "
+    "w 120", "stage23", 17951, STAGE23, "the joint-range penalty at w 120")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
@@ -195,4 +201,5 @@ FAST = Recipe(
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
                                               TROT_REAR_DR2, TROT_REAR_DR3, TROT_REAR_DR8,
-                                              TROT_REAR_DR9, TROT_REAR_DR10, TROT_REAR_DR11)}
+                                              TROT_REAR_DR9, TROT_REAR_DR10, TROT_REAR_DR11,
+                                              TROT_REAR_DR12)}
