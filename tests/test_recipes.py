@@ -83,7 +83,8 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
             dr11_task["kp_nm_per_rad"]) == (60.0, 0.5, [100.0, 100.0, 200.0])
     dr12 = get_recipe("trot_rear_dr12")
     assert dr12.stages[:-1] == dr11.stages and dr12.ships is None
-    assert thawed(dr12.stages[-1].task_kwargs)["reward"]["w_joint_limit"] == 120.0
+    assert thawed(dr12.stages[-1].task_kwargs)["actions"]["joint_limit_margin_rad"] == 0.08
+    assert dr12.continues == "trot_rear_dr11"
 
 
 def test_bad_recipes_and_options_are_refused_with_the_valid_choices(capsys):

@@ -94,9 +94,9 @@ at 5-7 cm (stage 21), so the 9 cm stairs are met in the nominal half."""
 STAGE22 = merged(STAGE21B, {"reward": {"w_joint_limit": 60.0}})
 """Stage 21B with the joint-range penalty twice as heavy: the knees at 200 N m/rad leave room
 to keep the joints inside their ranges without stopping the climb (w 150 did at 100)."""
-STAGE23 = merged(STAGE22, {"reward": {"w_joint_limit": 120.0}})
-"""Stage 22 with the penalty doubled again: at w 60 the climb held and the knees still passed
-their extended stop by up to 0.018 rad."""
+STAGE23 = merged(STAGE22, {"actions": {"joint_limit_margin_rad": 0.08}})
+"""Stage 22 with PD targets 0.08 rad inside the ranges: at w 60 a loaded rear knee still bent
+~0.07 rad past a target at the 0.05 rad bound, up to 0.018 rad past its extended stop."""
 FAST_A = merged(STAGE1, {"steering_time_constant_s": SUITE_STEERING_S,
                          "rear_heightmap": "body"})
 
@@ -147,11 +147,13 @@ TROT_REAR = Recipe(
 
 
 def _then(stages: tuple[Stage, ...], name: str, description: str, stage: str, iterations: int,
-          task_kwargs: dict, stage_summary: str, ships: str | None = None) -> Recipe:
-    """`stages`, then one more continuing `trot_rear` at half its PPO step, with the mirror loss."""
+          task_kwargs: dict, stage_summary: str, ships: str | None = None,
+          continues: str = "trot_rear") -> Recipe:
+    """`stages`, then one more continuing `trot_rear`'s at half its PPO step, with the mirror
+    loss; `continues` names the shipped policy that `--from-shipped` starts from."""
     return Recipe(name, description, stages + (_stage(
         stage, iterations, task_kwargs, stage_summary, train_kwargs=MIRROR_LOSS,
-        ppo=HALF_PPO_STEP),), frozen(SHARED_TRAINING), ships=ships, continues="trot_rear")
+        ppo=HALF_PPO_STEP),), frozen(SHARED_TRAINING), ships=ships, continues=continues)
 
 
 TROT_REAR_DR = _then(
@@ -186,8 +188,9 @@ TROT_REAR_DR11 = _then(
     STAGE22, "the joint-range penalty twice as heavy (w 60); shipped as "
     "agents/pretrained/trot_rear_dr11", ships="trot_rear_dr11")
 TROT_REAR_DR12 = _then(
-    TROT_REAR_DR11.stages, "trot_rear_dr12", "trot_rear_dr11, then the joint-range penalty at "
-    "w 120", "stage23", 17951, STAGE23, "the joint-range penalty at w 120")
+    TROT_REAR_DR11.stages, "trot_rear_dr12", "trot_rear_dr11, then PD targets 0.08 rad inside "
+    "the joint ranges", "stage23", 17951, STAGE23, "PD targets 0.08 rad inside the joint ranges",
+    continues="trot_rear_dr11")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
