@@ -26,7 +26,7 @@ def manifest(policy):
         return json.load(f)
 
 
-@pytest.mark.parametrize("policy", ["trot", "trot_rear", "trot_rear_dr11"])
+@pytest.mark.parametrize("policy", ["trot", "trot_rear", "trot_rear_dr11", "trot_rear_dr12"])
 def test_a_recipes_last_stage_is_the_shipped_policys_training_config(policy):
     recipe = get_recipe(policy)
     shipped = manifest(policy)
@@ -82,7 +82,7 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert (dr11_task["reward"]["w_joint_limit"], dr11_task["randomization"]["nominal_fraction"],
             dr11_task["kp_nm_per_rad"]) == (60.0, 0.5, [100.0, 100.0, 200.0])
     dr12 = get_recipe("trot_rear_dr12")
-    assert dr12.stages[:-1] == dr11.stages and dr12.ships is None
+    assert dr12.stages[:-1] == dr11.stages and dr12.ships == "trot_rear_dr12"
     assert thawed(dr12.stages[-1].task_kwargs)["actions"]["joint_limit_margin_rad"] == 0.08
     assert dr12.continues == "trot_rear_dr11"
 

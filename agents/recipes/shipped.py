@@ -189,7 +189,8 @@ TROT_REAR_DR11 = _then(
     "agents/pretrained/trot_rear_dr11", ships="trot_rear_dr11")
 TROT_REAR_DR12 = _then(
     TROT_REAR_DR11.stages, "trot_rear_dr12", "trot_rear_dr11, then PD targets 0.08 rad inside "
-    "the joint ranges", "stage23", 17951, STAGE23, "PD targets 0.08 rad inside the joint ranges",
+    "the joint ranges (55.15 M samples; all 18 targets and all 4 sim-to-real bounds)", "stage23",
+    17951, STAGE23, "PD targets 0.08 rad inside the joint ranges", ships="trot_rear_dr12",
     continues="trot_rear_dr11")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
