@@ -37,6 +37,7 @@ from agents.checkpoints import (  # noqa: E402
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
 from agents.policy import RUN_SUMMARY, read_summary  # noqa: E402
 from agents.progress import ProgressBar  # noqa: E402
+from agents.recipes import thawed  # noqa: E402
 from agents.train_config import DISTRIBUTIONS, PRESETS, TrainConfig  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
 from loco_suite.provenance import provenance  # noqa: E402
@@ -236,21 +237,6 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     return summary
 
 
-def json_tuples(kwargs: dict | None) -> dict | None:
-    """JSON lists become tuples, also in nested objects (config dataclasses hold tuples)."""
-    if kwargs is None:
-        return None
-
-    def convert(value):
-        if isinstance(value, list):
-            return tuple(convert(v) for v in value)
-        if isinstance(value, dict):
-            return {k: convert(v) for k, v in value.items()}
-        return value
-
-    return convert(kwargs)
-
-
 RECIPE_SETS = ("task", "preset", "iterations", "num_envs", "seed", "save_interval", "ppo",
                "steps_per_env", "distribution", "mirror_loss_coef", "wall_clock_budget_s")
 """Options a recipe sets for each of its stages, so `--recipe` refuses them."""
@@ -345,7 +331,7 @@ def main(argv: list[str] | None = None) -> None:
                                      distribution=args.distribution,
                                      mirror_loss_coef=args.mirror_loss_coef,
                                      batched_stepping=False if args.step_envs_alone else None,
-                                     task_kwargs=json_tuples(args.task_kwargs))
+                                     task_kwargs=thawed(args.task_kwargs, sequence=tuple))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
     log_dir = args.log_dir or os.path.join("runs", config.task)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal
+from typing import Any, Literal
 
 SELECTIONS = ("last", "held_out", "average")
 """How a stage's final checkpoint was chosen: its last iteration; an iteration count fixed by
@@ -116,22 +116,16 @@ class Recipe:
 
 def frozen(mapping: dict) -> MappingProxyType:
     """A read-only view of `mapping` with its nested dicts read-only too (lists as tuples)."""
-    def freeze(value):
-        if isinstance(value, dict):
-            return MappingProxyType({k: freeze(v) for k, v in value.items()})
-        if isinstance(value, (list, tuple)):
-            return tuple(freeze(v) for v in value)
-        return value
-
-    return freeze(mapping)
+    return thawed(mapping, MappingProxyType, tuple)
 
 
-def thawed(value):
-    """Plain dicts and lists again, for JSON and for the task's config overrides."""
+def thawed(value: Any, mapping: type = dict, sequence: type = list) -> Any:
+    """Plain dicts and lists again, for JSON and for the task's config overrides; other
+    `mapping` and `sequence` types for `frozen` and for configs (which hold tuples)."""
     if isinstance(value, MappingProxyType | dict):
-        return {k: thawed(v) for k, v in value.items()}
+        return mapping({k: thawed(v, mapping, sequence) for k, v in value.items()})
     if isinstance(value, tuple | list):
-        return [thawed(v) for v in value]
+        return sequence(thawed(v, mapping, sequence) for v in value)
     return value
 
 

@@ -21,7 +21,7 @@ from agents.checkpoints import WALL_CLOCK_KEY, atomic_torch_save, run_checkpoint
 from agents.policy import PRETRAINED_DIR, RUN_SUMMARY, read_summary
 from agents.recipes import Recipe, Stage, thawed
 from agents.recipes.shipped import merged
-from agents.train import json_tuples, train
+from agents.train import train
 from agents.train_config import TrainConfig
 from agents.widen import widen_checkpoint, widen_rear_grid
 from loco_suite.registry import override_config
@@ -42,7 +42,8 @@ def stage_config(recipe: Recipe, stage: Stage, task_overrides: dict | None = Non
     preset = fields.pop("preset", "fast")
     task_kwargs = merged(thawed(stage.task_kwargs), task_overrides or {})
     config = TrainConfig.from_preset(preset, iterations=stage.iterations,
-                                     task_kwargs=json_tuples(task_kwargs), **fields)
+                                     task_kwargs=thawed(task_kwargs, sequence=tuple),
+                                     **fields)
     if stage.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, thawed(stage.ppo)))
     return config
