@@ -9,12 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-Value = float | NDArray[np.float64]
-
-
-def _as_value(x: NDArray[np.float64]) -> Value:
-    """A Python float for 0-d results, else the array."""
-    return float(x) if np.ndim(x) == 0 else x
+from loco_suite.tasks.rewards import Value, as_value
 
 
 def hamming_similarity(ref: ArrayLike, act: ArrayLike, axis: int | None = 0) -> Value:
@@ -24,13 +19,13 @@ def hamming_similarity(ref: ArrayLike, act: ArrayLike, axis: int | None = 0) -> 
     a = np.asarray(act, dtype=np.float64)
     if r.shape != a.shape:
         raise ValueError(f"ref and act shapes differ: {r.shape} vs {a.shape}")
-    return _as_value(1.0 - np.mean(np.abs(r - a) / 2.0, axis=axis))
+    return as_value(1.0 - np.mean(np.abs(r - a) / 2.0, axis=axis))
 
 
 def fractional_contact(ground_fraction: ArrayLike) -> Value:
     """Measured contact 2 g - 1 in [-1, 1] from the fraction g of a step a foot was on the
     ground: the authors' (dt - 2 air_time) / dt."""
-    return _as_value(2.0 * np.asarray(ground_fraction, dtype=np.float64) - 1.0)
+    return as_value(2.0 * np.asarray(ground_fraction, dtype=np.float64) - 1.0)
 
 
 @dataclass(frozen=True)
@@ -104,12 +99,12 @@ def gait_frequency_hz(contacts: ArrayLike, dt: float, min_run_steps: int = 1) ->
         (count - 1) / np.where(periodic, span_s, 1.0),
         count / (stance.shape[0] * dt),
     )
-    return _as_value(freq)
+    return as_value(freq)
 
 
 def duty_factor(contacts: ArrayLike) -> Value:
     """Fraction of samples in stance (value > 0) per foot, over time axis 0."""
-    return _as_value(np.mean(_stance(contacts), axis=0))
+    return as_value(np.mean(_stance(contacts), axis=0))
 
 
 def within_limits(
