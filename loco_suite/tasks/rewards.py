@@ -70,25 +70,17 @@ class RewardConfig:
                 f"stability_mode must be one of {STABILITY_MODES}, got {self.stability_mode!r}")
         if self.c_alpha <= 0.0 or self.c_beta <= 0.0:
             raise ValueError("c_alpha and c_beta must be > 0")
+        if self.control_dt_s <= 0.0:
+            raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
         bump_zero = 1.0 / np.sqrt(self.c_beta)
         if not 0.0 <= self.overshoot_band <= bump_zero:
             raise ValueError(f"overshoot_band must be in [0, 1/sqrt(c_beta)] = [0, {bump_zero:g}], "
                              f"got {self.overshoot_band}")
-        if not (np.isfinite(self.overshoot_penalty) and self.overshoot_penalty >= 0.0):
-            raise ValueError(
-                f"overshoot_penalty must be finite and >= 0, got {self.overshoot_penalty}")
-        if self.control_dt_s <= 0.0:
-            raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
-        if not (np.isfinite(self.w_heading) and self.w_heading >= 0.0):
-            raise ValueError(f"w_heading must be finite and >= 0, got {self.w_heading}")
-        if not (np.isfinite(self.w_clearance) and self.w_clearance >= 0.0):
-            raise ValueError(f"w_clearance must be finite and >= 0, got {self.w_clearance}")
-        if not (np.isfinite(self.w_joint_limit) and self.w_joint_limit >= 0.0):
-            raise ValueError(f"w_joint_limit must be finite and >= 0, got {self.w_joint_limit}")
-        if not (np.isfinite(self.joint_limit_soft_margin_rad)
-                and self.joint_limit_soft_margin_rad >= 0.0):
-            raise ValueError(f"joint_limit_soft_margin_rad must be finite and >= 0, got "
-                             f"{self.joint_limit_soft_margin_rad}")
+        for name in ("overshoot_penalty", "w_heading", "w_clearance", "w_joint_limit",
+                     "joint_limit_soft_margin_rad"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
         for name in ("clearance_lookahead_m", "clearance_rise_m", "clearance_margin_m"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
