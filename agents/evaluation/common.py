@@ -46,19 +46,15 @@ def run_cases(config: ExperimentConfig, runner: Runner, desc: str,
     return {case: traces[i * n:(i + 1) * n] for i, case in enumerate(cases)}
 
 
-def limits_of(groups: Mapping[Any, Sequence[Trace]]) -> list[dict[str, bool | float]]:
-    """The ``Trace.limits`` of every episode of ``run_cases``'s groups, for make_result."""
-    return [t.limits for group in groups.values() for t in group]
-
-
-def make_result(name: str, config: ExperimentConfig, limits: Sequence[Mapping[str, Any]],
+def make_result(name: str, config: ExperimentConfig, groups: Mapping[Any, Sequence[Trace]],
                 metrics: dict[str, Any], series: dict[str, Any]) -> dict[str, Any]:
-    """The result dict of an experiment (module doc) from its episodes' ``Trace.limits``."""
+    """The result dict of an experiment (module doc), its limits from the ``Trace.limits`` of
+    every episode of ``run_cases``'s groups."""
     return {
         "experiment": name,
         "config": dataclasses.asdict(config),
         "metrics": metrics,
-        "limits": limits_summary(limits),
+        "limits": limits_summary([t.limits for group in groups.values() for t in group]),
         "series": series,
     }
 

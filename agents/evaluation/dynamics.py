@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from agents.evaluation.common import ExperimentConfig, limits_of, make_result, run_cases
+from agents.evaluation.common import ExperimentConfig, make_result, run_cases
 from agents.evaluation.metrics import gait_summary, outcome_summary, velocity_summary
 from agents.evaluation.runner import Runner
 from agents.evaluation.terrain import TERRAIN_TASKS
@@ -113,4 +113,4 @@ def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:
             "randomization": {k: list(v) if isinstance(v, tuple) else v
                               for k, v in EDGE_CASES[case].items()},
         }
-    return make_result("dynamics", config, limits_of(groups), metrics, {})
+    return make_result("dynamics", config, groups, metrics, {})

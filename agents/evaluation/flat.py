@@ -9,7 +9,6 @@ from typing import Any
 from agents.evaluation.common import (
     ExperimentConfig,
     frequency_label,
-    limits_of,
     make_result,
     run_cases,
     velocity_cell_label,
@@ -60,7 +59,7 @@ def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
             "ground_fraction": rounded(first.ground_fraction[window, 0]),
         }
     metrics["hamming"] = nanmean([m["hamming"] for m in metrics.values()])
-    return make_result("gait_tracking", config, limits_of(groups), metrics, series)
+    return make_result("gait_tracking", config, groups, metrics, series)
 
 
 @dataclass(frozen=True)
@@ -86,7 +85,7 @@ def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[st
             **heading_summary(group), "fall_rate": outcome_summary(group)["fall_rate"]}
         for (f, v), group in groups.items()}
     metrics["rmse_mps"] = nanmean([m["rmse_mps"] for m in metrics.values()])
-    return make_result("velocity_tracking", config, limits_of(groups), metrics, {})
+    return make_result("velocity_tracking", config, groups, metrics, {})
 
 
 @dataclass(frozen=True)
@@ -119,4 +118,4 @@ def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
             "hamming_fractional": gait["hamming_fractional"],
             "fall_rate": outcome_summary(group)["fall_rate"],
         }
-    return make_result("noise", config, limits_of(groups), metrics, {})
+    return make_result("noise", config, groups, metrics, {})

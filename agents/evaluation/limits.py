@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.evaluation.common import ExperimentConfig, limits_of, make_result, run_cases
+from agents.evaluation.common import ExperimentConfig, make_result, run_cases
 from agents.evaluation.metrics import (
     FAILURE_MODES,
     failure_mode,
@@ -57,7 +57,7 @@ def bracket(success_by_height: dict[float, float], grid_m: tuple[float, ...],
 
 def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any]:
     """Largest passing height per terrain: grid, then bisection of [lo, hi] in lockstep."""
-    limits: list[dict[str, bool | float]] = []
+    traces: dict[tuple[str, float], list] = {}  # every case's episodes, for the limits
     rates, failures, crossed, rear_lag, trapped = (
         {name: {} for name in config.terrains} for _ in range(5))  # terrain -> height -> value
 
@@ -66,7 +66,7 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
             (name, height): {"task": TERRAIN_TASKS[name], "height_m": height,
                              "frequency_hz": config.frequency_hz, "speed_mps": config.speed_mps,
                              "episode_steps": config.episode_steps} for name, height in jobs})
-        limits.extend(limits_of(groups))
+        traces.update(groups)
         for (name, height), group in groups.items():
             modes = [failure_mode(t) for t in group]
             rates[name][height] = modes.count(None) / len(group)
@@ -113,4 +113,4 @@ def terrain_limits(config: TerrainLimitsConfig, runner: Runner) -> dict[str, Any
         }
         for name in config.terrains
     }
-    return make_result("terrain_limits", config, limits, metrics, {})
+    return make_result("terrain_limits", config, traces, metrics, {})

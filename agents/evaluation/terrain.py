@@ -10,7 +10,6 @@ import numpy as np
 
 from agents.evaluation.common import (
     ExperimentConfig,
-    limits_of,
     make_result,
     run_cases,
 )
@@ -84,7 +83,7 @@ def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
             "crossing_time_s": nanmean([_crossing_time_s(t) for t in group if success(t)]),
         }
         series[name] = _course_series(group)
-    return make_result("transitions", config, limits_of(groups), metrics, series)
+    return make_result("transitions", config, groups, metrics, series)
 
 
 @dataclass(frozen=True)
@@ -128,7 +127,7 @@ def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dic
         series[name] = {"foot_x": rounded(group[0].foot_x[:, 0], 3),
                         "foot_z": rounded(group[0].foot_z[:, 0], 3),
                         "x": [rounded(t.x, 3) for t in group]}
-    return make_result("perception_ablation", config, limits_of(groups), metrics, series)
+    return make_result("perception_ablation", config, groups, metrics, series)
 
 
 @dataclass(frozen=True)
@@ -170,4 +169,4 @@ def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
                         "x": [rounded(t.x, 3) for t in group],
                         "y": [rounded(t.y, 3) for t in group],
                         "launch_steps": [list(t.launch_steps) for t in group]}
-    return make_result("robustness", config, limits_of(groups), metrics, series)
+    return make_result("robustness", config, groups, metrics, series)
