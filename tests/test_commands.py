@@ -13,11 +13,23 @@ from loco_suite.tasks.commands import (
     SampledCommand,
     ScheduledCommand,
     obstacle_slowdown_schedule,
-    target_displacement,
-    target_displacement_world,
+    steering_displacement,
+    to_yaw_frame,
 )
 
 DT = 0.025
+
+
+def target_displacement_world(base_xy, command, control_dt_s,
+                              time_constant_s=STEERING_TIME_CONSTANT_S):
+    """A command's target displacement, world frame: `steering_displacement` of its numbers."""
+    return steering_displacement(base_xy, command.speed_mps, command.lateral_target_m,
+                                 control_dt_s, time_constant_s)
+
+
+def target_displacement(base_xy, yaw_rad, command, control_dt_s):
+    """The same in the frame rotated by yaw_rad (observation slice 74:76)."""
+    return to_yaw_frame(target_displacement_world(base_xy, command, control_dt_s), yaw_rad)
 
 
 def test_command_defaults_and_positional():

@@ -177,25 +177,16 @@ def obstacle_slowdown_schedule(
     return schedule
 
 
-def target_displacement_world(
-    base_xy: ArrayLike, command: Command, control_dt_s: float,
-    time_constant_s: float = STEERING_TIME_CONSTANT_S,
-) -> NDArray[np.float64]:
-    """Target base displacement over one control step (m), world frame, shape (..., 2).
-
-    dx = speed dt; dy = clip((y_target - y) dt / tau, +-LATERAL_FRACTION dx) (authors' code
-    with tau = dt).
-    """
-    return steering_displacement(base_xy, command.speed_mps, command.lateral_target_m,
-                                 control_dt_s, time_constant_s)
-
-
 def steering_displacement(base_xy: ArrayLike, speed_mps: ArrayLike, lateral_target_m: ArrayLike,
                           control_dt_s: float,
                           time_constant_s: float = STEERING_TIME_CONSTANT_S
                           ) -> NDArray[np.float64]:
-    """`target_displacement_world` with the command's speed and lateral line given as numbers
-    or arrays broadcasting against ``base_xy[..., 0]`` (one per env of a batch)."""
+    """Target base displacement over one control step (m), world frame, (..., 2), for speeds
+    and lateral lines broadcasting against ``base_xy[..., 0]`` (one per env of a batch).
+
+    dx = speed dt; dy = clip((y_target - y) dt / tau, +-LATERAL_FRACTION dx) (authors' code
+    with tau = dt).
+    """
     if not (math.isfinite(time_constant_s) and time_constant_s > 0.0):
         raise ValueError(f"time_constant_s must be finite and > 0, got {time_constant_s}")
     xy = np.asarray(base_xy, dtype=np.float64)
@@ -206,15 +197,6 @@ def steering_displacement(base_xy: ArrayLike, speed_mps: ArrayLike, lateral_targ
     offset = np.asarray(lateral_target_m) - xy[..., 1]
     out[..., 1] = np.clip(offset * (control_dt_s / time_constant_s), -bound, bound)
     return out
-
-
-def target_displacement(
-    base_xy: ArrayLike, yaw_rad: ArrayLike, command: Command, control_dt_s: float,
-    time_constant_s: float = STEERING_TIME_CONSTANT_S,
-) -> NDArray[np.float64]:
-    """:func:`target_displacement_world` rotated by -yaw_rad (observation slice 74:76)."""
-    return to_yaw_frame(target_displacement_world(base_xy, command, control_dt_s,
-                                                  time_constant_s), yaw_rad)
 
 
 def to_yaw_frame(vector_xy: ArrayLike, yaw_rad: ArrayLike) -> NDArray[np.float64]:

@@ -21,7 +21,7 @@ from loco_suite.tasks.commands import (
     CommandSource,
     ConstantCommand,
     SampledCommand,
-    target_displacement_world,
+    steering_displacement,
 )
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig
 from loco_suite.tasks.locomotion_step import LocomotionStep
@@ -283,9 +283,9 @@ class Locomotion(LocoTask):
         self._commands.reset(self._rng)
         xy = self._walker.base_position(physics)[:2]
         command = self._commands(float(physics.data.ptr.time), xy)
-        target_world = target_displacement_world(xy, command,
-                                                 self._config.timing.control_timestep_s,
-                                                 self._config.steering_time_constant_s)
+        target_world = steering_displacement(xy, command.speed_mps, command.lateral_target_m,
+                                             self._config.timing.control_timestep_s,
+                                             self._config.steering_time_constant_s)
         phase0 = self.episode_initial_phase_rad = float(self._rng.uniform(-np.pi, np.pi))
         self.step.begin_episode(self._row, command, target_world, phase0,
                                 lambda k: self._command_at(physics, target_world, k),
