@@ -50,41 +50,21 @@ class BoxLayout:
         return size, pos
 
 
-def _box_row(config: PlatformsConfig | HurdlesConfig, n_boxes: int, depth_m: float) -> BoxLayout:
-    """n_boxes boxes depth_m deep, ``spacing_m`` apart from ``first_x_m``; one interval each."""
+def box_row(config: PlatformsConfig | HurdlesConfig, n_boxes: int, depth_m: float) -> BoxLayout:
+    """n_boxes boxes depth_m deep, ``spacing_m`` apart from ``first_x_m``; one interval each
+    (platforms: one ``length_m`` deep per rise; hurdles: n_hurdles bars ``run_m`` deep)."""
     starts = config.first_x_m + config.spacing_m * np.arange(n_boxes)
     ends = starts + depth_m
     intervals = tuple((float(a), float(b)) for a, b in zip(starts, ends, strict=True))
     return BoxLayout(starts, ends, config.width_m, config.friction, intervals)
 
 
-def platforms_layout(config: PlatformsConfig) -> BoxLayout:
-    """One box ``length_m`` deep per rise."""
-    return _box_row(config, len(config.rises_m), config.length_m)
-
-
-def platforms_tops_m(config: PlatformsConfig, random_state: np.random.RandomState) -> np.ndarray:
-    """Platform tops: the config's rises (draws nothing)."""
-    return np.array(config.rises_m, dtype=float)
-
-
-def hurdles_layout(config: HurdlesConfig) -> BoxLayout:
-    """n_hurdles bars ``run_m`` deep."""
-    return _box_row(config, config.n_hurdles, config.run_m)
-
-
-def _fixed_or_drawn_m(fixed_m: float | None, range_m: tuple[float, float], n: int,
-                      random_state: np.random.RandomState) -> np.ndarray:
-    """n heights (m): all fixed_m when set, else n U(range_m) draws."""
+def fixed_or_drawn_m(fixed_m: float | None, range_m: tuple[float, float], n: int,
+                     random_state: np.random.RandomState) -> np.ndarray:
+    """n heights (m): all fixed_m when set, else n U(range_m) draws (hurdles, stairs)."""
     if fixed_m is not None:
         return np.full(n, fixed_m)
     return random_state.uniform(*range_m, size=n)
-
-
-def hurdles_tops_m(config: HurdlesConfig, random_state: np.random.RandomState) -> np.ndarray:
-    """Hurdle heights: height_m for all, else one U(height_range_m) draw per hurdle."""
-    return _fixed_or_drawn_m(config.height_m, config.height_range_m, config.n_hurdles,
-                             random_state)
 
 
 def stairs_layout(config: StairsConfig) -> BoxLayout:
@@ -104,7 +84,7 @@ def stairs_layout(config: StairsConfig) -> BoxLayout:
 def stairs_tops_m(config: StairsConfig, random_state: np.random.RandomState) -> np.ndarray:
     """Box tops of all flights: each flight's rise (rise_m, else U(rise_range_m)) times
     1, ..., n_steps, ..., 1."""
-    rises = _fixed_or_drawn_m(config.rise_m, config.rise_range_m, config.n_flights, random_state)
+    rises = fixed_or_drawn_m(config.rise_m, config.rise_range_m, config.n_flights, random_state)
     return (rises[:, None] * config.rises_per_box[None, :]).ravel()
 
 

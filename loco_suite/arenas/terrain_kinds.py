@@ -34,10 +34,15 @@ class TerrainKind:
 
 KINDS: dict[str, TerrainKind] = {
     "platforms": TerrainKind(
-        PlatformsConfig, layouts.platforms_layout, layouts.platforms_tops_m,
+        PlatformsConfig, lambda config: layouts.box_row(config, len(config.rises_m),
+                                                        config.length_m),
+        lambda config, random_state: np.array(config.rises_m, dtype=float),  # draws nothing
         lambda config, h: dataclasses.replace(config, rises_m=(h,) * len(config.rises_m))),
-    "hurdles": TerrainKind(HurdlesConfig, layouts.hurdles_layout, layouts.hurdles_tops_m,
-                           lambda config, h: dataclasses.replace(config, height_m=h)),
+    "hurdles": TerrainKind(
+        HurdlesConfig, lambda config: layouts.box_row(config, config.n_hurdles, config.run_m),
+        lambda config, random_state: layouts.fixed_or_drawn_m(
+            config.height_m, config.height_range_m, config.n_hurdles, random_state),
+        lambda config, h: dataclasses.replace(config, height_m=h)),
     "heightfield": TerrainKind(HeightfieldConfig, layouts.heightfield_grid,
                                layouts.heightfield_samples_m,
                                lambda config, h: dataclasses.replace(config, max_height_m=h)),
