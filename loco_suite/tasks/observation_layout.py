@@ -130,11 +130,6 @@ def field(key: str) -> ObservationField:
     return _FIELDS[key]
 
 
-def with_rear_grid(grid: RayGridConfig) -> ObservationField:
-    """The rear heightmap's row for a task casting `grid`."""
-    return replace(field(REAR_HEIGHTMAP), shape=_grid_shape(grid))
-
-
 def policy_fields(rear_heightmap: bool | str | RayGridConfig | None = False
                   ) -> tuple[ObservationField, ...]:
     """The policy vector's fields for a task's `rear_heightmap` (False, True, "hips",
@@ -143,7 +138,9 @@ def policy_fields(rear_heightmap: bool | str | RayGridConfig | None = False
         grid = rear_heightmap
     else:
         grid = None if rear_heightmap is None else rear_ray_grid(rear_heightmap)
-    return PAPER_OBSERVATION if grid is None else PAPER_OBSERVATION + (with_rear_grid(grid),)
+    if grid is None:
+        return PAPER_OBSERVATION
+    return PAPER_OBSERVATION + (replace(field(REAR_HEIGHTMAP), shape=_grid_shape(grid)),)
 
 
 def flat_size(fields: tuple[ObservationField, ...]) -> int:
