@@ -60,22 +60,6 @@ class RewardTerm:
     optional: bool = False
 
 
-def _velocity_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return velocity_reward(inputs.displacement_xy, inputs.target_xy, config)
-
-
-def _stability_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return stability_reward(inputs.up_xy, config.stability_mode)
-
-
-def _contact_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return contact_reward(inputs.ground_fraction, inputs.ref_contacts)
-
-
-def _energy_term(inputs: RewardInputs, config: RewardConfig) -> Value:
-    return energy_reward(inputs.torque, inputs.joint_vel)
-
-
 def _heading_term(inputs: RewardInputs, config: RewardConfig) -> Value:
     if inputs.heading_xy is None:
         raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
@@ -97,10 +81,13 @@ def _joint_limit_term(inputs: RewardInputs, config: RewardConfig) -> Value:
 
 # The built-in terms of Eq. reward (then the three not in the paper), in the order reported.
 REWARD_TERMS: Mapping[str, RewardTerm] = MappingProxyType({
-    "velocity": RewardTerm(_velocity_term),
-    "stability": RewardTerm(_stability_term),
-    "contact": RewardTerm(_contact_term),
-    "energy": RewardTerm(_energy_term),
+    "velocity": RewardTerm(lambda inputs, config: velocity_reward(
+        inputs.displacement_xy, inputs.target_xy, config)),
+    "stability": RewardTerm(lambda inputs, config: stability_reward(
+        inputs.up_xy, config.stability_mode)),
+    "contact": RewardTerm(lambda inputs, config: contact_reward(
+        inputs.ground_fraction, inputs.ref_contacts)),
+    "energy": RewardTerm(lambda inputs, config: energy_reward(inputs.torque, inputs.joint_vel)),
     "heading": RewardTerm(_heading_term, optional=True),
     "clearance": RewardTerm(_clearance_term, optional=True),
     "joint_limit": RewardTerm(_joint_limit_term, optional=True),
