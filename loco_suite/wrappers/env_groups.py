@@ -38,13 +38,6 @@ def _autoreset_arrays(views: dict[str, np.ndarray]) -> tuple[bool, np.ndarray | 
     return any(name.startswith(FINAL_PREFIX) for name in views), views.get(PENDING)
 
 
-def _reseed(env: dm_env.Environment, seed: int | None) -> None:
-    """Re-seeds a composer env's random state (episodes then are `load(seed=seed)`'s); None
-    keeps its stream."""
-    if seed is not None:
-        env.random_state.seed(seed)
-
-
 def one_world_step(env: dm_env.Environment, timestep: dm_env.TimeStep
                    ) -> BatchStep | dm_env.TimeStep:
     """The step of one env as one of n = 1 worlds: a Locomotion task's own `BatchStep`, else
@@ -109,6 +102,16 @@ class _Group:
             value = getattr(getattr(env, "task", None), method, None)
             results.append(value(*args) if callable(value) else value)
         return results
+
+    def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
+        """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None:
+        its episodes then are `load(seed=seed + i)`'s)."""
+        for local, env in enumerate(self._envs):
+            if seed is not None:
+                env.random_state.seed(seed + self._start + local)
+            self._restart(local, views)
+        if self._pending is not None:
+            self._pending[self._start:self._stop] = False
 
     def close(self) -> None:
         for env in self._envs:
@@ -177,15 +180,11 @@ class EnvGroup(_Group):
             self._write(views, index, self._observe(env, timestep))
         return finished
 
-    def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
-        """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None)."""
-        for local, env in enumerate(self._envs):
-            index = self._start + local
-            _reseed(env, None if seed is None else seed + index)
-            self._episode_infos[local] = {}
-            self._write(views, index, self._observe(env, env.reset()))
-        if self._pending is not None:
-            self._pending[self._start:self._stop] = False
+    def _restart(self, local: int, views: dict[str, np.ndarray]) -> None:
+        """A new episode for sub-env `local`, its log cleared and its observation written."""
+        self._episode_infos[local] = {}
+        env = self._envs[local]
+        self._write(views, self._start + local, self._observe(env, env.reset()))
 
 
 class LocomotionGroup(_Group):
@@ -246,20 +245,16 @@ class LocomotionGroup(_Group):
         self._write(views)
         return {key: means for key, means in finished.items() if means}
 
-    def _restart(self, local: int) -> None:
-        """A new episode for sub-env `local`, its log sums cleared."""
+    def _restart(self, local: int, views: dict[str, np.ndarray] | None = None) -> None:
+        """A new episode for sub-env `local`, its log sums cleared (its observation written
+        with the others' by `_write`)."""
         for sums in self._sums.values():
             sums[local] = 0.0
         self._steps[local] = 0
         self._batch.reset(local)
 
     def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
-        """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None)."""
-        for local, env in enumerate(self._envs):
-            _reseed(env, None if seed is None else seed + self._start + local)
-            self._restart(local)
-        if self._pending is not None:
-            self._pending[self._start:self._stop] = False
+        super().reset(views, seed)
         self._write(views)
 
 
