@@ -289,7 +289,7 @@ def test_clearance_term_reads_the_feet_and_the_terrain_ahead():
     assert task.reward_terms["clearance"] == 0.0  # nothing rises ahead of the start
     # Move the robot so the first hurdle lies 5-10 cm ahead of the front feet.
     start_x = task.arena.obstacle_intervals_x()[0][0]
-    free_x = walker._addresses(physics).free_qpos
+    free_x = walker.addresses(physics).free_qpos
     physics.data.qpos[free_x] += start_x - 0.08 - feet[:2, 0].max()
     mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
     feet = walker.foot_bottoms(physics)

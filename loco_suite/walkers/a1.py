@@ -122,17 +122,14 @@ class A1(base.Walker):
     def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         self._scan_time = None
 
-    def addresses(self, physics: mjcf.Physics) -> StateAddresses:
-        """Where this walker's joints, actuators, sensors and feet live in `physics`'s MjData."""
-        return self._addresses(physics)
-
     @property
     def damped_joints(self) -> bool:
         """Whether Kd is joint damping (`limit_position_error`): torques then add qfrc_damper."""
         return self._damped_joints
 
-    def _addresses(self, physics: mjcf.Physics) -> StateAddresses:
-        """Index arrays into the raw MjData of this physics (recomputed per compiled model)."""
+    def addresses(self, physics: mjcf.Physics) -> StateAddresses:
+        """Where this walker's joints, actuators, sensors and feet live in `physics`'s MjData:
+        index arrays into its raw MjData (recomputed per compiled model)."""
         addr = self._addr
         if addr is not None and addr.physics is physics:  # the per-step fast path
             return addr
@@ -145,14 +142,14 @@ class A1(base.Walker):
 
     def joint_angles(self, physics: mjcf.Physics) -> np.ndarray:
         """The 12 joint angles (rad), order FR, FL, RR, RL x (hip, thigh, calf)."""
-        return physics.data.ptr.qpos[self._addresses(physics).qpos]
+        return physics.data.ptr.qpos[self.addresses(physics).qpos]
 
     def joint_velocities(self, physics: mjcf.Physics) -> np.ndarray:
-        return physics.data.ptr.qvel[self._addresses(physics).dof]
+        return physics.data.ptr.qvel[self.addresses(physics).dof]
 
     def joint_torques(self, physics: mjcf.Physics) -> np.ndarray:
         """Motor torques (N m) applied in the last physics step (PD: Kp and Kd terms)."""
-        addr = self._addresses(physics)
+        addr = self.addresses(physics)
         data = physics.data.ptr
         torque = data.actuator_force[addr.actuators]
         if self._damped_joints:
@@ -161,16 +158,16 @@ class A1(base.Walker):
 
     def set_joint_targets(self, physics: mjcf.Physics, q_target_rad: np.ndarray) -> None:
         """PD targets (rad) for the 12 position actuators."""
-        physics.data.ptr.ctrl[self._addresses(physics).actuators] = q_target_rad
+        physics.data.ptr.ctrl[self.addresses(physics).actuators] = q_target_rad
 
     def base_quaternion(self, physics: mjcf.Physics) -> np.ndarray:
-        addr = self._addresses(physics)
+        addr = self.addresses(physics)
         if addr.free_qpos is None:
             return physics.bind(self._trunk).xquat.copy()
         return physics.data.ptr.qpos[addr.free_qpos + 3: addr.free_qpos + 7].copy()
 
     def base_position(self, physics: mjcf.Physics) -> np.ndarray:
-        addr = self._addresses(physics)
+        addr = self.addresses(physics)
         if addr.free_qpos is None:
             return physics.bind(self._trunk).xpos.copy()
         return physics.data.ptr.qpos[addr.free_qpos: addr.free_qpos + 3].copy()
@@ -184,13 +181,13 @@ class A1(base.Walker):
 
     def base_angular_velocity(self, physics: mjcf.Physics) -> np.ndarray:
         """Angular velocity of the trunk in its own frame (an IMU gyro), rad/s."""
-        addr = self._addresses(physics)
+        addr = self.addresses(physics)
         if addr.free_dof is None:
             return self._body_velocity(physics, local=True)[:3]
         return physics.data.ptr.qvel[addr.free_dof + 3: addr.free_dof + 6].copy()
 
     def base_linear_velocity_world(self, physics: mjcf.Physics) -> np.ndarray:
-        addr = self._addresses(physics)
+        addr = self.addresses(physics)
         if addr.free_dof is None:
             return self._body_velocity(physics, local=False)[3:]
         return physics.data.ptr.qvel[addr.free_dof: addr.free_dof + 3].copy()
@@ -211,14 +208,14 @@ class A1(base.Walker):
 
     def foot_bottoms(self, physics: mjcf.Physics) -> np.ndarray:
         """World positions (4, 3) of the feet's lowest points (m), one substep old."""
-        addr = self._addresses(physics)
+        addr = self.addresses(physics)
         bottoms = physics.data.ptr.geom_xpos[addr.feet].copy()
         bottoms[:, 2] -= addr.foot_radius_m
         return bottoms
 
     def foot_contacts(self, physics: mjcf.Physics) -> np.ndarray:
         """Measured contacts (4,), +1 stance, -1 swing, from the foot touch sensors."""
-        force = physics.data.ptr.sensordata[self._addresses(physics).touch]
+        force = physics.data.ptr.sensordata[self.addresses(physics).touch]
         return np.where(force > FOOT_CONTACT_FORCE_N, 1.0, -1.0)
 
     def _scan_once(self, scanner: HeightmapScanner, physics: mjcf.Physics) -> np.ndarray:
