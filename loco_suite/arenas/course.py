@@ -109,13 +109,6 @@ def upload_hfield_if_rendering(physics: mjcf.Physics, hfield_id: int) -> None:
                      int(hfield_id))
 
 
-def as_random_state(seed: int | np.random.RandomState) -> np.random.RandomState:
-    """A RandomState from a seed, or the given RandomState itself."""
-    if isinstance(seed, np.random.RandomState):
-        return seed
-    return np.random.RandomState(seed)
-
-
 class TerrainCourse(LocoArena, abc.ABC):
     """Flat ground plus the courses of one or more terrains in one compiled model, one terrain
     per episode. Subclasses call :meth:`_build_course` in ``_build`` and implement
@@ -137,9 +130,10 @@ class TerrainCourse(LocoArena, abc.ABC):
         self._tops_m = np.zeros(0)
         self._samples_m = None if self._grid is None else np.zeros((self._grid.nrow,
                                                                      self._grid.ncol))
-        if self._terrain in self._layouts:
-            self._tops_m = KINDS[self._terrain].draw_m(self._configs[self._terrain],
-                                                       as_random_state(random_state))
+        if self._terrain in self._layouts:  # a seed, or a RandomState itself
+            if not isinstance(random_state, np.random.RandomState):
+                random_state = np.random.RandomState(random_state)
+            self._tops_m = KINDS[self._terrain].draw_m(self._configs[self._terrain], random_state)
         self._pending = False
 
         n_boxes = max((layout.n_boxes for layout in self._layouts.values()), default=0)
