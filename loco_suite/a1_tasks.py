@@ -18,14 +18,10 @@ from loco_suite.tasks.terrain_curriculum import CurriculumLocomotion
 from loco_suite.walkers.a1 import A1
 
 
-def default_stand_config() -> StandConfig:
-    return StandConfig()
-
-
 @register("a1", "flat_stand", "flat", "stand")
 def flat_stand(seed: int | None = None, **overrides: Any) -> LocoEnvironment:
     """Hold the nominal stand on flat ground (1000 control steps at 40 Hz over 1 ms physics)."""
-    config = override_config(default_stand_config(), overrides)
+    config = override_config(StandConfig(), overrides)
     task = Stand(A1(), Flat(), config)
     return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)
 
