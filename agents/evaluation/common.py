@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 from agents.evaluation.metrics import limits_summary
 from agents.evaluation.rollout import EpisodeSpec, Trace
@@ -26,12 +26,14 @@ class ExperimentConfig:
     def seed_range(self) -> range:
         return range(self.first_seed, self.first_seed + self.seeds)
 
-    def quick(self) -> ExperimentConfig:
-        """A tiny version (2 seeds, 80-step episodes, a smaller grid) for smoke tests."""
-        return dataclasses.replace(self, seeds=2, settle_s=1.0, **self._quick_overrides())
+    quick_overrides: ClassVar[dict[str, Any]] = {}
+    """What `quick` changes beyond the seeds, settling and episode length (smaller grids)."""
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {}
+    def quick(self) -> ExperimentConfig:
+        """A tiny version (2 seeds, 80-step episodes, a smaller grid) for smoke tests; every
+        experiment's config has an `episode_steps`."""
+        return dataclasses.replace(self, seeds=2, settle_s=1.0, episode_steps=80,
+                                   **self.quick_overrides)
 
 
 def run_cases(config: ExperimentConfig, runner: Runner, desc: str,

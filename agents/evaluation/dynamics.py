@@ -69,9 +69,8 @@ class DynamicsConfig(ExperimentConfig):
                 raise ValueError(f"each course must be (terrain, height_m or None) with a "
                                  f"terrain of {tuple(TERRAIN_TASKS)}, got {course!r}")
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "cases": (NOMINAL, "payload_+3kg", "obs_latency_20ms",
-                                               ACTUATOR_CASE), "courses": ()}
+    quick_overrides = {"cases": (NOMINAL, "payload_+3kg", "obs_latency_20ms", ACTUATOR_CASE),
+                       "courses": ()}
 
 
 def dynamics(config: DynamicsConfig, runner: Runner) -> dict[str, Any]:

@@ -33,9 +33,6 @@ class GaitTrackingConfig(ExperimentConfig):
     episode_steps: int = 1000
     plot_window_s: float = 3.0
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80}
-
 
 def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
     """Hamming similarity per foot and frequency, and the front-right foot's contact phases."""
@@ -70,8 +67,7 @@ class VelocityTrackingConfig(ExperimentConfig):
     speeds_mps: tuple[float, ...] = (0.4, 0.6, 0.8, 1.0)
     episode_steps: int = 1000
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "frequencies_hz": (1.5, 3.0), "speeds_mps": (0.4, 1.0)}
+    quick_overrides = {"frequencies_hz": (1.5, 3.0), "speeds_mps": (0.4, 1.0)}
 
 
 def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[str, Any]:
@@ -98,8 +94,7 @@ class SensorNoiseConfig(ExperimentConfig):
     speed_mps: float = 0.6
     episode_steps: int = 1000
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "noise_scales": (1.0, 25.0)}
+    quick_overrides = {"noise_scales": (1.0, 25.0)}
 
 
 def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:

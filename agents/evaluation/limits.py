@@ -38,9 +38,8 @@ class TerrainLimitsConfig(ExperimentConfig):
     success_threshold: float = 0.9
     episode_steps: int | None = None
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "terrains": ("platforms", "hurdles"),
-                "grid_m": (0.04, 0.1), "resolution_m": 0.03}
+    quick_overrides = {"terrains": ("platforms", "hurdles"), "grid_m": (0.04, 0.1),
+                       "resolution_m": 0.03}
 
 
 def bracket(success_by_height: dict[float, float], grid_m: tuple[float, ...],

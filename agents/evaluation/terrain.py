@@ -64,9 +64,6 @@ class TransitionsConfig(ExperimentConfig):
     terrains: tuple[str, ...] = ("platforms", "hurdles", "heightfield", "stairs")
     episode_steps: int | None = None
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80}
-
 
 def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
     """Velocity and contacts over x under the scheduled command, and success, per terrain."""
@@ -97,9 +94,6 @@ class PerceptionAblationConfig(ExperimentConfig):
     blind_policy: str | None = None
     approach_m: float = 0.3
     episode_steps: int | None = None
-
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80}
 
 
 def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dict[str, Any]:
@@ -142,8 +136,7 @@ class RobustnessConfig(ExperimentConfig):
     recovery_tol_m: float = 0.1
     episode_steps: int | None = None
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "throw_before_m": (2.0, 2.0)}  # hits the standing robot
+    quick_overrides = {"throw_before_m": (2.0, 2.0)}  # hits the standing robot
 
 
 def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
