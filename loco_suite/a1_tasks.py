@@ -11,6 +11,7 @@ from loco_suite.arenas.mixed import MixedTerrain
 from loco_suite.arenas.terrain_kinds import KINDS, TerrainConfig
 from loco_suite.registry import override_config, register
 from loco_suite.simulation.environment import LocoEnvironment
+from loco_suite.tasks.base import LocoTask
 from loco_suite.tasks.curriculum import Curriculum, CurriculumConfig
 from loco_suite.tasks.locomotion import Locomotion, LocomotionConfig
 from loco_suite.tasks.stand import Stand, StandConfig
@@ -21,9 +22,7 @@ from loco_suite.walkers.a1 import A1
 @register("a1", "flat_stand", "flat", "stand")
 def flat_stand(seed: int | None = None, **overrides: Any) -> LocoEnvironment:
     """Hold the nominal stand on flat ground (1000 control steps at 40 Hz over 1 ms physics)."""
-    config = override_config(StandConfig(), overrides)
-    task = Stand(A1(), Flat(), config)
-    return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)
+    return _environment(Stand(A1(), Flat(), override_config(StandConfig(), overrides)), seed)
 
 
 def default_locomotion_config(gait: str = "trot") -> LocomotionConfig:
@@ -32,16 +31,16 @@ def default_locomotion_config(gait: str = "trot") -> LocomotionConfig:
     return LocomotionConfig(gait=gait, duty_factor=duty)
 
 
-def _locomotion_env(arena, config: LocomotionConfig, seed: int | None) -> LocoEnvironment:
-    task = Locomotion(A1(), arena, config)
-    return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)
+def _environment(task: LocoTask, seed: int | None) -> LocoEnvironment:
+    """The task's environment, its episodes `task.timing` long."""
+    return LocoEnvironment(task, time_limit=task.timing.time_limit_s, random_state=seed)
 
 
 def _register_flat_gait(gait: str) -> None:
     @register("a1", f"flat_{gait}", "flat", "locomotion", gait)
     def factory(seed: int | None = None, **overrides: Any) -> LocoEnvironment:
         config = override_config(default_locomotion_config(gait), overrides)
-        return _locomotion_env(Flat(), config, seed)
+        return _environment(Locomotion(A1(), Flat(), config), seed)
 
     factory.__doc__ = f"The paper's CPG-guided task with a {gait} reference on flat ground."
 
@@ -77,7 +76,7 @@ def _register_terrain(name: str) -> None:
         if height is not None and not (isinstance(height, (int, float)) and height > 0):
             raise ValueError(f"height must be a positive number of metres, got {height!r}")
         config = override_config(default_locomotion_config("trot"), overrides)
-        return _locomotion_env(terrain_arena(name, terrain, height), config, seed)
+        return _environment(Locomotion(A1(), terrain_arena(name, terrain, height), config), seed)
 
     factory.__doc__ = (f"The paper's trot task over {name}; `height` (m) fixes the obstacle "
                        f"height (evaluation), `terrain_config` replaces the {config_cls.__name__}.")
@@ -113,12 +112,11 @@ def curriculum_trot(seed: int | None = None, *,
     config = override_config(default_locomotion_config("trot"), overrides)
     arena = MixedTerrain(curriculum.terrains, selection_fn=None,
                          **_terrain_configs(curriculum.terrains, terrain_configs or {}))
-    task = CurriculumLocomotion(A1(), arena, config, Curriculum(curriculum))
-    return LocoEnvironment(task, time_limit=config.timing.time_limit_s, random_state=seed)
+    return _environment(CurriculumLocomotion(A1(), arena, config, Curriculum(curriculum)), seed)
 
 
 @register("a1", "mixed_trot", "terrain", "locomotion", "trot")
 def mixed_trot(seed: int | None = None, **overrides: Any) -> LocoEnvironment:
     """One of platforms, hurdles, heightfield or stairs per episode, at their default heights."""
     config = override_config(default_locomotion_config("trot"), overrides)
-    return _locomotion_env(MixedTerrain(), config, seed)
+    return _environment(Locomotion(A1(), MixedTerrain(), config), seed)
