@@ -1,4 +1,5 @@
-"""One tqdm line per PPO iteration in place of rsl-rl's console block (agents.train)."""
+"""One tqdm line per PPO iteration in place of rsl-rl's console block, and the run's wall-clock
+budget checked after each (agents.train)."""
 
 from __future__ import annotations
 
@@ -8,15 +9,23 @@ import io
 from rsl_rl.runners import OnPolicyRunner
 
 
-class ProgressBar:
-    """Replaces rsl-rl's per-iteration console block with one tqdm line (unless verbose)."""
+class WallClockBudgetReached(Exception):
+    """Ends `learn` after the iteration that brought the run's wall-clock to its budget."""
 
-    def __init__(self, runner: OnPolicyRunner, total: int, verbose: bool) -> None:
+
+class ProgressBar:
+    """Replaces rsl-rl's per-iteration console block with one tqdm line (unless verbose); with
+    `budget_s`, raises WallClockBudgetReached after the iteration whose log brings the run's
+    total clock (`runner.wall_clock_s_total()`, earlier sessions included) to it."""
+
+    def __init__(self, runner: OnPolicyRunner, total: int, verbose: bool,
+                 budget_s: float | None = None) -> None:
         from tqdm import tqdm
         self._bar = tqdm(total=total, desc="PPO", unit="it")
         self._runner = runner
         self._log = runner.logger.log
         self._verbose = verbose
+        self._budget_s = budget_s
         runner.logger.log = self
 
     def __call__(self, *args, **kwargs) -> None:
@@ -39,6 +48,8 @@ class ProgressBar:
             postfix["level"] = level["level"]
         self._bar.set_postfix(postfix)
         self._bar.update(1)
+        if self._budget_s is not None and self._runner.wall_clock_s_total() >= self._budget_s:
+            raise WallClockBudgetReached(f"the run's wall-clock reached {self._budget_s:g} s")
 
     def close(self) -> None:
         self._bar.close()

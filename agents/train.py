@@ -36,30 +36,13 @@ from agents.checkpoints import (  # noqa: E402
 )
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
 from agents.policy import RUN_SUMMARY, read_summary  # noqa: E402
-from agents.progress import ProgressBar  # noqa: E402
+from agents.progress import ProgressBar, WallClockBudgetReached  # noqa: E402
 from agents.recipes import thawed  # noqa: E402
 from agents.train_config import DISTRIBUTIONS, PRESETS, TrainConfig  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
 from loco_suite.provenance import provenance  # noqa: E402
 from loco_suite.registry import override_config  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
-
-
-class WallClockBudgetReached(Exception):
-    """Ends `learn` after the iteration that brought the run's wall-clock to its budget."""
-
-
-def stop_at_wall_clock_budget(runner: CheckpointingRunner, budget_s: float) -> None:
-    """Raise WallClockBudgetReached after the iteration whose log brings the run's total clock
-    (earlier sessions included) to `budget_s`."""
-    log = runner.logger.log
-
-    def log_then_check(*args, **kwargs) -> None:
-        log(*args, **kwargs)
-        if runner.wall_clock_s_total() >= budget_s:
-            raise WallClockBudgetReached(f"the run's wall-clock reached {budget_s:g} s")
-
-    runner.logger.log = log_then_check
 
 
 class CheckpointingRunner(OnPolicyRunner):
@@ -189,9 +172,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         remaining = config.iterations - start_iteration
         if wall_clock_budget_s is not None and runner.wall_clock_s_before >= wall_clock_budget_s:
             remaining = 0  # spent in earlier sessions: finalise the checkpoint
-        progress = ProgressBar(runner, max(remaining, 0), verbose)
-        if wall_clock_budget_s is not None:
-            stop_at_wall_clock_budget(runner, wall_clock_budget_s)
+        progress = ProgressBar(runner, max(remaining, 0), verbose, wall_clock_budget_s)
         try:
             if remaining > 0:  # else the checkpoint is the final model
                 runner.current_learning_iteration = start_iteration
