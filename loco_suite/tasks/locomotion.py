@@ -39,6 +39,7 @@ from loco_suite.tasks.randomization import (
     RobotIndices,
     apply_dynamics,
     draw_dynamics,
+    nominal_dynamics,
 )
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.tasks.rewards import RewardConfig
@@ -202,7 +203,7 @@ class Locomotion(LocoTask):
             return
         bodies = physics.bind(walker.mjcf_model.find_all("body")).element_id
         trunk = int(physics.bind(walker.root_body).element_id)
-        self._nominal = NominalDynamics.of(physics.model.ptr)
+        self._nominal = nominal_dynamics(physics.model.ptr)
         self._robot = RobotIndices(
             trunk=trunk, links=np.array([b for b in bodies if b != trunk]),
             actuators=addr.actuators, joints=np.asarray(physics.bind(walker.joints).element_id),

@@ -120,30 +120,17 @@ def draw_dynamics(config: Randomization, rng: np.random.Generator,
     return draws
 
 
-@dataclass
-class NominalDynamics:
-    """The compiled model's values that `apply_dynamics` changes, as built."""
+RANDOMISED_MODEL_FIELDS = ("geom_friction", "body_mass", "body_inertia", "body_ipos",
+                           "actuator_gainprm", "actuator_biasprm", "actuator_forcerange",
+                           "dof_damping", "dof_frictionloss", "dof_armature", "jnt_actfrcrange")
+"""The compiled model's arrays that `apply_dynamics` changes."""
+NominalDynamics = dict[str, np.ndarray]
+"""Those arrays as built (`nominal_dynamics`): every episode's draws start from them."""
 
-    geom_friction: np.ndarray
-    body_mass: np.ndarray
-    body_inertia: np.ndarray
-    body_ipos: np.ndarray
-    gainprm: np.ndarray
-    biasprm: np.ndarray
-    forcerange: np.ndarray
-    dof_damping: np.ndarray
-    dof_frictionloss: np.ndarray
-    dof_armature: np.ndarray
-    jnt_actfrcrange: np.ndarray
 
-    @classmethod
-    def of(cls, model: mujoco.MjModel) -> NominalDynamics:
-        return cls(model.geom_friction.copy(), model.body_mass.copy(),
-                   model.body_inertia.copy(), model.body_ipos.copy(),
-                   model.actuator_gainprm.copy(), model.actuator_biasprm.copy(),
-                   model.actuator_forcerange.copy(), model.dof_damping.copy(),
-                   model.dof_frictionloss.copy(), model.dof_armature.copy(),
-                   model.jnt_actfrcrange.copy())
+def nominal_dynamics(model: mujoco.MjModel) -> NominalDynamics:
+    """Copies of `model`'s `RANDOMISED_MODEL_FIELDS`, as compiled."""
+    return {name: getattr(model, name).copy() for name in RANDOMISED_MODEL_FIELDS}
 
 
 @dataclass(frozen=True)
@@ -162,18 +149,13 @@ class RobotIndices:
 def apply_dynamics(model: mujoco.MjModel, data: mujoco.MjData, nominal: NominalDynamics,
                    robot: RobotIndices, draws: dict[str, float | list[float]]) -> None:
     """Sets `model` to `nominal` changed by `draws`, then `mj_setConst` with `data` kept."""
-    model.geom_friction[:] = nominal.geom_friction
-    model.body_mass[:], model.body_inertia[:] = nominal.body_mass, nominal.body_inertia
-    model.body_ipos[:] = nominal.body_ipos
-    model.actuator_gainprm[:], model.actuator_biasprm[:] = nominal.gainprm, nominal.biasprm
-    model.actuator_forcerange[:] = nominal.forcerange
-    model.dof_damping[:], model.dof_frictionloss[:] = nominal.dof_damping, nominal.dof_frictionloss
-    model.dof_armature[:], model.jnt_actfrcrange[:] = nominal.dof_armature, nominal.jnt_actfrcrange
+    for name, value in nominal.items():
+        getattr(model, name)[:] = value
     if "friction_scale" in draws:
         model.geom_friction[:, 0] *= draws["friction_scale"]
     trunk = robot.trunk
     if "trunk_added_mass_kg" in draws:
-        mass = nominal.body_mass[trunk]
+        mass = nominal["body_mass"][trunk]
         new_mass = max(mass + draws["trunk_added_mass_kg"], MIN_TRUNK_MASS_KG)
         model.body_mass[trunk] = new_mass
         model.body_inertia[trunk] *= new_mass / mass
