@@ -100,14 +100,11 @@ class ThrowSchedule:
     def __init__(self, config: ThrownObjectConfig) -> None:
         self._config = config
         self._times_s = sorted(config.trigger_time_s)
-        self._xs_m: list[float] = []
-        self._next_x = self._next_t = 0
-        self.launches = 0
-        self.reset()
+        self.reset()  # the x triggers, the next ones and the launch count
 
     def reset(self, episode_triggers_x_m: tuple[float, ...] = ()) -> None:
         """A new episode: the config's triggers plus this episode's x triggers (m)."""
-        self._xs_m = sorted((*self._config.trigger_x_m, *episode_triggers_x_m))
+        self._xs_m: list[float] = sorted((*self._config.trigger_x_m, *episode_triggers_x_m))
         self._next_x = self._next_t = 0
         self.launches = 0
 
