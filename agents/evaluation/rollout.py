@@ -142,24 +142,15 @@ def course_episode_steps(spec: EpisodeSpec, intervals: Sequence[tuple[float, flo
 
 
 def _task_kwargs(spec: EpisodeSpec) -> dict[str, Any]:
-    kwargs: dict[str, Any] = {"noise_scale": spec.noise_scale, "perception": spec.perception}
-    if spec.steering_time_constant_s is not None:
-        kwargs["steering_time_constant_s"] = spec.steering_time_constant_s
-    if spec.rear_heightmap:
-        kwargs["rear_heightmap"] = spec.rear_heightmap
-    if spec.height_m is not None:
-        kwargs["height"] = spec.height_m
-    if spec.terrain_config is not None:
-        kwargs["terrain_config"] = spec.terrain_config
-    if spec.randomization:
-        kwargs["randomization"] = dict(spec.randomization)
-    if spec.actuator:
-        kwargs["actuator"] = {}
-    if spec.actions:
-        kwargs["actions"] = dict(spec.actions)
-    if spec.kp_nm_per_rad is not None:
-        kwargs["kp_nm_per_rad"] = spec.kp_nm_per_rad
-    return kwargs
+    """The task keywords of the spec's options that are set (the task's defaults otherwise)."""
+    given = {"steering_time_constant_s": spec.steering_time_constant_s, "height": spec.height_m,
+             "terrain_config": spec.terrain_config, "kp_nm_per_rad": spec.kp_nm_per_rad}
+    chosen = {"rear_heightmap": spec.rear_heightmap, "randomization": dict(spec.randomization),
+              "actions": dict(spec.actions or ())}
+    return {"noise_scale": spec.noise_scale, "perception": spec.perception,
+            **{key: value for key, value in given.items() if value is not None},
+            **{key: value for key, value in chosen.items() if value},
+            **({"actuator": {}} if spec.actuator else {})}
 
 
 def for_policy(spec: EpisodeSpec, policy: PolicyFn) -> EpisodeSpec:
