@@ -14,12 +14,11 @@ from tensordict import TensorDict
 from torch import nn
 
 from agents.heightmap_autoencoder import ENCODER_PATH, LATENT_DIM, NUM_RAYS, load_encoder
+from agents.observation_groups import POLICY_HEIGHTMAP_START as HEIGHTMAP_START
 from loco_suite.tasks import observation_layout as layout
 
-HEIGHTMAP_START = layout.proprioceptive_size()
-"""The front heightmap's first entry in the policy vector (76): what comes before it."""
 HEIGHTMAP_SIZE = layout.field(layout.HEIGHTMAP).size
-"""Its readings (192), the encoder's input."""
+"""The front heightmap's readings (192) from HEIGHTMAP_START (76) on: the encoder's input."""
 if HEIGHTMAP_SIZE != NUM_RAYS:
     raise ImportError(f"the policy's heightmap has {HEIGHTMAP_SIZE} rays, the encoder takes "
                       f"{NUM_RAYS}")

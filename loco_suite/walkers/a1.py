@@ -15,6 +15,7 @@ from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
 from dm_control.locomotion.walkers import base
 
+from loco_suite.tasks.cpg import LEG_NAMES
 from loco_suite.tasks.observation_layout import FOOT_CONTACT_FORCE_N
 from loco_suite.tasks.orientation import quaternion_to_roll_pitch_yaw
 from loco_suite.walkers.heightmap import HeightmapScanner
@@ -22,7 +23,6 @@ from loco_suite.walkers.ray_grid import REAR_RAY_GRID, RayGridConfig
 
 _XML_PATH = os.path.join(os.path.dirname(os.path.dirname(__file__)), "assets", "a1.xml")
 
-LEG_NAMES = ("FR", "FL", "RR", "RL")
 JOINT_KINDS = ("hip", "thigh", "calf")
 STAND_POSE_RAD = np.tile([0.0, 0.9, -1.8], 4)
 """Nominal stand (paper code's reset pose): trunk at about 0.27 m, feet on the ground."""
