@@ -34,8 +34,9 @@ def history_value_indices(model: mujoco.MjModel, sensor_ids: np.ndarray, n: int)
 
 
 class SubstepRunner:
-    """Steps `n_substeps` physics steps with the current controls in one `mj_step` call.
-    `step()` returns each substep's `sensor_ids` readings in ring order (a set, not a series)."""
+    """Steps `n_substeps` physics steps with the current controls in one `mj_step` call;
+    each substep's `sensor_ids` readings lie at `history_indices` (ring order: a set, not a
+    series)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, n_substeps: int,
                  sensor_ids: np.ndarray) -> None:
@@ -45,19 +46,12 @@ class SubstepRunner:
         self._data = data
         self.n_substeps = n_substeps
         self._history_indices = history_value_indices(model, sensor_ids, n_substeps)
-        self._history = data.history  # a view, read at every step
         self._min_advance_s = (n_substeps - 0.5) * model.opt.timestep
 
     @property
     def history_indices(self) -> np.ndarray:
         """Indices into `data.history` of the readings `step` returns, (n_substeps, sensors)."""
         return self._history_indices
-
-    def step(self) -> np.ndarray:
-        """Runs the substeps; raises `control.PhysicsError` if the physics diverged."""
-        if not self.advance():
-            raise self.divergence()
-        return self._history[self._history_indices]
 
     def advance(self, pauses: Sequence[tuple[int, Callable[[], None]]] = ()) -> bool:
         """Runs the substeps, each `pauses` call after its substep count; False if diverged.

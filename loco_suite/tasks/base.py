@@ -112,8 +112,9 @@ class LocoTask(composer.Task):
         """Told the base position (m) after every control step; terrain tasks track progress."""
 
     def step_physics(self, physics: mjcf.Physics) -> None:
-        """One control step of physics in C."""
-        self._runner.step()
+        """One control step of physics in C; `control.PhysicsError` if it diverged."""
+        if not self._runner.advance():
+            raise self._runner.divergence()
 
     def upright_z(self, physics: mjcf.Physics) -> float:
         """z component of the trunk's up-vector in the world frame (1 when level)."""
