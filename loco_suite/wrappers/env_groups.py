@@ -32,12 +32,6 @@ PENDING = "pending"
 """Shared (N,) bool of next-step autoreset: sub-envs to reset (not step) at the next step."""
 
 
-def _autoreset_arrays(views: dict[str, np.ndarray]) -> tuple[bool, np.ndarray | None]:
-    """What the shared block asks of a group's resets: (keep final observations, the
-    next-step autoreset flags or None); read once, when the group attaches."""
-    return any(name.startswith(FINAL_PREFIX) for name in views), views.get(PENDING)
-
-
 def one_world_step(env: dm_env.Environment, timestep: dm_env.TimeStep
                    ) -> BatchStep | dm_env.TimeStep:
     """The step of one env as one of n = 1 worlds: a Locomotion task's own `BatchStep`, else
@@ -103,6 +97,13 @@ class _Group:
             results.append(value(*args) if callable(value) else value)
         return results
 
+    def write_initial(self, views: dict[str, np.ndarray]) -> None:
+        """Attaches to the shared block, reading once what it asks of resets (keep the final
+        observations; the next-step autoreset flags or None), and writes the first ones."""
+        self._keep_final = any(name.startswith(FINAL_PREFIX) for name in views)
+        self._pending = views.get(PENDING)
+        self._write_first(views)
+
     def reset(self, views: dict[str, np.ndarray], seed: int | None) -> None:
         """New episodes for every sub-env (sub-env i re-seeded with `seed + i` unless None:
         its episodes then are `load(seed=seed + i)`'s)."""
@@ -138,8 +139,7 @@ class EnvGroup(_Group):
         for group, vec in groups.items():
             views[f"{prefix}{group}"][index] = np.ravel(vec)
 
-    def write_initial(self, views: dict[str, np.ndarray]) -> None:
-        self._keep_final, self._pending = _autoreset_arrays(views)
+    def _write_first(self, views: dict[str, np.ndarray]) -> None:
         for local, groups in enumerate(self._initial):
             self._write(views, self._start + local, groups)
         self._initial = []
@@ -205,9 +205,7 @@ class LocomotionGroup(_Group):
         for group, values in groups.items():
             views[f"{prefix}{group}"][self._start:self._stop][rows] = values[rows]
 
-    def write_initial(self, views: dict[str, np.ndarray]) -> None:
-        self._keep_final, self._pending = _autoreset_arrays(views)
-        self._write(views)
+    _write_first = _write  # the batch's observation now: every sub-env's first
 
     def step(self, views: dict[str, np.ndarray]) -> EpisodeMeans:
         """Steps the batch; resets the finished sub-envs, then writes every observation."""
