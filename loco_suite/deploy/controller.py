@@ -99,19 +99,14 @@ class ControllerConfig:
         if manifest is None:
             raise FileNotFoundError(f"no {MANIFEST_FILE} in or beside {path}")
         task = manifest_task_kwargs(manifest)
-        values: dict = {}
-        for name, config_type in (("actions", ActionConfig), ("cpg", CPGConfig)):
-            if name in task:
-                values[name] = config_type(**task[name])
-        if "lookaheads" in task:
-            values["lookaheads"] = tuple(task["lookaheads"])
+        read = {"actions": lambda v: ActionConfig(**v), "cpg": lambda v: CPGConfig(**v),
+                "lookaheads": tuple, "rear_heightmap": lambda v: v}
+        values: dict = {name: convert(task[name]) for name, convert in read.items() if name in task}
         if "control_timestep_s" in (task.get("timing") or {}):
             values["control_timestep_s"] = float(task["timing"]["control_timestep_s"])
         steering = trained_steering_time_constant_s(manifest)
         if steering is not None:
             values["steering_time_constant_s"] = steering
-        if "rear_heightmap" in task:
-            values["rear_heightmap"] = task["rear_heightmap"]
         if task.get("kp_nm_per_rad") is not None:
             values["kp_nm_per_rad"] = tuple(task["kp_nm_per_rad"])
         if manifest.get("joint_range_rad"):
