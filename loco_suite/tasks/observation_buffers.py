@@ -26,20 +26,6 @@ REAR_OBSERVATION_KEYS = OBSERVATION_KEYS + (keys.REAR_HEIGHTMAP,)
 """The same with `LocomotionConfig.rear_heightmap`."""
 NOISY_KEYS = (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES, keys.REAR_HEIGHTMAP)
 """The observables with sensor noise, in the order of each step's draw."""
-COMMAND_SIZE = 5
-"""(frequency_hz, speed_mps, lateral_target_m, duty_factor, gait index)."""
-
-
-def observation_shapes(num_rays: int, rear_rays: int | None,
-                       num_lookaheads: int) -> dict[str, tuple[int, ...]]:
-    """Per-env shape of each observable (rear heightmap only when `rear_rays` is given)."""
-    shapes = {keys.IMU: (HISTORY_STEPS, 5), keys.REFERENCE_CONTACTS: (num_lookaheads, 4),
-              keys.TARGET_DISPLACEMENT: (2,), keys.COMMAND: (COMMAND_SIZE,),
-              keys.BASE_LINEAR_VELOCITY: (3,), keys.FOOT_CONTACTS: (4,),
-              keys.HEIGHTMAP: (num_rays,), keys.JOINT_ANGLES: (HISTORY_STEPS, 12)}
-    if rear_rays is not None:
-        shapes[keys.REAR_HEIGHTMAP] = (rear_rays,)
-    return shapes
 
 
 class ObservationBuffers:
@@ -55,8 +41,13 @@ class ObservationBuffers:
         self._map_offset_m = np.zeros(n)
         self._map_drift_mps = np.zeros(n)
         self._grid, self._rear_grid = grid, rear_grid
-        rear_rays = None if rear_grid is None else rear_grid.num_rays
-        shapes = observation_shapes(grid.num_rays, rear_rays, num_lookaheads)
+        shapes = {  # per-env shape of each observable (the rear heightmap only with its grid)
+            keys.IMU: (HISTORY_STEPS, 5), keys.REFERENCE_CONTACTS: (num_lookaheads, 4),
+            keys.TARGET_DISPLACEMENT: (2,), keys.COMMAND: (5,),  # `command_vector`'s five
+            keys.BASE_LINEAR_VELOCITY: (3,), keys.FOOT_CONTACTS: (4,),
+            keys.HEIGHTMAP: (grid.num_rays,), keys.JOINT_ANGLES: (HISTORY_STEPS, 12)}
+        if rear_grid is not None:
+            shapes[keys.REAR_HEIGHTMAP] = (rear_grid.num_rays,)
         self.keys = tuple(shapes)
         self.buffers = {key: np.zeros((n, *shape)) for key, shape in shapes.items()}
         self._noise_std = {key: noise_std(key, noise) for key in NOISY_KEYS}  # the layout's
