@@ -61,8 +61,11 @@ def contact_strip(refs: Sequence[np.ndarray], contacts: Sequence[np.ndarray], wi
     return np.asarray(canvas)
 
 
-def check_rendering(spec: EpisodeSpec, width: int, height: int) -> None:
-    """Raise RenderUnavailable, with the reason, if this machine cannot render offscreen."""
+def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height: int = 240,
+                  every: int = 2, window_s: float = 2.0) -> list[np.ndarray]:
+    """One frame every ``every`` control steps: the camera view above the contact strip;
+    RenderUnavailable, with the reason, if this machine cannot render offscreen."""
+    spec = for_policy(spec, policy)
     try:
         env, _, _ = build_env(spec)
         env.reset()
@@ -71,13 +74,6 @@ def check_rendering(spec: EpisodeSpec, width: int, height: int) -> None:
         raise RenderUnavailable(
             f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
             f"{error}. Install EGL or OSMesa, or set MUJOCO_GL=egl / osmesa.") from error
-
-
-def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height: int = 240,
-                  every: int = 2, window_s: float = 2.0) -> list[np.ndarray]:
-    """One frame every ``every`` control steps: the camera view above the contact strip."""
-    spec = for_policy(spec, policy)
-    check_rendering(spec, width, height)
     frames: list[np.ndarray] = []
     refs: list[np.ndarray] = []
     contacts: list[np.ndarray] = []
