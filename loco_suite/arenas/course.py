@@ -99,16 +99,6 @@ def refresh_body_bvh(physics: mjcf.Physics, body_id: int) -> None:
     model.bvh_aabb[nodes, 3:] = 0.5 * (upper - lower)
 
 
-def upload_hfield_if_rendering(physics: mjcf.Physics, hfield_id: int) -> None:
-    """Refresh the renderer's copy of an hfield, only if a rendering context exists already
-    (asking ``physics.contexts`` would create a GL context on headless training runs)."""
-    contexts = getattr(physics, "_contexts", None)
-    if contexts:
-        with contexts.gl.make_current() as ctx:
-            ctx.call(mujoco.mjr_uploadHField, physics.model.ptr, contexts.mujoco.ptr,
-                     int(hfield_id))
-
-
 class TerrainCourse(LocoArena, abc.ABC):
     """Flat ground plus the courses of one or more terrains in one compiled model, one terrain
     per episode. Subclasses call :meth:`_build_course` in ``_build`` and implement
@@ -191,7 +181,13 @@ class TerrainCourse(LocoArena, abc.ABC):
                 start = int(hfield.adr)
                 model.hfield_data[start:start + self._samples_m.size] = (
                     self._samples_m.ravel() / self._configs["heightfield"].elevation_m)
-                upload_hfield_if_rendering(physics, int(hfield.element_id))  # the renderer's copy
+                # The renderer's copy, only if a rendering context exists already (asking
+                # `physics.contexts` would create a GL context on headless training runs).
+                contexts = getattr(physics, "_contexts", None)
+                if contexts:
+                    with contexts.gl.make_current() as ctx:
+                        ctx.call(mujoco.mjr_uploadHField, physics.model.ptr,
+                                 contexts.mujoco.ptr, int(hfield.element_id))
         # Bounds of the boxes, then the BVH of the world body, which holds the hfield geom too
         # (without boxes the hfield never moves).
         if self._boxes:
