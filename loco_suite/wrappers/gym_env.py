@@ -24,15 +24,6 @@ TRACKING_CAMERA = "a1/tracking"
 """The A1's side camera that follows its trunk."""
 
 
-def _box_from_spec(spec: specs.Array) -> spaces.Box:
-    """float32 Box with the spec's bounds (unbounded for a plain `specs.Array`)."""
-    low = getattr(spec, "minimum", -np.inf)
-    high = getattr(spec, "maximum", np.inf)
-    return spaces.Box(low=np.broadcast_to(np.asarray(low, np.float32), spec.shape).copy(),
-                      high=np.broadcast_to(np.asarray(high, np.float32), spec.shape).copy(),
-                      shape=spec.shape, dtype=np.float32)
-
-
 class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
     """Gymnasium view of a composer environment: float32 `Dict` (or flat `Box`) observations.
     `reset(seed=s)` gives the episode of `loco_suite.load(..., seed=s)`."""
@@ -61,7 +52,11 @@ class GymEnv(gymnasium.Env[ObsType, np.ndarray]):
         else:
             self.observation_space = spaces.Dict({key: spaces.Box(
                 -np.inf, np.inf, spec.shape, np.float32) for key, spec in obs_spec.items()})
-        self.action_space = _box_from_spec(env.action_spec())
+        spec = env.action_spec()  # its bounds as float32 (unbounded for a plain specs.Array)
+        low, high = (np.broadcast_to(np.asarray(getattr(spec, name, fill), np.float32),
+                                     spec.shape).copy()
+                     for name, fill in (("minimum", -np.inf), ("maximum", np.inf)))
+        self.action_space = spaces.Box(low=low, high=high, shape=spec.shape, dtype=np.float32)
 
     @property
     def dm_env(self) -> composer.Environment:
