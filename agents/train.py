@@ -36,29 +36,13 @@ from agents.checkpoints import (  # noqa: E402
 )
 from agents.distributed import RankLayout, rank_layout  # noqa: E402
 from agents.policy import RUN_SUMMARY, read_summary  # noqa: E402
-from agents.progress import ProgressBar  # noqa: E402
+from agents.progress import ProgressBar, WallClockBudgetReached  # noqa: E402
+from agents.recipes import thawed  # noqa: E402
 from agents.train_config import DISTRIBUTIONS, PRESETS, TrainConfig  # noqa: E402
 from agents.vec_env import RslRlVecEnv  # noqa: E402
 from loco_suite.provenance import provenance  # noqa: E402
 from loco_suite.registry import override_config  # noqa: E402
 from loco_suite.wrappers.batched import BatchedEnv, TaskFactory  # noqa: E402
-
-
-class WallClockBudgetReached(Exception):
-    """Ends `learn` after the iteration that brought the run's wall-clock to its budget."""
-
-
-def stop_at_wall_clock_budget(runner: CheckpointingRunner, budget_s: float) -> None:
-    """Raise WallClockBudgetReached after the iteration whose log brings the run's total clock
-    (earlier sessions included) to `budget_s`."""
-    log = runner.logger.log
-
-    def log_then_check(*args, **kwargs) -> None:
-        log(*args, **kwargs)
-        if runner.wall_clock_s_total() >= budget_s:
-            raise WallClockBudgetReached(f"the run's wall-clock reached {budget_s:g} s")
-
-    runner.logger.log = log_then_check
 
 
 class CheckpointingRunner(OnPolicyRunner):
@@ -188,9 +172,7 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
         remaining = config.iterations - start_iteration
         if wall_clock_budget_s is not None and runner.wall_clock_s_before >= wall_clock_budget_s:
             remaining = 0  # spent in earlier sessions: finalise the checkpoint
-        progress = ProgressBar(runner, max(remaining, 0), verbose)
-        if wall_clock_budget_s is not None:
-            stop_at_wall_clock_budget(runner, wall_clock_budget_s)
+        progress = ProgressBar(runner, max(remaining, 0), verbose, wall_clock_budget_s)
         try:
             if remaining > 0:  # else the checkpoint is the final model
                 runner.current_learning_iteration = start_iteration
@@ -234,21 +216,6 @@ def train(config: TrainConfig, log_dir: str, resume: bool = False, verbose: bool
     with open(os.path.join(log_dir, RUN_SUMMARY), "w") as f:
         json.dump(summary, f, indent=2)
     return summary
-
-
-def json_tuples(kwargs: dict | None) -> dict | None:
-    """JSON lists become tuples, also in nested objects (config dataclasses hold tuples)."""
-    if kwargs is None:
-        return None
-
-    def convert(value):
-        if isinstance(value, list):
-            return tuple(convert(v) for v in value)
-        if isinstance(value, dict):
-            return {k: convert(v) for k, v in value.items()}
-        return value
-
-    return convert(kwargs)
 
 
 RECIPE_SETS = ("task", "preset", "iterations", "num_envs", "seed", "save_interval", "ppo",
@@ -345,7 +312,7 @@ def main(argv: list[str] | None = None) -> None:
                                      distribution=args.distribution,
                                      mirror_loss_coef=args.mirror_loss_coef,
                                      batched_stepping=False if args.step_envs_alone else None,
-                                     task_kwargs=json_tuples(args.task_kwargs))
+                                     task_kwargs=thawed(args.task_kwargs, sequence=tuple))
     if args.ppo:
         config = dataclasses.replace(config, ppo=override_config(config.ppo, args.ppo))
     log_dir = args.log_dir or os.path.join("runs", config.task)

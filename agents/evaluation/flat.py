@@ -9,7 +9,6 @@ from typing import Any
 from agents.evaluation.common import (
     ExperimentConfig,
     frequency_label,
-    limits_of,
     make_result,
     run_cases,
     velocity_cell_label,
@@ -34,9 +33,6 @@ class GaitTrackingConfig(ExperimentConfig):
     episode_steps: int = 1000
     plot_window_s: float = 3.0
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80}
-
 
 def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
     """Hamming similarity per foot and frequency, and the front-right foot's contact phases."""
@@ -60,7 +56,7 @@ def gait_tracking(config: GaitTrackingConfig, runner: Runner) -> dict[str, Any]:
             "ground_fraction": rounded(first.ground_fraction[window, 0]),
         }
     metrics["hamming"] = nanmean([m["hamming"] for m in metrics.values()])
-    return make_result("gait_tracking", config, limits_of(groups), metrics, series)
+    return make_result("gait_tracking", config, groups, metrics, series)
 
 
 @dataclass(frozen=True)
@@ -71,8 +67,7 @@ class VelocityTrackingConfig(ExperimentConfig):
     speeds_mps: tuple[float, ...] = (0.4, 0.6, 0.8, 1.0)
     episode_steps: int = 1000
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "frequencies_hz": (1.5, 3.0), "speeds_mps": (0.4, 1.0)}
+    quick_overrides = {"frequencies_hz": (1.5, 3.0), "speeds_mps": (0.4, 1.0)}
 
 
 def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[str, Any]:
@@ -86,7 +81,7 @@ def velocity_tracking(config: VelocityTrackingConfig, runner: Runner) -> dict[st
             **heading_summary(group), "fall_rate": outcome_summary(group)["fall_rate"]}
         for (f, v), group in groups.items()}
     metrics["rmse_mps"] = nanmean([m["rmse_mps"] for m in metrics.values()])
-    return make_result("velocity_tracking", config, limits_of(groups), metrics, {})
+    return make_result("velocity_tracking", config, groups, metrics, {})
 
 
 @dataclass(frozen=True)
@@ -99,8 +94,7 @@ class SensorNoiseConfig(ExperimentConfig):
     speed_mps: float = 0.6
     episode_steps: int = 1000
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "noise_scales": (1.0, 25.0)}
+    quick_overrides = {"noise_scales": (1.0, 25.0)}
 
 
 def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
@@ -119,4 +113,4 @@ def noise(config: SensorNoiseConfig, runner: Runner) -> dict[str, Any]:
             "hamming_fractional": gait["hamming_fractional"],
             "fall_rate": outcome_summary(group)["fall_rate"],
         }
-    return make_result("noise", config, limits_of(groups), metrics, {})
+    return make_result("noise", config, groups, metrics, {})

@@ -10,7 +10,6 @@ import numpy as np
 
 from agents.evaluation.common import (
     ExperimentConfig,
-    limits_of,
     make_result,
     run_cases,
 )
@@ -65,9 +64,6 @@ class TransitionsConfig(ExperimentConfig):
     terrains: tuple[str, ...] = ("platforms", "hurdles", "heightfield", "stairs")
     episode_steps: int | None = None
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80}
-
 
 def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
     """Velocity and contacts over x under the scheduled command, and success, per terrain."""
@@ -84,7 +80,7 @@ def transitions(config: TransitionsConfig, runner: Runner) -> dict[str, Any]:
             "crossing_time_s": nanmean([_crossing_time_s(t) for t in group if success(t)]),
         }
         series[name] = _course_series(group)
-    return make_result("transitions", config, limits_of(groups), metrics, series)
+    return make_result("transitions", config, groups, metrics, series)
 
 
 @dataclass(frozen=True)
@@ -98,9 +94,6 @@ class PerceptionAblationConfig(ExperimentConfig):
     blind_policy: str | None = None
     approach_m: float = 0.3
     episode_steps: int | None = None
-
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80}
 
 
 def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dict[str, Any]:
@@ -128,7 +121,7 @@ def perception_ablation(config: PerceptionAblationConfig, runner: Runner) -> dic
         series[name] = {"foot_x": rounded(group[0].foot_x[:, 0], 3),
                         "foot_z": rounded(group[0].foot_z[:, 0], 3),
                         "x": [rounded(t.x, 3) for t in group]}
-    return make_result("perception_ablation", config, limits_of(groups), metrics, series)
+    return make_result("perception_ablation", config, groups, metrics, series)
 
 
 @dataclass(frozen=True)
@@ -143,8 +136,7 @@ class RobustnessConfig(ExperimentConfig):
     recovery_tol_m: float = 0.1
     episode_steps: int | None = None
 
-    def _quick_overrides(self) -> dict[str, Any]:
-        return {"episode_steps": 80, "throw_before_m": (2.0, 2.0)}  # hits the standing robot
+    quick_overrides = {"throw_before_m": (2.0, 2.0)}  # hits the standing robot
 
 
 def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
@@ -170,4 +162,4 @@ def robustness(config: RobustnessConfig, runner: Runner) -> dict[str, Any]:
                         "x": [rounded(t.x, 3) for t in group],
                         "y": [rounded(t.y, 3) for t in group],
                         "launch_steps": [list(t.launch_steps) for t in group]}
-    return make_result("robustness", config, limits_of(groups), metrics, series)
+    return make_result("robustness", config, groups, metrics, series)

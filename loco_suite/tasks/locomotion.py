@@ -21,7 +21,7 @@ from loco_suite.tasks.commands import (
     CommandSource,
     ConstantCommand,
     SampledCommand,
-    target_displacement_world,
+    steering_displacement,
 )
 from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig
 from loco_suite.tasks.locomotion_step import LocomotionStep
@@ -39,6 +39,7 @@ from loco_suite.tasks.randomization import (
     RobotIndices,
     apply_dynamics,
     draw_dynamics,
+    nominal_dynamics,
 )
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.tasks.rewards import RewardConfig
@@ -202,7 +203,7 @@ class Locomotion(LocoTask):
             return
         bodies = physics.bind(walker.mjcf_model.find_all("body")).element_id
         trunk = int(physics.bind(walker.root_body).element_id)
-        self._nominal = NominalDynamics.of(physics.model.ptr)
+        self._nominal = nominal_dynamics(physics.model.ptr)
         self._robot = RobotIndices(
             trunk=trunk, links=np.array([b for b in bodies if b != trunk]),
             actuators=addr.actuators, joints=np.asarray(physics.bind(walker.joints).element_id),
@@ -283,9 +284,9 @@ class Locomotion(LocoTask):
         self._commands.reset(self._rng)
         xy = self._walker.base_position(physics)[:2]
         command = self._commands(float(physics.data.ptr.time), xy)
-        target_world = target_displacement_world(xy, command,
-                                                 self._config.timing.control_timestep_s,
-                                                 self._config.steering_time_constant_s)
+        target_world = steering_displacement(xy, command.speed_mps, command.lateral_target_m,
+                                             self._config.timing.control_timestep_s,
+                                             self._config.steering_time_constant_s)
         phase0 = self.episode_initial_phase_rad = float(self._rng.uniform(-np.pi, np.pi))
         self.step.begin_episode(self._row, command, target_world, phase0,
                                 lambda k: self._command_at(physics, target_world, k),
