@@ -41,7 +41,8 @@ from collections.abc import Sequence
 import torch
 
 from agents.export import run_config_of
-from agents.train import CheckpointingRunner, json_tuples, layout_for, make_env
+from agents.recipes import thawed
+from agents.train import CheckpointingRunner, layout_for, make_env
 from agents.train_config import TrainConfig
 from benchmarks import write_results
 from benchmarks.physics_limit import limit, record
@@ -145,7 +146,8 @@ def make_config(args: argparse.Namespace, workers: int, batched: bool) -> TrainC
                  "num_steps_per_env": args.steps_per_env, "batched_stepping": batched}
     if args.checkpoint is None:
         return TrainConfig.from_preset(args.preset, task=args.task,
-                                       task_kwargs=json_tuples(args.task_kwargs), **overrides)
+                                       task_kwargs=thawed(args.task_kwargs, sequence=tuple),
+                                       **overrides)
     return dataclasses.replace(run_config_of(args.checkpoint),
                                **{k: v for k, v in overrides.items() if v is not None})
 
