@@ -50,7 +50,8 @@ class SubstepRunner:
 
     @property
     def history_indices(self) -> np.ndarray:
-        """Indices into `data.history` of the readings `step` returns, (n_substeps, sensors)."""
+        """Indices into `data.history` of each substep's `sensor_ids` readings, (n_substeps,
+        sensors)."""
         return self._history_indices
 
     def advance(self, pauses: Sequence[tuple[int, Callable[[], None]]] = ()) -> bool:

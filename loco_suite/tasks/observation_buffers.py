@@ -12,7 +12,12 @@ import numpy as np
 
 from loco_suite.tasks import observations as keys
 from loco_suite.tasks.commands import to_yaw_frame
-from loco_suite.tasks.observation_layout import FOOT_CONTACT_FORCE_N, HISTORY_STEPS, noise_std
+from loco_suite.tasks.observation_layout import (
+    FOOT_CONTACT_FORCE_N,
+    ObservationField,
+    field,
+    noise_std,
+)
 from loco_suite.walkers.ray_grid import RayGridConfig, fill_holes
 
 if TYPE_CHECKING:  # the randomisation applies its draws through MuJoCo; only its config here
@@ -28,6 +33,11 @@ NOISY_KEYS = (keys.IMU, keys.HEIGHTMAP, keys.JOINT_ANGLES, keys.REAR_HEIGHTMAP)
 """The observables with sensor noise, in the order of each step's draw."""
 
 
+def _buffer_shape(row: ObservationField) -> tuple[int, ...]:
+    """One world's buffer of a layout row: (history, *shape), or shape without history."""
+    return (row.history, *row.shape) if row.history > 1 else row.shape
+
+
 class ObservationBuffers:
     """Observation buffers of n worlds (`buffers`, composer's keys, leading axis n) and their
     update after each control step (`update`) or reset (`update(..., reset=index)`)."""
@@ -41,11 +51,12 @@ class ObservationBuffers:
         self._map_offset_m = np.zeros(n)
         self._map_drift_mps = np.zeros(n)
         self._grid, self._rear_grid = grid, rear_grid
-        shapes = {  # per-env shape of each observable (the rear heightmap only with its grid)
-            keys.IMU: (HISTORY_STEPS, 5), keys.REFERENCE_CONTACTS: (num_lookaheads, 4),
-            keys.TARGET_DISPLACEMENT: (2,), keys.COMMAND: (5,),  # `command_vector`'s five
-            keys.BASE_LINEAR_VELOCITY: (3,), keys.FOOT_CONTACTS: (4,),
-            keys.HEIGHTMAP: (grid.num_rays,), keys.JOINT_ANGLES: (HISTORY_STEPS, 12)}
+        # Per-env shape of each observable: the layout table's, history first; the task sets
+        # the look-aheads and the ray grids (cast flat), the rear heightmap only with its grid.
+        shapes = {key: _buffer_shape(field(key)) for key in OBSERVATION_KEYS}
+        legs = field(keys.REFERENCE_CONTACTS).shape[1:]
+        shapes[keys.REFERENCE_CONTACTS] = (num_lookaheads, *legs)
+        shapes[keys.HEIGHTMAP] = (grid.num_rays,)
         if rear_grid is not None:
             shapes[keys.REAR_HEIGHTMAP] = (rear_grid.num_rays,)
         self.keys = tuple(shapes)
