@@ -66,7 +66,8 @@ def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height:
     """One frame every ``every`` control steps: the camera view above the contact strip;
     RenderUnavailable, with the reason, if this machine cannot render offscreen."""
     spec = for_policy(spec, policy)
-    try:
+    env = None
+    try:  # a probe env: renders one frame, then the episode runs in its own
         env, _, _ = build_env(spec)
         env.reset()
         env.physics.render(height, width, camera_id=CAMERA)
@@ -74,6 +75,9 @@ def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height:
         raise RenderUnavailable(
             f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
             f"{error}. Install EGL or OSMesa, or set MUJOCO_GL=egl / osmesa.") from error
+    finally:
+        if env is not None:
+            env.close()
     frames: list[np.ndarray] = []
     refs: list[np.ndarray] = []
     contacts: list[np.ndarray] = []
