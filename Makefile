@@ -69,13 +69,13 @@ train: $(VENV)/.package-installed
 train-policy: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train --recipe trot_rear --log-dir $(TRAIN_DIR) $(RECIPE_ARGS)
 
-# The `fast` recipe: trot_rear's final task from a random policy in two stages, then its
-# 20-seed evaluation (docs/training.md).
+# The `fast` recipe: trot_rear's final task from a random policy in two stages (2 h on 2
+# cores), then its 20-seed evaluation (docs/training.md).
 FAST_DIR ?= runs/fast
 train-fast: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train --recipe fast --log-dir $(FAST_DIR) $(RECIPE_ARGS)
-	$(BIN)/python -m agents.evaluate all --policy $(FAST_DIR)/stage_b \
-		--out $(FAST_DIR)/stage_b/eval --seeds 20
+	$(BIN)/python -m agents.evaluate all --policy $(FAST_DIR)/stage_b_average \
+		--out $(FAST_DIR)/stage_b_average/eval --seeds 20
 
 # Rewrites constraints.txt from .venv (after a deliberate upgrade; re-measure the shipped
 # policies' numbers with it, README "Reproducibility").

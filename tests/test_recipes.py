@@ -52,8 +52,8 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert [s.average.iterations(s.iterations - 1)[0] for s in trot_rear.stages if s.average] == [
         10775, 11375, 12575]
     assert len(trot_rear.stages[-1].average.iterations(12950)) == 16
-    assert [s.iterations for s in fast.stages] == [851, 5551]
-    assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage15").task_kwargs)
+    assert [s.iterations for s in fast.stages] == [851, 3601]
+    assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage17").task_kwargs)
     assert set(recipes()) == {"trot", "trot_rear", "fast", "trot_rear_dr", "trot_rear_dr2",
                               "trot_rear_dr3", "trot_rear_dr8", "trot_rear_dr9",
                               "trot_rear_dr10", "trot_rear_dr11", "trot_rear_dr12"}

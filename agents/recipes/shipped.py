@@ -195,12 +195,13 @@ TROT_REAR_DR12 = _then(
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
 FAST = Recipe(
-    "fast", "trot_rear's final task from a random policy in two stages (17.05 M samples, "
-    "3 h on 2 cores; 17 of 18 targets)",
+    "fast", "trot_rear's final task from a random policy in two stages, the cube every 2.5 s "
+    "(11.06 M samples, 2 h on 2 cores; 16 of 18 targets)",
     (_stage("stage_a", 851, FAST_A, "stage 1 with the under-body grid and the 0.5 s "
             "steering"),
-     _stage("stage_b", 5551, STAGE15, "stage 15's task with the mirror loss at the preset's "
-            "PPO step", train_kwargs=MIRROR_LOSS)),
+     _stage("stage_b", 3601, STAGE17, "stage 17's task (the cube every 2.5 s) with the mirror "
+            "loss at the preset's PPO step, averaged", train_kwargs=MIRROR_LOSS,
+            selection="average", average=Average(3225))),
     frozen(SHARED_TRAINING))
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
