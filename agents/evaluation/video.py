@@ -15,13 +15,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from agents.evaluation.episode_batch import run_episode
-from agents.evaluation.rollout import (
-    CONTROL_DT_S,
-    EpisodeSpec,
-    PolicyFn,
-    build_env,
-    for_policy,
-)
+from agents.evaluation.rollout import CONTROL_DT_S, EpisodeSpec, PolicyFn
 from loco_suite.walkers.a1 import LEG_NAMES
 
 CAMERA = "a1/tracking"
@@ -64,20 +58,8 @@ def contact_strip(refs: Sequence[np.ndarray], contacts: Sequence[np.ndarray], wi
 def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height: int = 240,
                   every: int = 2, window_s: float = 2.0) -> list[np.ndarray]:
     """One frame every ``every`` control steps: the camera view above the contact strip;
-    RenderUnavailable, with the reason, if this machine cannot render offscreen."""
-    spec = for_policy(spec, policy)
-    env = None
-    try:  # a probe env: renders one frame, then the episode runs in its own
-        env, _, _ = build_env(spec)
-        env.reset()
-        env.physics.render(height, width, camera_id=CAMERA)
-    except Exception as error:  # GL failures surface as many different exception types
-        raise RenderUnavailable(
-            f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
-            f"{error}. Install EGL or OSMesa, or set MUJOCO_GL=egl / osmesa.") from error
-    finally:
-        if env is not None:
-            env.close()
+    RenderUnavailable, with the reason, at the first frame if this machine cannot render
+    offscreen."""
     frames: list[np.ndarray] = []
     refs: list[np.ndarray] = []
     contacts: list[np.ndarray] = []
@@ -87,11 +69,23 @@ def record_frames(spec: EpisodeSpec, policy: PolicyFn, width: int = 320, height:
         refs.append(ref)
         contacts.append(np.asarray(env.task.walker.foot_contacts(env.physics)))
         if len(refs) % every == 0:
-            view = env.physics.render(height, width, camera_id=CAMERA)
+            view = (env.physics.render(height, width, camera_id=CAMERA) if frames
+                    else _first_view(env.physics, width, height))
             frames.append(np.vstack([view, contact_strip(refs, contacts, width, window)]))
 
     run_episode(spec, policy, on_step=on_step)
     return frames
+
+
+def _first_view(physics, width: int, height: int) -> np.ndarray:
+    """The camera's first frame, or RenderUnavailable with the reason offscreen rendering
+    failed (GL failures surface as many different exception types)."""
+    try:
+        return physics.render(height, width, camera_id=CAMERA)
+    except Exception as error:
+        raise RenderUnavailable(
+            f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
+            f"{error}. Install EGL or OSMesa, or set MUJOCO_GL=egl / osmesa.") from error
 
 
 def ffmpeg_executable() -> str | None:
