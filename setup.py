@@ -1,6 +1,9 @@
-"""Builds loco_suite's three C extensions (the package metadata is in pyproject.toml).
+"""Builds loco_suite's six C extensions (the package metadata is in pyproject.toml).
 
 `loco_suite.tasks._hopf` steps the CPG's oscillators of one env or a batch.
+`loco_suite.tasks._actions` turns the policy's actions into PD targets.
+`loco_suite.tasks._orientation` reads the trunk's angles and axes from its quaternions.
+`loco_suite.tasks._rewards` computes each reward term over all rows in one call.
 `loco_suite.walkers._fan_rays` casts the heightmap's fans of rays for a whole batch of
 sub-envs, with the same distances as `mj_multiRay`. `loco_suite.simulation._data_rows` reads
 and writes the same elements of every sub-env's MjData arrays in one call. Each is the one
@@ -14,6 +17,21 @@ setup(ext_modules=[
         "loco_suite.tasks._hopf",
         sources=["loco_suite/tasks/_hopf.c"],
         extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: libm's bits
+    ),
+    Extension(
+        "loco_suite.tasks._actions",
+        sources=["loco_suite/tasks/_actions.c"],
+        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
+    ),
+    Extension(
+        "loco_suite.tasks._orientation",
+        sources=["loco_suite/tasks/_orientation.c"],
+        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
+    ),
+    Extension(
+        "loco_suite.tasks._rewards",
+        sources=["loco_suite/tasks/_rewards.c"],
+        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
     ),
     Extension(
         "loco_suite.walkers._fan_rays",

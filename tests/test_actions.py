@@ -8,7 +8,6 @@ from loco_suite.tasks.actions import (
     ActionConfig,
     ActionPipeline,
     butterworth_coefficients,
-    rate_limit,
 )
 
 OFFSET = np.array([0.0, 0.67, -1.25] * 4)
@@ -66,7 +65,7 @@ def test_rate_limit_clamps_large_request():
     pipe.reset(q)
     out = pipe(np.full(12, 1.0), q)
     np.testing.assert_allclose(out, q + 0.15)
-    np.testing.assert_allclose(rate_limit([1.0, -1.0], [0.0, 0.0], 0.15), [0.15, -0.15])
+    np.testing.assert_allclose(pipe(np.full(12, -1.0), q), q - 0.15)
 
 
 def test_physics_step_mode_leaves_the_bound_to_the_actuators():

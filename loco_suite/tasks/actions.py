@@ -1,8 +1,9 @@
 """Policy-action post-processing into PD joint targets (paper Sec. "Setup of Simulation").
 
 Clip + offset, Butterworth low-pass, then rate limit (the code's order: the limit is the last,
-hard bound). ``rate_limit_mode`` "control_step" applies it once per control step (shipped
-policies); "physics_step" leaves it to the actuators every substep, as the authors' code.
+hard bound), as one call of the compiled `_actions` kernel per step. ``rate_limit_mode``
+"control_step" applies it once per control step (shipped policies); "physics_step" leaves it
+to the actuators every substep, as the authors' code.
 """
 
 from __future__ import annotations
@@ -14,12 +15,15 @@ import numpy as np
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
+from loco_suite.tasks import _actions
+
 NUM_JOINTS = 12
 LEG_OFFSET_POSE_RAD = (0.0, 0.67, -1.25)  # hip, thigh, calf; authors' code
 NUM_LEGS = 4
 JOINTS_PER_LEG = NUM_JOINTS // NUM_LEGS
 RateLimitMode = Literal["control_step", "physics_step"]
 RATE_LIMIT_MODES: tuple[str, ...] = ("control_step", "physics_step")
+_FILTER, _RATE_LIMIT, _BOUNDS = 1, 2, 4  # `_actions.step`'s flags
 
 
 @dataclass(frozen=True)
@@ -68,12 +72,6 @@ def butterworth_coefficients(config: ActionConfig) -> tuple[NDArray, NDArray]:
     return np.asarray(b, dtype=np.float64), np.asarray(a, dtype=np.float64)
 
 
-def rate_limit(q_target: ArrayLike, current_q: ArrayLike, limit_rad: float) -> NDArray:
-    """Clip ``q_target`` to ``current_q +- limit_rad`` (rad), elementwise."""
-    q = np.asarray(current_q, dtype=np.float64)
-    return np.clip(q_target, q - limit_rad, q + limit_rad)
-
-
 def joint_target_bounds(config: ActionConfig, joint_range_rad: tuple[ArrayLike, ArrayLike] | None
                         ) -> tuple[NDArray, NDArray] | None:
     """(low, high) PD-target bounds (rad): the joint ranges less `config`'s margin, or None."""
@@ -105,7 +103,11 @@ class ActionPipeline:
         self.num_joints = num_joints
         self.offset_pose_rad = np.asarray(config.offset_pose_rad, dtype=np.float64)
         self.b, self.a = butterworth_coefficients(config)
-        self._target_bounds = joint_target_bounds(config, joint_range_rad)
+        bounds = joint_target_bounds(config, joint_range_rad)
+        self._bounds = np.zeros((2, num_joints)) if bounds is None else np.stack(bounds)
+        self._flags = (_FILTER * config.enable_filter + _BOUNDS * (bounds is not None)
+                       + _RATE_LIMIT * (config.enable_rate_limit
+                                        and config.rate_limit_mode == "control_step"))
         self._zi_unit = scipy.signal.lfilter_zi(self.b, self.a)  # steady state for input 1
         self._state: NDArray | None = None  # (order, *batch, num_joints)
         self._prev_target: NDArray | None = None
@@ -116,7 +118,7 @@ class ActionPipeline:
         q = np.array(current_q, dtype=np.float64)
         if q.shape[-1] != self.num_joints:
             raise ValueError(f"current_q must end in {self.num_joints} joints, got {q.shape}")
-        self._state = self._zi_unit.reshape((-1,) + (1,) * q.ndim) * q
+        self._state = np.ascontiguousarray(self._zi_unit.reshape((-1,) + (1,) * q.ndim) * q)
         self._prev_target = q
         self.last_num_sanitised = 0
 
@@ -128,38 +130,17 @@ class ActionPipeline:
         self._state[:, index] = self._zi_unit.reshape(-1, 1) * q
         self._prev_target[index] = q
 
-    def _filter(self, x: NDArray, hold: NDArray | None) -> NDArray:
-        """One transposed direct-form II step per joint; ``hold`` joints keep their state."""
-        state = self._state
-        y = self.b[0] * x + state[0]
-        new_state = np.empty_like(state)
-        order = len(self.a) - 1
-        for i in range(order):
-            carry = state[i + 1] if i + 1 < order else 0.0
-            new_state[i] = self.b[i + 1] * x - self.a[i + 1] * y + carry
-        self._state = new_state if hold is None else np.where(hold, state, new_state)
-        return y
-
     def __call__(self, action: ArrayLike, current_q: ArrayLike) -> NDArray:
-        """Map a policy action (rad) to PD joint targets (rad), rate limited about ``current_q``."""
+        """Map a policy action (rad) to PD joint targets (rad), rate limited about ``current_q``:
+        one call of the compiled `_actions.step` for every robot."""
         if self._state is None:
             raise RuntimeError("ActionPipeline.reset(current_q) must be called first")
-        cfg = self.config
-        act = np.asarray(action, dtype=np.float64)
+        act = np.ascontiguousarray(action, dtype=np.float64)
         if act.shape != self._prev_target.shape:
             raise ValueError(f"action shape {act.shape} != state shape {self._prev_target.shape}")
-        is_nan = np.isnan(act)
-        any_nan = bool(is_nan.any())
-        self.last_num_sanitised = int(np.count_nonzero(~np.isfinite(act)))
-        command = np.clip(np.where(is_nan, 0.0, act) if any_nan else act,
-                          -cfg.clip_rad, cfg.clip_rad)
-        command += self.offset_pose_rad
-        if cfg.enable_filter:
-            command = self._filter(command, is_nan if any_nan else None)
-        target = np.where(is_nan, self._prev_target, command) if any_nan else command
-        if cfg.enable_rate_limit and cfg.rate_limit_mode == "control_step":
-            target = rate_limit(target, current_q, cfg.rate_limit_rad)
-        if self._target_bounds is not None:
-            target = np.clip(target, *self._target_bounds)
-        self._prev_target = target
+        q = np.ascontiguousarray(np.broadcast_to(np.asarray(current_q, np.float64), act.shape))
+        target = np.empty(act.shape)
+        self.last_num_sanitised = _actions.step(
+            act, q, self._state, self._prev_target, self.offset_pose_rad, self.b, self.a,
+            self._bounds, self.config.clip_rad, self.config.rate_limit_rad, self._flags, target)
         return target

@@ -22,10 +22,12 @@ from loco_suite.tasks.commands import VALID_GAITS, Command, command_vector, stee
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.observation_buffers import ObservationBuffers
 from loco_suite.tasks.orientation import (
-    heading_components,
+    HEADING,
+    ROLL_PITCH_YAW,
+    TILT,
+    UPRIGHT,
+    body_frame,
     quaternions_to_roll_pitch_yaw,
-    tilt_components,
-    upright_z,
 )
 from loco_suite.tasks.reference import CommandAt, ReferenceBuffer
 from loco_suite.tasks.reward_terms import RewardInputs, reward_terms
@@ -296,10 +298,11 @@ class LocomotionStep:
             if ended is None or not ended[i]:
                 self._worlds[i].task.note_base_position(self._base_pos[i])
         lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
-        self.ground_fraction[ok] = (np.count_nonzero(touch_force[ok] > 0.0, axis=1)
-                                    / touch_force.shape[1])
-        roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
-        up_xy, heading_xy = tilt_components(self._quat), heading_components(self._quat)
+        self.ground_fraction[ok] = (np.add.reduce(touch_force[ok] > 0.0, axis=1, dtype=np.float64)
+                                    / touch_force.shape[1])  # counts, as floats
+        frame = body_frame(self._quat)
+        roll_pitch_yaw = frame[:, ROLL_PITCH_YAW]
+        up_xy, heading_xy = frame[:, TILT], frame[:, HEADING]
 
         reward_config = self.config.reward
         foot_z = terrain_z = None
@@ -315,7 +318,7 @@ class LocomotionStep:
             joint_pos=self._q, joint_range_rad=self._joint_range_rad),
             reward_config)
         reward = sum(terms.values(), np.zeros(n))
-        fell = upright_z(self._quat) < MIN_UPRIGHT_Z
+        fell = frame[:, UPRIGHT] < MIN_UPRIGHT_Z
         terminal = fell | diverged
         last = terminal | (time_s >= self.time_limit_s)
         if any_diverged:

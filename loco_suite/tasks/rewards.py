@@ -1,7 +1,8 @@
 """Reward terms of the perceptive-locomotion task (paper Sec. "Reward Design", Eq. reward).
 
 r_t = (w_v r_v + w_s r_s + w_f r_f + w_e r_e) * dt_control, as the authors' code; summed by
-loco_suite.tasks.reward_terms. Pure functions over leading batch dimensions.
+loco_suite.tasks.reward_terms. Pure functions over leading batch dimensions; each term's
+arithmetic is one call of the compiled `_rewards` kernel over all rows.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loco_suite.tasks import _rewards
 from loco_suite.tasks.reward_extras import ExtraTerms, normalise_extra_terms
 
 StabilityMode = Literal["norm", "signed_sum"]
@@ -98,9 +100,15 @@ def builtin_weights() -> dict[str, str]:
             if f.name.startswith(WEIGHT_PREFIX)}
 
 
-def _norm(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """`np.linalg.norm(x, axis=-1)`'s arithmetic without its argument-handling overhead."""
-    return np.sqrt(np.add.reduce(x * x, axis=-1))
+def _rows(*values: ArrayLike) -> tuple[tuple[int, ...], list[NDArray[np.float64]]]:
+    """The common batch shape of `values` (..., k_i) and each as a C-contiguous float64
+    array over it: the kernels' (n, k_i) rows."""
+    arrays = [np.asarray(value, dtype=np.float64) for value in values]
+    batch = arrays[0].shape[:-1]
+    if any(array.shape[:-1] != batch for array in arrays[1:]):
+        batch = np.broadcast_shapes(*(array.shape[:-1] for array in arrays))
+        arrays = [np.broadcast_to(array, batch + array.shape[-1:]) for array in arrays]
+    return batch, [np.ascontiguousarray(array) for array in arrays]
 
 
 def as_value(x: NDArray[np.float64]) -> Value:
@@ -111,64 +119,53 @@ def as_value(x: NDArray[np.float64]) -> Value:
 def velocity_reward(displacement_xy: ArrayLike, target_xy: ArrayLike,
                     config: RewardConfig = DEFAULT_REWARD_CONFIG) -> Value:
     """Velocity-tracking reward r_v (paper Eq. for r^t_v, code's d_tgt - 1), 1 at exact tracking.
-    diff = d.t/|t|^2 - 1: Gaussian below 0, bump up to overshoot_band, then 0; 0 for |t| ~ 0."""
-    d = np.asarray(displacement_xy, dtype=np.float64)
-    t = np.asarray(target_xy, dtype=np.float64)
-    t_norm = _norm(t)
-    valid = t_norm >= MIN_TARGET_NORM
-    safe_norm = np.where(valid, t_norm, 1.0)
-    proj = np.add.reduce(d * t, axis=-1) / safe_norm
-    diff = (proj - t_norm) / safe_norm
-
-    under = diff < 0.0
-    over = (diff >= 0.0) & (diff < config.overshoot_band)
-    gauss = np.exp(-config.c_alpha * np.square(np.where(under, diff, 0.0)))
-    # 1 - c_beta diff^2 > 0 inside the band because overshoot_band <= 1/sqrt(c_beta).
-    denom = 1.0 - config.c_beta * np.square(np.where(over, diff, 0.0))
-    bump = np.exp(1.0 - 1.0 / denom)
-    reward = np.where(under, gauss, np.where(over, bump, 0.0))
-    if config.overshoot_penalty > 0.0:
-        reward = reward - config.overshoot_penalty * np.maximum(diff, 0.0)
-    return as_value(np.where(valid, reward, 0.0))
+    diff = d.t/|t|^2 - 1: Gaussian exp(-c_alpha diff^2) below 0, bump
+    exp(1 - 1/(1 - c_beta diff^2)) up to overshoot_band, then 0, less overshoot_penalty
+    max(diff, 0); 0 for |t| ~ 0."""
+    batch, (d, t) = _rows(displacement_xy, target_xy)
+    out = np.empty(batch)
+    _rewards.velocity(d, t, out, config.c_alpha, config.c_beta, config.overshoot_band,
+                      config.overshoot_penalty)
+    return as_value(out)
 
 
 def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm") -> Value:
     """Orientation penalty r_s (paper Eq. for r^t_s), <= 0, from ``up_xy`` = (R20, R21).
     "norm": -||(R20, R21)|| = -sin(tilt) (paper); "signed_sum": -|R20 + R21| (authors' code)."""
-    u = np.asarray(up_xy, dtype=np.float64)
-    if mode == "norm":
-        return as_value(-_norm(u))
-    if mode == "signed_sum":
-        return as_value(-np.abs(u[..., 0] + u[..., 1]))
-    raise ValueError(f"mode must be one of {STABILITY_MODES}, got {mode!r}")
+    if mode not in STABILITY_MODES:
+        raise ValueError(f"mode must be one of {STABILITY_MODES}, got {mode!r}")
+    batch, (u,) = _rows(up_xy)
+    out = np.empty(batch)
+    _rewards.stability(u, out, mode == "signed_sum")
+    return as_value(out)
 
 
 def contact_reward(ground_fraction: ArrayLike, ref_contacts: ArrayLike) -> Value:
     """Contact-imitation reward r_f = sum_i g_i f_ref_i / 4 (paper Eq. for r^t_f, code variant).
     g: fraction of substeps each foot touched ground (code's (dt - air_time)/dt); f_ref: +-1."""
-    g = np.asarray(ground_fraction, dtype=np.float64)
-    f = np.asarray(ref_contacts, dtype=np.float64)
+    batch, (g, f) = _rows(ground_fraction, ref_contacts)
     if g.shape[-1] != NUM_LEGS or f.shape[-1] != NUM_LEGS:
         raise ValueError(f"last axis must hold {NUM_LEGS} feet, got {g.shape} and {f.shape}")
-    return as_value(np.add.reduce(g * f, axis=-1) / NUM_LEGS)
+    out = np.empty(batch)
+    _rewards.contact(g, f, out)
+    return as_value(out)
 
 
 def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
     """Energy penalty r_e = -|tau . qdot| (paper Eq. for r^t_e), in W, from N m and rad/s."""
-    tau = np.asarray(torque, dtype=np.float64)
-    qdot = np.asarray(joint_vel, dtype=np.float64)
-    return as_value(-np.abs(np.add.reduce(tau * qdot, axis=-1)))
+    batch, (tau, qdot) = _rows(torque, joint_vel)
+    out = np.empty(batch)
+    _rewards.energy(tau, qdot, out)
+    return as_value(out)
 
 
 def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
     """Heading penalty r_h = -|angle from trunk x axis (R00, R10) to target| (rad), not in paper.
     0 where the target is (almost) zero, as r_v."""
-    h = np.asarray(heading_xy, dtype=np.float64)
-    t = np.asarray(target_xy, dtype=np.float64)
-    cross = h[..., 0] * t[..., 1] - h[..., 1] * t[..., 0]
-    dot = np.sum(h * t, axis=-1)
-    valid = _norm(t) >= MIN_TARGET_NORM
-    return as_value(np.where(valid, -np.abs(np.arctan2(cross, dot)), 0.0))
+    batch, (h, t) = _rows(heading_xy, target_xy)
+    out = np.empty(batch)
+    _rewards.heading(h, t, out)
+    return as_value(out)
 
 
 def clearance_points(foot_xy: ArrayLike, heading_xy: ArrayLike,
@@ -190,21 +187,25 @@ def clearance_reward(foot_z: ArrayLike, terrain_z: ArrayLike, ref_contacts: Arra
     """
     z = np.asarray(foot_z, dtype=np.float64)
     terrain = np.asarray(terrain_z, dtype=np.float64)
-    swing = np.asarray(ref_contacts, dtype=np.float64) < 0.0
-    if z.shape[-1] != NUM_LEGS or terrain.shape[:-1] != z.shape:
+    if z.shape[-1:] != (NUM_LEGS,) or terrain.shape[:-1] != z.shape or terrain.shape[-1] < 1:
         raise ValueError(f"need foot_z (..., {NUM_LEGS}) and terrain_z (..., {NUM_LEGS}, n), "
                          f"got {z.shape} and {terrain.shape}")
-    top = terrain.max(axis=-1)
-    rise = (top - terrain[..., 0]) >= config.clearance_rise_m
-    above = np.clip((z - top) / config.clearance_margin_m, 0.0, 1.0)
-    return as_value(np.sum(np.where(swing & rise, above, 0.0), axis=-1) / NUM_LEGS)
+    batch, (z, f) = _rows(z, ref_contacts)
+    if batch != terrain.shape[:-2]:
+        terrain = np.broadcast_to(terrain, batch + terrain.shape[-2:])
+    out = np.empty(batch)
+    _rewards.clearance(z, np.ascontiguousarray(terrain), f, out, config.clearance_rise_m,
+                       config.clearance_margin_m)
+    return as_value(out)
 
 
 def joint_limit_reward(joint_pos: ArrayLike, joint_range_rad: tuple[ArrayLike, ArrayLike],
                        soft_margin_rad: float) -> Value:
     """Joint-range penalty r_q = -sum_j max(lo_j + m - q_j, q_j - hi_j + m, 0) (rad), <= 0,
     with m = ``soft_margin_rad`` (not in the paper)."""
-    q = np.asarray(joint_pos, dtype=np.float64)
-    low, high = (np.asarray(bound, dtype=np.float64) for bound in joint_range_rad)
-    excess = np.maximum(np.maximum(low + soft_margin_rad - q, q - high + soft_margin_rad), 0.0)
-    return as_value(-np.add.reduce(excess, axis=-1))
+    batch, (q,) = _rows(joint_pos)
+    low, high = (np.ascontiguousarray(np.broadcast_to(np.asarray(bound, dtype=np.float64),
+                                                      q.shape[-1:])) for bound in joint_range_rad)
+    out = np.empty(batch)
+    _rewards.joint_limit(q, low, high, out, soft_margin_rad)
+    return as_value(out)

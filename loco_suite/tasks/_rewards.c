@@ -1,0 +1,253 @@
+/* The reward terms of loco_suite.tasks.rewards over n rows, one call per term.
+ *
+ * loco_suite.tasks.rewards documents the maths (paper Sec. "Reward Design") and checks the
+ * shapes; these kernels are its arithmetic. numpy's per-call overhead on a few rows costs
+ * more than the arithmetic, so each term is one call. Every operation is numpy's, in its
+ * order: sums as numpy's pairwise `add.reduce` (from 0.0 below eight terms, eight
+ * accumulators from eight), `maximum` and `clip` passing NaNs on, libm's exp and atan2 (which
+ * numpy's baseline build calls), and no fused multiply-adds (-ffp-contract=off).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+
+#define NUM_LEGS 4
+#define MIN_TARGET_NORM 1e-9 /* rewards.MIN_TARGET_NORM */
+
+/* numpy's `add.reduce` of k contiguous doubles (its pairwise sum; k < 128). */
+static double reduce_sum(const double* a, Py_ssize_t k) {
+  if (k < 8) {
+    double res = 0.0;
+    for (Py_ssize_t i = 0; i < k; i++) res += a[i];
+    return res;
+  }
+  double r[8];
+  for (int j = 0; j < 8; j++) r[j] = a[j];
+  Py_ssize_t i = 8;
+  for (; i < k - k % 8; i += 8)
+    for (int j = 0; j < 8; j++) r[j] += a[i + j];
+  double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+  for (; i < k; i++) res += a[i];
+  return res;
+}
+
+/* numpy's `maximum` (NaN in `a` propagates; `a` kept when equal). */
+static double maximum(double a, double b) { return (a >= b || a != a) ? a : b; }
+
+/* Checks that buffer `b` holds `count` doubles; sets a ValueError naming it otherwise. */
+static int check(const Py_buffer* b, Py_ssize_t count, const char* name) {
+  if (b->len != count * (Py_ssize_t)sizeof(double)) {
+    PyErr_Format(PyExc_ValueError, "%s: expected %zd float64 values, got %zd bytes", name,
+                 count, b->len);
+    return 0;
+  }
+  return 1;
+}
+
+static Py_ssize_t rows_of(const Py_buffer* out) {
+  return out->len / (Py_ssize_t)sizeof(double);
+}
+
+static void release(Py_buffer* buffers, int count) {
+  for (int i = 0; i < count; i++) PyBuffer_Release(&buffers[i]);
+}
+
+PyDoc_STRVAR(velocity_doc,
+"velocity(displacement, target, out, c_alpha, c_beta, overshoot_band, overshoot_penalty)\n\n"
+"r_v of n rows into out (n,): displacement, target (n, 2) float64, contiguous.");
+
+static PyObject* velocity(PyObject* self, PyObject* args) {
+  Py_buffer b[3];
+  double c_alpha, c_beta, band, penalty;
+  if (!PyArg_ParseTuple(args, "y*y*w*dddd", &b[0], &b[1], &b[2], &c_alpha, &c_beta, &band,
+                        &penalty))
+    return NULL;
+  const Py_ssize_t n = rows_of(&b[2]);
+  if (!check(&b[0], 2 * n, "displacement") || !check(&b[1], 2 * n, "target")) {
+    release(b, 3);
+    return NULL;
+  }
+  const double *d = b[0].buf, *t = b[1].buf;
+  double* out = b[2].buf;
+  for (Py_ssize_t i = 0; i < n; i++, d += 2, t += 2) {
+    const double t_norm = sqrt((0.0 + t[0] * t[0]) + t[1] * t[1]);
+    const int valid = t_norm >= MIN_TARGET_NORM;
+    const double safe = valid ? t_norm : 1.0;
+    const double proj = ((0.0 + d[0] * t[0]) + d[1] * t[1]) / safe;
+    const double diff = (proj - t_norm) / safe;
+    const int under = diff < 0.0, over = diff >= 0.0 && diff < band;
+    const double u = under ? diff : 0.0, o = over ? diff : 0.0;
+    const double gauss = exp(-c_alpha * (u * u));
+    const double bump = exp(1.0 - 1.0 / (1.0 - c_beta * (o * o)));
+    double reward = under ? gauss : (over ? bump : 0.0);
+    if (penalty > 0.0) reward = reward - penalty * maximum(diff, 0.0);
+    out[i] = valid ? reward : 0.0;
+  }
+  release(b, 3);
+  Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(stability_doc,
+"stability(up, out, signed_sum)\n\n"
+"r_s of n rows into out (n,): up (n, 2) float64; -||up|| or, with signed_sum, -|up_0 + up_1|.");
+
+static PyObject* stability(PyObject* self, PyObject* args) {
+  Py_buffer b[2];
+  int signed_sum;
+  if (!PyArg_ParseTuple(args, "y*w*p", &b[0], &b[1], &signed_sum)) return NULL;
+  const Py_ssize_t n = rows_of(&b[1]);
+  if (!check(&b[0], 2 * n, "up")) {
+    release(b, 2);
+    return NULL;
+  }
+  const double* u = b[0].buf;
+  double* out = b[1].buf;
+  for (Py_ssize_t i = 0; i < n; i++, u += 2)
+    out[i] = signed_sum ? -fabs(u[0] + u[1]) : -sqrt((0.0 + u[0] * u[0]) + u[1] * u[1]);
+  release(b, 2);
+  Py_RETURN_NONE;
+}
+
+/* out[i] = scale * sum_j a[i, j] b[i, j] (k columns), numpy's `add.reduce(a * b, -1)`. */
+static PyObject* row_dot(PyObject* args, Py_ssize_t k, double sign, int absolute) {
+  Py_buffer b[3];
+  if (!PyArg_ParseTuple(args, "y*y*w*", &b[0], &b[1], &b[2])) return NULL;
+  const Py_ssize_t n = rows_of(&b[2]);
+  if (!check(&b[0], k * n, "a") || !check(&b[1], k * n, "b")) {
+    release(b, 3);
+    return NULL;
+  }
+  const double *x = b[0].buf, *y = b[1].buf;
+  double* out = b[2].buf;
+  double products[16];
+  for (Py_ssize_t i = 0; i < n; i++, x += k, y += k) {
+    for (Py_ssize_t j = 0; j < k; j++) products[j] = x[j] * y[j];
+    const double sum = reduce_sum(products, k);
+    out[i] = absolute ? sign * fabs(sum) : sum / sign;
+  }
+  release(b, 3);
+  Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(contact_doc,
+"contact(ground_fraction, ref_contacts, out)\n\n"
+"r_f of n rows into out (n,): sum_i g_i f_i / 4 of (n, 4) float64 arrays.");
+
+static PyObject* contact(PyObject* self, PyObject* args) {
+  return row_dot(args, NUM_LEGS, NUM_LEGS, 0);
+}
+
+PyDoc_STRVAR(energy_doc,
+"energy(torque, joint_vel, out)\n\n"
+"r_e of n rows into out (n,): -|tau . qdot| of (n, 12) float64 arrays.");
+
+static PyObject* energy(PyObject* self, PyObject* args) {
+  return row_dot(args, 12, -1.0, 1);
+}
+
+PyDoc_STRVAR(heading_doc,
+"heading(heading, target, out)\n\n"
+"r_h of n rows into out (n,): -|atan2(h x t, h . t)| of (n, 2) float64, 0 where |t| ~ 0.");
+
+static PyObject* heading(PyObject* self, PyObject* args) {
+  Py_buffer b[3];
+  if (!PyArg_ParseTuple(args, "y*y*w*", &b[0], &b[1], &b[2])) return NULL;
+  const Py_ssize_t n = rows_of(&b[2]);
+  if (!check(&b[0], 2 * n, "heading") || !check(&b[1], 2 * n, "target")) {
+    release(b, 3);
+    return NULL;
+  }
+  const double *h = b[0].buf, *t = b[1].buf;
+  double* out = b[2].buf;
+  for (Py_ssize_t i = 0; i < n; i++, h += 2, t += 2) {
+    const double cross = h[0] * t[1] - h[1] * t[0];
+    const double dot = (0.0 + h[0] * t[0]) + h[1] * t[1];
+    const int valid = sqrt((0.0 + t[0] * t[0]) + t[1] * t[1]) >= MIN_TARGET_NORM;
+    out[i] = valid ? -fabs(atan2(cross, dot)) : 0.0;
+  }
+  release(b, 3);
+  Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(clearance_doc,
+"clearance(foot_z, terrain_z, ref_contacts, out, rise_m, margin_m)\n\n"
+"r_c of n rows into out (n,): foot_z, ref_contacts (n, 4), terrain_z (n, 4, s) float64.");
+
+static PyObject* clearance(PyObject* self, PyObject* args) {
+  Py_buffer b[4];
+  double rise_m, margin_m;
+  if (!PyArg_ParseTuple(args, "y*y*y*w*dd", &b[0], &b[1], &b[2], &b[3], &rise_m, &margin_m))
+    return NULL;
+  const Py_ssize_t n = rows_of(&b[3]);
+  const Py_ssize_t s = n ? b[1].len / (Py_ssize_t)sizeof(double) / (n * NUM_LEGS) : 1;
+  if (s < 1 || !check(&b[0], NUM_LEGS * n, "foot_z")
+      || !check(&b[1], NUM_LEGS * n * s, "terrain_z")
+      || !check(&b[2], NUM_LEGS * n, "ref_contacts")) {
+    if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "terrain_z: no samples");
+    release(b, 4);
+    return NULL;
+  }
+  const double *z = b[0].buf, *terrain = b[1].buf, *ref = b[2].buf;
+  double* out = b[3].buf;
+  for (Py_ssize_t i = 0; i < n; i++) {
+    double bonus[NUM_LEGS];
+    for (int leg = 0; leg < NUM_LEGS; leg++, z++, ref++, terrain += s) {
+      double top = terrain[0];
+      for (Py_ssize_t j = 1; j < s; j++) top = maximum(top, terrain[j]);
+      const int rise = (top - terrain[0]) >= rise_m;
+      double above = (*z - top) / margin_m;
+      above = above < 0.0 ? 0.0 : (above > 1.0 ? 1.0 : above);  /* NaN passes: numpy's clip */
+      bonus[leg] = (*ref < 0.0 && rise) ? above : 0.0;
+    }
+    out[i] = reduce_sum(bonus, NUM_LEGS) / NUM_LEGS;
+  }
+  release(b, 4);
+  Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(joint_limit_doc,
+"joint_limit(joint_pos, low, high, out, soft_margin_rad)\n\n"
+"r_q of n rows into out (n,): -sum_j max(lo_j + m - q_j, q_j - hi_j + m, 0) of (n, k)\n"
+"joint_pos and (k,) bounds, float64 (k <= 16).");
+
+static PyObject* joint_limit(PyObject* self, PyObject* args) {
+  Py_buffer b[4];
+  double margin;
+  if (!PyArg_ParseTuple(args, "y*y*y*w*d", &b[0], &b[1], &b[2], &b[3], &margin)) return NULL;
+  const Py_ssize_t n = rows_of(&b[3]);
+  const Py_ssize_t k = b[1].len / (Py_ssize_t)sizeof(double);
+  if (k > 16 || !check(&b[0], k * n, "joint_pos") || !check(&b[2], k, "high")) {
+    if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "at most 16 joints");
+    release(b, 4);
+    return NULL;
+  }
+  const double *q = b[0].buf, *low = b[1].buf, *high = b[2].buf;
+  double* out = b[3].buf;
+  double excess[16];
+  for (Py_ssize_t i = 0; i < n; i++, q += k) {
+    for (Py_ssize_t j = 0; j < k; j++)
+      excess[j] = maximum(maximum((low[j] + margin) - q[j], (q[j] - high[j]) + margin), 0.0);
+    out[i] = -reduce_sum(excess, k);
+  }
+  release(b, 4);
+  Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"velocity", velocity, METH_VARARGS, velocity_doc},
+    {"stability", stability, METH_VARARGS, stability_doc},
+    {"contact", contact, METH_VARARGS, contact_doc},
+    {"energy", energy, METH_VARARGS, energy_doc},
+    {"heading", heading, METH_VARARGS, heading_doc},
+    {"clearance", clearance, METH_VARARGS, clearance_doc},
+    {"joint_limit", joint_limit, METH_VARARGS, joint_limit_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_rewards",
+    "The reward terms' arithmetic over n rows (loco_suite.tasks.rewards).", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__rewards(void) { return PyModule_Create(&module); }
