@@ -18,7 +18,7 @@ $(VENV)/.torch-installed: | $(BIN)/python
 
 # constraints.txt pins every library to the versions the shipped numbers were measured with
 # (contact-rich episodes are chaotic: another MuJoCo release moves 20-seed success rates).
-$(VENV)/.package-installed: pyproject.toml setup.py $(CONSTRAINTS) loco_suite/walkers/_fan_rays.c loco_suite/walkers/ray_math.h loco_suite/simulation/_data_rows.c loco_suite/tasks/_hopf.c $(VENV)/.torch-installed
+$(VENV)/.package-installed: pyproject.toml setup.py $(CONSTRAINTS) $(wildcard loco_suite/*/*.c loco_suite/*/*.h) $(VENV)/.torch-installed
 	$(BIN)/pip install --quiet -c $(CONSTRAINTS) -e ".[$(EXTRAS)]"
 	touch $@
 
