@@ -26,7 +26,7 @@ from loco_suite.tasks.cpg import DEFAULT_LOOKAHEADS, CPGConfig, get_gait
 from loco_suite.tasks.observation_buffers import ObservationBuffers
 from loco_suite.tasks.observation_layout import flat_size, flatten, policy_fields
 from loco_suite.tasks.observations import NoiseConfig
-from loco_suite.tasks.orientation import quaternions_to_roll_pitch_yaw
+from loco_suite.tasks.orientation import YAW, body_frame
 from loco_suite.tasks.reference import ReferenceBuffer
 from loco_suite.walkers.ray_grid import RayFan, RayGridConfig, rear_ray_grid
 
@@ -198,7 +198,7 @@ class Controller:
         """The ray grids' readings (front, rear or None) cast into an elevation map for a base
         at `base_position_m` with the IMU's `orientation_quat` (`RayFan.elevation_readings`)."""
         base = np.asarray(base_position_m, np.float64)
-        yaw = quaternions_to_roll_pitch_yaw(np.asarray(orientation_quat, np.float64)[None])[0, 2]
+        yaw = float(body_frame(orientation_quat)[YAW])
         rear = (None if self.rear_fan is None
                 else self.rear_fan.elevation_readings(elevation, base, yaw))
         return self.fan.elevation_readings(elevation, base, yaw), rear
@@ -236,9 +236,10 @@ class Controller:
                                  np.array([get_gait(command.gait).phase_offsets_rad]))
         rear = reading.rear_heightmap_m
         self._observations.update(
-            roll_pitch_yaw=quaternions_to_roll_pitch_yaw(reading.orientation_quat[None]),
-            joint_angles=q, lin_vel=reading.base_velocity_mps[None],
-            ang_vel=reading.angular_velocity_radps[None], touch=reading.foot_forces_n[None],
+            frame=body_frame(reading.orientation_quat[None]), joint_angles=q,
+            base_velocity=np.concatenate([reading.base_velocity_mps,
+                                          reading.angular_velocity_radps])[None],
+            touch=reading.foot_forces_n[None],
             heights=reading.heightmap_m[None], rear_heights=None if rear is None else rear[None],
             reference_contacts=self._reference.reference_contacts(), target_world=self._target,
             diverged=np.zeros(1, bool), time_s=np.array([self._time_s]),

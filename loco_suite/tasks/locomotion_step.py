@@ -21,14 +21,7 @@ from loco_suite.tasks.base import MIN_UPRIGHT_Z, LocoTask
 from loco_suite.tasks.commands import VALID_GAITS, Command, command_vector, steering_displacement
 from loco_suite.tasks.cpg import get_gait
 from loco_suite.tasks.observation_buffers import ObservationBuffers
-from loco_suite.tasks.orientation import (
-    HEADING,
-    ROLL_PITCH_YAW,
-    TILT,
-    UPRIGHT,
-    body_frame,
-    quaternions_to_roll_pitch_yaw,
-)
+from loco_suite.tasks.orientation import HEADING, TILT, UPRIGHT, YAW, body_frame
 from loco_suite.tasks.reference import CommandAt, ReferenceBuffer
 from loco_suite.tasks.reward_terms import RewardInputs, reward_terms
 from loco_suite.tasks.rewards import clearance_points
@@ -183,14 +176,12 @@ class LocomotionStep:
         if self._levels is not None:
             self._levels[index] = task.episode_level
         self._heightmaps.reset(index)
-        qvel = self._rows.qvel.read()
-        roll_pitch_yaw = quaternions_to_roll_pitch_yaw(self._quat)
+        frame = body_frame(self._quat)
         only = np.zeros(self.num_envs, bool)
         only[index] = True
         self._observations.update(
-            roll_pitch_yaw=roll_pitch_yaw, joint_angles=self._q, lin_vel=qvel[:, :3],
-            ang_vel=qvel[:, 3:6], touch=self._rows.touch.read(),
-            **self._heightmaps(self._base_pos, roll_pitch_yaw[:, 2], only),
+            frame=frame, joint_angles=self._q, base_velocity=self._rows.qvel.read(),
+            touch=self._rows.touch.read(), **self._heightmaps(self._base_pos, frame[:, YAW], only),
             reference_contacts=self.reference.reference_contacts(),
             target_world=self.target_world, diverged=self.diverged, time_s=self._time_s,
             reset=index)
@@ -297,11 +288,10 @@ class LocomotionStep:
         for i in self._tracking:
             if ended is None or not ended[i]:
                 self._worlds[i].task.note_base_position(self._base_pos[i])
-        lin_vel, ang_vel, qdot = qvel[:, :3], qvel[:, 3:6], qvel[:, 6:]
+        qdot = qvel[:, 6:]
         self.ground_fraction[ok] = (np.add.reduce(touch_force[ok] > 0.0, axis=1, dtype=np.float64)
                                     / touch_force.shape[1])  # counts, as floats
         frame = body_frame(self._quat)
-        roll_pitch_yaw = frame[:, ROLL_PITCH_YAW]
         up_xy, heading_xy = frame[:, TILT], frame[:, HEADING]
 
         reward_config = self.config.reward
@@ -328,18 +318,16 @@ class LocomotionStep:
         self.reward_terms = terms
 
         self._update_commands(time_s)
-        joint_angles = self._q
+        joint_angles, seen_frame, base_velocity = self._q, frame, qvel
         if self._latency and self._observation_delay.any():  # observed as it was, k steps ago
             late = (self._observation_delay > 0) & ~diverged
-            seen_qpos, seen_qvel, touch = qpos.copy(), qvel.copy(), touch.copy()
-            seen_qpos[late], seen_qvel[late] = self._late_qpos[late], self._late_qvel[late]
+            seen_qpos, base_velocity, touch = qpos.copy(), qvel.copy(), touch.copy()
+            seen_qpos[late], base_velocity[late] = self._late_qpos[late], self._late_qvel[late]
             touch[late] = self._late_touch[late]
-            roll_pitch_yaw = quaternions_to_roll_pitch_yaw(seen_qpos[:, 3:7])
-            joint_angles, lin_vel, ang_vel = seen_qpos[:, 7:], seen_qvel[:, :3], seen_qvel[:, 3:6]
+            seen_frame, joint_angles = body_frame(seen_qpos[:, 3:7]), seen_qpos[:, 7:]
         self._observations.update(
-            roll_pitch_yaw=roll_pitch_yaw, joint_angles=joint_angles, lin_vel=lin_vel,
-            ang_vel=ang_vel, touch=touch, **self._heightmaps(self._base_pos, roll_pitch_yaw[:, 2],
-                                                   ~diverged),
+            frame=seen_frame, joint_angles=joint_angles, base_velocity=base_velocity,
+            touch=touch, **self._heightmaps(self._base_pos, seen_frame[:, YAW], ~diverged),
             reference_contacts=self.reference.reference_contacts(),
             target_world=self.target_world, diverged=diverged, time_s=time_s)
         self._last = BatchStep(

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from loco_suite.tasks import _observations
 from loco_suite.tasks import observations as keys
-from loco_suite.tasks.commands import to_yaw_frame
 from loco_suite.tasks.observation_layout import (
     FOOT_CONTACT_FORCE_N,
     ObservationField,
@@ -72,6 +72,11 @@ class ObservationBuffers:
         self.noise_rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         """Each world's noise stream (its task re-seeds it at every episode)."""
         self._rear = rear_grid is not None
+        # `_observations.write`'s noise: each key's std and the offset of its draws (-1: none).
+        self._stds = [np.ascontiguousarray(self._noise_std[key], np.float64) for key in NOISY_KEYS]
+        self._offsets = tuple(self._noise_slices[key].start if key in self._noise_slices else -1
+                              for key in NOISY_KEYS)
+        self._none = np.zeros((n, 0))  # an absent input or output
 
     def set_errors(self, index: int, draws: dict) -> None:
         """World `index`'s sensor errors this episode (`randomization.draw_dynamics`)."""
@@ -105,56 +110,40 @@ class ObservationBuffers:
                 self.noise_rngs[i].standard_normal(out=noise[k])
         return noise
 
-    def update(self, *, roll_pitch_yaw: np.ndarray,
-               joint_angles: np.ndarray, lin_vel: np.ndarray, ang_vel: np.ndarray,
-               touch: np.ndarray, heights: np.ndarray, rear_heights: np.ndarray | None,
-               reference_contacts: np.ndarray, target_world: np.ndarray,
-               diverged: np.ndarray, time_s: np.ndarray, reset: int | None = None) -> None:
-        """The observables after a step from the state and heightmap readings (m); `diverged`
-        rows keep their values. `reset` writes one row's first observation, whose noise is the
-        second of two draws (as composer's reset, keeping each seed's noise stream)."""
+    def update(self, *, frame: np.ndarray, joint_angles: np.ndarray,
+               base_velocity: np.ndarray, touch: np.ndarray, heights: np.ndarray,
+               rear_heights: np.ndarray | None, reference_contacts: np.ndarray,
+               target_world: np.ndarray, diverged: np.ndarray, time_s: np.ndarray,
+               reset: int | None = None) -> None:
+        """The observables after a step from the state and heightmap readings (m): `frame`
+        (n, 8) `orientation.body_frame`s, `base_velocity` (n, >= 6) linear (world) then angular
+        (body) velocity; `diverged` rows keep their values. `reset` writes one row's first
+        observation, whose noise is the second of two draws (as composer's reset, keeping each
+        seed's noise stream). One call of the compiled `_observations.write`."""
         obs = self.buffers
-        n = roll_pitch_yaw.shape[0]
+        n = frame.shape[0]
         if reset is None:
             keep = ~diverged
-            rows = slice(None) if keep.all() else keep  # no masked copies when all are kept
             noise = self._noise(range(n))
         else:
-            rows = slice(reset, reset + 1)
+            keep = np.zeros(n, bool)
+            keep[reset] = True
             self._noise(range(reset, reset + 1))
             noise = np.zeros((n, self._noise_size))
-            noise[rows] = self._noise(range(reset, reset + 1))
+            noise[reset] = self._noise(range(reset, reset + 1))
             for key in (keys.IMU, keys.JOINT_ANGLES):
-                obs[key][rows] = 0.0
-
-        def noisy(key: str, value: np.ndarray) -> np.ndarray:
-            part = self._noise_slices.get(key)
-            return value if part is None else value + self._noise_std[key] * noise[:, part]
-
-        yaw = roll_pitch_yaw[:, 2]
-        imu = np.empty((n, 5))
-        imu[:, :2], imu[:, 2:] = roll_pitch_yaw[:, :2], ang_vel
+                obs[key][reset] = 0.0
+        rear = rear_heights if self._rear else self._none
         if self._errors is not None:
-            imu += self._imu_bias
             heights = self._map_errors(heights, time_s, self._grid)
-        imu = noisy(keys.IMU, imu)
-        joints = noisy(keys.JOINT_ANGLES, joint_angles)
-        for key, new in ((keys.IMU, imu), (keys.JOINT_ANGLES, joints)):
-            history = obs[key]
-            history[rows, :-1] = history[rows, 1:]
-            history[rows, -1] = new[rows]
-        obs[keys.HEIGHTMAP][rows] = noisy(keys.HEIGHTMAP, heights)[rows]
-        if self._rear:
-            rear = rear_heights
-            if self._errors is not None:
+            if self._rear:
                 rear = self._map_errors(rear, time_s, self._rear_grid)
-            obs[keys.REAR_HEIGHTMAP][rows] = noisy(keys.REAR_HEIGHTMAP, rear)[rows]
-        planar = np.empty((n, 2, 2))  # (velocity, target) rotated into the yaw frame at once
-        planar[:, 0], planar[:, 1] = lin_vel[:, :2], target_world
-        planar = to_yaw_frame(planar, yaw[:, None])
-        velocity = obs[keys.BASE_LINEAR_VELOCITY]
-        velocity[rows, :2], velocity[rows, 2] = planar[rows, 0], lin_vel[rows, 2]
-        obs[keys.FOOT_CONTACTS][rows] = np.where(touch > FOOT_CONTACT_FORCE_N, 1.0, -1.0)[rows]
-        every = slice(None) if reset is None else rows  # the reference steps for every row
-        obs[keys.REFERENCE_CONTACTS][every] = reference_contacts[every]
-        obs[keys.TARGET_DISPLACEMENT][rows] = planar[rows, 1]
+        c = np.ascontiguousarray
+        _observations.write(
+            keep, c(frame), c(base_velocity), c(joint_angles), c(target_world), c(touch),
+            c(heights), c(rear), self._imu_bias if self._errors is not None else self._none,
+            noise, *self._stds, c(reference_contacts), obs[keys.IMU], obs[keys.JOINT_ANGLES],
+            obs[keys.HEIGHTMAP], obs[keys.REAR_HEIGHTMAP] if self._rear else self._none,
+            obs[keys.BASE_LINEAR_VELOCITY], obs[keys.FOOT_CONTACTS],
+            obs[keys.REFERENCE_CONTACTS], obs[keys.TARGET_DISPLACEMENT], self._offsets,
+            reset is None, FOOT_CONTACT_FORCE_N)

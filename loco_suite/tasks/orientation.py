@@ -14,6 +14,8 @@ from loco_suite.tasks import _orientation
 
 ROLL_PITCH_YAW = slice(0, 3)
 """`body_frame`'s columns of roll, pitch, yaw (rad), R = Rz(yaw) Ry(pitch) Rx(roll)."""
+YAW = 2
+"""Its column of yaw."""
 TILT = slice(3, 5)
 """Its columns (R20, R21): row 2 of R is the world up axis in the body frame, so these are
 its body-x and body-y components (the world-z components of the body's x and y axes); both
