@@ -103,12 +103,14 @@ def builtin_weights() -> dict[str, str]:
 def _rows(*values: ArrayLike) -> tuple[tuple[int, ...], list[NDArray[np.float64]]]:
     """The common batch shape of `values` (..., k_i) and each as a C-contiguous float64
     array over it: the kernels' (n, k_i) rows."""
-    arrays = [np.asarray(value, dtype=np.float64) for value in values]
+    arrays = [np.ascontiguousarray(value, dtype=np.float64) for value in values]
     batch = arrays[0].shape[:-1]
-    if any(array.shape[:-1] != batch for array in arrays[1:]):
-        batch = np.broadcast_shapes(*(array.shape[:-1] for array in arrays))
-        arrays = [np.broadcast_to(array, batch + array.shape[-1:]) for array in arrays]
-    return batch, [np.ascontiguousarray(array) for array in arrays]
+    for array in arrays[1:]:
+        if array.shape[:-1] != batch:
+            batch = np.broadcast_shapes(*(array.shape[:-1] for array in arrays))
+            return batch, [np.ascontiguousarray(np.broadcast_to(array, batch + array.shape[-1:]))
+                           for array in arrays]
+    return batch, arrays
 
 
 def as_value(x: NDArray[np.float64]) -> Value:
