@@ -1,5 +1,6 @@
 /* The heightmap's fans of rays cast into planes, boxes and height fields, as mj_multiRay.
  *
+ * `fans` turns every sub-env's fan of rays to its base's pose, and
  * `primitives` casts every sub-env's fan of a batch into its planes and boxes in one call,
  * with the arithmetic of loco_suite.walkers.ray_casting (MuJoCo's, tested bit for bit), where
  * numpy spends ~20 us per sub-env on ~40 array operations. `hfield` casts one fan into one
@@ -555,7 +556,61 @@ done:
   return result;
 }
 
+PyDoc_STRVAR(fans_doc,
+"fans(base_pos, yaw_rad, head_offset_m, local_xy, dirs_z, origins, yaw_cos_sin, dirs) -> None\n\n"
+"The fans of n bases at base_pos (float64, (n, 3)) facing yaw_rad (n,): each fan's origin,\n"
+"head_offset_m ahead of its base along the yaw, into origins (n, 3); (cos, sin) of each yaw\n"
+"(libm's) into yaw_cos_sin (n, 2); the R rays' directions into dirs (n, R, 3): the body-frame\n"
+"local_xy (R, 2) turned by the yaw (OpenBLAS's dgemm arithmetic: the second product fused\n"
+"onto the first), dirs_z (R,) unchanged.");
+
+static PyObject* fans(PyObject* self, PyObject* args) {
+  Py_buffer base, yaws, local, dz, origins, yaw_cs, dirs;
+  double head_offset;
+  if (!PyArg_ParseTuple(args, "y*y*dy*y*w*w*w*", &base, &yaws, &head_offset, &local, &dz,
+                        &origins, &yaw_cs, &dirs)) {
+    return NULL;
+  }
+  PyObject* result = NULL;
+  const Py_ssize_t n = yaws.len / (Py_ssize_t)sizeof(double);
+  const Py_ssize_t nray = dz.len / (Py_ssize_t)sizeof(double);
+  if (check_len(&base, 3*n*(Py_ssize_t)sizeof(double), "base_pos") &&
+      check_len(&local, 2*nray*(Py_ssize_t)sizeof(double), "local_xy") &&
+      check_len(&origins, 3*n*(Py_ssize_t)sizeof(double), "origins") &&
+      check_len(&yaw_cs, 2*n*(Py_ssize_t)sizeof(double), "yaw_cos_sin") &&
+      check_len(&dirs, 3*n*nray*(Py_ssize_t)sizeof(double), "dirs")) {
+    const double *b = base.buf, *yaw = yaws.buf, *xy = local.buf, *z = dz.buf;
+    double *o = origins.buf, *cs = yaw_cs.buf, *d = dirs.buf;
+    for (Py_ssize_t i = 0; i < n; i++) {
+      const double c = cos(yaw[i]), s = sin(yaw[i]);
+      cs[2*i] = c;
+      cs[2*i+1] = s;
+      o[3*i] = b[3*i] + c * head_offset;
+      o[3*i+1] = b[3*i+1] + s * head_offset;
+      o[3*i+2] = b[3*i+2];
+      double* ray = d + 3*i*nray;
+      for (Py_ssize_t k = 0; k < nray; k++, ray += 3) {
+        const double lx = xy[2*k], ly = xy[2*k+1];
+        ray[0] = fma(ly, -s, lx * c);
+        ray[1] = fma(ly, c, lx * s);
+        ray[2] = z[k];
+      }
+    }
+    result = Py_None;
+    Py_INCREF(result);
+  }
+  PyBuffer_Release(&base);
+  PyBuffer_Release(&yaws);
+  PyBuffer_Release(&local);
+  PyBuffer_Release(&dz);
+  PyBuffer_Release(&origins);
+  PyBuffer_Release(&yaw_cs);
+  PyBuffer_Release(&dirs);
+  return result;
+}
+
 static PyMethodDef methods[] = {
+  {"fans", fans, METH_VARARGS, fans_doc},
   {"hfield", hfield, METH_VARARGS, hfield_doc},
   {"hfields", hfields, METH_VARARGS, hfields_doc},
   {"primitives", primitives, METH_VARARGS, primitives_doc},

@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import mujoco
@@ -39,7 +38,7 @@ class BatchRayCaster:
             raise ValueError("BatchRayCaster needs one ray grid for all sub-envs")
         n = len(self._scanners)
         self._scenes = [RayScene(model) for model in self._models]
-        self._local_xy = first.dirs_local_xy
+        self._local_xy = np.ascontiguousarray(first.dirs_local_xy)
         self._dirs_z = first.directions_local[:, 2].copy()
         self._slope_box = first.slope_box
         self._head_offset_m = first.config.head_offset_m
@@ -140,21 +139,18 @@ class BatchRayCaster:
         scanner's `cast` would (-1 for a miss); inactive rows are left alone."""
         every = bool(self._all_castable and active.all())
         rows = self._every_row if every else np.flatnonzero(active & self._castable)
-        # math.cos / math.sin as the scanner's cast, so the directions match it bit for bit.
-        yaws = (yaw_rad if every else yaw_rad[rows]).tolist()
-        cos_yaw = np.array([math.cos(yaw) for yaw in yaws])
-        sin_yaw = np.array([math.sin(yaw) for yaw in yaws])
-        base = base_pos if every else base_pos[rows]
         origin = np.empty((rows.size, 3))
-        origin[:, 0] = base[:, 0] + cos_yaw * self._head_offset_m
-        origin[:, 1] = base[:, 1] + sin_yaw * self._head_offset_m
-        origin[:, 2] = base[:, 2]
+        yaw = np.empty((rows.size, 2))  # cos, sin: libm's, as the scanner's cast
+        dirs = np.empty((rows.size, self._dirs_z.size, 3))
+        _fan_rays.fans(np.ascontiguousarray(base_pos if every else base_pos[rows]),
+                       np.ascontiguousarray(yaw_rad if every else yaw_rad[rows]),
+                       self._head_offset_m, self._local_xy, self._dirs_z, origin, yaw, dirs)
         if self._other_valid.shape[1]:
-            near_other = (self._reachable(origin, cos_yaw, sin_yaw, self._other_low[rows],
+            near_other = (self._reachable(origin, yaw[:, 0], yaw[:, 1], self._other_low[rows],
                                           self._other_high[rows])
                           & self._other_valid[rows]).any(axis=1)
             keep = ~near_other
-            rows, origin, cos_yaw, sin_yaw = rows[keep], origin[keep], cos_yaw[keep], sin_yaw[keep]
+            rows, origin, yaw, dirs = rows[keep], origin[keep], yaw[keep], dirs[keep]
         if rows.size < np.count_nonzero(active):
             alone = np.ones(active.size, bool)
             alone[rows] = False
@@ -163,13 +159,7 @@ class BatchRayCaster:
                                        float(yaw_rad[i]), geom_id[i], dist[i])
         if rows.size == 0:
             return
-        rotation_t = np.empty((rows.size, 2, 2))
-        rotation_t[:, 0, 0], rotation_t[:, 0, 1] = cos_yaw, sin_yaw
-        rotation_t[:, 1, 0], rotation_t[:, 1, 1] = -sin_yaw, cos_yaw
-        dirs = np.empty((rows.size, self._dirs_z.size, 3))
-        dirs[..., :2] = np.matmul(self._local_xy, rotation_t)  # the scanner's np.dot, stacked
-        dirs[..., 2] = self._dirs_z
-        best_geom, best = self._cast_compiled(rows, origin, dirs, cos_yaw, sin_yaw)
+        best_geom, best = self._cast_compiled(rows, origin, dirs, yaw)
         if rows.size == dist.shape[0]:
             dist[:], geom_id[:] = best, best_geom
         else:
@@ -195,7 +185,7 @@ class BatchRayCaster:
         self._slot_size[index, cubes] = model.geom_size[scene.moving]
 
     def _cast_compiled(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
-                       cos_yaw: np.ndarray, sin_yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                       yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(geom ids, distances) (m, R) of the fans of `rows` by `_fan_rays`: boxes out of a
         fan's reach (culled in C: static boxes and height fields by their bounding boxes,
         thrown cubes by their bounding spheres now) are skipped."""
@@ -214,8 +204,6 @@ class BatchRayCaster:
             np.add(pos[:, cubes], radius, out=high[:, cubes])
         geom_id = np.empty(dirs.shape[:2], np.int32)
         dist = np.empty(dirs.shape[:2])
-        yaw = np.empty((rows.size, 2))
-        yaw[:, 0], yaw[:, 1] = cos_yaw, sin_yaw
         _fan_rays.primitives(origin, dirs, yaw, self._slopes, ids, kinds, pos, mat, size, low,
                              high, geom_id, dist)
         if self._pair_fan.size:
