@@ -35,7 +35,7 @@ class LocoEnvironment(composer.Environment):
         )
         return ControlStepUpdater(
             self._task.observables, 1, self._strip_singleton_obs_buffer_dim,
-            pad_with_initial_value,
+            pad_with_initial_value, task=self._task,
         )
 
     def _substep(self, action) -> None:

@@ -169,6 +169,13 @@ class Locomotion(LocoTask):
     def task_observables(self) -> dict[str, observable.Observable]:
         return self._task_observables
 
+    def observation_row(self) -> dict[str, np.ndarray]:
+        """Each task observable's value now: this world's rows of the step's buffers (views),
+        what their observables read."""
+        step = self.step
+        step.observe_reset(self._row)
+        return {key: buffer[self._row] for key, buffer in step.observations.items()}
+
     @property
     def observables(self) -> dict[str, observable.Observable]:
         """The task's observables first (in `OBSERVATION_KEYS` order, the walker's of the
