@@ -1,7 +1,8 @@
 /* The reward terms of loco_suite.tasks.rewards over n rows, one call per term.
  *
  * loco_suite.tasks.rewards documents the maths (paper Sec. "Reward Design") and checks the
- * shapes; these kernels are its arithmetic. numpy's per-call overhead on a few rows costs
+ * shapes; these kernels are its arithmetic, each result weighted as
+ * loco_suite.tasks.reward_terms weights it, (weight * r) * scale. numpy's per-call overhead on a few rows costs
  * more than the arithmetic, so each term is one call. Every operation is numpy's, in its
  * order: sums as numpy's pairwise `add.reduce` (from 0.0 below eight terms, eight
  * accumulators from eight), `maximum` and `clip` passing NaNs on, libm's exp and atan2 (which
@@ -54,14 +55,15 @@ static void release(Py_buffer* buffers, int count) {
 }
 
 PyDoc_STRVAR(velocity_doc,
-"velocity(displacement, target, out, c_alpha, c_beta, overshoot_band, overshoot_penalty)\n\n"
-"r_v of n rows into out (n,): displacement, target (n, 2) float64, contiguous.");
+"velocity(displacement, target, out, c_alpha, c_beta, overshoot_band, overshoot_penalty,\n"
+"         weight, scale)\n\n"
+"weight * r_v * scale of n rows into out (n,): displacement, target (n, 2) float64.");
 
 static PyObject* velocity(PyObject* self, PyObject* args) {
   Py_buffer b[3];
-  double c_alpha, c_beta, band, penalty;
-  if (!PyArg_ParseTuple(args, "y*y*w*dddd", &b[0], &b[1], &b[2], &c_alpha, &c_beta, &band,
-                        &penalty))
+  double c_alpha, c_beta, band, penalty, weight, scale;
+  if (!PyArg_ParseTuple(args, "y*y*w*dddddd", &b[0], &b[1], &b[2], &c_alpha, &c_beta, &band,
+                        &penalty, &weight, &scale))
     return NULL;
   const Py_ssize_t n = rows_of(&b[2]);
   if (!check(&b[0], 2 * n, "displacement") || !check(&b[1], 2 * n, "target")) {
@@ -82,20 +84,22 @@ static PyObject* velocity(PyObject* self, PyObject* args) {
     const double bump = exp(1.0 - 1.0 / (1.0 - c_beta * (o * o)));
     double reward = under ? gauss : (over ? bump : 0.0);
     if (penalty > 0.0) reward = reward - penalty * maximum(diff, 0.0);
-    out[i] = valid ? reward : 0.0;
+    out[i] = (weight * (valid ? reward : 0.0)) * scale;
   }
   release(b, 3);
   Py_RETURN_NONE;
 }
 
 PyDoc_STRVAR(stability_doc,
-"stability(up, out, signed_sum)\n\n"
-"r_s of n rows into out (n,): up (n, 2) float64; -||up|| or, with signed_sum, -|up_0 + up_1|.");
+"stability(up, out, signed_sum, weight, scale)\n\n"
+"weight * r_s * scale of n rows into out (n,): up (n, 2) float64; -||up|| or, with signed_sum, -|up_0 + up_1|.");
 
 static PyObject* stability(PyObject* self, PyObject* args) {
   Py_buffer b[2];
   int signed_sum;
-  if (!PyArg_ParseTuple(args, "y*w*p", &b[0], &b[1], &signed_sum)) return NULL;
+  double weight, scale;
+  if (!PyArg_ParseTuple(args, "y*w*pdd", &b[0], &b[1], &signed_sum, &weight, &scale))
+    return NULL;
   const Py_ssize_t n = rows_of(&b[1]);
   if (!check(&b[0], 2 * n, "up")) {
     release(b, 2);
@@ -104,15 +108,18 @@ static PyObject* stability(PyObject* self, PyObject* args) {
   const double* u = b[0].buf;
   double* out = b[1].buf;
   for (Py_ssize_t i = 0; i < n; i++, u += 2)
-    out[i] = signed_sum ? -fabs(u[0] + u[1]) : -sqrt((0.0 + u[0] * u[0]) + u[1] * u[1]);
+    out[i] = (weight * (signed_sum ? -fabs(u[0] + u[1])
+                                   : -sqrt((0.0 + u[0] * u[0]) + u[1] * u[1]))) * scale;
   release(b, 2);
   Py_RETURN_NONE;
 }
 
-/* out[i] = scale * sum_j a[i, j] b[i, j] (k columns), numpy's `add.reduce(a * b, -1)`. */
+/* From s = sum_j a[i, j] b[i, j] (k columns; numpy's `add.reduce(a * b, -1)`): out[i] =
+ * weight * (sign |s| or s / sign) * scale. */
 static PyObject* row_dot(PyObject* args, Py_ssize_t k, double sign, int absolute) {
   Py_buffer b[3];
-  if (!PyArg_ParseTuple(args, "y*y*w*", &b[0], &b[1], &b[2])) return NULL;
+  double weight, scale;
+  if (!PyArg_ParseTuple(args, "y*y*w*dd", &b[0], &b[1], &b[2], &weight, &scale)) return NULL;
   const Py_ssize_t n = rows_of(&b[2]);
   if (!check(&b[0], k * n, "a") || !check(&b[1], k * n, "b")) {
     release(b, 3);
@@ -124,35 +131,36 @@ static PyObject* row_dot(PyObject* args, Py_ssize_t k, double sign, int absolute
   for (Py_ssize_t i = 0; i < n; i++, x += k, y += k) {
     for (Py_ssize_t j = 0; j < k; j++) products[j] = x[j] * y[j];
     const double sum = reduce_sum(products, k);
-    out[i] = absolute ? sign * fabs(sum) : sum / sign;
+    out[i] = (weight * (absolute ? sign * fabs(sum) : sum / sign)) * scale;
   }
   release(b, 3);
   Py_RETURN_NONE;
 }
 
 PyDoc_STRVAR(contact_doc,
-"contact(ground_fraction, ref_contacts, out)\n\n"
-"r_f of n rows into out (n,): sum_i g_i f_i / 4 of (n, 4) float64 arrays.");
+"contact(ground_fraction, ref_contacts, out, weight, scale)\n\n"
+"weight * r_f * scale of n rows into out (n,): sum_i g_i f_i / 4 of (n, 4) float64 arrays.");
 
 static PyObject* contact(PyObject* self, PyObject* args) {
   return row_dot(args, NUM_LEGS, NUM_LEGS, 0);
 }
 
 PyDoc_STRVAR(energy_doc,
-"energy(torque, joint_vel, out)\n\n"
-"r_e of n rows into out (n,): -|tau . qdot| of (n, 12) float64 arrays.");
+"energy(torque, joint_vel, out, weight, scale)\n\n"
+"weight * r_e * scale of n rows into out (n,): -|tau . qdot| of (n, 12) float64 arrays.");
 
 static PyObject* energy(PyObject* self, PyObject* args) {
   return row_dot(args, 12, -1.0, 1);
 }
 
 PyDoc_STRVAR(heading_doc,
-"heading(heading, target, out)\n\n"
-"r_h of n rows into out (n,): -|atan2(h x t, h . t)| of (n, 2) float64, 0 where |t| ~ 0.");
+"heading(heading, target, out, weight, scale)\n\n"
+"weight * r_h * scale of n rows into out (n,): -|atan2(h x t, h . t)| of (n, 2) float64, 0 where |t| ~ 0.");
 
 static PyObject* heading(PyObject* self, PyObject* args) {
   Py_buffer b[3];
-  if (!PyArg_ParseTuple(args, "y*y*w*", &b[0], &b[1], &b[2])) return NULL;
+  double weight, scale;
+  if (!PyArg_ParseTuple(args, "y*y*w*dd", &b[0], &b[1], &b[2], &weight, &scale)) return NULL;
   const Py_ssize_t n = rows_of(&b[2]);
   if (!check(&b[0], 2 * n, "heading") || !check(&b[1], 2 * n, "target")) {
     release(b, 3);
@@ -164,20 +172,21 @@ static PyObject* heading(PyObject* self, PyObject* args) {
     const double cross = h[0] * t[1] - h[1] * t[0];
     const double dot = (0.0 + h[0] * t[0]) + h[1] * t[1];
     const int valid = sqrt((0.0 + t[0] * t[0]) + t[1] * t[1]) >= MIN_TARGET_NORM;
-    out[i] = valid ? -fabs(atan2(cross, dot)) : 0.0;
+    out[i] = (weight * (valid ? -fabs(atan2(cross, dot)) : 0.0)) * scale;
   }
   release(b, 3);
   Py_RETURN_NONE;
 }
 
 PyDoc_STRVAR(clearance_doc,
-"clearance(foot_z, terrain_z, ref_contacts, out, rise_m, margin_m)\n\n"
-"r_c of n rows into out (n,): foot_z, ref_contacts (n, 4), terrain_z (n, 4, s) float64.");
+"clearance(foot_z, terrain_z, ref_contacts, out, rise_m, margin_m, weight, scale)\n\n"
+"weight * r_c * scale of n rows into out (n,): foot_z, ref_contacts (n, 4), terrain_z (n, 4, s) float64.");
 
 static PyObject* clearance(PyObject* self, PyObject* args) {
   Py_buffer b[4];
-  double rise_m, margin_m;
-  if (!PyArg_ParseTuple(args, "y*y*y*w*dd", &b[0], &b[1], &b[2], &b[3], &rise_m, &margin_m))
+  double rise_m, margin_m, weight, scale;
+  if (!PyArg_ParseTuple(args, "y*y*y*w*dddd", &b[0], &b[1], &b[2], &b[3], &rise_m, &margin_m,
+                        &weight, &scale))
     return NULL;
   const Py_ssize_t n = rows_of(&b[3]);
   const Py_ssize_t s = n ? b[1].len / (Py_ssize_t)sizeof(double) / (n * NUM_LEGS) : 1;
@@ -200,21 +209,23 @@ static PyObject* clearance(PyObject* self, PyObject* args) {
       above = above < 0.0 ? 0.0 : (above > 1.0 ? 1.0 : above);  /* NaN passes: numpy's clip */
       bonus[leg] = (*ref < 0.0 && rise) ? above : 0.0;
     }
-    out[i] = reduce_sum(bonus, NUM_LEGS) / NUM_LEGS;
+    out[i] = (weight * (reduce_sum(bonus, NUM_LEGS) / NUM_LEGS)) * scale;
   }
   release(b, 4);
   Py_RETURN_NONE;
 }
 
 PyDoc_STRVAR(joint_limit_doc,
-"joint_limit(joint_pos, low, high, out, soft_margin_rad)\n\n"
-"r_q of n rows into out (n,): -sum_j max(lo_j + m - q_j, q_j - hi_j + m, 0) of (n, k)\n"
+"joint_limit(joint_pos, low, high, out, soft_margin_rad, weight, scale)\n\n"
+"weight * r_q * scale of n rows into out (n,): -sum_j max(lo_j + m - q_j, q_j - hi_j + m, 0) of (n, k)\n"
 "joint_pos and (k,) bounds, float64 (k <= 16).");
 
 static PyObject* joint_limit(PyObject* self, PyObject* args) {
   Py_buffer b[4];
-  double margin;
-  if (!PyArg_ParseTuple(args, "y*y*y*w*d", &b[0], &b[1], &b[2], &b[3], &margin)) return NULL;
+  double margin, weight, scale;
+  if (!PyArg_ParseTuple(args, "y*y*y*w*ddd", &b[0], &b[1], &b[2], &b[3], &margin, &weight,
+                        &scale))
+    return NULL;
   const Py_ssize_t n = rows_of(&b[3]);
   const Py_ssize_t k = b[1].len / (Py_ssize_t)sizeof(double);
   if (k > 16 || !check(&b[0], k * n, "joint_pos") || !check(&b[2], k, "high")) {
@@ -228,7 +239,7 @@ static PyObject* joint_limit(PyObject* self, PyObject* args) {
   for (Py_ssize_t i = 0; i < n; i++, q += k) {
     for (Py_ssize_t j = 0; j < k; j++)
       excess[j] = maximum(maximum((low[j] + margin) - q[j], (q[j] - high[j]) + margin), 0.0);
-    out[i] = -reduce_sum(excess, k);
+    out[i] = (weight * -reduce_sum(excess, k)) * scale;
   }
   release(b, 4);
   Py_RETURN_NONE;

@@ -4,14 +4,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from loco_suite.tasks.reward_extras import TermFunction, import_term
+from loco_suite.tasks.reward_extras import import_term
 from loco_suite.tasks.rewards import (
     DEFAULT_REWARD_CONFIG,
     WEIGHT_PREFIX,
@@ -54,40 +54,46 @@ class RewardInputs:
 
 @dataclass(frozen=True)
 class RewardTerm:
-    """A built-in term's function; ``optional`` terms (not in the paper) skip at weight 0."""
+    """A built-in term: ``function(inputs, config, weight, scale)`` is ``weight * r * scale``;
+    ``optional`` terms (not in the paper) skip at weight 0."""
 
-    function: TermFunction
+    function: Callable[..., Value]
     optional: bool = False
 
 
-def _heading_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+def _heading_term(inputs: RewardInputs, config: RewardConfig, weight: float,
+                  scale: float) -> Value:
     if inputs.heading_xy is None:
         raise ValueError("w_heading > 0 needs heading_xy, the trunk's x axis in world xy")
-    return heading_reward(inputs.heading_xy, inputs.target_xy)
+    return heading_reward(inputs.heading_xy, inputs.target_xy, weight=weight, scale=scale)
 
 
-def _clearance_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+def _clearance_term(inputs: RewardInputs, config: RewardConfig, weight: float,
+                    scale: float) -> Value:
     if inputs.foot_z is None or inputs.terrain_z is None:
         raise ValueError("w_clearance > 0 needs clearance inputs foot_z and terrain_z")
-    return clearance_reward(inputs.foot_z, inputs.terrain_z, inputs.ref_contacts, config)
+    return clearance_reward(inputs.foot_z, inputs.terrain_z, inputs.ref_contacts, config,
+                            weight=weight, scale=scale)
 
 
-def _joint_limit_term(inputs: RewardInputs, config: RewardConfig) -> Value:
+def _joint_limit_term(inputs: RewardInputs, config: RewardConfig, weight: float,
+                      scale: float) -> Value:
     if inputs.joint_pos is None or inputs.joint_range_rad is None:
         raise ValueError("w_joint_limit > 0 needs joint_pos and joint_range_rad")
     return joint_limit_reward(inputs.joint_pos, inputs.joint_range_rad,
-                              config.joint_limit_soft_margin_rad)
+                              config.joint_limit_soft_margin_rad, weight=weight, scale=scale)
 
 
 # The built-in terms of Eq. reward (then the three not in the paper), in the order reported.
 REWARD_TERMS: Mapping[str, RewardTerm] = MappingProxyType({
-    "velocity": RewardTerm(lambda inputs, config: velocity_reward(
-        inputs.displacement_xy, inputs.target_xy, config)),
-    "stability": RewardTerm(lambda inputs, config: stability_reward(
-        inputs.up_xy, config.stability_mode)),
-    "contact": RewardTerm(lambda inputs, config: contact_reward(
-        inputs.ground_fraction, inputs.ref_contacts)),
-    "energy": RewardTerm(lambda inputs, config: energy_reward(inputs.torque, inputs.joint_vel)),
+    "velocity": RewardTerm(lambda inputs, config, weight, scale: velocity_reward(
+        inputs.displacement_xy, inputs.target_xy, config, weight=weight, scale=scale)),
+    "stability": RewardTerm(lambda inputs, config, weight, scale: stability_reward(
+        inputs.up_xy, config.stability_mode, weight=weight, scale=scale)),
+    "contact": RewardTerm(lambda inputs, config, weight, scale: contact_reward(
+        inputs.ground_fraction, inputs.ref_contacts, weight=weight, scale=scale)),
+    "energy": RewardTerm(lambda inputs, config, weight, scale: energy_reward(
+        inputs.torque, inputs.joint_vel, weight=weight, scale=scale)),
     "heading": RewardTerm(_heading_term, optional=True),
     "clearance": RewardTerm(_clearance_term, optional=True),
     "joint_limit": RewardTerm(_joint_limit_term, optional=True),
@@ -105,7 +111,7 @@ def reward_terms(inputs: RewardInputs,
     for name, term in REWARD_TERMS.items():
         weight = getattr(config, _WEIGHT_FIELDS[name])
         if not (term.optional and weight == 0.0):
-            terms[name] = weight * term.function(inputs, config) * scale
+            terms[name] = term.function(inputs, config, weight, scale)
     for name, (function, weight) in config.extra_terms:
         if weight == 0.0:
             continue

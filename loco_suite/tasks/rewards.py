@@ -2,7 +2,8 @@
 
 r_t = (w_v r_v + w_s r_s + w_f r_f + w_e r_e) * dt_control, as the authors' code; summed by
 loco_suite.tasks.reward_terms. Pure functions over leading batch dimensions; each term's
-arithmetic is one call of the compiled `_rewards` kernel over all rows.
+arithmetic is one call of the compiled `_rewards` kernel over all rows, which also applies the
+step's weighting, (weight * r) * scale, when given one (r itself by default).
 """
 
 from __future__ import annotations
@@ -119,7 +120,8 @@ def as_value(x: NDArray[np.float64]) -> Value:
 
 
 def velocity_reward(displacement_xy: ArrayLike, target_xy: ArrayLike,
-                    config: RewardConfig = DEFAULT_REWARD_CONFIG) -> Value:
+                    config: RewardConfig = DEFAULT_REWARD_CONFIG, *, weight: float = 1.0,
+                    scale: float = 1.0) -> Value:
     """Velocity-tracking reward r_v (paper Eq. for r^t_v, code's d_tgt - 1), 1 at exact tracking.
     diff = d.t/|t|^2 - 1: Gaussian exp(-c_alpha diff^2) below 0, bump
     exp(1 - 1/(1 - c_beta diff^2)) up to overshoot_band, then 0, less overshoot_penalty
@@ -127,46 +129,50 @@ def velocity_reward(displacement_xy: ArrayLike, target_xy: ArrayLike,
     batch, (d, t) = _rows(displacement_xy, target_xy)
     out = np.empty(batch)
     _rewards.velocity(d, t, out, config.c_alpha, config.c_beta, config.overshoot_band,
-                      config.overshoot_penalty)
+                      config.overshoot_penalty, weight, scale)
     return as_value(out)
 
 
-def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm") -> Value:
+def stability_reward(up_xy: ArrayLike, mode: StabilityMode = "norm", *,
+                     weight: float = 1.0, scale: float = 1.0) -> Value:
     """Orientation penalty r_s (paper Eq. for r^t_s), <= 0, from ``up_xy`` = (R20, R21).
     "norm": -||(R20, R21)|| = -sin(tilt) (paper); "signed_sum": -|R20 + R21| (authors' code)."""
     if mode not in STABILITY_MODES:
         raise ValueError(f"mode must be one of {STABILITY_MODES}, got {mode!r}")
     batch, (u,) = _rows(up_xy)
     out = np.empty(batch)
-    _rewards.stability(u, out, mode == "signed_sum")
+    _rewards.stability(u, out, mode == "signed_sum", weight, scale)
     return as_value(out)
 
 
-def contact_reward(ground_fraction: ArrayLike, ref_contacts: ArrayLike) -> Value:
+def contact_reward(ground_fraction: ArrayLike, ref_contacts: ArrayLike, *,
+                   weight: float = 1.0, scale: float = 1.0) -> Value:
     """Contact-imitation reward r_f = sum_i g_i f_ref_i / 4 (paper Eq. for r^t_f, code variant).
     g: fraction of substeps each foot touched ground (code's (dt - air_time)/dt); f_ref: +-1."""
     batch, (g, f) = _rows(ground_fraction, ref_contacts)
     if g.shape[-1] != NUM_LEGS or f.shape[-1] != NUM_LEGS:
         raise ValueError(f"last axis must hold {NUM_LEGS} feet, got {g.shape} and {f.shape}")
     out = np.empty(batch)
-    _rewards.contact(g, f, out)
+    _rewards.contact(g, f, out, weight, scale)
     return as_value(out)
 
 
-def energy_reward(torque: ArrayLike, joint_vel: ArrayLike) -> Value:
+def energy_reward(torque: ArrayLike, joint_vel: ArrayLike, *, weight: float = 1.0,
+                  scale: float = 1.0) -> Value:
     """Energy penalty r_e = -|tau . qdot| (paper Eq. for r^t_e), in W, from N m and rad/s."""
     batch, (tau, qdot) = _rows(torque, joint_vel)
     out = np.empty(batch)
-    _rewards.energy(tau, qdot, out)
+    _rewards.energy(tau, qdot, out, weight, scale)
     return as_value(out)
 
 
-def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike) -> Value:
+def heading_reward(heading_xy: ArrayLike, target_xy: ArrayLike, *, weight: float = 1.0,
+                   scale: float = 1.0) -> Value:
     """Heading penalty r_h = -|angle from trunk x axis (R00, R10) to target| (rad), not in paper.
     0 where the target is (almost) zero, as r_v."""
     batch, (h, t) = _rows(heading_xy, target_xy)
     out = np.empty(batch)
-    _rewards.heading(h, t, out)
+    _rewards.heading(h, t, out, weight, scale)
     return as_value(out)
 
 
@@ -183,7 +189,8 @@ def clearance_points(foot_xy: ArrayLike, heading_xy: ArrayLike,
 
 
 def clearance_reward(foot_z: ArrayLike, terrain_z: ArrayLike, ref_contacts: ArrayLike,
-                     config: RewardConfig = DEFAULT_REWARD_CONFIG) -> Value:
+                     config: RewardConfig = DEFAULT_REWARD_CONFIG, *, weight: float = 1.0,
+                    scale: float = 1.0) -> Value:
     """Swing-foot clearance bonus r_c in [0, 1] (not in the paper): mean over feet of
     clip((z - top) / margin, 0, 1) for swing feet facing a rise; 0 on flat ground and in stance.
     """
@@ -197,17 +204,18 @@ def clearance_reward(foot_z: ArrayLike, terrain_z: ArrayLike, ref_contacts: Arra
         terrain = np.broadcast_to(terrain, batch + terrain.shape[-2:])
     out = np.empty(batch)
     _rewards.clearance(z, np.ascontiguousarray(terrain), f, out, config.clearance_rise_m,
-                       config.clearance_margin_m)
+                       config.clearance_margin_m, weight, scale)
     return as_value(out)
 
 
 def joint_limit_reward(joint_pos: ArrayLike, joint_range_rad: tuple[ArrayLike, ArrayLike],
-                       soft_margin_rad: float) -> Value:
+                       soft_margin_rad: float, *, weight: float = 1.0,
+                       scale: float = 1.0) -> Value:
     """Joint-range penalty r_q = -sum_j max(lo_j + m - q_j, q_j - hi_j + m, 0) (rad), <= 0,
     with m = ``soft_margin_rad`` (not in the paper)."""
     batch, (q,) = _rows(joint_pos)
     low, high = (np.ascontiguousarray(np.broadcast_to(np.asarray(bound, dtype=np.float64),
                                                       q.shape[-1:])) for bound in joint_range_rad)
     out = np.empty(batch)
-    _rewards.joint_limit(q, low, high, out, soft_margin_rad)
+    _rewards.joint_limit(q, low, high, out, soft_margin_rad, weight, scale)
     return as_value(out)
