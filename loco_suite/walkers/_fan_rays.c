@@ -1,6 +1,7 @@
 /* The heightmap's fans of rays cast into planes, boxes and height fields, as mj_multiRay.
  *
- * `fans` turns every sub-env's fan of rays to its base's pose, and
+ * `fans` turns every sub-env's fan of rays to its base's pose, `readings` turns the cast
+ * lengths into the heightmap's readings, and
  * `primitives` casts every sub-env's fan of a batch into its planes and boxes in one call,
  * with the arithmetic of loco_suite.walkers.ray_casting (MuJoCo's, tested bit for bit), where
  * numpy spends ~20 us per sub-env on ~40 array operations. `hfield` casts one fan into one
@@ -609,8 +610,48 @@ static PyObject* fans(PyObject* self, PyObject* args) {
   return result;
 }
 
+PyDoc_STRVAR(readings_doc,
+"readings(dist, geom_id, down, min_range_m, max_range_m, out) -> None\n\n"
+"The heightmap's readings (m) into out (float64, (n, R)) from the rays' cast lengths dist\n"
+"(n, R) and hit geoms geom_id (int32, (n, R); < 0 a miss, which reads max_range_m): each ray's\n"
+"length times its vertical fraction down (R,), clipped to [min_range_m, max_range_m] (numpy's\n"
+"clip: NaN passes).");
+
+static PyObject* readings(PyObject* self, PyObject* args) {
+  Py_buffer dist, ids, down, out;
+  double min_m, max_m;
+  if (!PyArg_ParseTuple(args, "y*y*y*ddw*", &dist, &ids, &down, &min_m, &max_m, &out)) {
+    return NULL;
+  }
+  PyObject* result = NULL;
+  const Py_ssize_t nray = down.len / (Py_ssize_t)sizeof(double);
+  const Py_ssize_t size = dist.len / (Py_ssize_t)sizeof(double);
+  if (nray > 0 && size % nray == 0 &&
+      check_len(&ids, size*(Py_ssize_t)sizeof(int), "geom_id") &&
+      check_len(&out, size*(Py_ssize_t)sizeof(double), "out")) {
+    const double *d = dist.buf, *v = down.buf;
+    const int* id = ids.buf;
+    double* o = out.buf;
+    for (Py_ssize_t e = 0; e < size; e++) {
+      double h = id[e] < 0 ? max_m : d[e] * v[e % nray];
+      if (h == h) h = h < min_m ? min_m : (h > max_m ? max_m : h);
+      o[e] = h;
+    }
+    result = Py_None;
+    Py_INCREF(result);
+  } else if (!PyErr_Occurred()) {
+    PyErr_SetString(PyExc_ValueError, "dist must hold whole rows of the R rays of down");
+  }
+  PyBuffer_Release(&dist);
+  PyBuffer_Release(&ids);
+  PyBuffer_Release(&down);
+  PyBuffer_Release(&out);
+  return result;
+}
+
 static PyMethodDef methods[] = {
   {"fans", fans, METH_VARARGS, fans_doc},
+  {"readings", readings, METH_VARARGS, readings_doc},
   {"hfield", hfield, METH_VARARGS, hfield_doc},
   {"hfields", hfields, METH_VARARGS, hfields_doc},
   {"primitives", primitives, METH_VARARGS, primitives_doc},

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from loco_suite.walkers import _fan_rays
+
 ELEVATION_STEP_M = 0.01
 """Vertical march step (m) of `RayFan.elevation_readings`; hits are interpolated within it."""
 ELEVATION_MAX_DROP_M = 1.5
@@ -128,11 +130,13 @@ class RayFan:
         """Longest ray that can still read max_range_m vertically; farther hits read it."""
 
     def heights(self, dist: np.ndarray, geom_id: np.ndarray) -> np.ndarray:
-        """Readings (..., num_rays) in m from cast ray lengths and hit ids (< 0: a miss)."""
-        cfg = self.config
-        heights = dist * self.down
-        heights[geom_id < 0] = cfg.max_range_m
-        return np.clip(heights, cfg.min_range_m, cfg.max_range_m, out=heights)
+        """Readings (..., num_rays) in m from cast ray lengths and hit ids (< 0: a miss, which
+        reads max_range_m), clipped to the range (one `_fan_rays.readings` call)."""
+        dist = np.ascontiguousarray(dist, np.float64)
+        out = np.empty(dist.shape)
+        _fan_rays.readings(dist, np.ascontiguousarray(geom_id, np.int32), self.down,
+                           self.config.min_range_m, self.config.max_range_m, out)
+        return out
 
     def head_position(self, base_pos: np.ndarray, yaw_rad: float) -> np.ndarray:
         """The fan's origin (3,) m, world frame, for a base at `base_pos` facing `yaw_rad`."""
