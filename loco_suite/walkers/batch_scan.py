@@ -151,7 +151,7 @@ class BatchRayCaster:
                           & self._other_valid[rows]).any(axis=1)
             keep = ~near_other
             rows, origin, yaw, dirs = rows[keep], origin[keep], yaw[keep], dirs[keep]
-        if rows.size < np.count_nonzero(active):
+        if not every and rows.size < np.count_nonzero(active):
             alone = np.ones(active.size, bool)
             alone[rows] = False
             for i in np.flatnonzero(active & alone):
@@ -159,11 +159,12 @@ class BatchRayCaster:
                                        float(yaw_rad[i]), geom_id[i], dist[i])
         if rows.size == 0:
             return
-        best_geom, best = self._cast_compiled(rows, origin, dirs, yaw)
         if rows.size == dist.shape[0]:
-            dist[:], geom_id[:] = best, best_geom
+            self._cast_compiled(rows, origin, dirs, yaw, geom_id, dist)
         else:
-            dist[rows], geom_id[rows] = best, best_geom
+            geom_id[rows], dist[rows] = self._cast_compiled(
+                rows, origin, dirs, yaw, np.empty(dirs.shape[:2], np.int32),
+                np.empty(dirs.shape[:2]))
 
     def _reset_slots(self, index: int) -> None:
         """Sub-env `index`'s slots for `_fan_rays.primitives`: planes, its static boxes (with
@@ -185,10 +186,12 @@ class BatchRayCaster:
         self._slot_size[index, cubes] = model.geom_size[scene.moving]
 
     def _cast_compiled(self, rows: np.ndarray, origin: np.ndarray, dirs: np.ndarray,
-                       yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(geom ids, distances) (m, R) of the fans of `rows` by `_fan_rays`: boxes out of a
-        fan's reach (culled in C: static boxes and height fields by their bounding boxes,
-        thrown cubes by their bounding spheres now) are skipped."""
+                       yaw: np.ndarray, geom_id: np.ndarray, dist: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """(geom ids, distances) (m, R) of the fans of `rows` by `_fan_rays`, written into
+        `geom_id` (int32) and `dist`: boxes out of a fan's reach (culled in C: static boxes
+        and height fields by their bounding boxes, thrown cubes by their bounding spheres now)
+        are skipped."""
         every = rows.size == self._slot_ids.shape[0]
         index = slice(None) if every else rows
         ids, pos, mat = self._slot_ids[index], self._slot_pos[index], self._slot_mat[index]
@@ -202,8 +205,6 @@ class BatchRayCaster:
             radius = self._cube_radius[index]
             np.subtract(pos[:, cubes], radius, out=low[:, cubes])
             np.add(pos[:, cubes], radius, out=high[:, cubes])
-        geom_id = np.empty(dirs.shape[:2], np.int32)
-        dist = np.empty(dirs.shape[:2])
         _fan_rays.primitives(origin, dirs, yaw, self._slopes, ids, kinds, pos, mat, size, low,
                              high, geom_id, dist)
         if self._pair_fan.size:
