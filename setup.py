@@ -1,7 +1,8 @@
-"""Builds loco_suite's seven C extensions (the package metadata is in pyproject.toml).
+"""Builds loco_suite's eight C extensions (the package metadata is in pyproject.toml).
 
 `loco_suite.tasks._hopf` steps the CPG's oscillators of one env or a batch.
 `loco_suite.tasks._actions` turns the policy's actions into PD targets.
+`loco_suite.tasks._commands` computes the steering targets of all rows.
 `loco_suite.tasks._observations` writes the policy observables of all rows.
 `loco_suite.tasks._orientation` reads the trunk's angles and axes from its quaternions.
 `loco_suite.tasks._rewards` computes each reward term over all rows in one call.
@@ -22,6 +23,11 @@ setup(ext_modules=[
     Extension(
         "loco_suite.tasks._actions",
         sources=["loco_suite/tasks/_actions.c"],
+        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
+    ),
+    Extension(
+        "loco_suite.tasks._commands",
+        sources=["loco_suite/tasks/_commands.c"],
         extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
     ),
     Extension(

@@ -13,6 +13,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loco_suite.tasks import _commands
+
 VALID_GAITS: tuple[str, ...] = ("trot", "walk", "pace", "bound", "pronk")
 MAX_FREQUENCY_HZ = 5.0  # above it a cycle spans < 8 control steps at 40 Hz
 MAX_SPEED_MPS = 1.5  # about the A1's maximum trotting speed
@@ -190,12 +192,17 @@ def steering_displacement(base_xy: ArrayLike, speed_mps: ArrayLike, lateral_targ
     if not (math.isfinite(time_constant_s) and time_constant_s > 0.0):
         raise ValueError(f"time_constant_s must be finite and > 0, got {time_constant_s}")
     xy = np.asarray(base_xy, dtype=np.float64)
-    dx = np.asarray(speed_mps, dtype=np.float64) * control_dt_s
-    bound = LATERAL_FRACTION * dx
-    out = np.empty(xy.shape)
-    out[..., 0] = dx
-    offset = np.asarray(lateral_target_m) - xy[..., 1]
-    out[..., 1] = np.clip(offset * (control_dt_s / time_constant_s), -bound, bound)
+    speed = np.asarray(speed_mps, dtype=np.float64)
+    lateral = np.asarray(lateral_target_m, dtype=np.float64)
+    batch = xy.shape[:-1]
+    if speed.shape != batch or lateral.shape != batch:
+        batch = np.broadcast_shapes(batch, speed.shape, lateral.shape)
+        xy, speed, lateral = (np.broadcast_to(xy, batch + (2,)), np.broadcast_to(speed, batch),
+                              np.broadcast_to(lateral, batch))
+    out = np.empty(batch + (2,))
+    _commands.steering(np.ascontiguousarray(xy), np.ascontiguousarray(speed),
+                       np.ascontiguousarray(lateral), control_dt_s,
+                       control_dt_s / time_constant_s, LATERAL_FRACTION, out)
     return out
 
 
