@@ -138,7 +138,10 @@ class ActionPipeline:
         act = np.ascontiguousarray(action, dtype=np.float64)
         if act.shape != self._prev_target.shape:
             raise ValueError(f"action shape {act.shape} != state shape {self._prev_target.shape}")
-        q = np.ascontiguousarray(np.broadcast_to(np.asarray(current_q, np.float64), act.shape))
+        q = np.asarray(current_q, np.float64)
+        if q.shape != act.shape:
+            q = np.broadcast_to(q, act.shape)
+        q = np.ascontiguousarray(q)
         target = np.empty(act.shape)
         self.last_num_sanitised = _actions.step(
             act, q, self._state, self._prev_target, self.offset_pose_rad, self.b, self.a,

@@ -201,14 +201,13 @@ class LocomotionStep:
         if actions.size != n * NUM_JOINTS:
             raise ValueError(f"actions must have shape ({n}, {NUM_JOINTS}), got {actions.shape}")
         actions = actions.reshape(n, NUM_JOINTS)
-        finite = np.isfinite(actions)
-        if not finite.all():
-            self.num_sanitised += np.count_nonzero(~finite, axis=1)
         self._read_positions(self._rows.qpos.read())  # as the physics is now (moved or not)
         self._xy_before = self._base_pos[:, :2].copy()
         if self.config.actuator is not None:
             self._set_torque_limits(self._rows.qvel.read()[:, 6:])
         targets = self.pipeline(actions, self._q)
+        if self.pipeline.last_num_sanitised:  # the rows' non-finite entries, counted
+            self.num_sanitised += np.count_nonzero(~np.isfinite(actions), axis=1)
         if self._latency:
             self._targets[:] = targets  # written during each world's physics (`physics`)
         else:
