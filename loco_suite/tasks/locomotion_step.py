@@ -268,8 +268,6 @@ class LocomotionStep:
         rows = self._rows
         self.diverged[:] = diverged
         time_s = np.array([world.data.time for world in self._worlds])
-        time_s[diverged] = 0.0
-        self._time_s[:] = time_s
         qpos, qvel, torque, touch = (rows.qpos.read(), rows.qvel.read(), rows.torque.read(),
                                      rows.touch.read())
         touch_force = rows.touch_force.read().reshape(n, -1, 4)
@@ -280,9 +278,11 @@ class LocomotionStep:
         any_diverged = bool(diverged.any())
         if any_diverged:  # MuJoCo reset their data: read as zeros, kept out of the state
             ok = ~diverged
+            time_s[diverged] = 0.0
             for values in (qvel, torque, touch, touch_force, feet):
                 if values is not None:
                     values[diverged] = 0.0
+        self._time_s[:] = time_s
         self._read_positions(qpos, ok)
         for i in self._tracking:
             if ended is None or not ended[i]:
@@ -306,7 +306,9 @@ class LocomotionStep:
             joint_vel=qdot, heading_xy=heading_xy, foot_z=foot_z, terrain_z=terrain_z,
             joint_pos=self._q, joint_range_rad=self._joint_range_rad),
             reward_config)
-        reward = sum(terms.values(), np.zeros(n))
+        reward = np.zeros(n)
+        for value in terms.values():
+            reward += value  # 0 + the terms in order, as `reward_terms.total`
         fell = frame[:, UPRIGHT] < MIN_UPRIGHT_Z
         terminal = fell | diverged
         last = terminal | (time_s >= self.time_limit_s)
