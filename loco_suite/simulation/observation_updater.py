@@ -36,8 +36,9 @@ class ControlStepUpdater(updater.Updater):
         super().reset(physics, random_state)
         enabled = list(self._enabled_list)
         self._fast = not self._is_nested and all(_is_plain(e) for e in enabled)
-        own = getattr(self._task, "task_observables", {})
-        self._direct = self._fast and self._strip_singleton_buffer_dim and all(
+        rows = getattr(self._task, "observation_row", None)
+        own = getattr(self._task, "task_observables", {}) if rows is not None else {}
+        self._direct = self._fast and self._strip_singleton_buffer_dim and bool(own) and all(
             e.buffer_size == 1 and e.observable is own.get(name) and e.observable.corruptor is None
             for name, e in self._enabled_structure.items())
         self._names = list(self._enabled_structure.keys())
