@@ -73,3 +73,23 @@ def test_ppo_reports_its_samples_per_s_against_the_physics_limit(tmp_path):
     row = written["results"][0]
     assert row["fraction_of_physics_limit"] == row["samples_per_s"] / limit[
         "control_steps_per_s"]
+
+
+def test_trajectory_hashes_repeat_and_compare(tmp_path):
+    paths = [str(tmp_path / f"h{i}.json") for i in range(2)]
+    for path in paths:
+        command = [sys.executable, "-m", "benchmarks.trajectory_hashes", path, "--steps", "3"]
+        result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr[-3000:]
+    with open(paths[0]) as f:
+        hashes = json.load(f)
+    assert len(hashes) == 26 and all(len(value) == 16 for value in hashes.values())
+    same = subprocess.run([sys.executable, "-m", "benchmarks.trajectory_hashes", "--compare",
+                           *paths], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert same.returncode == 0 and "every hash the same" in same.stdout
+    hashes["flat_trot"] = "0" * 16
+    with open(paths[1], "w") as f:
+        json.dump(hashes, f)
+    moved = subprocess.run([sys.executable, "-m", "benchmarks.trajectory_hashes", "--compare",
+                            *paths], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert moved.returncode == 1 and "moved: flat_trot" in moved.stdout
