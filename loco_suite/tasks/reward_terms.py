@@ -7,6 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,10 +29,10 @@ from loco_suite.tasks.rewards import (
 )
 
 
-@dataclass(frozen=True)
-class RewardInputs:
+class RewardInputs(NamedTuple):
     """What every reward term may read at one control step (world frame, SI units), with
-    optional leading batch dimensions; the clearance and joint-limit inputs may be None."""
+    optional leading batch dimensions; the clearance and joint-limit inputs may be None.
+    Immutable; a named tuple, built at every step (a frozen dataclass costs ~3x more)."""
 
     displacement_xy: ArrayLike
     target_xy: ArrayLike
