@@ -275,7 +275,7 @@ class LocomotionStep:
             torque += rows.damper.read()
         feet = rows.feet.read().reshape(n, 4, 3) if self._clearance else None
         ok = slice(None)  # the rows whose state is read: all, unless some diverged
-        any_diverged = bool(diverged.any())
+        any_diverged = bool(np.logical_or.reduce(diverged))  # (ndarray.any: a Python wrapper)
         if any_diverged:  # MuJoCo reset their data: read as zeros, kept out of the state
             ok = ~diverged
             time_s[diverged] = 0.0

@@ -128,7 +128,7 @@ class BatchRayCaster:
         """The fans' readings (n, R) m (`RayFan.heights`) for bases at `base_pos` (n, 3)
         facing `yaw_rad` (n,); rows not `active` read as misses."""
         geom_id, dist = self._geom_id, self._dist
-        if not active.all():
+        if not np.logical_and.reduce(active):
             geom_id[~active], dist[~active] = -1, 0.0
         self.cast(base_pos, yaw_rad, active, geom_id, dist)
         return self._scanners[0].heights(dist, geom_id)
@@ -137,7 +137,7 @@ class BatchRayCaster:
              geom_id: np.ndarray, dist: np.ndarray) -> None:
         """Casts the active sub-envs' fans into `geom_id` (n, R) and `dist` (n, R), as each
         scanner's `cast` would (-1 for a miss); inactive rows are left alone."""
-        every = bool(self._all_castable and active.all())
+        every = self._all_castable and bool(np.logical_and.reduce(active))
         rows = self._every_row if every else np.flatnonzero(active & self._castable)
         origin = np.empty((rows.size, 3))
         yaw = np.empty((rows.size, 2))  # cos, sin: libm's, as the scanner's cast
