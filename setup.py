@@ -14,46 +14,13 @@ implementation of its step, so the install needs a C compiler.
 
 from setuptools import Extension, setup
 
+KERNELS = ("tasks/_hopf", "tasks/_actions", "tasks/_commands", "tasks/_observations",
+           "tasks/_orientation", "tasks/_rewards", "walkers/_fan_rays", "simulation/_data_rows")
+HEADERS = ["loco_suite/tasks/numpy_math.h", "loco_suite/walkers/ray_math.h"]
+
 setup(ext_modules=[
-    Extension(
-        "loco_suite.tasks._hopf",
-        sources=["loco_suite/tasks/_hopf.c"],
-        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: libm's bits
-    ),
-    Extension(
-        "loco_suite.tasks._actions",
-        sources=["loco_suite/tasks/_actions.c"],
-        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
-    ),
-    Extension(
-        "loco_suite.tasks._commands",
-        sources=["loco_suite/tasks/_commands.c"],
-        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
-    ),
-    Extension(
-        "loco_suite.tasks._observations",
-        sources=["loco_suite/tasks/_observations.c"],
-        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
-    ),
-    Extension(
-        "loco_suite.tasks._orientation",
-        sources=["loco_suite/tasks/_orientation.c"],
-        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
-    ),
-    Extension(
-        "loco_suite.tasks._rewards",
-        sources=["loco_suite/tasks/_rewards.c"],
-        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: numpy's bits
-    ),
-    Extension(
-        "loco_suite.walkers._fan_rays",
-        sources=["loco_suite/walkers/_fan_rays.c"],
-        depends=["loco_suite/walkers/ray_math.h"],
-        extra_compile_args=["-O3", "-ffp-contract=off"],  # no fused multiply-adds: MuJoCo's bits
-    ),
-    Extension(
-        "loco_suite.simulation._data_rows",
-        sources=["loco_suite/simulation/_data_rows.c"],
-        extra_compile_args=["-O3"],
-    ),
+    Extension(f"loco_suite.{kernel.replace('/', '.')}", sources=[f"loco_suite/{kernel}.c"],
+              depends=HEADERS,
+              extra_compile_args=["-O3", "-ffp-contract=off"])  # no fused multiply-adds
+    for kernel in KERNELS
 ])

@@ -3,27 +3,14 @@
  * loco_suite.tasks.actions documents the chain (paper Sec. "Setup of Simulation"): NaN held,
  * clip, offset, the Butterworth low-pass as a transposed direct-form II step, the rate limit
  * about the measured joints, and the joint-range bounds. Every operation is numpy's, in its
- * order (`clip` as maximum then minimum, NaNs passed on), with no fused multiply-adds.
+ * order (numpy_math.h), with no fused multiply-adds.
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "numpy_math.h"
 
 #include <math.h>
 
 #define MAX_ORDER 8
 
-static double maximum(double a, double b) { return (a >= b || a != a) ? a : b; }
-static double minimum(double a, double b) { return (a <= b || a != a) ? a : b; }
-static double clip(double x, double low, double high) { return minimum(maximum(x, low), high); }
-
-static int check(const Py_buffer* b, Py_ssize_t count, const char* name) {
-  if (b->len != count * (Py_ssize_t)sizeof(double)) {
-    PyErr_Format(PyExc_ValueError, "%s: expected %zd float64 values, got %zd bytes", name,
-                 count, b->len);
-    return 0;
-  }
-  return 1;
-}
 
 PyDoc_STRVAR(step_doc,
 "step(action, current_q, state, previous, offset, b, a, bounds, clip_rad, rate_limit_rad,\n"
@@ -48,11 +35,11 @@ static PyObject* step(PyObject* self, PyObject* args) {
   if (k < 1 || size % k || order < 1 || order > MAX_ORDER) {
     PyErr_SetString(PyExc_ValueError, "action (m, k) with k offsets and a filter of order "
                     "1..8");
-  } else if (check(&b[1], size, "current_q") && check(&b[2], order * size, "state")
-             && check(&b[3], size, "previous") && check(&b[6], order + 1, "a")
-             && check(&b[7], (flags & 4) ? 2 * k : b[7].len / (Py_ssize_t)sizeof(double),
+  } else if (check_doubles(&b[1], size, "current_q") && check_doubles(&b[2], order * size, "state")
+             && check_doubles(&b[3], size, "previous") && check_doubles(&b[6], order + 1, "a")
+             && check_doubles(&b[7], (flags & 4) ? 2 * k : b[7].len / (Py_ssize_t)sizeof(double),
                       "bounds")
-             && check(&b[8], size, "out")) {
+             && check_doubles(&b[8], size, "out")) {
     const double *action = b[0].buf, *q = b[1].buf, *offset = b[4].buf, *fb = b[5].buf,
                  *fa = b[6].buf, *bounds = b[7].buf;
     double *state = b[2].buf, *previous = b[3].buf, *out = b[8].buf;
@@ -62,7 +49,7 @@ static PyObject* step(PyObject* self, PyObject* args) {
       const int is_nan = x_in != x_in;
       if (!isfinite(x_in)) sanitised++;
       const Py_ssize_t joint = e % k;
-      double command = clip(is_nan ? 0.0 : x_in, -clip_rad, clip_rad) + offset[joint];
+      double command = np_clip(is_nan ? 0.0 : x_in, -clip_rad, clip_rad) + offset[joint];
       if (flags & 1) {
         const double y = fb[0] * command + state[e];
         if (!is_nan) {
@@ -74,8 +61,8 @@ static PyObject* step(PyObject* self, PyObject* args) {
         command = y;
       }
       double target = is_nan ? previous[e] : command;
-      if (flags & 2) target = clip(target, q[e] - rate_limit_rad, q[e] + rate_limit_rad);
-      if (flags & 4) target = clip(target, bounds[joint], bounds[k + joint]);
+      if (flags & 2) target = np_clip(target, q[e] - rate_limit_rad, q[e] + rate_limit_rad);
+      if (flags & 4) target = np_clip(target, bounds[joint], bounds[k + joint]);
       previous[e] = target;
       out[e] = target;
     }

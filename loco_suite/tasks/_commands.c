@@ -2,13 +2,9 @@
  *
  * loco_suite.tasks.commands documents the law (`steering_displacement`): forward speed x dt,
  * and the lateral pull back to the commanded line bounded by a fraction of that step. The
- * arithmetic is numpy's in its order (its `clip` with array bounds: max then min, NaN passed
- * on), with no fused multiply-adds.
+ * arithmetic is numpy's in its order (numpy_math.h), with no fused multiply-adds.
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
-
-#include <math.h>
+#include "numpy_math.h"
 
 PyDoc_STRVAR(steering_doc,
 "steering(base, speed_mps, lateral_m, control_dt_s, pull, lateral_fraction, out) -> None\n\n"
@@ -34,10 +30,8 @@ static PyObject* steering(PyObject* self, PyObject* args) {
     for (Py_ssize_t i = 0; i < n; i++) {
       const double dx = v[i] * dt, bound = fraction * dx, low = -bound;
       const double x = (line[i] - b[k * i + 1]) * pull;
-      double dy = x != x ? x : (x > low ? x : low);
-      dy = dy != dy ? dy : (dy < bound ? dy : bound);
       o[2 * i] = dx;
-      o[2 * i + 1] = dy;
+      o[2 * i + 1] = np_clip(x, low, bound);
     }
     result = Py_None;
     Py_INCREF(result);

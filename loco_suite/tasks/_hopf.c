@@ -7,8 +7,7 @@
  * The arithmetic is CPython's complex arithmetic written out (product (ac - bd, ad + bc),
  * exp(i x) = (cos x, sin x)), in the same order, so a scalar re-derivation gives its bits.
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "numpy_math.h"
 
 #include <math.h>
 
@@ -83,16 +82,6 @@ static int parse_params(PyObject* tuple, Params* p) {
                           &p->coupling, &p->exponential);
 }
 
-/* Checks that buffer `b` holds `count` doubles; sets a ValueError naming it otherwise. */
-static int check(const Py_buffer* b, Py_ssize_t count, const char* name) {
-  if (b->len != count * (Py_ssize_t)sizeof(double)) {
-    PyErr_Format(PyExc_ValueError, "%s: expected %zd float64 values, got %zd bytes", name,
-                 count, b->len);
-    return 0;
-  }
-  return 1;
-}
-
 PyDoc_STRVAR(advance_doc,
 "advance(z, frequency_hz, duty_factor, rotors, params) -> None\n\n"
 "One control step of n envs' oscillators in place. z: complex128 (n, 4), written;\n"
@@ -108,8 +97,8 @@ static PyObject* advance(PyObject* self, PyObject* args) {
     return NULL;
   PyObject* result = NULL;
   const Py_ssize_t n = frequency.len / (Py_ssize_t)sizeof(double);
-  if (parse_params(params, &p) && check(&z, 8 * n, "z") && check(&duty, n, "duty_factor")
-      && check(&rotors, 8 * n, "rotors")) {
+  if (parse_params(params, &p) && check_doubles(&z, 8 * n, "z") && check_doubles(&duty, n, "duty_factor")
+      && check_doubles(&rotors, 8 * n, "rotors")) {
     double* zs = z.buf;
     const double *f = frequency.buf, *d = duty.buf, *r = rotors.buf;
     for (Py_ssize_t i = 0; i < n; i++) advance_env(zs + 8 * i, f[i], d[i], r + 8 * i, &p);
@@ -143,10 +132,10 @@ static PyObject* step(PyObject* self, PyObject* args) {
   PyObject* result = NULL;
   const Py_ssize_t n = frequency.len / (Py_ssize_t)sizeof(double);
   const Py_ssize_t rows = n ? contacts.len / (Py_ssize_t)sizeof(double) / n / NUM_LEGS : 0;
-  if (parse_params(params, &p) && check(&z, 8 * n, "z") && check(&offsets, 4 * n, "offsets")
-      && check(&rotors, 8 * n, "rotors") && check(&duty, n, "duty_factor")
-      && check(&targets, 4 * n, "target_offsets")
-      && check(&contacts, n * (rows > 1 ? rows : 1) * NUM_LEGS, "contacts")) {
+  if (parse_params(params, &p) && check_doubles(&z, 8 * n, "z") && check_doubles(&offsets, 4 * n, "offsets")
+      && check_doubles(&rotors, 8 * n, "rotors") && check_doubles(&duty, n, "duty_factor")
+      && check_doubles(&targets, 4 * n, "target_offsets")
+      && check_doubles(&contacts, n * (rows > 1 ? rows : 1) * NUM_LEGS, "contacts")) {
     double *zs = z.buf, *off = offsets.buf, *rot = rotors.buf, *con = contacts.buf;
     const double *f = frequency.buf, *d = duty.buf, *target = targets.buf;
     for (Py_ssize_t i = 0; i < n; i++) {
@@ -192,7 +181,7 @@ static PyObject* contacts(PyObject* self, PyObject* args) {
   if (!PyArg_ParseTuple(args, "y*w*", &z, &out)) return NULL;
   PyObject* result = NULL;
   const Py_ssize_t legs = out.len / (Py_ssize_t)sizeof(double);
-  if (check(&z, 2 * legs, "z")) {
+  if (check_doubles(&z, 2 * legs, "z")) {
     const double* zs = z.buf;
     double* o = out.buf;
     for (Py_ssize_t k = 0; k < legs; k++) o[k] = contact(zs + 2 * k);

@@ -1,50 +1,18 @@
 /* The reward terms of loco_suite.tasks.rewards over n rows, one call per term.
  *
  * loco_suite.tasks.rewards documents the maths (paper Sec. "Reward Design") and checks the
- * shapes; these kernels are its arithmetic, each result weighted as
- * loco_suite.tasks.reward_terms weights it, (weight * r) * scale. numpy's per-call overhead on a few rows costs
- * more than the arithmetic, so each term is one call. Every operation is numpy's, in its
- * order: sums as numpy's pairwise `add.reduce` (from 0.0 below eight terms, eight
- * accumulators from eight), `maximum` and `clip` passing NaNs on, libm's exp and atan2 (which
- * numpy's baseline build calls), and no fused multiply-adds (-ffp-contract=off).
+ * shapes; these kernels are its arithmetic, each result weighted as reward_terms weights it,
+ * (weight * r) * scale. numpy's per-call overhead on a few rows costs more than the
+ * arithmetic, so each term is one call. Every operation is numpy's, in its order (sums,
+ * `maximum` and `clip` as numpy_math.h), libm's exp and atan2 (which numpy's baseline build
+ * calls), and no fused multiply-adds (-ffp-contract=off).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "numpy_math.h"
 
 #include <math.h>
 
 #define NUM_LEGS 4
 #define MIN_TARGET_NORM 1e-9 /* rewards.MIN_TARGET_NORM */
-
-/* numpy's `add.reduce` of k contiguous doubles (its pairwise sum; k < 128). */
-static double reduce_sum(const double* a, Py_ssize_t k) {
-  if (k < 8) {
-    double res = 0.0;
-    for (Py_ssize_t i = 0; i < k; i++) res += a[i];
-    return res;
-  }
-  double r[8];
-  for (int j = 0; j < 8; j++) r[j] = a[j];
-  Py_ssize_t i = 8;
-  for (; i < k - k % 8; i += 8)
-    for (int j = 0; j < 8; j++) r[j] += a[i + j];
-  double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-  for (; i < k; i++) res += a[i];
-  return res;
-}
-
-/* numpy's `maximum` (NaN in `a` propagates; `a` kept when equal). */
-static double maximum(double a, double b) { return (a >= b || a != a) ? a : b; }
-
-/* Checks that buffer `b` holds `count` doubles; sets a ValueError naming it otherwise. */
-static int check(const Py_buffer* b, Py_ssize_t count, const char* name) {
-  if (b->len != count * (Py_ssize_t)sizeof(double)) {
-    PyErr_Format(PyExc_ValueError, "%s: expected %zd float64 values, got %zd bytes", name,
-                 count, b->len);
-    return 0;
-  }
-  return 1;
-}
 
 static Py_ssize_t rows_of(const Py_buffer* out) {
   return out->len / (Py_ssize_t)sizeof(double);
@@ -66,7 +34,7 @@ static PyObject* velocity(PyObject* self, PyObject* args) {
                         &penalty, &weight, &scale))
     return NULL;
   const Py_ssize_t n = rows_of(&b[2]);
-  if (!check(&b[0], 2 * n, "displacement") || !check(&b[1], 2 * n, "target")) {
+  if (!check_doubles(&b[0], 2 * n, "displacement") || !check_doubles(&b[1], 2 * n, "target")) {
     release(b, 3);
     return NULL;
   }
@@ -83,7 +51,7 @@ static PyObject* velocity(PyObject* self, PyObject* args) {
     const double gauss = exp(-c_alpha * (u * u));
     const double bump = exp(1.0 - 1.0 / (1.0 - c_beta * (o * o)));
     double reward = under ? gauss : (over ? bump : 0.0);
-    if (penalty > 0.0) reward = reward - penalty * maximum(diff, 0.0);
+    if (penalty > 0.0) reward = reward - penalty * np_maximum(diff, 0.0);
     out[i] = (weight * (valid ? reward : 0.0)) * scale;
   }
   release(b, 3);
@@ -101,7 +69,7 @@ static PyObject* stability(PyObject* self, PyObject* args) {
   if (!PyArg_ParseTuple(args, "y*w*pdd", &b[0], &b[1], &signed_sum, &weight, &scale))
     return NULL;
   const Py_ssize_t n = rows_of(&b[1]);
-  if (!check(&b[0], 2 * n, "up")) {
+  if (!check_doubles(&b[0], 2 * n, "up")) {
     release(b, 2);
     return NULL;
   }
@@ -121,7 +89,7 @@ static PyObject* row_dot(PyObject* args, Py_ssize_t k, double sign, int absolute
   double weight, scale;
   if (!PyArg_ParseTuple(args, "y*y*w*dd", &b[0], &b[1], &b[2], &weight, &scale)) return NULL;
   const Py_ssize_t n = rows_of(&b[2]);
-  if (!check(&b[0], k * n, "a") || !check(&b[1], k * n, "b")) {
+  if (!check_doubles(&b[0], k * n, "a") || !check_doubles(&b[1], k * n, "b")) {
     release(b, 3);
     return NULL;
   }
@@ -162,7 +130,7 @@ static PyObject* heading(PyObject* self, PyObject* args) {
   double weight, scale;
   if (!PyArg_ParseTuple(args, "y*y*w*dd", &b[0], &b[1], &b[2], &weight, &scale)) return NULL;
   const Py_ssize_t n = rows_of(&b[2]);
-  if (!check(&b[0], 2 * n, "heading") || !check(&b[1], 2 * n, "target")) {
+  if (!check_doubles(&b[0], 2 * n, "heading") || !check_doubles(&b[1], 2 * n, "target")) {
     release(b, 3);
     return NULL;
   }
@@ -190,9 +158,9 @@ static PyObject* clearance(PyObject* self, PyObject* args) {
     return NULL;
   const Py_ssize_t n = rows_of(&b[3]);
   const Py_ssize_t s = n ? b[1].len / (Py_ssize_t)sizeof(double) / (n * NUM_LEGS) : 1;
-  if (s < 1 || !check(&b[0], NUM_LEGS * n, "foot_z")
-      || !check(&b[1], NUM_LEGS * n * s, "terrain_z")
-      || !check(&b[2], NUM_LEGS * n, "ref_contacts")) {
+  if (s < 1 || !check_doubles(&b[0], NUM_LEGS * n, "foot_z")
+      || !check_doubles(&b[1], NUM_LEGS * n * s, "terrain_z")
+      || !check_doubles(&b[2], NUM_LEGS * n, "ref_contacts")) {
     if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "terrain_z: no samples");
     release(b, 4);
     return NULL;
@@ -203,10 +171,10 @@ static PyObject* clearance(PyObject* self, PyObject* args) {
     double bonus[NUM_LEGS];
     for (int leg = 0; leg < NUM_LEGS; leg++, z++, ref++, terrain += s) {
       double top = terrain[0];
-      for (Py_ssize_t j = 1; j < s; j++) top = maximum(top, terrain[j]);
+      for (Py_ssize_t j = 1; j < s; j++) top = np_maximum(top, terrain[j]);
       const int rise = (top - terrain[0]) >= rise_m;
       double above = (*z - top) / margin_m;
-      above = above < 0.0 ? 0.0 : (above > 1.0 ? 1.0 : above);  /* NaN passes: numpy's clip */
+      above = np_clip(above, 0.0, 1.0);
       bonus[leg] = (*ref < 0.0 && rise) ? above : 0.0;
     }
     out[i] = (weight * (reduce_sum(bonus, NUM_LEGS) / NUM_LEGS)) * scale;
@@ -228,7 +196,7 @@ static PyObject* joint_limit(PyObject* self, PyObject* args) {
     return NULL;
   const Py_ssize_t n = rows_of(&b[3]);
   const Py_ssize_t k = b[1].len / (Py_ssize_t)sizeof(double);
-  if (k > 16 || !check(&b[0], k * n, "joint_pos") || !check(&b[2], k, "high")) {
+  if (k > 16 || !check_doubles(&b[0], k * n, "joint_pos") || !check_doubles(&b[2], k, "high")) {
     if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "at most 16 joints");
     release(b, 4);
     return NULL;
@@ -238,7 +206,8 @@ static PyObject* joint_limit(PyObject* self, PyObject* args) {
   double excess[16];
   for (Py_ssize_t i = 0; i < n; i++, q += k) {
     for (Py_ssize_t j = 0; j < k; j++)
-      excess[j] = maximum(maximum((low[j] + margin) - q[j], (q[j] - high[j]) + margin), 0.0);
+      excess[j] = np_maximum(np_maximum((low[j] + margin) - q[j], (q[j] - high[j]) + margin),
+                             0.0);
     out[i] = (weight * -reduce_sum(excess, k)) * scale;
   }
   release(b, 4);
