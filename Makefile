@@ -74,8 +74,8 @@ train-policy: $(VENV)/.package-installed
 FAST_DIR ?= runs/fast
 train-fast: $(VENV)/.package-installed
 	$(BIN)/python -m agents.train --recipe fast --log-dir $(FAST_DIR) $(RECIPE_ARGS)
-	$(BIN)/python -m agents.evaluate all --policy $(FAST_DIR)/stage_b_average \
-		--out $(FAST_DIR)/stage_b_average/eval --seeds 20
+	$(BIN)/python -m agents.evaluate all --policy $(FAST_DIR)/stage_b2_average \
+		--out $(FAST_DIR)/stage_b2_average/eval --seeds 20
 
 # Rewrites constraints.txt from .venv (after a deliberate upgrade; re-measure the shipped
 # policies' numbers with it, README "Reproducibility").

@@ -52,8 +52,13 @@ def test_trot_is_trot_rears_first_eight_stages_and_fast_starts_from_scratch():
     assert [s.average.iterations(s.iterations - 1)[0] for s in trot_rear.stages if s.average] == [
         10775, 11375, 12575]
     assert len(trot_rear.stages[-1].average.iterations(12950)) == 16
-    assert [s.iterations for s in fast.stages] == [851, 3601]
-    assert thawed(fast.stages[1].task_kwargs) == thawed(trot_rear.stage("stage17").task_kwargs)
+    assert [s.iterations for s in fast.stages] == [851, 2513, 3451]
+    for stage, of_trot_rear in (("stage_b1", "stage15"), ("stage_b2", "stage17")):
+        task = thawed(fast.stage(stage).task_kwargs)
+        assert task["curriculum"].pop("terrain_weights") == [1.0, 2.0, 3.0, 2.0]
+        reference = thawed(trot_rear.stage(of_trot_rear).task_kwargs)
+        reference["curriculum"].pop("terrain_weights")
+        assert task == reference
     assert set(recipes()) == {"trot", "trot_rear", "fast", "trot_rear_dr", "trot_rear_dr2",
                               "trot_rear_dr3", "trot_rear_dr8", "trot_rear_dr9",
                               "trot_rear_dr10", "trot_rear_dr11", "trot_rear_dr12"}
@@ -112,7 +117,7 @@ def test_list_recipes_names_each_recipe_and_its_stages():
     result = subprocess.run([sys.executable, "-m", "agents.train", "--list-recipes"], cwd=REPO,
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
-    for name in ("trot ->", "trot_rear ->", "fast:", "stage17", "stage_b"):
+    for name in ("trot ->", "trot_rear ->", "fast:", "stage17", "stage_b2"):
         assert name in result.stdout
     unknown = subprocess.run([sys.executable, "-m", "agents.train", "--recipe", "walk"],
                              cwd=REPO, capture_output=True, text=True, timeout=120)

@@ -194,14 +194,19 @@ TROT_REAR_DR12 = _then(
     continues="trot_rear_dr11")
 TROT = TROT_REAR.until("stage8", "trot", "the paper's observation in eight stages (22.28 M "
                        "samples)", ships="trot")
+HURDLES_3X = {"curriculum": {"terrain_weights": [1.0, 2.0, 3.0, 2.0]}}
+"""The hurdles drawn three times as often as the platforms (stages 10-17: twice)."""
 FAST = Recipe(
-    "fast", "trot_rear's final task from a random policy in two stages, the cube every 2.5 s "
-    "(11.06 M samples, 2 h on 2 cores; 16 of 18 targets)",
+    "fast", "from a random policy: four throws, then the cube every 2.5 s, the hurdles drawn 3x "
+    "(10.60 M samples, 2 h on 2 cores; 17 of 18 targets)",
     (_stage("stage_a", 851, FAST_A, "stage 1 with the under-body grid and the 0.5 s "
             "steering"),
-     _stage("stage_b", 3601, STAGE17, "stage 17's task (the cube every 2.5 s) with the mirror "
-            "loss at the preset's PPO step, averaged", train_kwargs=MIRROR_LOSS,
-            selection="average", average=Average(3225))),
+     _stage("stage_b1", 2513, merged(STAGE15, HURDLES_3X), "stage 15's task (four throws), "
+            "the hurdles drawn 3x, the mirror loss at the preset's PPO step",
+            train_kwargs=MIRROR_LOSS),
+     _stage("stage_b2", 3451, merged(STAGE17, HURDLES_3X), "stage 17's task (the cube every "
+            "2.5 s), the hurdles drawn 3x, the mirror loss, averaged", train_kwargs=MIRROR_LOSS,
+            selection="average", average=Average(3075))),
     frozen(SHARED_TRAINING))
 
 RECIPES = {recipe.name: recipe for recipe in (TROT, TROT_REAR, FAST, TROT_REAR_DR,
